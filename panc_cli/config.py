@@ -1,0 +1,632 @@
+"""The experiment file: pydantic models, YAML loading with positions, grid expansion.
+
+Every parameter of the model (spec: model.md) has a field here, at its paper value by
+default, with its unit in the field's description. An experiment file names the
+parameters shared by every case at the top level, a `grid` of scenario x KNC x torque
+controller, per-case `overrides`, and extra named `cases`.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import itertools
+import json
+import math
+import re
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
+
+import yaml
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    Strict,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+Real = Annotated[float, Strict(), Field(allow_inf_nan=False)]
+Positive = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Strict(), Field(ge=0, allow_inf_nan=False)]
+PositivePair = tuple[Positive, Positive]
+RealPair = tuple[Real, Real]
+NonNegativePair = tuple[NonNegative, NonNegative]
+Count = Annotated[int, Strict(), Field(ge=1)]
+
+Scenario = Literal["nominal", "disturbed"]
+KncVariant = Literal["plain", "neural"]
+Torque = Literal["ctc", "nnc", "tnc"]
+CASE_ID = re.compile(r"^[a-z0-9_-]+$")
+CONTROL_LABEL = {"ctc": "Control 1", "nnc": "Control 2", "tnc": "Control 3"}
+
+
+class Strict_(BaseModel):
+    """Base of every model: unknown keys refused, values frozen once validated."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Simulation(Strict_):
+    dt: Positive = Field(0.001, description="Euler step, s")
+    duration: Positive = Field(40 * math.pi, description="simulated time T, s")
+    record_every: Count = Field(10, description="record the signals every N steps")
+    integrator: Literal["euler"] = Field("euler", description="explicit Euler (paper)")
+    divergence_bound: Positive = Field(
+        1e3, description="a case diverges when |v_k| exceeds this"
+    )
+
+    @model_validator(mode="after")
+    def _dt_fits(self) -> Simulation:
+        if self.dt > self.duration:
+            raise ValueError(
+                f"dt ({self.dt} s) is longer than duration ({self.duration} s); "
+                "make dt smaller than the duration"
+            )
+        return self
+
+
+class FigureEight(Strict_):
+    """x_r = a_x sin(w_x t), y_r = a_y sin(w_y t) (section 4)."""
+
+    kind: Literal["figure_eight"] = "figure_eight"
+    amplitude: PositivePair = Field((1.0, 1.0), description="a_x, a_y, m")
+    frequency: PositivePair = Field((0.1, 0.05), description="w_x, w_y, rad/s")
+
+
+class Circle(Strict_):
+    """x_r = c_x + R sin(w t), y_r = c_y - R cos(w t): counter-clockwise from (c_x, c_y - R)."""
+
+    kind: Literal["circle"]
+    radius: Positive = Field(1.0, description="R, m")
+    angular_rate: Positive = Field(0.1, description="w, rad/s")
+    center: RealPair = Field((0.0, 0.0), description="c_x, c_y, m")
+
+
+class Line(Strict_):
+    """x_r = x_0 + v_x t, y_r = y_0 + v_y t."""
+
+    kind: Literal["line"]
+    start: RealPair = Field((0.0, 0.0), description="x_0, y_0, m")
+    velocity: RealPair = Field((0.1, 0.05), description="v_x, v_y, m/s")
+
+    @field_validator("velocity")
+    @classmethod
+    def _moving(cls, value: tuple[float, float]) -> tuple[float, float]:
+        if value[0] == 0 and value[1] == 0:
+            raise ValueError("the line needs a non-zero velocity (theta_r is undefined)")
+        return value
+
+
+Trajectory = Annotated[Union[FigureEight, Circle, Line], Field(discriminator="kind")]
+
+
+class Robot(Strict_):
+    mass: Positive = Field(22.9644, description="m, kg")
+    inertia: Positive = Field(0.4732, description="I, kg m^2")
+    q0: tuple[Real, Real, Real] = Field(
+        (0.2, -0.3, math.pi / 3), description="initial posture x, y, theta: m, m, rad"
+    )
+    v0: RealPair = Field((0.0, 0.0), description="initial velocity v_l, omega_a: m/s, rad/s")
+
+
+class KinematicDisturbance(Strict_):
+    """d_v = offset + amplitude * [sin(w_1 t), cos(w_2 t)] (80)."""
+
+    offset: RealPair = Field((0.5, 0.8), description="m/s, rad/s")
+    amplitude: RealPair = Field((0.1, 0.1), description="m/s, rad/s")
+    frequency: NonNegativePair = Field((0.01, 0.01), description="w_1, w_2, rad/s")
+
+
+class Disturbance(Strict_):
+    """Applied in the `disturbed` scenario only."""
+
+    d_v: KinematicDisturbance = KinematicDisturbance()
+    f_s: NonNegativePair = Field((1.5, 1.5), description="Coulomb friction (81), N")
+    sensors_see_disturbance: Annotated[bool, Strict()] = Field(
+        True, description="velocity sensors measure v + d_v, friction acts on it"
+    )
+
+
+class Network(Strict_):
+    """A Gaussian RBF network (11): L neurons of width b, centres spanning [low, high]."""
+
+    neurons: Count = Field(25, description="L")
+    width: Positive = Field(math.sqrt(1.5), description="b, the standard deviation")
+    range: RealPair = Field((-1.0, 1.0), description="low, high of the centres")
+    layout: Literal["diagonal", "grid"] = "diagonal"
+
+    @field_validator("range")
+    @classmethod
+    def _ordered(cls, value: tuple[float, float]) -> tuple[float, float]:
+        if not value[0] < value[1]:
+            raise ValueError(f"range must be [low, high] with low < high, got {list(value)}")
+        return value
+
+    def check_grid(self, name: str, dimension: int) -> None:
+        """Refuse a grid layout whose neuron count is not p ** dimension."""
+        if self.layout != "grid":
+            return
+        p = round(self.neurons ** (1 / dimension))
+        if p**dimension != self.neurons:
+            below, above = max(p - 1, 1) ** dimension, (p + 1) ** dimension
+            near = sorted({below, p**dimension, above} - {self.neurons})
+            raise ValueError(
+                f"{name}: a grid over {dimension} inputs needs neurons = p^{dimension}; "
+                f"{self.neurons} is not (try {' or '.join(map(str, near))}, "
+                "or layout: diagonal)"
+            )
+
+
+class KNC(Strict_):
+    k1: Positive = Field(1.0, description="(26)")
+    k2: Positive = Field(1.0, description="(26)")
+    k3: Positive = Field(0.25, description="(26)")
+    Kp: PositivePair = Field((7.5, 15.0), description="diagonal of K_p (52)")
+    Gamma: Positive = Field(0.37, description="learning rate of (56)")
+    network: Network = Network()
+    on_singular: Literal["stop", "floor"] = Field(
+        "stop", description="what a singular B0sigma does (model.md)"
+    )
+
+    @model_validator(mode="after")
+    def _grid(self) -> KNC:
+        self.network.check_grid("network", 2)
+        return self
+
+
+class CTC(Strict_):
+    Kr: PositivePair = Field((5.0, 5.0), description="diagonal of K_r (86), 1/s")
+
+
+class NNC(Strict_):
+    Gamma: PositivePair = Field((120.0, 25.0), description="diagonal of Gamma-bar (90)")
+    Kv: PositivePair = Field((45.0, 25.0), description="diagonal of K-bar_v (88)")
+
+
+class TNC(Strict_):
+    Lambda: PositivePair = Field((0.5, 0.5), description="diagonal of Lambda_s (61)")
+    Ks: PositivePair = Field((20.0, 12.0), description="diagonal of K_s (62)")
+    inertia_network: Network = Network(width=4.0)
+    Gamma_H: PositivePair = Field((3.75, 10.0), description="Gamma_H,k (70)")
+    k_H: NonNegative = Field(0.01, description="e-modification of W_H (70)")
+    robust_network: Network = Network()
+    Gamma_P: PositivePair = Field((0.5, 0.5), description="Gamma_P,k (70)")
+    k_P: NonNegative = Field(0.01, description="e-modification of W_P (70)")
+
+    @model_validator(mode="after")
+    def _grids(self) -> TNC:
+        self.inertia_network.check_grid("inertia_network", 3)
+        self.robust_network.check_grid("robust_network", 2)
+        return self
+
+
+class Controllers(Strict_):
+    knc: KNC = KNC()
+    ctc: CTC = CTC()
+    nnc: NNC = NNC()
+    tnc: TNC = TNC()
+
+
+class Parameters(Strict_):
+    """Every parameter of one case."""
+
+    simulation: Simulation = Simulation()
+    trajectory: Trajectory = FigureEight()
+    robot: Robot = Robot()
+    disturbance: Disturbance = Disturbance()
+    controllers: Controllers = Controllers()
+
+
+PARAMETER_SECTIONS = tuple(Parameters.model_fields)
+
+
+class Grid(Strict_):
+    scenario: list[Scenario] = ["nominal", "disturbed"]
+    knc: list[KncVariant] = ["plain", "neural"]
+    torque: list[Torque] = ["ctc", "nnc", "tnc"]
+
+    @field_validator("scenario", "knc", "torque")
+    @classmethod
+    def _unique(cls, value: list[str]) -> list[str]:
+        if len(set(value)) != len(value) or not value:
+            raise ValueError("list each choice once, and at least one")
+        return value
+
+
+class ExtraCase(Strict_):
+    """A named case beside the grid: its kind, and any parameter sections to override."""
+
+    scenario: Scenario
+    knc: KncVariant
+    torque: Torque
+    label: str | None = None
+    simulation: dict[str, Any] | None = None
+    trajectory: dict[str, Any] | None = None
+    robot: dict[str, Any] | None = None
+    disturbance: dict[str, Any] | None = None
+    controllers: dict[str, Any] | None = None
+
+
+class ExperimentFile(Strict_):
+    """The top level of experiments.yaml. Parameter sections are validated separately."""
+
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$")]
+    description: str = ""
+    simulation: dict[str, Any] | None = None
+    trajectory: dict[str, Any] | None = None
+    robot: dict[str, Any] | None = None
+    disturbance: dict[str, Any] | None = None
+    controllers: dict[str, Any] | None = None
+    grid: Grid | None = None
+    overrides: dict[str, dict[str, Any]] = {}
+    cases: dict[str, ExtraCase] = {}
+
+
+class Case(Strict_):
+    """One fully resolved case: what the engine simulates."""
+
+    case_id: str
+    scenario: Scenario
+    knc_neural: bool
+    torque: Torque
+    label: str
+    parameters: Parameters
+
+    def config_json(self) -> str:
+        """The resolved case as canonical JSON (sorted keys), stored with the results."""
+        return json.dumps(self.model_dump(mode="json"), sort_keys=True)
+
+    def config_sha256(self) -> str:
+        return hashlib.sha256(self.config_json().encode()).hexdigest()
+
+
+class Experiment(Strict_):
+    name: str
+    description: str
+    source: str
+    text: str
+    cases: tuple[Case, ...]
+
+    def sha256(self) -> str:
+        return hashlib.sha256(self.text.encode()).hexdigest()
+
+
+class ConfigError(Exception):
+    """The experiment file was refused. `problems` holds one line per problem."""
+
+    def __init__(self, source: str, problems: list[str]) -> None:
+        self.source = source
+        self.problems = problems
+        super().__init__(f"{source}: " + "; ".join(problems))
+
+    def __str__(self) -> str:
+        count = len(self.problems)
+        head = f"{self.source}: {count} problem{'s' if count > 1 else ''}"
+        return "\n".join([head, *(f"  {p}" for p in self.problems)])
+
+
+Path_ = tuple[Union[str, int], ...]
+
+
+class _Positions:
+    """Where each key path of a YAML document stands (1-based line and column)."""
+
+    def __init__(self) -> None:
+        self.at: dict[Path_, tuple[int, int]] = {}
+        self.duplicates: list[tuple[Path_, tuple[int, int]]] = []
+
+    def walk(self, node: yaml.Node, path: Path_) -> None:
+        self.at.setdefault(path, (node.start_mark.line + 1, node.start_mark.column + 1))
+        if isinstance(node, yaml.MappingNode):
+            seen: set[Any] = set()
+            for key, value in node.value:
+                name = key.value
+                place = (key.start_mark.line + 1, key.start_mark.column + 1)
+                if name in seen:
+                    self.duplicates.append(((*path, name), place))
+                seen.add(name)
+                self.at[(*path, name)] = place
+                self.walk(value, (*path, name))
+        elif isinstance(node, yaml.SequenceNode):
+            for index, item in enumerate(node.value):
+                self.walk(item, (*path, index))
+
+    def find(self, path: Path_) -> tuple[int, int] | None:
+        """The position of the longest prefix of `path` that the document has."""
+        for end in range(len(path), -1, -1):
+            if path[:end] in self.at:
+                return self.at[path[:end]]
+        return None
+
+
+def _dotted(path: Path_) -> str:
+    return ".".join(str(p) for p in path) or "(top level)"
+
+
+def _model_at(model: Any, path: Path_) -> Any:
+    """The pydantic model class that validates the mapping at `path` under `model`."""
+    for part in path:
+        model = _unwrap(model)
+        if isinstance(model, type) and issubclass(model, BaseModel):
+            field = model.model_fields.get(str(part))
+            if field is None:
+                return None
+            model = field.annotation
+        elif get_origin(model) is dict:
+            model = get_args(model)[1]
+        elif get_origin(model) in (list, tuple):
+            model = get_args(model)[0]
+        else:
+            return None
+    return _unwrap(model)
+
+
+def _unwrap(annotation: Any) -> Any:
+    """Strip Optional and Annotated; a discriminated union stays a union."""
+    while True:
+        origin = get_origin(annotation)
+        if origin is Annotated:
+            annotation = get_args(annotation)[0]
+        elif origin is Union and type(None) in get_args(annotation):
+            rest = [a for a in get_args(annotation) if a is not type(None)]
+            annotation = rest[0] if len(rest) == 1 else Union[tuple(rest)]
+        else:
+            return annotation
+
+
+def _keys_of(model: Any, data: Any) -> list[str]:
+    """The keys a mapping validated by `model` may have (a union: the chosen member)."""
+    if get_origin(model) is Union:
+        kind = data.get("kind") if isinstance(data, dict) else None
+        for member in get_args(model):
+            member = _unwrap(member)
+            if member.model_fields["kind"].default == kind or kind is None:
+                return list(member.model_fields)
+        return []
+    if isinstance(model, type) and issubclass(model, BaseModel):
+        return list(model.model_fields)
+    return []
+
+
+def _get(data: Any, path: Path_) -> Any:
+    for part in path:
+        if isinstance(data, dict) and part in data:
+            data = data[part]
+        elif isinstance(data, list) and isinstance(part, int) and part < len(data):
+            data = data[part]
+        else:
+            return None
+    return data
+
+
+def _clean_loc(model: Any, data: Any, loc: tuple[Any, ...]) -> Path_:
+    """Drop what pydantic adds to a location that is not a key of the document."""
+    path: list[Any] = []
+    for part in loc:
+        here = _get(data, tuple(path))
+        if isinstance(here, dict) and part in here:
+            path.append(part)
+        elif isinstance(here, list) and isinstance(part, int):
+            path.append(part)
+        elif isinstance(here, dict) and here.get("kind") == part:
+            continue  # the tag of a discriminated union
+        elif isinstance(part, str) and part.startswith(("function-", "union", "tagged")):
+            continue
+        else:
+            path.append(part)
+    return tuple(path)
+
+
+def _describe(value: Any) -> str:
+    text = json.dumps(value) if isinstance(value, (dict, list, str, bool)) else repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+class _Reporter:
+    """Turns validation errors into lines naming file, line, column, key path and fix."""
+
+    def __init__(self, source: str, positions: _Positions) -> None:
+        self.source = source
+        self.positions = positions
+        self.problems: list[str] = []
+
+    def add(self, path: Path_, message: str) -> None:
+        place = self.positions.find(path)
+        where = f"{self.source}:{place[0]}:{place[1]}" if place else self.source
+        self.problems.append(f"{where}: {_dotted(path)}: {message}")
+
+    def pydantic(
+        self, errors: list[Any], model: Any, data: Any, prefix: Path_ = ()
+    ) -> None:
+        for item in errors:
+            path = _clean_loc(model, data, item["loc"])
+            full = (*prefix, *path)
+            kind = item["type"]
+            if kind == "extra_forbidden":
+                parent = path[:-1]
+                allowed = _keys_of(_model_at(model, parent), _get(data, parent))
+                guess = difflib.get_close_matches(str(path[-1]), allowed, n=1, cutoff=0.6)
+                hint = f'did you mean "{guess[0]}"? ' if guess else ""
+                self.add(
+                    full,
+                    f"unknown key; {hint}allowed here: {', '.join(allowed) or 'none'}",
+                )
+            elif kind == "missing":
+                self.add(full, "required key is missing; add it")
+            elif kind == "union_tag_invalid":
+                self.add(
+                    (*full, "kind"),
+                    f"unknown kind {_describe(item['input'].get('kind'))}; "
+                    "expected one of figure_eight, circle, line",
+                )
+            elif kind == "union_tag_not_found":
+                self.add(full, "needs a `kind` (figure_eight, circle or line)")
+            else:
+                message = item["msg"].removeprefix("Value error, ")
+                got = item.get("input")
+                got_text = "" if isinstance(got, dict) else f" (got {_describe(got)})"
+                self.add(full, f"{message}{got_text}")
+
+    def raise_if_any(self) -> None:
+        if self.problems:
+            raise ConfigError(self.source, self.problems)
+
+
+def _merge(base: dict[str, Any], patch: dict[str, Any]) -> dict[str, Any]:
+    """Deep-merge `patch` over `base`; a trajectory of another kind replaces the whole."""
+    out = dict(base)
+    for key, value in patch.items():
+        old = out.get(key)
+        if (
+            isinstance(old, dict)
+            and isinstance(value, dict)
+            and old.get("kind", value.get("kind")) == value.get("kind", old.get("kind"))
+        ):
+            out[key] = _merge(old, value)
+        else:
+            out[key] = value
+    return out
+
+
+def _sections(raw: Any) -> dict[str, Any]:
+    return {k: v for k, v in raw.items() if k in PARAMETER_SECTIONS and v is not None}
+
+
+def parse_yaml(text: str, source: str) -> tuple[Any, _Positions]:
+    """Parse one YAML document, keeping where every key stands; refuse duplicate keys."""
+    loader = yaml.SafeLoader(text)
+    try:
+        node = loader.get_single_node()
+        data = loader.construct_document(node) if node is not None else None
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f"{source}:{mark.line + 1}:{mark.column + 1}" if mark else source
+        problem = getattr(error, "problem", None) or str(error)
+        raise ConfigError(
+            source, [f"{where}: YAML syntax error: {problem}; check the indentation and quotes"]
+        ) from None
+    finally:
+        loader.dispose()
+    positions = _Positions()
+    if node is not None:
+        positions.walk(node, ())
+    if positions.duplicates:
+        reporter = _Reporter(source, positions)
+        for path, _ in positions.duplicates:
+            reporter.add(path, "duplicate key; give each key once")
+        reporter.raise_if_any()
+    return data, positions
+
+
+def load_experiment(path: str | Path) -> Experiment:
+    """Read, validate and expand an experiment file. Raises ConfigError, never more."""
+    source = str(path)
+    file = Path(path)
+    if not file.exists():
+        raise ConfigError(source, [f"{source}: no such file; check the path"])
+    if file.is_dir():
+        raise ConfigError(source, [f"{source}: is a directory, not an experiment file"])
+    try:
+        text = file.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise ConfigError(source, [f"{source}: cannot be read ({error})"]) from None
+    return parse_experiment(text, source)
+
+
+def parse_experiment(text: str, source: str = "<string>") -> Experiment:
+    """Validate and expand the text of an experiment file into resolved cases."""
+    data, positions = parse_yaml(text, source)
+    reporter = _Reporter(source, positions)
+    if data is None:
+        reporter.add((), "the file is empty; start from the paper's experiments.yaml")
+    elif not isinstance(data, dict):
+        reporter.add((), f"expected a mapping of keys, got a {type(data).__name__}")
+    reporter.raise_if_any()
+    try:
+        top = ExperimentFile.model_validate(data)
+    except ValidationError as error:
+        reporter.pydantic(error.errors(), ExperimentFile, data)
+        reporter.raise_if_any()
+    base = _sections(data)
+    try:
+        Parameters.model_validate(base)
+    except ValidationError as error:
+        reporter.pydantic(error.errors(), Parameters, base)
+        reporter.raise_if_any()
+
+    kinds: dict[str, tuple[str, str, str, str | None, dict[str, Any], Path_]] = {}
+    if top.grid is not None:
+        for scenario, knc, torque in itertools.product(
+            top.grid.scenario, top.grid.knc, top.grid.torque
+        ):
+            kinds[f"{scenario}-{knc}-{torque}"] = (scenario, knc, torque, None, {}, ())
+    for case_id, extra in top.cases.items():
+        if not CASE_ID.match(case_id):
+            reporter.add(("cases", case_id), "a case id uses only a-z, 0-9, _ and -")
+        elif case_id in kinds:
+            reporter.add(
+                ("cases", case_id), "this id is already a grid case; rename it or use overrides"
+            )
+        kinds[case_id] = (
+            extra.scenario,
+            extra.knc,
+            extra.torque,
+            extra.label,
+            _sections(data["cases"][case_id]),
+            ("cases", case_id),
+        )
+    if not kinds:
+        reporter.add((), "no cases: add a `grid` or `cases`")
+    for case_id in top.overrides:
+        if case_id not in kinds:
+            guess = difflib.get_close_matches(case_id, list(kinds), n=1, cutoff=0.5)
+            hint = f'did you mean "{guess[0]}"? ' if guess else ""
+            reporter.add(("overrides", case_id), f"no such case; {hint}cases: {', '.join(kinds)}")
+        else:
+            unknown = set(top.overrides[case_id]) - set(PARAMETER_SECTIONS)
+            for key in sorted(unknown):
+                guess = difflib.get_close_matches(key, PARAMETER_SECTIONS, n=1, cutoff=0.6)
+                hint = f'did you mean "{guess[0]}"? ' if guess else ""
+                reporter.add(
+                    ("overrides", case_id, key),
+                    f"unknown key; {hint}allowed here: {', '.join(PARAMETER_SECTIONS)}",
+                )
+    reporter.raise_if_any()
+
+    cases = []
+    for case_id, (scenario, knc, torque, label, own, own_path) in kinds.items():
+        patch = _merge(own, top.overrides.get(case_id, {}))
+        merged = _merge(base, patch)
+        try:
+            parameters = Parameters.model_validate(merged)
+        except ValidationError as error:
+            for item in error.errors():
+                path = _clean_loc(Parameters, merged, item["loc"])
+                if case_id in top.overrides and _get(top.overrides[case_id], path) is not None:
+                    prefix: Path_ = ("overrides", case_id)
+                elif own_path and _get(own, path[:1]) is not None:
+                    prefix = own_path
+                else:
+                    prefix = ()
+                reporter.pydantic([item], Parameters, merged, prefix)
+            continue
+        neural = knc == "neural"
+        cases.append(
+            Case(
+                case_id=case_id,
+                scenario=scenario,
+                knc_neural=neural,
+                torque=torque,
+                label=label
+                or f"{CONTROL_LABEL[torque]}, KNC {'with' if neural else 'without'} "
+                f"neural term, {scenario}",
+                parameters=parameters,
+            )
+        )
+    reporter.raise_if_any()
+    return Experiment(
+        name=top.name, description=top.description, source=source, text=text, cases=tuple(cases)
+    )
