@@ -54,9 +54,7 @@ class Simulation(Strict_):
     duration: Positive = Field(40 * math.pi, description="simulated time T, s")
     record_every: Count = Field(10, description="record the signals every N steps")
     integrator: Literal["euler"] = Field("euler", description="explicit Euler (paper)")
-    divergence_bound: Positive = Field(
-        1e3, description="a case diverges when |v_k| exceeds this"
-    )
+    divergence_bound: Positive = Field(1e3, description="a case diverges when |v_k| exceeds this")
 
     @model_validator(mode="after")
     def _dt_fits(self) -> Simulation:
@@ -100,7 +98,7 @@ class Line(Strict_):
         return value
 
 
-Trajectory = Annotated[Union[FigureEight, Circle, Line], Field(discriminator="kind")]
+Trajectory = Annotated[FigureEight | Circle | Line, Field(discriminator="kind")]
 
 
 class Robot(Strict_):
@@ -308,7 +306,7 @@ class ConfigError(Exception):
         return "\n".join([head, *(f"  {p}" for p in self.problems)])
 
 
-Path_ = tuple[Union[str, int], ...]
+Path_ = tuple[str | int, ...]
 
 
 class _Positions:
@@ -372,7 +370,7 @@ def _unwrap(annotation: Any) -> Any:
             annotation = get_args(annotation)[0]
         elif origin is Union and type(None) in get_args(annotation):
             rest = [a for a in get_args(annotation) if a is not type(None)]
-            annotation = rest[0] if len(rest) == 1 else Union[tuple(rest)]
+            annotation = rest[0] if len(rest) == 1 else Union[tuple(rest)]  # noqa: UP007
         else:
             return annotation
 
@@ -438,9 +436,7 @@ class _Reporter:
         where = f"{self.source}:{place[0]}:{place[1]}" if place else self.source
         self.problems.append(f"{where}: {_dotted(path)}: {message}")
 
-    def pydantic(
-        self, errors: list[Any], model: Any, data: Any, prefix: Path_ = ()
-    ) -> None:
+    def pydantic(self, errors: list[Any], model: Any, data: Any, prefix: Path_ = ()) -> None:
         for item in errors:
             path = _clean_loc(model, data, item["loc"])
             full = (*prefix, *path)

@@ -1,0 +1,80 @@
+"""Posture errors, sliding surfaces and the kinematic controller KNC (23)-(56)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+# |k2 x~ + k3| below this, or a change of its sign, makes B0sigma singular (model.md).
+SINGULAR_TOLERANCE = 1e-9
+# With on_singular = floor, B0sigma^-1 divides by at least this instead.
+SINGULAR_FLOOR = 1e-3
+
+
+def posture_errors(q: np.ndarray, q_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """e = q_r - q with e_theta wrapped to (-pi, pi], and z~ = R(theta) e (23). (B, 3) each."""
+    e = q_r - q
+    e[:, 2] = np.arctan2(np.sin(e[:, 2]), np.cos(e[:, 2]))
+    cos, sin = np.cos(q[:, 2]), np.sin(q[:, 2])
+    z_tilde = np.stack(
+        [cos * e[:, 0] + sin * e[:, 1], -sin * e[:, 0] + cos * e[:, 1], e[:, 2]], axis=1
+    )  # (23)
+    return e, z_tilde
+
+
+def sliding_surfaces(
+    z_tilde: np.ndarray, k1: np.ndarray, k2: np.ndarray, k3: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """sigma (26), sigma* = B0sigma^T sigma (46), (47), and the term k2 x~ + k3 of (37).
+
+    z_tilde: (B, 3); gains: (B,). Returns sigma (B, 2), sigma_star (B, 2), term (B,).
+    """
+    x_t, y_t, th_t = z_tilde[:, 0], z_tilde[:, 1], z_tilde[:, 2]
+    sigma1 = k1 * x_t
+    sigma2 = k2 * y_t + k3 * th_t  # (26)
+    term = k2 * x_t + k3
+    sigma_star = np.stack([-k1 * sigma1, k1 * y_t * sigma1 - term * sigma2], axis=1)  # (46)
+    return np.stack([sigma1, sigma2], axis=1), sigma_star, term
+
+
+def singular(term: np.ndarray, previous_term: np.ndarray) -> np.ndarray:
+    """(B,) True where B0sigma is singular at this step or was crossed since the last."""
+    return (np.abs(term) < SINGULAR_TOLERANCE) | (term * previous_term < 0)
+
+
+def floored(term: np.ndarray) -> np.ndarray:
+    """sign(term) max(|term|, floor), sign(0) = +1: the `floor` option's divisor."""
+    return np.where(term < 0, -1.0, 1.0) * np.maximum(np.abs(term), SINGULAR_FLOOR)
+
+
+def feedforward(
+    z_tilde: np.ndarray,
+    v_ref: np.ndarray,
+    k1: np.ndarray,
+    k2: np.ndarray,
+    k3: np.ndarray,
+    divisor: np.ndarray,
+) -> np.ndarray:
+    """-B0sigma^-1 A0sigma (36)-(38), dsigma/dt = 0. (B, 2), m/s and rad/s.
+
+    `divisor` is k2 x~ + k3, or its floored value on a singular step.
+    """
+    y_t, th_t = z_tilde[:, 1], z_tilde[:, 2]
+    v_lr, omega_ar = v_ref[:, 0], v_ref[:, 1]
+    A1 = k1 * v_lr * np.cos(th_t)  # (36)
+    A2 = k2 * v_lr * np.sin(th_t) + k3 * omega_ar  # (36)
+    return np.stack([A1 / k1 + y_t * A2 / divisor, A2 / divisor], axis=1)  # (38)
+
+
+def velocity_command(
+    feedforward_: np.ndarray, P_hat_v: np.ndarray, sigma_star: np.ndarray, Kp: np.ndarray
+) -> np.ndarray:
+    """v_c = -B0sigma^-1 A0sigma - P_hat_v(sigma*) - Kp sigma* (52). (B, 2)."""
+    return feedforward_ - P_hat_v - Kp * sigma_star  # (52)
+
+
+def learning_rate(xi: np.ndarray, sigma_star: np.ndarray, Gamma: np.ndarray) -> np.ndarray:
+    """dW_k/dt = Gamma xi(sigma*) sigma*_k, the law of (56) written for W-hat. (B, 2, L).
+
+    Gamma: (B,), zero for a case without the neural term, whose weights then stay zero.
+    """
+    return Gamma[:, None, None] * xi[:, None, :] * sigma_star[:, :, None]  # (56)

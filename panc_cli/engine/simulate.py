@@ -1,0 +1,398 @@
+"""The batched time loop: explicit Euler (section 4), recording, divergence and statuses.
+
+All cases of a batch share the step, the step count, the recording interval and the
+network sizes; each has its own scenario, controllers and parameters. Rows are ordered
+CTC, NNC, TNC so that each torque law runs on one contiguous slice of the batch.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from panc_cli.config import Case
+from panc_cli.engine import knc, plant, rbf, torque
+from panc_cli.engine.reference import coefficients, reference
+from panc_cli.signals import SIGNALS
+
+TORQUES = ("ctc", "nnc", "tnc")
+# Elements of the per-chunk precomputed arrays (reference, disturbance) held at once.
+CHUNK_ELEMENTS = 2_000_000
+
+Progress = Callable[[int, int], None]
+
+
+@dataclass
+class CaseResult:
+    """What one case produced. `signals[name]` is (N, components); `time` is (N,), s."""
+
+    case: Case
+    status: str
+    message: str
+    steps_completed: int
+    time: np.ndarray
+    signals: dict[str, np.ndarray]
+    wall_time_s: float = 0.0
+
+
+def steps_of(case: Case) -> int:
+    """n = round(T / dt): the run records steps 0 ... n."""
+    simulation = case.parameters.simulation
+    return round(simulation.duration / simulation.dt)
+
+
+def batch_key(case: Case) -> tuple[float, int, int, int, int, int]:
+    """Cases with equal keys share array shapes and can advance in one time loop."""
+    p = case.parameters
+    c = p.controllers
+    return (
+        p.simulation.dt,
+        steps_of(case),
+        p.simulation.record_every,
+        c.knc.network.neurons,
+        c.tnc.inertia_network.neurons,
+        c.tnc.robust_network.neurons,
+    )
+
+
+def plan_batches(cases: Sequence[Case], max_batch: int = 4096) -> list[list[Case]]:
+    """Group cases into batches of equal `batch_key`, at most `max_batch` cases each."""
+    groups: dict[tuple[float, int, int, int, int, int], list[Case]] = {}
+    for case in cases:
+        groups.setdefault(batch_key(case), []).append(case)
+    return [
+        group[start : start + max_batch]
+        for group in groups.values()
+        for start in range(0, len(group), max_batch)
+    ]
+
+
+def record_steps(n: int, record_every: int) -> np.ndarray:
+    """The recorded step indices: every `record_every`-th, and always the last, n."""
+    steps = np.arange(0, n + 1, record_every)
+    return steps if steps[-1] == n else np.append(steps, n)
+
+
+@dataclass
+class _Layout:
+    """Column slices of the state buffer X (B, D): every state of every case in one array."""
+
+    L: int
+    L_H: int
+    L_P: int
+    q: slice = field(init=False)
+    v: slice = field(init=False)
+    W_v: slice = field(init=False)
+    W_n: slice = field(init=False)
+    E: slice = field(init=False)
+    W_H: slice = field(init=False)
+    W_P: slice = field(init=False)
+    width: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        sizes = [
+            ("q", 3),
+            ("v", 2),
+            ("W_v", 2 * self.L),
+            ("W_n", 2),
+            ("E", 2),
+            ("W_H", 2 * self.L_H),
+            ("W_P", 2 * self.L_P),
+        ]
+        start = 0
+        for name, size in sizes:
+            setattr(self, name, slice(start, start + size))
+            start += size
+        self.width = start
+
+
+def _pairs(values: Sequence[Sequence[float]]) -> np.ndarray:
+    return np.array(values, dtype=float).reshape(len(values), -1)
+
+
+def _scalars(values: Sequence[float]) -> np.ndarray:
+    return np.array(values, dtype=float)
+
+
+class _Batch:
+    """Per-case parameter arrays of one batch, rows ordered CTC, NNC, TNC."""
+
+    def __init__(self, cases: Sequence[Case]) -> None:
+        keys = {batch_key(case) for case in cases}
+        if len(keys) != 1:
+            raise ValueError("a batch needs cases of one batch_key; use plan_batches")
+        order = sorted(range(len(cases)), key=lambda i: TORQUES.index(cases[i].torque))
+        self.order = order
+        self.cases = [cases[i] for i in order]
+        first = self.cases[0].parameters
+        self.dt = first.simulation.dt
+        self.n = steps_of(self.cases[0])
+        self.record_every = first.simulation.record_every
+        self.layout = _Layout(
+            first.controllers.knc.network.neurons,
+            first.controllers.tnc.inertia_network.neurons,
+            first.controllers.tnc.robust_network.neurons,
+        )
+        counts = [sum(c.torque == t for c in self.cases) for t in TORQUES]
+        edges = np.cumsum([0, *counts])
+        self.rows = {t: slice(int(edges[i]), int(edges[i + 1])) for i, t in enumerate(TORQUES)}
+
+        ps = [c.parameters for c in self.cases]
+        kn = [p.controllers.knc for p in ps]
+        disturbed = [c.scenario == "disturbed" for c in self.cases]
+        zero = (0.0, 0.0)
+        self.k1 = _scalars([k.k1 for k in kn])
+        self.k2 = _scalars([k.k2 for k in kn])
+        self.k3 = _scalars([k.k3 for k in kn])
+        self.Kp = _pairs([k.Kp for k in kn])
+        self.Gamma_v = _scalars([k.Gamma if c.knc_neural else 0.0 for k, c in zip(kn, self.cases)])
+        self.floor = np.array([k.on_singular == "floor" for k in kn])
+        self.centres_v = np.stack([rbf.centres(k.network, 2) for k in kn])
+        self.width_v = _scalars([k.network.width for k in kn])
+        self.H = _pairs([(p.robot.mass, p.robot.inertia) for p in ps])
+        self.bound = _scalars([p.simulation.divergence_bound for p in ps])
+        self.trajectory = np.stack([coefficients(p) for p in ps])
+        dist = [p.disturbance for p in ps]
+        self.offset = _pairs([d.d_v.offset if on else zero for d, on in zip(dist, disturbed)])
+        self.amplitude = _pairs(
+            [d.d_v.amplitude if on else zero for d, on in zip(dist, disturbed)]
+        )
+        self.frequency = _pairs([d.d_v.frequency for d in dist])
+        self.f_s = _pairs([d.f_s if on else zero for d, on in zip(dist, disturbed)])
+        self.sensed = _scalars([float(d.sensors_see_disturbance) for d in dist])[:, None]
+
+        ctc = [p.controllers.ctc for p in ps[self.rows["ctc"]]]
+        self.Kr = _pairs([c.Kr for c in ctc])
+        nnc = [p.controllers.nnc for p in ps[self.rows["nnc"]]]
+        self.Gamma_n = _pairs([c.Gamma for c in nnc])
+        self.Kv = _pairs([c.Kv for c in nnc])
+        tnc = [p.controllers.tnc for p in ps[self.rows["tnc"]]]
+        self.tnc = {
+            "Lambda": _pairs([t.Lambda for t in tnc]),
+            "Ks": _pairs([t.Ks for t in tnc]),
+            "Gamma_H": _pairs([t.Gamma_H for t in tnc]),
+            "k_H": _scalars([t.k_H for t in tnc]),
+            "Gamma_P": _pairs([t.Gamma_P for t in tnc]),
+            "k_P": _scalars([t.k_P for t in tnc]),
+            "centres_H": np.stack([rbf.centres(t.inertia_network, 3) for t in tnc])
+            if tnc
+            else np.zeros((0, self.layout.L_H, 3)),
+            "width_H": _scalars([t.inertia_network.width for t in tnc]),
+            "centres_P": np.stack([rbf.centres(t.robust_network, 2) for t in tnc])
+            if tnc
+            else np.zeros((0, self.layout.L_P, 2)),
+            "width_P": _scalars([t.robust_network.width for t in tnc]),
+        }
+
+        X0 = np.zeros((len(self.cases), self.layout.width))
+        X0[:, self.layout.q] = _pairs([p.robot.q0 for p in ps])
+        X0[:, self.layout.v] = _pairs([p.robot.v0 for p in ps])
+        self.X0 = X0
+
+
+def run_batch(cases: Sequence[Case], progress: Progress | None = None) -> list[CaseResult]:
+    """Simulate the cases of one batch (equal `batch_key`) in one vectorised time loop.
+
+    Returns one CaseResult per case, in the order given. `progress(k, n)` is called now
+    and then with the step reached.
+    """
+    started = time.perf_counter()
+    batch = _Batch(cases)
+    with np.errstate(all="ignore"):
+        results = _loop(batch, progress)
+    share = (time.perf_counter() - started) / len(cases)
+    out: list[CaseResult | None] = [None] * len(cases)
+    for row, original in enumerate(batch.order):
+        results[row].wall_time_s = share
+        out[original] = results[row]
+    return [r for r in out if r is not None]
+
+
+def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
+    B, n, dt, lay = len(b.cases), b.n, b.dt, b.layout
+    rows_c, rows_n, rows_t = b.rows["ctc"], b.rows["nnc"], b.rows["tnc"]
+    X = b.X0.copy()
+    X_dot = np.zeros_like(X)
+    q, v = X[:, lay.q], X[:, lay.v]
+    W_v = X[:, lay.W_v].reshape(B, 2, lay.L)
+    W_n = X[rows_n, lay.W_n]
+    E = X[rows_t, lay.E]
+    W_H = X[rows_t, lay.W_H].reshape(-1, 2, lay.L_H)
+    W_P = X[rows_t, lay.W_P].reshape(-1, 2, lay.L_P)
+    q_dot, v_dot = X_dot[:, lay.q], X_dot[:, lay.v]
+    W_v_dot = X_dot[:, lay.W_v].reshape(B, 2, lay.L)
+    W_n_dot = X_dot[rows_n, lay.W_n]
+    E_dot = X_dot[rows_t, lay.E]
+    W_H_dot = X_dot[rows_t, lay.W_H].reshape(-1, 2, lay.L_H)
+    W_P_dot = X_dot[rows_t, lay.W_P].reshape(-1, 2, lay.L_P)
+    assert np.shares_memory(W_H, X) and np.shares_memory(W_P_dot, X_dot)
+
+    steps = record_steps(n, b.record_every)
+    tnc_rows = np.arange(B)[rows_t]
+    rec = {
+        s.name: np.zeros((len(tnc_rows) if s.tnc_only else B, len(steps), len(s.components)))
+        for s in SIGNALS
+    }
+    active = np.ones(B, dtype=bool)
+    stopped: dict[int, CaseResult] = {}
+    recorded = 0
+    H_true = b.H
+    tau = np.zeros((B, 2))
+    H_hat = np.zeros((B, 2))
+    H_hat[rows_c] = H_true[rows_c]
+    bound_min = float(b.bound.min())
+    previous: dict[str, np.ndarray] = {}
+    previous_term = np.zeros(B)
+
+    def stop(row: int, status: str, message: str, step: int, now: dict | None) -> None:
+        """End one case: keep what it recorded, and the signals of `now` (its step)."""
+        count = recorded
+        own = {}
+        for s in SIGNALS:
+            if s.tnc_only and row not in tnc_rows:
+                continue
+            r = int(np.searchsorted(tnc_rows, row)) if s.tnc_only else row
+            kept = rec[s.name][r, :count]
+            if now is not None:
+                kept = np.concatenate([kept, now[s.name][r][None]])
+            own[s.name] = kept.copy()
+        times = steps[:count] * dt
+        if now is not None:
+            times = np.append(times, step * dt)
+        stopped[row] = CaseResult(b.cases[row], status, message, step, times, own)
+        active[row] = False
+        X[row] = b.X0[row]
+
+    def check_divergence(k: int, now: dict[str, np.ndarray]) -> None:
+        """Stop every active case whose state after the update from step k is not valid."""
+        finite = np.isfinite(X).all(axis=1)
+        speed = np.abs(v).max(axis=1)
+        bad = (~finite | (speed > b.bound)) & active
+        already = recorded > 0 and steps[recorded - 1] == k
+        for row in np.flatnonzero(bad):
+            if finite[row]:
+                what = f"|v| = {speed[row]:.3g} exceeds the bound {b.bound[row]:g}"
+            else:
+                names = [
+                    name
+                    for name in ("q", "v", "W_v", "W_n", "E", "W_H", "W_P")
+                    if not np.isfinite(X[row, getattr(lay, name)]).all()
+                ]
+                what = f"{', '.join(names)} not finite"
+            message = f"diverged at t = {(k + 1) * dt:.3f} s: {what}"
+            stop(int(row), "diverged", message, k, None if already else now)
+
+    chunk = max(1, CHUNK_ELEMENTS // (B * 12))
+    chunk_start = chunk_end = 0
+    for k in range(n + 1):
+        if k == chunk_end:
+            t = np.arange(k, min(k + chunk, n + 1)) * dt
+            q_r_all, v_ref_all = reference(t, b.trajectory)
+            d_v_all, d_v_dot_all = plant.kinematic_disturbance(
+                t, b.offset, b.amplitude, b.frequency
+            )
+            chunk_start, chunk_end = k, k + len(t)
+        j = k - chunk_start
+        q_r, v_ref, d_v, d_v_dot = q_r_all[j], v_ref_all[j], d_v_all[j], d_v_dot_all[j]
+        e, z_tilde = knc.posture_errors(q, q_r)
+        sigma, sigma_star, term = knc.sliding_surfaces(z_tilde, b.k1, b.k2, b.k3)
+        bad = knc.singular(term, term if k == 0 else previous_term) & active
+        divisor = term
+        if bad.any():
+            for row in np.flatnonzero(bad & ~b.floor):
+                before = f" (was {previous_term[row]:.3g} a step before)" if k else ""
+                stop(
+                    int(row),
+                    "singular",
+                    f"B0sigma singular at t = {k * dt:.3f} s: k2 x~ + k3 = {term[row]:.3g}"
+                    f"{before}; set controllers.knc.on_singular: floor to go on",
+                    k,
+                    None,
+                )
+            divisor = np.where(bad & b.floor, knc.floored(term), term)
+        previous_term = term
+
+        xi_v = rbf.features(sigma_star, b.centres_v, b.width_v)
+        P_hat_v = rbf.output(W_v, xi_v)  # (52)
+        ff = knc.feedforward(z_tilde, v_ref, b.k1, b.k2, b.k3, divisor)
+        v_c = knc.velocity_command(ff, P_hat_v, sigma_star, b.Kp)
+        if k == 0:
+            v_c_dot = np.zeros_like(v_c)
+            sigma_dot = np.zeros_like(sigma)
+            sigma_star_dot = np.zeros_like(sigma_star)
+        else:
+            v_c_dot = (v_c - previous["v_c"]) / dt
+            sigma_dot = (sigma - previous["sigma"]) / dt
+            sigma_star_dot = (sigma_star - previous["sigma_star"]) / dt
+        previous = {"v_c": v_c, "sigma": sigma, "sigma_star": sigma_star}
+        v_m = v + b.sensed * d_v
+        e_c = v_c - v_m  # (60)
+
+        tau[rows_c] = torque.ctc(v_c_dot[rows_c], e_c[rows_c], H_true[rows_c], b.Kr)
+        tau[rows_n], W_n_dot[:] = torque.nnc(v_c_dot[rows_n], e_c[rows_n], W_n, b.Gamma_n, b.Kv)
+        H_hat[rows_n] = W_n
+        out = torque.tnc(v_c_dot[rows_t], e_c[rows_t], E, q[rows_t], W_H, W_P, b.tnc)
+        tau[rows_t] = out["tau"]
+        H_hat[rows_t] = out["H_hat"]
+        tau_p = plant.friction(v_m, b.f_s)
+
+        now = {
+            "q": q,
+            "q_r": q_r,
+            "e": e,
+            "z_tilde": z_tilde,
+            "v_ref": v_ref,
+            "sigma": sigma,
+            "sigma_dot": sigma_dot,
+            "sigma_star": sigma_star,
+            "sigma_star_dot": sigma_star_dot,
+            "v_c": v_c,
+            "v": v_m,
+            "e_c": e_c,
+            "tau": tau,
+            "H_hat": H_hat,
+            "P_hat_v": P_hat_v,
+            "d_v": d_v,
+            "tau_p": tau_p,
+            "s": out["s"],
+            "P_hat_s": out["P_hat_s"],
+        }
+        if k == steps[recorded]:
+            for name, value in now.items():
+                rec[name][:, recorded] = value
+            recorded += 1
+        if k == n or not active.any():
+            break
+
+        q_dot[:], v_dot[:] = plant.derivatives(q, v, d_v, d_v_dot, tau, tau_p, H_true)
+        W_v_dot[:] = knc.learning_rate(xi_v, sigma_star, b.Gamma_v)
+        E_dot[:] = out["E_dot"]
+        W_H_dot[:] = out["W_H_dot"]
+        W_P_dot[:] = out["W_P_dot"]
+        X += dt * X_dot  # explicit Euler, dt = 1 ms (section 4)
+
+        # One sum finds a NaN or an infinity anywhere; the row-wise check runs only then.
+        if not math.isfinite(X.sum()) or np.abs(v).max() > bound_min:
+            check_divergence(k, now)
+        if progress is not None and k % 2048 == 0:
+            progress(k, n)
+    if progress is not None:
+        progress(n, n)
+
+    results = []
+    for row, case in enumerate(b.cases):
+        if row in stopped:
+            results.append(stopped[row])
+            continue
+        own = {}
+        for s in SIGNALS:
+            if s.tnc_only and case.torque != "tnc":
+                continue
+            r = int(np.searchsorted(tnc_rows, row)) if s.tnc_only else row
+            own[s.name] = rec[s.name][r, :recorded].copy()
+        results.append(CaseResult(case, "ok", "", n, steps[:recorded] * dt, own))
+    return results
