@@ -1,0 +1,3 @@
+from panc_cli.cli import main
+
+main()

@@ -1,0 +1,132 @@
+"""Numbers from recorded signals: the metrics of spec/results.md.
+
+Means and RMS values are over the recorded samples (uniform in time but for the
+last one); integrals use the trapezoidal rule on the recorded time axis.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+TAIL_WINDOW = 25.0  # s, the default `tail` of results.md and claims.md
+SETTLING_BAND = 0.02  # m, the position error band of settling_time_e_pos
+
+
+@dataclass
+class CaseData:
+    """One case as metrics and claims see it: attributes and signals.
+
+    time: (N,) s; signals[name]: (N, components); config: the resolved case (JSON dict).
+    """
+
+    case_id: str
+    status: str
+    time: np.ndarray
+    signals: Mapping[str, np.ndarray]
+    config: dict[str, Any] = field(default_factory=dict)
+    attrs: dict[str, Any] = field(default_factory=dict)
+
+
+def e_pos(signals: Mapping[str, np.ndarray]) -> np.ndarray:
+    """The position error ||(e_x, e_y)|| (N,), m."""
+    e = signals["e"]
+    return np.hypot(e[:, 0], e[:, 1])
+
+
+def tail_mask(time: np.ndarray, window: float = TAIL_WINDOW) -> np.ndarray:
+    """(N,) True for the samples of the last `window` seconds."""
+    return time >= time[-1] - window if len(time) else np.zeros(0, dtype=bool)
+
+
+def _trapezoid(y: np.ndarray, t: np.ndarray) -> float:
+    if len(t) < 2:
+        return 0.0
+    return float(np.sum((y[1:] + y[:-1]) * np.diff(t)) / 2)
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x * x))) if len(x) else float("nan")
+
+
+def _mean(x: np.ndarray) -> float:
+    return float(np.mean(x)) if len(x) else float("nan")
+
+
+def settling_time(time: np.ndarray, error: np.ndarray, band: float = SETTLING_BAND) -> float:
+    """First time after which `error` stays at or below `band`; NaN if it never does."""
+    outside = np.flatnonzero(error > band)
+    if len(outside) == 0:
+        return float(time[0]) if len(time) else float("nan")
+    last = outside[-1]
+    return float(time[last + 1]) if last + 1 < len(time) else float("nan")
+
+
+def compute_metrics(
+    time: np.ndarray, signals: Mapping[str, np.ndarray], tail_window: float = TAIL_WINDOW
+) -> dict[str, float]:
+    """Every metric of results.md for one case, from its recorded signals."""
+    if len(time) == 0:
+        return {}
+    pos = e_pos(signals)
+    theta = signals["e"][:, 2]
+    tail = tail_mask(time, tail_window)
+    e_c, tau = signals["e_c"], signals["tau"]
+    duration = float(time[-1] - time[0])
+    variation = np.sum(np.abs(np.diff(tau, axis=0)), axis=0)
+    per_second = variation / duration if duration > 0 else np.full(2, np.nan)
+    H_hat = signals["H_hat"][-1]
+    return {
+        "rms_e_pos": _rms(pos),
+        "rms_e_pos_tail": _rms(pos[tail]),
+        "max_e_pos": float(np.max(pos)),
+        "final_e_pos": float(pos[-1]),
+        "rms_e_theta": _rms(theta),
+        "rms_e_theta_tail": _rms(theta[tail]),
+        "iae_e_pos": _trapezoid(pos, time),
+        "ise_e_pos": _trapezoid(pos * pos, time),
+        "itae_e_pos": _trapezoid(time * pos, time),
+        "mean_e_c_tail_1": _mean(e_c[tail, 0]),
+        "mean_e_c_tail_2": _mean(e_c[tail, 1]),
+        "max_abs_tau_1": float(np.max(np.abs(tau[:, 0]))),
+        "max_abs_tau_2": float(np.max(np.abs(tau[:, 1]))),
+        "effort": _trapezoid(np.sum(tau * tau, axis=1), time),
+        "tv_tau_1": float(per_second[0]),
+        "tv_tau_2": float(per_second[1]),
+        "settling_time_e_pos": settling_time(time, pos),
+        "H_hat_final_1": float(H_hat[0]),
+        "H_hat_final_2": float(H_hat[1]),
+    }
+
+
+METRIC_NAMES = tuple(
+    compute_metrics(
+        np.array([0.0, 1.0]),
+        {name: np.zeros((2, 3)) for name in ("e", "e_c", "tau", "H_hat")},
+    )
+)
+
+METRIC_UNITS = {
+    "rms_e_pos": "m",
+    "rms_e_pos_tail": "m",
+    "max_e_pos": "m",
+    "final_e_pos": "m",
+    "rms_e_theta": "rad",
+    "rms_e_theta_tail": "rad",
+    "iae_e_pos": "m s",
+    "ise_e_pos": "m^2 s",
+    "itae_e_pos": "m s^2",
+    "mean_e_c_tail_1": "m/s",
+    "mean_e_c_tail_2": "rad/s",
+    "max_abs_tau_1": "N",
+    "max_abs_tau_2": "N m",
+    "effort": "N^2 s",
+    "tv_tau_1": "N/s",
+    "tv_tau_2": "N m/s",
+    "settling_time_e_pos": "s",
+    "H_hat_final_1": "kg",
+    "H_hat_final_2": "kg m^2",
+}

@@ -1,0 +1,119 @@
+"""A run: cases through the engine into a results file, with progress and resume."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    Progress,
+    TaskProgressColumn,
+    TextColumn,
+    TimeRemainingColumn,
+)
+
+from panc_cli.config import Case, Experiment
+from panc_cli.engine.simulate import CaseResult, plan_batches, run_batch, steps_of
+from panc_cli.store import PARTIAL, ResultsError, RunWriter, reserve_run_id, resolve_run, utc_now
+
+# Cases per batch: a batch is the unit of work flushed to disk (and lost to a kill).
+MAX_BATCH = 4096
+
+
+class RunInterrupted(Exception):
+    """Ctrl-C during a run; `path` is the resumable `.partial` file."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__(str(path))
+        self.path = path
+
+
+@dataclass
+class RunOutcome:
+    path: Path
+    results: list[CaseResult]
+    kept: list[str]
+
+
+def _open_resume(resume: str, results_dir: Path, cases: Sequence[Case]) -> RunWriter:
+    path = resolve_run(resume, results_dir)
+    if not path.name.endswith(PARTIAL):
+        raise ResultsError(f"{path}: this run is complete; there is nothing to resume")
+    writer = RunWriter.reopen(path)
+    wanted = {c.case_id: c.config_sha256() for c in cases}
+    changed = [
+        case_id
+        for case_id, sha in writer.finished_cases().items()
+        if case_id in wanted and wanted[case_id] != sha
+    ]
+    if changed:
+        writer.abandon()
+        raise ResultsError(
+            f"{path}: the experiment changed for finished cases {', '.join(changed)}; "
+            "resume only with the experiment file that started the run, or start a new run"
+        )
+    return writer
+
+
+def run_experiment(
+    experiment: Experiment,
+    cases: Sequence[Case],
+    results_dir: Path,
+    resume: str | None = None,
+    console: Console | None = None,
+) -> RunOutcome:
+    """Simulate `cases` and write them to a new results file (or finish `resume`)."""
+    console = console or Console(stderr=True)
+    if resume is not None:
+        writer = _open_resume(resume, Path(results_dir), cases)
+    else:
+        run_id, partial = reserve_run_id(Path(results_dir), experiment.name, utc_now())
+        writer = RunWriter(partial, run_id, experiment, utc_now())
+    done = writer.finished_cases()
+    kept = [c.case_id for c in cases if done.get(c.case_id) == c.config_sha256()]
+    todo = [c for c in cases if c.case_id not in kept]
+    results: list[CaseResult] = []
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TaskProgressColumn(),
+        TextColumn("t = {task.fields[t]:.1f} s"),
+        TextColumn("{task.fields[rate]:,.0f} steps/s"),
+        TimeRemainingColumn(),
+    )
+    try:
+        with Progress(*columns, console=console, transient=False) as progress:
+            batches = plan_batches(todo, MAX_BATCH)
+            overall = progress.add_task(
+                f"{writer.run_id}: {len(todo)} cases", total=len(todo), t=0.0, rate=0.0
+            )
+            for batch in batches:
+                n = steps_of(batch[0])
+                dt = batch[0].parameters.simulation.dt
+                names = batch[0].case_id if len(batch) == 1 else f"{len(batch)} cases"
+                task = progress.add_task(f"  batch of {names}", total=n, t=0.0, rate=0.0)
+                started = time.perf_counter()
+
+                def report(
+                    k: int, _n: int, task: int = task, started: float = started, dt: float = dt
+                ) -> None:
+                    rate = k / max(time.perf_counter() - started, 1e-9)
+                    progress.update(task, completed=k, t=k * dt, rate=rate)
+
+                batch_results = run_batch(batch, report)
+                for result in batch_results:
+                    writer.write_case(result)
+                results.extend(batch_results)
+                progress.update(overall, advance=len(batch))
+    except KeyboardInterrupt:
+        writer.close("incomplete")
+        raise RunInterrupted(writer.path) from None
+    except BaseException:
+        writer.close("incomplete")
+        raise
+    path = writer.close("complete")
+    return RunOutcome(path, results, kept)

@@ -1,0 +1,342 @@
+"""The HDF5 results files (spec: results.md): writing a run safely, and reading it back.
+
+A run is written to `<run_id>.h5.partial` and renamed to `<run_id>.h5` when it ends.
+Each case group is flushed as soon as its batch finishes; its `status` attribute is
+written last, so a group without one is unfinished.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import difflib
+import json
+import os
+import platform
+import subprocess
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from panc_cli import __version__
+from panc_cli.config import Experiment
+from panc_cli.engine.simulate import CaseResult
+from panc_cli.metrics import CaseData, compute_metrics
+from panc_cli.signals import BY_NAME, SIGNALS
+
+SCHEMA = "panc-results/1"
+PARTIAL = ".partial"
+# Component axes shared by several signals: one dimension scale each per case group.
+COMPONENT_AXES = {
+    ("x", "y", "theta"): "pose",
+    ("v", "omega"): "velocity",
+    ("1", "2"): "channel",
+    ("11", "22"): "diagonal",
+}
+CHUNK_ROWS = 4096
+STRING = h5py.string_dtype()
+
+
+class ResultsError(Exception):
+    """A results file or run that cannot be used; the message says why."""
+
+
+def utc_now() -> dt.datetime:
+    return dt.datetime.now(dt.timezone.utc).replace(microsecond=0)
+
+
+def git_commit() -> str:
+    """The commit of the panc source when it runs from a git checkout, else ''."""
+    here = Path(__file__).resolve().parent
+    try:
+        done = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=here,
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=False,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return done.stdout.strip() if done.returncode == 0 else ""
+
+
+def reserve_run_id(results_dir: Path, name: str, now: dt.datetime) -> tuple[str, Path]:
+    """Create the `.partial` file of a new run atomically; returns its id and path.
+
+    `O_EXCL` makes two runs started at once in one directory take different ids.
+    """
+    results_dir.mkdir(parents=True, exist_ok=True)
+    base = f"{now.strftime('%Y%m%dT%H%M%SZ')}-{name}"
+    for n in range(1, 10_000):
+        run_id = base if n == 1 else f"{base}-{n}"
+        final = results_dir / f"{run_id}.h5"
+        partial = results_dir / f"{run_id}.h5{PARTIAL}"
+        if final.exists():
+            continue
+        try:
+            os.close(os.open(partial, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+        except FileExistsError:
+            continue
+        return run_id, partial
+    raise ResultsError(f"{results_dir}: no free run id for {base}")
+
+
+class RunWriter:
+    """Writes one run: root attributes first, then case groups as batches finish."""
+
+    def __init__(self, path: Path, run_id: str, experiment: Experiment, created: dt.datetime):
+        self.path = path
+        self.run_id = run_id
+        self.file = h5py.File(path, "w")
+        attrs = self.file.attrs
+        attrs["schema"] = SCHEMA
+        attrs["run_id"] = run_id
+        attrs["experiment_name"] = experiment.name
+        attrs["created_utc"] = created.isoformat().replace("+00:00", "Z")
+        attrs["status"] = "running"
+        attrs["experiment_yaml"] = experiment.text
+        attrs["experiment_sha256"] = experiment.sha256()
+        attrs["panc_version"] = __version__
+        attrs["python_version"] = platform.python_version()
+        attrs["numpy_version"] = np.__version__
+        attrs["h5py_version"] = h5py.__version__
+        attrs["platform"] = platform.platform()
+        attrs["git_commit"] = git_commit()
+        self.file.create_group("cases")
+        self.file.flush()
+
+    @classmethod
+    def reopen(cls, path: Path) -> RunWriter:
+        """Open a `.partial` run again to finish it (`panc run --resume`)."""
+        writer = cls.__new__(cls)
+        writer.path = path
+        writer.file = h5py.File(path, "a")
+        writer.run_id = str(writer.file.attrs["run_id"])
+        return writer
+
+    def finished_cases(self) -> dict[str, str]:
+        """case_id -> config_sha256 of every case group that has its status."""
+        cases = self.file["cases"]
+        return {
+            name: str(cases[name].attrs["config_sha256"])
+            for name in cases
+            if "status" in cases[name].attrs
+        }
+
+    def drop_case(self, case_id: str) -> None:
+        if case_id in self.file["cases"]:
+            del self.file["cases"][case_id]
+
+    def write_case(self, result: CaseResult) -> None:
+        """Write one case group with its signals and metrics; flush to disk."""
+        case = result.case
+        self.drop_case(case.case_id)
+        group = self.file["cases"].create_group(case.case_id)
+        simulation = case.parameters.simulation
+        attrs = group.attrs
+        attrs["case_id"] = case.case_id
+        attrs["scenario"] = case.scenario
+        attrs["knc_neural"] = case.knc_neural
+        attrs["torque"] = case.torque
+        attrs["label"] = case.label
+        attrs["config_json"] = case.config_json()
+        attrs["config_sha256"] = case.config_sha256()
+        attrs["message"] = result.message
+        attrs["steps_completed"] = result.steps_completed
+        attrs["dt"] = simulation.dt
+        attrs["record_every"] = simulation.record_every
+        attrs["wall_time_s"] = result.wall_time_s
+
+        rows = len(result.time)
+        chunk_rows = max(1, min(rows, CHUNK_ROWS))
+        time = group.create_dataset(
+            "time",
+            data=result.time,
+            chunks=(chunk_rows,),
+            compression="gzip",
+            shuffle=True,
+        )
+        time.attrs["long_name"] = "time"
+        time.attrs["units"] = "s"
+        time.make_scale("time")
+        for components, axis_name in COMPONENT_AXES.items():
+            axis = group.create_dataset(
+                axis_name, data=np.array(components, dtype=object), dtype=STRING
+            )
+            axis.attrs["long_name"] = f"{axis_name} component"
+            axis.make_scale(axis_name)
+        for name, values in result.signals.items():
+            signal = BY_NAME[name]
+            data = group.create_dataset(
+                name,
+                data=values,
+                dtype="f8",
+                chunks=(chunk_rows, values.shape[1]),
+                compression="gzip",
+                shuffle=True,
+            )
+            data.attrs["long_name"] = signal.long_name
+            data.attrs.create("units", np.array(signal.units, dtype=object), dtype=STRING)
+            data.attrs.create(
+                "components", np.array(signal.components, dtype=object), dtype=STRING
+            )
+            data.attrs["equation"] = signal.equation
+            data.dims[0].attach_scale(time)
+            data.dims[1].attach_scale(group[COMPONENT_AXES[signal.components]])
+
+        metrics = group.create_group("metrics")
+        for key, value in compute_metrics(result.time, result.signals).items():
+            metrics.attrs[key] = value
+        attrs["status"] = result.status  # last: the group is complete from here on
+        self.file.flush()
+
+    def close(self, status: str) -> Path:
+        """Set the run's status; a complete run is renamed from `.partial` to `.h5`."""
+        self.file.attrs["status"] = status
+        self.file.close()
+        if status == "complete" and self.path.name.endswith(PARTIAL):
+            final = self.path.with_name(self.path.name[: -len(PARTIAL)])
+            os.replace(self.path, final)
+            self.path = final
+        return self.path
+
+    def abandon(self) -> None:
+        """Close without changing the status (the file stays `.partial`, resumable)."""
+        self.file.close()
+
+
+def _text(value: Any) -> Any:
+    if isinstance(value, bytes):
+        return value.decode()
+    if isinstance(value, np.ndarray) and value.dtype.kind in "OS":
+        return [_text(v) for v in value.tolist()]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+class ResultsFile:
+    """Read access to one results file. Use as a context manager or call `close`."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        if not self.path.exists():
+            raise ResultsError(f"{self.path}: no such results file")
+        try:
+            self.file = h5py.File(self.path, "r", locking=False)
+        except OSError as error:
+            raise ResultsError(
+                f"{self.path}: not a panc results file (not readable as HDF5: {error})"
+            ) from None
+        schema = _text(self.file.attrs.get("schema"))
+        if schema is None or "cases" not in self.file:
+            self.file.close()
+            raise ResultsError(
+                f"{self.path}: not a panc results file (no `schema` attribute or `cases` group)"
+            )
+        if schema != SCHEMA:
+            self.file.close()
+            raise ResultsError(
+                f"{self.path}: results schema {schema!r} is not one this panc reads "
+                f"({SCHEMA!r}); use the panc version that wrote it"
+            )
+
+    def __enter__(self) -> ResultsFile:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self.file.close()
+
+    @property
+    def attrs(self) -> dict[str, Any]:
+        return {key: _text(value) for key, value in self.file.attrs.items()}
+
+    def case_ids(self) -> list[str]:
+        """Ids of the finished cases (those whose status is set), in file order."""
+        cases = self.file["cases"]
+        return [name for name in cases if "status" in cases[name].attrs]
+
+    def case_attrs(self, case_id: str) -> dict[str, Any]:
+        return {key: _text(v) for key, v in self._group(case_id).attrs.items()}
+
+    def signal_names(self, case_id: str) -> list[str]:
+        group = self._group(case_id)
+        return [s.name for s in SIGNALS if s.name in group]
+
+    def signal(self, case_id: str, name: str) -> tuple[np.ndarray, np.ndarray, list[str]]:
+        """time (N,), values (N, components) and the component names of one signal."""
+        group = self._group(case_id)
+        if name not in BY_NAME or name not in group:
+            raise KeyError(name)
+        data = group[name]
+        return group["time"][()], data[()], _text(data.attrs["components"])
+
+    def metrics(self, case_id: str) -> dict[str, float]:
+        group = self._group(case_id)
+        return (
+            {k: float(v) for k, v in group["metrics"].attrs.items()} if "metrics" in group else {}
+        )
+
+    def case_data(self, case_id: str) -> CaseData:
+        """Everything of one case, signals loaded, for metrics and claims."""
+        group = self._group(case_id)
+        attrs = self.case_attrs(case_id)
+        signals = {name: group[name][()] for name in self.signal_names(case_id)}
+        return CaseData(
+            case_id=case_id,
+            status=attrs["status"],
+            time=group["time"][()],
+            signals=signals,
+            config=json.loads(attrs["config_json"]),
+            attrs=attrs,
+        )
+
+    def cases(self) -> Iterator[CaseData]:
+        for case_id in self.case_ids():
+            yield self.case_data(case_id)
+
+    def _group(self, case_id: str) -> h5py.Group:
+        cases = self.file["cases"]
+        if case_id not in cases:
+            raise KeyError(case_id)
+        return cases[case_id]
+
+
+def list_runs(results_dir: str | Path) -> list[Path]:
+    """The results files of a directory, oldest first (by run id, which starts with time)."""
+    folder = Path(results_dir)
+    if not folder.is_dir():
+        return []
+    return sorted(folder.glob("*.h5"), key=lambda p: p.name)
+
+
+def resolve_run(run: str | None, results_dir: str | Path) -> Path:
+    """RUN of the command line: a path, a run id, or `latest` (the default)."""
+    folder = Path(results_dir)
+    if run in (None, "latest"):
+        runs = list_runs(folder)
+        if not runs:
+            raise ResultsError(f"{folder}: no runs yet; run `panc run experiments.yaml` first")
+        return runs[-1]
+    candidate = Path(run)
+    if candidate.suffix in (".h5", PARTIAL) or candidate.exists():
+        if not candidate.exists():
+            raise ResultsError(f"{candidate}: no such results file")
+        return candidate
+    by_id = folder / f"{run}.h5"
+    if by_id.exists():
+        return by_id
+    partial = folder / f"{run}.h5{PARTIAL}"
+    if partial.exists():
+        return partial
+    ids = [p.name[:-3] for p in list_runs(folder)]
+    close = difflib.get_close_matches(run, ids, n=3, cutoff=0.3)
+    hint = f"; did you mean {', '.join(close)}?" if close else ""
+    raise ResultsError(f"{run}: no such run in {folder}{hint} (`panc query runs` lists them)")
