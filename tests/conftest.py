@@ -1,0 +1,42 @@
+"""Shared fixtures: results files made once per test session."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from rich.console import Console
+
+from panc_cli.config import Experiment, load_experiment, parse_experiment
+from panc_cli.runner import run_experiment
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = ROOT / "experiments.yaml"
+
+
+def short_text(duration: float = 3.0) -> str:
+    """The paper's experiment file, shortened to `duration` seconds."""
+    text = PAPER.read_text()
+    return text.replace("duration: 125.66370614359172", f"duration: {duration}").replace(
+        "name: paper", "name: short"
+    )
+
+
+def write_run(experiment: Experiment, results_dir: Path) -> Path:
+    """Run every case of `experiment` into `results_dir`; the results file's path."""
+    quiet = Console(stderr=True, quiet=True)
+    return run_experiment(experiment, experiment.cases, results_dir, console=quiet).path
+
+
+@pytest.fixture(scope="session")
+def paper_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The full-length paper suite (experiments.yaml, T = 40 pi s), run once."""
+    return write_run(load_experiment(PAPER), tmp_path_factory.mktemp("paper"))
+
+
+@pytest.fixture(scope="session")
+def short_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The twelve paper cases over 3 s, run once."""
+    return write_run(
+        parse_experiment(short_text(), "short.yaml"), tmp_path_factory.mktemp("short")
+    )
