@@ -16,7 +16,7 @@ import numpy as np
 
 from panc_cli.config import Case
 from panc_cli.engine import knc, plant, rbf, torque
-from panc_cli.engine.reference import coefficients, reference
+from panc_cli.engine.reference import COEFFICIENTS, coefficients, reference
 from panc_cli.signals import SIGNALS
 
 TORQUES = ("ctc", "nnc", "tnc")
@@ -110,8 +110,8 @@ class _Layout:
         self.width = start
 
 
-def _pairs(values: Sequence[Sequence[float]]) -> np.ndarray:
-    return np.array(values, dtype=float).reshape(len(values), -1)
+def _pairs(values: Sequence[Sequence[float]], width: int = 2) -> np.ndarray:
+    return np.array(values, dtype=float).reshape(len(values), width)
 
 
 def _scalars(values: Sequence[float]) -> np.ndarray:
@@ -155,7 +155,7 @@ class _Batch:
         self.width_v = _scalars([k.network.width for k in kn])
         self.H = _pairs([(p.robot.mass, p.robot.inertia) for p in ps])
         self.bound = _scalars([p.simulation.divergence_bound for p in ps])
-        self.trajectory = np.stack([coefficients(p) for p in ps])
+        self.trajectory = _pairs([coefficients(p) for p in ps], COEFFICIENTS)
         dist = [p.disturbance for p in ps]
         self.offset = _pairs([d.d_v.offset if on else zero for d, on in zip(dist, disturbed)])
         self.amplitude = _pairs(
@@ -189,7 +189,7 @@ class _Batch:
         }
 
         X0 = np.zeros((len(self.cases), self.layout.width))
-        X0[:, self.layout.q] = _pairs([p.robot.q0 for p in ps])
+        X0[:, self.layout.q] = _pairs([p.robot.q0 for p in ps], 3)
         X0[:, self.layout.v] = _pairs([p.robot.v0 for p in ps])
         self.X0 = X0
 
