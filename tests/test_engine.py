@@ -1,0 +1,225 @@
+"""The batched engine against the scalar oracle of tests/oracle.py, and Euler's order."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+from conftest import PAPER
+from oracle import simulate_case
+
+from panc_cli.config import Case, parse_experiment
+from panc_cli.engine.simulate import (
+    CaseResult,
+    plan_batches,
+    record_steps,
+    run_batch,
+    steps_of,
+)
+
+
+def paper_with(duration: float, **changes: dict) -> dict:
+    """The paper's experiment file as a mapping, shortened, with top-level sections merged."""
+    data = yaml.safe_load(PAPER.read_text())
+    data["name"] = "test"
+    data["simulation"]["duration"] = duration
+    for section, values in changes.items():
+        data[section] = {**(data.get(section) or {}), **values}
+    return data
+
+
+def cases_of(data: dict) -> tuple[Case, ...]:
+    return parse_experiment(yaml.safe_dump(data), "test.yaml").cases
+
+
+def assert_equals_oracle(results: list[CaseResult]) -> float:
+    """Every case equals the oracle: status, times, signal names, every signal to 1e-12.
+
+    The tolerance is absolute, scaled by the signal's largest value (at least 1): the two
+    loops round differently (NumPy's vectorised sums against Python's), nothing more.
+    Returns the worst scaled difference seen.
+    """
+    worst = 0.0
+    for result in results:
+        oracle = simulate_case(result.case)
+        assert result.status == oracle.status, (result.case.case_id, oracle.message)
+        np.testing.assert_array_equal(result.time, oracle.time)
+        assert sorted(result.signals) == sorted(oracle.signals), result.case.case_id
+        for name, expected in oracle.signals.items():
+            scale = max(1.0, float(np.max(np.abs(expected)))) if expected.size else 1.0
+            np.testing.assert_allclose(
+                result.signals[name],
+                expected,
+                rtol=0,
+                atol=1e-12 * scale,
+                err_msg=f"{result.case.case_id}: {name}",
+            )
+            if expected.size:
+                difference = np.max(np.abs(result.signals[name] - expected))
+                worst = max(worst, float(difference) / scale)
+    return worst
+
+
+@pytest.fixture(scope="module")
+def twelve() -> tuple[Case, ...]:
+    """The paper's twelve cases over 1 s of simulated time."""
+    return cases_of(paper_with(1.0))
+
+
+@pytest.fixture(scope="module")
+def batch_of_twelve(twelve: tuple[Case, ...]) -> list[CaseResult]:
+    return run_batch(twelve)
+
+
+def test_the_twelve_cases_run_in_one_batch(twelve: tuple[Case, ...]) -> None:
+    assert len(twelve) == 12
+    assert [len(batch) for batch in plan_batches(twelve)] == [12]
+
+
+def test_batch_of_twelve_equals_the_oracle(batch_of_twelve: list[CaseResult]) -> None:
+    assert [r.status for r in batch_of_twelve] == ["ok"] * 12
+    # 1 s at dt = 1 ms, every 10th step and the last: steps 0, 10, ..., 1000.
+    assert all(len(r.time) == 101 for r in batch_of_twelve)
+    worst = assert_equals_oracle(batch_of_twelve)
+    print(f"worst scaled difference, engine vs oracle, twelve cases: {worst:.2e}")
+
+
+def test_batch_of_twelve_equals_each_case_run_alone(
+    twelve: tuple[Case, ...], batch_of_twelve: list[CaseResult]
+) -> None:
+    """Rows of a batch do not interact: bitwise the same as a batch of one."""
+    for case, batched in zip(twelve, batch_of_twelve, strict=True):
+        (alone,) = run_batch([case])
+        assert alone.case.case_id == batched.case.case_id == case.case_id
+        assert (alone.status, alone.message, alone.steps_completed) == (
+            batched.status,
+            batched.message,
+            batched.steps_completed,
+        )
+        assert np.array_equal(alone.time, batched.time)
+        assert sorted(alone.signals) == sorted(batched.signals)
+        for name, values in batched.signals.items():
+            assert np.array_equal(alone.signals[name], values), f"{case.case_id}: {name}"
+
+
+MIXED = """
+name: mixed
+simulation: {dt: 0.001, duration: 1.0, record_every: 7}
+controllers:
+  tnc: {inertia_network: {neurons: 27, width: 4.0, layout: grid}}
+cases:
+  hidden-disturbance-tnc:
+    scenario: disturbed
+    knc: neural
+    torque: tnc
+    disturbance: {sensors_see_disturbance: false}
+    controllers:
+      knc: {network: {layout: grid}}
+      tnc: {robust_network: {layout: grid, range: [-2.0, 2.0]}}
+  hidden-disturbance-ctc:
+    scenario: disturbed
+    knc: neural
+    torque: ctc
+    disturbance: {sensors_see_disturbance: false}
+  circle-nnc:
+    scenario: disturbed
+    knc: neural
+    torque: nnc
+    trajectory: {kind: circle, radius: 1.0, angular_rate: 0.2, center: [0.2, 0.7]}
+  line-tnc:
+    scenario: nominal
+    knc: plain
+    torque: tnc
+    trajectory: {kind: line, start: [0.1, 0.0], velocity: [0.2, 0.1]}
+    controllers: {tnc: {inertia_network: {neurons: 27, width: 4.0, layout: diagonal}}}
+  singular-stop-ctc:
+    scenario: nominal
+    knc: plain
+    torque: ctc
+    robot: {q0: [0.6, 0.0, 0.0]}
+  singular-floor-ctc:
+    scenario: nominal
+    knc: neural
+    torque: ctc
+    robot: {q0: [0.6, 0.0, 0.0]}
+    controllers: {knc: {on_singular: floor}}
+  diverged-nnc:
+    scenario: disturbed
+    knc: plain
+    torque: nnc
+    simulation: {divergence_bound: 0.5}
+"""
+
+
+def test_mixed_batch_with_options_equals_the_oracle() -> None:
+    """Non-default options side by side in one batch, each case against the oracle.
+
+    From q0 = [0.6, 0, 0], k2 x~ + k3 starts at -0.35 and crosses zero near t = 0.32 s:
+    `stop` ends that case, `floor` carries on through it. A divergence bound of 0.5 ends the last
+    case within its first steps. The odd recording interval (7) makes the last step an
+    extra sample.
+    """
+    cases = parse_experiment(MIXED, "mixed.yaml").cases
+    assert [len(batch) for batch in plan_batches(cases)] == [len(cases)]
+    results = run_batch(cases)
+    statuses = {r.case.case_id: r.status for r in results}
+    assert statuses == {
+        "hidden-disturbance-tnc": "ok",
+        "hidden-disturbance-ctc": "ok",
+        "circle-nnc": "ok",
+        "line-tnc": "ok",
+        "singular-stop-ctc": "singular",
+        "singular-floor-ctc": "ok",
+        "diverged-nnc": "diverged",
+    }
+    floor = next(r for r in results if r.case.case_id == "singular-floor-ctc")
+    term = floor.signals["z_tilde"][:, 0] + 0.25  # k2 x~ + k3, k2 = 1, k3 = 0.25
+    assert term[0] < 0 < term[-1], "the floor case must pass through the singularity"
+    ok = next(r for r in results if r.status == "ok")
+    assert ok.time[-1] == pytest.approx(1.0, abs=1e-12) and ok.time[-2] == pytest.approx(0.994)
+    worst = assert_equals_oracle(results)
+    print(f"worst scaled difference, engine vs oracle, mixed batch: {worst:.2e}")
+
+
+def test_euler_is_first_order() -> None:
+    """Halving dt divides the error of q by 7/3 against a reference run at dt/8.
+
+    With a global error C dt^p, err(dt) / err(dt/2) = (1 - 8^-p) / (2^-p - 8^-p):
+    7/3 for p = 1, 4.2 for p = 2. Measured on nominal-plain-tnc over 2 s (every state:
+    posture, velocity, E, both TNC networks): 2.329. The tolerance of 0.05 keeps
+    second-order (4.2) and non-converging (about 1) methods out. q, not v_c_dot: the
+    backward difference is not a state of the integrator.
+    """
+    dt = 1e-3
+    runs = {}
+    for divisor in (1, 2, 8):
+        data = paper_with(
+            2.0,
+            simulation={"dt": dt / divisor, "record_every": 10 * divisor},
+            grid={"scenario": ["nominal"], "knc": ["plain"], "torque": ["tnc"]},
+        )
+        (result,) = run_batch(cases_of(data))
+        assert result.status == "ok"
+        runs[divisor] = result
+    # Samples every 10 ms in all three runs.
+    for divisor in (1, 2):
+        np.testing.assert_allclose(runs[divisor].time, runs[8].time, rtol=0, atol=1e-12)
+    error = {
+        divisor: float(np.max(np.abs(runs[divisor].signals["q"] - runs[8].signals["q"])))
+        for divisor in (1, 2)
+    }
+    ratio = error[1] / error[2]
+    print(f"Euler: err(dt) = {error[1]:.4e}, err(dt/2) = {error[2]:.4e}, ratio {ratio:.4f}")
+    assert 1e-4 < error[1] < 1e-2, "the reference run should be close, not equal"
+    assert ratio == pytest.approx(7 / 3, abs=0.05)
+
+
+def test_steps_cover_the_duration() -> None:
+    """n = round(T / dt): the paper's T = 40 pi s gives 125664 steps, recorded to the end."""
+    (case, *_) = cases_of(paper_with(40 * math.pi))
+    n = steps_of(case)
+    assert n == 125664
+    steps = record_steps(n, 10)
+    assert steps[0] == 0 and steps[-1] == n and steps[-2] == 125660
