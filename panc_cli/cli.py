@@ -15,6 +15,8 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
+from panc_cli import query
+from panc_cli.api import open_store
 from panc_cli.config import ConfigError, load_experiment
 from panc_cli.runner import RunInterrupted, run_experiment
 from panc_cli.store import ResultsError
@@ -103,6 +105,169 @@ def validate(
             f"{case.case_id}\t{case.label}\tdt={simulation.dt:g} s\t"
             f"T={simulation.duration:g} s\tsha256={case.config_sha256()[:12]}"
         )
+
+
+query_app = typer.Typer(
+    help="Ask the results store questions: runs, cases, metrics, signals, and diffs of runs.",
+    no_args_is_help=True,
+)
+app.add_typer(query_app, name="query")
+
+RunArg = Annotated[str, typer.Argument(help="A results file's path, a run id, or `latest`.")]
+Where = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--where",
+        help="KEY=GLOB on case attributes (torque=tnc, 'scenario=dist*', knc=neural); "
+        "repeatable, every one must match.",
+    ),
+]
+Format = Annotated[str, typer.Option("--format", help="table, csv or json.")]
+
+
+def _emit(table: query.Table, fmt: str) -> None:
+    """A table on stdout: csv and json as plain text, `table` through rich."""
+    rendered = query.render(table, fmt)
+    if isinstance(rendered, str):
+        typer.echo(rendered, nl=False)
+    else:
+        Console().print(rendered)
+
+
+def _none_match(where: list[str] | None, cases: list) -> None:
+    if where and not cases:
+        stderr.print(f"no case matches --where {' '.join(where)}", markup=False)
+
+
+@query_app.command("runs")
+def query_runs(results_dir: ResultsDir = Path("results"), fmt: Format = "table") -> None:
+    """The runs in the store: id, time, status, cases (oldest first).
+
+    Example: panc query runs --format csv
+    """
+    query.check_format(fmt)
+    runs, refused = open_store(results_dir).scan()
+    for error in refused:
+        stderr.print(f"skipped: {error}", markup=False)
+    _emit(query.runs_table(runs), fmt)
+
+
+@query_app.command("cases")
+def query_cases(
+    run: RunArg = "latest",
+    where: Where = None,
+    results_dir: ResultsDir = Path("results"),
+    fmt: Format = "table",
+) -> None:
+    """The cases of a run with their status.
+
+    Example: panc query cases latest --where 'status=*' --format json
+    """
+    query.check_format(fmt)
+    chosen = open_store(results_dir).run(run)
+    cases = query.select_cases(chosen, where or [])
+    _none_match(where, cases)
+    _emit(query.cases_table(chosen, cases), fmt)
+
+
+@query_app.command("metrics")
+def query_metrics(
+    run: RunArg = "latest",
+    where: Where = None,
+    sort: Annotated[
+        str | None,
+        typer.Option("--sort", help="Sort by METRIC ascending, or by -METRIC descending."),
+    ] = None,
+    metric: Annotated[
+        list[str] | None,
+        typer.Option("--metric", "-m", help="Only the metrics matching this glob (repeatable)."),
+    ] = None,
+    results_dir: ResultsDir = Path("results"),
+    fmt: Format = "table",
+) -> None:
+    """The metrics table, one row per case.
+
+    Example: panc query metrics --where torque=tnc --where 'scenario=dist*'
+    --sort=-rms_e_pos_tail -m 'rms_*' --format csv
+    """
+    query.check_format(fmt)
+    chosen = open_store(results_dir).run(run)
+    metrics = query.select_metrics(chosen, metric or [])
+    cases = query.select_cases(chosen, where or [])
+    cases = query.sort_cases(cases, sort, chosen.metric_names())
+    _none_match(where, cases)
+    _emit(query.metrics_table(chosen, cases, metrics, brief=fmt == "table"), fmt)
+
+
+@query_app.command("signal")
+def query_signal(
+    run: RunArg = "latest",
+    case: Annotated[str, typer.Option("--case", help="The case id.")] = ...,
+    signal: Annotated[str, typer.Option("--signal", help="The signal name (results.md).")] = ...,
+    every: Annotated[int, typer.Option("--every", help="Every N-th recorded sample.")] = 1,
+    results_dir: ResultsDir = Path("results"),
+    fmt: Annotated[str, typer.Option("--format", help="csv or json.")] = "csv",
+) -> None:
+    """One signal of one case as columns `time, <components>`.
+
+    Example: panc query signal --case disturbed-neural-tnc --signal e_c --every 10
+    """
+    query.check_format(fmt, query.DATA_FORMATS)
+    data = open_store(results_dir).run(run).case(case).signal(signal)
+    _emit(query.signal_table(data, every), fmt)
+
+
+@query_app.command("diff")
+def query_diff(
+    run_a: Annotated[str, typer.Argument(help="The first run: path, run id, or `latest`.")],
+    run_b: Annotated[str, typer.Argument(help="The second run: path, run id, or `latest`.")],
+    where: Where = None,
+    everything: Annotated[
+        bool, typer.Option("--all", help="Also list the metrics that did not change.")
+    ] = False,
+    results_dir: ResultsDir = Path("results"),
+    fmt: Format = "table",
+) -> None:
+    """Two runs side by side: the parameters that differ, and each metric's change b - a.
+
+    Example: panc query diff 20260101T000000Z-paper latest --where torque=tnc
+    """
+    query.check_format(fmt)
+    store = open_store(results_dir)
+    diff = query.diff_runs(store.run(run_a), store.run(run_b), where or [], everything)
+    for side, only in (("a", diff.only_a), ("b", diff.only_b)):
+        if only:
+            stderr.print(f"only in run {side}: {', '.join(only)}", markup=False)
+    stderr.print(f"{diff.unchanged_metrics} metric values are the same in both runs")
+    if fmt == "json":
+        typer.echo(query.to_json(query.diff_record(diff)), nl=False)
+    elif fmt == "csv":
+        typer.echo(query.to_csv(query.diff_table(diff)), nl=False)
+    else:
+        stdout = Console()
+        stdout.print(f"a = {diff.run_a}\nb = {diff.run_b}", markup=False)
+        stdout.print(query.to_rich(diff.parameters))
+        stdout.print(query.to_rich(diff.metrics))
+
+
+@app.command("claims")
+def claims_command(
+    run: RunArg = "latest",
+    results_dir: ResultsDir = Path("results"),
+    fmt: Format = "table",
+) -> None:
+    """The paper-claims table (claims.md): each claim's outcome and measured numbers.
+
+    Example: panc claims latest --format json
+    """
+    query.check_format(fmt)
+    results = open_store(results_dir).run(run).claims()
+    if fmt == "json":
+        typer.echo(query.to_json(query.claims_records(results)), nl=False)
+    elif fmt == "csv":
+        typer.echo(query.to_csv(query.claims_table(results)), nl=False)
+    else:
+        Console().print(query.claims_rich(results))
 
 
 def main() -> None:
