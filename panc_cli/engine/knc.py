@@ -10,30 +10,39 @@ SINGULAR_TOLERANCE = 1e-9
 SINGULAR_FLOOR = 1e-3
 
 
-def posture_errors(q: np.ndarray, q_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """e = q_r - q with e_theta wrapped to (-pi, pi], and z~ = R(theta) e (23). (B, 3) each."""
-    e = q_r - q
+def posture_errors(q: np.ndarray, q_r: np.ndarray, e: np.ndarray, z_tilde: np.ndarray) -> None:
+    """e = q_r - q with e_theta wrapped to (-pi, pi], and z~ = R(theta) e (23).
+
+    q, q_r: (B, 3); writes e and z_tilde, (B, 3) each, m, m, rad.
+    """
+    np.subtract(q_r, q, out=e)
     e[:, 2] = np.arctan2(np.sin(e[:, 2]), np.cos(e[:, 2]))
     cos, sin = np.cos(q[:, 2]), np.sin(q[:, 2])
-    z_tilde = np.stack(
-        [cos * e[:, 0] + sin * e[:, 1], -sin * e[:, 0] + cos * e[:, 1], e[:, 2]], axis=1
-    )  # (23)
-    return e, z_tilde
+    z_tilde[:, 0] = cos * e[:, 0] + sin * e[:, 1]  # (23)
+    z_tilde[:, 1] = cos * e[:, 1] - sin * e[:, 0]  # (23)
+    z_tilde[:, 2] = e[:, 2]
 
 
 def sliding_surfaces(
-    z_tilde: np.ndarray, k1: np.ndarray, k2: np.ndarray, k3: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """sigma (26), sigma* = B0sigma^T sigma (46), (47), and the term k2 x~ + k3 of (37).
+    z_tilde: np.ndarray,
+    k1: np.ndarray,
+    k2: np.ndarray,
+    k3: np.ndarray,
+    sigma: np.ndarray,
+    sigma_star: np.ndarray,
+) -> np.ndarray:
+    """sigma (26) and sigma* = B0sigma^T sigma (46), (47); returns the term k2 x~ + k3 of (37).
 
-    z_tilde: (B, 3); gains: (B,). Returns sigma (B, 2), sigma_star (B, 2), term (B,).
+    z_tilde: (B, 3); gains: (B,). Writes sigma and sigma_star, (B, 2) each; term: (B,).
     """
     x_t, y_t, th_t = z_tilde[:, 0], z_tilde[:, 1], z_tilde[:, 2]
-    sigma1 = k1 * x_t
-    sigma2 = k2 * y_t + k3 * th_t  # (26)
+    sigma1 = sigma[:, 0]
+    np.multiply(k1, x_t, out=sigma1)  # (26)
+    sigma[:, 1] = k2 * y_t + k3 * th_t  # (26)
     term = k2 * x_t + k3
-    sigma_star = np.stack([-k1 * sigma1, k1 * y_t * sigma1 - term * sigma2], axis=1)  # (46)
-    return np.stack([sigma1, sigma2], axis=1), sigma_star, term
+    sigma_star[:, 0] = -k1 * sigma1  # (46)
+    sigma_star[:, 1] = k1 * y_t * sigma1 - term * sigma[:, 1]  # (46)
+    return term
 
 
 def singular(term: np.ndarray, previous_term: np.ndarray) -> np.ndarray:
@@ -53,8 +62,9 @@ def feedforward(
     k2: np.ndarray,
     k3: np.ndarray,
     divisor: np.ndarray,
+    out: np.ndarray,
 ) -> np.ndarray:
-    """-B0sigma^-1 A0sigma (36)-(38), dsigma/dt = 0. (B, 2), m/s and rad/s.
+    """-B0sigma^-1 A0sigma (36)-(38), dsigma/dt = 0, into `out` (B, 2), m/s and rad/s.
 
     `divisor` is k2 x~ + k3, or its floored value on a singular step.
     """
@@ -62,7 +72,9 @@ def feedforward(
     v_lr, omega_ar = v_ref[:, 0], v_ref[:, 1]
     A1 = k1 * v_lr * np.cos(th_t)  # (36)
     A2 = k2 * v_lr * np.sin(th_t) + k3 * omega_ar  # (36)
-    return np.stack([A1 / k1 + y_t * A2 / divisor, A2 / divisor], axis=1)  # (38)
+    out[:, 0] = A1 / k1 + y_t * A2 / divisor  # (38)
+    out[:, 1] = A2 / divisor  # (38)
+    return out
 
 
 def velocity_command(
@@ -72,9 +84,12 @@ def velocity_command(
     return feedforward_ - P_hat_v - Kp * sigma_star  # (52)
 
 
-def learning_rate(xi: np.ndarray, sigma_star: np.ndarray, Gamma: np.ndarray) -> np.ndarray:
-    """dW_k/dt = Gamma xi(sigma*) sigma*_k, the law of (56) written for W-hat. (B, 2, L).
+def learning_rate(
+    xi: np.ndarray, sigma_star: np.ndarray, Gamma: np.ndarray, out: np.ndarray
+) -> np.ndarray:
+    """dW_k/dt = Gamma xi(sigma*) sigma*_k, the law of (56) written for W-hat, into `out`.
 
-    Gamma: (B,), zero for a case without the neural term, whose weights then stay zero.
+    xi: (B, L); sigma_star: (B, 2); Gamma: (B,), zero for a case without the neural
+    term, whose weights then stay zero; out: (B, 2, L).
     """
-    return Gamma[:, None, None] * xi[:, None, :] * sigma_star[:, :, None]  # (56)
+    return np.multiply(xi[:, None, :], (Gamma[:, None] * sigma_star)[:, :, None], out=out)  # (56)

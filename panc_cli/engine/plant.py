@@ -34,13 +34,18 @@ def derivatives(
     tau: np.ndarray,
     tau_p: np.ndarray,
     H: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """q_dot (B, 3) from (1) and v_dot (B, 2) from (82), (84).
+    q_dot: np.ndarray,
+    v_dot: np.ndarray,
+) -> None:
+    """Writes q_dot (B, 3) from (1) and v_dot (B, 2) from (82), (84).
 
     The robot moves with u = v + d_v; H = diag(m, I) as (B, 2); C = 0 (83).
     """
     u = v + d_v
     theta = q[:, 2]
-    q_dot = np.stack([u[:, 0] * np.cos(theta), u[:, 0] * np.sin(theta), u[:, 1]], axis=1)  # (1)
-    v_dot = (tau - tau_p) / H - d_v_dot  # (82), (84): H v_dot = tau - H d_v_dot - tau_p
-    return q_dot, v_dot
+    q_dot[:, 0] = u[:, 0] * np.cos(theta)  # (1)
+    q_dot[:, 1] = u[:, 0] * np.sin(theta)  # (1)
+    q_dot[:, 2] = u[:, 1]  # (1)
+    np.subtract(
+        (tau - tau_p) / H, d_v_dot, out=v_dot
+    )  # (82), (84): H v_dot = tau - H d_v_dot - tau_p

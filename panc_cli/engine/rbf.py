@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -30,16 +31,50 @@ def _spread(low: float, high: float, count: int) -> np.ndarray:
     return low + (high - low) * np.arange(count) / (count - 1)
 
 
-def features(x: np.ndarray, c: np.ndarray, width: np.ndarray) -> np.ndarray:
-    """xi_l(x) = exp(-||x - c_l||^2 / (2 b^2)) (11).
+@dataclass(frozen=True)
+class Layer:
+    """The hidden layer of one network for every case of a batch.
 
-    x: (B, n) inputs; c: (B, L, n) centres; width: (B,) b. Returns (B, L).
+    c: (n, B, L) centres, component-major so that each component is one contiguous
+    (B, L) block; scale: (B, 1), -1 / (2 b^2) with b each case's width; xi, work:
+    (B, L) scratch buffers that `features` overwrites.
     """
-    diff = x[:, None, :] - c
-    distance2 = np.sum(diff * diff, axis=-1)
-    return np.exp(-distance2 / (2.0 * width * width)[:, None])  # (11)
+
+    c: np.ndarray
+    scale: np.ndarray
+    xi: np.ndarray
+    work: np.ndarray
+
+    @classmethod
+    def of(cls, networks: list[Network], dimension: int, neurons: int) -> Layer:
+        """The layer of one network per case, all of `neurons` neurons."""
+        c = np.zeros((len(networks), neurons, dimension))
+        for row, network in enumerate(networks):
+            c[row] = centres(network, dimension)
+        width = np.array([network.width for network in networks], dtype=float)
+        return cls(
+            c=np.ascontiguousarray(c.transpose(2, 0, 1)),
+            scale=(-0.5 / (width * width))[:, None],
+            xi=np.zeros((len(networks), neurons)),
+            work=np.zeros((len(networks), neurons)),
+        )
+
+    def features(self, x: np.ndarray) -> np.ndarray:
+        """xi_l(x) = exp(-||x - c_l||^2 / (2 b^2)) (11), (B, L), for inputs x (B, n).
+
+        Returns the layer's own buffer: the next call overwrites it.
+        """
+        out, work = self.xi, self.work
+        np.subtract(x[:, 0, None], self.c[0], out=out)
+        np.multiply(out, out, out=out)
+        for j in range(1, len(self.c)):
+            np.subtract(x[:, j, None], self.c[j], out=work)
+            np.multiply(work, work, out=work)
+            np.add(out, work, out=out)
+        np.multiply(out, self.scale, out=out)
+        return np.exp(out, out=out)  # (11)
 
 
 def output(W: np.ndarray, xi: np.ndarray) -> np.ndarray:
     """The network outputs W_k^T xi (12), one per subnet: W (B, 2, L), xi (B, L) -> (B, 2)."""
-    return np.sum(W * xi[:, None, :], axis=-1)  # (12)
+    return np.einsum("bkl,bl->bk", W, xi)  # (12)

@@ -151,8 +151,7 @@ class _Batch:
         self.Kp = _pairs([k.Kp for k in kn])
         self.Gamma_v = _scalars([k.Gamma if c.knc_neural else 0.0 for k, c in zip(kn, self.cases)])
         self.floor = np.array([k.on_singular == "floor" for k in kn])
-        self.centres_v = np.stack([rbf.centres(k.network, 2) for k in kn])
-        self.width_v = _scalars([k.network.width for k in kn])
+        self.layer_v = rbf.Layer.of([k.network for k in kn], 2, self.layout.L)
         self.H = _pairs([(p.robot.mass, p.robot.inertia) for p in ps])
         self.bound = _scalars([p.simulation.divergence_bound for p in ps])
         self.trajectory = _pairs([coefficients(p) for p in ps], COEFFICIENTS)
@@ -171,22 +170,17 @@ class _Batch:
         self.Gamma_n = _pairs([c.Gamma for c in nnc])
         self.Kv = _pairs([c.Kv for c in nnc])
         tnc = [p.controllers.tnc for p in ps[self.rows["tnc"]]]
-        self.tnc = {
-            "Lambda": _pairs([t.Lambda for t in tnc]),
-            "Ks": _pairs([t.Ks for t in tnc]),
-            "Gamma_H": _pairs([t.Gamma_H for t in tnc]),
-            "k_H": _scalars([t.k_H for t in tnc]),
-            "Gamma_P": _pairs([t.Gamma_P for t in tnc]),
-            "k_P": _scalars([t.k_P for t in tnc]),
-            "centres_H": np.stack([rbf.centres(t.inertia_network, 3) for t in tnc])
-            if tnc
-            else np.zeros((0, self.layout.L_H, 3)),
-            "width_H": _scalars([t.inertia_network.width for t in tnc]),
-            "centres_P": np.stack([rbf.centres(t.robust_network, 2) for t in tnc])
-            if tnc
-            else np.zeros((0, self.layout.L_P, 2)),
-            "width_P": _scalars([t.robust_network.width for t in tnc]),
-        }
+        self.tnc = torque.TncParameters(
+            Lambda=_pairs([t.Lambda for t in tnc]),
+            Ks=_pairs([t.Ks for t in tnc]),
+            Gamma_H=_pairs([t.Gamma_H for t in tnc]),
+            k_H=_scalars([t.k_H for t in tnc])[:, None],
+            Gamma_P=_pairs([t.Gamma_P for t in tnc]),
+            k_P=_scalars([t.k_P for t in tnc])[:, None],
+            layer_H=rbf.Layer.of([t.inertia_network for t in tnc], 3, self.layout.L_H),
+            layer_P=rbf.Layer.of([t.robust_network for t in tnc], 2, self.layout.L_P),
+            W_work=np.zeros((len(tnc), 2, max(self.layout.L_H, self.layout.L_P))),
+        )
 
         X0 = np.zeros((len(self.cases), self.layout.width))
         X0[:, self.layout.q] = _pairs([p.robot.q0 for p in ps], 3)
@@ -212,24 +206,44 @@ def run_batch(cases: Sequence[Case], progress: Progress | None = None) -> list[C
     return [r for r in out if r is not None]
 
 
+def _weights(columns: np.ndarray) -> np.ndarray:
+    """The (rows, 2 L) columns of two subnets' weights as a (rows, 2, L) view, never a copy."""
+    rows, width = columns.shape
+    row_stride, column_stride = columns.strides
+    return np.lib.stride_tricks.as_strided(
+        columns, (rows, 2, width // 2), (row_stride, column_stride * (width // 2), column_stride)
+    )
+
+
 def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
     B, n, dt, lay = len(b.cases), b.n, b.dt, b.layout
     rows_c, rows_n, rows_t = b.rows["ctc"], b.rows["nnc"], b.rows["tnc"]
+    # Every state of every case lives in X, so that one Euler update and one finiteness
+    # test cover them all; the names below are views into it and into X_dot.
     X = b.X0.copy()
     X_dot = np.zeros_like(X)
     q, v = X[:, lay.q], X[:, lay.v]
-    W_v = X[:, lay.W_v].reshape(B, 2, lay.L)
+    W_v = _weights(X[:, lay.W_v])
     W_n = X[rows_n, lay.W_n]
     E = X[rows_t, lay.E]
-    W_H = X[rows_t, lay.W_H].reshape(-1, 2, lay.L_H)
-    W_P = X[rows_t, lay.W_P].reshape(-1, 2, lay.L_P)
+    W_H = _weights(X[rows_t, lay.W_H])
+    W_P = _weights(X[rows_t, lay.W_P])
     q_dot, v_dot = X_dot[:, lay.q], X_dot[:, lay.v]
-    W_v_dot = X_dot[:, lay.W_v].reshape(B, 2, lay.L)
+    W_v_dot = _weights(X_dot[:, lay.W_v])
     W_n_dot = X_dot[rows_n, lay.W_n]
     E_dot = X_dot[rows_t, lay.E]
-    W_H_dot = X_dot[rows_t, lay.W_H].reshape(-1, 2, lay.L_H)
-    W_P_dot = X_dot[rows_t, lay.W_P].reshape(-1, 2, lay.L_P)
-    assert np.shares_memory(W_H, X) and np.shares_memory(W_P_dot, X_dot)
+    W_H_dot = _weights(X_dot[rows_t, lay.W_H])
+    W_P_dot = _weights(X_dot[rows_t, lay.W_P])
+
+    # The signals of the current step, overwritten every step.
+    q_k, e, z_tilde = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 3))
+    sigma, sigma_star, ff = np.zeros((B, 2)), np.zeros((B, 2)), np.zeros((B, 2))
+    tau, H_hat = np.zeros((B, 2)), np.zeros((B, 2))
+    H_true = b.H
+    H_hat[rows_c] = H_true[rows_c]
+    zeros = np.zeros((B, 2))
+    v_c_dot = sigma_dot = sigma_star_dot = zeros
+    s_t = P_hat_s = np.zeros((rows_t.stop - rows_t.start, 2))
 
     steps = record_steps(n, b.record_every)
     tnc_rows = np.arange(B)[rows_t]
@@ -240,108 +254,12 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
     active = np.ones(B, dtype=bool)
     stopped: dict[int, CaseResult] = {}
     recorded = 0
-    H_true = b.H
-    tau = np.zeros((B, 2))
-    H_hat = np.zeros((B, 2))
-    H_hat[rows_c] = H_true[rows_c]
     bound_min = float(b.bound.min())
-    previous: dict[str, np.ndarray] = {}
-    previous_term = np.zeros(B)
 
-    def stop(row: int, status: str, message: str, step: int, now: dict | None) -> None:
-        """End one case: keep what it recorded, and the signals of `now` (its step)."""
-        count = recorded
-        own = {}
-        for s in SIGNALS:
-            if s.tnc_only and row not in tnc_rows:
-                continue
-            r = int(np.searchsorted(tnc_rows, row)) if s.tnc_only else row
-            kept = rec[s.name][r, :count]
-            if now is not None:
-                kept = np.concatenate([kept, now[s.name][r][None]])
-            own[s.name] = kept.copy()
-        times = steps[:count] * dt
-        if now is not None:
-            times = np.append(times, step * dt)
-        stopped[row] = CaseResult(b.cases[row], status, message, step, times, own)
-        active[row] = False
-        X[row] = b.X0[row]
-
-    def check_divergence(k: int, now: dict[str, np.ndarray]) -> None:
-        """Stop every active case whose state after the update from step k is not valid."""
-        finite = np.isfinite(X).all(axis=1)
-        speed = np.abs(v).max(axis=1)
-        bad = (~finite | (speed > b.bound)) & active
-        already = recorded > 0 and steps[recorded - 1] == k
-        for row in np.flatnonzero(bad):
-            if finite[row]:
-                what = f"|v| = {speed[row]:.3g} exceeds the bound {b.bound[row]:g}"
-            else:
-                names = [
-                    name
-                    for name in ("q", "v", "W_v", "W_n", "E", "W_H", "W_P")
-                    if not np.isfinite(X[row, getattr(lay, name)]).all()
-                ]
-                what = f"{', '.join(names)} not finite"
-            message = f"diverged at t = {(k + 1) * dt:.3f} s: {what}"
-            stop(int(row), "diverged", message, k, None if already else now)
-
-    chunk = max(1, CHUNK_ELEMENTS // (B * 12))
-    chunk_start = chunk_end = 0
-    for k in range(n + 1):
-        if k == chunk_end:
-            t = np.arange(k, min(k + chunk, n + 1)) * dt
-            q_r_all, v_ref_all = reference(t, b.trajectory)
-            d_v_all, d_v_dot_all = plant.kinematic_disturbance(
-                t, b.offset, b.amplitude, b.frequency
-            )
-            chunk_start, chunk_end = k, k + len(t)
-        j = k - chunk_start
-        q_r, v_ref, d_v, d_v_dot = q_r_all[j], v_ref_all[j], d_v_all[j], d_v_dot_all[j]
-        e, z_tilde = knc.posture_errors(q, q_r)
-        sigma, sigma_star, term = knc.sliding_surfaces(z_tilde, b.k1, b.k2, b.k3)
-        bad = knc.singular(term, term if k == 0 else previous_term) & active
-        divisor = term
-        if bad.any():
-            for row in np.flatnonzero(bad & ~b.floor):
-                before = f" (was {previous_term[row]:.3g} a step before)" if k else ""
-                stop(
-                    int(row),
-                    "singular",
-                    f"B0sigma singular at t = {k * dt:.3f} s: k2 x~ + k3 = {term[row]:.3g}"
-                    f"{before}; set controllers.knc.on_singular: floor to go on",
-                    k,
-                    None,
-                )
-            divisor = np.where(bad & b.floor, knc.floored(term), term)
-        previous_term = term
-
-        xi_v = rbf.features(sigma_star, b.centres_v, b.width_v)
-        P_hat_v = rbf.output(W_v, xi_v)  # (52)
-        ff = knc.feedforward(z_tilde, v_ref, b.k1, b.k2, b.k3, divisor)
-        v_c = knc.velocity_command(ff, P_hat_v, sigma_star, b.Kp)
-        if k == 0:
-            v_c_dot = np.zeros_like(v_c)
-            sigma_dot = np.zeros_like(sigma)
-            sigma_star_dot = np.zeros_like(sigma_star)
-        else:
-            v_c_dot = (v_c - previous["v_c"]) / dt
-            sigma_dot = (sigma - previous["sigma"]) / dt
-            sigma_star_dot = (sigma_star - previous["sigma_star"]) / dt
-        previous = {"v_c": v_c, "sigma": sigma, "sigma_star": sigma_star}
-        v_m = v + b.sensed * d_v
-        e_c = v_c - v_m  # (60)
-
-        tau[rows_c] = torque.ctc(v_c_dot[rows_c], e_c[rows_c], H_true[rows_c], b.Kr)
-        tau[rows_n], W_n_dot[:] = torque.nnc(v_c_dot[rows_n], e_c[rows_n], W_n, b.Gamma_n, b.Kv)
-        H_hat[rows_n] = W_n
-        out = torque.tnc(v_c_dot[rows_t], e_c[rows_t], E, q[rows_t], W_H, W_P, b.tnc)
-        tau[rows_t] = out["tau"]
-        H_hat[rows_t] = out["H_hat"]
-        tau_p = plant.friction(v_m, b.f_s)
-
-        now = {
-            "q": q,
+    def snapshot() -> dict[str, np.ndarray]:
+        """The signals of the current step by results.md's names."""
+        return {
+            "q": q_k,
             "q_r": q_r,
             "e": e,
             "z_tilde": z_tilde,
@@ -358,26 +276,118 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
             "P_hat_v": P_hat_v,
             "d_v": d_v,
             "tau_p": tau_p,
-            "s": out["s"],
-            "P_hat_s": out["P_hat_s"],
+            "s": s_t,
+            "P_hat_s": P_hat_s,
         }
+
+    def stop(row: int, status: str, message: str, step: int, now: dict | None) -> None:
+        """End one case: keep what it recorded, and the signals of `now` (its step)."""
+        own = {}
+        for signal in SIGNALS:
+            if signal.tnc_only and row not in tnc_rows:
+                continue
+            r = int(np.searchsorted(tnc_rows, row)) if signal.tnc_only else row
+            kept = rec[signal.name][r, :recorded]
+            if now is not None:
+                kept = np.concatenate([kept, now[signal.name][r][None]])
+            own[signal.name] = kept.copy()
+        times = steps[:recorded] * dt
+        if now is not None:
+            times = np.append(times, step * dt)
+        stopped[row] = CaseResult(b.cases[row], status, message, step, times, own)
+        active[row] = False
+        X[row] = b.X0[row]
+
+    def check_divergence(k: int) -> None:
+        """Stop every active case whose state after the update from step k is not valid."""
+        finite = np.isfinite(X).all(axis=1)
+        speed = np.abs(v).max(axis=1)
+        bad = (~finite | (speed > b.bound)) & active
+        already = recorded > 0 and steps[recorded - 1] == k
+        now = None if already else snapshot()
+        for row in np.flatnonzero(bad):
+            if finite[row]:
+                what = f"|v| = {speed[row]:.3g} exceeds the bound {b.bound[row]:g}"
+            else:
+                names = [
+                    name
+                    for name in ("q", "v", "W_v", "W_n", "E", "W_H", "W_P")
+                    if not np.isfinite(X[row, getattr(lay, name)]).all()
+                ]
+                what = f"{', '.join(names)} not finite"
+            message = f"diverged at t = {(k + 1) * dt:.3f} s: {what}"
+            stop(int(row), "diverged", message, k, now)
+
+    chunk = max(1, CHUNK_ELEMENTS // (B * 12))
+    chunk_start = chunk_end = 0
+    previous_term = v_c_previous = sigma_previous = sigma_star_previous = None
+    for k in range(n + 1):
+        if k == chunk_end:
+            t = np.arange(k, min(k + chunk, n + 1)) * dt
+            q_r_all, v_ref_all = reference(t, b.trajectory)
+            d_v_all, d_v_dot_all = plant.kinematic_disturbance(
+                t, b.offset, b.amplitude, b.frequency
+            )
+            chunk_start, chunk_end = k, k + len(t)
+        j = k - chunk_start
+        q_r, v_ref, d_v, d_v_dot = q_r_all[j], v_ref_all[j], d_v_all[j], d_v_dot_all[j]
+        np.copyto(q_k, q)
+        knc.posture_errors(q, q_r, e, z_tilde)
+        term = knc.sliding_surfaces(z_tilde, b.k1, b.k2, b.k3, sigma, sigma_star)
+        bad = knc.singular(term, term if previous_term is None else previous_term) & active
+        divisor = term
+        if bad.any():
+            for row in np.flatnonzero(bad & ~b.floor):
+                before = f" (was {previous_term[row]:.3g} a step before)" if k else ""
+                stop(
+                    int(row),
+                    "singular",
+                    f"B0sigma singular at t = {k * dt:.3f} s: k2 x~ + k3 = {term[row]:.3g}"
+                    f"{before}; set controllers.knc.on_singular: floor to go on",
+                    k,
+                    None,
+                )
+            divisor = np.where(bad & b.floor, knc.floored(term), term)
+        previous_term = term
+
+        xi_v = b.layer_v.features(sigma_star)
+        P_hat_v = rbf.output(W_v, xi_v)  # (52)
+        knc.feedforward(z_tilde, v_ref, b.k1, b.k2, b.k3, divisor, ff)
+        v_c = knc.velocity_command(ff, P_hat_v, sigma_star, b.Kp)
+        if k > 0:
+            v_c_dot = (v_c - v_c_previous) / dt
+            sigma_dot = (sigma - sigma_previous) / dt
+            sigma_star_dot = (sigma_star - sigma_star_previous) / dt
+        v_c_previous, sigma_previous, sigma_star_previous = v_c, sigma.copy(), sigma_star.copy()
+        v_m = v + b.sensed * d_v
+        e_c = v_c - v_m  # (60)
+
+        tau[rows_c] = torque.ctc(v_c_dot[rows_c], e_c[rows_c], H_true[rows_c], b.Kr)
+        tau[rows_n], W_n_dot[:] = torque.nnc(v_c_dot[rows_n], e_c[rows_n], W_n, b.Gamma_n, b.Kv)
+        H_hat[rows_n] = W_n
+        tau_t, s_t, H_hat_t, P_hat_s = torque.tnc(
+            v_c_dot[rows_t], e_c[rows_t], E, q[rows_t], W_H, W_P, b.tnc, W_H_dot, W_P_dot
+        )
+        tau[rows_t] = tau_t
+        H_hat[rows_t] = H_hat_t
+        E_dot[:] = e_c[rows_t]
+        tau_p = plant.friction(v_m, b.f_s)
+
         if k == steps[recorded]:
-            for name, value in now.items():
+            for name, value in snapshot().items():
                 rec[name][:, recorded] = value
             recorded += 1
         if k == n or not active.any():
             break
 
-        q_dot[:], v_dot[:] = plant.derivatives(q, v, d_v, d_v_dot, tau, tau_p, H_true)
-        W_v_dot[:] = knc.learning_rate(xi_v, sigma_star, b.Gamma_v)
-        E_dot[:] = out["E_dot"]
-        W_H_dot[:] = out["W_H_dot"]
-        W_P_dot[:] = out["W_P_dot"]
-        X += dt * X_dot  # explicit Euler, dt = 1 ms (section 4)
+        plant.derivatives(q, v, d_v, d_v_dot, tau, tau_p, H_true, q_dot, v_dot)
+        knc.learning_rate(xi_v, sigma_star, b.Gamma_v, W_v_dot)
+        X_dot *= dt
+        X += X_dot  # explicit Euler, dt = 1 ms (section 4)
 
         # One sum finds a NaN or an infinity anywhere; the row-wise check runs only then.
         if not math.isfinite(X.sum()) or np.abs(v).max() > bound_min:
-            check_divergence(k, now)
+            check_divergence(k)
         if progress is not None and k % 2048 == 0:
             progress(k, n)
     if progress is not None:

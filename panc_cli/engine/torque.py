@@ -7,6 +7,8 @@ with the time derivatives of its adaptive states.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from panc_cli.engine import rbf
@@ -29,6 +31,25 @@ def nnc(
     return tau, W_dot
 
 
+@dataclass(frozen=True)
+class TncParameters:
+    """The TNC's per-case constants for the Bt TNC cases of a batch.
+
+    Lambda, Ks, Gamma_H, Gamma_P: (Bt, 2) diagonals; k_H, k_P: (Bt, 1); layer_H on
+    q (3 inputs), layer_P on s (2 inputs); W_work: (Bt, 2, max(L_H, L_P)) scratch.
+    """
+
+    Lambda: np.ndarray
+    Ks: np.ndarray
+    Gamma_H: np.ndarray
+    k_H: np.ndarray
+    Gamma_P: np.ndarray
+    k_P: np.ndarray
+    layer_H: rbf.Layer
+    layer_P: rbf.Layer
+    W_work: np.ndarray
+
+
 def tnc(
     v_c_dot: np.ndarray,
     e_c: np.ndarray,
@@ -36,36 +57,43 @@ def tnc(
     q: np.ndarray,
     W_H: np.ndarray,
     W_P: np.ndarray,
-    p: dict[str, np.ndarray],
-) -> dict[str, np.ndarray]:
+    p: TncParameters,
+    W_H_dot: np.ndarray,
+    W_P_dot: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The proposed torque controller TNC: DNC plus RNC (61), (62), (65), (70).
 
-    E: (B, 2) integral of e_c; q: (B, 3) posture as integrated; W_H: (B, 2, L_H) inertia
-    weights; W_P: (B, 2, L_P) robust-term weights; p: the TNC's per-case arrays (gains,
-    centres, widths). Returns tau, s, H_hat, P_hat_s and the derivatives E_dot, W_H_dot,
-    W_P_dot.
+    E: (Bt, 2) integral of e_c; q: (Bt, 3) posture as integrated; W_H: (Bt, 2, L_H)
+    inertia weights; W_P: (Bt, 2, L_P) robust-term weights. Writes the weights' time
+    derivatives into W_H_dot and W_P_dot (same shapes) and returns tau, s, H_hat and
+    P_hat_s, each (Bt, 2). E's derivative is e_c.
     """
-    Lambda = p["Lambda"]
-    s = e_c + Lambda * E  # (61)
-    v_r_dot = v_c_dot + Lambda * e_c  # (61)
-    xi_H = rbf.features(q, p["centres_H"], p["width_H"])
+    s = e_c + p.Lambda * E  # (61)
+    v_r_dot = v_c_dot + p.Lambda * e_c  # (61)
+    xi_H = p.layer_H.features(q)
     H_hat = rbf.output(W_H, xi_H)  # (62): the diagonal of H-hat
-    xi_P = rbf.features(s, p["centres_P"], p["width_P"])
+    xi_P = p.layer_P.features(s)
     P_hat_s = rbf.output(W_P, xi_P)  # (65)
-    tau = H_hat * v_r_dot + (p["Ks"] + 1.0) * s + P_hat_s  # (62), C-hat = 0 since C = 0 (83)
-    norm_s = np.sqrt(np.sum(s * s, axis=1))[:, None, None]
-    W_H_dot = p["Gamma_H"][:, :, None] * (
-        xi_H[:, None, :] * (v_r_dot * s)[:, :, None] - p["k_H"][:, None, None] * norm_s * W_H
-    )  # (70)
-    W_P_dot = p["Gamma_P"][:, :, None] * (
-        xi_P[:, None, :] * s[:, :, None] - p["k_P"][:, None, None] * norm_s * W_P
-    )  # (70)
-    return {
-        "tau": tau,
-        "s": s,
-        "H_hat": H_hat,
-        "P_hat_s": P_hat_s,
-        "E_dot": e_c,
-        "W_H_dot": W_H_dot,
-        "W_P_dot": W_P_dot,
-    }
+    tau = H_hat * v_r_dot + (p.Ks + 1.0) * s + P_hat_s  # (62), C-hat = 0 since C = 0 (83)
+    norm_s = np.hypot(s[:, 0], s[:, 1])[:, None]  # ||s||
+    _learn(xi_H, p.Gamma_H * v_r_dot * s, p.Gamma_H * p.k_H * norm_s, W_H, W_H_dot, p.W_work)
+    _learn(xi_P, p.Gamma_P * s, p.Gamma_P * p.k_P * norm_s, W_P, W_P_dot, p.W_work)
+    return tau, s, H_hat, P_hat_s
+
+
+def _learn(
+    xi: np.ndarray,
+    gain: np.ndarray,
+    leak: np.ndarray,
+    W: np.ndarray,
+    W_dot: np.ndarray,
+    work: np.ndarray,
+) -> None:
+    """dW_k/dt = gain_k xi - leak_k W_k, the form of both laws of (70), into W_dot.
+
+    xi: (Bt, L); gain, leak: (Bt, 2); W, W_dot: (Bt, 2, L).
+    """
+    scratch = work[:, :, : W.shape[2]]
+    np.multiply(xi[:, None, :], gain[:, :, None], out=W_dot)
+    np.multiply(leak[:, :, None], W, out=scratch)
+    np.subtract(W_dot, scratch, out=W_dot)  # (70)
