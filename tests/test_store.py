@@ -1,0 +1,341 @@
+"""The results file against spec/results.md: round trip, attributes, layout, xarray."""
+
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+import json
+import re
+import shutil
+import tempfile
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import xarray as xr
+from conftest import short_text
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from panc_cli.config import Experiment, parse_experiment
+from panc_cli.engine.simulate import CaseResult, run_batch
+from panc_cli.metrics import compute_metrics
+from panc_cli.store import ResultsError, ResultsFile, RunWriter, utc_now
+
+# results.md, written out here rather than taken from panc_cli.signals: the contract.
+COMPONENTS = {
+    "q": ("x", "y", "theta"),
+    "q_r": ("x", "y", "theta"),
+    "e": ("x", "y", "theta"),
+    "z_tilde": ("x", "y", "theta"),
+    "v_ref": ("v", "omega"),
+    "sigma": ("1", "2"),
+    "sigma_dot": ("1", "2"),
+    "sigma_star": ("1", "2"),
+    "sigma_star_dot": ("1", "2"),
+    "v_c": ("v", "omega"),
+    "v": ("v", "omega"),
+    "e_c": ("v", "omega"),
+    "tau": ("1", "2"),
+    "H_hat": ("11", "22"),
+    "P_hat_v": ("1", "2"),
+    "d_v": ("v", "omega"),
+    "tau_p": ("1", "2"),
+    "s": ("1", "2"),
+    "P_hat_s": ("1", "2"),
+}
+TNC_ONLY = {"s", "P_hat_s"}
+ROOT_ATTRIBUTES = (
+    "schema",
+    "run_id",
+    "experiment_name",
+    "created_utc",
+    "status",
+    "experiment_yaml",
+    "experiment_sha256",
+    "panc_version",
+    "python_version",
+    "numpy_version",
+    "h5py_version",
+    "platform",
+    "git_commit",
+)
+CASE_TEXT_ATTRIBUTES = (
+    "case_id",
+    "scenario",
+    "torque",
+    "label",
+    "config_json",
+    "config_sha256",
+    "status",
+    "message",
+)
+METRICS = (
+    "rms_e_pos",
+    "rms_e_pos_tail",
+    "max_e_pos",
+    "final_e_pos",
+    "rms_e_theta",
+    "rms_e_theta_tail",
+    "iae_e_pos",
+    "ise_e_pos",
+    "itae_e_pos",
+    "mean_e_c_tail_1",
+    "mean_e_c_tail_2",
+    "max_abs_tau_1",
+    "max_abs_tau_2",
+    "effort",
+    "tv_tau_1",
+    "tv_tau_2",
+    "settling_time_e_pos",
+    "H_hat_final_1",
+    "H_hat_final_2",
+)
+
+
+def write(experiment: Experiment, results: list[CaseResult], folder: Path) -> Path:
+    writer = RunWriter.create(folder, experiment, utc_now())
+    for result in results:
+        writer.write_case(result)
+    return writer.close("complete")
+
+
+@pytest.fixture(scope="module")
+def one_second() -> tuple[Experiment, list[CaseResult]]:
+    experiment = parse_experiment(short_text(1.0), "short.yaml")
+    return experiment, run_batch(experiment.cases)
+
+
+def test_written_then_read_back_equal(
+    one_second: tuple[Experiment, list[CaseResult]], tmp_path: Path
+) -> None:
+    experiment, results = one_second
+    path = write(experiment, results, tmp_path)
+    assert path.suffix == ".h5" and not list(tmp_path.glob("*.partial"))
+    with ResultsFile(path) as run:
+        assert run.attrs["status"] == "complete"
+        assert run.attrs["experiment_yaml"] == experiment.text
+        assert (
+            run.attrs["experiment_sha256"] == hashlib.sha256(experiment.text.encode()).hexdigest()
+        )
+        assert run.case_ids() == sorted(r.case.case_id for r in results)
+        for result in results:
+            case = result.case
+            data = run.case_data(case.case_id)
+            assert data.status == result.status
+            assert np.array_equal(data.time, result.time)
+            assert sorted(data.signals) == sorted(result.signals)
+            for name, values in result.signals.items():
+                assert np.array_equal(data.signals[name], values), (case.case_id, name)
+                assert data.signals[name].dtype == np.float64
+            attrs = run.case_attrs(case.case_id)
+            assert attrs["config_json"] == case.config_json()
+            assert json.loads(attrs["config_json"]) == case.model_dump(mode="json")
+            assert attrs["config_sha256"] == case.config_sha256()
+            expected = {
+                "case_id": case.case_id,
+                "scenario": case.scenario,
+                "knc_neural": case.knc_neural,
+                "torque": case.torque,
+                "label": case.label,
+                "message": result.message,
+                "steps_completed": result.steps_completed,
+                "dt": case.parameters.simulation.dt,
+                "record_every": case.parameters.simulation.record_every,
+                "wall_time_s": result.wall_time_s,
+            }
+            assert {key: attrs[key] for key in expected} == expected
+            assert run.metrics(case.case_id) == pytest.approx(
+                compute_metrics(result.time, result.signals), rel=0, abs=0, nan_ok=True
+            )
+
+
+def test_root_attributes(short_run: Path) -> None:
+    with h5py.File(short_run, "r", locking=False) as file:
+        attrs = dict(file.attrs)
+    missing = set(ROOT_ATTRIBUTES) - set(attrs)
+    assert not missing
+    for key in ROOT_ATTRIBUTES:
+        assert isinstance(attrs[key], str), key
+    assert attrs["schema"] == "panc-results/1"
+    assert attrs["status"] == "complete"
+    assert attrs["experiment_name"] == "short"
+    assert attrs["run_id"] == short_run.name.removesuffix(".h5")
+    assert re.fullmatch(r"\d{8}T\d{6}Z-short(-\d+)?", attrs["run_id"])
+    assert dt.datetime.fromisoformat(attrs["created_utc"].replace("Z", "+00:00")).tzinfo
+    assert attrs["experiment_yaml"] == short_text()
+    assert attrs["experiment_sha256"] == hashlib.sha256(short_text().encode()).hexdigest()
+    assert attrs["numpy_version"] == np.__version__
+    assert attrs["h5py_version"] == h5py.__version__
+    assert re.fullmatch(r"([0-9a-f]{40})?", attrs["git_commit"])
+
+
+def test_case_attributes(short_run: Path) -> None:
+    with h5py.File(short_run, "r", locking=False) as file:
+        cases = file["cases"]
+        assert len(cases) == 12
+        for case_id, group in cases.items():
+            attrs = dict(group.attrs)
+            for key in CASE_TEXT_ATTRIBUTES:
+                assert isinstance(attrs[key], str), (case_id, key)
+            assert re.fullmatch(r"[a-z0-9_-]+", case_id) and attrs["case_id"] == case_id
+            scenario, knc, torque = case_id.split("-")
+            assert (attrs["scenario"], attrs["torque"]) == (scenario, torque)
+            assert isinstance(attrs["knc_neural"], (bool, np.bool_))
+            assert bool(attrs["knc_neural"]) == (knc == "neural")
+            control = {"ctc": "Control 1", "nnc": "Control 2", "tnc": "Control 3"}[torque]
+            assert attrs["label"].startswith(control)
+            config = json.loads(attrs["config_json"])
+            assert config["case_id"] == case_id
+            assert config["parameters"]["simulation"]["duration"] == 3.0
+            digest = hashlib.sha256(attrs["config_json"].encode()).hexdigest()
+            assert attrs["config_sha256"] == digest
+            assert (attrs["status"], attrs["message"]) == ("ok", "")
+            for key in ("steps_completed", "record_every"):
+                assert isinstance(attrs[key], (int, np.integer)), key
+            assert (attrs["steps_completed"], attrs["record_every"]) == (3000, 10)
+            for key in ("dt", "wall_time_s"):
+                assert isinstance(attrs[key], (float, np.floating)), key
+            assert attrs["dt"] == 0.001 and attrs["wall_time_s"] >= 0
+
+
+def test_signals_are_described_compressed_and_chunked_along_time(short_run: Path) -> None:
+    with h5py.File(short_run, "r", locking=False) as file:
+        for case_id, group in file["cases"].items():
+            time = group["time"]
+            assert time.shape == (301,) and time.dtype == np.float64
+            assert time.compression == "gzip" and time.shuffle
+            expected = {n for n in COMPONENTS if n not in TNC_ONLY or case_id.endswith("-tnc")}
+            present = {n for n in COMPONENTS if n in group}
+            assert present == expected, case_id
+            for name in expected:
+                data = group[name]
+                components = COMPONENTS[name]
+                assert data.dtype == np.float64 and data.shape == (301, len(components))
+                assert isinstance(data.attrs["long_name"], str) and data.attrs["long_name"]
+                assert tuple(data.attrs["components"]) == components, name
+                assert len(data.attrs["units"]) == len(components), name
+                assert all(isinstance(u, str) and u for u in data.attrs["units"]), name
+                assert isinstance(data.attrs["equation"], str), name
+                assert data.compression == "gzip" and data.shuffle, name
+                # Chunks hold whole rows (every component) and split time only.
+                assert data.chunks is not None and data.chunks[1] == len(components), name
+                assert data.chunks[0] <= data.shape[0], name
+                # One dimension scale on each axis: time, then the component axis.
+                assert len(data.dims[0]) == 1 and len(data.dims[1]) == 1, name
+                assert data.dims[0][0].name == f"{group.name}/time", name
+    units = {"q": ("m", "m", "rad"), "v": ("m/s", "rad/s"), "tau": ("N", "N m")}
+    with h5py.File(short_run, "r", locking=False) as file:
+        group = file["cases/disturbed-neural-tnc"]
+        for name, expected_units in units.items():
+            assert tuple(group[name].attrs["units"]) == expected_units
+        assert group["sigma"].attrs["equation"] == "(26)"
+        assert group["sigma_star"].attrs["equation"] == "(46)"
+
+
+def test_long_signals_are_split_into_chunks_along_time(tmp_path: Path) -> None:
+    """A case of 10 001 rows (record_every 1 over 10 s) is stored in several time chunks."""
+    experiment = parse_experiment(
+        short_text(10.0).replace("record_every: 10 ", "record_every: 1 "), "long.yaml"
+    )
+    (case,) = [c for c in experiment.cases if c.case_id == "nominal-plain-ctc"]
+    (result,) = run_batch([case])
+    path = write(experiment, [result], tmp_path)
+    with h5py.File(path, "r", locking=False) as file:
+        data = file["cases/nominal-plain-ctc/q"]
+        assert data.shape == (10001, 3)
+        assert 1 < data.chunks[0] < 10001 and data.chunks[1] == 3
+        assert data.compression == "gzip" and data.shuffle
+
+
+def test_xarray_opens_every_case_with_named_dimensions(short_run: Path) -> None:
+    with ResultsFile(short_run) as run:
+        stored = {
+            case_id: {name: run.signal(case_id, name)[1] for name in run.signal_names(case_id)}
+            for case_id in run.case_ids()
+        }
+    assert len(stored) == 12
+    for case_id, signals in stored.items():
+        with xr.open_dataset(short_run, group=f"cases/{case_id}", engine="h5netcdf") as ds:
+            assert not [d for d in ds.sizes if "phony" in str(d)], (case_id, dict(ds.sizes))
+            assert ds.sizes["time"] == 301
+            np.testing.assert_array_equal(ds["time"].values[:3], [0.0, 0.01, 0.02])
+            assert set(signals) <= set(ds.data_vars)
+            for name, values in signals.items():
+                variable = ds[name]
+                assert len(variable.dims) == 2 and variable.dims[0] == "time", (case_id, name)
+                assert "phony" not in variable.dims[1], (case_id, name)
+                labels = tuple(str(c) for c in ds[variable.dims[1]].values)
+                assert labels == COMPONENTS[name], (case_id, name)
+                assert np.array_equal(variable.values, values), (case_id, name)
+
+
+def test_metrics_group_has_every_metric(short_run: Path) -> None:
+    with h5py.File(short_run, "r", locking=False) as file:
+        stored = {
+            case_id: dict(group["metrics"].attrs) for case_id, group in file["cases"].items()
+        }
+    assert len(stored) == 12
+    with ResultsFile(short_run) as run:
+        for case_id, metrics in stored.items():
+            assert set(METRICS) <= set(metrics), set(METRICS) - set(metrics)
+            for name in METRICS:
+                assert isinstance(metrics[name], (float, np.floating)), name
+            data = run.case_data(case_id)
+            recomputed = compute_metrics(data.time, data.signals)
+            assert {k: float(metrics[k]) for k in recomputed} == pytest.approx(
+                recomputed, rel=1e-15, nan_ok=True
+            )
+            assert metrics["H_hat_final_1"] == data.signals["H_hat"][-1, 0]
+
+
+def test_foreign_schema_is_refused(short_run: Path, tmp_path: Path) -> None:
+    copy = tmp_path / "other.h5"
+    shutil.copy(short_run, copy)
+    with h5py.File(copy, "a") as file:
+        file.attrs["schema"] = "panc-results/99"
+    with pytest.raises(ResultsError, match="schema"):
+        ResultsFile(copy)
+
+
+_EXPERIMENT = parse_experiment(short_text(1.0), "short.yaml")
+_TNC_CASE = next(c for c in _EXPERIMENT.cases if c.torque == "tnc")
+_finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+_text = st.text(st.characters(blacklist_categories=("Cs", "Cc")), max_size=40)
+
+
+@st.composite
+def _results(draw: st.DrawFn) -> CaseResult:
+    rows = draw(st.integers(1, 40))
+    signals = {
+        name: draw(arrays(np.float64, (rows, len(components)), elements=_finite))
+        for name, components in COMPONENTS.items()
+    }
+    time = np.sort(draw(arrays(np.float64, rows, elements=st.floats(0, 1e4), unique=True)))
+    return CaseResult(
+        case=_TNC_CASE,
+        status=draw(st.sampled_from(["ok", "diverged", "singular", "failed"])),
+        message=draw(_text),
+        steps_completed=draw(st.integers(0, 2**40)),
+        time=time,
+        signals=signals,
+        wall_time_s=draw(st.floats(0, 1e6)),
+    )
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(result=_results())
+def test_round_trip_of_random_arrays(result: CaseResult) -> None:
+    with tempfile.TemporaryDirectory() as folder, np.errstate(all="ignore"):
+        path = write(_EXPERIMENT, [result], Path(folder))
+        with ResultsFile(path) as run:
+            data = run.case_data(_TNC_CASE.case_id)
+            attrs = run.case_attrs(_TNC_CASE.case_id)
+        assert np.array_equal(data.time, result.time)
+        for name, values in result.signals.items():
+            assert np.array_equal(data.signals[name], values), name
+        assert (data.status, attrs["message"]) == (result.status, result.message)
+        assert attrs["steps_completed"] == result.steps_completed
+        assert attrs["wall_time_s"] == result.wall_time_s
