@@ -273,7 +273,8 @@ def claims_command(
 def main() -> None:
     """Entry point: run the app, mapping library errors to exit codes in one place."""
     try:
-        app(standalone_mode=False)
+        # Without standalone mode, typer returns the code of a `typer.Exit` instead of raising.
+        code = app(standalone_mode=False)
     except (ConfigError, ResultsError, Refused) as error:
         stderr.print(str(error), markup=False)
         sys.exit(EXIT_REFUSED)
@@ -282,12 +283,14 @@ def main() -> None:
     except (typer.Abort, KeyboardInterrupt):
         stderr.print("aborted")
         sys.exit(130)
+    except typer.TyperException as error:  # the command line itself: unknown option, ...
+        show = getattr(error, "show", None)
+        if show is None:
+            stderr.print(f"Error: {error.format_message()}", markup=False)
+        else:
+            show()
+        sys.exit(EXIT_REFUSED)
     except Exception as error:  # the one place an unexpected error becomes exit 3
-        import click
-
-        if isinstance(error, click.ClickException):
-            error.show()
-            sys.exit(EXIT_REFUSED)
         if _debug["on"]:
             traceback.print_exc()
         stderr.print(
@@ -296,4 +299,4 @@ def main() -> None:
             markup=False,
         )
         sys.exit(EXIT_INTERNAL)
-    sys.exit(EXIT_OK)
+    sys.exit(code if isinstance(code, int) else EXIT_OK)

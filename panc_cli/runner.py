@@ -18,7 +18,7 @@ from rich.progress import (
 
 from panc_cli.config import Case, Experiment
 from panc_cli.engine.simulate import CaseResult, plan_batches, run_batch, steps_of
-from panc_cli.store import PARTIAL, ResultsError, RunWriter, reserve_run_id, resolve_run, utc_now
+from panc_cli.store import PARTIAL, ResultsError, RunWriter, resolve_run, utc_now
 
 # Cases per batch: a batch is the unit of work flushed to disk (and lost to a kill).
 MAX_BATCH = 4096
@@ -71,8 +71,7 @@ def run_experiment(
     if resume is not None:
         writer = _open_resume(resume, Path(results_dir), cases)
     else:
-        run_id, partial = reserve_run_id(Path(results_dir), experiment.name, utc_now())
-        writer = RunWriter(partial, run_id, experiment, utc_now())
+        writer = RunWriter.create(Path(results_dir), experiment, utc_now())
     done = writer.finished_cases()
     kept = [c.case_id for c in cases if done.get(c.case_id) == c.config_sha256()]
     todo = [c for c in cases if c.case_id not in kept]

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import datetime as dt
 import difflib
+import io
 import json
 import os
 import platform
 import subprocess
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -64,10 +65,16 @@ def git_commit() -> str:
     return done.stdout.strip() if done.returncode == 0 else ""
 
 
-def reserve_run_id(results_dir: Path, name: str, now: dt.datetime) -> tuple[str, Path]:
+def reserve_run_id(
+    results_dir: Path,
+    name: str,
+    now: dt.datetime,
+    content: Callable[[str], bytes] = lambda run_id: b"",
+) -> tuple[str, Path]:
     """Create the `.partial` file of a new run atomically; returns its id and path.
 
     `O_EXCL` makes two runs started at once in one directory take different ids.
+    `content(run_id)` is written at once, so a kill leaves the file empty or whole.
     """
     results_dir.mkdir(parents=True, exist_ok=True)
     base = f"{now.strftime('%Y%m%dT%H%M%SZ')}-{name}"
@@ -77,22 +84,29 @@ def reserve_run_id(results_dir: Path, name: str, now: dt.datetime) -> tuple[str,
         partial = results_dir / f"{run_id}.h5{PARTIAL}"
         if final.exists():
             continue
+        data = content(run_id)
         try:
-            os.close(os.open(partial, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+            fd = os.open(partial, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
         except FileExistsError:
+            continue
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view) :]
+        finally:
+            os.close(fd)
+        if final.exists():  # a run of this id was renamed between our check and our create
+            partial.unlink()
             continue
         return run_id, partial
     raise ResultsError(f"{results_dir}: no free run id for {base}")
 
 
-class RunWriter:
-    """Writes one run: root attributes first, then case groups as batches finish."""
-
-    def __init__(self, path: Path, run_id: str, experiment: Experiment, created: dt.datetime):
-        self.path = path
-        self.run_id = run_id
-        self.file = h5py.File(path, "w")
-        attrs = self.file.attrs
+def skeleton(run_id: str, experiment: Experiment, created: dt.datetime) -> bytes:
+    """The bytes of a new run's file: its root attributes and an empty `cases` group."""
+    buffer = io.BytesIO()
+    with h5py.File(buffer, "w") as file:
+        attrs = file.attrs
         attrs["schema"] = SCHEMA
         attrs["run_id"] = run_id
         attrs["experiment_name"] = experiment.name
@@ -106,17 +120,58 @@ class RunWriter:
         attrs["h5py_version"] = h5py.__version__
         attrs["platform"] = platform.platform()
         attrs["git_commit"] = git_commit()
-        self.file.create_group("cases")
-        self.file.flush()
+        file.create_group("cases")
+    return buffer.getvalue()
+
+
+class RunWriter:
+    """Writes one run: root attributes first, then case groups as batches finish.
+
+    Only one process writes a file: HDF5's file lock refuses a second writer.
+    """
+
+    def __init__(self, path: Path) -> None:
+        """Open the `.partial` file of a run for writing (`create` or `reopen` it)."""
+        self.path = path
+        if path.stat().st_size == 0:
+            raise ResultsError(
+                f"{path}: this run was stopped before it wrote anything, so there is nothing "
+                "to resume; delete the file and start a new run"
+            )
+        try:
+            self.file = h5py.File(path, "a")
+        except BlockingIOError:
+            raise ResultsError(
+                f"{path}: another panc run is writing this file; wait for it to end"
+            ) from None
+        except OSError as error:
+            raise ResultsError(
+                f"{path}: not a panc results file (not readable as HDF5: {error}); "
+                "it cannot be resumed: start a new run"
+            ) from None
+        if self.file.attrs.get("schema") != SCHEMA or "cases" not in self.file:
+            self.file.close()
+            raise ResultsError(
+                f"{path}: not a panc results file (no {SCHEMA!r} schema or `cases` group); "
+                "it cannot be resumed"
+            )
+        self.run_id = str(self.file.attrs["run_id"])
+
+    @classmethod
+    def create(cls, results_dir: Path, experiment: Experiment, created: dt.datetime) -> RunWriter:
+        """Reserve a new run id in `results_dir` and open its `.partial` file."""
+        _, partial = reserve_run_id(
+            results_dir,
+            experiment.name,
+            created,
+            lambda run_id: skeleton(run_id, experiment, created),
+        )
+        return cls(partial)
 
     @classmethod
     def reopen(cls, path: Path) -> RunWriter:
         """Open a `.partial` run again to finish it (`panc run --resume`)."""
-        writer = cls.__new__(cls)
-        writer.path = path
-        writer.file = h5py.File(path, "a")
-        writer.run_id = str(writer.file.attrs["run_id"])
-        return writer
+        return cls(path)
 
     def finished_cases(self) -> dict[str, str]:
         """case_id -> config_sha256 of every case group that has its status."""
