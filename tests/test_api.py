@@ -1,0 +1,163 @@
+"""The Python API round trip: what it returns equals what the results file holds."""
+
+from __future__ import annotations
+
+import math
+import shutil
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+import panc_cli as panc
+from panc_cli.claims import evaluate_claims
+from panc_cli.metrics import METRIC_NAMES
+from panc_cli.store import ResultsFile
+
+
+@pytest.fixture
+def run(short_run: Path) -> panc.Run:
+    return panc.open_store(short_run.parent).latest()
+
+
+def test_store_finds_the_run_by_latest_id_and_path(short_run: Path, run: panc.Run) -> None:
+    store = panc.open_store(short_run.parent)
+    with ResultsFile(short_run) as results:
+        run_id = results.attrs["run_id"]
+    assert run.id == run_id == short_run.name[: -len(".h5")]
+    assert [r.id for r in store.runs()] == [run_id]
+    assert store.run(run_id).path == store.run(short_run).path == short_run
+    assert run.attrs["schema"] == "panc-results/1"
+    with pytest.raises(panc.ResultsError, match="no such run"):
+        store.run("20990101T000000Z-nothing")
+    with pytest.raises(panc.ResultsError, match="no runs yet"):
+        panc.open_store(short_run.parent / "empty").latest()
+
+
+def test_cases_filter_with_globs(run: panc.Run) -> None:
+    assert [c.id for c in run.cases(torque="tnc")] == [
+        i for i in run.case_ids() if i.endswith("-tnc")
+    ]
+    assert [c.id for c in run.cases(scenario="dist*", knc="neural", torque="[cn]*")] == [
+        "disturbed-neural-ctc",
+        "disturbed-neural-nnc",
+    ]
+    assert run.cases(knc_neural=True) == run.cases(knc="neural")
+    assert len(run.cases(knc_neural=False)) == len(run.cases()) // 2 == 6
+    assert run.cases(status="diverged") == []
+    with pytest.raises(panc.QueryError, match=r"closest first\): torque,"):
+        run.cases(torq="tnc")
+    with pytest.raises(panc.QueryError, match=r"closest first\): nominal-plain-ctc,"):
+        run.case("nominal-plain-ctx")
+
+
+def test_case_attributes_and_metrics_equal_the_file(short_run: Path, run: panc.Run) -> None:
+    with ResultsFile(short_run) as results:
+        assert run.case_ids() == results.case_ids()
+        for case_id in results.case_ids():
+            case = run.case(case_id)
+            assert case.attrs == results.case_attrs(case_id)
+            assert list(case.metrics) == sorted(METRIC_NAMES)
+            for name, value in results.metrics(case_id).items():
+                assert value == case.metrics[name] or (
+                    math.isnan(value) and math.isnan(case.metrics[name])
+                )
+            assert case.config["case_id"] == case_id
+
+
+def test_signal_equals_the_dataset(short_run: Path, run: panc.Run) -> None:
+    case = run.case("disturbed-neural-tnc")
+    e_c = case.signal("e_c")
+    with h5py.File(short_run, "r") as file:
+        group = file["cases/disturbed-neural-tnc"]
+        np.testing.assert_array_equal(e_c.time, group["time"][()])
+        np.testing.assert_array_equal(e_c.values, group["e_c"][()])
+        assert e_c.values.shape == (len(e_c.time), 2) == (301, 2)
+        assert e_c.components == ["v", "omega"]
+        assert e_c.units == [
+            u.decode() if isinstance(u, bytes) else u for u in group["e_c"].attrs["units"]
+        ]
+    time, values, components, *_ = case.signal("q")
+    assert components == ["x", "y", "theta"] and values.shape == (len(time), 3)
+    assert "P_hat_s" in case.signal_names()
+    with pytest.raises(panc.QueryError, match="TNC cases only"):
+        run.case("nominal-plain-ctc").signal("P_hat_s")
+    with pytest.raises(panc.QueryError, match=r"closest first\): e_c,"):
+        case.signal("e_cc")
+
+
+def test_to_xarray_equals_the_file_opened_by_xarray(short_run: Path, run: panc.Run) -> None:
+    import xarray as xr
+
+    case = run.case("disturbed-plain-tnc")
+    dataset = case.to_xarray()
+    names = set(case.signal_names())
+    # h5py refuses to open one file twice in a process with different locking flags, so
+    # xarray's copy is loaded and closed before the API reads the file again.
+    with xr.open_dataset(
+        short_run, group="cases/disturbed-plain-tnc", engine="h5netcdf"
+    ) as opened:
+        on_disk = opened.load()
+    assert (
+        set(dataset.data_vars)
+        == names
+        == {name for name in on_disk.data_vars if on_disk[name].dims[0] == "time"}
+    )
+    assert len(names) == 19
+    for name in dataset.data_vars:
+        assert dataset[name].dims == on_disk[name].dims
+        np.testing.assert_array_equal(dataset[name].values, on_disk[name].values)
+    np.testing.assert_array_equal(dataset["time"].values, on_disk["time"].values)
+    assert list(dataset["pose"].values) == ["x", "y", "theta"]
+    assert dataset["tau"].attrs["units"] == ["N", "N m"]
+    assert dataset.attrs["case_id"] == "disturbed-plain-tnc"
+    assert float(dataset["e_c"].sel(velocity="omega")[-1]) == case.signal("e_c").values[-1, 1]
+
+
+def test_metrics_frame_equals_the_metrics(run: panc.Run) -> None:
+    frame = run.metrics_frame()
+    assert list(frame.index) == run.case_ids()
+    assert list(frame.columns) == ["scenario", "knc", "torque", "label", "status", *METRIC_NAMES]
+    for case in run.cases():
+        for name in METRIC_NAMES:
+            got = frame.loc[case.id, name]
+            assert got == case.metrics[name] or (
+                math.isnan(got) and math.isnan(case.metrics[name])
+            )
+    tnc = run.metrics_frame(run.cases(torque="tnc"))
+    assert list(tnc.index) == [c.id for c in run.cases(torque="tnc")]
+    assert frame.groupby("torque")["effort"].count().to_dict() == {"ctc": 4, "nnc": 4, "tnc": 4}
+
+
+def test_claims_equal_evaluate_claims(short_run: Path, run: panc.Run) -> None:
+    with ResultsFile(short_run) as results:
+        expected = evaluate_claims({c.case_id: c for c in results.cases()})
+    got = run.claims()
+    assert [(c.id, c.outcome) for c in got] == [(c.id, c.outcome) for c in expected]
+    assert len(got) == 13
+    assert [check.measured for check in got[0].checks] == [c.measured for c in expected[0].checks]
+
+
+def test_optional_libraries_say_how_to_install_them(
+    run: panc.Run, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setitem(sys.modules, "pandas", None)
+    monkeypatch.setitem(sys.modules, "xarray", None)
+    with pytest.raises(ImportError, match=r"Run.metrics_frame needs pandas.*pip install pandas"):
+        run.metrics_frame()
+    with pytest.raises(ImportError, match=r"Case.to_xarray needs xarray.*pip install xarray"):
+        run.case("nominal-plain-ctc").to_xarray()
+    # everything else works without them
+    assert run.case("nominal-plain-ctc").signal("e").values.shape[1] == 3
+
+
+def test_scan_skips_foreign_files(short_run: Path, tmp_path: Path) -> None:
+    shutil.copy(short_run, tmp_path / short_run.name)
+    (tmp_path / "notes.h5").write_text("not hdf5")
+    store = panc.open_store(tmp_path)
+    runs, refused = store.scan()
+    assert [r.path.name for r in runs] == [short_run.name]
+    assert len(refused) == 1 and "not a panc results file" in str(refused[0])
+    assert [r.id for r in store.runs()] == [runs[0].id]
