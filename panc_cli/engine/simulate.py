@@ -179,7 +179,7 @@ class _Batch:
             k_P=_scalars([t.k_P for t in tnc])[:, None],
             layer_H=rbf.Layer.of([t.inertia_network for t in tnc], 3, self.layout.L_H),
             layer_P=rbf.Layer.of([t.robust_network for t in tnc], 2, self.layout.L_P),
-            W_work=np.zeros((len(tnc), 2, max(self.layout.L_H, self.layout.L_P))),
+            W_work=np.zeros((len(tnc), 4, max(self.layout.L_H, self.layout.L_P))),
         )
 
         X0 = np.zeros((len(self.cases), self.layout.width))

@@ -36,7 +36,7 @@ class TncParameters:
     """The TNC's per-case constants for the Bt TNC cases of a batch.
 
     Lambda, Ks, Gamma_H, Gamma_P: (Bt, 2) diagonals; k_H, k_P: (Bt, 1); layer_H on
-    q (3 inputs), layer_P on s (2 inputs); W_work: (Bt, 2, max(L_H, L_P)) scratch.
+    q (3 inputs), layer_P on s (2 inputs); W_work: (Bt, 4, max(L_H, L_P)) scratch.
     """
 
     Lambda: np.ndarray
@@ -91,9 +91,11 @@ def _learn(
 ) -> None:
     """dW_k/dt = gain_k xi - leak_k W_k, the form of both laws of (70), into W_dot.
 
-    xi: (Bt, L); gain, leak: (Bt, 2); W, W_dot: (Bt, 2, L).
+    xi: (Bt, L); gain, leak: (Bt, 2); W, W_dot: (Bt, 2, L); work: (Bt, 4, >= L) scratch.
     """
-    scratch = work[:, :, : W.shape[2]]
-    np.multiply(xi[:, None, :], gain[:, :, None], out=W_dot)
-    np.multiply(leak[:, :, None], W, out=scratch)
-    np.subtract(W_dot, scratch, out=W_dot)  # (70)
+    L = W.shape[2]
+    grown, leaked = work[:, :2, :L], work[:, 2:, :L]
+    # einsum forms these outer products faster than broadcasting over the short L axis.
+    np.einsum("bl,bk->bkl", xi, gain, out=grown)
+    np.einsum("bk,bkl->bkl", leak, W, out=leaked)
+    np.subtract(grown, leaked, out=W_dot)  # (70)
