@@ -18,6 +18,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +30,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 from oracle import simulate_case  # noqa: E402
 
 from panc_cli.config import Case, load_experiment  # noqa: E402
+from panc_cli.engine.parallel import available_cores, run_batches, spread  # noqa: E402
 from panc_cli.engine.simulate import run_batch  # noqa: E402
 
 COSTLIEST = "disturbed-neural-tnc"
@@ -42,7 +44,7 @@ def shortened(case: Case, steps: int, index: int) -> Case:
     return case.model_copy(update={"case_id": f"{case.case_id}-{index}", "parameters": parameters})
 
 
-def best_of(repeats: int, work) -> float:  # noqa: ANN001
+def best_of(repeats: int, work: Callable[[], object]) -> float:
     """The shortest wall time of `repeats` calls of `work()`, s."""
     times = []
     for _ in range(repeats):
@@ -50,6 +52,10 @@ def best_of(repeats: int, work) -> float:  # noqa: ANN001
         work()
         times.append(time.perf_counter() - started)
     return min(times)
+
+
+def row(what: str, wall: float, steps: float, robot_steps: float) -> None:
+    print(f"{what:<32}{wall:>10.3f}{steps:>12,.0f}{robot_steps:>16,.0f}")
 
 
 def main() -> None:
@@ -61,18 +67,24 @@ def main() -> None:
     case = cases[COSTLIEST]
     print(f"machine: {platform.processor() or platform.machine()}, {platform.python_version()}, "
           f"numpy {np.__version__}; {args.steps} steps of {COSTLIEST} per batch")  # fmt: skip
-    print(f"{'what':<28}{'wall s':>10}{'steps/s':>12}{'robot-steps/s':>16}")
+    print(f"{'what':<32}{'wall s':>10}{'steps/s':>12}{'robot-steps/s':>16}")
     engine_one = 0.0
     for size in (1, 12, 100, 1000):
         batch = [shortened(case, args.steps, i) for i in range(size)]
         wall = best_of(3 if size < 1000 else 1, lambda batch=batch: run_batch(batch))
         rate = args.steps / wall
         engine_one = engine_one or rate
-        print(f"{'engine, batch of ' + str(size):<28}{wall:>10.3f}{rate:>12,.0f}{rate * size:>16,.0f}")  # fmt: skip
+        row(f"engine, batch of {size}", wall, rate, rate * size)
+    cores = available_cores()
+    batch = [shortened(case, args.steps, i) for i in range(1000)]
+    parts = spread([batch], cores)
+    wall = best_of(1, lambda: list(run_batches(parts, cores)))
+    rate = args.steps / wall
+    row(f"engine, 1000 on {cores} processes", wall, rate, rate * 1000)
     single = shortened(case, args.steps, 0)
     wall = best_of(3, lambda: simulate_case(single))
     oracle = args.steps / wall
-    print(f"{'scalar oracle, one case':<28}{wall:>10.3f}{oracle:>12,.0f}{oracle:>16,.0f}")
+    row("scalar oracle, one case", wall, oracle, oracle)
     print(f"engine (batch of 1) / oracle, steps per second: {engine_one / oracle:.2f}")
     if not args.skip_suite:
         with tempfile.TemporaryDirectory() as results:
