@@ -167,7 +167,7 @@ def query_cases(
     chosen = open_store(results_dir).run(run)
     cases = query.select_cases(chosen, where or [])
     _none_match(where, cases)
-    _emit(query.cases_table(chosen, cases), fmt)
+    _emit(query.cases_table(chosen, cases, brief=fmt == "table"), fmt)
 
 
 @query_app.command("metrics")

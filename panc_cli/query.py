@@ -118,9 +118,16 @@ def runs_table(runs: Sequence[Run]) -> Table:
 CASE_COLUMNS = ["case_id", "label", "scenario", "knc", "torque", "status", "message"]
 
 
-def cases_table(run: Run, cases: Sequence[Case]) -> Table:
-    """One row per case: its kind, label, status and message."""
-    columns = [*CASE_COLUMNS, "steps_completed", "wall_time_s"]
+def cases_table(run: Run, cases: Sequence[Case], brief: bool = False) -> Table:
+    """One row per case: its kind, label, status and message, steps and wall time.
+
+    `brief` keeps case_id, label, status, steps_completed and message (for people).
+    """
+    columns = (
+        ["case_id", "label", "status", "steps_completed", "message"]
+        if brief
+        else [*CASE_COLUMNS, "steps_completed", "wall_time_s"]
+    )
     table = Table(columns, title=f"cases of {run.id}")
     for case in cases:
         attrs = {**case.attrs, "knc": case.filter_attrs["knc"]}
@@ -356,7 +363,7 @@ def _human(value: Any) -> str:
     if value is None:
         return "-"
     if isinstance(value, float):
-        return f"{value:.6g}"
+        return f"{value:.4g}"  # for people; csv and json carry every digit
     if isinstance(value, (list, dict)):
         return json.dumps(value)
     return attribute_text(value)
@@ -384,8 +391,11 @@ def to_rich(table: Table) -> RichTable:
         if table.rows and all(isinstance(row[i], (int, float)) for row in table.rows)
     }
     for i, column in enumerate(table.columns):
-        # fold, not ellipsis: a narrow terminal wraps a cell rather than hiding part of it
-        rich.add_column(column, justify="right" if i in numeric else "left", overflow="fold")
+        # fold, not ellipsis: a narrow terminal wraps a cell rather than hiding part of it;
+        # the first column, the row's id, is kept whole while there is room.
+        rich.add_column(
+            column, justify="right" if i in numeric else "left", overflow="fold", no_wrap=i == 0
+        )
     for row in table.rows:
         rich.add_row(*(Text(_human(v)) for v in row))
     return rich
