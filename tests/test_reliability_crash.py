@@ -258,3 +258,46 @@ def test_resume_refuses_when_the_experiment_changed(tmp_path: Path) -> None:
     assert "experiment changed" in cli.stderr and "Traceback" not in cli.stderr
     assert partial.read_bytes() == before  # refused: the file is untouched
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["changed.yaml", partial.name])
+
+
+def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(
+    tmp_path: Path, reference: Path
+) -> None:
+    experiments = tmp_path / "crash.yaml"
+    experiments.write_text(CRASH_YAML)
+    results_dir = tmp_path / "results"
+    process = subprocess.Popen(
+        [*PANC, "run", str(experiments), "--results-dir", str(results_dir)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 30
+    while not list(results_dir.glob("*.partial")) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    time.sleep(0.3)  # into the first batches
+    process.send_signal(signal.SIGINT)
+    sent = time.monotonic()
+    _, err = process.communicate(timeout=30)
+    stopped_after = time.monotonic() - sent
+    assert process.returncode == 130, err
+    assert stopped_after < 1.0  # seconds
+    assert "Traceback" not in err
+    (partial,) = results_dir.glob("*.h5" + PARTIAL)
+    command = f"panc run {experiments} --resume {partial}"
+    assert command in err.replace("\n", "")
+    with ResultsFile(partial) as got:
+        assert got.attrs["status"] == "incomplete"
+        assert len(got.case_ids()) < CASES
+    done = subprocess.run(
+        [*PANC, *command.split()[1:]], capture_output=True, text=True, check=False
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == str(partial)[: -len(PARTIAL)]
+    assert_same_run(Path(done.stdout.strip().splitlines()[-1]), reference)
+
+
+def test_the_same_experiment_twice_gives_bitwise_equal_signals(
+    tmp_path: Path, reference: Path
+) -> None:
+    assert_same_run(write_run(crash_experiment(), tmp_path), reference)
