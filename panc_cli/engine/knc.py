@@ -10,14 +10,21 @@ SINGULAR_TOLERANCE = 1e-9
 SINGULAR_FLOOR = 1e-3
 
 
-def posture_errors(q: np.ndarray, q_r: np.ndarray, e: np.ndarray, z_tilde: np.ndarray) -> None:
+def posture_errors(
+    q: np.ndarray,
+    q_r: np.ndarray,
+    cos: np.ndarray,
+    sin: np.ndarray,
+    e: np.ndarray,
+    z_tilde: np.ndarray,
+) -> None:
     """e = q_r - q with e_theta wrapped to (-pi, pi], and z~ = R(theta) e (23).
 
-    q, q_r: (B, 3); writes e and z_tilde, (B, 3) each, m, m, rad.
+    q, q_r: (B, 3); cos, sin: (B,) of the robot's theta. Writes e and z_tilde, (B, 3)
+    each, m, m, rad.
     """
     np.subtract(q_r, q, out=e)
     e[:, 2] = np.arctan2(np.sin(e[:, 2]), np.cos(e[:, 2]))
-    cos, sin = np.cos(q[:, 2]), np.sin(q[:, 2])
     z_tilde[:, 0] = cos * e[:, 0] + sin * e[:, 1]  # (23)
     z_tilde[:, 1] = cos * e[:, 1] - sin * e[:, 0]  # (23)
     z_tilde[:, 2] = e[:, 2]
@@ -45,9 +52,16 @@ def sliding_surfaces(
     return term
 
 
-def singular(term: np.ndarray, previous_term: np.ndarray) -> np.ndarray:
-    """(B,) True where B0sigma is singular at this step or was crossed since the last."""
-    return (np.abs(term) < SINGULAR_TOLERANCE) | (term * previous_term < 0)
+def singular(term: np.ndarray, previous_term: np.ndarray) -> np.ndarray | None:
+    """(B,) True where B0sigma is singular at this step or was crossed since the last.
+
+    None, the common case, when no case is.
+    """
+    crossing = term * previous_term
+    magnitude = np.abs(term)
+    if crossing.min() >= 0 and magnitude.min() >= SINGULAR_TOLERANCE:
+        return None
+    return (magnitude < SINGULAR_TOLERANCE) | (crossing < 0)
 
 
 def floored(term: np.ndarray) -> np.ndarray:
@@ -72,8 +86,8 @@ def feedforward(
     v_lr, omega_ar = v_ref[:, 0], v_ref[:, 1]
     A1 = k1 * v_lr * np.cos(th_t)  # (36)
     A2 = k2 * v_lr * np.sin(th_t) + k3 * omega_ar  # (36)
-    out[:, 0] = A1 / k1 + y_t * A2 / divisor  # (38)
-    out[:, 1] = A2 / divisor  # (38)
+    np.divide(A2, divisor, out=out[:, 1])  # (38)
+    out[:, 0] = A1 / k1 + y_t * out[:, 1]  # (38)
     return out
 
 

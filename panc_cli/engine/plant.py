@@ -27,7 +27,8 @@ def friction(v_m: np.ndarray, f_s: np.ndarray) -> np.ndarray:
 
 
 def derivatives(
-    q: np.ndarray,
+    cos: np.ndarray,
+    sin: np.ndarray,
     v: np.ndarray,
     d_v: np.ndarray,
     d_v_dot: np.ndarray,
@@ -39,12 +40,12 @@ def derivatives(
 ) -> None:
     """Writes q_dot (B, 3) from (1) and v_dot (B, 2) from (82), (84).
 
-    The robot moves with u = v + d_v; H = diag(m, I) as (B, 2); C = 0 (83).
+    cos, sin: (B,) of the robot's theta. The robot moves with u = v + d_v;
+    H = diag(m, I) as (B, 2); C = 0 (83).
     """
     u = v + d_v
-    theta = q[:, 2]
-    q_dot[:, 0] = u[:, 0] * np.cos(theta)  # (1)
-    q_dot[:, 1] = u[:, 0] * np.sin(theta)  # (1)
+    q_dot[:, 0] = u[:, 0] * cos  # (1)
+    q_dot[:, 1] = u[:, 0] * sin  # (1)
     q_dot[:, 2] = u[:, 1]  # (1)
     np.subtract(
         (tau - tau_p) / H, d_v_dot, out=v_dot

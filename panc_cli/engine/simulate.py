@@ -242,7 +242,7 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
     H_true = b.H
     H_hat[rows_c] = H_true[rows_c]
     zeros = np.zeros((B, 2))
-    v_c_dot = sigma_dot = sigma_star_dot = zeros
+    v_c_dot = zeros
     s_t = P_hat_s = np.zeros((rows_t.stop - rows_t.start, 2))
 
     steps = record_steps(n, b.record_every)
@@ -258,6 +258,11 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
 
     def snapshot() -> dict[str, np.ndarray]:
         """The signals of the current step by results.md's names."""
+        if k > 0:  # backward differences, only where they are recorded
+            sigma_dot = (sigma - sigma_previous) / dt
+            sigma_star_dot = (sigma_star - sigma_star_previous) / dt
+        else:
+            sigma_dot = sigma_star_dot = zeros
         return {
             "q": q_k,
             "q_r": q_r,
@@ -320,7 +325,8 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
 
     chunk = max(1, CHUNK_ELEMENTS // (B * 12))
     chunk_start = chunk_end = 0
-    previous_term = v_c_previous = sigma_previous = sigma_star_previous = None
+    previous_term = v_c_previous = None
+    sigma_previous, sigma_star_previous = np.zeros((B, 2)), np.zeros((B, 2))
     for k in range(n + 1):
         if k == chunk_end:
             t = np.arange(k, min(k + chunk, n + 1)) * dt
@@ -332,11 +338,15 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
         j = k - chunk_start
         q_r, v_ref, d_v, d_v_dot = q_r_all[j], v_ref_all[j], d_v_all[j], d_v_dot_all[j]
         np.copyto(q_k, q)
-        knc.posture_errors(q, q_r, e, z_tilde)
+        cos_theta, sin_theta = np.cos(q[:, 2]), np.sin(q[:, 2])
+        if k > 0:  # keep step k - 1's surfaces for their backward differences
+            np.copyto(sigma_previous, sigma)
+            np.copyto(sigma_star_previous, sigma_star)
+        knc.posture_errors(q, q_r, cos_theta, sin_theta, e, z_tilde)
         term = knc.sliding_surfaces(z_tilde, b.k1, b.k2, b.k3, sigma, sigma_star)
-        bad = knc.singular(term, term if previous_term is None else previous_term) & active
+        bad = knc.singular(term, term if previous_term is None else previous_term)
         divisor = term
-        if bad.any():
+        if bad is not None and (bad := bad & active).any():
             for row in np.flatnonzero(bad & ~b.floor):
                 before = f" (was {previous_term[row]:.3g} a step before)" if k else ""
                 stop(
@@ -356,9 +366,6 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
         v_c = knc.velocity_command(ff, P_hat_v, sigma_star, b.Kp)
         if k > 0:
             v_c_dot = (v_c - v_c_previous) / dt
-            sigma_dot = (sigma - sigma_previous) / dt
-            sigma_star_dot = (sigma_star - sigma_star_previous) / dt
-        v_c_previous, sigma_previous, sigma_star_previous = v_c, sigma.copy(), sigma_star.copy()
         v_m = v + b.sensed * d_v
         e_c = v_c - v_m  # (60)
 
@@ -379,8 +386,9 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
             recorded += 1
         if k == n or not active.any():
             break
+        v_c_previous = v_c
 
-        plant.derivatives(q, v, d_v, d_v_dot, tau, tau_p, H_true, q_dot, v_dot)
+        plant.derivatives(cos_theta, sin_theta, v, d_v, d_v_dot, tau, tau_p, H_true, q_dot, v_dot)
         knc.learning_rate(xi_v, sigma_star, b.Gamma_v, W_v_dot)
         X_dot *= dt
         X += X_dot  # explicit Euler, dt = 1 ms (section 4)
