@@ -225,16 +225,22 @@ def query_diff(
     everything: Annotated[
         bool, typer.Option("--all", help="Also list the metrics that did not change.")
     ] = False,
+    metric: Annotated[
+        list[str] | None,
+        typer.Option("--metric", "-m", help="Only the metrics matching this glob (repeatable)."),
+    ] = None,
     results_dir: ResultsDir = Path("results"),
     fmt: Format = "table",
 ) -> None:
     """Two runs side by side: the parameters that differ, and each metric's change b - a.
 
-    Example: panc query diff 20260101T000000Z-paper latest --where torque=tnc
+    Example: panc query diff 20260101T000000Z-paper latest --where torque=tnc -m 'rms_*'
     """
     query.check_format(fmt)
     store = open_store(results_dir)
-    diff = query.diff_runs(store.run(run_a), store.run(run_b), where or [], everything)
+    diff = query.diff_runs(
+        store.run(run_a), store.run(run_b), where or [], everything, metric or []
+    )
     for side, only in (("a", diff.only_a), ("b", diff.only_b)):
         if only:
             stderr.print(f"only in run {side}: {', '.join(only)}", markup=False)

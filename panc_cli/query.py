@@ -269,10 +269,15 @@ class RunDiff:
 
 
 def diff_runs(
-    run_a: Run, run_b: Run, where: Sequence[str] = (), everything: bool = False
+    run_a: Run,
+    run_b: Run,
+    where: Sequence[str] = (),
+    everything: bool = False,
+    metric_globs: Sequence[str] = (),
 ) -> RunDiff:
     """The parameters that differ between matching cases' resolved configs, and each
-    metric of the matching cases with its change `b - a` (and `(b - a) / |a|`).
+    metric (those of `metric_globs`, default all of run a's) of the matching cases with
+    its change `b - a` (and `(b - a) / |a|`).
 
     Metric rows whose value is the same in both runs are left out unless `everything`.
     """
@@ -283,9 +288,7 @@ def diff_runs(
     metrics = Table(
         ["case_id", "metric", "a", "b", "change", "relative_change"], title="metrics (b - a)"
     )
-    names = run_a.metric_names() + [
-        m for m in run_b.metric_names() if m not in run_a.metric_names()
-    ]
+    names = select_metrics(run_a, metric_globs)
     unchanged = 0
     for case_id in both:
         a, b = flatten_config(cases_a[case_id].config), flatten_config(cases_b[case_id].config)

@@ -256,6 +256,10 @@ def test_diff_shows_the_changed_gain_and_the_changed_metrics(
             "relative_change": "",
         }
     ]
+    only_rms = json.loads(
+        panc("query", "diff", short_run, ks_run, "-m", "rms_e_pos*", "--format", "json")
+    )
+    assert [row["metric"] for row in only_rms["metrics"]] == ["rms_e_pos", "rms_e_pos_tail"]
     table = panc("query", "diff", short_run, ks_run)
     assert "controllers.tnc.Ks" in table and "[25.0, 12.0]" in table
     narrowed = json.loads(
