@@ -43,7 +43,7 @@ def at_t0() -> tuple[np.ndarray, np.ndarray]:
 
 def errors(q: np.ndarray, q_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     e, z_tilde = np.zeros((len(q), 3)), np.zeros((len(q), 3))
-    knc.posture_errors(q, q_r, e, z_tilde)
+    knc.posture_errors(q, q_r, np.cos(q[:, 2]), np.sin(q[:, 2]), e, z_tilde)
     return e, z_tilde
 
 
@@ -396,7 +396,9 @@ def test_tnc_learning_laws_descend_the_lyapunov_rate() -> None:
         tau = run_tnc(p, E, W_H, W_P)[0]
         q_dot, v_dot = np.zeros((1, 3)), np.zeros((1, 2))
         zero = np.zeros((1, 2))
-        plant.derivatives(Q0, np.zeros((1, 2)), zero, zero, tau, zero, H_TRUE, q_dot, v_dot)
+        plant.derivatives(
+            np.cos(Q0[:, 2]), np.sin(Q0[:, 2]), zero, zero, zero, tau, zero, H_TRUE, q_dot, v_dot
+        )
         return float(np.sum(s * H_TRUE * (v_r_dot - v_dot)))
 
     base = V_rate(W_H, W_P)
