@@ -14,6 +14,7 @@ import itertools
 import json
 import math
 import re
+import types
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
@@ -140,7 +141,7 @@ class Network(Strict_):
     @classmethod
     def _ordered(cls, value: tuple[float, float]) -> tuple[float, float]:
         if not value[0] < value[1]:
-            raise ValueError(f"range must be [low, high] with low < high, got {list(value)}")
+            raise ValueError("range must be [low, high] with low < high")
         return value
 
     def check_grid(self, name: str, dimension: int) -> None:
@@ -307,6 +308,8 @@ class ConfigError(Exception):
 
 
 Path_ = tuple[str | int, ...]
+# `Union[A, B]` and `A | B` have different origins.
+UNIONS = (Union, types.UnionType)
 
 
 class _Positions:
@@ -368,7 +371,7 @@ def _unwrap(annotation: Any) -> Any:
         origin = get_origin(annotation)
         if origin is Annotated:
             annotation = get_args(annotation)[0]
-        elif origin is Union and type(None) in get_args(annotation):
+        elif origin in UNIONS and type(None) in get_args(annotation):
             rest = [a for a in get_args(annotation) if a is not type(None)]
             annotation = rest[0] if len(rest) == 1 else Union[tuple(rest)]  # noqa: UP007
         else:
@@ -377,7 +380,7 @@ def _unwrap(annotation: Any) -> Any:
 
 def _keys_of(model: Any, data: Any) -> list[str]:
     """The keys a mapping validated by `model` may have (a union: the chosen member)."""
-    if get_origin(model) is Union:
+    if get_origin(model) in UNIONS:
         kind = data.get("kind") if isinstance(data, dict) else None
         for member in get_args(model):
             member = _unwrap(member)
@@ -450,8 +453,20 @@ class _Reporter:
                     full,
                     f"unknown key; {hint}allowed here: {', '.join(allowed) or 'none'}",
                 )
+            elif kind == "missing" and isinstance(path[-1], int):
+                got = _get(data, path[:-1])
+                self.add(
+                    full[:-1],
+                    f"too few values: got {len(got)} ({_describe(got)}), "
+                    f"value {path[-1] + 1} is missing",
+                )
             elif kind == "missing":
                 self.add(full, "required key is missing; add it")
+            elif kind == "literal_error":
+                choices = re.findall(r"'([^']*)'", item["ctx"]["expected"])
+                guess = difflib.get_close_matches(str(item["input"]), choices, n=1, cutoff=0.5)
+                hint = f'; did you mean "{guess[0]}"?' if guess else ""
+                self.add(full, f"{item['msg']} (got {_describe(item['input'])}){hint}")
             elif kind == "union_tag_invalid":
                 self.add(
                     (*full, "kind"),
@@ -491,9 +506,20 @@ def _sections(raw: Any) -> dict[str, Any]:
     return {k: v for k, v in raw.items() if k in PARAMETER_SECTIONS and v is not None}
 
 
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader, reading `1e-3` as a number (YAML 1.2) rather than a string."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
 def parse_yaml(text: str, source: str) -> tuple[Any, _Positions]:
     """Parse one YAML document, keeping where every key stands; refuse duplicate keys."""
-    loader = yaml.SafeLoader(text)
+    loader = _Loader(text)
     try:
         node = loader.get_single_node()
         data = loader.construct_document(node) if node is not None else None
