@@ -21,11 +21,11 @@ from rich.table import Table as RichTable
 from rich.text import Text
 
 from panc_cli.api import Case, QueryError, Run, SignalData, attribute_text, unknown
-from panc_cli.claims import REPRODUCED, ClaimResult
+from panc_cli.claims import NOT_REPRODUCED, REPRODUCED, ClaimResult
 
 FORMATS = ("table", "csv", "json")
 DATA_FORMATS = ("csv", "json")
-_OUTCOME_STYLE = {REPRODUCED: "green", "not reproduced": "red"}
+_OUTCOME_STYLE = {REPRODUCED: "green", NOT_REPRODUCED: "red"}
 
 
 @dataclass
@@ -228,7 +228,11 @@ def claims_rich(results: Sequence[ClaimResult]) -> RichTable:
         )
         style = _OUTCOME_STYLE.get(claim.outcome, "yellow")
         table.add_row(
-            claim.id, claim.kind, Text(claim.outcome, style=style), Text(checks or "-"), claim.note
+            claim.id,
+            claim.kind,
+            Text(claim.outcome, style=style),
+            Text(checks or "-"),
+            Text(claim.note),
         )
     return table
 
