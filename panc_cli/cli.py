@@ -276,6 +276,40 @@ def claims_command(
         Console().print(query.claims_rich(results))
 
 
+@app.command("report")
+def report_command(
+    run: RunArg = "latest",
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", help="The folder to write into [default: reports/<run_id>]."),
+    ] = None,
+    formats: Annotated[
+        str, typer.Option("--format", help="What to write, comma-separated: html, pdf.")
+    ] = "html,pdf",
+    results_dir: ResultsDir = Path("results"),
+) -> None:
+    """Render a run's figures, metrics and claims as report.html (self-contained) and report.pdf.
+
+    Example: panc report latest --format html --out reports/latest
+    """
+    import difflib
+
+    # Imported here: matplotlib is slow to import and only this command needs it.
+    from panc_cli.report import FORMATS, render_report
+    from panc_cli.store import resolve_run
+
+    chosen = [name.strip() for name in formats.split(",") if name.strip()]
+    for name in chosen or [""]:
+        if name not in FORMATS:
+            valid = difflib.get_close_matches(name, FORMATS, n=len(FORMATS), cutoff=0.0)
+            raise Refused(
+                f"--format {formats}: unknown format {name!r}; the formats are "
+                f"{', '.join(valid)} (comma-separated, e.g. --format html,pdf)"
+            )
+    for path in render_report(resolve_run(run, results_dir), out, chosen):
+        typer.echo(str(path))
+
+
 def main() -> None:
     """Entry point: run the app, mapping library errors to exit codes in one place."""
     try:

@@ -1,0 +1,712 @@
+"""The report's figures: the paper's Figs. 7-37 regenerated from a results file.
+
+Cases are grouped as the paper groups them (nominal | disturbed x KNC plain | neural)
+and Controls 1-3 are overlaid in each figure; a case outside the paper's grid is a group
+of its own. A figure is planned as a `PlannedFigure` (stable id, title, caption) and
+drawn only when a writer asks for it, so that one figure at a time is in memory.
+
+Lines are thinned for drawing only (`envelope`, `thin`); the stored data never changes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from functools import partial
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.transforms import offset_copy
+
+from panc_cli.config import CONTROL_LABEL
+from panc_cli.metrics import CaseData
+from panc_cli.signals import BY_NAME
+
+TORQUES = ("ctc", "nnc", "tnc")
+# One colour per control, everywhere (Okabe-Ito, distinguishable with colour blindness).
+COLOUR = {"ctc": "#0072B2", "nnc": "#D55E00", "tnc": "#009E73"}
+# References dashed black, over the controls' lines so that they stay visible.
+REFERENCE = {"color": "black", "linestyle": "--", "linewidth": 1.0, "zorder": 2.5}
+LINE_WIDTH = 1.1
+DRAW_BUCKETS = 600  # a time series is drawn from at most this many (min, max) pairs
+XY_POINTS = 4000  # a trajectory is drawn from at most this many points
+FIG_SIZE = (8.0, 5.0)  # in, as drawn for the HTML page
+# Layout, in inches: margins around the axes, gaps between them, the title and legend.
+MARGIN_LEFT, MARGIN_RIGHT, MARGIN_BOTTOM = 0.8, 0.15, 0.5
+GAP_WIDTH, GAP_HEIGHT = 0.85, 0.18
+TITLE_Y = 0.08  # from the top edge to the top of the title
+LEGEND_ROW = 0.22
+LEGEND_COLUMNS = 5
+ZOOM_AFTER = 0.02  # the torques' second row leaves out this fraction of the run
+GROUP_ORDER = (("nominal", False), ("nominal", True), ("disturbed", False), ("disturbed", True))
+SECTION = {"nominal": "4.1", "disturbed": "4.2"}
+D_V_LABEL = r"$d_v$ (80)"
+STYLE = {
+    "font.size": 9.0,
+    "axes.titlesize": 9.0,
+    "axes.labelsize": 9.0,
+    "legend.fontsize": 8.5,
+    "figure.titlesize": 10.5,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "svg.fonttype": "none",
+    "svg.hashsalt": "panc-report",
+    "pdf.fonttype": 42,
+}
+
+# Mathtext symbols of each signal's components, as the paper writes them.
+SYMBOL = {
+    "q": (r"$x$", r"$y$", r"$\theta$"),
+    "e": (r"$e_x$", r"$e_y$", r"$e_\theta$"),
+    "v_ref": (r"$v_{l_r}$", r"$\omega_{a_r}$"),
+    "v": (r"$v_l$", r"$\omega_a$"),
+    "v_c": (r"$v_{c_1}$", r"$v_{c_2}$"),
+    "sigma": (r"$\sigma_1$", r"$\sigma_2$"),
+    "sigma_dot": (r"$\dot\sigma_1$", r"$\dot\sigma_2$"),
+    "sigma_star": (r"$\sigma^*_1$", r"$\sigma^*_2$"),
+    "sigma_star_dot": (r"$\dot\sigma^*_1$", r"$\dot\sigma^*_2$"),
+    "e_c": (r"$e_{c_1}$", r"$e_{c_2}$"),
+    "tau": (r"$\bar\tau_1$", r"$\bar\tau_2$"),
+    "H_hat": (r"$\hat H_{11}$", r"$\hat H_{22}$"),
+    "P_hat_v": (r"$\hat P_{v_1}$", r"$\hat P_{v_2}$"),
+    "d_v": (r"$\delta_{v_l}$", r"$\delta_{\omega_a}$"),
+    "tau_p": (r"$\tau_{p_1}$", r"$\tau_{p_2}$"),
+    "s": (r"$s_1$", r"$s_2$"),
+    "P_hat_s": (r"$\hat P_{s_1}$", r"$\hat P_{s_2}$"),
+}
+
+# The paper's figure of each kind, by group (scenario, KNC neural); None: no figure.
+PAPER_FIGURE: dict[str, dict[tuple[str, bool], str]] = {
+    "xy": {
+        ("nominal", False): "Fig. 7",
+        ("nominal", True): "Fig. 8",
+        ("disturbed", False): "Fig. 13",
+        ("disturbed", True): "Fig. 28",
+    },
+    "errors": {("disturbed", False): "Fig. 14", ("disturbed", True): "Fig. 29"},
+    "torques": {("disturbed", False): "Fig. 15", ("disturbed", True): "Fig. 30"},
+    "ec-ctc": {("disturbed", False): "Fig. 16", ("disturbed", True): "Fig. 31"},
+    "ec-nnc": {("disturbed", False): "Fig. 17", ("disturbed", True): "Fig. 32"},
+    "ec-tnc": {("disturbed", False): "Fig. 18", ("disturbed", True): "Fig. 33"},
+    "s": {("disturbed", False): "Fig. 19", ("disturbed", True): "Fig. 34"},
+    "sigma": {
+        ("disturbed", False): "Figs. 20 (σ) and 21 (σ̇)",
+        ("disturbed", True): "Fig. 35 (σ; σ̇ is presumably the uncaptioned Fig. 36)",
+    },
+    "sigma-star": {
+        ("disturbed", False): "Figs. 22 (σ*) and 23 (σ̇*)",
+        ("disturbed", True): "Fig. 37 (σ*)",
+    },
+    "disturbances": {("disturbed", False): "Fig. 24"},
+    "velocities": {("disturbed", False): "Fig. 25"},
+    "inertia": {
+        ("nominal", False): "Figs. 9 (NNC) and 10 (TNC)",
+        ("nominal", True): "Figs. 11 (NNC) and 12 (TNC)",
+        ("disturbed", False): "Figs. 26 (NNC) and 27 (TNC)",
+    },
+}
+
+
+@dataclass(frozen=True)
+class Group:
+    """Cases drawn together: one of the paper's four groups, or one case of its own.
+
+    key: (scenario, KNC neural) of a paper group, None for a case outside the grid.
+    cases: in the order CTC, NNC, TNC.
+    """
+
+    id: str
+    title: str
+    key: tuple[str, bool] | None
+    cases: tuple[CaseData, ...]
+
+    def section(self) -> str:
+        """The paper's section of this group, '' outside the paper's grid."""
+        if self.key is None:
+            return ""
+        scenario, neural = self.key
+        return "4.3" if scenario == "disturbed" and neural else SECTION[scenario]
+
+
+@dataclass
+class PlannedFigure:
+    """A figure to draw: `draw()` returns a new matplotlib Figure of size FIG_SIZE."""
+
+    id: str
+    group: str
+    title: str
+    caption: str
+    draw: Callable[[], Figure] = field(repr=False)
+
+
+@dataclass
+class Plan:
+    figures: list[PlannedFigure]
+    omitted: dict[str, list[str]]  # group id -> what its figures leave out, and why
+
+
+def _is_grid_case(case: CaseData) -> bool:
+    a = case.attrs
+    return (
+        case.case_id == f"{a['scenario']}-{'neural' if a['knc_neural'] else 'plain'}-{a['torque']}"
+    )
+
+
+def _by_torque(cases: Sequence[CaseData]) -> tuple[CaseData, ...]:
+    return tuple(sorted(cases, key=lambda c: TORQUES.index(c.attrs["torque"])))
+
+
+def group_cases(cases: Sequence[CaseData]) -> list[Group]:
+    """The paper's groups in the paper's order, then each other case on its own."""
+    grid: dict[tuple[str, bool], list[CaseData]] = {}
+    own = []
+    for case in cases:
+        if _is_grid_case(case):
+            key = (case.attrs["scenario"], bool(case.attrs["knc_neural"]))
+            grid.setdefault(key, []).append(case)
+        else:
+            own.append(case)
+    groups = []
+    for key in GROUP_ORDER:
+        if key in grid:
+            scenario, neural = key
+            title = (
+                f"{scenario.capitalize()}, KNC {'with' if neural else 'without'} the neural term"
+            )
+            groups.append(
+                Group(
+                    f"{scenario}-{'neural' if neural else 'plain'}",
+                    title,
+                    key,
+                    _by_torque(grid[key]),
+                )
+            )
+    taken = {g.id for g in groups}
+    for case in own:
+        group_id = case.case_id
+        while group_id in taken:
+            group_id += "-case"
+        taken.add(group_id)
+        groups.append(Group(group_id, f"{case.case_id}: {case.attrs['label']}", None, (case,)))
+    return groups
+
+
+def envelope(time: np.ndarray, values: np.ndarray, buckets: int = DRAW_BUCKETS):
+    """Thin a series for drawing: the min and max sample of each of `buckets` runs.
+
+    time, values: (N,). Keeps the first and last samples and every extreme, so that
+    chattering stays visible. Returns (time, values) with at most 2 buckets + N/buckets.
+    """
+    n = len(values)
+    if n <= 2 * buckets:
+        return time, values
+    size = n // buckets
+    blocks = values[: size * buckets].reshape(buckets, size)
+    starts = np.arange(buckets) * size
+    picks = np.concatenate(
+        [starts + blocks.argmin(axis=1), starts + blocks.argmax(axis=1), [0, n - 1]]
+    )
+    index = np.unique(np.concatenate([picks, np.arange(size * buckets, n)]))
+    return time[index], values[index]
+
+
+def thin(values: np.ndarray, points: int = XY_POINTS) -> np.ndarray:
+    """Every k-th row of values (N, ...) and the last, at most about `points` rows."""
+    step = max(1, int(np.ceil(len(values) / points)))
+    index = np.unique(np.append(np.arange(0, len(values), step), len(values) - 1))
+    return values[index] if len(values) else values
+
+
+def control_name(case: CaseData) -> str:
+    """'Control 1 (CTC)', with the status when the case did not end ok."""
+    torque = case.attrs["torque"]
+    name = f"{CONTROL_LABEL[torque]} ({torque.upper()})"
+    return name if case.status == "ok" else f"{name}, {case.status}"
+
+
+def _units(text: str) -> str:
+    return text.replace("^2", "$^2$")
+
+
+def axis_label(name: str, k: int) -> str:
+    """The label of component k of signal `name`, with its units: '$e_x$ (m)'."""
+    signal = BY_NAME[name]
+    symbol = SYMBOL.get(name, tuple(f"{name} {c}" for c in signal.components))[k]
+    return f"{symbol} ({_units(signal.units[k])})"
+
+
+def _new_figure(title: str, rows: int, cols: int) -> tuple[Figure, np.ndarray]:
+    figure = Figure(figsize=FIG_SIZE)
+    FigureCanvasAgg(figure)
+    axes = figure.subplots(rows, cols, sharex=True, squeeze=False)
+    below_top = offset_copy(figure.transFigure, fig=figure, y=-TITLE_Y, units="inches")
+    figure.suptitle(title, x=0.5, y=1.0, va="top", transform=below_top)
+    return figure, axes
+
+
+def place(figure: Figure, caption: float = 0.0) -> None:
+    """Lay the axes out with margins fixed in inches, for the figure's current size.
+
+    caption: inches kept free under the axes. Fixed margins are much faster than
+    matplotlib's constrained layout, which would take most of the report's time.
+    """
+    width, height = figure.get_size_inches()
+    rows, cols = figure.axes[0].get_subplotspec().get_gridspec().get_geometry()
+    entries = len(figure.legends[0].legend_handles) if figure.legends else 0
+    top = TITLE_Y + 0.3 + LEGEND_ROW * -(-entries // LEGEND_COLUMNS)
+    bottom = MARGIN_BOTTOM + caption
+    axis_width = (width - MARGIN_LEFT - MARGIN_RIGHT - (cols - 1) * GAP_WIDTH) / cols
+    axis_height = (height - top - bottom - (rows - 1) * GAP_HEIGHT) / rows
+    figure.subplots_adjust(
+        left=MARGIN_LEFT / width,
+        right=1 - MARGIN_RIGHT / width,
+        bottom=bottom / height,
+        top=1 - top / height,
+        wspace=GAP_WIDTH / axis_width,
+        hspace=GAP_HEIGHT / axis_height,
+    )
+
+
+def _series(ax: Axes, case: CaseData, values: np.ndarray, **style: object) -> None:
+    """Draw one component (N,) of a case against its time axis, thinned."""
+    time, shown = envelope(case.time, values)
+    marker = "o" if len(shown) < 3 else None  # a case that stopped at once is a dot
+    ax.plot(time, shown, marker=marker, markersize=3, **style)
+
+
+def _control_style(case: CaseData) -> dict[str, object]:
+    style: dict[str, object] = {"color": COLOUR[case.attrs["torque"]], "linewidth": LINE_WIDTH}
+    if case.status != "ok":
+        style["linestyle"] = ":"
+    return style
+
+
+def _set_range(ax: Axes, values: np.ndarray) -> None:
+    """The y range of `ax` to just hold the finite `values` (any shape)."""
+    values = values[np.isfinite(values)]
+    if len(values):
+        low, high = float(values.min()), float(values.max())
+        pad = 0.05 * (high - low) or 0.05 * max(abs(high), 1e-9)
+        ax.set_ylim(low - pad, high + pad)
+
+
+def _finish(
+    figure: Figure,
+    axes: np.ndarray,
+    ok_ranges: dict[int, list[np.ndarray]],
+    time_axis: bool = True,
+) -> None:
+    """Time labels on the bottom row, a shared legend, y ranges of the cases that ended ok.
+
+    ok_ranges: flat axes index -> the values drawn there by cases that ended ok; an axes
+    listed there also shows a case that did not, whose values must not hide the others.
+    """
+    if time_axis:
+        for ax in axes[-1]:
+            ax.set_xlabel("t (s)")
+    flat = axes.ravel()
+    for index, arrays in ok_ranges.items():
+        _set_range(flat[index], np.concatenate(arrays))
+    handles: dict[str, object] = {}
+    for ax in flat:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(label, handle)
+    if handles:
+        figure.legend(
+            list(handles.values()),
+            list(handles),
+            loc="upper center",
+            bbox_to_anchor=(0.5, 1.0),
+            bbox_transform=offset_copy(
+                figure.transFigure, fig=figure, y=-TITLE_Y - 0.25, units="inches"
+            ),
+            ncols=min(len(handles), LEGEND_COLUMNS),
+            frameon=False,
+            borderaxespad=0.0,
+        )
+    figure.align_ylabels(flat)
+    place(figure)
+
+
+def _overlay(
+    figure: Figure,
+    axes: np.ndarray,
+    cases: Sequence[CaseData],
+    rows: Sequence[str],
+    references: dict[str, str] | None = None,
+) -> None:
+    """Each row a signal, each column a component; the cases overlaid in their colours.
+
+    references: row signal -> the signal drawn dashed black under it (e.g. v -> v_ref).
+    """
+    ok_ranges: dict[int, list[np.ndarray]] = {}
+    mixed = any(c.status == "ok" for c in cases) and any(c.status != "ok" for c in cases)
+    cols = axes.shape[1]
+    for r, name in enumerate(rows):
+        for k in range(cols):
+            ax = axes[r, k]
+            ax.set_ylabel(axis_label(name, k))
+            reference = (references or {}).get(name)
+            if reference:
+                for label, case, values in _distinct(cases, reference, "reference"):
+                    _series(ax, case, values[:, k], label=label, **_reference_style(case, label))
+            for case in cases:
+                values = case.signals[name][:, k]
+                _series(ax, case, values, label=control_name(case), **_control_style(case))
+                if mixed and case.status == "ok":
+                    ok_ranges.setdefault(r * cols + k, []).append(values)
+    _finish(figure, axes, ok_ranges)
+
+
+def _reference_style(case: CaseData, label: str) -> dict[str, object]:
+    if label == "reference":
+        return dict(REFERENCE)
+    return {**REFERENCE, "color": COLOUR[case.attrs["torque"]]}
+
+
+def _distinct(
+    cases: Sequence[CaseData], name: str, label: str
+) -> list[tuple[str, CaseData, np.ndarray]]:
+    """A signal that the cases should share (a reference, a disturbance): each distinct one.
+
+    The first is labelled `label`; one that differs (a per-case override) is labelled
+    with its control, so that nothing drawn is silently taken from another case.
+    """
+    found: list[tuple[str, CaseData, np.ndarray]] = []
+    for case in cases:
+        values = case.signals[name]
+        same = any(
+            v.shape == values.shape and np.allclose(v, values, equal_nan=True) for _, _, v in found
+        )
+        if not same:
+            found.append((label if not found else f"{label}, {control_name(case)}", case, values))
+    return found
+
+
+def _draw_xy(group: Group) -> Figure:
+    figure, axes = _new_figure(f"Trajectory tracking: {group.title}", 1, 1)
+    ax = axes[0, 0]
+    for label, case, q_r in _distinct(group.cases, "q_r", "reference"):
+        path = thin(q_r)
+        style = _reference_style(case, label)
+        ax.plot(path[:, 0], path[:, 1], label=label, **style)
+        ax.plot(
+            *q_r[0, :2],
+            marker="s",
+            color=style["color"],
+            linestyle="none",
+            label="reference start",
+        )
+    for case in group.cases:
+        q = case.signals["q"]
+        path = thin(q)
+        style = _control_style(case)
+        ax.plot(path[:, 0], path[:, 1], label=control_name(case), **style)
+        ax.plot(*q[0, :2], marker="o", color=style["color"], linestyle="none")
+    ax.plot([], [], marker="o", color="grey", linestyle="none", label="robot start")
+    ax.set_xlabel(axis_label("q", 0))
+    ax.set_ylabel(axis_label("q", 1))
+    ax.set_aspect("equal", adjustable="datalim")
+    _finish(figure, axes, {}, time_axis=False)
+    return figure
+
+
+def _draw_rows(
+    title: str,
+    cases: Sequence[CaseData],
+    rows: Sequence[str],
+    cols: int,
+    references: dict[str, str] | None = None,
+) -> Callable[[], Figure]:
+    def draw() -> Figure:
+        figure, axes = _new_figure(title, len(rows), cols)
+        _overlay(figure, axes, cases, rows, references)
+        return figure
+
+    return draw
+
+
+def _draw_torques(group: Group) -> Figure:
+    """Torques over the whole run, and again without the start, whose peak hides the rest."""
+    figure, axes = _new_figure(f"Control torques: {group.title}", 2, 2)
+    _overlay(figure, axes, group.cases, ["tau", "tau"])
+    shown = [c for c in group.cases if c.status == "ok"] or list(group.cases)
+    start = min(float(c.time[0]) for c in shown)
+    after = start + ZOOM_AFTER * (max(float(c.time[-1]) for c in shown) - start)
+    for k in range(2):
+        ax = axes[1, k]
+        _set_range(ax, np.concatenate([c.signals["tau"][c.time >= after, k] for c in shown]))
+        ax.text(
+            0.01,
+            0.96,
+            f"t ≥ {after:.3g} s, y zoomed",
+            transform=ax.transAxes,
+            va="top",
+            size=8,
+            bbox={"facecolor": "white", "edgecolor": "none"},
+        )
+    return figure
+
+
+def _draw_errors(group: Group) -> Figure:
+    """e_x, e_y, e_theta: one signal of three components, drawn as three rows."""
+    figure, axes = _new_figure(f"Posture errors: {group.title}", 3, 1)
+    ok_ranges: dict[int, list[np.ndarray]] = {}
+    mixed = len({c.status == "ok" for c in group.cases}) == 2
+    for k in range(3):
+        ax = axes[k, 0]
+        ax.set_ylabel(axis_label("e", k))
+        ax.axhline(0.0, **{**REFERENCE, "zorder": 1.0})
+        for case in group.cases:
+            values = case.signals["e"][:, k]
+            _series(ax, case, values, label=control_name(case), **_control_style(case))
+            if mixed and case.status == "ok":
+                ok_ranges.setdefault(k, []).append(values)
+    _finish(figure, axes, ok_ranges)
+    return figure
+
+
+def _draw_disturbances(group: Group, tnc: CaseData | None) -> Figure:
+    """d_v (80) and tau_p (81) of every case; P_hat_s (65) of TNC against its tau_p."""
+    rows = 3 if tnc is not None else 2
+    figure, axes = _new_figure(f"Disturbances (80), (81): {group.title}", rows, 2)
+    for k in range(2):
+        ax = axes[0, k]
+        ax.set_ylabel(axis_label("d_v", k))
+        for label, case, values in _distinct(group.cases, "d_v", D_V_LABEL):
+            style = {"color": "black", "linewidth": LINE_WIDTH}
+            if label != D_V_LABEL:
+                style["color"] = COLOUR[case.attrs["torque"]]
+            _series(ax, case, values[:, k], label=label, **style)
+        ax = axes[1, k]
+        ax.set_ylabel(axis_label("tau_p", k))
+        for case in group.cases:
+            _series(
+                ax,
+                case,
+                case.signals["tau_p"][:, k],
+                label=control_name(case),
+                **_control_style(case),
+            )
+        if tnc is not None:
+            ax = axes[2, k]
+            ax.set_ylabel(axis_label("P_hat_s", k))
+            _series(
+                ax,
+                tnc,
+                tnc.signals["tau_p"][:, k],
+                label=r"$\tau_p$ of Control 3 (81)",
+                **REFERENCE,
+            )
+            _series(
+                ax,
+                tnc,
+                tnc.signals["P_hat_s"][:, k],
+                label=control_name(tnc),
+                **_control_style(tnc),
+            )
+    _finish(figure, axes, {})
+    return figure
+
+
+def _draw_inertia(group: Group, estimators: Sequence[CaseData]) -> Figure:
+    """H_hat11, H_hat22 of NNC and TNC against the true m and I of (82), dashed."""
+    figure, axes = _new_figure(f"Inertia estimates Ĥ (62): {group.title}", 1, 2)
+    true_values: list[tuple[float, float]] = []
+    for case in estimators:
+        robot = case.config["parameters"]["robot"]
+        pair = (float(robot["mass"]), float(robot["inertia"]))
+        if pair not in true_values:
+            true_values.append(pair)
+    for k in range(2):
+        ax = axes[0, k]
+        ax.set_ylabel(axis_label("H_hat", k))
+        for n, pair in enumerate(true_values):
+            ax.axhline(pair[k], label="true value" + (f" {n + 1}" if n else ""), **REFERENCE)
+        for case in estimators:
+            _series(
+                ax,
+                case,
+                case.signals["H_hat"][:, k],
+                label=control_name(case),
+                **_control_style(case),
+            )
+    _finish(figure, axes, {})
+    return figure
+
+
+def _paper_ref(group: Group, kind: str) -> str:
+    if group.key is None:
+        return "No figure of the paper: this case is not one of the paper's twelve."
+    found = PAPER_FIGURE.get(kind, {}).get(group.key)
+    if found:
+        return f"Corresponds to the paper's {found} (section {group.section()})."
+    return f"The paper has no figure of this; section {group.section()} describes it in words."
+
+
+def _status_note(cases: Sequence[CaseData]) -> str:
+    notes = [
+        f"C({c.case_id}) ended {c.status} at t = {c.time[-1]:.3g} s (dotted); "
+        for c in cases
+        if c.status != "ok" and len(c.time)
+    ]
+    if not notes:
+        return ""
+    text = "".join(notes)
+    if any(c.status == "ok" for c in cases):
+        text += "y ranges follow the cases that ended ok. "
+    return text
+
+
+def plan_figures(groups: Sequence[Group]) -> Plan:
+    """Every figure of every group, in report order, with ids `fig-<kind>-<group>`."""
+    figures: list[PlannedFigure] = []
+    omitted: dict[str, list[str]] = {}
+
+    def add(
+        kind: str,
+        group: Group,
+        title: str,
+        what: str,
+        draw: Callable[[], Figure],
+        cases: Sequence[CaseData],
+        fig_id: str | None = None,
+    ) -> None:
+        caption = " ".join(
+            part for part in (what, _paper_ref(group, kind), _status_note(cases)) if part
+        )
+        figures.append(
+            PlannedFigure(fig_id or f"fig-{kind}-{group.id}", group.id, title, caption, draw)
+        )
+
+    for group in groups:
+        cases = group.cases
+        by_torque = {c.attrs["torque"]: c for c in cases}
+        controls = ", ".join(control_name(c) for c in cases)
+        notes = omitted.setdefault(group.id, [])
+        add(
+            "xy",
+            group,
+            "Trajectory",
+            f"Trajectory of {controls} in the plane, with the "
+            "reference (21) dashed; the square marks the reference start, the dots the "
+            "robot starts.",
+            partial(_draw_xy, group),
+            cases,
+        )
+        add(
+            "errors",
+            group,
+            "Posture errors",
+            f"Posture errors e_x, e_y, e_θ (inertial frame) of {controls}.",
+            partial(_draw_errors, group),
+            cases,
+        )
+        add(
+            "torques",
+            group,
+            "Control torques",
+            f"Control torques τ̄ of {controls}; bottom: the same without the first "
+            f"{ZOOM_AFTER:.0%} of the run, whose peak hides the rest.",
+            partial(_draw_torques, group),
+            cases,
+        )
+        for case in cases:
+            torque = case.attrs["torque"]
+            name = control_name(case)
+            add(
+                f"ec-{torque}",
+                group,
+                f"e_c and P̂_v, {name}",
+                f"Auxiliary velocity tracking errors e_c (60) of {name} and the KNC neural "
+                "output P̂_v(σ*) (52); P̂_v is zero throughout without the neural term.",
+                _draw_rows(
+                    f"e_c and P̂_v of {name}: {group.title}",
+                    [case],
+                    ["e_c", "P_hat_v"],
+                    2,
+                ),
+                [case],
+                f"fig-ec-{group.id}-{torque}",
+            )
+        tnc = by_torque.get("tnc")
+        if tnc is not None:
+            add(
+                "s",
+                group,
+                "Filtered tracking errors s",
+                "Filtered tracking errors s (61) of "
+                f"{control_name(tnc)}, the only control that has them.",
+                _draw_rows(f"Filtered tracking errors s: {group.title}", [tnc], ["s"], 2),
+                [tnc],
+            )
+        else:
+            notes.append("filtered tracking errors s (61) and P̂_s (65): no TNC case")
+        add(
+            "sigma",
+            group,
+            "Sliding surfaces σ, σ̇",
+            f"Sliding surfaces σ (26) and their derivatives σ̇ of {controls}.",
+            _draw_rows(f"Sliding surfaces: {group.title}", cases, ["sigma", "sigma_dot"], 2),
+            cases,
+        )
+        add(
+            "sigma-star",
+            group,
+            "New sliding surfaces σ*, σ̇*",
+            f"New sliding surfaces σ* (46) and their derivatives σ̇* of {controls}.",
+            _draw_rows(
+                f"New sliding surfaces: {group.title}", cases, ["sigma_star", "sigma_star_dot"], 2
+            ),
+            cases,
+        )
+        robust = (
+            f"; bottom: the RBFNN output P̂_s(s) (65) of {control_name(tnc)}'s robust term "
+            "against its friction τ_p, dashed"
+            if tnc is not None
+            else "; P̂_s (65) is omitted: no TNC case in this group"
+        )
+        add(
+            "disturbances",
+            group,
+            "Disturbances and P̂_s",
+            "Top: the kinematic disturbance "
+            f"d_v (80); middle: the Coulomb friction τ_p (81) of {controls}{robust}. Both "
+            "disturbances are zero in the nominal scenario.",
+            partial(_draw_disturbances, group, tnc),
+            cases,
+        )
+        add(
+            "velocities",
+            group,
+            "Velocities v, v_c, v_ref",
+            f"Measured velocities v (top) "
+            f"and KNC commands v_c (52) (bottom) of {controls}, with the reference "
+            "velocities v_ref (21) dashed.",
+            _draw_rows(
+                f"Velocities: {group.title}",
+                cases,
+                ["v", "v_c"],
+                2,
+                {"v": "v_ref", "v_c": "v_ref"},
+            ),
+            cases,
+        )
+        estimators = [c for c in cases if c.attrs["torque"] != "ctc"]
+        if estimators:
+            names = ", ".join(control_name(c) for c in estimators)
+            add(
+                "inertia",
+                group,
+                "Inertia estimates Ĥ",
+                f"Estimates Ĥ11, Ĥ22 of the inertia "
+                f"matrix (62) by {names}, with the true m and I (82) dashed. Control 1 (CTC) "
+                "uses the true values and is not drawn.",
+                partial(_draw_inertia, group, estimators),
+                estimators,
+            )
+        else:
+            notes.append("inertia estimates Ĥ: no NNC or TNC case (CTC uses the true values)")
+    return Plan(figures, omitted)

@@ -1,0 +1,228 @@
+"""The HTML report: one self-contained file (inline SVG figures and CSS, no script).
+
+Nothing in the page refers outside it: the only links are to its own anchors. Each
+figure is a `<figure id="fig-...">` holding its SVG; the SVG's internal ids are
+prefixed with the figure id, so that the ids of the whole page stay unique.
+"""
+
+from __future__ import annotations
+
+import io
+import re
+from html import escape
+from pathlib import Path
+
+from matplotlib.figure import Figure
+
+from panc_cli.claims import NOT_APPLICABLE, NOT_REPRODUCED, REPRODUCED
+from panc_cli.report.figures import Plan
+from panc_cli.report.tables import (
+    MetricTable,
+    Report,
+    case_rows,
+    metric_tables,
+    number,
+    provenance_rows,
+)
+
+CSS = """
+body{font:15px/1.5 system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;color:#1d1d1f;
+  max-width:64rem;margin:0 auto;padding:0 1rem 3rem}
+h1{font-size:1.6rem;margin:1.5rem 0 .3rem}h2{margin-top:2.5rem;border-bottom:1px solid #ccc}
+h3{margin-top:2rem}
+figure{margin:1.2rem 0 2rem;break-inside:avoid;page-break-inside:avoid}
+figure svg{display:block;width:100%;height:auto}
+figcaption{font-size:.9rem;color:#333}figcaption b{color:#000}
+.scroll{overflow-x:auto;max-width:100%}
+table{border-collapse:collapse;font-size:.82rem;margin:.5rem 0 1rem}
+th,td{padding:.2rem .5rem;border-bottom:1px solid #e2e2e2;vertical-align:top;text-align:left}
+td.n{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}
+th.n{text-align:right}
+tr.group th{background:#f3f3f3;text-align:left}
+.best{font-weight:700;background:#e3f1e3}
+.outcome{font-weight:700;white-space:nowrap}
+.reproduced{color:#17692c}.not-reproduced{color:#b42318}.not-applicable{color:#666}
+.bad{color:#b42318;font-weight:700}
+.problems{border:2px solid #b42318;padding:.2rem 1rem;margin:1rem 0}
+ul.checks{margin:0;padding-left:1rem}ul.checks li{list-style:none}
+.note{color:#555;font-size:.85rem}
+dl.prov{display:grid;grid-template-columns:max-content 1fr;gap:.1rem 1rem;font-size:.85rem}
+dl.prov dt{font-weight:600}dl.prov dd{margin:0;overflow-wrap:anywhere}
+pre{background:#f6f6f6;padding:.6rem;overflow-x:auto;font-size:.8rem}
+nav ul{columns:2 16rem;font-size:.9rem}
+@media print{
+  body{max-width:none;font-size:10pt;padding:0}
+  nav{display:none}a{color:inherit;text-decoration:none}
+  .scroll{overflow:visible}table{font-size:8pt}
+  h2{break-before:page}h2:first-of-type{break-before:auto}
+  pre{white-space:pre-wrap}
+}
+"""
+
+_OUTCOME_CLASS = {
+    REPRODUCED: "reproduced",
+    NOT_REPRODUCED: "not-reproduced",
+    NOT_APPLICABLE: "not-applicable",
+}
+_ID = re.compile(r'\bid="([^"]+)"')
+
+
+def figure_svg(figure: Figure, fig_id: str) -> str:
+    """The figure as an inline `<svg>` element, its internal ids prefixed by `fig_id`."""
+    buffer = io.StringIO()
+    figure.savefig(buffer, format="svg", metadata={"Date": None, "Type": None})
+    text = buffer.getvalue()
+    text = text[text.index("<svg") :]  # the XML prolog and DOCTYPE have no place inline
+    text = text.replace('xmlns:xlink="http://www.w3.org/1999/xlink" ', "")
+    text = text.replace('xlink:href="#', 'href="#')
+    text = _ID.sub(lambda m: f'id="{fig_id}-{m.group(1)}"', text)
+    text = text.replace('href="#', f'href="#{fig_id}-').replace("url(#", f"url(#{fig_id}-")
+    return text.replace("<svg ", f'<svg role="img" aria-labelledby="{fig_id}-caption" ', 1)
+
+
+def _cell(text: str, cls: str = "") -> str:
+    return f'<td class="{cls}">{escape(text)}</td>' if cls else f"<td>{escape(text)}</td>"
+
+
+def _claims_html(report: Report) -> str:
+    rows = []
+    for claim in report.claims:
+        checks = "".join(
+            f"<li>{'✓' if c.holds else '✗'} {escape(c.what)}: <b>{number(c.measured)}</b> "
+            f"{escape(c.op)} {number(c.threshold)}</li>"
+            for c in claim.checks
+        )
+        detail = f'<ul class="checks">{checks}</ul>' if checks else ""
+        if claim.note:
+            detail += f'<div class="note">{escape(claim.note)}</div>'
+        rows.append(
+            f"<tr><td><b>{escape(claim.id)}</b></td><td>{escape(claim.paper)}</td>"
+            f"<td>{escape(claim.test)}</td><td>{escape(claim.kind)}</td>"
+            f'<td class="outcome {_OUTCOME_CLASS[claim.outcome]}">{escape(claim.outcome)}</td>'
+            f"<td>{detail}</td></tr>"
+        )
+    counts = {o: sum(c.outcome == o for c in report.claims) for o in _OUTCOME_CLASS}
+    summary = ", ".join(f"{n} {o}" for o, n in counts.items())
+    return (
+        f"<p>{summary}. <i>Asserted</i> claims hold under the model's defaults; "
+        "<i>reported</i> ones are shown as they come out. Each check reads "
+        "<i>measured op threshold</i>.</p>"
+        '<div class="scroll"><table><thead><tr><th>id</th><th>paper</th><th>test</th>'
+        "<th>kind</th><th>outcome</th><th>measured</th></tr></thead><tbody>"
+        + "".join(rows)
+        + "</tbody></table></div>"
+    )
+
+
+def _metric_table_html(table: MetricTable) -> str:
+    head = "".join(
+        f'<th class="n">{escape(name)}<br><span class="note">{escape(unit)}</span></th>'
+        for name, unit in zip(table.columns, table.units)
+    )
+    body = []
+    width = len(table.columns) + 1
+    for title, rows in table.sections:
+        body.append(f'<tr class="group"><th colspan="{width}">{escape(title)}</th></tr>')
+        for row in rows:
+            status = "" if row.status == "ok" else " bad"
+            cells = "".join(_cell(cell.text, "n best" if cell.best else "n") for cell in row.cells)
+            body.append(
+                f'<tr><td class="{status.strip()}" title="{escape(row.case_id)}">'
+                f"{escape(row.control)}<br><span class=note>{escape(row.case_id)}</span></td>"
+                f"{cells}</tr>"
+            )
+    return (
+        f"<h3>{escape(table.title)}</h3>"
+        f'<div class="scroll"><table><thead><tr><th>case</th>{head}</tr></thead>'
+        f"<tbody>{''.join(body)}</tbody></table></div>"
+    )
+
+
+def _cases_table(report: Report) -> str:
+    rows = "".join(
+        f"<tr><td>{escape(i)}</td><td>{escape(label)}</td>"
+        f'<td class="{"" if status == "ok" else "bad"}">{escape(status)}</td>'
+        f"<td>{escape(message)}</td><td class=n>{escape(end)}</td></tr>"
+        for i, label, status, message, end in case_rows(report)
+    )
+    return (
+        '<div class="scroll"><table><thead><tr><th>case</th><th>label</th><th>status</th>'
+        f"<th>message</th><th>simulated to</th></tr></thead><tbody>{rows}</tbody></table></div>"
+    )
+
+
+def render_html(report: Report, plan: Plan, svgs: dict[str, str]) -> str:
+    """The whole page; svgs: figure id -> its inline SVG (`figure_svg`)."""
+    title = f"panc report: {report.run_id}"
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<title>{escape(title)}</title><style>{CSS}</style></head><body>",
+        f"<h1>{escape(title)}</h1>",
+        f"<p>Experiment <b>{escape(str(report.attrs.get('experiment_name', '')))}</b>, "
+        f"{len(report.cases)} cases, {len(plan.figures)} figures. Every number and figure "
+        "is read from the results file; lines are thinned for drawing only (the minimum "
+        "and maximum of each short run of samples are kept), the stored data is not.</p>",
+    ]
+    problems = report.not_ok()
+    if problems:
+        items = "".join(
+            f"<li><b>{escape(c.case_id)}</b>: <span class=bad>{escape(c.status)}</span>: "
+            f"{escape(str(c.attrs.get('message', '')))}</li>"
+            for c in problems
+        )
+        parts.append(
+            f'<section class="problems" id="not-ok"><h2>Cases that did not end ok</h2>'
+            f"<ul>{items}</ul></section>"
+        )
+    if not report.cases:
+        parts.append('<p class="bad">This results file has no finished case.</p>')
+    toc = "".join(
+        f'<li><a href="#group-{escape(g.id)}">{escape(g.title)}</a></li>' for g in report.groups
+    )
+    parts.append(
+        '<nav><ul><li><a href="#claims">Claims</a></li><li><a href="#metrics">Metrics</a></li>'
+        f'{toc}<li><a href="#cases">Cases</a></li>'
+        '<li><a href="#provenance">Provenance</a></li></ul></nav>'
+    )
+    parts.append(f'<section id="claims"><h2>Claims</h2>{_claims_html(report)}</section>')
+    parts.append(
+        '<section id="metrics"><h2>Metrics</h2><p class="note">Per case, from results.md; '
+        "<span class=best>marked</span>: the best of the column within its group, among "
+        "the cases that ended ok (lowest; mean e_c: closest to zero; Ĥ: closest to the "
+        "true value, Control 1 not ranked).</p>"
+        + "".join(_metric_table_html(t) for t in metric_tables(report))
+        + "</section>"
+    )
+    parts.append('<section id="figures"><h2>Figures</h2>')
+    for group in report.groups:
+        parts.append(f'<section id="group-{escape(group.id)}"><h3>{escape(group.title)}</h3>')
+        omitted = plan.omitted.get(group.id, [])
+        if omitted:
+            parts.append(f'<p class="note">Omitted: {escape("; ".join(omitted))}.</p>')
+        for planned in (f for f in plan.figures if f.group == group.id):
+            parts.append(
+                f'<figure id="{planned.id}">{svgs[planned.id]}'
+                f'<figcaption id="{planned.id}-caption"><b>{escape(planned.title)}</b> '
+                f"({planned.id}). {escape(planned.caption)}</figcaption></figure>"
+            )
+        parts.append("</section>")
+    parts.append("</section>")
+    parts.append(f'<section id="cases"><h2>Cases</h2>{_cases_table(report)}</section>')
+    provenance = "".join(
+        f"<dt>{escape(k)}</dt><dd>{escape(v)}</dd>" for k, v in provenance_rows(report)
+    )
+    parts.append(
+        f'<section id="provenance"><h2>Provenance</h2><dl class="prov">{provenance}'
+        f"<dt>results file</dt><dd>{escape(report.path.name)}</dd></dl>"
+        "<details><summary>The experiment file</summary><pre>"
+        f"{escape(str(report.attrs.get('experiment_yaml', '')))}</pre></details></section>"
+    )
+    parts.append("</body></html>\n")
+    return "\n".join(parts)
+
+
+def write_html(report: Report, plan: Plan, svgs: dict[str, str], path: Path) -> Path:
+    path.write_text(render_html(report, plan, svgs), encoding="utf-8")
+    return path

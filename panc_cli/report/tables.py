@@ -1,0 +1,226 @@
+"""The report's tables as plain rows of text, shared by the HTML and the PDF writers.
+
+What a report shows of a results file is loaded once into a `Report` (`load_report`):
+its provenance, its cases (those that did not end `ok` first), the metrics of every case
+grouped as the paper groups them with the best value of each column marked, and the
+claims of claims.md as `panc_cli.claims.evaluate_claims` finds them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from panc_cli.claims import ClaimResult, evaluate_claims
+from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, CaseData
+from panc_cli.report.figures import Group, control_name, group_cases
+from panc_cli.store import ResultsFile
+
+PROVENANCE = (
+    ("run id", "run_id"),
+    ("experiment", "experiment_name"),
+    ("created (UTC)", "created_utc"),
+    ("run status", "status"),
+    ("schema", "schema"),
+    ("panc", "panc_version"),
+    ("Python", "python_version"),
+    ("NumPy", "numpy_version"),
+    ("h5py", "h5py_version"),
+    ("platform", "platform"),
+    ("git commit", "git_commit"),
+    ("experiment sha256", "experiment_sha256"),
+)
+
+# The metrics of results.md in tables narrow enough for a page; others go in the last.
+METRIC_FAMILIES = (
+    (
+        "Tracking errors",
+        (
+            "rms_e_pos",
+            "rms_e_pos_tail",
+            "max_e_pos",
+            "final_e_pos",
+            "rms_e_theta",
+            "rms_e_theta_tail",
+            "settling_time_e_pos",
+        ),
+    ),
+    (
+        "Error integrals and velocity errors",
+        ("iae_e_pos", "ise_e_pos", "itae_e_pos", "mean_e_c_tail_1", "mean_e_c_tail_2"),
+    ),
+    (
+        "Torques and inertia estimates",
+        (
+            "max_abs_tau_1",
+            "max_abs_tau_2",
+            "effort",
+            "tv_tau_1",
+            "tv_tau_2",
+            "H_hat_final_1",
+            "H_hat_final_2",
+        ),
+    ),
+)
+
+
+def _true_inertia(case: CaseData, k: int) -> float:
+    robot = case.config["parameters"]["robot"]
+    return float(robot["mass"] if k == 0 else robot["inertia"])
+
+
+# How to rank a metric, lower is better: the value itself unless listed here.
+RANK: dict[str, Callable[[CaseData, float], float]] = {
+    "mean_e_c_tail_1": lambda case, value: abs(value),
+    "mean_e_c_tail_2": lambda case, value: abs(value),
+    "H_hat_final_1": lambda case, value: abs(value - _true_inertia(case, 0)),
+    "H_hat_final_2": lambda case, value: abs(value - _true_inertia(case, 1)),
+}
+# CTC is given the true inertia, so its "estimate" is not ranked.
+UNRANKED = {("H_hat_final_1", "ctc"), ("H_hat_final_2", "ctc")}
+
+
+@dataclass(frozen=True)
+class Cell:
+    text: str
+    best: bool = False
+
+
+@dataclass(frozen=True)
+class MetricRow:
+    case_id: str
+    control: str
+    status: str
+    cells: tuple[Cell, ...]
+
+
+@dataclass(frozen=True)
+class MetricTable:
+    """One family of metrics; sections: (group title, rows) in the paper's order."""
+
+    title: str
+    columns: tuple[str, ...]
+    units: tuple[str, ...]
+    sections: tuple[tuple[str, tuple[MetricRow, ...]], ...]
+
+
+@dataclass
+class Report:
+    """Everything a report shows of one results file."""
+
+    path: Path
+    attrs: dict[str, Any]
+    cases: list[CaseData]
+    metrics: dict[str, dict[str, float]]
+    claims: list[ClaimResult]
+    groups: list[Group]
+
+    @property
+    def run_id(self) -> str:
+        return str(self.attrs.get("run_id") or self.path.stem)
+
+    def not_ok(self) -> list[CaseData]:
+        return [c for c in self.cases if c.status != "ok"]
+
+    def cases_in_order(self) -> list[CaseData]:
+        """Cases that did not end ok first, then the others, each in file order."""
+        return self.not_ok() + [c for c in self.cases if c.status == "ok"]
+
+
+def load_report(results_path: str | Path) -> Report:
+    """Read a results file (through ResultsFile) into a Report; evaluate the claims."""
+    with ResultsFile(results_path) as results:
+        attrs = results.attrs
+        cases = [results.case_data(case_id) for case_id in results.case_ids()]
+        metrics = {case.case_id: results.metrics(case.case_id) for case in cases}
+    claims = evaluate_claims({case.case_id: case for case in cases})
+    return Report(Path(results_path), attrs, cases, metrics, claims, group_cases(cases))
+
+
+def number(value: float) -> str:
+    """A metric or a measured number as text: four significant digits, '–' for NaN."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "–"
+    return f"{value:.4g}"
+
+
+def provenance_rows(report: Report) -> list[tuple[str, str]]:
+    return [(label, str(report.attrs.get(key, "")) or "(unknown)") for label, key in PROVENANCE]
+
+
+def case_rows(report: Report) -> list[tuple[str, str, str, str, str]]:
+    """(case id, label, status, message, simulated time) per case, not-ok cases first."""
+    return [
+        (
+            c.case_id,
+            str(c.attrs.get("label", "")),
+            c.status,
+            str(c.attrs.get("message", "")),
+            f"{c.time[-1]:.4g} s" if len(c.time) else "–",
+        )
+        for c in report.cases_in_order()
+    ]
+
+
+def _metric_names(report: Report) -> list[str]:
+    names = list(METRIC_NAMES)
+    for values in report.metrics.values():
+        names += sorted(set(values) - set(names))
+    return names
+
+
+def metric_tables(report: Report) -> list[MetricTable]:
+    """The metrics of every case, a table per family, rows grouped as the figures are.
+
+    In each group, the best value of each column among the cases that ended ok is marked
+    (lowest, or closest to zero or to the true value, see RANK), unless all are equal.
+    """
+    names = _metric_names(report)
+    families = [(title, [n for n in members if n in names]) for title, members in METRIC_FAMILIES]
+    covered = {n for _, members in families for n in members}
+    others = [n for n in names if n not in covered]
+    if others:
+        families.append(("Other metrics", others))
+    tables = []
+    for title, columns in families:
+        sections = tuple(
+            (group.title, _metric_rows(report, group.cases, columns)) for group in report.groups
+        )
+        units = tuple(METRIC_UNITS.get(name, "") for name in columns)
+        tables.append(MetricTable(title, tuple(columns), units, sections))
+    return tables
+
+
+def _metric_rows(
+    report: Report, cases: Sequence[CaseData], columns: Sequence[str]
+) -> tuple[MetricRow, ...]:
+    best: dict[str, set[str]] = {}
+    for name in columns:
+        ranked = {}
+        for case in cases:
+            value = report.metrics[case.case_id].get(name, math.nan)
+            if case.status != "ok" or (name, case.attrs["torque"]) in UNRANKED:
+                continue
+            if math.isfinite(value):
+                ranked[case.case_id] = RANK.get(name, lambda _, v: v)(case, value)
+        if len(set(ranked.values())) >= 2:  # a tie of all is no best
+            low = min(ranked.values())
+            best[name] = {i for i, r in ranked.items() if r == low}
+    return tuple(
+        MetricRow(
+            case.case_id,
+            control_name(case),
+            case.status,
+            tuple(
+                Cell(
+                    number(report.metrics[case.case_id].get(name, math.nan)),
+                    case.case_id in best.get(name, set()),
+                )
+                for name in columns
+            ),
+        )
+        for case in cases
+    )
