@@ -344,7 +344,9 @@ class _Positions:
 
 
 def _dotted(path: Path_) -> str:
-    return ".".join(str(p) for p in path) or "(top level)"
+    """`controllers.tnc.Ks`; a key that is not a plain word is quoted (`cases."a b"`)."""
+    parts = [p if re.fullmatch(r"[A-Za-z0-9_-]+", str(p)) else json.dumps(str(p)) for p in path]
+    return ".".join(map(str, parts)) or "(top level)"
 
 
 def _model_at(model: Any, path: Path_) -> Any:
@@ -506,7 +508,7 @@ def _sections(raw: Any) -> dict[str, Any]:
     return {k: v for k, v in raw.items() if k in PARAMETER_SECTIONS and v is not None}
 
 
-class _Loader(yaml.SafeLoader):
+class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # libyaml's parser when built
     """PyYAML's safe loader, reading `1e-3` as a number (YAML 1.2) rather than a string."""
 
 

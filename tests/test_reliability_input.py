@@ -54,7 +54,7 @@ BAD = {
         "  dt: 0.001",
         "\tdt: 0.001",
         "",
-        "YAML syntax error: found character '\\t'",
+        "YAML syntax error: found character",
         "\tdt",
     ),
     "bad indent": ("  duration: 125", " duration: 125", "", "YAML syntax error", " duration"),
