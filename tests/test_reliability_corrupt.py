@@ -1,0 +1,176 @@
+"""Corrupt results files (issue: reliability 7): refused with exit 2 and the reason.
+
+Each damaged file goes through the reader (ResultsFile) and through the commands that
+read results: `panc query cases`, `panc query metrics`, `panc claims`, `panc report`.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from panc_cli.store import ResultsError, ResultsFile
+
+PANC = (sys.executable, "-m", "panc_cli")
+
+
+def truncated(good: bytes, path: Path) -> None:
+    path.write_bytes(good[: len(good) // 2])
+
+
+def truncated_to_the_superblock(good: bytes, path: Path) -> None:
+    path.write_bytes(good[:96])
+
+
+def empty(good: bytes, path: Path) -> None:
+    path.write_bytes(b"")
+
+
+def text(good: bytes, path: Path) -> None:
+    path.write_text("time,x\n0,1\n")
+
+
+def foreign(good: bytes, path: Path) -> None:
+    with h5py.File(path, "w") as file:
+        file["temperature"] = np.arange(5.0)
+        file.attrs["title"] = "someone else's data"
+
+
+def foreign_with_cases(good: bytes, path: Path) -> None:
+    with h5py.File(path, "w") as file:
+        file.create_group("cases")
+
+
+def newer_schema(good: bytes, path: Path) -> None:
+    path.write_bytes(good)
+    with h5py.File(path, "a") as file:
+        file.attrs["schema"] = "panc-results/2"
+
+
+DAMAGE: dict[str, tuple[Callable[[bytes, Path], None], str]] = {
+    "truncated": (truncated, "not a panc results file (not readable as HDF5: "),
+    "truncated to the superblock": (
+        truncated_to_the_superblock,
+        "not a panc results file (not readable as HDF5: ",
+    ),
+    "empty": (empty, "not a panc results file (not readable as HDF5: "),
+    "text": (text, "not a panc results file (not readable as HDF5: "),
+    "foreign": (foreign, "not a panc results file (no `schema` attribute or `cases` group)"),
+    "foreign with cases": (
+        foreign_with_cases,
+        "not a panc results file (no `schema` attribute or `cases` group)",
+    ),
+    "newer schema": (
+        newer_schema,
+        "results schema 'panc-results/2' is not one this panc reads ('panc-results/1')",
+    ),
+}
+READERS = [
+    ["query", "cases"],
+    ["query", "metrics"],
+    ["claims"],
+    ["report", "--format", "html", "--out", "report"],
+]
+
+
+@pytest.fixture(scope="module")
+def damaged(short_run: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    folder = tmp_path_factory.mktemp("damaged")
+    good = short_run.read_bytes()
+    out = {}
+    for name, (damage, _) in DAMAGE.items():
+        out[name] = folder / f"{name.replace(' ', '-')}.h5"
+        damage(good, out[name])
+    return out
+
+
+@pytest.mark.parametrize("name", list(DAMAGE))
+def test_the_reader_refuses_a_damaged_file(name: str, damaged: dict[str, Path]) -> None:
+    with pytest.raises(ResultsError) as refused:
+        ResultsFile(damaged[name])
+    message = str(refused.value)
+    assert message.startswith(f"{damaged[name]}: ")
+    assert DAMAGE[name][1] in message
+
+
+def run_main(args: list[str], monkeypatch: pytest.MonkeyPatch) -> int:
+    from panc_cli.cli import main
+
+    monkeypatch.setattr(sys, "argv", ["panc", *args])
+    with pytest.raises(SystemExit) as exit_:
+        main()
+    return exit_.value.code
+
+
+@pytest.mark.parametrize("name", list(DAMAGE))
+@pytest.mark.parametrize("command", READERS, ids=" ".join)
+def test_commands_refuse_a_damaged_file_with_exit_2(
+    name: str,
+    command: list[str],
+    damaged: dict[str, Path],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    assert run_main([*command, str(damaged[name])], monkeypatch) == 2
+    out, err = capsys.readouterr()
+    assert DAMAGE[name][1] in " ".join(err.split()) and "Traceback" not in err
+    assert out == ""
+    assert list(tmp_path.iterdir()) == []  # the report wrote nothing
+
+
+@pytest.mark.parametrize("name", ["truncated", "foreign", "newer schema"])
+def test_the_real_command_refuses_a_damaged_file(name: str, damaged: dict[str, Path]) -> None:
+    done = subprocess.run(
+        [*PANC, "query", "cases", str(damaged[name])], capture_output=True, text=True, check=False
+    )
+    assert done.returncode == 2, done.stderr
+    assert DAMAGE[name][1] in " ".join(done.stderr.split()) and "Traceback" not in done.stderr
+
+
+def test_a_half_written_case_is_not_a_finished_one(short_run: Path, tmp_path: Path) -> None:
+    """A case group without `status` (killed while writing) is left out, not misread."""
+    path = tmp_path / "half.h5"
+    path.write_bytes(short_run.read_bytes())
+    with h5py.File(path, "a") as file:
+        del file["cases/nominal-plain-ctc"].attrs["status"]
+        del file["cases/nominal-plain-nnc/tau"]
+        del file["cases/nominal-plain-nnc"].attrs["status"]
+    with ResultsFile(path) as results:
+        ids = results.case_ids()
+    assert len(ids) == 10 and "nominal-plain-ctc" not in ids and "nominal-plain-nnc" not in ids
+    done = subprocess.run(
+        [*PANC, "query", "metrics", str(path), "--format", "csv"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    assert len(done.stdout.strip().splitlines()) == 11  # header and the ten finished cases
+
+
+def test_damaged_signal_data_is_refused_not_an_internal_error(
+    short_run: Path, tmp_path: Path
+) -> None:
+    """Flipped bytes inside compressed chunks: a file that opens but cannot be read."""
+    path = tmp_path / "flipped.h5"
+    data = bytearray(short_run.read_bytes())
+    for at in range(len(data) // 3, 2 * len(data) // 3, 997):
+        data[at] ^= 0xFF
+    path.write_bytes(bytes(data))
+    for command in (
+        ["query", "metrics"],
+        ["query", "signal", "--case", "nominal-plain-ctc", "--signal", "q"],
+    ):
+        done = subprocess.run(
+            [*PANC, *command, str(path)], capture_output=True, text=True, check=False
+        )
+        assert done.returncode == 2, done.stderr
+        assert str(path) in done.stderr and "internal error" not in done.stderr
