@@ -16,9 +16,10 @@ import textwrap
 import time
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
-from conftest import write_run
+from conftest import short_text, write_run
 from rich.console import Console
 
 from panc_cli.config import Experiment, parse_experiment
@@ -301,3 +302,27 @@ def test_the_same_experiment_twice_gives_bitwise_equal_signals(
     tmp_path: Path, reference: Path
 ) -> None:
     assert_same_run(write_run(crash_experiment(), tmp_path), reference)
+
+
+def test_each_batch_is_on_disk_before_the_next_starts(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import panc_cli.runner as runner
+
+    events: list[str] = []
+    run_batch_ = runner.run_batch
+    flush = h5py.File.flush
+
+    def batch(cases: list, progress: object = None) -> list:
+        events.append(f"batch of {len(cases)}")
+        return run_batch_(cases, progress)
+
+    def flushed(self: h5py.File) -> None:
+        events.append("flush")
+        flush(self)
+
+    monkeypatch.setattr(runner, "MAX_BATCH", 3)
+    monkeypatch.setattr(runner, "run_batch", batch)
+    monkeypatch.setattr(h5py.File, "flush", flushed)
+    write_run(parse_experiment(short_text(0.2), "short.yaml"), tmp_path)
+    assert events == ["batch of 3", "flush", "flush", "flush"] * 4
