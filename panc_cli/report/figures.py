@@ -196,19 +196,20 @@ def group_cases(cases: Sequence[CaseData]) -> list[Group]:
 def envelope(time: np.ndarray, values: np.ndarray, buckets: int = DRAW_BUCKETS):
     """Thin a series for drawing: the min and max sample of each of `buckets` runs.
 
-    time, values: (N,). Keeps the first and last samples and every extreme, so that
-    chattering stays visible. Returns (time, values) with at most 2 buckets + N/buckets.
+    time, values: (N,). Keeps the first and last samples and every run's extremes, so
+    that chattering stays visible. Returns (time, values), at most 2 buckets + 2 long.
     """
     n = len(values)
     if n <= 2 * buckets:
         return time, values
-    size = n // buckets
-    blocks = values[: size * buckets].reshape(buckets, size)
+    size = -(-n // buckets)
+    padded = np.concatenate([values, np.full(size * buckets - n, values[-1])])
+    blocks = padded.reshape(buckets, size)
     starts = np.arange(buckets) * size
     picks = np.concatenate(
         [starts + blocks.argmin(axis=1), starts + blocks.argmax(axis=1), [0, n - 1]]
     )
-    index = np.unique(np.concatenate([picks, np.arange(size * buckets, n)]))
+    index = np.unique(np.minimum(picks, n - 1))  # a pick in the padding is the last sample
     return time[index], values[index]
 
 
@@ -438,15 +439,8 @@ def _draw_torques(group: Group) -> Figure:
     for k in range(2):
         ax = axes[1, k]
         _set_range(ax, np.concatenate([c.signals["tau"][c.time >= after, k] for c in shown]))
-        ax.text(
-            0.01,
-            0.96,
-            f"t ≥ {after:.3g} s, y zoomed",
-            transform=ax.transAxes,
-            va="top",
-            size=8,
-            bbox={"facecolor": "white", "edgecolor": "none"},
-        )
+        # A legend of no entries is a note that matplotlib places where it hides least.
+        ax.legend(handles=[], title=f"t ≥ {after:.3g} s, y zoomed", loc="best", fontsize=8)
     return figure
 
 

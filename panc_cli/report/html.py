@@ -44,7 +44,9 @@ tr.group th{background:#f3f3f3;text-align:left}
 .reproduced{color:#17692c}.not-reproduced{color:#b42318}.not-applicable{color:#666}
 .bad{color:#b42318;font-weight:700}
 .problems{border:2px solid #b42318;padding:.2rem 1rem;margin:1rem 0}
-ul.checks{margin:0;padding-left:1rem}ul.checks li{list-style:none}
+table.claims{width:100%}tbody.claim tr.head>*{border-top:2px solid #bbb;border-bottom:none}
+tbody.claim td{border-bottom:none}table.checks{margin:.3rem 0 .6rem;font-size:.78rem}
+table.checks td{border-bottom:1px solid #eee}
 .note{color:#555;font-size:.85rem}
 dl.prov{display:grid;grid-template-columns:max-content 1fr;gap:.1rem 1rem;font-size:.85rem}
 dl.prov dt{font-weight:600}dl.prov dd{margin:0;overflow-wrap:anywhere}
@@ -85,32 +87,37 @@ def _cell(text: str, cls: str = "") -> str:
 
 
 def _claims_html(report: Report) -> str:
-    rows = []
+    bodies = []
     for claim in report.claims:
         checks = "".join(
-            f"<li>{'✓' if c.holds else '✗'} {escape(c.what)}: <b>{number(c.measured)}</b> "
-            f"{escape(c.op)} {number(c.threshold)}</li>"
+            f"<tr><td>{escape(c.what)}</td><td class=n><b>{number(c.measured)}</b></td>"
+            f"<td class=n>{escape(c.op)} {number(c.threshold)}</td>"
+            f'<td class="{"reproduced" if c.holds else "not-reproduced"}">'
+            f"{'✓ holds' if c.holds else '✗ fails'}</td></tr>"
             for c in claim.checks
         )
-        detail = f'<ul class="checks">{checks}</ul>' if checks else ""
+        detail = f"<div>Test: {escape(claim.test)}</div>"
+        if checks:
+            detail += (
+                '<table class="checks"><thead><tr><th>check</th><th class=n>measured</th>'
+                f"<th class=n>threshold</th><th></th></tr></thead><tbody>{checks}</tbody></table>"
+            )
         if claim.note:
             detail += f'<div class="note">{escape(claim.note)}</div>'
-        rows.append(
-            f"<tr><td><b>{escape(claim.id)}</b></td><td>{escape(claim.paper)}</td>"
-            f"<td>{escape(claim.test)}</td><td>{escape(claim.kind)}</td>"
+        bodies.append(
+            f'<tbody class="claim" id="claim-{escape(claim.id)}"><tr class="head">'
+            f"<th>{escape(claim.id)}</th><td>{escape(claim.paper)}</td>"
+            f"<td>{escape(claim.kind)}</td>"
             f'<td class="outcome {_OUTCOME_CLASS[claim.outcome]}">{escape(claim.outcome)}</td>'
-            f"<td>{detail}</td></tr>"
+            f'</tr><tr><td></td><td colspan="3">{detail}</td></tr></tbody>'
         )
     counts = {o: sum(c.outcome == o for c in report.claims) for o in _OUTCOME_CLASS}
     summary = ", ".join(f"{n} {o}" for o, n in counts.items())
     return (
         f"<p>{summary}. <i>Asserted</i> claims hold under the model's defaults; "
-        "<i>reported</i> ones are shown as they come out. Each check reads "
-        "<i>measured op threshold</i>.</p>"
-        '<div class="scroll"><table><thead><tr><th>id</th><th>paper</th><th>test</th>'
-        "<th>kind</th><th>outcome</th><th>measured</th></tr></thead><tbody>"
-        + "".join(rows)
-        + "</tbody></table></div>"
+        "<i>reported</i> ones are shown as they come out.</p>"
+        '<div class="scroll"><table class="claims"><thead><tr><th>id</th><th>paper</th>'
+        "<th>kind</th><th>outcome</th></tr></thead>" + "".join(bodies) + "</table></div>"
     )
 
 

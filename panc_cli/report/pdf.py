@@ -68,7 +68,7 @@ def _claim_lines(report: Report) -> list[str]:
 
 def _split(name: str) -> tuple[str, str]:
     """A column name over two header lines, cut at an underscore when it is too long."""
-    if len(name) < VALUE_WIDTH:
+    if len(name) < VALUE_WIDTH - 1:
         return "", name
     cuts = [i for i, c in enumerate(name) if c == "_" and i < VALUE_WIDTH - 1]
     cut = min(cuts, key=lambda i: abs(len(name) / 2 - i)) if cuts else VALUE_WIDTH - 2
@@ -77,9 +77,10 @@ def _split(name: str) -> tuple[str, str]:
 
 def _metric_lines(report: Report) -> list[str]:
     lines = [
-        "Per case, from results.md. * marks the best of a column within its group, among the",
-        "cases that ended ok (lowest; mean e_c: closest to zero; H_hat: closest to the true "
-        "value, Control 1 not ranked).",
+        "Per case, from results.md. * marks the best of a column within its group, among the "
+        "cases that ended ok",
+        "(lowest; mean e_c: closest to zero; H_hat: closest to the true value, Control 1 not "
+        "ranked).",
     ]
     for table in metric_tables(report):
         lines += ["", table.title.upper()]

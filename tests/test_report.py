@@ -1,0 +1,291 @@
+"""panc report: the figures, metrics and claims of a results file as HTML and PDF."""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import subprocess
+import sys
+from html.parser import HTMLParser
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import short_text, write_run
+from typer.testing import CliRunner
+
+from panc_cli import cli
+from panc_cli.claims import NOT_APPLICABLE, evaluate_claims
+from panc_cli.config import parse_experiment
+from panc_cli.report import render_report
+from panc_cli.report.figures import DRAW_BUCKETS, envelope
+from panc_cli.report.pdf import text_pages
+from panc_cli.report.tables import load_report, number
+from panc_cli.store import ResultsFile
+
+KINDS = ("xy", "errors", "torques", "sigma", "sigma-star", "disturbances", "velocities")
+GROUPS = ("nominal-plain", "nominal-neural", "disturbed-plain", "disturbed-neural")
+# The attributes that could make a page load something from outside it.
+REFERENCE_ATTRIBUTES = {"href", "src", "srcset", "action", "data", "poster", "xlink:href"}
+PAGE_MARKER = re.compile(rb"/Type\s*/Page\b(?!s)")
+
+
+def paper_figure_ids() -> set[str]:
+    """The figure ids of a report of the twelve paper cases: 12 per group."""
+    ids = set()
+    for group in GROUPS:
+        ids |= {f"fig-{kind}-{group}" for kind in (*KINDS, "s", "inertia")}
+        ids |= {f"fig-ec-{group}-{torque}" for torque in ("ctc", "nnc", "tnc")}
+    return ids
+
+
+class Page(HTMLParser):
+    """What the tests read of a report page: ids, references, figures, claim rows."""
+
+    def __init__(self) -> None:
+        super().__init__(convert_charrefs=True)
+        self.ids: list[str] = []
+        self.figures: list[str] = []
+        self.references: list[tuple[str, str, str]] = []
+        self.tags: set[str] = set()
+        self.claims: dict[str, str] = {}  # claim id -> its text
+        self.outcomes: dict[str, str] = {}
+        self.order: list[str] = []  # section ids in page order
+        self._claim = ""
+        self._outcome = False
+        self._style = False
+        self.styles: list[str] = []
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        self.tags.add(tag)
+        found = dict(attrs)
+        if "id" in found:
+            self.ids.append(str(found["id"]))
+        for name, value in attrs:
+            if name in REFERENCE_ATTRIBUTES:
+                self.references.append((tag, name, value or ""))
+            if name == "style" and value:
+                self.styles.append(value)
+        if tag == "figure":
+            self.figures.append(str(found["id"]))
+        if tag == "section" and "id" in found:
+            self.order.append(str(found["id"]))
+        if tag == "tbody" and str(found.get("id", "")).startswith("claim-"):
+            self._claim = str(found["id"])[len("claim-") :]
+            self.claims[self._claim] = ""
+        if tag == "td" and "outcome" in str(found.get("class", "")):
+            self._outcome = True
+        self._style = tag == "style"
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag == "tbody":
+            self._claim = ""
+        if tag == "td":
+            self._outcome = False
+        if tag == "style":
+            self._style = False
+
+    def handle_data(self, data: str) -> None:
+        if self._claim:
+            self.claims[self._claim] += data
+            if self._outcome:
+                self.outcomes[self._claim] = data.strip()
+        if self._style:
+            self.styles.append(data)
+
+
+def read_page(path: Path) -> Page:
+    page = Page()
+    page.feed(path.read_text(encoding="utf-8"))
+    page.close()
+    return page
+
+
+def assert_self_contained(page: Page) -> None:
+    """No attribute, style or tag that refers outside the page (anchors and data: only)."""
+    outside = [r for r in page.references if not r[2].startswith(("#", "data:"))]
+    assert outside == []
+    assert not page.tags & {"script", "link", "iframe", "img", "object", "embed", "base"}
+    for style in page.styles:
+        assert "@import" not in style
+        assert all(
+            u.startswith(("#", "data:")) for u in re.findall(r"url\(\s*['\"]?([^)'\"]*)", style)
+        )
+
+
+def pdf_pages(path: Path) -> int:
+    return len(PAGE_MARKER.findall(path.read_bytes()))
+
+
+def assert_claims_match(page: Page, results: Path) -> None:
+    """The page's claims table says what panc_cli.claims finds, with its numbers."""
+    with ResultsFile(results) as file:
+        claims = evaluate_claims({case.case_id: case for case in file.cases()})
+    assert list(page.claims) == [c.id for c in claims]
+    for claim in claims:
+        assert page.outcomes[claim.id] == claim.outcome
+        text = page.claims[claim.id]
+        for check in claim.checks:
+            assert f"{check.what}{number(check.measured)}" in text.replace("\n", "")
+            assert f"{check.op} {number(check.threshold)}" in text
+
+
+def check_report(results: Path, out: Path, figure_ids: set[str]) -> Page:
+    """Render both formats; check ids, self-containment, claims and the PDF's pages."""
+    before = hashlib.sha256(results.read_bytes()).hexdigest()
+    written = render_report(results, out, ["html", "pdf"])
+    assert written == [out / "report.html", out / "report.pdf"]
+    assert hashlib.sha256(results.read_bytes()).hexdigest() == before  # only read
+    page = read_page(written[0])
+    assert set(page.figures) == figure_ids
+    assert len(page.ids) == len(set(page.ids)), "ids repeat within the page"
+    assert_self_contained(page)
+    assert_claims_match(page, results)
+    assert pdf_pages(written[1]) == len(text_pages(load_report(results))) + len(figure_ids)
+    return page
+
+
+@pytest.mark.slow
+def test_report_of_the_paper_run(paper_run: Path, tmp_path: Path) -> None:
+    page = check_report(paper_run, tmp_path, paper_figure_ids())
+    assert len(page.figures) >= 15
+    assert "not-ok" not in page.order
+    assert page.order[:2] == ["claims", "metrics"]
+    # Control 1 fails under disturbance without the neural term (P3) and the neural term
+    # rescues it (P5): the page must say so, as claims.py does.
+    assert page.outcomes["P3"] == page.outcomes["P5"] == "reproduced"
+
+
+def test_report_of_a_short_run(short_run: Path, tmp_path: Path) -> None:
+    page = check_report(short_run, tmp_path, paper_figure_ids())
+    text = (tmp_path / "report.html").read_text()
+    for figure_id in ("fig-xy-disturbed-plain", "fig-inertia-nominal-plain"):
+        assert f'<figure id="{figure_id}"><svg' in text
+    assert "Corresponds to the paper&#x27;s Fig. 13 (section 4.2)." in text
+    assert "Figs. 9 (NNC) and 10 (TNC)" in text
+    assert page.order.index("metrics") < page.order.index("figures")
+
+
+def test_cases_that_did_not_end_ok_are_listed_first(tmp_path: Path) -> None:
+    """Two cases diverge at once; the third (given a far bound) runs to the end."""
+    text = re.sub(
+        r"\ngrid:.*?\n\n",
+        "\ngrid: {scenario: [nominal], knc: [plain], torque: [ctc, nnc, tnc]}\n\n",
+        short_text(1.0),
+        flags=re.S,
+    )
+    text = text.replace("divergence_bound: 1000.0", "divergence_bound: 0.05").replace(
+        "overrides: {}", "overrides: {nominal-plain-nnc: {simulation: {divergence_bound: 1000.0}}}"
+    )
+    results = write_run(parse_experiment(text, "x.yaml"), tmp_path / "results")
+    ids = {f"fig-{kind}-nominal-plain" for kind in (*KINDS, "s", "inertia")}
+    ids |= {f"fig-ec-nominal-plain-{torque}" for torque in ("ctc", "nnc", "tnc")}
+    page = check_report(results, tmp_path / "report", ids)
+    assert page.order[0] == "not-ok"
+    html = (tmp_path / "report" / "report.html").read_text()
+    problems = html[html.index('id="not-ok"') : html.index('id="claims"')]
+    with ResultsFile(results) as file:
+        statuses = {i: file.case_attrs(i) for i in file.case_ids()}
+    diverged = [i for i, a in statuses.items() if a["status"] != "ok"]
+    assert sorted(diverged) == ["nominal-plain-ctc", "nominal-plain-tnc"]
+    for case_id in diverged:
+        assert f"<b>{case_id}</b>: <span class=bad>diverged</span>" in problems
+        assert statuses[case_id]["message"] in problems
+        assert f"C({case_id}) ended diverged at t = " in html
+    cases_table = html[html.index('id="cases"') :]
+    assert cases_table.index("nominal-plain-nnc") > max(cases_table.index(i) for i in diverged)
+    # P1 needs the diverged cases, R1 only the one that ran to the end
+    assert page.outcomes["P1"] == NOT_APPLICABLE
+    assert "C(nominal-plain-ctc) (diverged)" in page.claims["P1"]
+    assert page.outcomes["R1"] != NOT_APPLICABLE
+    assert "y ranges follow the cases that ended ok" in html
+
+
+@pytest.fixture(scope="module")
+def custom_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One case outside the paper's grid, over 1 s."""
+    text = re.sub(r"\ngrid:.*?\n\n", "\n\n", short_text(1.0), flags=re.S).replace(
+        "cases: {}", "cases: {my-case: {scenario: disturbed, knc: neural, torque: tnc}}"
+    )
+    return write_run(parse_experiment(text, "x.yaml"), tmp_path_factory.mktemp("custom"))
+
+
+def test_a_single_custom_case(custom_run: Path, tmp_path: Path) -> None:
+    results = custom_run
+    kinds = (*KINDS, "s", "inertia")
+    ids = {f"fig-{kind}-my-case" for kind in kinds} | {"fig-ec-my-case-tnc"}
+    page = check_report(results, tmp_path / "a", ids)
+    html = (tmp_path / "a" / "report.html").read_text()
+    assert html.count("not one of the paper&#x27;s twelve") == len(ids)
+    assert all(outcome == NOT_APPLICABLE for outcome in page.outcomes.values())
+    # the same file gives the same report, byte for byte
+    render_report(results, tmp_path / "b", ["html", "pdf"])
+    for name in ("report.html", "report.pdf"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+
+
+def test_a_group_without_tnc_says_what_it_omits(tmp_path: Path) -> None:
+    text = re.sub(
+        r"\ngrid:.*?\n\n",
+        "\ngrid: {scenario: [disturbed], knc: [plain], torque: [ctc, nnc]}\n\n",
+        short_text(1.0),
+        flags=re.S,
+    )
+    results = write_run(parse_experiment(text, "x.yaml"), tmp_path / "results")
+    ids = {f"fig-{kind}-disturbed-plain" for kind in (*KINDS, "inertia")}
+    ids |= {"fig-ec-disturbed-plain-ctc", "fig-ec-disturbed-plain-nnc"}
+    check_report(results, tmp_path / "report", ids)
+    html = (tmp_path / "report" / "report.html").read_text()
+    assert "Omitted: filtered tracking errors s (61) and P̂_s (65): no TNC case." in html
+    assert "P̂_s (65) is omitted: no TNC case in this group" in html
+    assert "Control 1 (CTC) uses the true values and is not drawn" in html
+
+
+def test_envelope_keeps_every_extreme_and_both_ends() -> None:
+    rng = np.random.default_rng(7)
+    time = np.linspace(0.0, 100.0, 12_567)
+    values = np.cumsum(rng.normal(size=time.size)) + 5 * (rng.random(time.size) > 0.999)
+    shown_time, shown = envelope(time, values)
+    n = time.size
+    assert len(shown) <= 2 * DRAW_BUCKETS + 2
+    assert np.all(np.diff(shown_time) > 0)
+    assert shown_time[0] == time[0] and shown_time[-1] == time[-1]
+    assert shown.max() == values.max() and shown.min() == values.min()
+    size = -(-n // DRAW_BUCKETS)
+    for bucket in rng.integers(0, DRAW_BUCKETS - 1, 20):
+        block = values[bucket * size : (bucket + 1) * size]
+        assert block.max() in shown and block.min() in shown
+    short = np.arange(10.0)
+    assert envelope(short, short)[1] is short  # nothing to thin
+
+
+def test_cli_writes_both_files_path_last(custom_run: Path, tmp_path: Path) -> None:
+    result = CliRunner().invoke(
+        cli.app,
+        [
+            "report",
+            custom_run.stem,
+            "--results-dir",
+            str(custom_run.parent),
+            "--out",
+            str(tmp_path),
+        ],
+    )
+    assert result.exit_code == 0, (result.stdout, result.exception)
+    assert result.stdout.splitlines() == [
+        str(tmp_path / "report.html"),
+        str(tmp_path / "report.pdf"),
+    ]
+
+
+def test_cli_refuses_an_unknown_format(custom_run: Path, tmp_path: Path) -> None:
+    done = subprocess.run(
+        [sys.executable, "-m", "panc_cli", "report", str(custom_run), "--format", "html,pfd",
+         "--out", str(tmp_path)],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert done.returncode == 2
+    message = " ".join(done.stderr.split())
+    assert "unknown format 'pfd'; the formats are pdf, html" in message
+    assert "Traceback" not in done.stderr and done.stdout == ""
+    assert list(tmp_path.iterdir()) == []
