@@ -15,6 +15,7 @@ import json
 import math
 import re
 import types
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
@@ -343,6 +344,13 @@ class _Positions:
         return None
 
 
+def closest(word: str, choices: Sequence[str], cutoff: float = 0.6) -> str | None:
+    """The valid spelling nearest to `word`, ignoring case (`KP` -> `Kp`), or None."""
+    lowered = [c.lower() for c in choices]
+    found = difflib.get_close_matches(word.lower(), lowered, n=1, cutoff=cutoff)
+    return choices[lowered.index(found[0])] if found else None
+
+
 def _dotted(path: Path_) -> str:
     """`controllers.tnc.Ks`; a key that is not a plain word is quoted (`cases."a b"`)."""
     parts = [p if re.fullmatch(r"[A-Za-z0-9_-]+", str(p)) else json.dumps(str(p)) for p in path]
@@ -449,8 +457,8 @@ class _Reporter:
             if kind == "extra_forbidden":
                 parent = path[:-1]
                 allowed = _keys_of(_model_at(model, parent), _get(data, parent))
-                guess = difflib.get_close_matches(str(path[-1]), allowed, n=1, cutoff=0.6)
-                hint = f'did you mean "{guess[0]}"? ' if guess else ""
+                guess = closest(str(path[-1]), allowed)
+                hint = f'did you mean "{guess}"? ' if guess else ""
                 self.add(
                     full,
                     f"unknown key; {hint}allowed here: {', '.join(allowed) or 'none'}",
@@ -466,8 +474,8 @@ class _Reporter:
                 self.add(full, "required key is missing; add it")
             elif kind == "literal_error":
                 choices = re.findall(r"'([^']*)'", item["ctx"]["expected"])
-                guess = difflib.get_close_matches(str(item["input"]), choices, n=1, cutoff=0.5)
-                hint = f'; did you mean "{guess[0]}"?' if guess else ""
+                guess = closest(str(item["input"]), choices, cutoff=0.5)
+                hint = f'; did you mean "{guess}"?' if guess else ""
                 self.add(full, f"{item['msg']} (got {_describe(item['input'])}){hint}")
             elif kind == "union_tag_invalid":
                 self.add(
@@ -606,14 +614,14 @@ def parse_experiment(text: str, source: str = "<string>") -> Experiment:
         reporter.add((), "no cases: add a `grid` or `cases`")
     for case_id in top.overrides:
         if case_id not in kinds:
-            guess = difflib.get_close_matches(case_id, list(kinds), n=1, cutoff=0.5)
-            hint = f'did you mean "{guess[0]}"? ' if guess else ""
+            guess = closest(case_id, list(kinds), cutoff=0.5)
+            hint = f'did you mean "{guess}"? ' if guess else ""
             reporter.add(("overrides", case_id), f"no such case; {hint}cases: {', '.join(kinds)}")
         else:
             unknown = set(top.overrides[case_id]) - set(PARAMETER_SECTIONS)
             for key in sorted(unknown):
-                guess = difflib.get_close_matches(key, PARAMETER_SECTIONS, n=1, cutoff=0.6)
-                hint = f'did you mean "{guess[0]}"? ' if guess else ""
+                guess = closest(key, PARAMETER_SECTIONS)
+                hint = f'did you mean "{guess}"? ' if guess else ""
                 reporter.add(
                     ("overrides", case_id, key),
                     f"unknown key; {hint}allowed here: {', '.join(PARAMETER_SECTIONS)}",
