@@ -62,7 +62,9 @@ def test_runs_reserving_in_the_same_second_take_different_ids(tmp_path: Path) ->
     base = f"{now.strftime('%Y%m%dT%H%M%SZ')}-same"
     assert len(ids) == 16
     assert set(ids) == {base} | {f"{base}-{n}" for n in range(2, 17)}
-    assert len(list(tmp_path.glob("*.h5" + PARTIAL))) == 16
+    partials = list(tmp_path.glob("*.h5" + PARTIAL))
+    assert len(partials) == 16
+    assert all(p.stat().st_mode & 0o111 == 0 for p in partials)  # data, not programs
 
 
 def test_a_run_renamed_while_another_reserves_is_not_clobbered(tmp_path: Path) -> None:
