@@ -293,23 +293,12 @@ def _set_range(ax: Axes, values: np.ndarray) -> None:
         ax.set_ylim(low - pad, high + pad)
 
 
-def _finish(
-    figure: Figure,
-    axes: np.ndarray,
-    ok_ranges: dict[int, list[np.ndarray]],
-    time_axis: bool = True,
-) -> None:
-    """Time labels on the bottom row, a shared legend, y ranges of the cases that ended ok.
-
-    ok_ranges: flat axes index -> the values drawn there by cases that ended ok; an axes
-    listed there also shows a case that did not, whose values must not hide the others.
-    """
+def _finish(figure: Figure, axes: np.ndarray, time_axis: bool = True) -> None:
+    """Time labels on the bottom row, one legend for the figure, the layout."""
     if time_axis:
         for ax in axes[-1]:
             ax.set_xlabel("t (s)")
     flat = axes.ravel()
-    for index, arrays in ok_ranges.items():
-        _set_range(flat[index], np.concatenate(arrays))
     handles: dict[str, object] = {}
     for ax in flat:
         for handle, label in zip(*ax.get_legend_handles_labels()):
@@ -331,34 +320,18 @@ def _finish(
     place(figure)
 
 
-def _overlay(
-    figure: Figure,
-    axes: np.ndarray,
-    cases: Sequence[CaseData],
-    rows: Sequence[str],
-    references: dict[str, str] | None = None,
-) -> None:
-    """Each row a signal, each column a component; the cases overlaid in their colours.
+def _draw_cases(ax: Axes, cases: Sequence[CaseData], name: str, k: int) -> None:
+    """Component k of signal `name` of each case, in its control's colour, drawn last.
 
-    references: row signal -> the signal drawn dashed black under it (e.g. v -> v_ref).
+    When some of the cases ended ok and some did not, the y range is that of the ones
+    that did: a case that diverged must not flatten the others.
     """
-    ok_ranges: dict[int, list[np.ndarray]] = {}
-    mixed = any(c.status == "ok" for c in cases) and any(c.status != "ok" for c in cases)
-    cols = axes.shape[1]
-    for r, name in enumerate(rows):
-        for k in range(cols):
-            ax = axes[r, k]
-            ax.set_ylabel(axis_label(name, k))
-            reference = (references or {}).get(name)
-            if reference:
-                for label, case, values in _distinct(cases, reference, "reference"):
-                    _series(ax, case, values[:, k], label=label, **_reference_style(case, label))
-            for case in cases:
-                values = case.signals[name][:, k]
-                _series(ax, case, values, label=control_name(case), **_control_style(case))
-                if mixed and case.status == "ok":
-                    ok_ranges.setdefault(r * cols + k, []).append(values)
-    _finish(figure, axes, ok_ranges)
+    for case in cases:
+        values = case.signals[name][:, k]
+        _series(ax, case, values, label=control_name(case), **_control_style(case))
+    ok = [c.signals[name][:, k] for c in cases if c.status == "ok"]
+    if ok and len(ok) < len(cases):
+        _set_range(ax, np.concatenate(ok))
 
 
 def _reference_style(case: CaseData, label: str) -> dict[str, object]:
@@ -367,22 +340,32 @@ def _reference_style(case: CaseData, label: str) -> dict[str, object]:
     return {**REFERENCE, "color": COLOUR[case.attrs["torque"]]}
 
 
+def _same_samples(a: CaseData, b: CaseData, name: str) -> bool:
+    """Whether signal `name` of b agrees with that of a, b recorded no longer than a.
+
+    Compared at the times both recorded, which must be all of b's but perhaps its last
+    (a case that stops records the step it stopped at, off the common grid).
+    """
+    _, in_a, in_b = np.intersect1d(a.time, b.time, assume_unique=True, return_indices=True)
+    return len(in_b) >= len(b.time) - 1 and np.allclose(
+        a.signals[name][in_a], b.signals[name][in_b], equal_nan=True
+    )
+
+
 def _distinct(
     cases: Sequence[CaseData], name: str, label: str
 ) -> list[tuple[str, CaseData, np.ndarray]]:
     """A signal that the cases should share (a reference, a disturbance): each distinct one.
 
-    The first is labelled `label`; one that differs (a per-case override) is labelled
-    with its control, so that nothing drawn is silently taken from another case.
+    The longest is labelled `label`; a case that stopped early shares it when its samples
+    agree. One that differs (a per-case override) is labelled with its control, so that
+    nothing drawn is silently taken from another case.
     """
     found: list[tuple[str, CaseData, np.ndarray]] = []
-    for case in cases:
-        values = case.signals[name]
-        same = any(
-            v.shape == values.shape and np.allclose(v, values, equal_nan=True) for _, _, v in found
-        )
-        if not same:
-            found.append((label if not found else f"{label}, {control_name(case)}", case, values))
+    for case in sorted(cases, key=lambda c: -len(c.time)):
+        if not any(_same_samples(other, case, name) for _, other, _ in found):
+            label_here = label if not found else f"{label}, {control_name(case)}"
+            found.append((label_here, case, case.signals[name]))
     return found
 
 
@@ -393,24 +376,17 @@ def _draw_xy(group: Group) -> Figure:
         path = thin(q_r)
         style = _reference_style(case, label)
         ax.plot(path[:, 0], path[:, 1], label=label, **style)
-        ax.plot(
-            *q_r[0, :2],
-            marker="s",
-            color=style["color"],
-            linestyle="none",
-            label="reference start",
-        )
+        ax.plot(*q_r[0, :2], marker="s", color=style["color"], linestyle="none")
     for case in group.cases:
         q = case.signals["q"]
         path = thin(q)
         style = _control_style(case)
         ax.plot(path[:, 0], path[:, 1], label=control_name(case), **style)
         ax.plot(*q[0, :2], marker="o", color=style["color"], linestyle="none")
-    ax.plot([], [], marker="o", color="grey", linestyle="none", label="robot start")
     ax.set_xlabel(axis_label("q", 0))
     ax.set_ylabel(axis_label("q", 1))
     ax.set_aspect("equal", adjustable="datalim")
-    _finish(figure, axes, {}, time_axis=False)
+    _finish(figure, axes, time_axis=False)
     return figure
 
 
@@ -418,26 +394,33 @@ def _draw_rows(
     title: str,
     cases: Sequence[CaseData],
     rows: Sequence[str],
-    cols: int,
     references: dict[str, str] | None = None,
-) -> Callable[[], Figure]:
-    def draw() -> Figure:
-        figure, axes = _new_figure(title, len(rows), cols)
-        _overlay(figure, axes, cases, rows, references)
-        return figure
+) -> Figure:
+    """Each row a signal, each column one of its two components; the cases overlaid.
 
-    return draw
+    references: row signal -> the signal drawn dashed black with it (e.g. v -> v_ref).
+    """
+    figure, axes = _new_figure(title, len(rows), 2)
+    for r, name in enumerate(rows):
+        for k in range(2):
+            ax = axes[r, k]
+            ax.set_ylabel(axis_label(name, k))
+            reference = (references or {}).get(name)
+            if reference:
+                for label, case, values in _distinct(cases, reference, "reference"):
+                    _series(ax, case, values[:, k], label=label, **_reference_style(case, label))
+            _draw_cases(ax, cases, name, k)
+    _finish(figure, axes)
+    return figure
 
 
 def _draw_torques(group: Group) -> Figure:
     """Torques over the whole run, and again without the start, whose peak hides the rest."""
-    figure, axes = _new_figure(f"Control torques: {group.title}", 2, 2)
-    _overlay(figure, axes, group.cases, ["tau", "tau"])
+    figure = _draw_rows(f"Control torques: {group.title}", group.cases, ["tau", "tau"])
     shown = [c for c in group.cases if c.status == "ok"] or list(group.cases)
     start = min(float(c.time[0]) for c in shown)
     after = start + ZOOM_AFTER * (max(float(c.time[-1]) for c in shown) - start)
-    for k in range(2):
-        ax = axes[1, k]
+    for k, ax in enumerate(figure.axes[2:]):
         _set_range(ax, np.concatenate([c.signals["tau"][c.time >= after, k] for c in shown]))
         # A legend of no entries is a note that matplotlib places where it hides least.
         ax.legend(handles=[], title=f"t ≥ {after:.3g} s, y zoomed", loc="best", fontsize=8)
@@ -447,18 +430,12 @@ def _draw_torques(group: Group) -> Figure:
 def _draw_errors(group: Group) -> Figure:
     """e_x, e_y, e_theta: one signal of three components, drawn as three rows."""
     figure, axes = _new_figure(f"Posture errors: {group.title}", 3, 1)
-    ok_ranges: dict[int, list[np.ndarray]] = {}
-    mixed = len({c.status == "ok" for c in group.cases}) == 2
     for k in range(3):
         ax = axes[k, 0]
         ax.set_ylabel(axis_label("e", k))
         ax.axhline(0.0, **{**REFERENCE, "zorder": 1.0})
-        for case in group.cases:
-            values = case.signals["e"][:, k]
-            _series(ax, case, values, label=control_name(case), **_control_style(case))
-            if mixed and case.status == "ok":
-                ok_ranges.setdefault(k, []).append(values)
-    _finish(figure, axes, ok_ranges)
+        _draw_cases(ax, group.cases, "e", k)
+    _finish(figure, axes)
     return figure
 
 
@@ -470,38 +447,17 @@ def _draw_disturbances(group: Group, tnc: CaseData | None) -> Figure:
         ax = axes[0, k]
         ax.set_ylabel(axis_label("d_v", k))
         for label, case, values in _distinct(group.cases, "d_v", D_V_LABEL):
-            style = {"color": "black", "linewidth": LINE_WIDTH}
-            if label != D_V_LABEL:
-                style["color"] = COLOUR[case.attrs["torque"]]
-            _series(ax, case, values[:, k], label=label, **style)
-        ax = axes[1, k]
-        ax.set_ylabel(axis_label("tau_p", k))
-        for case in group.cases:
-            _series(
-                ax,
-                case,
-                case.signals["tau_p"][:, k],
-                label=control_name(case),
-                **_control_style(case),
-            )
+            colour = "black" if label == D_V_LABEL else COLOUR[case.attrs["torque"]]
+            _series(ax, case, values[:, k], label=label, color=colour, linewidth=LINE_WIDTH)
+        axes[1, k].set_ylabel(axis_label("tau_p", k))
+        _draw_cases(axes[1, k], group.cases, "tau_p", k)
         if tnc is not None:
             ax = axes[2, k]
             ax.set_ylabel(axis_label("P_hat_s", k))
-            _series(
-                ax,
-                tnc,
-                tnc.signals["tau_p"][:, k],
-                label=r"$\tau_p$ of Control 3 (81)",
-                **REFERENCE,
-            )
-            _series(
-                ax,
-                tnc,
-                tnc.signals["P_hat_s"][:, k],
-                label=control_name(tnc),
-                **_control_style(tnc),
-            )
-    _finish(figure, axes, {})
+            friction = tnc.signals["tau_p"][:, k]
+            _series(ax, tnc, friction, label=r"$\tau_p$ of Control 3 (81)", **REFERENCE)
+            _draw_cases(ax, [tnc], "P_hat_s", k)
+    _finish(figure, axes)
     return figure
 
 
@@ -519,15 +475,8 @@ def _draw_inertia(group: Group, estimators: Sequence[CaseData]) -> Figure:
         ax.set_ylabel(axis_label("H_hat", k))
         for n, pair in enumerate(true_values):
             ax.axhline(pair[k], label="true value" + (f" {n + 1}" if n else ""), **REFERENCE)
-        for case in estimators:
-            _series(
-                ax,
-                case,
-                case.signals["H_hat"][:, k],
-                label=control_name(case),
-                **_control_style(case),
-            )
-    _finish(figure, axes, {})
+        _draw_cases(ax, estimators, "H_hat", k)
+    _finish(figure, axes)
     return figure
 
 
@@ -540,121 +489,105 @@ def _paper_ref(group: Group, kind: str) -> str:
     return f"The paper has no figure of this; section {group.section()} describes it in words."
 
 
-def _status_note(cases: Sequence[CaseData]) -> str:
+def _status_note(cases: Sequence[CaseData], ranged: bool = True) -> str:
+    """What a caption says of the cases that did not end ok (ranged: y ranges follow ok)."""
     notes = [
-        f"C({c.case_id}) ended {c.status} at t = {c.time[-1]:.3g} s (dotted); "
+        f"C({c.case_id}) ended {c.status} at t = {c.time[-1]:.3g} s (dotted)."
         for c in cases
         if c.status != "ok" and len(c.time)
     ]
-    if not notes:
-        return ""
-    text = "".join(notes)
-    if any(c.status == "ok" for c in cases):
-        text += "y ranges follow the cases that ended ok. "
-    return text
+    if notes and ranged and any(c.status == "ok" for c in cases):
+        notes.append("The y ranges follow the cases that ended ok.")
+    return " ".join(notes)
 
 
 def plan_figures(groups: Sequence[Group]) -> Plan:
-    """Every figure of every group, in report order, with ids `fig-<kind>-<group>`."""
+    """Every figure of every group, in report order, with ids `fig-<kind>-<group>`.
+
+    The per-control figures of e_c and P_hat_v have ids `fig-ec-<group>-<torque>`.
+    """
     figures: list[PlannedFigure] = []
     omitted: dict[str, list[str]] = {}
-
-    def add(
-        kind: str,
-        group: Group,
-        title: str,
-        what: str,
-        draw: Callable[[], Figure],
-        cases: Sequence[CaseData],
-        fig_id: str | None = None,
-    ) -> None:
-        caption = " ".join(
-            part for part in (what, _paper_ref(group, kind), _status_note(cases)) if part
-        )
-        figures.append(
-            PlannedFigure(fig_id or f"fig-{kind}-{group.id}", group.id, title, caption, draw)
-        )
-
     for group in groups:
         cases = group.cases
-        by_torque = {c.attrs["torque"]: c for c in cases}
+        tnc = next((c for c in cases if c.attrs["torque"] == "tnc"), None)
+        estimators = [c for c in cases if c.attrs["torque"] != "ctc"]
         controls = ", ".join(control_name(c) for c in cases)
-        notes = omitted.setdefault(group.id, [])
+        where = f": {group.title}"
+
+        def add(
+            kind: str,
+            title: str,
+            what: str,
+            draw: Callable[[], Figure],
+            drawn: Sequence[CaseData] = cases,
+            fig_id: str = "",
+            group: Group = group,
+        ) -> None:
+            notes = (
+                what,
+                _paper_ref(group, kind),
+                _status_note(drawn, kind != "xy"),
+            )
+            caption = " ".join(part for part in notes if part)
+            figures.append(
+                PlannedFigure(fig_id or f"fig-{kind}-{group.id}", group.id, title, caption, draw)
+            )
+
         add(
             "xy",
-            group,
             "Trajectory",
-            f"Trajectory of {controls} in the plane, with the "
-            "reference (21) dashed; the square marks the reference start, the dots the "
-            "robot starts.",
+            f"Trajectory of {controls} in the plane, with the reference "
+            "(21) dashed; the squares mark the reference start, the dots the robot starts.",
             partial(_draw_xy, group),
-            cases,
         )
         add(
             "errors",
-            group,
             "Posture errors",
             f"Posture errors e_x, e_y, e_θ (inertial frame) of {controls}.",
             partial(_draw_errors, group),
-            cases,
         )
         add(
             "torques",
-            group,
             "Control torques",
-            f"Control torques τ̄ of {controls}; bottom: the same without the first "
-            f"{ZOOM_AFTER:.0%} of the run, whose peak hides the rest.",
+            f"Control torques τ̄ of {controls}; bottom: the same "
+            f"without the first {ZOOM_AFTER:.0%} of the run, whose peak hides the rest.",
             partial(_draw_torques, group),
-            cases,
         )
         for case in cases:
-            torque = case.attrs["torque"]
-            name = control_name(case)
+            torque, name = case.attrs["torque"], control_name(case)
             add(
                 f"ec-{torque}",
-                group,
                 f"e_c and P̂_v, {name}",
-                f"Auxiliary velocity tracking errors e_c (60) of {name} and the KNC neural "
-                "output P̂_v(σ*) (52); P̂_v is zero throughout without the neural term.",
-                _draw_rows(
-                    f"e_c and P̂_v of {name}: {group.title}",
-                    [case],
-                    ["e_c", "P_hat_v"],
-                    2,
-                ),
+                "Auxiliary velocity tracking errors "
+                f"e_c (60) of {name} and the KNC neural output P̂_v(σ*) (52); P̂_v is zero "
+                "throughout without the neural term.",
+                partial(_draw_rows, f"e_c and P̂_v of {name}{where}", [case], ["e_c", "P_hat_v"]),
                 [case],
                 f"fig-ec-{group.id}-{torque}",
             )
-        tnc = by_torque.get("tnc")
         if tnc is not None:
             add(
                 "s",
-                group,
                 "Filtered tracking errors s",
-                "Filtered tracking errors s (61) of "
+                f"Filtered tracking errors s (61) of "
                 f"{control_name(tnc)}, the only control that has them.",
-                _draw_rows(f"Filtered tracking errors s: {group.title}", [tnc], ["s"], 2),
+                partial(_draw_rows, f"Filtered tracking errors s{where}", [tnc], ["s"]),
                 [tnc],
             )
-        else:
-            notes.append("filtered tracking errors s (61) and P̂_s (65): no TNC case")
         add(
             "sigma",
-            group,
             "Sliding surfaces σ, σ̇",
             f"Sliding surfaces σ (26) and their derivatives σ̇ of {controls}.",
-            _draw_rows(f"Sliding surfaces: {group.title}", cases, ["sigma", "sigma_dot"], 2),
-            cases,
+            partial(_draw_rows, f"Sliding surfaces{where}", cases, ["sigma", "sigma_dot"]),
         )
         add(
             "sigma-star",
-            group,
             "New sliding surfaces σ*, σ̇*",
             f"New sliding surfaces σ* (46) and their derivatives σ̇* of {controls}.",
-            _draw_rows(
-                f"New sliding surfaces: {group.title}", cases, ["sigma_star", "sigma_star_dot"], 2
+            partial(
+                _draw_rows, f"New sliding surfaces{where}", cases, ["sigma_star", "sigma_star_dot"]
             ),
-            cases,
         )
         robust = (
             f"; bottom: the RBFNN output P̂_s(s) (65) of {control_name(tnc)}'s robust term "
@@ -664,43 +597,46 @@ def plan_figures(groups: Sequence[Group]) -> Plan:
         )
         add(
             "disturbances",
-            group,
             "Disturbances and P̂_s",
-            "Top: the kinematic disturbance "
-            f"d_v (80); middle: the Coulomb friction τ_p (81) of {controls}{robust}. Both "
-            "disturbances are zero in the nominal scenario.",
+            "Top: the kinematic disturbance d_v (80); "
+            f"middle: the Coulomb friction τ_p (81) of {controls}{robust}. Both disturbances "
+            "are zero in the nominal scenario.",
             partial(_draw_disturbances, group, tnc),
-            cases,
         )
         add(
             "velocities",
-            group,
             "Velocities v, v_c, v_ref",
-            f"Measured velocities v (top) "
-            f"and KNC commands v_c (52) (bottom) of {controls}, with the reference "
-            "velocities v_ref (21) dashed.",
-            _draw_rows(
-                f"Velocities: {group.title}",
+            f"Measured velocities v (top) and KNC "
+            f"commands v_c (52) (bottom) of {controls}, with the reference velocities v_ref "
+            "(21) dashed.",
+            partial(
+                _draw_rows,
+                f"Velocities{where}",
                 cases,
                 ["v", "v_c"],
-                2,
                 {"v": "v_ref", "v_c": "v_ref"},
             ),
-            cases,
         )
-        estimators = [c for c in cases if c.attrs["torque"] != "ctc"]
         if estimators:
             names = ", ".join(control_name(c) for c in estimators)
             add(
                 "inertia",
-                group,
                 "Inertia estimates Ĥ",
-                f"Estimates Ĥ11, Ĥ22 of the inertia "
-                f"matrix (62) by {names}, with the true m and I (82) dashed. Control 1 (CTC) "
-                "uses the true values and is not drawn.",
+                f"Estimates Ĥ11, Ĥ22 of the inertia matrix "
+                f"(62) by {names}, with the true m and I (82) dashed. Control 1 (CTC) uses the "
+                "true values and is not drawn.",
                 partial(_draw_inertia, group, estimators),
                 estimators,
             )
-        else:
-            notes.append("inertia estimates Ĥ: no NNC or TNC case (CTC uses the true values)")
+        omitted[group.id] = [
+            note
+            for note, missing in (
+                ("filtered tracking errors s (61) and P̂_s (65): no TNC case", tnc is None),
+                (
+                    "inertia estimates Ĥ: no NNC or TNC case (CTC uses the true values)",
+                    not estimators,
+                ),
+            )
+            if missing
+        ]
     return Plan(figures, omitted)
