@@ -313,14 +313,27 @@ Path_ = tuple[str | int, ...]
 UNIONS = (Union, types.UnionType)
 
 
+# Values a document may expand to: YAML aliases nest, and nine of nine of ... would
+# otherwise take hours to validate (a paper file has a few hundred values).
+MAX_VALUES = 200_000
+
+
+class _TooLarge(Exception):
+    """The document expands past MAX_VALUES; `args` is the line and column reached."""
+
+
 class _Positions:
     """Where each key path of a YAML document stands (1-based line and column)."""
 
     def __init__(self) -> None:
         self.at: dict[Path_, tuple[int, int]] = {}
         self.duplicates: list[tuple[Path_, tuple[int, int]]] = []
+        self.count = 0
 
     def walk(self, node: yaml.Node, path: Path_) -> None:
+        self.count += 1
+        if self.count > MAX_VALUES:
+            raise _TooLarge(node.start_mark.line + 1, node.start_mark.column + 1)
         self.at.setdefault(path, (node.start_mark.line + 1, node.start_mark.column + 1))
         if isinstance(node, yaml.MappingNode):
             seen: set[Any] = set()
@@ -543,8 +556,20 @@ def parse_yaml(text: str, source: str) -> tuple[Any, _Positions]:
     finally:
         loader.dispose()
     positions = _Positions()
-    if node is not None:
-        positions.walk(node, ())
+    try:
+        if node is not None:
+            positions.walk(node, ())
+    except (_TooLarge, RecursionError) as error:
+        where = (
+            f"{source}:{error.args[0]}:{error.args[1]}" if isinstance(error, _TooLarge) else source
+        )
+        raise ConfigError(
+            source,
+            [
+                f"{where}: the document expands to more than {MAX_VALUES:,} values or nests "
+                "too deeply (through YAML aliases?); write the experiment out plainly"
+            ],
+        ) from None
     if positions.duplicates:
         reporter = _Reporter(source, positions)
         for path, _ in positions.duplicates:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -527,3 +528,18 @@ def test_the_real_command_refuses_without_a_traceback(
     assert words in " ".join(done.stderr.split()) and "Traceback" not in done.stderr
     assert done.stdout == ""
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.yaml", "broken.yaml"]
+
+
+def test_aliases_that_expand_past_reason_are_refused_quickly() -> None:
+    """Nine lists of nine aliases, eight deep: 43 million values if walked."""
+    levels = [f"l{i}: &l{i} [" + ", ".join([f"*l{i - 1}"] * 9) + "]" for i in range(1, 9)]
+    text = "name: a\ngrid: {}\nl0: &l0 [1, 2, 3, 4, 5, 6, 7, 8, 9]\n" + "\n".join(levels)
+    started = time.perf_counter()
+    with pytest.raises(ConfigError, match="expands to more than 200,000 values"):
+        parse_experiment(text, SOURCE)
+    assert time.perf_counter() - started < 5.0  # s; unbounded, this took hours
+
+
+def test_a_document_nested_too_deeply_is_a_syntax_error() -> None:
+    with pytest.raises(ConfigError, match="YAML syntax error"):
+        parse_experiment("name: a\nx: " + "[" * 5000 + "]" * 5000 + "\n", SOURCE)
