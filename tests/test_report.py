@@ -21,7 +21,7 @@ from panc_cli.report import render_report
 from panc_cli.report.figures import DRAW_BUCKETS, envelope
 from panc_cli.report.pdf import text_pages
 from panc_cli.report.tables import load_report, number
-from panc_cli.store import ResultsFile
+from panc_cli.store import ResultsError, ResultsFile
 
 KINDS = ("xy", "errors", "torques", "sigma", "sigma-star", "disturbances", "velocities")
 GROUPS = ("nominal-plain", "nominal-neural", "disturbed-plain", "disturbed-neural")
@@ -276,6 +276,17 @@ def test_cli_writes_both_files_path_last(custom_run: Path, tmp_path: Path) -> No
         str(tmp_path / "report.html"),
         str(tmp_path / "report.pdf"),
     ]
+
+
+def test_a_damaged_file_is_refused(custom_run: Path, tmp_path: Path) -> None:
+    data = bytearray(custom_run.read_bytes())
+    for at in range(len(data) // 3, 2 * len(data) // 3, 997):
+        data[at] ^= 0xFF
+    path = tmp_path / "flipped.h5"
+    path.write_bytes(bytes(data))
+    with pytest.raises(ResultsError, match="damaged and cannot be read"):
+        render_report(path, tmp_path / "report")
+    assert not (tmp_path / "report").exists()
 
 
 def test_cli_refuses_an_unknown_format(custom_run: Path, tmp_path: Path) -> None:
