@@ -17,7 +17,8 @@ from rich.progress import (
 )
 
 from panc_cli.config import Case, Experiment
-from panc_cli.engine.simulate import CaseResult, plan_batches, run_batch, steps_of
+from panc_cli.engine.parallel import Workers, available_cores, spread
+from panc_cli.engine.simulate import CaseResult, plan_batches, steps_of
 from panc_cli.store import PARTIAL, ResultsError, RunWriter, resolve_run, utc_now
 
 # Cases per batch: a batch is the unit of work flushed to disk (and lost to a kill).
@@ -67,16 +68,35 @@ def run_experiment(
     results_dir: Path,
     resume: str | None = None,
     console: Console | None = None,
+    jobs: int | None = None,
 ) -> RunOutcome:
-    """Simulate `cases` and write them to a new results file (or finish `resume`)."""
+    """Simulate `cases` and write them to a new results file (or finish `resume`).
+
+    Batches run on `jobs` processes (default: every core this process may use); each
+    batch's cases are written and flushed as soon as the batch finishes.
+    """
     console = console or Console(stderr=True)
+    count = available_cores() if jobs is None else max(1, jobs)
+    with Workers(min(count, len(cases))) as workers:
+        return _run(experiment, cases, Path(results_dir), resume, console, workers)
+
+
+def _run(
+    experiment: Experiment,
+    cases: Sequence[Case],
+    results_dir: Path,
+    resume: str | None,
+    console: Console,
+    workers: Workers,
+) -> RunOutcome:
     if resume is not None:
-        writer = _open_resume(resume, Path(results_dir), cases)
+        writer = _open_resume(resume, results_dir, cases)
     else:
-        writer = RunWriter.create(Path(results_dir), experiment, utc_now())
+        writer = RunWriter.create(results_dir, experiment, utc_now())
     done = writer.finished_cases()
     kept = [c.case_id for c in cases if done.get(c.case_id) == c.config_sha256()]
     todo = [c for c in cases if c.case_id not in kept]
+    batches = spread(plan_batches(todo, MAX_BATCH), workers.count)
     results: list[CaseResult] = []
     columns = (
         TextColumn("{task.description}"),
@@ -87,29 +107,37 @@ def run_experiment(
         TimeRemainingColumn(),
     )
     try:
-        with Progress(*columns, console=console, transient=False) as progress:
-            batches = plan_batches(todo, MAX_BATCH)
+        # No refresh thread: the workers are forked, and a fork should see one thread.
+        with Progress(*columns, console=console, auto_refresh=False) as progress:
             overall = progress.add_task(
                 f"{writer.run_id}: {len(todo)} cases", total=len(todo), t=0.0, rate=0.0
             )
-            for batch in batches:
-                n = steps_of(batch[0])
-                dt = batch[0].parameters.simulation.dt
-                names = batch[0].case_id if len(batch) == 1 else f"{len(batch)} cases"
-                task = progress.add_task(f"  batch of {names}", total=n, t=0.0, rate=0.0)
-                started = time.perf_counter()
+            tasks = [
+                progress.add_task(
+                    f"  batch of {batch[0].case_id if len(batch) == 1 else f'{len(batch)} cases'}",
+                    total=steps_of(batch[0]),
+                    t=0.0,
+                    rate=0.0,
+                )
+                for batch in batches
+            ]
+            first_seen: dict[int, tuple[float, int]] = {}
 
-                def report(
-                    k: int, _n: int, task: int = task, started: float = started, dt: float = dt
-                ) -> None:
-                    rate = k / max(time.perf_counter() - started, 1e-9)
-                    progress.update(task, completed=k, t=k * dt, rate=rate)
+            def report(index: int, k: int, _n: int) -> None:
+                now = time.perf_counter()
+                since, k0 = first_seen.setdefault(index, (now, k))
+                rate = (k - k0) / (now - since) if now > since else 0.0
+                dt = batches[index][0].parameters.simulation.dt
+                progress.update(tasks[index], completed=k, t=k * dt, rate=rate)
+                progress.refresh()
 
-                batch_results = run_batch(batch, report)
+            for index, batch_results in workers.run(batches, report):
                 for result in batch_results:
                     writer.write_case(result)
                 results.extend(batch_results)
-                progress.update(overall, advance=len(batch))
+                progress.update(tasks[index], completed=steps_of(batches[index][0]))
+                progress.update(overall, advance=len(batch_results))
+                progress.refresh()
     except KeyboardInterrupt:
         writer.close("incomplete")
         raise RunInterrupted(writer.path) from None

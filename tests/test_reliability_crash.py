@@ -14,6 +14,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import h5py
@@ -126,6 +127,10 @@ def test_sigkill_at_a_wall_clock_moment_then_resume(
         assert_same_run(next(results_dir.glob("*.h5")), reference)
         return
     assert code == -signal.SIGKILL
+    complete = list(results_dir.glob("*.h5")) if results_dir.exists() else []
+    if complete:  # killed after the rename, while the workers were being stopped
+        assert_same_run(complete[0], reference)
+        return
     partial, finished = survivors(results_dir, reference) if results_dir.exists() else (None, [])
     print(f"kill after {delay} s: {len(finished)} finished cases kept")
     if partial is not None:
@@ -261,11 +266,13 @@ def test_resume_refuses_when_the_experiment_changed(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["changed.yaml", partial.name])
 
 
-def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(
-    tmp_path: Path, reference: Path
-) -> None:
+def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(tmp_path: Path) -> None:
+    # Four times the crash experiment's length, so that the interrupt lands mid-run
+    # even with the batches on every core.
+    long_yaml = CRASH_YAML.replace("duration: 1.0", "duration: 4.0")
+    reference = write_run(parse_experiment(long_yaml, "long.yaml"), tmp_path / "reference")
     experiments = tmp_path / "crash.yaml"
-    experiments.write_text(CRASH_YAML)
+    experiments.write_text(long_yaml)
     results_dir = tmp_path / "results"
     process = subprocess.Popen(
         [*PANC, "run", str(experiments), "--results-dir", str(results_dir)],
@@ -307,10 +314,11 @@ def test_the_same_experiment_twice_gives_bitwise_equal_signals(
 def test_each_batch_is_on_disk_before_the_next_starts(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    import panc_cli.engine.parallel as parallel
     import panc_cli.runner as runner
 
     events: list[str] = []
-    run_batch_ = runner.run_batch
+    run_batch_ = parallel.run_batch
     flush = h5py.File.flush
 
     def batch(cases: list, progress: object = None) -> list:
@@ -322,7 +330,40 @@ def test_each_batch_is_on_disk_before_the_next_starts(
         flush(self)
 
     monkeypatch.setattr(runner, "MAX_BATCH", 3)
-    monkeypatch.setattr(runner, "run_batch", batch)
+    monkeypatch.setattr(parallel, "run_batch", batch)
     monkeypatch.setattr(h5py.File, "flush", flushed)
-    write_run(parse_experiment(short_text(0.2), "short.yaml"), tmp_path)
+    experiment = parse_experiment(short_text(0.2), "short.yaml")
+    quiet = Console(stderr=True, quiet=True)
+    runner.run_experiment(experiment, experiment.cases, tmp_path, console=quiet, jobs=1)
     assert events == ["batch of 3", "flush", "flush", "flush"] * 4
+
+
+def test_batches_on_two_processes_are_each_on_disk_as_they_finish(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import panc_cli.engine.parallel as parallel
+    import panc_cli.runner as runner
+
+    events: list[str] = []
+    run = parallel.Workers.run
+    flush = h5py.File.flush
+
+    def batches(*args: object, **kwargs: object) -> Iterator[tuple[int, list]]:
+        for index, results in run(*args, **kwargs):
+            events.append(f"batch of {len(results)}")
+            yield index, results
+
+    def flushed(self: h5py.File) -> None:
+        events.append("flush")
+        flush(self)
+
+    monkeypatch.setattr(runner, "MAX_BATCH", 3)
+    monkeypatch.setattr(parallel.Workers, "run", batches)
+    monkeypatch.setattr(h5py.File, "flush", flushed)
+    experiment = parse_experiment(short_text(0.2), "short.yaml")
+    quiet = Console(stderr=True, quiet=True)
+    path = runner.run_experiment(
+        experiment, experiment.cases, tmp_path, console=quiet, jobs=2
+    ).path
+    assert events == ["batch of 3", "flush", "flush", "flush"] * 4
+    assert_same_run(path, write_run(experiment, tmp_path / "alone"))

@@ -8,11 +8,14 @@ batched: a case's arithmetic never mixes with another row's.
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
+import multiprocessing.pool
 import os
 import queue as queues
+import signal
+import sys
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 
 from panc_cli.config import Case
 from panc_cli.engine.simulate import CaseResult, run_batch
@@ -20,6 +23,7 @@ from panc_cli.engine.simulate import CaseResult, run_batch
 # (batch index, step reached, steps of the batch)
 BatchProgress = Callable[[int, int, int], None]
 POLL_SECONDS = 0.2
+PR_SET_PDEATHSIG = 1  # prctl(2): the signal a process gets when its parent dies
 
 
 def available_cores() -> int:
@@ -33,7 +37,7 @@ def available_cores() -> int:
 def spread(batches: Sequence[Sequence[Case]], workers: int) -> list[list[Case]]:
     """Split the largest batches until there are at least `workers` of them (if cases allow)."""
     out = [list(batch) for batch in batches]
-    while len(out) < workers:
+    while out and len(out) < workers:
         largest = max(range(len(out)), key=lambda i: len(out[i]))
         batch = out[largest]
         if len(batch) < 2:
@@ -47,8 +51,14 @@ _progress_queue: multiprocessing.Queue | None = None
 
 
 def _start_worker(progress_queue: multiprocessing.Queue) -> None:
+    """In each worker: report progress through the queue, leave Ctrl-C to the parent,
+    and die with the parent (a killed run leaves no process computing for nobody)."""
     global _progress_queue
     _progress_queue = progress_queue
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform == "linux":
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
 
 
 def _run_in_worker(index: int, batch: list[Case]) -> list[CaseResult]:
@@ -59,55 +69,64 @@ def _run_in_worker(index: int, batch: list[Case]) -> list[CaseResult]:
     return run_batch(batch, report)
 
 
-def run_batches(
-    batches: Sequence[Sequence[Case]], workers: int, progress: BatchProgress | None = None
-) -> Iterator[tuple[int, list[CaseResult]]]:
-    """Run the batches, yielding (batch index, its results) as each batch finishes.
+class Workers:
+    """Worker processes for batches, forked when made: make them before opening files
+    (a forked child would hold the parent's open files, and their locks, until it ends).
 
-    With `workers` > 1 the batches run in that many forked processes (where the platform
-    forks; elsewhere in this one). Fork before any other thread starts: a caller that
-    shows progress refreshes it from `progress`, not from a thread of its own.
+    With `count` <= 1, or where the platform does not fork, batches run in this process.
+    Use as a context manager; leaving it (Ctrl-C included) terminates the workers.
     """
-    if workers <= 1 or len(batches) <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-        for index, batch in enumerate(batches):
 
-            def report(k: int, n: int, index: int = index) -> None:
-                if progress is not None:
-                    progress(index, k, n)
+    def __init__(self, count: int) -> None:
+        self.count = count
+        self._queue: multiprocessing.Queue | None = None
+        self._pool: multiprocessing.pool.Pool | None = None
+        if count > 1 and "fork" in multiprocessing.get_all_start_methods():
+            context = multiprocessing.get_context("fork")
+            self._queue = context.Queue()
+            self._pool = context.Pool(count, _start_worker, (self._queue,))
 
-            yield index, run_batch(batch, report)
-        return
+    def __enter__(self) -> Workers:
+        return self
 
-    context = multiprocessing.get_context("fork")
-    progress_queue = context.Queue()
-    with ProcessPoolExecutor(
-        max_workers=min(workers, len(batches)),
-        mp_context=context,
-        initializer=_start_worker,
-        initargs=(progress_queue,),
-    ) as pool:
-        pending: dict[Future[list[CaseResult]], int] = {
-            pool.submit(_run_in_worker, index, list(batch)): index
+    def __exit__(self, *exc: object) -> None:
+        if self._pool is not None:
+            self._pool.terminate()
+            self._pool.join()
+
+    def run(
+        self, batches: Sequence[Sequence[Case]], progress: BatchProgress | None = None
+    ) -> Iterator[tuple[int, list[CaseResult]]]:
+        """Run the batches, yielding (batch index, its results) as each batch finishes."""
+        if self._pool is None or self._queue is None or len(batches) <= 1:
+            for index, batch in enumerate(batches):
+
+                def report(k: int, n: int, index: int = index) -> None:
+                    if progress is not None:
+                        progress(index, k, n)
+
+                yield index, run_batch(batch, report)
+            return
+        pending = {
+            index: self._pool.apply_async(_run_in_worker, (index, list(batch)))
             for index, batch in enumerate(batches)
         }
-        try:
-            while pending:
-                done, _ = wait(pending, timeout=POLL_SECONDS, return_when=FIRST_COMPLETED)
-                _drain(progress_queue, progress)
-                for future in done:
-                    yield pending.pop(future), future.result()
-        except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
-        finally:
-            _drain(progress_queue, progress)
+        while pending:
+            _drain(self._queue, progress, POLL_SECONDS)
+            for index in [i for i, result in pending.items() if result.ready()]:
+                yield index, pending.pop(index).get()
+        _drain(self._queue, progress, 0.0)
 
 
-def _drain(progress_queue: multiprocessing.Queue, progress: BatchProgress | None) -> None:
-    while True:
-        try:
-            index, k, n = progress_queue.get_nowait()
-        except queues.Empty:
-            return
-        if progress is not None:
-            progress(index, k, n)
+def _drain(
+    progress_queue: multiprocessing.Queue, progress: BatchProgress | None, timeout: float
+) -> None:
+    """Pass on every progress report queued, waiting up to `timeout` s for the first."""
+    try:
+        item = progress_queue.get(timeout=timeout) if timeout else progress_queue.get_nowait()
+        while True:
+            if progress is not None:
+                progress(*item)
+            item = progress_queue.get_nowait()
+    except queues.Empty:
+        return
