@@ -15,6 +15,7 @@ import os
 import platform
 import subprocess
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -311,59 +312,84 @@ class ResultsFile:
     def close(self) -> None:
         self.file.close()
 
+    @contextmanager
+    def _intact(self) -> Iterator[None]:
+        """Turn h5py's errors on damaged data into one ResultsError that says so."""
+        try:
+            yield
+        except (OSError, KeyError, RuntimeError, ValueError) as error:
+            raise ResultsError(
+                f"{self.path}: the results file is damaged and cannot be read ({error}); "
+                "run the experiment again"
+            ) from None
+
     @property
     def attrs(self) -> dict[str, Any]:
-        return {key: _text(value) for key, value in self.file.attrs.items()}
+        with self._intact():
+            return {key: _text(value) for key, value in self.file.attrs.items()}
 
     def case_ids(self) -> list[str]:
         """Ids of the finished cases (those whose status is set), in file order."""
-        cases = self.file["cases"]
-        return [name for name in cases if "status" in cases[name].attrs]
+        with self._intact():
+            cases = self.file["cases"]
+            return [name for name in cases if "status" in cases[name].attrs]
 
     def case_attrs(self, case_id: str) -> dict[str, Any]:
-        return {key: _text(v) for key, v in self._group(case_id).attrs.items()}
+        group = self._group(case_id)
+        with self._intact():
+            return {key: _text(v) for key, v in group.attrs.items()}
 
     def signal_names(self, case_id: str) -> list[str]:
         group = self._group(case_id)
-        return [s.name for s in SIGNALS if s.name in group]
+        with self._intact():
+            return [s.name for s in SIGNALS if s.name in group]
 
     def signal(self, case_id: str, name: str) -> tuple[np.ndarray, np.ndarray, list[str]]:
-        """time (N,), values (N, components) and the component names of one signal."""
-        group = self._group(case_id)
-        if name not in BY_NAME or name not in group:
+        """time (N,), values (N, components) and the component names of one signal.
+
+        KeyError for a case or signal the file does not have.
+        """
+        if name not in self.signal_names(case_id):
             raise KeyError(name)
-        data = group[name]
-        return group["time"][()], data[()], _text(data.attrs["components"])
+        group = self._group(case_id)
+        with self._intact():
+            data = group[name]
+            return group["time"][()], data[()], _text(data.attrs["components"])
 
     def metrics(self, case_id: str) -> dict[str, float]:
         group = self._group(case_id)
-        return (
-            {k: float(v) for k, v in group["metrics"].attrs.items()} if "metrics" in group else {}
-        )
+        with self._intact():
+            if "metrics" not in group:
+                return {}
+            return {k: float(v) for k, v in group["metrics"].attrs.items()}
 
     def case_data(self, case_id: str) -> CaseData:
         """Everything of one case, signals loaded, for metrics and claims."""
-        group = self._group(case_id)
         attrs = self.case_attrs(case_id)
-        signals = {name: group[name][()] for name in self.signal_names(case_id)}
-        return CaseData(
-            case_id=case_id,
-            status=attrs["status"],
-            time=group["time"][()],
-            signals=signals,
-            config=json.loads(attrs["config_json"]),
-            attrs=attrs,
-        )
+        names = self.signal_names(case_id)
+        group = self._group(case_id)
+        with self._intact():
+            return CaseData(
+                case_id=case_id,
+                status=attrs["status"],
+                time=group["time"][()],
+                signals={name: group[name][()] for name in names},
+                config=json.loads(attrs["config_json"]),
+                attrs=attrs,
+            )
 
     def cases(self) -> Iterator[CaseData]:
         for case_id in self.case_ids():
             yield self.case_data(case_id)
 
     def _group(self, case_id: str) -> h5py.Group:
-        cases = self.file["cases"]
-        if case_id not in cases:
+        """The group of one case; KeyError for a case the file does not have."""
+        with self._intact():
+            cases = self.file["cases"]
+            group = cases.get(case_id)
+        if group is None:
             raise KeyError(case_id)
-        return cases[case_id]
+        return group
 
 
 def list_runs(results_dir: str | Path) -> list[Path]:

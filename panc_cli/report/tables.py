@@ -17,7 +17,7 @@ from typing import Any
 from panc_cli.claims import ClaimResult, evaluate_claims
 from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, CaseData
 from panc_cli.report.figures import Group, control_name, group_cases
-from panc_cli.store import ResultsError, ResultsFile
+from panc_cli.store import ResultsFile
 
 PROVENANCE = (
     ("run id", "run_id"),
@@ -136,15 +136,9 @@ def load_report(results_path: str | Path) -> Report:
     Raises ResultsError for a file that is not a results file or whose data is damaged.
     """
     with ResultsFile(results_path) as results:
-        try:
-            attrs = results.attrs
-            cases = [results.case_data(case_id) for case_id in results.case_ids()]
-            metrics = {case.case_id: results.metrics(case.case_id) for case in cases}
-        except (OSError, KeyError) as error:  # h5py's errors for damaged data
-            raise ResultsError(
-                f"{results_path}: the results file is damaged and cannot be read ({error}); "
-                "run the experiment again"
-            ) from None
+        attrs = results.attrs
+        cases = [results.case_data(case_id) for case_id in results.case_ids()]
+        metrics = {case.case_id: results.metrics(case.case_id) for case in cases}
     claims = evaluate_claims({case.case_id: case for case in cases})
     return Report(Path(results_path), attrs, cases, metrics, claims, group_cases(cases))
 
