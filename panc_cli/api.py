@@ -251,9 +251,10 @@ class Store:
         return f"<panc store {self.results_dir}>"
 
     def scan(self) -> tuple[list[Run], list[ResultsError]]:
-        """The readable runs, oldest first, and the refusal of every other `.h5` file."""
+        """The readable runs (unfinished ones included), oldest first, and the refusal of
+        every other results file."""
         runs, refused = [], []
-        for path in list_runs(self.results_dir):
+        for path in list_runs(self.results_dir, partial=True):
             try:
                 runs.append(Run(path))
             except ResultsError as error:

@@ -13,6 +13,7 @@ import io
 import json
 import os
 import platform
+import re
 import subprocess
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -277,6 +278,20 @@ def _text(value: Any) -> Any:
     return value
 
 
+def _open_for_reading(path: Path) -> h5py.File:
+    """Open with HDF5's default file locking, as h5py and xarray do elsewhere in the same
+    process; a file that a run holds for writing is opened without a lock instead (only
+    its finished case groups, whose status is set, are read)."""
+    try:
+        return h5py.File(path, "r")
+    except BlockingIOError:
+        return h5py.File(path, "r", locking=False)
+    except OSError as error:
+        if "lock" not in str(error).lower():
+            raise
+        return h5py.File(path, "r", locking=False)
+
+
 class ResultsFile:
     """Read access to one results file. Use as a context manager or call `close`."""
 
@@ -285,7 +300,7 @@ class ResultsFile:
         if not self.path.exists():
             raise ResultsError(f"{self.path}: no such results file")
         try:
-            self.file = h5py.File(self.path, "r", locking=False)
+            self.file = _open_for_reading(self.path)
         except OSError as error:
             raise ResultsError(
                 f"{self.path}: not a panc results file (not readable as HDF5: {error})"
@@ -392,19 +407,42 @@ class ResultsFile:
         return group
 
 
-def list_runs(results_dir: str | Path) -> list[Path]:
-    """The results files of a directory, oldest first (by run id, which starts with time)."""
+RUN_ID = re.compile(r"^(\d{8}T\d{6}Z)-.+$")
+
+
+def run_id_of(path: Path) -> str:
+    """The run id a results file's name carries (its name less `.h5` or `.h5.partial`)."""
+    name = path.name
+    return name.removesuffix(PARTIAL).removesuffix(".h5")
+
+
+def list_runs(results_dir: str | Path, partial: bool = False) -> list[Path]:
+    """The results files of a directory, oldest first; with `partial`, unfinished ones too.
+
+    Ordered by the UTC time their run id starts with, then by modification time (runs
+    started in the same second); files whose name is not a run id come first.
+    """
     folder = Path(results_dir)
     if not folder.is_dir():
         return []
-    return sorted(folder.glob("*.h5"), key=lambda p: p.name)
+    patterns = ("*.h5", f"*.h5{PARTIAL}") if partial else ("*.h5",)
+    files = [path for pattern in patterns for path in folder.glob(pattern)]
+
+    def order(path: Path) -> tuple[bool, str, float]:
+        match = RUN_ID.match(run_id_of(path))
+        return (match is not None, match.group(1) if match else "", path.stat().st_mtime)
+
+    return sorted(files, key=order)
 
 
 def resolve_run(run: str | None, results_dir: str | Path) -> Path:
-    """RUN of the command line: a path, a run id, or `latest` (the default)."""
+    """RUN of the command line: a path, a run id, or `latest` (the default).
+
+    `latest` is the newest complete run whose file name is a run id.
+    """
     folder = Path(results_dir)
     if run in (None, "latest"):
-        runs = list_runs(folder)
+        runs = [path for path in list_runs(folder) if RUN_ID.match(run_id_of(path))]
         if not runs:
             raise ResultsError(f"{folder}: no runs yet; run `panc run experiments.yaml` first")
         return runs[-1]
@@ -413,13 +451,12 @@ def resolve_run(run: str | None, results_dir: str | Path) -> Path:
         if not candidate.exists():
             raise ResultsError(f"{candidate}: no such results file")
         return candidate
-    by_id = folder / f"{run}.h5"
-    if by_id.exists():
-        return by_id
-    partial = folder / f"{run}.h5{PARTIAL}"
-    if partial.exists():
-        return partial
-    ids = [p.name[:-3] for p in list_runs(folder)]
-    close = difflib.get_close_matches(run, ids, n=3, cutoff=0.3)
-    hint = f"; did you mean {', '.join(close)}?" if close else ""
-    raise ResultsError(f"{run}: no such run in {folder}{hint} (`panc query runs` lists them)")
+    for path in (folder / f"{run}.h5", folder / f"{run}.h5{PARTIAL}"):
+        if path.exists():
+            return path
+    ids = [run_id_of(path) for path in list_runs(folder, partial=True)]
+    if not ids:
+        raise ResultsError(f"{run}: no such run; {folder} has no runs yet")
+    ids.sort(key=lambda other: -difflib.SequenceMatcher(None, run, other).ratio())
+    shown = ", ".join(ids[:20]) + (f", ... ({len(ids)} in all)" if len(ids) > 20 else "")
+    raise ResultsError(f"{run}: no such run in {folder}; the runs, closest first: {shown}")
