@@ -68,9 +68,19 @@ def settling_time(time: np.ndarray, error: np.ndarray, band: float = SETTLING_BA
 def compute_metrics(
     time: np.ndarray, signals: Mapping[str, np.ndarray], tail_window: float = TAIL_WINDOW
 ) -> dict[str, float]:
-    """Every metric of results.md for one case, from its recorded signals."""
+    """Every metric of results.md for one case, from its recorded signals.
+
+    A diverged case's signals may hold huge values: its metrics are then inf, silently.
+    """
     if len(time) == 0:
         return {}
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _metrics(time, signals, tail_window)
+
+
+def _metrics(
+    time: np.ndarray, signals: Mapping[str, np.ndarray], tail_window: float
+) -> dict[str, float]:
     pos = e_pos(signals)
     theta = signals["e"][:, 2]
     tail = tail_mask(time, tail_window)

@@ -246,9 +246,7 @@ class RunWriter:
             data.dims[1].attach_scale(group[COMPONENT_AXES[signal.components]])
 
         metrics = group.create_group("metrics")
-        with np.errstate(over="ignore", invalid="ignore"):  # a diverged case's metrics: inf
-            values = compute_metrics(result.time, result.signals)
-        for key, value in values.items():
+        for key, value in compute_metrics(result.time, result.signals).items():
             metrics.attrs[key] = value
         attrs["status"] = result.status  # last: the group is complete from here on
         self.file.flush()
