@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 from oracle import simulate_case  # noqa: E402
 
 from panc_cli.config import Case, load_experiment  # noqa: E402
-from panc_cli.engine.parallel import available_cores, run_batches, spread  # noqa: E402
+from panc_cli.engine.parallel import Workers, available_cores, spread  # noqa: E402
 from panc_cli.engine.simulate import run_batch  # noqa: E402
 
 COSTLIEST = "disturbed-neural-tnc"
@@ -78,7 +78,8 @@ def main() -> None:
     cores = available_cores()
     batch = [shortened(case, args.steps, i) for i in range(1000)]
     parts = spread([batch], cores)
-    wall = best_of(1, lambda: list(run_batches(parts, cores)))
+    with Workers(cores) as workers:
+        wall = best_of(1, lambda: list(workers.run(parts)))
     rate = args.steps / wall
     row(f"engine, 1000 on {cores} processes", wall, rate, rate * 1000)
     single = shortened(case, args.steps, 0)

@@ -63,6 +63,10 @@ def run(
         str | None,
         typer.Option("--resume", help="Finish an interrupted run (a path or run id)."),
     ] = None,
+    jobs: Annotated[
+        int | None,
+        typer.Option("--jobs", min=1, help="Processes to run batches on (default: every core)."),
+    ] = None,
 ) -> None:
     """Validate, expand and simulate every case; write results/<run_id>.h5.
 
@@ -76,7 +80,9 @@ def run(
             ids = ", ".join(c.case_id for c in experiment.cases)
             raise Refused(f"--only {' '.join(only)}: no case matches; the cases are: {ids}")
     try:
-        outcome = run_experiment(experiment, cases, results_dir, resume=resume, console=stderr)
+        outcome = run_experiment(
+            experiment, cases, results_dir, resume=resume, console=stderr, jobs=jobs
+        )
     except RunInterrupted as stop:
         stderr.print(f"[yellow]interrupted[/]; finished cases are kept in {stop.path}")
         stderr.print(f"resume with: panc run {experiments} --resume {stop.path}")

@@ -77,7 +77,9 @@ def run_experiment(
     """
     console = console or Console(stderr=True)
     count = available_cores() if jobs is None else max(1, jobs)
-    with Workers(min(count, len(cases))) as workers:
+    # Fork only as many workers as there can be batches, before any file is open.
+    most = len(spread(plan_batches(cases, MAX_BATCH), count))
+    with Workers(min(count, most)) as workers:
         return _run(experiment, cases, Path(results_dir), resume, console, workers)
 
 

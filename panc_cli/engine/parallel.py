@@ -1,8 +1,9 @@
-"""Batches on several processes: the paper's twelve cases on two cores.
+"""Batches on several processes: many robots, or batches of different shapes, at once.
 
-A batch of a dozen cases costs about as much per step as a batch of six (the loop's
-cost is NumPy's per-call overhead, not arithmetic), so splitting it across the
-machine's cores divides the wall time. Results do not depend on how cases are
+A step of a small batch costs NumPy's per-call overhead, whatever its size (about
+80 us for one case or twelve), so splitting a small batch only doubles that cost; a
+large batch is arithmetic, which two processes share. Batches are therefore split
+across workers only down to MIN_SPLIT cases. Results do not depend on how cases are
 batched: a case's arithmetic never mixes with another row's.
 """
 
@@ -24,6 +25,10 @@ from panc_cli.engine.simulate import CaseResult, run_batch
 BatchProgress = Callable[[int, int, int], None]
 POLL_SECONDS = 0.2
 PR_SET_PDEATHSIG = 1  # prctl(2): the signal a process gets when its parent dies
+# Fewest cases in each part of a split batch. Measured on 2 cores: 1000 robots as two
+# processes of 500 run 1.4x faster than one; the twelve paper cases as two of six, no
+# faster (2x the CPU time for 1.04x the wall time).
+MIN_SPLIT = 128
 
 
 def available_cores() -> int:
@@ -34,13 +39,16 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
-def spread(batches: Sequence[Sequence[Case]], workers: int) -> list[list[Case]]:
-    """Split the largest batches until there are at least `workers` of them (if cases allow)."""
+def spread(
+    batches: Sequence[Sequence[Case]], workers: int, min_split: int = MIN_SPLIT
+) -> list[list[Case]]:
+    """Halve the largest batch until there are `workers` batches or the largest would
+    be cut below `min_split` cases per part."""
     out = [list(batch) for batch in batches]
     while out and len(out) < workers:
         largest = max(range(len(out)), key=lambda i: len(out[i]))
         batch = out[largest]
-        if len(batch) < 2:
+        if len(batch) < 2 * min_split:
             break
         half = (len(batch) + 1) // 2
         out[largest : largest + 1] = [batch[:half], batch[half:]]
