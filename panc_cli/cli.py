@@ -129,6 +129,10 @@ Where = Annotated[
     ),
 ]
 Format = Annotated[str, typer.Option("--format", help="table, csv or json.")]
+Metrics = Annotated[
+    list[str] | None,
+    typer.Option("--metric", "-m", help="Only the metrics matching this glob (repeatable)."),
+]
 
 
 def _emit(table: query.Table, fmt: str) -> None:
@@ -184,10 +188,7 @@ def query_metrics(
         str | None,
         typer.Option("--sort", help="Sort by METRIC ascending, or by -METRIC descending."),
     ] = None,
-    metric: Annotated[
-        list[str] | None,
-        typer.Option("--metric", "-m", help="Only the metrics matching this glob (repeatable)."),
-    ] = None,
+    metric: Metrics = None,
     results_dir: ResultsDir = Path("results"),
     fmt: Format = "table",
 ) -> None:
@@ -231,10 +232,7 @@ def query_diff(
     everything: Annotated[
         bool, typer.Option("--all", help="Also list the metrics that did not change.")
     ] = False,
-    metric: Annotated[
-        list[str] | None,
-        typer.Option("--metric", "-m", help="Only the metrics matching this glob (repeatable)."),
-    ] = None,
+    metric: Metrics = None,
     results_dir: ResultsDir = Path("results"),
     fmt: Format = "table",
 ) -> None:
