@@ -218,6 +218,7 @@ def _weights(columns: np.ndarray) -> np.ndarray:
 def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
     B, n, dt, lay = len(b.cases), b.n, b.dt, b.layout
     rows_c, rows_n, rows_t = b.rows["ctc"], b.rows["nnc"], b.rows["tnc"]
+    B_t = rows_t.stop - rows_t.start
     # Every state of every case lives in X, so that one Euler update and one finiteness
     # test cover them all; the names below are views into it and into X_dot.
     X = b.X0.copy()
@@ -243,15 +244,15 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
     H_hat[rows_c] = H_true[rows_c]
     zeros = np.zeros((B, 2))
     v_c_dot = zeros
-    s_t = P_hat_s = np.zeros((rows_t.stop - rows_t.start, 2))
+    s_t = P_hat_s = np.zeros((B_t, 2))
 
     steps = record_steps(n, b.record_every)
-    tnc_rows = np.arange(B)[rows_t]
     rec = {
-        s.name: np.zeros((len(tnc_rows) if s.tnc_only else B, len(steps), len(s.components)))
+        s.name: np.zeros((B_t if s.tnc_only else B, len(steps), len(s.components)))
         for s in SIGNALS
     }
     active = np.ones(B, dtype=bool)
+    step_of = np.full((B, 1), dt)
     stopped: dict[int, CaseResult] = {}
     recorded = 0
     bound_min = float(b.bound.min())
@@ -285,23 +286,32 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
             "P_hat_s": P_hat_s,
         }
 
-    def stop(row: int, status: str, message: str, step: int, now: dict | None) -> None:
-        """End one case: keep what it recorded, and the signals of `now` (its step)."""
+    def own_signals(row: int, now: dict | None = None) -> dict[str, np.ndarray]:
+        """One case's recorded signals, with the signals of `now` appended if given."""
         own = {}
         for signal in SIGNALS:
-            if signal.tnc_only and row not in tnc_rows:
+            if signal.tnc_only and b.cases[row].torque != "tnc":
                 continue
-            r = int(np.searchsorted(tnc_rows, row)) if signal.tnc_only else row
+            r = row - rows_t.start if signal.tnc_only else row
             kept = rec[signal.name][r, :recorded]
             if now is not None:
                 kept = np.concatenate([kept, now[signal.name][r][None]])
             own[signal.name] = kept.copy()
+        return own
+
+    def stop(row: int, status: str, message: str, step: int, now: dict | None) -> None:
+        """End one case: keep what it recorded, and the signals of `now` (its step)."""
         times = steps[:recorded] * dt
         if now is not None:
             times = np.append(times, step * dt)
-        stopped[row] = CaseResult(b.cases[row], status, message, step, times, own)
+        stopped[row] = CaseResult(
+            b.cases[row], status, message, step, times, own_signals(row, now)
+        )
         active[row] = False
+        # Freeze the row at its (valid) initial state: it costs nothing more, and cannot
+        # trigger the divergence test again.
         X[row] = b.X0[row]
+        step_of[row] = 0.0
 
     def check_divergence(k: int) -> None:
         """Stop every active case whose state after the update from step k is not valid."""
@@ -390,7 +400,7 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
 
         plant.derivatives(cos_theta, sin_theta, v, d_v, d_v_dot, tau, tau_p, H_true, q_dot, v_dot)
         knc.learning_rate(xi_v, sigma_star, b.Gamma_v, W_v_dot)
-        X_dot *= dt
+        X_dot *= step_of  # dt for a running case, 0 for a stopped one
         X += X_dot  # explicit Euler, dt = 1 ms (section 4)
 
         # One sum finds a NaN or an infinity anywhere; the row-wise check runs only then.
@@ -401,16 +411,9 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
     if progress is not None:
         progress(n, n)
 
-    results = []
-    for row, case in enumerate(b.cases):
-        if row in stopped:
-            results.append(stopped[row])
-            continue
-        own = {}
-        for s in SIGNALS:
-            if s.tnc_only and case.torque != "tnc":
-                continue
-            r = int(np.searchsorted(tnc_rows, row)) if s.tnc_only else row
-            own[s.name] = rec[s.name][r, :recorded].copy()
-        results.append(CaseResult(case, "ok", "", n, steps[:recorded] * dt, own))
-    return results
+    return [
+        stopped[row]
+        if row in stopped
+        else CaseResult(case, "ok", "", n, steps[:recorded] * dt, own_signals(row))
+        for row, case in enumerate(b.cases)
+    ]
