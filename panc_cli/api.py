@@ -70,7 +70,9 @@ class SignalData(NamedTuple):
 class Case:
     """One case of a run: its attributes and metrics, and its signals on demand."""
 
-    def __init__(self, run: Run, case_id: str, attrs: dict[str, Any], metrics: dict[str, float]):
+    def __init__(
+        self, run: Run, case_id: str, attrs: dict[str, Any], metrics: dict[str, float]
+    ) -> None:
         self.run = run
         self.id = case_id
         self.attrs = attrs

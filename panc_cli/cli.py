@@ -7,6 +7,7 @@ Exit codes: 0 done, 1 a case did not end ok, 2 input refused, 3 internal error.
 from __future__ import annotations
 
 import fnmatch
+import shlex
 import sys
 import traceback
 from pathlib import Path
@@ -84,14 +85,16 @@ def run(
             experiment, cases, results_dir, resume=resume, console=stderr, jobs=jobs
         )
     except RunInterrupted as stop:
+        again = [f"--only {shlex.quote(glob)}" for glob in only or []]
+        again += [f"--jobs {jobs}"] if jobs is not None else []
+        command = " ".join(["panc run", shlex.quote(str(experiments)), *again, "--resume"])
         stderr.print(f"[yellow]interrupted[/]; finished cases are kept in {stop.path}")
-        stderr.print(f"resume with: panc run {experiments} --resume {stop.path}")
+        stderr.print(f"resume with: {command} {shlex.quote(str(stop.path))}", markup=False)
         raise typer.Exit(130) from None
-    failed = [r for r in outcome.results if r.status != "ok"]
-    for result in failed:
-        stderr.print(f"[red]{result.case.case_id}: {result.status}[/]: {result.message}")
+    for case_id, status, message in outcome.not_ok:
+        stderr.print(f"[red]{case_id}: {status}[/]: {message}")
     typer.echo(str(outcome.path))
-    if failed:
+    if outcome.not_ok:
         raise typer.Exit(EXIT_NOT_OK)
 
 

@@ -37,9 +37,16 @@ class RunInterrupted(Exception):
 
 @dataclass
 class RunOutcome:
+    """What a run wrote: the file, the cases it simulated, and those a resume kept.
+
+    not_ok: (case_id, status, message) of every case of the run that did not end ok,
+    kept ones included.
+    """
+
     path: Path
     results: list[CaseResult]
     kept: list[str]
+    not_ok: list[tuple[str, str, str]]
 
 
 def _open_resume(resume: str, results_dir: Path, cases: Sequence[Case]) -> RunWriter:
@@ -146,5 +153,8 @@ def _run(
     except BaseException:
         writer.close("incomplete")
         raise
+    not_ok = [(case_id, *writer.case_status(case_id)) for case_id in kept]
+    not_ok = [item for item in not_ok if item[1] != "ok"]
+    not_ok += [(r.case.case_id, r.status, r.message) for r in results if r.status != "ok"]
     path = writer.close("complete")
-    return RunOutcome(path, results, kept)
+    return RunOutcome(path, results, kept, not_ok)

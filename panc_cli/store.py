@@ -184,6 +184,11 @@ class RunWriter:
             if "status" in cases[name].attrs
         }
 
+    def case_status(self, case_id: str) -> tuple[str, str]:
+        """The status and message of a finished case group."""
+        attrs = self.file["cases"][case_id].attrs
+        return str(attrs["status"]), str(attrs["message"])
+
     def drop_case(self, case_id: str) -> None:
         if case_id in self.file["cases"]:
             del self.file["cases"][case_id]
@@ -209,13 +214,12 @@ class RunWriter:
         attrs["wall_time_s"] = result.wall_time_s
 
         rows = len(result.time)
-        chunk_rows = max(1, min(rows, CHUNK_ROWS))
+        # Chunked along time and compressed; a case that failed before its first step
+        # has no rows, and HDF5 chunks no empty dataset.
+        packing = {"compression": "gzip", "shuffle": True} if rows else {}
+        chunk_rows = min(rows, CHUNK_ROWS)
         time = group.create_dataset(
-            "time",
-            data=result.time,
-            chunks=(chunk_rows,),
-            compression="gzip",
-            shuffle=True,
+            "time", data=result.time, chunks=(chunk_rows,) if rows else None, **packing
         )
         time.attrs["long_name"] = "time"
         time.attrs["units"] = "s"
@@ -232,9 +236,8 @@ class RunWriter:
                 name,
                 data=values,
                 dtype="f8",
-                chunks=(chunk_rows, values.shape[1]),
-                compression="gzip",
-                shuffle=True,
+                chunks=(chunk_rows, values.shape[1]) if rows else None,
+                **packing,
             )
             data.attrs["long_name"] = signal.long_name
             data.attrs.create("units", np.array(signal.units, dtype=object), dtype=STRING)

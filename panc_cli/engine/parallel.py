@@ -19,7 +19,7 @@ import sys
 from collections.abc import Callable, Iterator, Sequence
 
 from panc_cli.config import Case
-from panc_cli.engine.simulate import CaseResult, run_batch
+from panc_cli.engine.simulate import CaseResult, failed, run_batch
 
 # (batch index, step reached, steps of the batch)
 BatchProgress = Callable[[int, int, int], None]
@@ -69,12 +69,20 @@ def _start_worker(progress_queue: multiprocessing.Queue) -> None:
         libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
 
 
+def _guarded(batch: Sequence[Case], report: Callable[[int, int], None]) -> list[CaseResult]:
+    """run_batch, but an unexpected error fails that batch's cases, not the run."""
+    try:
+        return run_batch(batch, report)
+    except Exception as error:  # failure is a value: the other batches go on
+        return failed(batch, error)
+
+
 def _run_in_worker(index: int, batch: list[Case]) -> list[CaseResult]:
     def report(k: int, n: int) -> None:
         if _progress_queue is not None:
             _progress_queue.put((index, k, n))
 
-    return run_batch(batch, report)
+    return _guarded(batch, report)
 
 
 class Workers:
@@ -113,7 +121,7 @@ class Workers:
                     if progress is not None:
                         progress(index, k, n)
 
-                yield index, run_batch(batch, report)
+                yield index, _guarded(batch, report)
             return
         pending = {
             index: self._pool.apply_async(_run_in_worker, (index, list(batch)))

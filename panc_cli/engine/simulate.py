@@ -188,6 +188,12 @@ class _Batch:
         self.X0 = X0
 
 
+def failed(cases: Sequence[Case], error: Exception) -> list[CaseResult]:
+    """The results of a batch that raised `error`: every case `failed`, with no signals."""
+    message = f"the batch of {len(cases)} cases failed: {type(error).__name__}: {error}"
+    return [CaseResult(case, "failed", message, 0, np.zeros(0), {}) for case in cases]
+
+
 def run_batch(cases: Sequence[Case], progress: Progress | None = None) -> list[CaseResult]:
     """Simulate the cases of one batch (equal `batch_key`) in one vectorised time loop.
 

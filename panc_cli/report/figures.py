@@ -159,10 +159,16 @@ def _by_torque(cases: Sequence[CaseData]) -> tuple[CaseData, ...]:
 
 
 def group_cases(cases: Sequence[CaseData]) -> list[Group]:
-    """The paper's groups in the paper's order, then each other case on its own."""
+    """The paper's groups in the paper's order, then each other case on its own.
+
+    A case with no recorded sample (failed before its first step) has nothing to draw:
+    it is in no group, only in the list of cases that did not end ok.
+    """
     grid: dict[tuple[str, bool], list[CaseData]] = {}
     own = []
     for case in cases:
+        if len(case.time) == 0:
+            continue
         if _is_grid_case(case):
             key = (case.attrs["scenario"], bool(case.attrs["knc_neural"]))
             grid.setdefault(key, []).append(case)
@@ -193,7 +199,9 @@ def group_cases(cases: Sequence[CaseData]) -> list[Group]:
     return groups
 
 
-def envelope(time: np.ndarray, values: np.ndarray, buckets: int = DRAW_BUCKETS):
+def envelope(
+    time: np.ndarray, values: np.ndarray, buckets: int = DRAW_BUCKETS
+) -> tuple[np.ndarray, np.ndarray]:
     """Thin a series for drawing: the min and max sample of each of `buckets` runs.
 
     time, values: (N,). Keeps the first and last samples and every run's extremes, so

@@ -1,0 +1,82 @@
+"""A run's outcome: a batch that raises fails its cases only; kept cases count in the exit."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from conftest import short_text
+from rich.console import Console
+from typer.testing import CliRunner
+
+import panc_cli.engine.parallel as parallel
+import panc_cli.runner as runner
+from panc_cli.cli import app
+from panc_cli.config import parse_experiment
+from panc_cli.report import render_report
+from panc_cli.store import ResultsFile, RunWriter
+
+QUIET = Console(stderr=True, quiet=True)
+# Two batches: the CTC cases record every 10 steps, the others every 20.
+TEXT = """\
+name: two-batches
+simulation: {duration: 0.2}
+grid: {scenario: [nominal], knc: [plain], torque: [ctc, nnc, tnc]}
+overrides:
+  nominal-plain-nnc: {simulation: {record_every: 20}}
+  nominal-plain-tnc: {simulation: {record_every: 20}}
+"""
+
+
+def test_a_batch_that_raises_fails_its_cases_and_the_others_finish(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    run_batch = parallel.run_batch
+
+    def sometimes(cases: list, progress: object = None) -> list:
+        if any(case.torque == "nnc" for case in cases):
+            raise MemoryError("no room for the batch")
+        return run_batch(cases, progress)
+
+    monkeypatch.setattr(parallel, "run_batch", sometimes)
+    experiment = parse_experiment(TEXT, "two.yaml")
+    outcome = runner.run_experiment(experiment, experiment.cases, tmp_path, console=QUIET, jobs=1)
+    statuses = {r.case.case_id: r.status for r in outcome.results}
+    assert statuses == {
+        "nominal-plain-ctc": "ok",
+        "nominal-plain-nnc": "failed",
+        "nominal-plain-tnc": "failed",
+    }
+    assert [item[:2] for item in outcome.not_ok] == [
+        ("nominal-plain-nnc", "failed"),
+        ("nominal-plain-tnc", "failed"),
+    ]
+    with ResultsFile(outcome.path) as results:
+        assert results.attrs["status"] == "complete"
+        failed = results.case_attrs("nominal-plain-nnc")
+        assert failed["status"] == "failed"
+        assert "MemoryError: no room for the batch" in failed["message"]
+        assert len(results.case_data("nominal-plain-ctc").time) == 21
+    # A case with no samples is listed in the report, not drawn.
+    (html,) = render_report(outcome.path, tmp_path / "report", ["html"])
+    page = html.read_text()
+    assert "MemoryError: no room for the batch" in page and "nominal-plain-ctc" in page
+
+
+def test_resume_exits_1_when_a_kept_case_did_not_end_ok(tmp_path: Path) -> None:
+    text = short_text(0.3).replace("divergence_bound: 1000.0", "divergence_bound: 0.05")
+    (tmp_path / "e.yaml").write_text(text)
+    experiment = parse_experiment(text, "e.yaml")
+    # An interrupted run: the first case finished (diverged), the rest to do.
+    writer = RunWriter.create(tmp_path, experiment, runner.utc_now())
+    (first,) = parallel.run_batch([experiment.cases[0]])
+    assert first.status == "diverged"
+    writer.write_case(first)
+    writer.close("incomplete")
+    result = CliRunner().invoke(
+        app,
+        ["run", str(tmp_path / "e.yaml"), "--results-dir", str(tmp_path), "--resume",
+         str(writer.path)],
+    )  # fmt: skip
+    assert result.exit_code == 1, result.output
+    assert f"{first.case.case_id}: diverged" in result.output
