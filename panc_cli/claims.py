@@ -13,9 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from panc_cli.metrics import CaseData, e_pos, tail_mask
-
-TRUE_INERTIA = (22.9644, 0.4732)  # kg, kg m^2: the paper's m and I (section 4)
+from panc_cli.metrics import CaseData, e_pos, tail_mask, total_variation
 
 REPRODUCED = "reproduced"
 NOT_REPRODUCED = "not reproduced"
@@ -40,7 +38,7 @@ class Check:
 
     @property
     def holds(self) -> bool:
-        return bool(np.isfinite(self.measured)) and _OPS[self.op](self.measured, self.threshold)
+        return not np.isnan(self.measured) and _OPS[self.op](self.measured, self.threshold)
 
 
 @dataclass
@@ -64,6 +62,13 @@ class _Claim:
     evaluate: Callable[[Mapping[str, CaseData]], list[Check]]
 
 
+def _ratio(a: float, b: float) -> float:
+    """a / b, with a / 0 = inf (or NaN for 0 / 0), so that a check can say so."""
+    if b == 0:
+        return float("nan") if a == 0 else float("inf")
+    return a / b
+
+
 def _tail(case: CaseData, name: str) -> np.ndarray:
     return case.signals[name][tail_mask(case.time)]
 
@@ -85,14 +90,15 @@ def _f_s(case: CaseData) -> tuple[float, float]:
 
 
 def _total_variation(case: CaseData) -> float:
-    tau = case.signals["tau"]
-    duration = float(case.time[-1] - case.time[0])
-    return float(np.sum(np.abs(np.diff(tau, axis=0))) / duration)
+    """tv_tau_1 + tv_tau_2: the torques' total variation per second."""
+    return float(np.sum(total_variation(case.time, case.signals["tau"])))
 
 
 def _inertia_error(case: CaseData, k: int) -> float:
-    """|H_hat_kk(final) - H_kk| / H_kk."""
-    return abs(float(case.signals["H_hat"][-1, k]) - TRUE_INERTIA[k]) / TRUE_INERTIA[k]
+    """|H_hat_kk(final) - H_kk| / H_kk, with H = diag(m, I) of the case's robot."""
+    robot = case.config["parameters"]["robot"]
+    true = (robot["mass"], robot["inertia"])[k]
+    return abs(float(case.signals["H_hat"][-1, k]) - true) / true
 
 
 NOMINAL = tuple(f"nominal-{k}-{t}" for k in ("plain", "neural") for t in ("ctc", "nnc", "tnc"))
@@ -130,7 +136,7 @@ def _p3(c: Mapping[str, CaseData]) -> list[Check]:
         Check(f"|mean e_c1| of C({i}), m/s", abs(_mean(case, "e_c", 0)), "<=", 0.05),
         Check(
             f"mean |sigma2| / mean |sigma1| of C({i})",
-            sigma2 / sigma1 if sigma1 > 0 else float("inf"),
+            _ratio(sigma2, sigma1),
             ">=",
             10.0,
         ),
@@ -142,7 +148,7 @@ def _p4(c: Mapping[str, CaseData]) -> list[Check]:
     return [
         Check(
             f"mean e_pos of C(disturbed-plain-{t}) / that of C(disturbed-plain-ctc)",
-            _mean_e_pos(c[f"disturbed-plain-{t}"]) / ctc,
+            _ratio(_mean_e_pos(c[f"disturbed-plain-{t}"]), ctc),
             "<=",
             0.2,
         )
@@ -151,7 +157,7 @@ def _p4(c: Mapping[str, CaseData]) -> list[Check]:
 
 
 def _p5(c: Mapping[str, CaseData]) -> list[Check]:
-    ratio = _mean_e_pos(c["disturbed-neural-ctc"]) / _mean_e_pos(c["disturbed-plain-ctc"])
+    ratio = _ratio(_mean_e_pos(c["disturbed-neural-ctc"]), _mean_e_pos(c["disturbed-plain-ctc"]))
     return [
         Check(
             "mean e_pos of C(disturbed-neural-ctc) / that of C(disturbed-plain-ctc)",
@@ -181,7 +187,7 @@ def _p7(c: Mapping[str, CaseData]) -> list[Check]:
     return [
         Check(
             "|mean P_hat_v2 + mean e_c2| / |mean e_c2| of C(disturbed-neural-ctc)",
-            residual / abs(e_c2) if e_c2 != 0 else float("inf"),
+            _ratio(residual, abs(e_c2)),
             "<=",
             0.05,
         )
@@ -252,7 +258,7 @@ def _r5(c: Mapping[str, CaseData]) -> list[Check]:
     return [
         Check(
             f"tv_tau_1 + tv_tau_2 of C(disturbed-plain-nnc) / that of C(disturbed-plain-{t})",
-            nnc / _total_variation(c[f"disturbed-plain-{t}"]),
+            _ratio(nnc, _total_variation(c[f"disturbed-plain-{t}"])),
             ">",
             1.0,
         )
@@ -317,8 +323,26 @@ CLAIMS: tuple[_Claim, ...] = (
 DEFAULT_OPTIONS = {
     ("disturbance", "sensors_see_disturbance"): True,
     ("controllers", "knc", "on_singular"): "stop",
+    ("controllers", "knc", "network", "layout"): "diagonal",
+    ("controllers", "tnc", "inertia_network", "layout"): "diagonal",
+    ("controllers", "tnc", "robust_network", "layout"): "diagonal",
     ("simulation", "integrator"): "euler",
+    ("trajectory", "kind"): "figure_eight",
 }
+
+
+def _unfit(case_id: str, case: CaseData | None) -> str | None:
+    """Why C(case_id) cannot serve a claim, or None: missing, not ok, or another kind of
+    case under a paper id (a custom case may take any free id)."""
+    if case is None:
+        return "missing"
+    if case.status != "ok":
+        return case.status
+    scenario, knc, torque = case_id.split("-")
+    kind = (case.config.get("scenario"), case.config.get("knc_neural"), case.config.get("torque"))
+    if kind != (scenario, knc == "neural", torque):
+        return "not the paper's case of that name"
+    return None
 
 
 def _non_default_options(cases: list[CaseData]) -> list[str]:
@@ -337,12 +361,11 @@ def evaluate_claims(cases: Mapping[str, CaseData]) -> list[ClaimResult]:
     """Every claim of claims.md on these cases (keyed by case id)."""
     results = []
     for claim in CLAIMS:
-        missing = [i for i in claim.needs if i not in cases or cases[i].status != "ok"]
+        unfit = {i: _unfit(i, cases.get(i)) for i in claim.needs}
+        missing = {i: why for i, why in unfit.items() if why is not None}
         result = ClaimResult(claim.id, claim.paper, claim.test, claim.kind, NOT_APPLICABLE)
         if missing:
-            result.note = "needs " + ", ".join(
-                f"C({i}) ({'missing' if i not in cases else cases[i].status})" for i in missing
-            )
+            result.note = "needs " + ", ".join(f"C({i}) ({why})" for i, why in missing.items())
         else:
             result.checks = claim.evaluate(cases)
             ok = all(check.holds for check in result.checks)

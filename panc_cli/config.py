@@ -42,6 +42,7 @@ Scenario = Literal["nominal", "disturbed"]
 KncVariant = Literal["plain", "neural"]
 Torque = Literal["ctc", "nnc", "tnc"]
 CASE_ID = re.compile(r"^[a-z0-9_-]+$")
+PAPER_ID = re.compile(r"^(nominal|disturbed)-(plain|neural)-(ctc|nnc|tnc)$")
 CONTROL_LABEL = {"ctc": "Control 1", "nnc": "Control 2", "tnc": "Control 3"}
 
 
@@ -124,7 +125,7 @@ class Disturbance(Strict_):
     """Applied in the `disturbed` scenario only."""
 
     d_v: KinematicDisturbance = KinematicDisturbance()
-    f_s: NonNegativePair = Field((1.5, 1.5), description="Coulomb friction (81), N")
+    f_s: NonNegativePair = Field((1.5, 1.5), description="Coulomb friction (81), N and N m")
     sensors_see_disturbance: Annotated[bool, Strict()] = Field(
         True, description="velocity sensors measure v + d_v, friction acts on it"
     )
@@ -626,6 +627,16 @@ def parse_experiment(text: str, source: str = "<string>") -> Experiment:
         elif case_id in kinds:
             reporter.add(
                 ("cases", case_id), "this id is already a grid case; rename it or use overrides"
+            )
+        elif (paper := PAPER_ID.match(case_id)) and paper.groups() != (
+            extra.scenario,
+            extra.knc,
+            extra.torque,
+        ):
+            reporter.add(
+                ("cases", case_id),
+                f"an id of the paper's form names that case: scenario {paper[1]}, knc "
+                f"{paper[2]}, torque {paper[3]}; give this one another id",
             )
         kinds[case_id] = (
             extra.scenario,

@@ -56,6 +56,17 @@ def _mean(x: np.ndarray) -> float:
     return float(np.mean(x)) if len(x) else float("nan")
 
 
+def total_variation(time: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """Each torque's total variation per second (the chattering index), (2,), N/s, N m/s.
+
+    time: (N,) s; tau: (N, 2). NaN for a run of no duration.
+    """
+    duration = float(time[-1] - time[0])
+    if duration <= 0:
+        return np.full(tau.shape[1], np.nan)
+    return np.sum(np.abs(np.diff(tau, axis=0)), axis=0) / duration
+
+
 def settling_time(time: np.ndarray, error: np.ndarray, band: float = SETTLING_BAND) -> float:
     """First time after which `error` stays at or below `band`; NaN if it never does."""
     outside = np.flatnonzero(error > band)
@@ -85,9 +96,7 @@ def _metrics(
     theta = signals["e"][:, 2]
     tail = tail_mask(time, tail_window)
     e_c, tau = signals["e_c"], signals["tau"]
-    duration = float(time[-1] - time[0])
-    variation = np.sum(np.abs(np.diff(tau, axis=0)), axis=0)
-    per_second = variation / duration if duration > 0 else np.full(2, np.nan)
+    per_second = total_variation(time, tau)
     H_hat = signals["H_hat"][-1]
     return {
         "rms_e_pos": _rms(pos),

@@ -30,9 +30,9 @@ SIGNALS: tuple[Signal, ...] = (
     Signal("v_ref", "reference velocities", _VEL, _VEL_UNITS, "(21)"),
     Signal("sigma", "sliding surfaces", _CHANNEL, ("m", "m"), "(26)"),
     Signal("sigma_dot", "sliding surfaces, derivative", _CHANNEL, ("m/s", "m/s"), "(26)"),
-    Signal("sigma_star", "new sliding surfaces", _CHANNEL, ("m^2", "m^2"), "(46)"),
+    Signal("sigma_star", "new sliding surfaces", _CHANNEL, ("m", "m^2"), "(46)"),
     Signal(
-        "sigma_star_dot", "new sliding surfaces, derivative", _CHANNEL, ("m^2/s", "m^2/s"), "(46)"
+        "sigma_star_dot", "new sliding surfaces, derivative", _CHANNEL, ("m/s", "m^2/s"), "(46)"
     ),
     Signal("v_c", "KNC velocity command", _VEL, _VEL_UNITS, "(52)"),
     Signal("v", "measured velocity", _VEL, _VEL_UNITS, "(60)"),
@@ -46,3 +46,14 @@ SIGNALS: tuple[Signal, ...] = (
     Signal("P_hat_s", "TNC robust-term output", _CHANNEL, _TORQUE_UNITS, "(65)", tnc_only=True),
 )
 BY_NAME = {signal.name: signal for signal in SIGNALS}
+
+# The torque and the inertia estimate come from the case's own torque law.
+_BY_TORQUE = {
+    "tau": {"ctc": "(85)", "nnc": "(88)", "tnc": "(62)"},
+    "H_hat": {"ctc": "(85)", "nnc": "(89)", "tnc": "(62)"},
+}
+
+
+def equation(name: str, torque: str) -> str:
+    """The paper's equation number of a signal in a case of torque law `torque`."""
+    return _BY_TORQUE.get(name, {}).get(torque, BY_NAME[name].equation)

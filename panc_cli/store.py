@@ -27,7 +27,7 @@ from panc_cli import __version__
 from panc_cli.config import Experiment
 from panc_cli.engine.simulate import CaseResult
 from panc_cli.metrics import CaseData, compute_metrics
-from panc_cli.signals import BY_NAME, SIGNALS
+from panc_cli.signals import BY_NAME, SIGNALS, equation
 
 SCHEMA = "panc-results/1"
 PARTIAL = ".partial"
@@ -67,6 +67,17 @@ def git_commit() -> str:
     return done.stdout.strip() if done.returncode == 0 else ""
 
 
+def make_folder(folder: Path) -> None:
+    """Create `folder` (and its parents); a path that cannot be one is the user's to fix."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ResultsError(
+            f"{folder}: cannot be used as a folder ({error.strerror or error}); "
+            "give a directory path"
+        ) from None
+
+
 def reserve_run_id(
     results_dir: Path,
     name: str,
@@ -78,7 +89,7 @@ def reserve_run_id(
     `O_EXCL` makes two runs started at once in one directory take different ids.
     `content(run_id)` is written at once, so a kill leaves the file empty or whole.
     """
-    results_dir.mkdir(parents=True, exist_ok=True)
+    make_folder(results_dir)
     base = f"{now.strftime('%Y%m%dT%H%M%SZ')}-{name}"
     for n in range(1, 10_000):
         run_id = base if n == 1 else f"{base}-{n}"
@@ -91,6 +102,8 @@ def reserve_run_id(
             fd = os.open(partial, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
         except FileExistsError:
             continue
+        except OSError as error:
+            raise ResultsError(f"{partial}: cannot create the results file ({error})") from None
         try:
             view = memoryview(data)
             while view:
@@ -244,7 +257,7 @@ class RunWriter:
             data.attrs.create(
                 "components", np.array(signal.components, dtype=object), dtype=STRING
             )
-            data.attrs["equation"] = signal.equation
+            data.attrs["equation"] = equation(name, case.torque)
             data.dims[0].attach_scale(time)
             data.dims[1].attach_scale(group[COMPONENT_AXES[signal.components]])
 

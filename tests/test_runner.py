@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 import panc_cli.engine.parallel as parallel
 import panc_cli.runner as runner
 from panc_cli.cli import app
-from panc_cli.config import parse_experiment
+from panc_cli.config import ConfigError, parse_experiment
 from panc_cli.report import render_report
 from panc_cli.store import ResultsFile, RunWriter
 
@@ -80,3 +80,21 @@ def test_resume_exits_1_when_a_kept_case_did_not_end_ok(tmp_path: Path) -> None:
     )  # fmt: skip
     assert result.exit_code == 1, result.output
     assert f"{first.case.case_id}: diverged" in result.output
+
+
+def test_a_results_dir_that_is_a_file_is_refused_and_nothing_is_written(tmp_path: Path) -> None:
+    (tmp_path / "e.yaml").write_text(TEXT)
+    taken = tmp_path / "a-file"
+    taken.write_text("")
+    result = CliRunner().invoke(
+        app, ["run", str(tmp_path / "e.yaml"), "--results-dir", str(taken)]
+    )
+    assert result.exit_code == 2
+    assert "cannot be used as a folder" in result.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file", "e.yaml"]
+
+
+def test_a_custom_case_may_not_take_a_paper_id_of_another_kind() -> None:
+    text = "name: x\ncases:\n  nominal-plain-tnc: {scenario: nominal, knc: plain, torque: ctc}\n"
+    with pytest.raises(ConfigError, match="x.yaml:3:3: cases.nominal-plain-tnc: an id of"):
+        parse_experiment(text, "x.yaml")

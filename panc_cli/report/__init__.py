@@ -17,6 +17,7 @@ from panc_cli.report.figures import STYLE, plan_figures
 from panc_cli.report.html import figure_svg, write_html
 from panc_cli.report.pdf import PdfReport
 from panc_cli.report.tables import Report, load_report
+from panc_cli.store import make_folder
 
 FORMATS = ("html", "pdf")
 FILE_NAME = "report"
@@ -41,7 +42,7 @@ def render_report(
     report = load_report(results_path)
     plan = plan_figures(report.groups)
     folder = Path("reports") / report.run_id if out_dir is None else Path(out_dir)
-    folder.mkdir(parents=True, exist_ok=True)
+    make_folder(folder)
     html_path, pdf_path = folder / f"{FILE_NAME}.html", folder / f"{FILE_NAME}.pdf"
     svgs: dict[str, str] = {}
     pdf_context = PdfReport(pdf_path, report) if "pdf" in formats else nullcontext()
