@@ -96,5 +96,5 @@ def test_a_results_dir_that_is_a_file_is_refused_and_nothing_is_written(tmp_path
 
 def test_a_custom_case_may_not_take_a_paper_id_of_another_kind() -> None:
     text = "name: x\ncases:\n  nominal-plain-tnc: {scenario: nominal, knc: plain, torque: ctc}\n"
-    with pytest.raises(ConfigError, match="x.yaml:3:3: cases.nominal-plain-tnc: an id of"):
+    with pytest.raises(ConfigError, match=r"x\.yaml:3:3: cases\.nominal-plain-tnc: an id of"):
         parse_experiment(text, "x.yaml")
