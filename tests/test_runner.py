@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import pytest
@@ -11,7 +12,7 @@ from typer.testing import CliRunner
 
 import panc_cli.engine.parallel as parallel
 import panc_cli.runner as runner
-from panc_cli.cli import app
+from panc_cli.cli import app, main
 from panc_cli.config import ConfigError, parse_experiment
 from panc_cli.report import render_report
 from panc_cli.store import ResultsFile, RunWriter
@@ -82,15 +83,18 @@ def test_resume_exits_1_when_a_kept_case_did_not_end_ok(tmp_path: Path) -> None:
     assert f"{first.case.case_id}: diverged" in result.output
 
 
-def test_a_results_dir_that_is_a_file_is_refused_and_nothing_is_written(tmp_path: Path) -> None:
+def test_a_results_dir_that_is_a_file_is_refused_and_nothing_is_written(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     (tmp_path / "e.yaml").write_text(TEXT)
     taken = tmp_path / "a-file"
     taken.write_text("")
-    result = CliRunner().invoke(
-        app, ["run", str(tmp_path / "e.yaml"), "--results-dir", str(taken)]
-    )
-    assert result.exit_code == 2
-    assert "cannot be used as a folder" in result.output
+    argv = ["panc", "run", str(tmp_path / "e.yaml"), "--results-dir", str(taken)]
+    monkeypatch.setattr(sys, "argv", argv)
+    with pytest.raises(SystemExit) as exit_:
+        main()
+    assert exit_.value.code == 2
+    assert "cannot be used as a folder" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file", "e.yaml"]
 
 
