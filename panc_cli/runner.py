@@ -49,7 +49,9 @@ class RunOutcome:
     not_ok: list[tuple[str, str, str]]
 
 
-def _open_resume(resume: str, results_dir: Path, cases: Sequence[Case]) -> RunWriter:
+def _open_resume(
+    resume: str, results_dir: Path, experiment: Experiment, cases: Sequence[Case]
+) -> RunWriter:
     path = resolve_run(resume, results_dir)
     if not path.name.endswith(PARTIAL):
         raise ResultsError(f"{path}: this run is complete; there is nothing to resume")
@@ -66,6 +68,7 @@ def _open_resume(resume: str, results_dir: Path, cases: Sequence[Case]) -> RunWr
             f"{path}: the experiment changed for finished cases {', '.join(changed)}; "
             "resume only with the experiment file that started the run, or start a new run"
         )
+    writer.record_experiment(experiment)
     return writer
 
 
@@ -99,7 +102,7 @@ def _run(
     workers: Workers,
 ) -> RunOutcome:
     if resume is not None:
-        writer = _open_resume(resume, results_dir, cases)
+        writer = _open_resume(resume, results_dir, experiment, cases)
     else:
         writer = RunWriter.create(results_dir, experiment, utc_now())
     done = writer.finished_cases()

@@ -188,6 +188,14 @@ class RunWriter:
         """Open a `.partial` run again to finish it (`panc run --resume`)."""
         return cls(path)
 
+    def record_experiment(self, experiment: Experiment) -> None:
+        """Make the file's experiment the one a resume finishes it with (the finished
+        cases it keeps are those whose resolved configs that experiment gives again)."""
+        self.file.attrs["experiment_yaml"] = experiment.text
+        self.file.attrs["experiment_sha256"] = experiment.sha256()
+        self.file.attrs["status"] = "running"
+        self.file.flush()
+
     def finished_cases(self) -> dict[str, str]:
         """case_id -> config_sha256 of every case group that has its status."""
         cases = self.file["cases"]
