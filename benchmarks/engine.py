@@ -31,7 +31,7 @@ from oracle import simulate_case  # noqa: E402
 
 from panc_cli.config import Case, load_experiment  # noqa: E402
 from panc_cli.engine.parallel import Workers, available_cores, spread  # noqa: E402
-from panc_cli.engine.simulate import run_batch  # noqa: E402
+from panc_cli.engine.simulate import run_batch, steps_of  # noqa: E402
 
 COSTLIEST = "disturbed-neural-tnc"
 
@@ -65,6 +65,16 @@ def main() -> None:
     args = parser.parse_args()
     cases = {c.case_id: c for c in load_experiment(ROOT / "experiments.yaml").cases}
     case = cases[COSTLIEST]
+    if not args.skip_suite:  # first, so that the peak memory is the suite's alone
+        suite_steps = sum(steps_of(c) for c in cases.values())
+        with tempfile.TemporaryDirectory() as results:
+            command = [sys.executable, "-m", "panc_cli", "run", str(ROOT / "experiments.yaml")]
+            started = time.perf_counter()
+            subprocess.run(
+                [*command, "--results-dir", results], check=True, capture_output=True, cwd=ROOT
+            )
+            suite_wall = time.perf_counter() - started
+        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     print(f"machine: {platform.processor() or platform.machine()}, {platform.python_version()}, "
           f"numpy {np.__version__}; {args.steps} steps of {COSTLIEST} per batch")  # fmt: skip
     print(f"{'what':<32}{'wall s':>10}{'steps/s':>12}{'robot-steps/s':>16}")
@@ -88,19 +98,11 @@ def main() -> None:
     row("scalar oracle, one case", wall, oracle, oracle)
     print(f"engine (batch of 1) / oracle, steps per second: {engine_one / oracle:.2f}")
     if not args.skip_suite:
-        with tempfile.TemporaryDirectory() as results:
-            command = [sys.executable, "-m", "panc_cli", "run", str(ROOT / "experiments.yaml")]
-            started = time.perf_counter()
-            subprocess.run(
-                [*command, "--results-dir", results], check=True, capture_output=True, cwd=ROOT
-            )
-            wall = time.perf_counter() - started
-        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-        suite_steps = 12 * 125_664
-        print(f"paper suite (12 cases x 125,664 steps), whole process: {wall:.2f} s wall, "
-              f"{suite_steps / wall:,.0f} robot-steps/s, peak memory {peak:.0f} MiB")  # fmt: skip
-        print(f"paper suite / oracle run of the twelve cases one by one (estimated): "
-              f"{12 * 125_664 / oracle / wall:.1f}x faster")  # fmt: skip
+        print(f"paper suite ({len(cases)} cases, {suite_steps:,} robot-steps), whole process: "
+              f"{suite_wall:.2f} s wall, {suite_steps / suite_wall:,.0f} robot-steps/s, "
+              f"peak memory {peak:.0f} MiB")  # fmt: skip
+        print(f"paper suite / the oracle running its cases one by one (estimated): "
+              f"{suite_steps / oracle / suite_wall:.1f}x faster")  # fmt: skip
 
 
 if __name__ == "__main__":
