@@ -114,22 +114,20 @@ def _run(
         TextColumn("{task.description}"),
         BarColumn(),
         TaskProgressColumn(),
-        TextColumn("t = {task.fields[t]:.1f} s"),
-        TextColumn("{task.fields[rate]:,.0f} steps/s"),
+        TextColumn("{task.fields[clock]}"),
         TimeRemainingColumn(),
     )
     try:
         # No refresh thread: the workers are forked, and a fork should see one thread.
         with Progress(*columns, console=console, auto_refresh=False) as progress:
             overall = progress.add_task(
-                f"{writer.run_id}: {len(todo)} cases", total=len(todo), t=0.0, rate=0.0
+                f"{writer.run_id}: {len(todo)} cases", total=len(todo), clock="cases done"
             )
             tasks = [
                 progress.add_task(
                     f"  batch of {batch[0].case_id if len(batch) == 1 else f'{len(batch)} cases'}",
                     total=steps_of(batch[0]),
-                    t=0.0,
-                    rate=0.0,
+                    clock="t = 0.0 s",
                 )
                 for batch in batches
             ]
@@ -140,7 +138,8 @@ def _run(
                 since, k0 = first_seen.setdefault(index, (now, k))
                 rate = (k - k0) / (now - since) if now > since else 0.0
                 dt = batches[index][0].parameters.simulation.dt
-                progress.update(tasks[index], completed=k, t=k * dt, rate=rate)
+                clock = f"t = {k * dt:.1f} s, {rate:,.0f} steps/s"
+                progress.update(tasks[index], completed=k, clock=clock)
                 progress.refresh()
 
             for index, batch_results in workers.run(batches, report):
