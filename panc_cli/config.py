@@ -673,7 +673,9 @@ def parse_experiment(text: str, source: str = "<string>") -> Experiment:
         except ValidationError as error:
             for item in error.errors():
                 path = _clean_loc(Parameters, merged, item["loc"])
-                if case_id in top.overrides and _get(top.overrides[case_id], path) is not None:
+                # A list too short is reported at an index it does not have: at the list.
+                key = path[:-1] if path and isinstance(path[-1], int) else path
+                if case_id in top.overrides and _get(top.overrides[case_id], key) is not None:
                     prefix: Path_ = ("overrides", case_id)
                 elif own_path and _get(own, path[:1]) is not None:
                     prefix = own_path
