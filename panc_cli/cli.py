@@ -48,25 +48,38 @@ def _options(
 
 
 ResultsDir = Annotated[
-    Path, typer.Option("--results-dir", help="Where the results files are.", show_default=True)
+    Path,
+    typer.Option(
+        "--results-dir", metavar="DIR", help="Where the results files are.", show_default=True
+    ),
 ]
 
 
 @app.command()
 def run(
-    experiments: Annotated[Path, typer.Argument(help="The experiment file (YAML).")],
+    experiments: Annotated[
+        Path, typer.Argument(metavar="EXPERIMENTS.yaml", help="The experiment file (YAML).")
+    ],
     results_dir: ResultsDir = Path("results"),
     only: Annotated[
         list[str] | None,
-        typer.Option("--only", help="Run only the cases whose id matches this glob (repeatable)."),
+        typer.Option(
+            "--only",
+            metavar="GLOB",
+            help="Run only the cases whose id matches this glob (repeatable).",
+        ),
     ] = None,
     resume: Annotated[
         str | None,
-        typer.Option("--resume", help="Finish an interrupted run (a path or run id)."),
+        typer.Option(
+            "--resume", metavar="RUN", help="Finish an interrupted run (a path or run id)."
+        ),
     ] = None,
     jobs: Annotated[
         int | None,
-        typer.Option("--jobs", min=1, help="Processes to run batches on (default: every core)."),
+        typer.Option(
+            "--jobs", min=1, metavar="N", help="Processes to run batches on (default: every core)."
+        ),
     ] = None,
 ) -> None:
     """Validate, expand and simulate every case; write results/<run_id>.h5.
@@ -100,7 +113,9 @@ def run(
 
 @app.command()
 def validate(
-    experiments: Annotated[Path, typer.Argument(help="The experiment file (YAML).")],
+    experiments: Annotated[
+        Path, typer.Argument(metavar="EXPERIMENTS.yaml", help="The experiment file (YAML).")
+    ],
 ) -> None:
     """Validate the experiment file and print its expanded cases; run nothing.
 
@@ -122,19 +137,24 @@ query_app = typer.Typer(
 )
 app.add_typer(query_app, name="query")
 
-RunArg = Annotated[str, typer.Argument(help="A results file's path, a run id, or `latest`.")]
+RunArg = Annotated[
+    str, typer.Argument(metavar="RUN", help="A results file's path, a run id, or `latest`.")
+]
 Where = Annotated[
     list[str] | None,
     typer.Option(
         "--where",
+        metavar="KEY=GLOB",
         help="KEY=GLOB on case attributes (torque=tnc, 'scenario=dist*', knc=neural); "
         "repeatable, every one must match.",
     ),
 ]
-Format = Annotated[str, typer.Option("--format", help="table, csv or json.")]
+Format = Annotated[str, typer.Option("--format", metavar="FORMAT", help="table, csv or json.")]
 Metrics = Annotated[
     list[str] | None,
-    typer.Option("--metric", "-m", help="Only the metrics matching this glob (repeatable)."),
+    typer.Option(
+        "--metric", "-m", metavar="GLOB", help="Only the metrics matching this glob (repeatable)."
+    ),
 ]
 
 
@@ -189,7 +209,9 @@ def query_metrics(
     where: Where = None,
     sort: Annotated[
         str | None,
-        typer.Option("--sort", help="Sort by METRIC ascending, or by -METRIC descending."),
+        typer.Option(
+            "--sort", metavar="METRIC", help="Sort by METRIC ascending, or by -METRIC descending."
+        ),
     ] = None,
     metric: Metrics = None,
     results_dir: ResultsDir = Path("results"),
@@ -212,11 +234,15 @@ def query_metrics(
 @query_app.command("signal")
 def query_signal(
     run: RunArg = "latest",
-    case: Annotated[str, typer.Option("--case", help="The case id.")] = ...,
-    signal: Annotated[str, typer.Option("--signal", help="The signal name (results.md).")] = ...,
-    every: Annotated[int, typer.Option("--every", help="Every N-th recorded sample.")] = 1,
+    case: Annotated[str, typer.Option("--case", metavar="ID", help="The case id.")] = ...,
+    signal: Annotated[
+        str, typer.Option("--signal", metavar="NAME", help="The signal name (results.md).")
+    ] = ...,
+    every: Annotated[
+        int, typer.Option("--every", metavar="N", help="Every N-th recorded sample.")
+    ] = 1,
     results_dir: ResultsDir = Path("results"),
-    fmt: Annotated[str, typer.Option("--format", help="csv or json.")] = "csv",
+    fmt: Annotated[str, typer.Option("--format", metavar="FORMAT", help="csv or json.")] = "csv",
 ) -> None:
     """One signal of one case as columns `time, <components>`.
 
@@ -229,8 +255,12 @@ def query_signal(
 
 @query_app.command("diff")
 def query_diff(
-    run_a: Annotated[str, typer.Argument(help="The first run: path, run id, or `latest`.")],
-    run_b: Annotated[str, typer.Argument(help="The second run: path, run id, or `latest`.")],
+    run_a: Annotated[
+        str, typer.Argument(metavar="RUN_A", help="The first run: path, run id, or `latest`.")
+    ],
+    run_b: Annotated[
+        str, typer.Argument(metavar="RUN_B", help="The second run: path, run id, or `latest`.")
+    ],
     where: Where = None,
     everything: Annotated[
         bool, typer.Option("--all", help="Also list the metrics that did not change.")
@@ -288,10 +318,15 @@ def report_command(
     run: RunArg = "latest",
     out: Annotated[
         Path | None,
-        typer.Option("--out", help="The folder to write into [default: reports/<run_id>]."),
+        typer.Option(
+            "--out", metavar="DIR", help="The folder to write into [default: reports/<run_id>]."
+        ),
     ] = None,
     formats: Annotated[
-        str, typer.Option("--format", help="What to write, comma-separated: html, pdf.")
+        str,
+        typer.Option(
+            "--format", metavar="FORMATS", help="What to write, comma-separated: html, pdf."
+        ),
     ] = "html,pdf",
     results_dir: ResultsDir = Path("results"),
 ) -> None:
