@@ -67,6 +67,9 @@ controllers:
     Gamma_P: [0.5, 0.5]
     k_P: 0.01
 
+metrics:
+  tail_window: 25.0          # s: the metrics' `tail` is the last 25 s of a run
+
 grid:                        # 2 x 2 x 3 = the paper's twelve cases
   scenario: [nominal, disturbed]
   knc: [plain, neural]

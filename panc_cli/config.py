@@ -211,6 +211,12 @@ class Controllers(Strict_):
     tnc: TNC = TNC()
 
 
+class Metrics(Strict_):
+    tail_window: Positive = Field(
+        25.0, description="the metrics' `tail`: the last this many seconds, s"
+    )
+
+
 class Parameters(Strict_):
     """Every parameter of one case."""
 
@@ -219,6 +225,7 @@ class Parameters(Strict_):
     robot: Robot = Robot()
     disturbance: Disturbance = Disturbance()
     controllers: Controllers = Controllers()
+    metrics: Metrics = Metrics()
 
 
 PARAMETER_SECTIONS = tuple(Parameters.model_fields)
@@ -249,6 +256,7 @@ class ExtraCase(Strict_):
     robot: dict[str, Any] | None = None
     disturbance: dict[str, Any] | None = None
     controllers: dict[str, Any] | None = None
+    metrics: dict[str, Any] | None = None
 
 
 class ExperimentFile(Strict_):
@@ -261,6 +269,7 @@ class ExperimentFile(Strict_):
     robot: dict[str, Any] | None = None
     disturbance: dict[str, Any] | None = None
     controllers: dict[str, Any] | None = None
+    metrics: dict[str, Any] | None = None
     grid: Grid | None = None
     overrides: dict[str, dict[str, Any]] = {}
     cases: dict[str, ExtraCase] = {}

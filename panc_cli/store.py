@@ -270,7 +270,8 @@ class RunWriter:
             data.dims[1].attach_scale(group[COMPONENT_AXES[signal.components]])
 
         metrics = group.create_group("metrics")
-        for key, value in compute_metrics(result.time, result.signals).items():
+        tail_window = case.parameters.metrics.tail_window
+        for key, value in compute_metrics(result.time, result.signals, tail_window).items():
             metrics.attrs[key] = value
         attrs["status"] = result.status  # last: the group is complete from here on
         self.file.flush()

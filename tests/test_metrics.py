@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
+from conftest import write_run
 
+from panc_cli.config import parse_experiment
 from panc_cli.metrics import METRIC_NAMES, compute_metrics, settling_time, tail_mask
+from panc_cli.store import ResultsFile
 
 
 def signals(e_x: list[float], tau_1: list[float]) -> dict[str, np.ndarray]:
@@ -48,3 +53,19 @@ def test_settling_time_is_the_first_time_after_which_the_error_stays_in_the_band
     assert settling_time(time, np.array([0.5, 0.01, 0.03, 0.02, 0.0])) == 3.0
     assert settling_time(time, np.array([0.01, 0.01, 0.0, 0.02, 0.0])) == 0.0
     assert np.isnan(settling_time(time, np.array([0.5, 0.01, 0.0, 0.0, 0.03])))
+
+
+def test_the_stored_tail_metrics_use_the_cases_tail_window(tmp_path: Path) -> None:
+    text = "name: t\nsimulation: {duration: 2.0}\nmetrics: {tail_window: 0.5}\n"
+    text += "cases: {one: {scenario: disturbed, knc: neural, torque: tnc}}\n"
+    path = write_run(parse_experiment(text, "t.yaml"), tmp_path)
+    with ResultsFile(path) as results:
+        case = results.case_data("one")
+        stored = results.metrics("one")
+    assert (
+        stored["rms_e_pos_tail"] == compute_metrics(case.time, case.signals, 0.5)["rms_e_pos_tail"]
+    )
+    assert (
+        stored["rms_e_pos_tail"]
+        != compute_metrics(case.time, case.signals, 25.0)["rms_e_pos_tail"]
+    )
