@@ -17,7 +17,7 @@ import re
 import types
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union, get_args, get_origin
+from typing import Annotated, Any, ClassVar, Literal, Union, get_args, get_origin
 
 import yaml
 from pydantic import (
@@ -146,19 +146,31 @@ class Network(Strict_):
             raise ValueError("range must be [low, high] with low < high")
         return value
 
-    def check_grid(self, name: str, dimension: int) -> None:
-        """Refuse a grid layout whose neuron count is not p ** dimension."""
-        if self.layout != "grid":
-            return
-        p = round(self.neurons ** (1 / dimension))
-        if p**dimension != self.neurons:
-            below, above = max(p - 1, 1) ** dimension, (p + 1) ** dimension
-            near = sorted({below, p**dimension, above} - {self.neurons})
+    # The number of inputs of the network: sigma* and s have 2, the posture q has 3.
+    inputs: ClassVar[int] = 2
+
+    def points_per_axis(self, dimension: int) -> int:
+        """p with p ** dimension = neurons: the points per axis of a `grid` layout."""
+        return round(self.neurons ** (1 / dimension))
+
+    @model_validator(mode="after")
+    def _grid_fits(self) -> Network:
+        """Refuse a grid layout whose neuron count is not p ** inputs."""
+        n = self.inputs
+        p = self.points_per_axis(n)
+        if self.layout == "grid" and p**n != self.neurons:
+            near = sorted({max(p - 1, 1) ** n, p**n, (p + 1) ** n} - {self.neurons})
             raise ValueError(
-                f"{name}: a grid over {dimension} inputs needs neurons = p^{dimension}; "
-                f"{self.neurons} is not (try {' or '.join(map(str, near))}, "
-                "or layout: diagonal)"
+                f"a grid over {n} inputs needs neurons = p^{n}; {self.neurons} is not "
+                f"(try {' or '.join(map(str, near))}, or layout: diagonal)"
             )
+        return self
+
+
+class PostureNetwork(Network):
+    """A network on the posture q = [x, y, theta]: three inputs."""
+
+    inputs: ClassVar[int] = 3
 
 
 class KNC(Strict_):
@@ -171,11 +183,6 @@ class KNC(Strict_):
     on_singular: Literal["stop", "floor"] = Field(
         "stop", description="what a singular B0sigma does (model.md)"
     )
-
-    @model_validator(mode="after")
-    def _grid(self) -> KNC:
-        self.network.check_grid("network", 2)
-        return self
 
 
 class CTC(Strict_):
@@ -190,18 +197,12 @@ class NNC(Strict_):
 class TNC(Strict_):
     Lambda: PositivePair = Field((0.5, 0.5), description="diagonal of Lambda_s (61)")
     Ks: PositivePair = Field((20.0, 12.0), description="diagonal of K_s (62)")
-    inertia_network: Network = Network(width=4.0)
+    inertia_network: PostureNetwork = PostureNetwork(width=4.0)
     Gamma_H: PositivePair = Field((3.75, 10.0), description="Gamma_H,k (70)")
     k_H: NonNegative = Field(0.01, description="e-modification of W_H (70)")
     robust_network: Network = Network()
     Gamma_P: PositivePair = Field((0.5, 0.5), description="Gamma_P,k (70)")
     k_P: NonNegative = Field(0.01, description="e-modification of W_P (70)")
-
-    @model_validator(mode="after")
-    def _grids(self) -> TNC:
-        self.inertia_network.check_grid("inertia_network", 3)
-        self.robust_network.check_grid("robust_network", 2)
-        return self
 
 
 class Controllers(Strict_):

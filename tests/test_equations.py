@@ -18,7 +18,7 @@ import pytest
 import yaml
 from conftest import PAPER
 
-from panc_cli.config import TNC, Case, Network, Parameters, parse_experiment
+from panc_cli.config import TNC, Case, Network, Parameters, PostureNetwork, parse_experiment
 from panc_cli.engine import knc, plant, rbf, torque
 from panc_cli.engine.reference import coefficients, reference
 from panc_cli.engine.simulate import CaseResult, run_batch
@@ -72,7 +72,7 @@ def test_rbf_centres() -> None:
     grid = rbf.centres(Network(layout="grid"), 2)
     assert grid.shape == (25, 2)
     np.testing.assert_allclose(grid[[0, 1, 5, 24]], [[-1, -1], [-1, -0.5], [-0.5, -1], [1, 1]])
-    cube = rbf.centres(Network(neurons=27, layout="grid", range=(-2.0, 2.0)), 3)
+    cube = rbf.centres(PostureNetwork(neurons=27, layout="grid", range=(-2.0, 2.0)), 3)
     assert cube.shape == (27, 3)
     np.testing.assert_allclose(
         cube[[0, 1, 3, 9, 26]], [[-2, -2, -2], [-2, -2, 0], [-2, 0, -2], [0, -2, -2], [2, 2, 2]]

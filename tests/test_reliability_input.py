@@ -301,16 +301,16 @@ BAD = {
     "grid of 2 inputs": (
         KNC_NETWORK,
         KNC_NETWORK.replace("25", "24").replace("diagonal", "grid"),
-        "controllers.knc",
+        "controllers.knc.network",
         "a grid over 2 inputs needs neurons = p^2; 24 is not (try 16 or 25 or 36",
-        "  knc:",
+        "    network:",
     ),
     "grid of 3 inputs": (
         INERTIA_NETWORK,
         INERTIA_NETWORK.replace("diagonal", "grid"),
-        "controllers.tnc",
+        "controllers.tnc.inertia_network",
         "a grid over 3 inputs needs neurons = p^3; 25 is not (try 8 or 27 or 64",
-        "  tnc:",
+        "    inertia_network:",
     ),
     # cases and overrides
     "duplicate case id": (

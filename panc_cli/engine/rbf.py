@@ -20,7 +20,7 @@ def centres(network: Network, dimension: int) -> np.ndarray:
     if network.layout == "diagonal":
         line = _spread(low, high, network.neurons)
         return np.repeat(line[:, None], dimension, axis=1)
-    axis = _spread(low, high, round(network.neurons ** (1 / dimension)))
+    axis = _spread(low, high, network.points_per_axis(dimension))
     return np.array(list(itertools.product(axis, repeat=dimension)))
 
 
