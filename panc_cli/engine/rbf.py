@@ -37,7 +37,9 @@ class Layer:
 
     c: (n, B, L) centres, component-major so that each component is one contiguous
     (B, L) block; scale: (B, 1), -1 / (2 b^2) with b each case's width; xi, work:
-    (B, L) scratch buffers that `features` overwrites.
+    (B, L) scratch buffers that `features` overwrites. When every case has the same
+    network, c is (n, 1, L) and scale (1, 1), broadcast over the batch: a large batch
+    then reads its centres from cache instead of memory.
     """
 
     c: np.ndarray
@@ -48,10 +50,11 @@ class Layer:
     @classmethod
     def of(cls, networks: list[Network], dimension: int, neurons: int) -> Layer:
         """The layer of one network per case, all of `neurons` neurons."""
-        c = np.zeros((len(networks), neurons, dimension))
-        for row, network in enumerate(networks):
+        distinct = networks[:1] if all(n == networks[0] for n in networks) else networks
+        c = np.zeros((len(distinct), neurons, dimension))
+        for row, network in enumerate(distinct):
             c[row] = centres(network, dimension)
-        width = np.array([network.width for network in networks], dtype=float)
+        width = np.array([network.width for network in distinct], dtype=float)
         return cls(
             c=np.ascontiguousarray(c.transpose(2, 0, 1)),
             scale=(-0.5 / (width * width))[:, None],

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -77,37 +77,71 @@ def record_steps(n: int, record_every: int) -> np.ndarray:
     return steps if steps[-1] == n else np.append(steps, n)
 
 
-@dataclass
+@dataclass(frozen=True)
+class _State:
+    """One state of the model for the batch rows that have it, e.g. W_H for the TNC rows."""
+
+    name: str
+    rows: slice
+    shape: tuple[int, ...]
+    start: int
+    stop: int
+
+
 class _Layout:
-    """Column slices of the state buffer X (B, D): every state of every case in one array."""
+    """Every state of every case in one flat buffer, each state a contiguous block.
 
-    L: int
-    L_H: int
-    L_P: int
-    q: slice = field(init=False)
-    v: slice = field(init=False)
-    W_v: slice = field(init=False)
-    W_n: slice = field(init=False)
-    E: slice = field(init=False)
-    W_H: slice = field(init=False)
-    W_P: slice = field(init=False)
-    width: int = field(init=False)
+    One Euler update and one finiteness test then cover all states, while each state
+    is a contiguous (rows, ...) array, as its equations read and write it.
+    """
 
-    def __post_init__(self) -> None:
-        sizes = [
-            ("q", 3),
-            ("v", 2),
-            ("W_v", 2 * self.L),
-            ("W_n", 2),
-            ("E", 2),
-            ("W_H", 2 * self.L_H),
-            ("W_P", 2 * self.L_P),
+    def __init__(self, rows: dict[str, slice], L: int, L_H: int, L_P: int) -> None:
+        every = slice(0, rows["tnc"].stop)
+        shapes = [
+            ("q", every, (3,)),
+            ("v", every, (2,)),
+            ("W_v", every, (2, L)),
+            ("W_n", rows["nnc"], (2,)),
+            ("E", rows["tnc"], (2,)),
+            ("W_H", rows["tnc"], (2, L_H)),
+            ("W_P", rows["tnc"], (2, L_P)),
         ]
+        self.states: list[_State] = []
         start = 0
-        for name, size in sizes:
-            setattr(self, name, slice(start, start + size))
-            start += size
-        self.width = start
+        for name, part, shape in shapes:
+            stop = start + (part.stop - part.start) * math.prod(shape)
+            self.states.append(_State(name, part, shape, start, stop))
+            start = stop
+        self.size = start
+
+    def views(self, flat: np.ndarray) -> dict[str, np.ndarray]:
+        """Each state's (rows, ...) view into a flat buffer of this layout."""
+        return {
+            s.name: flat[s.start : s.stop].reshape(s.rows.stop - s.rows.start, *s.shape)
+            for s in self.states
+        }
+
+    def own_rows(self, rows: np.ndarray) -> dict[str, np.ndarray]:
+        """For each state, its own row indices of the batch rows `rows` that have it."""
+        own = {}
+        for s in self.states:
+            mine = rows[(rows >= s.rows.start) & (rows < s.rows.stop)] - s.rows.start
+            if len(mine):
+                own[s.name] = mine
+        return own
+
+    def not_finite(self, views: dict[str, np.ndarray], row: int) -> list[str]:
+        """The names of the states of batch row `row` that hold a NaN or an infinity."""
+        own = self.own_rows(np.array([row]))
+        return [name for name, r in own.items() if not np.isfinite(views[name][r]).all()]
+
+    def finite_rows(self, views: dict[str, np.ndarray], rows: int) -> np.ndarray:
+        """(rows,) True where every state of the row is finite."""
+        finite = np.ones(rows, dtype=bool)
+        for s in self.states:
+            values = views[s.name]
+            finite[s.rows] &= np.isfinite(values).all(axis=tuple(range(1, values.ndim)))
+        return finite
 
 
 def _pairs(values: Sequence[Sequence[float]], width: int = 2) -> np.ndarray:
@@ -122,6 +156,7 @@ class _Batch:
     """Per-case parameter arrays of one batch, rows ordered CTC, NNC, TNC."""
 
     def __init__(self, cases: Sequence[Case]) -> None:
+        """The arrays of `cases`, which must share one `batch_key`."""
         keys = {batch_key(case) for case in cases}
         if len(keys) != 1:
             raise ValueError("a batch needs cases of one batch_key; use plan_batches")
@@ -132,14 +167,13 @@ class _Batch:
         self.dt = first.simulation.dt
         self.n = steps_of(self.cases[0])
         self.record_every = first.simulation.record_every
-        self.layout = _Layout(
-            first.controllers.knc.network.neurons,
-            first.controllers.tnc.inertia_network.neurons,
-            first.controllers.tnc.robust_network.neurons,
-        )
         counts = [sum(c.torque == t for c in self.cases) for t in TORQUES]
         edges = np.cumsum([0, *counts])
         self.rows = {t: slice(int(edges[i]), int(edges[i + 1])) for i, t in enumerate(TORQUES)}
+        L = first.controllers.knc.network.neurons
+        L_H = first.controllers.tnc.inertia_network.neurons
+        L_P = first.controllers.tnc.robust_network.neurons
+        self.layout = _Layout(self.rows, L, L_H, L_P)
 
         ps = [c.parameters for c in self.cases]
         kn = [p.controllers.knc for p in ps]
@@ -151,18 +185,22 @@ class _Batch:
         self.Kp = _pairs([k.Kp for k in kn])
         self.Gamma_v = _scalars([k.Gamma if c.knc_neural else 0.0 for k, c in zip(kn, self.cases)])
         self.floor = np.array([k.on_singular == "floor" for k in kn])
-        self.layer_v = rbf.Layer.of([k.network for k in kn], 2, self.layout.L)
+        self.layer_v = rbf.Layer.of([k.network for k in kn], 2, L)
         self.H = _pairs([(p.robot.mass, p.robot.inertia) for p in ps])
         self.bound = _scalars([p.simulation.divergence_bound for p in ps])
-        self.trajectory = _pairs([coefficients(p) for p in ps], COEFFICIENTS)
+        trajectory = _pairs([coefficients(p) for p in ps], COEFFICIENTS)
+        # Many cases share a trajectory or a disturbance (the paper's twelve, a Monte
+        # Carlo batch): each is computed once per distinct row, then given to its rows.
+        self.trajectories, self.trajectory_of = _distinct(trajectory)
         dist = [p.disturbance for p in ps]
-        self.offset = _pairs([d.d_v.offset if on else zero for d, on in zip(dist, disturbed)])
-        self.amplitude = _pairs(
-            [d.d_v.amplitude if on else zero for d, on in zip(dist, disturbed)]
+        offset = _pairs([d.d_v.offset if on else zero for d, on in zip(dist, disturbed)])
+        amplitude = _pairs([d.d_v.amplitude if on else zero for d, on in zip(dist, disturbed)])
+        frequency = _pairs([d.d_v.frequency for d in dist])
+        sensed = _scalars([float(d.sensors_see_disturbance) for d in dist])[:, None]
+        self.disturbances, self.disturbance_of = _distinct(
+            np.hstack([offset, amplitude, frequency, sensed])
         )
-        self.frequency = _pairs([d.d_v.frequency for d in dist])
         self.f_s = _pairs([d.f_s if on else zero for d, on in zip(dist, disturbed)])
-        self.sensed = _scalars([float(d.sensors_see_disturbance) for d in dist])[:, None]
 
         ctc = [p.controllers.ctc for p in ps[self.rows["ctc"]]]
         self.Kr = _pairs([c.Kr for c in ctc])
@@ -177,15 +215,31 @@ class _Batch:
             k_H=_scalars([t.k_H for t in tnc])[:, None],
             Gamma_P=_pairs([t.Gamma_P for t in tnc]),
             k_P=_scalars([t.k_P for t in tnc])[:, None],
-            layer_H=rbf.Layer.of([t.inertia_network for t in tnc], 3, self.layout.L_H),
-            layer_P=rbf.Layer.of([t.robust_network for t in tnc], 2, self.layout.L_P),
-            W_work=np.zeros((len(tnc), 4, max(self.layout.L_H, self.layout.L_P))),
+            layer_H=rbf.Layer.of([t.inertia_network for t in tnc], 3, L_H),
+            layer_P=rbf.Layer.of([t.robust_network for t in tnc], 2, L_P),
+            W_work=np.zeros((len(tnc), 4, max(L_H, L_P))),
         )
 
-        X0 = np.zeros((len(self.cases), self.layout.width))
-        X0[:, self.layout.q] = _pairs([p.robot.q0 for p in ps], 3)
-        X0[:, self.layout.v] = _pairs([p.robot.v0 for p in ps])
-        self.X0 = X0
+        self.X0 = np.zeros(self.layout.size)
+        initial = self.layout.views(self.X0)
+        initial["q"][:] = _pairs([p.robot.q0 for p in ps], 3)
+        initial["v"][:] = _pairs([p.robot.v0 for p in ps])
+
+    def inputs(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
+        """What does not depend on the state, at times t (K,) s, for every row: q_r (K, B, 3),
+        v_ref, d_v, d_v_dot and the d_v the sensors add to v (K, B, 2) each."""
+        q_r, v_ref = reference(t, self.trajectories)
+        d = self.disturbances
+        d_v, d_v_dot = plant.kinematic_disturbance(t, d[:, 0:2], d[:, 2:4], d[:, 4:6])
+        d_v_seen = d[:, 6:7] * d_v
+        rows, more = self.trajectory_of, self.disturbance_of
+        return q_r[:, rows], v_ref[:, rows], d_v[:, more], d_v_dot[:, more], d_v_seen[:, more]
+
+
+def _distinct(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct rows of a (B, m) array, and for each of its rows the index of its own."""
+    distinct, index = np.unique(rows, axis=0, return_inverse=True)
+    return distinct, index.reshape(-1)
 
 
 def failed(cases: Sequence[Case], error: Exception) -> list[CaseResult]:
@@ -212,35 +266,17 @@ def run_batch(cases: Sequence[Case], progress: Progress | None = None) -> list[C
     return [r for r in out if r is not None]
 
 
-def _weights(columns: np.ndarray) -> np.ndarray:
-    """The (rows, 2 L) columns of two subnets' weights as a (rows, 2, L) view, never a copy."""
-    rows, width = columns.shape
-    row_stride, column_stride = columns.strides
-    return np.lib.stride_tricks.as_strided(
-        columns, (rows, 2, width // 2), (row_stride, column_stride * (width // 2), column_stride)
-    )
-
-
 def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
     B, n, dt, lay = len(b.cases), b.n, b.dt, b.layout
     rows_c, rows_n, rows_t = b.rows["ctc"], b.rows["nnc"], b.rows["tnc"]
     B_t = rows_t.stop - rows_t.start
-    # Every state of every case lives in X, so that one Euler update and one finiteness
-    # test cover them all; the names below are views into it and into X_dot.
+    # Every state of every case lives in the flat X (see _Layout); the names below are
+    # views into it and into X_dot.
     X = b.X0.copy()
     X_dot = np.zeros_like(X)
-    q, v = X[:, lay.q], X[:, lay.v]
-    W_v = _weights(X[:, lay.W_v])
-    W_n = X[rows_n, lay.W_n]
-    E = X[rows_t, lay.E]
-    W_H = _weights(X[rows_t, lay.W_H])
-    W_P = _weights(X[rows_t, lay.W_P])
-    q_dot, v_dot = X_dot[:, lay.q], X_dot[:, lay.v]
-    W_v_dot = _weights(X_dot[:, lay.W_v])
-    W_n_dot = X_dot[rows_n, lay.W_n]
-    E_dot = X_dot[rows_t, lay.E]
-    W_H_dot = _weights(X_dot[rows_t, lay.W_H])
-    W_P_dot = _weights(X_dot[rows_t, lay.W_P])
+    state, rate, initial = lay.views(X), lay.views(X_dot), lay.views(b.X0)
+    q, v, W_v, W_n, E, W_H, W_P = (state[s.name] for s in lay.states)
+    q_dot, v_dot, W_v_dot, W_n_dot, E_dot, W_H_dot, W_P_dot = (rate[s.name] for s in lay.states)
 
     # The signals of the current step, overwritten every step.
     q_k, e, z_tilde = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 3))
@@ -258,7 +294,7 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
         for s in SIGNALS
     }
     active = np.ones(B, dtype=bool)
-    step_of = np.full((B, 1), dt)
+    frozen: dict[str, np.ndarray] = {}  # each state's rows of the stopped cases
     stopped: dict[int, CaseResult] = {}
     recorded = 0
     bound_min = float(b.bound.min())
@@ -316,12 +352,14 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
         active[row] = False
         # Freeze the row at its (valid) initial state: it costs nothing more, and cannot
         # trigger the divergence test again.
-        X[row] = b.X0[row]
-        step_of[row] = 0.0
+        for name, own in lay.own_rows(np.array([row])).items():
+            state[name][own] = initial[name][own]
+        nonlocal frozen
+        frozen = lay.own_rows(np.flatnonzero(~active))
 
     def check_divergence(k: int) -> None:
         """Stop every active case whose state after the update from step k is not valid."""
-        finite = np.isfinite(X).all(axis=1)
+        finite = lay.finite_rows(state, B)
         speed = np.abs(v).max(axis=1)
         bad = (~finite | (speed > b.bound)) & active
         already = recorded > 0 and steps[recorded - 1] == k
@@ -330,12 +368,7 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
             if finite[row]:
                 what = f"|v| = {speed[row]:.3g} exceeds the bound {b.bound[row]:g}"
             else:
-                names = [
-                    name
-                    for name in ("q", "v", "W_v", "W_n", "E", "W_H", "W_P")
-                    if not np.isfinite(X[row, getattr(lay, name)]).all()
-                ]
-                what = f"{', '.join(names)} not finite"
+                what = f"{', '.join(lay.not_finite(state, row))} not finite"
             message = f"diverged at t = {(k + 1) * dt:.3f} s: {what}"
             stop(int(row), "diverged", message, k, now)
 
@@ -346,13 +379,11 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
     for k in range(n + 1):
         if k == chunk_end:
             t = np.arange(k, min(k + chunk, n + 1)) * dt
-            q_r_all, v_ref_all = reference(t, b.trajectory)
-            d_v_all, d_v_dot_all = plant.kinematic_disturbance(
-                t, b.offset, b.amplitude, b.frequency
-            )
+            q_r_all, v_ref_all, d_v_all, d_v_dot_all, d_v_seen_all = b.inputs(t)
             chunk_start, chunk_end = k, k + len(t)
         j = k - chunk_start
         q_r, v_ref, d_v, d_v_dot = q_r_all[j], v_ref_all[j], d_v_all[j], d_v_dot_all[j]
+        d_v_seen = d_v_seen_all[j]
         np.copyto(q_k, q)
         cos_theta, sin_theta = np.cos(q[:, 2]), np.sin(q[:, 2])
         if k > 0:  # keep step k - 1's surfaces for their backward differences
@@ -382,7 +413,7 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
         v_c = knc.velocity_command(ff, P_hat_v, sigma_star, b.Kp)
         if k > 0:
             v_c_dot = (v_c - v_c_previous) / dt
-        v_m = v + b.sensed * d_v
+        v_m = v + d_v_seen
         e_c = v_c - v_m  # (60)
 
         tau[rows_c] = torque.ctc(v_c_dot[rows_c], e_c[rows_c], H_true[rows_c], b.Kr)
@@ -406,7 +437,9 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
 
         plant.derivatives(cos_theta, sin_theta, v, d_v, d_v_dot, tau, tau_p, H_true, q_dot, v_dot)
         knc.learning_rate(xi_v, sigma_star, b.Gamma_v, W_v_dot)
-        X_dot *= step_of  # dt for a running case, 0 for a stopped one
+        for name, rows in frozen.items():  # a stopped case keeps its state
+            rate[name][rows] = 0.0
+        X_dot *= dt
         X += X_dot  # explicit Euler, dt = 1 ms (section 4)
 
         # One sum finds a NaN or an infinity anywhere; the row-wise check runs only then.
