@@ -43,7 +43,7 @@ def at_t0() -> tuple[np.ndarray, np.ndarray]:
 
 def errors(q: np.ndarray, q_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     e, z_tilde = np.zeros((len(q), 3)), np.zeros((len(q), 3))
-    knc.posture_errors(q, q_r, np.cos(q[:, 2]), np.sin(q[:, 2]), e, z_tilde)
+    knc.posture_errors(q, q_r, np.cos(q[:, 2]), np.sin(q[:, 2]), e, z_tilde, np.zeros((len(q), 2)))
     return e, z_tilde
 
 
@@ -54,7 +54,9 @@ def surfaces(z_tilde: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def feedforward(z_tilde: np.ndarray, v_ref: np.ndarray, divisor: np.ndarray) -> np.ndarray:
-    return knc.feedforward(z_tilde, v_ref, K1, K2, K3, divisor, np.zeros((len(z_tilde), 2)))
+    trig = np.stack([np.cos(z_tilde[:, 2]), np.sin(z_tilde[:, 2])], axis=1)
+    terms = knc.reference_terms(v_ref, K1, K2, K3)
+    return knc.feedforward(z_tilde, trig, terms, K1, divisor, np.zeros((len(z_tilde), 2)))
 
 
 def test_reference_at_t0() -> None:

@@ -17,14 +17,18 @@ def posture_errors(
     sin: np.ndarray,
     e: np.ndarray,
     z_tilde: np.ndarray,
+    trig: np.ndarray,
 ) -> None:
     """e = q_r - q with e_theta wrapped to (-pi, pi], and z~ = R(theta) e (23).
 
     q, q_r: (B, 3); cos, sin: (B,) of the robot's theta. Writes e and z_tilde, (B, 3)
-    each, m, m, rad.
+    each, m, m, rad, and trig (B, 2): cos and sin of e_theta, which the feedforward
+    needs too.
     """
     np.subtract(q_r, q, out=e)
-    e[:, 2] = np.arctan2(np.sin(e[:, 2]), np.cos(e[:, 2]))
+    np.cos(e[:, 2], out=trig[:, 0])
+    np.sin(e[:, 2], out=trig[:, 1])
+    np.arctan2(trig[:, 1], trig[:, 0], out=e[:, 2])
     z_tilde[:, 0] = cos * e[:, 0] + sin * e[:, 1]  # (23)
     z_tilde[:, 1] = cos * e[:, 1] - sin * e[:, 0]  # (23)
     z_tilde[:, 2] = e[:, 2]
@@ -69,23 +73,33 @@ def floored(term: np.ndarray) -> np.ndarray:
     return np.where(term < 0, -1.0, 1.0) * np.maximum(np.abs(term), SINGULAR_FLOOR)
 
 
+def reference_terms(
+    v_ref: np.ndarray, k1: np.ndarray, k2: np.ndarray, k3: np.ndarray
+) -> np.ndarray:
+    """[k1 v_lr, k2 v_lr, k3 omega_ar], the factors of A0sigma (36) that the state leaves alone.
+
+    v_ref: (..., B, 2); gains: (B,). Returns (..., B, 3).
+    """
+    v_lr, omega_ar = v_ref[..., 0], v_ref[..., 1]
+    return np.stack([k1 * v_lr, k2 * v_lr, k3 * omega_ar], axis=-1)
+
+
 def feedforward(
     z_tilde: np.ndarray,
-    v_ref: np.ndarray,
+    trig: np.ndarray,
+    terms: np.ndarray,
     k1: np.ndarray,
-    k2: np.ndarray,
-    k3: np.ndarray,
     divisor: np.ndarray,
     out: np.ndarray,
 ) -> np.ndarray:
     """-B0sigma^-1 A0sigma (36)-(38), dsigma/dt = 0, into `out` (B, 2), m/s and rad/s.
 
-    `divisor` is k2 x~ + k3, or its floored value on a singular step.
+    trig: (B, 2) cos and sin of theta~; terms: (B, 3) from `reference_terms`; `divisor`
+    is k2 x~ + k3, or its floored value on a singular step.
     """
-    y_t, th_t = z_tilde[:, 1], z_tilde[:, 2]
-    v_lr, omega_ar = v_ref[:, 0], v_ref[:, 1]
-    A1 = k1 * v_lr * np.cos(th_t)  # (36)
-    A2 = k2 * v_lr * np.sin(th_t) + k3 * omega_ar  # (36)
+    y_t = z_tilde[:, 1]
+    A1 = terms[:, 0] * trig[:, 0]  # (36)
+    A2 = terms[:, 1] * trig[:, 1] + terms[:, 2]  # (36)
     np.divide(A2, divisor, out=out[:, 1])  # (38)
     out[:, 0] = A1 / k1 + y_t * out[:, 1]  # (38)
     return out

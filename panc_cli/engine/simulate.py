@@ -227,13 +227,16 @@ class _Batch:
 
     def inputs(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
         """What does not depend on the state, at times t (K,) s, for every row: q_r (K, B, 3),
-        v_ref, d_v, d_v_dot and the d_v the sensors add to v (K, B, 2) each."""
+        v_ref (K, B, 2), the feedforward's reference terms (K, B, 3), and d_v, d_v_dot and
+        the d_v the sensors add to v (K, B, 2) each."""
         q_r, v_ref = reference(t, self.trajectories)
         d = self.disturbances
         d_v, d_v_dot = plant.kinematic_disturbance(t, d[:, 0:2], d[:, 2:4], d[:, 4:6])
         d_v_seen = d[:, 6:7] * d_v
         rows, more = self.trajectory_of, self.disturbance_of
-        return q_r[:, rows], v_ref[:, rows], d_v[:, more], d_v_dot[:, more], d_v_seen[:, more]
+        v_ref = v_ref[:, rows]
+        terms = knc.reference_terms(v_ref, self.k1, self.k2, self.k3)
+        return q_r[:, rows], v_ref, terms, d_v[:, more], d_v_dot[:, more], d_v_seen[:, more]
 
 
 def _distinct(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -280,6 +283,7 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
 
     # The signals of the current step, overwritten every step.
     q_k, e, z_tilde = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 3))
+    trig = np.zeros((B, 2))
     sigma, sigma_star, ff = np.zeros((B, 2)), np.zeros((B, 2)), np.zeros((B, 2))
     tau, H_hat = np.zeros((B, 2)), np.zeros((B, 2))
     H_true = b.H
@@ -372,24 +376,22 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
             message = f"diverged at t = {(k + 1) * dt:.3f} s: {what}"
             stop(int(row), "diverged", message, k, now)
 
-    chunk = max(1, CHUNK_ELEMENTS // (B * 12))
+    chunk = max(1, CHUNK_ELEMENTS // (B * 14))  # inputs hold 14 numbers a row a step
     chunk_start = chunk_end = 0
     previous_term = v_c_previous = None
     sigma_previous, sigma_star_previous = np.zeros((B, 2)), np.zeros((B, 2))
     for k in range(n + 1):
         if k == chunk_end:
             t = np.arange(k, min(k + chunk, n + 1)) * dt
-            q_r_all, v_ref_all, d_v_all, d_v_dot_all, d_v_seen_all = b.inputs(t)
+            inputs = b.inputs(t)
             chunk_start, chunk_end = k, k + len(t)
-        j = k - chunk_start
-        q_r, v_ref, d_v, d_v_dot = q_r_all[j], v_ref_all[j], d_v_all[j], d_v_dot_all[j]
-        d_v_seen = d_v_seen_all[j]
+        q_r, v_ref, terms, d_v, d_v_dot, d_v_seen = (x[k - chunk_start] for x in inputs)
         np.copyto(q_k, q)
         cos_theta, sin_theta = np.cos(q[:, 2]), np.sin(q[:, 2])
-        if k > 0:  # keep step k - 1's surfaces for their backward differences
-            np.copyto(sigma_previous, sigma)
-            np.copyto(sigma_star_previous, sigma_star)
-        knc.posture_errors(q, q_r, cos_theta, sin_theta, e, z_tilde)
+        # Step k - 1's surfaces stay for their backward differences: two buffers each.
+        sigma, sigma_previous = sigma_previous, sigma
+        sigma_star, sigma_star_previous = sigma_star_previous, sigma_star
+        knc.posture_errors(q, q_r, cos_theta, sin_theta, e, z_tilde, trig)
         term = knc.sliding_surfaces(z_tilde, b.k1, b.k2, b.k3, sigma, sigma_star)
         bad = knc.singular(term, term if previous_term is None else previous_term)
         divisor = term
@@ -409,7 +411,7 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
 
         xi_v = b.layer_v.features(sigma_star)
         P_hat_v = rbf.output(W_v, xi_v)  # (52)
-        knc.feedforward(z_tilde, v_ref, b.k1, b.k2, b.k3, divisor, ff)
+        knc.feedforward(z_tilde, trig, terms, b.k1, divisor, ff)
         v_c = knc.velocity_command(ff, P_hat_v, sigma_star, b.Kp)
         if k > 0:
             v_c_dot = (v_c - v_c_previous) / dt
