@@ -36,10 +36,11 @@ class Layer:
     """The hidden layer of one network for every case of a batch.
 
     c: (n, B, L) centres, component-major so that each component is one contiguous
-    (B, L) block; scale: (B, 1), -1 / (2 b^2) with b each case's width; xi, work:
-    (B, L) scratch buffers that `features` overwrites. When every case has the same
-    network, c is (n, 1, L) and scale (1, 1), broadcast over the batch: a large batch
-    then reads its centres from cache instead of memory.
+    (B, L) block, or (n, 1, L) broadcast over the batch when every case has the same
+    network (a large batch then reads them from cache, not memory); scale: (B, L),
+    -1 / (2 b^2) with b each case's width, written out along L because NumPy
+    multiplies arrays of one shape several times faster than it broadcasts; xi, work:
+    (B, L) scratch buffers that `features` overwrites.
     """
 
     c: np.ndarray
@@ -54,10 +55,10 @@ class Layer:
         c = np.zeros((len(distinct), neurons, dimension))
         for row, network in enumerate(distinct):
             c[row] = centres(network, dimension)
-        width = np.array([network.width for network in distinct], dtype=float)
+        width = np.array([network.width for network in networks], dtype=float)
         return cls(
             c=np.ascontiguousarray(c.transpose(2, 0, 1)),
-            scale=(-0.5 / (width * width))[:, None],
+            scale=np.repeat((-0.5 / (width * width))[:, None], neurons, axis=1),
             xi=np.zeros((len(networks), neurons)),
             work=np.zeros((len(networks), neurons)),
         )

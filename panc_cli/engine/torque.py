@@ -8,6 +8,7 @@ with the time derivatives of its adaptive states.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -49,6 +50,21 @@ class TncParameters:
     layer_P: rbf.Layer
     W_work: np.ndarray
 
+    @cached_property
+    def damping(self) -> np.ndarray:
+        """The diagonal of K_s + I_n, the gain on s in (62), (Bt, 2)."""
+        return self.Ks + 1.0
+
+    @cached_property
+    def leak_H(self) -> np.ndarray:
+        """Gamma_H k_H, (Bt, 2): times ||s||, the rate at which (70) shrinks W_H."""
+        return self.Gamma_H * self.k_H
+
+    @cached_property
+    def leak_P(self) -> np.ndarray:
+        """Gamma_P k_P, (Bt, 2): times ||s||, the rate at which (70) shrinks W_P."""
+        return self.Gamma_P * self.k_P
+
 
 def tnc(
     v_c_dot: np.ndarray,
@@ -74,10 +90,10 @@ def tnc(
     H_hat = rbf.output(W_H, xi_H)  # (62): the diagonal of H-hat
     xi_P = p.layer_P.features(s)
     P_hat_s = rbf.output(W_P, xi_P)  # (65)
-    tau = H_hat * v_r_dot + (p.Ks + 1.0) * s + P_hat_s  # (62), C-hat = 0 since C = 0 (83)
+    tau = H_hat * v_r_dot + p.damping * s + P_hat_s  # (62), C-hat = 0 since C = 0 (83)
     norm_s = np.hypot(s[:, 0], s[:, 1])[:, None]  # ||s||
-    _learn(xi_H, p.Gamma_H * v_r_dot * s, p.Gamma_H * p.k_H * norm_s, W_H, W_H_dot, p.W_work)
-    _learn(xi_P, p.Gamma_P * s, p.Gamma_P * p.k_P * norm_s, W_P, W_P_dot, p.W_work)
+    _learn(xi_H, p.Gamma_H * v_r_dot * s, p.leak_H * norm_s, W_H, W_H_dot, p.W_work)  # (70)
+    _learn(xi_P, p.Gamma_P * s, p.leak_P * norm_s, W_P, W_P_dot, p.W_work)  # (70)
     return tau, s, H_hat, P_hat_s
 
 
