@@ -301,6 +301,7 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
     frozen: dict[str, np.ndarray] = {}  # each state's rows of the stopped cases
     stopped: dict[int, CaseResult] = {}
     recorded = 0
+    record_at = steps.tolist()
     bound_min = float(b.bound.min())
 
     def snapshot() -> dict[str, np.ndarray]:
@@ -429,11 +430,11 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
         E_dot[:] = e_c[rows_t]
         tau_p = plant.friction(v_m, b.f_s)
 
-        if k == steps[recorded]:
+        if k == record_at[recorded]:
             for name, value in snapshot().items():
                 rec[name][:, recorded] = value
             recorded += 1
-        if k == n or not active.any():
+        if k == n or len(stopped) == B:
             break
         v_c_previous = v_c
 
