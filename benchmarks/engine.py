@@ -81,7 +81,7 @@ def main() -> None:
     engine_one = 0.0
     for size in (1, 12, 100, 1000):
         batch = [shortened(case, args.steps, i) for i in range(size)]
-        wall = best_of(3 if size < 1000 else 1, lambda batch=batch: run_batch(batch))
+        wall = best_of(3 if size < 1000 else 2, lambda batch=batch: run_batch(batch))
         rate = args.steps / wall
         engine_one = engine_one or rate
         row(f"engine, batch of {size}", wall, rate, rate * size)
@@ -89,7 +89,7 @@ def main() -> None:
     batch = [shortened(case, args.steps, i) for i in range(1000)]
     parts = spread([batch], cores)
     with Workers(cores) as workers:
-        wall = best_of(1, lambda: list(workers.run(parts)))
+        wall = best_of(2, lambda: list(workers.run(parts)))
     rate = args.steps / wall
     row(f"engine, 1000 on {cores} processes", wall, rate, rate * 1000)
     single = shortened(case, args.steps, 0)

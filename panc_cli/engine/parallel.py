@@ -1,7 +1,7 @@
 """Batches on several processes: many robots, or batches of different shapes, at once.
 
-A step of a small batch costs NumPy's per-call overhead, whatever its size (about
-80 us for one case or twelve), so splitting a small batch only doubles that cost; a
+A step of a small batch costs NumPy's per-call overhead, whatever its size (twelve
+cases cost 1.24x one case), so splitting a small batch only doubles that cost; a
 large batch is arithmetic, which two processes share. Batches are therefore split
 across workers only down to MIN_SPLIT cases. Results do not depend on how cases are
 batched: a case's arithmetic never mixes with another row's.
@@ -26,8 +26,8 @@ BatchProgress = Callable[[int, int, int], None]
 POLL_SECONDS = 0.2
 PR_SET_PDEATHSIG = 1  # prctl(2): the signal a process gets when its parent dies
 # Fewest cases in each part of a split batch. Measured on 2 cores: 1000 robots as two
-# processes of 500 run 1.4x faster than one; the twelve paper cases as two of six, no
-# faster (2x the CPU time for 1.04x the wall time).
+# processes of 500 run 1.4x to 1.8x faster than one; the twelve paper cases as two of
+# six, no faster (2x the CPU time for 1.04x the wall time).
 MIN_SPLIT = 128
 
 
