@@ -13,6 +13,7 @@ from oracle import simulate_case
 from panc_cli.config import Case, parse_experiment
 from panc_cli.engine.simulate import (
     CaseResult,
+    _distinct,
     plan_batches,
     record_steps,
     run_batch,
@@ -223,3 +224,12 @@ def test_steps_cover_the_duration() -> None:
     assert n == 125664
     steps = record_steps(n, 10)
     assert steps[0] == 0 and steps[-1] == n and steps[-2] == 125660
+
+
+def test_inputs_are_computed_once_per_distinct_row_and_given_back_exactly() -> None:
+    """Rows equal bit for bit share one computation; -0.0 and 0.0 are not merged."""
+    rows = np.array([[0.0, 1.0], [-0.0, 1.0], [0.0, 1.0], [2.0, 3.0]])
+    distinct, index = _distinct(rows)
+    assert len(distinct) == 3
+    assert np.array_equal(distinct[index], rows)
+    assert np.array_equal(np.signbit(distinct[index]), np.signbit(rows))

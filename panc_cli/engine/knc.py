@@ -94,7 +94,8 @@ def feedforward(
 ) -> np.ndarray:
     """-B0sigma^-1 A0sigma (36)-(38), dsigma/dt = 0, into `out` (B, 2), m/s and rad/s.
 
-    trig: (B, 2) cos and sin of theta~; terms: (B, 3) from `reference_terms`; `divisor`
+    trig: (B, 2) cos and sin of e_theta before its wrapping, those of theta~ up to
+    rounding; terms: (B, 3) from `reference_terms`; `divisor`
     is k2 x~ + k3, or its floored value on a singular step.
     """
     y_t = z_tilde[:, 1]

@@ -20,7 +20,7 @@ from panc_cli.engine.reference import COEFFICIENTS, coefficients, reference
 from panc_cli.signals import SIGNALS
 
 TORQUES = ("ctc", "nnc", "tnc")
-# Elements of the per-chunk precomputed arrays (reference, disturbance) held at once.
+# Elements of the per-chunk inputs (reference, feedforward terms, disturbance) held at once.
 CHUNK_ELEMENTS = 2_000_000
 
 Progress = Callable[[int, int], None]
@@ -87,6 +87,11 @@ class _State:
     start: int
     stop: int
 
+    @property
+    def count(self) -> int:
+        """How many batch rows have this state."""
+        return self.rows.stop - self.rows.start
+
 
 class _Layout:
     """Every state of every case in one flat buffer, each state a contiguous block.
@@ -95,8 +100,8 @@ class _Layout:
     is a contiguous (rows, ...) array, as its equations read and write it.
     """
 
-    def __init__(self, rows: dict[str, slice], L: int, L_H: int, L_P: int) -> None:
-        every = slice(0, rows["tnc"].stop)
+    def __init__(self, B: int, rows: dict[str, slice], L: int, L_H: int, L_P: int) -> None:
+        every = slice(0, B)
         shapes = [
             ("q", every, (3,)),
             ("v", every, (2,)),
@@ -116,10 +121,7 @@ class _Layout:
 
     def views(self, flat: np.ndarray) -> dict[str, np.ndarray]:
         """Each state's (rows, ...) view into a flat buffer of this layout."""
-        return {
-            s.name: flat[s.start : s.stop].reshape(s.rows.stop - s.rows.start, *s.shape)
-            for s in self.states
-        }
+        return {s.name: flat[s.start : s.stop].reshape(s.count, *s.shape) for s in self.states}
 
     def own_rows(self, rows: np.ndarray) -> dict[str, np.ndarray]:
         """For each state, its own row indices of the batch rows `rows` that have it."""
@@ -135,9 +137,9 @@ class _Layout:
         own = self.own_rows(np.array([row]))
         return [name for name, r in own.items() if not np.isfinite(views[name][r]).all()]
 
-    def finite_rows(self, views: dict[str, np.ndarray], rows: int) -> np.ndarray:
-        """(rows,) True where every state of the row is finite."""
-        finite = np.ones(rows, dtype=bool)
+    def finite_rows(self, views: dict[str, np.ndarray], count: int) -> np.ndarray:
+        """(count,) True for each of the batch's `count` rows whose every state is finite."""
+        finite = np.ones(count, dtype=bool)
         for s in self.states:
             values = views[s.name]
             finite[s.rows] &= np.isfinite(values).all(axis=tuple(range(1, values.ndim)))
@@ -173,7 +175,7 @@ class _Batch:
         L = first.controllers.knc.network.neurons
         L_H = first.controllers.tnc.inertia_network.neurons
         L_P = first.controllers.tnc.robust_network.neurons
-        self.layout = _Layout(self.rows, L, L_H, L_P)
+        self.layout = _Layout(len(self.cases), self.rows, L, L_H, L_P)
 
         ps = [c.parameters for c in self.cases]
         kn = [p.controllers.knc for p in ps]
@@ -240,9 +242,14 @@ class _Batch:
 
 
 def _distinct(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The distinct rows of a (B, m) array, and for each of its rows the index of its own."""
-    distinct, index = np.unique(rows, axis=0, return_inverse=True)
-    return distinct, index.reshape(-1)
+    """The distinct rows of a (B, m) array, and for each of its rows the index of its own.
+
+    Rows are compared bit for bit, so that -0.0 and 0.0 stay apart and every case gets
+    exactly its own numbers.
+    """
+    bits = np.ascontiguousarray(rows).view(np.int64)
+    _, first, index = np.unique(bits, axis=0, return_index=True, return_inverse=True)
+    return rows[first], index.reshape(-1)
 
 
 def failed(cases: Sequence[Case], error: Exception) -> list[CaseResult]:
@@ -284,7 +291,10 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
     # The signals of the current step, overwritten every step.
     q_k, e, z_tilde = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 3))
     trig = np.zeros((B, 2))
-    sigma, sigma_star, ff = np.zeros((B, 2)), np.zeros((B, 2)), np.zeros((B, 2))
+    ff = np.zeros((B, 2))
+    # sigma, sigma* and the step before's, swapped each step for the backward differences.
+    sigma, sigma_previous = np.zeros((B, 2)), np.zeros((B, 2))
+    sigma_star, sigma_star_previous = np.zeros((B, 2)), np.zeros((B, 2))
     tau, H_hat = np.zeros((B, 2)), np.zeros((B, 2))
     H_true = b.H
     H_hat[rows_c] = H_true[rows_c]
@@ -355,10 +365,13 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
             b.cases[row], status, message, step, times, own_signals(row, now)
         )
         active[row] = False
-        # Freeze the row at its (valid) initial state: it costs nothing more, and cannot
-        # trigger the divergence test again.
+        # Back to its (valid) initial state, where zero rates keep it (see `freeze`): the
+        # row cannot trigger the divergence test again.
         for name, own in lay.own_rows(np.array([row])).items():
             state[name][own] = initial[name][own]
+
+    def freeze() -> None:
+        """After stops: the rows of the stopped cases, whose rates are zeroed each step."""
         nonlocal frozen
         frozen = lay.own_rows(np.flatnonzero(~active))
 
@@ -376,11 +389,11 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
                 what = f"{', '.join(lay.not_finite(state, row))} not finite"
             message = f"diverged at t = {(k + 1) * dt:.3f} s: {what}"
             stop(int(row), "diverged", message, k, now)
+        freeze()
 
     chunk = max(1, CHUNK_ELEMENTS // (B * 14))  # inputs hold 14 numbers a row a step
     chunk_start = chunk_end = 0
     previous_term = v_c_previous = None
-    sigma_previous, sigma_star_previous = np.zeros((B, 2)), np.zeros((B, 2))
     for k in range(n + 1):
         if k == chunk_end:
             t = np.arange(k, min(k + chunk, n + 1)) * dt
@@ -389,7 +402,6 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
         q_r, v_ref, terms, d_v, d_v_dot, d_v_seen = (x[k - chunk_start] for x in inputs)
         np.copyto(q_k, q)
         cos_theta, sin_theta = np.cos(q[:, 2]), np.sin(q[:, 2])
-        # Step k - 1's surfaces stay for their backward differences: two buffers each.
         sigma, sigma_previous = sigma_previous, sigma
         sigma_star, sigma_star_previous = sigma_star_previous, sigma_star
         knc.posture_errors(q, q_r, cos_theta, sin_theta, e, z_tilde, trig)
@@ -407,6 +419,7 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
                     k,
                     None,
                 )
+            freeze()
             divisor = np.where(bad & b.floor, knc.floored(term), term)
         previous_term = term
 
