@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import pytest
@@ -26,6 +27,16 @@ def write_run(experiment: Experiment, results_dir: Path) -> Path:
     """Run every case of `experiment` into `results_dir`; the results file's path."""
     quiet = Console(stderr=True, quiet=True)
     return run_experiment(experiment, experiment.cases, results_dir, console=quiet).path
+
+
+def run_main(args: list[str], monkeypatch: pytest.MonkeyPatch) -> int:
+    """`panc ARGS` through the console entry point, with its error handling; the exit code."""
+    from panc_cli.cli import main
+
+    monkeypatch.setattr(sys, "argv", ["panc", *args])
+    with pytest.raises(SystemExit) as exit_:
+        main()
+    return exit_.value.code
 
 
 @pytest.fixture(scope="session")

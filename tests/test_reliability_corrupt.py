@@ -14,6 +14,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from conftest import run_main
 
 from panc_cli.store import ResultsError, ResultsFile
 
@@ -97,15 +98,6 @@ def test_the_reader_refuses_a_damaged_file(name: str, damaged: dict[str, Path]) 
     message = str(refused.value)
     assert message.startswith(f"{damaged[name]}: ")
     assert DAMAGE[name][1] in message
-
-
-def run_main(args: list[str], monkeypatch: pytest.MonkeyPatch) -> int:
-    from panc_cli.cli import main
-
-    monkeypatch.setattr(sys, "argv", ["panc", *args])
-    with pytest.raises(SystemExit) as exit_:
-        main()
-    return exit_.value.code
 
 
 @pytest.mark.parametrize("name", list(DAMAGE))

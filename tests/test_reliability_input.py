@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import run_main
 
 from panc_cli.config import ConfigError, load_experiment, parse_experiment
 
@@ -477,15 +478,6 @@ def test_files_that_cannot_be_read(tmp_path: Path, monkeypatch: pytest.MonkeyPat
     monkeypatch.setattr(Path, "read_text", refuse)  # tests may run as root, whom chmod spares
     with pytest.raises(ConfigError, match=r"cannot be read \(\[Errno 13\] Permission denied"):
         load_experiment(locked)
-
-
-def run_main(args: list[str], monkeypatch: pytest.MonkeyPatch) -> int:
-    from panc_cli.cli import main
-
-    monkeypatch.setattr(sys, "argv", ["panc", *args])
-    with pytest.raises(SystemExit) as exit_:
-        main()
-    return exit_.value.code
 
 
 @pytest.mark.parametrize("name", list(BAD))
