@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from panc_cli.metrics import CaseData, e_pos, tail_mask, total_variation
+from panc_cli.metrics import CaseData, e_pos, tail_mask, total_variation, true_inertia
 
 REPRODUCED = "reproduced"
 NOT_REPRODUCED = "not reproduced"
@@ -96,8 +96,7 @@ def _total_variation(case: CaseData) -> float:
 
 def _inertia_error(case: CaseData, k: int) -> float:
     """|H_hat_kk(final) - H_kk| / H_kk, with H = diag(m, I) of the case's robot."""
-    robot = case.config["parameters"]["robot"]
-    true = (robot["mass"], robot["inertia"])[k]
+    true = true_inertia(case)[k]
     return abs(float(case.signals["H_hat"][-1, k]) - true) / true
 
 

@@ -30,6 +30,8 @@ from pydantic import (
     model_validator,
 )
 
+from panc_cli.metrics import TAIL_WINDOW
+
 Real = Annotated[float, Strict(), Field(allow_inf_nan=False)]
 Positive = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
 NonNegative = Annotated[float, Strict(), Field(ge=0, allow_inf_nan=False)]
@@ -214,7 +216,7 @@ class Controllers(Strict_):
 
 class Metrics(Strict_):
     tail_window: Positive = Field(
-        25.0, description="the metrics' `tail`: the last this many seconds, s"
+        TAIL_WINDOW, description="the metrics' `tail`: the last this many seconds, s"
     )
 
 

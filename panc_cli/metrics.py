@@ -31,6 +31,12 @@ class CaseData:
     attrs: dict[str, Any] = field(default_factory=dict)
 
 
+def true_inertia(case: CaseData) -> tuple[float, float]:
+    """(m, I), kg and kg m^2: the true H = diag(m, I) (82) of the case's robot."""
+    robot = case.config["parameters"]["robot"]
+    return float(robot["mass"]), float(robot["inertia"])
+
+
 def e_pos(signals: Mapping[str, np.ndarray]) -> np.ndarray:
     """The position error ||(e_x, e_y)|| (N,), m."""
     e = signals["e"]
@@ -121,13 +127,6 @@ def _metrics(
     }
 
 
-METRIC_NAMES = tuple(
-    compute_metrics(
-        np.array([0.0, 1.0]),
-        {name: np.zeros((2, 3)) for name in ("e", "e_c", "tau", "H_hat")},
-    )
-)
-
 METRIC_UNITS = {
     "rms_e_pos": "m",
     "rms_e_pos_tail": "m",
@@ -149,3 +148,6 @@ METRIC_UNITS = {
     "H_hat_final_1": "kg",
     "H_hat_final_2": "kg m^2",
 }
+
+# The metrics of results.md, in the order compute_metrics returns them.
+METRIC_NAMES = tuple(METRIC_UNITS)

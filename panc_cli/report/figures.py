@@ -21,7 +21,7 @@ from matplotlib.figure import Figure
 from matplotlib.transforms import offset_copy
 
 from panc_cli.config import CONTROL_LABEL
-from panc_cli.metrics import CaseData
+from panc_cli.metrics import CaseData, true_inertia
 from panc_cli.signals import BY_NAME
 
 TORQUES = ("ctc", "nnc", "tnc")
@@ -410,13 +410,13 @@ def _draw_rows(
     """
     figure, axes = _new_figure(title, len(rows), 2)
     for r, name in enumerate(rows):
+        reference = (references or {}).get(name)
+        shared = _distinct(cases, reference, "reference") if reference else []
         for k in range(2):
             ax = axes[r, k]
             ax.set_ylabel(axis_label(name, k))
-            reference = (references or {}).get(name)
-            if reference:
-                for label, case, values in _distinct(cases, reference, "reference"):
-                    _series(ax, case, values[:, k], label=label, **_reference_style(case, label))
+            for label, case, values in shared:
+                _series(ax, case, values[:, k], label=label, **_reference_style(case, label))
             _draw_cases(ax, cases, name, k)
     _finish(figure, axes)
     return figure
@@ -451,10 +451,11 @@ def _draw_disturbances(group: Group, tnc: CaseData | None) -> Figure:
     """d_v (80) and tau_p (81) of every case; P_hat_s (65) of TNC against its tau_p."""
     rows = 3 if tnc is not None else 2
     figure, axes = _new_figure(f"Disturbances (80), (81): {group.title}", rows, 2)
+    d_v = _distinct(group.cases, "d_v", D_V_LABEL)
     for k in range(2):
         ax = axes[0, k]
         ax.set_ylabel(axis_label("d_v", k))
-        for label, case, values in _distinct(group.cases, "d_v", D_V_LABEL):
+        for label, case, values in d_v:
             colour = "black" if label == D_V_LABEL else COLOUR[case.attrs["torque"]]
             _series(ax, case, values[:, k], label=label, color=colour, linewidth=LINE_WIDTH)
         axes[1, k].set_ylabel(axis_label("tau_p", k))
@@ -474,8 +475,7 @@ def _draw_inertia(group: Group, estimators: Sequence[CaseData]) -> Figure:
     figure, axes = _new_figure(f"Inertia estimates Ĥ (62): {group.title}", 1, 2)
     true_values: list[tuple[float, float]] = []
     for case in estimators:
-        robot = case.config["parameters"]["robot"]
-        pair = (float(robot["mass"]), float(robot["inertia"]))
+        pair = true_inertia(case)
         if pair not in true_values:
             true_values.append(pair)
     for k in range(2):

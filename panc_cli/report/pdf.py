@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 
 from panc_cli import __version__
 from panc_cli.report.figures import PlannedFigure, place
-from panc_cli.report.tables import Report, case_rows, metric_tables, number, provenance_rows
+from panc_cli.report.tables import Report, metric_tables, number, provenance_rows
 
 PAGE = (11.69, 8.27)  # in, A4 landscape
 LINES_PER_PAGE = 50
@@ -35,11 +35,10 @@ def _wrap(text: str, indent: str = "", width: int = TEXT_WIDTH) -> list[str]:
 def _title_lines(report: Report) -> list[str]:
     lines = [f"{label:<20}{value}" for label, value in provenance_rows(report)]
     lines.append(f"{'results file':<20}{report.path.name}")
-    problems = [row for row in case_rows(report) if row[2] != "ok"]
-    if problems:
+    if problems := report.not_ok():
         lines += ["", "CASES THAT DID NOT END OK"]
-        for case_id, _, status, message, _ in problems:
-            lines += _wrap(f"{case_id}: {status}: {message}", "  ")
+        for c in problems:
+            lines += _wrap(f"{c.case_id}: {c.status}: {c.attrs.get('message', '')}", "  ")
     if not report.cases:
         lines += ["", "This results file has no finished case."]
     lines += ["", "CLAIMS (details on the next pages)"]

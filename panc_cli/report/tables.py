@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from panc_cli.claims import ClaimResult, evaluate_claims
-from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, CaseData
+from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, CaseData, true_inertia
 from panc_cli.report.figures import Group, control_name, group_cases
 from panc_cli.store import ResultsFile
 
@@ -67,17 +67,12 @@ METRIC_FAMILIES = (
 )
 
 
-def _true_inertia(case: CaseData, k: int) -> float:
-    robot = case.config["parameters"]["robot"]
-    return float(robot["mass"] if k == 0 else robot["inertia"])
-
-
 # How to rank a metric, lower is better: the value itself unless listed here.
 RANK: dict[str, Callable[[CaseData, float], float]] = {
     "mean_e_c_tail_1": lambda case, value: abs(value),
     "mean_e_c_tail_2": lambda case, value: abs(value),
-    "H_hat_final_1": lambda case, value: abs(value - _true_inertia(case, 0)),
-    "H_hat_final_2": lambda case, value: abs(value - _true_inertia(case, 1)),
+    "H_hat_final_1": lambda case, value: abs(value - true_inertia(case)[0]),
+    "H_hat_final_2": lambda case, value: abs(value - true_inertia(case)[1]),
 }
 # CTC is given the true inertia, so its "estimate" is not ranked.
 UNRANKED = {("H_hat_final_1", "ctc"), ("H_hat_final_2", "ctc")}
@@ -137,7 +132,7 @@ def load_report(results_path: str | Path) -> Report:
     """
     with ResultsFile(results_path) as results:
         attrs = results.attrs
-        cases = [results.case_data(case_id) for case_id in results.case_ids()]
+        cases = list(results.cases())
         metrics = {case.case_id: results.metrics(case.case_id) for case in cases}
     claims = evaluate_claims({case.case_id: case for case in cases})
     return Report(Path(results_path), attrs, cases, metrics, claims, group_cases(cases))
