@@ -88,6 +88,11 @@ class Case:
         return json.loads(self.attrs["config_json"])
 
     @property
+    def knc(self) -> str:
+        """`plain` or `neural`: the experiment file's name for the `knc_neural` attribute."""
+        return "neural" if self.attrs.get("knc_neural") else "plain"
+
+    @property
     def filter_attrs(self) -> dict[str, str]:
         """The attributes `--where` and `Run.cases` match, as text.
 
@@ -95,7 +100,7 @@ class Case:
         experiment file's name for `knc_neural`.
         """
         found = {key: attribute_text(value) for key, value in self.attrs.items()}
-        found["knc"] = "neural" if self.attrs.get("knc_neural") else "plain"
+        found["knc"] = self.knc
         return found
 
     def signal_names(self) -> list[str]:
@@ -191,19 +196,19 @@ class Run:
         A value that is not a string is matched as its text (`knc_neural=True` is
         `"true"`). An attribute no case has raises `QueryError` listing the valid ones.
         """
+        if not globs:
+            return list(self._cases.values())
         keys = self.filter_keys()
         for key in globs:
             if key not in keys:
                 raise unknown("case attribute", key, keys, f"run {self.id}")
         patterns = {key: attribute_text(glob) for key, glob in globs.items()}
-        return [
-            case
-            for case in self._cases.values()
-            if all(
-                fnmatch.fnmatchcase(case.filter_attrs.get(key, ""), glob)
-                for key, glob in patterns.items()
-            )
-        ]
+        chosen = []
+        for case in self._cases.values():
+            found = case.filter_attrs
+            if all(fnmatch.fnmatchcase(found.get(k, ""), g) for k, g in patterns.items()):
+                chosen.append(case)
+        return chosen
 
     def metric_names(self) -> list[str]:
         """The metrics of the run's cases: results.md's order, then any others."""
@@ -217,7 +222,7 @@ class Run:
     def claims(self) -> list[ClaimResult]:
         """The paper's claims (claims.md) evaluated on this run's cases."""
         with ResultsFile(self.path) as results:
-            cases = {case_id: results.case_data(case_id) for case_id in results.case_ids()}
+            cases = {case_id: results.case_data(case_id) for case_id in self._cases}
         return evaluate_claims(cases)
 
     def metrics_frame(self, cases: Sequence[Case] | None = None) -> pandas.DataFrame:
@@ -232,7 +237,7 @@ class Run:
             {
                 "case_id": case.id,
                 "scenario": case.attrs.get("scenario"),
-                "knc": case.filter_attrs["knc"],
+                "knc": case.knc,
                 "torque": case.attrs.get("torque"),
                 "label": case.attrs.get("label"),
                 "status": case.attrs.get("status"),
@@ -269,7 +274,7 @@ class Store:
 
     def latest(self) -> Run:
         """The newest run; `ResultsError` when the directory has none."""
-        return Run(resolve_run("latest", self.results_dir))
+        return self.run("latest")
 
     def run(self, run: str | Path) -> Run:
         """A run by results file path, run id, or `latest`."""

@@ -130,7 +130,7 @@ def cases_table(run: Run, cases: Sequence[Case], brief: bool = False) -> Table:
     )
     table = Table(columns, title=f"cases of {run.id}")
     for case in cases:
-        attrs = {**case.attrs, "knc": case.filter_attrs["knc"]}
+        attrs = _with_knc(case)
         table.rows.append([attrs.get(column) for column in columns])
     return table
 
@@ -147,11 +147,16 @@ def metrics_table(
     )
     table = Table([*identity, *metrics], title=f"metrics of {run.id}")
     for case in cases:
-        attrs = {**case.attrs, "knc": case.filter_attrs["knc"]}
+        attrs = _with_knc(case)
         table.rows.append(
             [attrs.get(c) for c in identity] + [case.metrics.get(m, math.nan) for m in metrics]
         )
     return table
+
+
+def _with_knc(case: Case) -> dict[str, Any]:
+    """The case's attributes and its `knc` (`plain` or `neural`)."""
+    return {**case.attrs, "knc": case.knc}
 
 
 def signal_table(signal: SignalData, every: int = 1) -> Table:

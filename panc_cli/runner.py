@@ -51,16 +51,19 @@ class RunOutcome:
 
 def _open_resume(
     resume: str, results_dir: Path, experiment: Experiment, cases: Sequence[Case]
-) -> RunWriter:
+) -> tuple[RunWriter, dict[str, str]]:
+    """The writer of the run to finish, and its finished cases (id -> config hash).
+
+    Refuses a run whose finished cases were made from other parameters than `cases`.
+    """
     path = resolve_run(resume, results_dir)
     if not path.name.endswith(PARTIAL):
         raise ResultsError(f"{path}: this run is complete; there is nothing to resume")
     writer = RunWriter.reopen(path)
     wanted = {c.case_id: c.config_sha256() for c in cases}
+    done = writer.finished_cases()
     changed = [
-        case_id
-        for case_id, sha in writer.finished_cases().items()
-        if case_id in wanted and wanted[case_id] != sha
+        case_id for case_id, sha in done.items() if case_id in wanted and wanted[case_id] != sha
     ]
     if changed:
         writer.abandon()
@@ -69,7 +72,7 @@ def _open_resume(
             "resume only with the experiment file that started the run, or start a new run"
         )
     writer.record_experiment(experiment)
-    return writer
+    return writer, done
 
 
 def run_experiment(
@@ -102,12 +105,12 @@ def _run(
     workers: Workers,
 ) -> RunOutcome:
     if resume is not None:
-        writer = _open_resume(resume, results_dir, experiment, cases)
+        writer, done = _open_resume(resume, results_dir, experiment, cases)
     else:
-        writer = RunWriter.create(results_dir, experiment, utc_now())
-    done = writer.finished_cases()
-    kept = [c.case_id for c in cases if done.get(c.case_id) == c.config_sha256()]
-    todo = [c for c in cases if c.case_id not in kept]
+        writer, done = RunWriter.create(results_dir, experiment, utc_now()), {}
+    # _open_resume refused any finished case whose parameters changed.
+    kept = [c.case_id for c in cases if c.case_id in done]
+    todo = [c for c in cases if c.case_id not in done]
     batches = spread(plan_batches(todo, MAX_BATCH), workers.count)
     results: list[CaseResult] = []
     columns = (
