@@ -25,7 +25,7 @@ import numpy as np
 
 from panc_cli.claims import ClaimResult, evaluate_claims
 from panc_cli.metrics import METRIC_NAMES
-from panc_cli.signals import BY_NAME
+from panc_cli.signals import BY_NAME, equation
 from panc_cli.store import COMPONENT_AXES, ResultsError, ResultsFile, list_runs, resolve_run
 
 if TYPE_CHECKING:
@@ -141,7 +141,7 @@ class Case:
                 {
                     "long_name": BY_NAME[name].long_name,
                     "units": list(BY_NAME[name].units),
-                    "equation": BY_NAME[name].equation,
+                    "equation": equation(name, self.attrs["torque"]),
                 },
             )
             for name, values in data.signals.items()

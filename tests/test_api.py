@@ -116,6 +116,18 @@ def test_to_xarray_equals_the_file_opened_by_xarray(short_run: Path, run: panc.R
     assert float(dataset["e_c"].sel(velocity="omega")[-1]) == case.signal("e_c").values[-1, 1]
 
 
+def test_to_xarray_gives_each_signal_the_equation_the_file_gives_it(
+    short_run: Path, run: panc.Run
+) -> None:
+    """tau is (85) in a CTC case and (88) in an NNC one, as the results file says."""
+    for case_id in ("nominal-plain-ctc", "nominal-plain-nnc"):
+        dataset = run.case(case_id).to_xarray()
+        with h5py.File(short_run, "r") as results:
+            group = results["cases"][case_id]
+            for name in dataset.data_vars:
+                assert dataset[name].attrs["equation"] == group[name].attrs["equation"], name
+
+
 def test_metrics_frame_equals_the_metrics(run: panc.Run) -> None:
     frame = run.metrics_frame()
     assert list(frame.index) == run.case_ids()
