@@ -20,6 +20,7 @@ from conftest import PAPER
 
 from panc_cli.config import TNC, Case, Network, Parameters, PostureNetwork, parse_experiment
 from panc_cli.engine import knc, plant, rbf, torque
+from panc_cli.engine.buffer import Buffer
 from panc_cli.engine.reference import coefficients, reference
 from panc_cli.engine.simulate import CaseResult, run_batch
 
@@ -42,21 +43,22 @@ def at_t0() -> tuple[np.ndarray, np.ndarray]:
 
 
 def errors(q: np.ndarray, q_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    e, z_tilde = np.zeros((len(q), 3)), np.zeros((len(q), 3))
-    knc.posture_errors(q, q_r, np.cos(q[:, 2]), np.sin(q[:, 2]), e, z_tilde, np.zeros((len(q), 2)))
-    return e, z_tilde
+    e, z_tilde, trig = Buffer.zeros(len(q), 3), Buffer.zeros(len(q), 3), Buffer.zeros(len(q), 2)
+    knc.posture_errors(q, q_r, np.cos(q[:, 2]), np.sin(q[:, 2]), e, z_tilde, trig)
+    return e.array, z_tilde.array
 
 
 def surfaces(z_tilde: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    sigma, sigma_star = np.zeros((len(z_tilde), 2)), np.zeros((len(z_tilde), 2))
-    term = knc.sliding_surfaces(z_tilde, K1, K2, K3, sigma, sigma_star)
-    return sigma, sigma_star, term
+    sigma, sigma_star = Buffer.zeros(len(z_tilde), 2), Buffer.zeros(len(z_tilde), 2)
+    term = knc.sliding_surfaces(Buffer(z_tilde), K1, K2, K3, sigma, sigma_star)
+    return sigma.array, sigma_star.array, term
 
 
 def feedforward(z_tilde: np.ndarray, v_ref: np.ndarray, divisor: np.ndarray) -> np.ndarray:
     trig = np.stack([np.cos(z_tilde[:, 2]), np.sin(z_tilde[:, 2])], axis=1)
     terms = knc.reference_terms(v_ref, K1, K2, K3)
-    return knc.feedforward(z_tilde, trig, terms, K1, divisor, np.zeros((len(z_tilde), 2)))
+    out = Buffer.zeros(len(z_tilde), 2)
+    return knc.feedforward(Buffer(z_tilde), Buffer(trig), terms, K1, divisor, out)
 
 
 def test_reference_at_t0() -> None:
@@ -95,13 +97,13 @@ def test_rbf_features() -> None:
       l = 12, c = 0: 0.04 + 0.09 + 1.0966227 = 1.2266227, xi = exp(-1.2266227 / 32) = 0.96239341.
     """
     layer = rbf.Layer.of([Network()], 2, 25)
-    xi = layer.features(np.array([SIGMA_STAR])).copy()
+    xi = layer.features(Buffer(np.array([SIGMA_STAR]))).copy()
     assert xi.shape == (1, 25)
     np.testing.assert_allclose(xi[0, [0, 12]], [0.57419973, 0.99137735], rtol=HAND)
     # sigma* < 0: the centre just below the middle (-1/12) is nearer than the one above.
     assert xi[0, 11] > xi[0, 13]
     layer_H = rbf.Layer.of([Network(width=4.0)], 3, 25)
-    xi_H = layer_H.features(Q0)
+    xi_H = layer_H.features(Buffer(Q0))
     np.testing.assert_allclose(xi_H[0, [0, 12]], [0.82589981, 0.96239341], rtol=HAND)
     W = np.zeros((1, 2, 25))
     W[0, 0, 12], W[0, 1, 0] = 2.0, -1.0
@@ -223,9 +225,9 @@ def test_nnc_torque_and_law() -> None:
         = [65.947330, 3.1227843];
     dW/dt = Gamma v_c_dot e_c = [120 (0.5) (1.2432740), 25 (-2) (0.16491137)]
           = [74.596440, -8.2455685]."""
-    tau, W_dot = torque.nnc(
-        V_C_DOT, E_C, np.array([[20.0, 0.5]]), np.array([[120.0, 25.0]]), np.array([[45.0, 25.0]])
-    )
+    W, Gamma, Kv = np.array([[20.0, 0.5]]), np.array([[120.0, 25.0]]), np.array([[45.0, 25.0]])
+    tau, W_dot = np.zeros((1, 2)), np.zeros((1, 2))
+    torque.nnc(V_C_DOT, E_C, W, Gamma, Kv, tau, W_dot)
     np.testing.assert_allclose(tau, [[65.947330, 3.1227843]], rtol=HAND)
     np.testing.assert_allclose(W_dot, [[74.596440, -8.2455685]], rtol=HAND)
 
@@ -242,7 +244,6 @@ def tnc_parameters(tnc: TNC) -> torque.TncParameters:
         k_P=np.array([[tnc.k_P]]),
         layer_H=rbf.Layer.of([tnc.inertia_network], 3, L_H),
         layer_P=rbf.Layer.of([tnc.robust_network], 2, L_P),
-        W_work=np.zeros((1, 4, max(L_H, L_P))),
     )
 
 
@@ -251,8 +252,9 @@ def run_tnc(
 ) -> tuple[np.ndarray, ...]:
     """tau, s, H_hat, P_hat_s, W_H_dot, W_P_dot at q(0), e_c = v_c(0) and V_C_DOT."""
     W_H_dot, W_P_dot = np.zeros_like(W_H), np.zeros_like(W_P)
-    out = torque.tnc(V_C_DOT, E_C, E, Q0, W_H, W_P, p, W_H_dot, W_P_dot)
-    return (*(np.array(x) for x in out), W_H_dot, W_P_dot)
+    tau, H_hat = np.zeros((1, 2)), np.zeros((1, 2))
+    s, P_hat_s = torque.tnc(V_C_DOT, E_C, E, Buffer(Q0), W_H, W_P, p, W_H_dot, W_P_dot, tau, H_hat)
+    return tau, s.copy(), H_hat, P_hat_s, W_H_dot, W_P_dot
 
 
 def test_tnc_torque_and_laws() -> None:
@@ -396,11 +398,10 @@ def test_tnc_learning_laws_descend_the_lyapunov_rate() -> None:
 
     def V_rate(W_H: np.ndarray, W_P: np.ndarray) -> float:
         tau = run_tnc(p, E, W_H, W_P)[0]
-        q_dot, v_dot = np.zeros((1, 3)), np.zeros((1, 2))
+        q_dot, v_dot, u = Buffer.zeros(1, 3), np.zeros((1, 2)), Buffer.zeros(1, 2)
         zero = np.zeros((1, 2))
-        plant.derivatives(
-            np.cos(Q0[:, 2]), np.sin(Q0[:, 2]), zero, zero, zero, tau, zero, H_TRUE, q_dot, v_dot
-        )
+        cos, sin = np.cos(Q0[:, 2]), np.sin(Q0[:, 2])
+        plant.derivatives(cos, sin, zero, zero, zero, tau, zero, H_TRUE, u, q_dot, v_dot)
         return float(np.sum(s * H_TRUE * (v_r_dot - v_dot)))
 
     base = V_rate(W_H, W_P)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from panc_cli.engine.buffer import Buffer
+
 # |k2 x~ + k3| below this, or a change of its sign, makes B0sigma singular (model.md).
 SINGULAR_TOLERANCE = 1e-9
 # With on_singular = floor, B0sigma^-1 divides by at least this instead.
@@ -15,9 +17,9 @@ def posture_errors(
     q_r: np.ndarray,
     cos: np.ndarray,
     sin: np.ndarray,
-    e: np.ndarray,
-    z_tilde: np.ndarray,
-    trig: np.ndarray,
+    e: Buffer,
+    z_tilde: Buffer,
+    trig: Buffer,
 ) -> None:
     """e = q_r - q with e_theta wrapped to (-pi, pi], and z~ = R(theta) e (23).
 
@@ -25,34 +27,38 @@ def posture_errors(
     each, m, m, rad, and trig (B, 2): cos and sin of e_theta, which the feedforward
     needs too.
     """
-    np.subtract(q_r, q, out=e)
-    np.cos(e[:, 2], out=trig[:, 0])
-    np.sin(e[:, 2], out=trig[:, 1])
-    np.arctan2(trig[:, 1], trig[:, 0], out=e[:, 2])
-    z_tilde[:, 0] = cos * e[:, 0] + sin * e[:, 1]  # (23)
-    z_tilde[:, 1] = cos * e[:, 1] - sin * e[:, 0]  # (23)
-    z_tilde[:, 2] = e[:, 2]
+    e_x, e_y, e_theta = e.columns
+    cos_e, sin_e = trig.columns
+    np.subtract(q_r, q, out=e.array)
+    np.cos(e_theta, out=cos_e)
+    np.sin(e_theta, out=sin_e)
+    np.arctan2(sin_e, cos_e, out=e_theta)
+    x_t, y_t, theta_t = z_tilde.columns
+    np.add(cos * e_x, sin * e_y, out=x_t)  # (23)
+    np.subtract(cos * e_y, sin * e_x, out=y_t)  # (23)
+    np.copyto(theta_t, e_theta)
 
 
 def sliding_surfaces(
-    z_tilde: np.ndarray,
+    z_tilde: Buffer,
     k1: np.ndarray,
     k2: np.ndarray,
     k3: np.ndarray,
-    sigma: np.ndarray,
-    sigma_star: np.ndarray,
+    sigma: Buffer,
+    sigma_star: Buffer,
 ) -> np.ndarray:
     """sigma (26) and sigma* = B0sigma^T sigma (46), (47); returns the term k2 x~ + k3 of (37).
 
     z_tilde: (B, 3); gains: (B,). Writes sigma and sigma_star, (B, 2) each; term: (B,).
     """
-    x_t, y_t, th_t = z_tilde[:, 0], z_tilde[:, 1], z_tilde[:, 2]
-    sigma1 = sigma[:, 0]
+    x_t, y_t, theta_t = z_tilde.columns
+    sigma1, sigma2 = sigma.columns
     np.multiply(k1, x_t, out=sigma1)  # (26)
-    sigma[:, 1] = k2 * y_t + k3 * th_t  # (26)
+    np.add(k2 * y_t, k3 * theta_t, out=sigma2)  # (26)
     term = k2 * x_t + k3
-    sigma_star[:, 0] = -k1 * sigma1  # (46)
-    sigma_star[:, 1] = k1 * y_t * sigma1 - term * sigma[:, 1]  # (46)
+    star1, star2 = sigma_star.columns
+    np.multiply(-k1, sigma1, out=star1)  # (46)
+    np.subtract(k1 * y_t * sigma1, term * sigma2, out=star2)  # (46)
     return term
 
 
@@ -75,35 +81,38 @@ def floored(term: np.ndarray) -> np.ndarray:
 
 def reference_terms(
     v_ref: np.ndarray, k1: np.ndarray, k2: np.ndarray, k3: np.ndarray
-) -> np.ndarray:
-    """[k1 v_lr, k2 v_lr, k3 omega_ar], the factors of A0sigma (36) that the state leaves alone.
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """k1 v_lr, k2 v_lr and k3 omega_ar, the factors of A0sigma (36) that the state leaves
+    alone.
 
-    v_ref: (..., B, 2); gains: (B,). Returns (..., B, 3).
+    v_ref: (..., B, 2); gains: (B,). Returns three (..., B).
     """
     v_lr, omega_ar = v_ref[..., 0], v_ref[..., 1]
-    return np.stack([k1 * v_lr, k2 * v_lr, k3 * omega_ar], axis=-1)
+    return k1 * v_lr, k2 * v_lr, k3 * omega_ar
 
 
 def feedforward(
-    z_tilde: np.ndarray,
-    trig: np.ndarray,
-    terms: np.ndarray,
+    z_tilde: Buffer,
+    trig: Buffer,
+    terms: tuple[np.ndarray, np.ndarray, np.ndarray],
     k1: np.ndarray,
     divisor: np.ndarray,
-    out: np.ndarray,
+    out: Buffer,
 ) -> np.ndarray:
     """-B0sigma^-1 A0sigma (36)-(38), dsigma/dt = 0, into `out` (B, 2), m/s and rad/s.
 
     trig: (B, 2) cos and sin of e_theta before its wrapping, those of theta~ up to
-    rounding; terms: (B, 3) from `reference_terms`; `divisor`
-    is k2 x~ + k3, or its floored value on a singular step.
+    rounding; terms: the three (B,) of `reference_terms`; `divisor` is k2 x~ + k3, or its
+    floored value on a singular step. Returns out's array.
     """
-    y_t = z_tilde[:, 1]
-    A1 = terms[:, 0] * trig[:, 0]  # (36)
-    A2 = terms[:, 1] * trig[:, 1] + terms[:, 2]  # (36)
-    np.divide(A2, divisor, out=out[:, 1])  # (38)
-    out[:, 0] = A1 / k1 + y_t * out[:, 1]  # (38)
-    return out
+    k1_v_lr, k2_v_lr, k3_omega_ar = terms
+    cos_e, sin_e = trig.columns
+    ff1, ff2 = out.columns
+    A1 = k1_v_lr * cos_e  # (36)
+    A2 = k2_v_lr * sin_e + k3_omega_ar  # (36)
+    np.divide(A2, divisor, out=ff2)  # (38)
+    np.add(A1 / k1, z_tilde.columns[1] * ff2, out=ff1)  # (38)
+    return out.array
 
 
 def velocity_command(
@@ -114,11 +123,11 @@ def velocity_command(
 
 
 def learning_rate(
-    xi: np.ndarray, sigma_star: np.ndarray, Gamma: np.ndarray, out: np.ndarray
+    xi_row: np.ndarray, sigma_star: np.ndarray, Gamma: np.ndarray, out: np.ndarray
 ) -> np.ndarray:
     """dW_k/dt = Gamma xi(sigma*) sigma*_k, the law of (56) written for W-hat, into `out`.
 
-    xi: (B, L); sigma_star: (B, 2); Gamma: (B,), zero for a case without the neural
-    term, whose weights then stay zero; out: (B, 2, L).
+    xi_row: (B, 1, L) the features as rows; sigma_star: (B, 2); Gamma: (B, 1), zero for a
+    case without the neural term, whose weights then stay zero; out: (B, 2, L).
     """
-    return np.multiply(xi[:, None, :], (Gamma[:, None] * sigma_star)[:, :, None], out=out)  # (56)
+    return np.multiply(xi_row, (Gamma * sigma_star)[:, :, None], out=out)  # (56)

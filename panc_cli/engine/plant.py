@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from panc_cli.engine.buffer import Buffer
+
 
 def kinematic_disturbance(
     t: np.ndarray, offset: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray
@@ -35,18 +37,21 @@ def derivatives(
     tau: np.ndarray,
     tau_p: np.ndarray,
     H: np.ndarray,
-    q_dot: np.ndarray,
+    u: Buffer,
+    q_dot: Buffer,
     v_dot: np.ndarray,
 ) -> None:
     """Writes q_dot (B, 3) from (1) and v_dot (B, 2) from (82), (84).
 
-    cos, sin: (B,) of the robot's theta. The robot moves with u = v + d_v;
-    H = diag(m, I) as (B, 2); C = 0 (83).
+    cos, sin: (B,) of the robot's theta. The robot moves with u = v + d_v, (B, 2), which
+    is written too; H = diag(m, I) as (B, 2); C = 0 (83).
     """
-    u = v + d_v
-    q_dot[:, 0] = u[:, 0] * cos  # (1)
-    q_dot[:, 1] = u[:, 0] * sin  # (1)
-    q_dot[:, 2] = u[:, 1]  # (1)
+    np.add(v, d_v, out=u.array)
+    u_l, omega = u.columns
+    x_dot, y_dot, theta_dot = q_dot.columns
+    np.multiply(u_l, cos, out=x_dot)  # (1)
+    np.multiply(u_l, sin, out=y_dot)  # (1)
+    np.copyto(theta_dot, omega)  # (1)
     np.subtract(
         (tau - tau_p) / H, d_v_dot, out=v_dot
     )  # (82), (84): H v_dot = tau - H d_v_dot - tau_p

@@ -9,13 +9,15 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from panc_cli.config import Case
 from panc_cli.engine import knc, plant, rbf, torque
+from panc_cli.engine.buffer import Buffer
 from panc_cli.engine.reference import COEFFICIENTS, coefficients, reference
 from panc_cli.signals import SIGNALS
 
@@ -185,7 +187,8 @@ class _Batch:
         self.k2 = _scalars([k.k2 for k in kn])
         self.k3 = _scalars([k.k3 for k in kn])
         self.Kp = _pairs([k.Kp for k in kn])
-        self.Gamma_v = _scalars([k.Gamma if c.knc_neural else 0.0 for k, c in zip(kn, self.cases)])
+        Gamma_v = [k.Gamma if c.knc_neural else 0.0 for k, c in zip(kn, self.cases)]
+        self.Gamma_v = _scalars(Gamma_v)[:, None]
         self.floor = np.array([k.on_singular == "floor" for k in kn])
         self.layer_v = rbf.Layer.of([k.network for k in kn], 2, L)
         self.H = _pairs([(p.robot.mass, p.robot.inertia) for p in ps])
@@ -219,7 +222,6 @@ class _Batch:
             k_P=_scalars([t.k_P for t in tnc])[:, None],
             layer_H=rbf.Layer.of([t.inertia_network for t in tnc], 3, L_H),
             layer_P=rbf.Layer.of([t.robust_network for t in tnc], 2, L_P),
-            W_work=np.zeros((len(tnc), 4, max(L_H, L_P))),
         )
 
         self.X0 = np.zeros(self.layout.size)
@@ -229,8 +231,8 @@ class _Batch:
 
     def inputs(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
         """What does not depend on the state, at times t (K,) s, for every row: q_r (K, B, 3),
-        v_ref (K, B, 2), the feedforward's reference terms (K, B, 3), and d_v, d_v_dot and
-        the d_v the sensors add to v (K, B, 2) each."""
+        v_ref (K, B, 2), the feedforward's three reference terms (K, B) each, and d_v,
+        d_v_dot and the d_v the sensors add to v (K, B, 2) each."""
         q_r, v_ref = reference(t, self.trajectories)
         d = self.disturbances
         d_v, d_v_dot = plant.kinematic_disturbance(t, d[:, 0:2], d[:, 2:4], d[:, 4:6])
@@ -238,7 +240,13 @@ class _Batch:
         rows, more = self.trajectory_of, self.disturbance_of
         v_ref = v_ref[:, rows]
         terms = knc.reference_terms(v_ref, self.k1, self.k2, self.k3)
-        return q_r[:, rows], v_ref, terms, d_v[:, more], d_v_dot[:, more], d_v_seen[:, more]
+        return q_r[:, rows], v_ref, *terms, d_v[:, more], d_v_dot[:, more], d_v_seen[:, more]
+
+    def steps(self, chunk: int) -> Iterator[tuple[np.ndarray, ...]]:
+        """The `inputs` of steps 0 ... n in turn, computed `chunk` steps at a time."""
+        for start in range(0, self.n + 1, chunk):
+            t = np.arange(start, min(start + chunk, self.n + 1)) * self.dt
+            yield from zip(*self.inputs(t))
 
 
 def _distinct(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -276,6 +284,15 @@ def run_batch(cases: Sequence[Case], progress: Progress | None = None) -> list[C
     return [r for r in out if r is not None]
 
 
+class _LawRows(NamedTuple):
+    """One torque law's rows of the step's signals, as views made once."""
+
+    v_c_dot: np.ndarray
+    e_c: np.ndarray
+    tau: np.ndarray
+    H_hat: np.ndarray
+
+
 def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
     B, n, dt, lay = len(b.cases), b.n, b.dt, b.layout
     rows_c, rows_n, rows_t = b.rows["ctc"], b.rows["nnc"], b.rows["tnc"]
@@ -288,19 +305,23 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
     q, v, W_v, W_n, E, W_H, W_P = (state[s.name] for s in lay.states)
     q_dot, v_dot, W_v_dot, W_n_dot, E_dot, W_H_dot, W_P_dot = (rate[s.name] for s in lay.states)
 
-    # The signals of the current step, overwritten every step.
-    q_k, e, z_tilde = np.zeros((B, 3)), np.zeros((B, 3)), np.zeros((B, 3))
-    trig = np.zeros((B, 2))
-    ff = np.zeros((B, 2))
+    # The signals of the current step, overwritten every step, with views of their
+    # columns made once (see Buffer).
+    q_k, cos_theta, sin_theta = np.zeros((B, 3)), np.zeros(B), np.zeros(B)
+    theta = q[:, 2]
+    e, z_tilde = Buffer.zeros(B, 3), Buffer.zeros(B, 3)
+    trig, ff, u = Buffer.zeros(B, 2), Buffer.zeros(B, 2), Buffer.zeros(B, 2)
     # sigma, sigma* and the step before's, swapped each step for the backward differences.
-    sigma, sigma_previous = np.zeros((B, 2)), np.zeros((B, 2))
-    sigma_star, sigma_star_previous = np.zeros((B, 2)), np.zeros((B, 2))
-    tau, H_hat = np.zeros((B, 2)), np.zeros((B, 2))
+    sigma, sigma_previous = Buffer.zeros(B, 2), Buffer.zeros(B, 2)
+    sigma_star, sigma_star_previous = Buffer.zeros(B, 2), Buffer.zeros(B, 2)
+    zeros = np.zeros((B, 2))
+    v_c_dot, e_c, tau, H_hat = (np.zeros((B, 2)) for _ in range(4))
     H_true = b.H
     H_hat[rows_c] = H_true[rows_c]
-    zeros = np.zeros((B, 2))
-    v_c_dot = zeros
-    s_t = P_hat_s = np.zeros((B_t, 2))
+    ctc_, nnc_, tnc_ = (
+        _LawRows(v_c_dot[r], e_c[r], tau[r], H_hat[r]) for r in (rows_c, rows_n, rows_t)
+    )
+    H_ctc, q_tnc, q_dot_ = H_true[rows_c], Buffer(q[rows_t]), Buffer(q_dot)
 
     steps = record_steps(n, b.record_every)
     rec = {
@@ -317,19 +338,19 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
     def snapshot() -> dict[str, np.ndarray]:
         """The signals of the current step by results.md's names."""
         if k > 0:  # backward differences, only where they are recorded
-            sigma_dot = (sigma - sigma_previous) / dt
-            sigma_star_dot = (sigma_star - sigma_star_previous) / dt
+            sigma_dot = (sigma.array - sigma_previous.array) / dt
+            sigma_star_dot = (sigma_star.array - sigma_star_previous.array) / dt
         else:
             sigma_dot = sigma_star_dot = zeros
         return {
             "q": q_k,
             "q_r": q_r,
-            "e": e,
-            "z_tilde": z_tilde,
+            "e": e.array,
+            "z_tilde": z_tilde.array,
             "v_ref": v_ref,
-            "sigma": sigma,
+            "sigma": sigma.array,
             "sigma_dot": sigma_dot,
-            "sigma_star": sigma_star,
+            "sigma_star": sigma_star.array,
             "sigma_star_dot": sigma_star_dot,
             "v_c": v_c,
             "v": v_m,
@@ -392,16 +413,12 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
         freeze()
 
     chunk = max(1, CHUNK_ELEMENTS // (B * 14))  # inputs hold 14 numbers a row a step
-    chunk_start = chunk_end = 0
     previous_term = v_c_previous = None
-    for k in range(n + 1):
-        if k == chunk_end:
-            t = np.arange(k, min(k + chunk, n + 1)) * dt
-            inputs = b.inputs(t)
-            chunk_start, chunk_end = k, k + len(t)
-        q_r, v_ref, terms, d_v, d_v_dot, d_v_seen = (x[k - chunk_start] for x in inputs)
+    for k, inputs in enumerate(b.steps(chunk)):
+        q_r, v_ref, k1_v_lr, k2_v_lr, k3_omega_ar, d_v, d_v_dot, d_v_seen = inputs
         np.copyto(q_k, q)
-        cos_theta, sin_theta = np.cos(q[:, 2]), np.sin(q[:, 2])
+        np.cos(theta, out=cos_theta)
+        np.sin(theta, out=sin_theta)
         sigma, sigma_previous = sigma_previous, sigma
         sigma_star, sigma_star_previous = sigma_star_previous, sigma_star
         knc.posture_errors(q, q_r, cos_theta, sin_theta, e, z_tilde, trig)
@@ -425,22 +442,31 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
 
         xi_v = b.layer_v.features(sigma_star)
         P_hat_v = rbf.output(W_v, xi_v)  # (52)
+        terms = (k1_v_lr, k2_v_lr, k3_omega_ar)
         knc.feedforward(z_tilde, trig, terms, b.k1, divisor, ff)
-        v_c = knc.velocity_command(ff, P_hat_v, sigma_star, b.Kp)
+        v_c = knc.velocity_command(ff.array, P_hat_v, sigma_star.array, b.Kp)
         if k > 0:
-            v_c_dot = (v_c - v_c_previous) / dt
+            np.divide(v_c - v_c_previous, dt, out=v_c_dot)
         v_m = v + d_v_seen
-        e_c = v_c - v_m  # (60)
+        np.subtract(v_c, v_m, out=e_c)  # (60)
 
-        tau[rows_c] = torque.ctc(v_c_dot[rows_c], e_c[rows_c], H_true[rows_c], b.Kr)
-        tau[rows_n], W_n_dot[:] = torque.nnc(v_c_dot[rows_n], e_c[rows_n], W_n, b.Gamma_n, b.Kv)
-        H_hat[rows_n] = W_n
-        tau_t, s_t, H_hat_t, P_hat_s = torque.tnc(
-            v_c_dot[rows_t], e_c[rows_t], E, q[rows_t], W_H, W_P, b.tnc, W_H_dot, W_P_dot
+        torque.ctc(ctc_.v_c_dot, ctc_.e_c, H_ctc, b.Kr, out=ctc_.tau)
+        torque.nnc(nnc_.v_c_dot, nnc_.e_c, W_n, b.Gamma_n, b.Kv, nnc_.tau, W_n_dot)
+        np.copyto(nnc_.H_hat, W_n)
+        s_t, P_hat_s = torque.tnc(
+            tnc_.v_c_dot,
+            tnc_.e_c,
+            E,
+            q_tnc,
+            W_H,
+            W_P,
+            b.tnc,
+            W_H_dot,
+            W_P_dot,
+            tnc_.tau,
+            tnc_.H_hat,
         )
-        tau[rows_t] = tau_t
-        H_hat[rows_t] = H_hat_t
-        E_dot[:] = e_c[rows_t]
+        np.copyto(E_dot, tnc_.e_c)
         tau_p = plant.friction(v_m, b.f_s)
 
         if k == record_at[recorded]:
@@ -451,8 +477,10 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
             break
         v_c_previous = v_c
 
-        plant.derivatives(cos_theta, sin_theta, v, d_v, d_v_dot, tau, tau_p, H_true, q_dot, v_dot)
-        knc.learning_rate(xi_v, sigma_star, b.Gamma_v, W_v_dot)
+        plant.derivatives(
+            cos_theta, sin_theta, v, d_v, d_v_dot, tau, tau_p, H_true, u, q_dot_, v_dot
+        )
+        knc.learning_rate(b.layer_v.xi_row, sigma_star.array, b.Gamma_v, W_v_dot)
         for name, rows in frozen.items():  # a stopped case keeps its state
             rate[name][rows] = 0.0
         X_dot *= dt
