@@ -322,6 +322,9 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
         _LawRows(v_c_dot[r], e_c[r], tau[r], H_hat[r]) for r in (rows_c, rows_n, rows_t)
     )
     H_ctc, q_tnc, q_dot_ = H_true[rows_c], Buffer(q[rows_t]), Buffer(q_dot)
+    # A law with no rows in the batch is skipped: on no rows it costs as much as on some.
+    has_ctc, has_nnc, has_tnc = (r.stop > r.start for r in (rows_c, rows_n, rows_t))
+    s_t = P_hat_s = np.zeros((0, 2))
 
     steps = record_steps(n, b.record_every)
     rec = {
@@ -450,23 +453,26 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
         v_m = v + d_v_seen
         np.subtract(v_c, v_m, out=e_c)  # (60)
 
-        torque.ctc(ctc_.v_c_dot, ctc_.e_c, H_ctc, b.Kr, out=ctc_.tau)
-        torque.nnc(nnc_.v_c_dot, nnc_.e_c, W_n, b.Gamma_n, b.Kv, nnc_.tau, W_n_dot)
-        np.copyto(nnc_.H_hat, W_n)
-        s_t, P_hat_s = torque.tnc(
-            tnc_.v_c_dot,
-            tnc_.e_c,
-            E,
-            q_tnc,
-            W_H,
-            W_P,
-            b.tnc,
-            W_H_dot,
-            W_P_dot,
-            tnc_.tau,
-            tnc_.H_hat,
-        )
-        np.copyto(E_dot, tnc_.e_c)
+        if has_ctc:
+            torque.ctc(ctc_.v_c_dot, ctc_.e_c, H_ctc, b.Kr, out=ctc_.tau)
+        if has_nnc:
+            torque.nnc(nnc_.v_c_dot, nnc_.e_c, W_n, b.Gamma_n, b.Kv, nnc_.tau, W_n_dot)
+            np.copyto(nnc_.H_hat, W_n)
+        if has_tnc:
+            s_t, P_hat_s = torque.tnc(
+                tnc_.v_c_dot,
+                tnc_.e_c,
+                E,
+                q_tnc,
+                W_H,
+                W_P,
+                b.tnc,
+                W_H_dot,
+                W_P_dot,
+                tnc_.tau,
+                tnc_.H_hat,
+            )
+            np.copyto(E_dot, tnc_.e_c)
         tau_p = plant.friction(v_m, b.f_s)
 
         if k == record_at[recorded]:
