@@ -11,6 +11,7 @@ from conftest import PAPER
 from oracle import simulate_case
 
 from panc_cli.config import Case, parse_experiment
+from panc_cli.engine import simulate
 from panc_cli.engine.simulate import (
     CaseResult,
     _distinct,
@@ -152,6 +153,18 @@ cases:
     torque: nnc
     simulation: {divergence_bound: 0.5}
 """
+
+
+def test_inputs_in_many_chunks_give_the_same_run(
+    monkeypatch: pytest.MonkeyPatch, twelve: tuple[Case, ...], batch_of_twelve: list[CaseResult]
+) -> None:
+    """The state-free inputs are computed a chunk of steps at a time: chunks of 13 steps
+    (1001 steps in 77 chunks) give the run of one chunk, bit for bit."""
+    monkeypatch.setattr(simulate, "CHUNK_ELEMENTS", 12 * 14 * 13)
+    for chunked, whole in zip(run_batch(twelve), batch_of_twelve, strict=True):
+        assert (chunked.status, chunked.steps_completed) == (whole.status, whole.steps_completed)
+        for name, values in whole.signals.items():
+            assert np.array_equal(chunked.signals[name], values), f"{whole.case.case_id}: {name}"
 
 
 def test_mixed_batch_with_options_equals_the_oracle() -> None:

@@ -324,7 +324,7 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
     H_ctc, q_tnc, q_dot_ = H_true[rows_c], Buffer(q[rows_t]), Buffer(q_dot)
     # A law with no rows in the batch is skipped: on no rows it costs as much as on some.
     has_ctc, has_nnc, has_tnc = (r.stop > r.start for r in (rows_c, rows_n, rows_t))
-    s_t = P_hat_s = np.zeros((0, 2))
+    s_t = P_hat_s = np.zeros((B_t, 2))
 
     steps = record_steps(n, b.record_every)
     rec = {
@@ -486,7 +486,7 @@ def _loop(b: _Batch, progress: Progress | None) -> list[CaseResult]:
         plant.derivatives(
             cos_theta, sin_theta, v, d_v, d_v_dot, tau, tau_p, H_true, u, q_dot_, v_dot
         )
-        knc.learning_rate(b.layer_v.xi_row, sigma_star.array, b.Gamma_v, W_v_dot)
+        knc.learning_rate(b.layer_v.xi_row, sigma_star.array, b.Gamma_v, W_v_dot)  # xi_v's rows
         for name, rows in frozen.items():  # a stopped case keeps its state
             rate[name][rows] = 0.0
         X_dot *= dt

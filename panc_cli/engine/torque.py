@@ -100,6 +100,7 @@ class TncParameters:
 
 
 def _terms(layer: rbf.Layer) -> tuple[np.ndarray, np.ndarray]:
+    """Two zero arrays (Bt, 2, L) for a layer of Bt cases and L neurons."""
     shape = (len(layer.xi), 2, layer.xi.shape[1])
     return np.zeros(shape), np.zeros(shape)
 
@@ -119,11 +120,11 @@ def tnc(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The proposed torque controller TNC: DNC plus RNC (61), (62), (65), (70).
 
-    E: (Bt, 2) integral of e_c; q: (Bt, 3) posture as integrated; W_H: (Bt, 2, L_H)
-    inertia weights; W_P: (Bt, 2, L_P) robust-term weights. Writes tau and H_hat, (Bt, 2)
-    each, and the weights' time derivatives into W_H_dot and W_P_dot (same shapes as
-    the weights); returns s (p's buffer) and P_hat_s, (Bt, 2) each. E's derivative is
-    e_c.
+    E: (Bt, 2) integral of e_c; q: the (Bt, 3) posture as integrated, a Buffer over the
+    state; W_H: (Bt, 2, L_H) inertia weights; W_P: (Bt, 2, L_P) robust-term weights.
+    Writes tau and H_hat, (Bt, 2) each, and the weights' time derivatives into W_H_dot
+    and W_P_dot (same shapes as the weights); returns s and P_hat_s, (Bt, 2) each, s
+    being p's buffer, which the next call overwrites. E's derivative is e_c.
     """
     s = np.add(e_c, p.Lambda * E, out=p.s.array)  # (61)
     v_r_dot = v_c_dot + p.Lambda * e_c  # (61)
