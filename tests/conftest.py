@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import subprocess
 import sys
 from pathlib import Path
 
@@ -13,6 +14,7 @@ from panc_cli.runner import run_experiment
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "experiments.yaml"
+PANC = (sys.executable, "-m", "panc_cli")  # the real command
 
 
 def short_text(duration: float = 3.0) -> str:
@@ -37,6 +39,15 @@ def run_main(args: list[str], monkeypatch: pytest.MonkeyPatch) -> int:
     with pytest.raises(SystemExit) as exit_:
         main()
     return exit_.value.code
+
+
+def panc_process(
+    *args: str, cwd: Path | None = None, timeout: float | None = None
+) -> subprocess.CompletedProcess[str]:
+    """`panc ARGS` in a process of its own, its output captured as text, whatever its exit."""
+    return subprocess.run(
+        [*PANC, *args], cwd=cwd, capture_output=True, text=True, check=False, timeout=timeout
+    )
 
 
 @pytest.fixture(scope="session")

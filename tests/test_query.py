@@ -6,14 +6,12 @@ import csv
 import io
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
-from conftest import short_text, write_run
+from conftest import panc_process, short_text, write_run
 from typer.testing import CliRunner
 
 from panc_cli import cli
@@ -308,14 +306,8 @@ def test_bad_queries_are_refused_with_the_valid_names(
     assert says in message
 
 
-def _main(argv: list[str]) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "panc_cli", *argv], capture_output=True, text=True, timeout=120
-    )
-
-
 def test_bad_query_exits_2_without_traceback_in_a_real_process(short_run: Path) -> None:
-    done = _main(["query", "metrics", str(short_run), "--where", "torq=tnc"])
+    done = panc_process("query", "metrics", str(short_run), "--where", "torq=tnc", timeout=120)
     assert done.returncode == 2
     # rich wraps stderr at the terminal's width (80 on a pipe)
     message = " ".join(done.stderr.split())
@@ -338,7 +330,7 @@ def test_foreign_results_files_exit_2(tmp_path: Path) -> None:
     for name, says in expected.items():
         message = refused("query", "cases", tmp_path / name)
         assert says in message, name
-    done = _main(["claims", str(tmp_path / "future.h5")])
+    done = panc_process("claims", str(tmp_path / "future.h5"), timeout=120)
     assert done.returncode == 2
     assert expected["future.h5"] in " ".join(done.stderr.split())
     assert "Traceback" not in done.stderr
@@ -349,9 +341,11 @@ def test_foreign_results_files_exit_2(tmp_path: Path) -> None:
 
 
 def test_csv_on_a_pipe_has_no_colour(short_run: Path) -> None:
-    done = _main(["query", "metrics", str(short_run), "--format", "csv", "-m", "rms_e_pos"])
+    done = panc_process(
+        "query", "metrics", str(short_run), "--format", "csv", "-m", "rms_e_pos", timeout=120
+    )
     assert done.returncode == 0
     assert "\x1b" not in done.stdout and done.stderr == ""
     assert done.stdout.splitlines()[0] == "case_id,scenario,knc,torque,status,rms_e_pos"
-    table = _main(["query", "cases", str(short_run)])
+    table = panc_process("query", "cases", str(short_run), timeout=120)
     assert table.returncode == 0 and "\x1b" not in table.stdout

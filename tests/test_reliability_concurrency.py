@@ -9,18 +9,15 @@ from __future__ import annotations
 
 import re
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
 
-from conftest import short_text
+from conftest import PANC, panc_process, short_text
 from test_reliability_crash import CRASH_YAML, assert_same_case
 
 from panc_cli.config import parse_experiment
 from panc_cli.store import PARTIAL, ResultsFile, RunWriter, reserve_run_id, utc_now
-
-PANC = (sys.executable, "-m", "panc_cli")
 
 
 def test_two_runs_at_once_write_two_files(tmp_path: Path) -> None:
@@ -88,12 +85,7 @@ def test_a_partial_has_one_writer(tmp_path: Path) -> None:
     writer = RunWriter.create(tmp_path, experiment, utc_now())
     (tmp_path / "crash.yaml").write_text(CRASH_YAML)
     try:
-        done = subprocess.run(
-            [*PANC, "run", str(tmp_path / "crash.yaml"), "--resume", str(writer.path)],
-            capture_output=True,
-            text=True,
-            check=False,
-        )
+        done = panc_process("run", str(tmp_path / "crash.yaml"), "--resume", str(writer.path))
     finally:
         writer.close("incomplete")
     assert done.returncode == 2, done.stderr
@@ -126,30 +118,17 @@ def test_readers_read_finished_files_while_a_run_writes(tmp_path: Path, short_ru
                     for case_id in want.case_ids():
                         assert_same_case(got, want, case_id)
         # `latest` is the newest finished run, never the one being written
-        cases = subprocess.run(
-            [*PANC, "query", "cases", "--results-dir", str(results)],
-            capture_output=True,
-            text=True,
-            check=False,
-        )
+        cases = panc_process("query", "cases", "--results-dir", str(results))
         assert cases.returncode == 0, cases.stderr
         assert f"cases of {finished.name[:-3]}" in cases.stdout
         ids = re.findall(r"(?:nominal|disturbed)-(?:plain|neural)-[a-z]{3}", cases.stdout)
         assert len(set(ids)) == 12
-        metrics = subprocess.run(
-            [*PANC, "query", "metrics", str(finished), "--format", "csv"],
-            capture_output=True,
-            text=True,
-            check=False,
-        )
+        metrics = panc_process("query", "metrics", str(finished), "--format", "csv")
         assert metrics.returncode == 0, metrics.stderr
         assert len(metrics.stdout.strip().splitlines()) == 13  # a header and twelve cases
         assert writer.poll() is None  # the run was writing all along
-        report = subprocess.run(
-            [*PANC, "report", str(finished), "--format", "html", "--out", str(tmp_path / "r")],
-            capture_output=True,
-            text=True,
-            check=False,
+        report = panc_process(
+            "report", str(finished), "--format", "html", "--out", str(tmp_path / "r")
         )
         assert report.returncode == 0, report.stderr
         assert (tmp_path / "r" / "report.html").stat().st_size > 10_000

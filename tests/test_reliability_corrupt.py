@@ -6,19 +6,15 @@ read results: `panc query cases`, `panc query metrics`, `panc claims`, `panc rep
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
-from conftest import run_main
+from conftest import panc_process, run_main
 
 from panc_cli.store import ResultsError, ResultsFile
-
-PANC = (sys.executable, "-m", "panc_cli")
 
 
 def truncated(good: bytes, path: Path) -> None:
@@ -120,9 +116,7 @@ def test_commands_refuse_a_damaged_file_with_exit_2(
 
 @pytest.mark.parametrize("name", ["truncated", "foreign", "newer schema"])
 def test_the_real_command_refuses_a_damaged_file(name: str, damaged: dict[str, Path]) -> None:
-    done = subprocess.run(
-        [*PANC, "query", "cases", str(damaged[name])], capture_output=True, text=True, check=False
-    )
+    done = panc_process("query", "cases", str(damaged[name]))
     assert done.returncode == 2, done.stderr
     assert DAMAGE[name][1] in " ".join(done.stderr.split()) and "Traceback" not in done.stderr
 
@@ -138,12 +132,7 @@ def test_a_half_written_case_is_not_a_finished_one(short_run: Path, tmp_path: Pa
     with ResultsFile(path) as results:
         ids = results.case_ids()
     assert len(ids) == 10 and "nominal-plain-ctc" not in ids and "nominal-plain-nnc" not in ids
-    done = subprocess.run(
-        [*PANC, "query", "metrics", str(path), "--format", "csv"],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    done = panc_process("query", "metrics", str(path), "--format", "csv")
     assert done.returncode == 0, done.stderr
     assert len(done.stdout.strip().splitlines()) == 11  # header and the ten finished cases
 
@@ -161,8 +150,6 @@ def test_damaged_signal_data_is_refused_not_an_internal_error(
         ["query", "metrics"],
         ["query", "signal", "--case", "nominal-plain-ctc", "--signal", "q"],
     ):
-        done = subprocess.run(
-            [*PANC, *command, str(path)], capture_output=True, text=True, check=False
-        )
+        done = panc_process(*command, str(path))
         assert done.returncode == 2, done.stderr
         assert str(path) in done.stderr and "internal error" not in done.stderr

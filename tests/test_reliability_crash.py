@@ -20,7 +20,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import short_text, write_run
+from conftest import PANC, panc_process, short_text, write_run
 from rich.console import Console
 
 from panc_cli.config import Experiment, parse_experiment
@@ -42,7 +42,6 @@ overrides:
 """
 CASES = 8
 QUIET = Console(stderr=True, quiet=True)
-PANC = (sys.executable, "-m", "panc_cli")
 
 
 def crash_experiment() -> Experiment:
@@ -254,12 +253,7 @@ def test_resume_refuses_when_the_experiment_changed(tmp_path: Path) -> None:
             resume=str(partial),
             console=QUIET,
         )
-    cli = subprocess.run(
-        [*PANC, "run", str(tmp_path / "changed.yaml"), "--resume", str(partial)],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    cli = panc_process("run", str(tmp_path / "changed.yaml"), "--resume", str(partial))
     assert cli.returncode == 2, cli.stderr
     assert "experiment changed" in cli.stderr and "Traceback" not in cli.stderr
     assert partial.read_bytes() == before  # refused: the file is untouched
@@ -297,9 +291,7 @@ def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(tmp_path: Pa
     with ResultsFile(partial) as got:
         assert got.attrs["status"] == "incomplete"
         assert len(got.case_ids()) < CASES
-    done = subprocess.run(
-        [*PANC, *command.split()[1:]], capture_output=True, text=True, check=False
-    )
+    done = panc_process(*command.split()[1:])
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().splitlines()[-1] == str(partial)[: -len(PARTIAL)]
     assert_same_run(Path(done.stdout.strip().splitlines()[-1]), reference)

@@ -7,20 +7,18 @@ other cases of its batch exactly as they would be alone.
 from __future__ import annotations
 
 import re
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import short_text
+from conftest import panc_process, short_text
 
 from panc_cli.config import load_experiment, parse_experiment
 from panc_cli.engine.simulate import CaseResult, plan_batches, run_batch, steps_of
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
-PANC = (sys.executable, "-m", "panc_cli")
 TIME = r"t = (\d+\.\d{3}) s"
 
 
@@ -162,11 +160,8 @@ def test_a_batch_of_one_torque_law_runs(torques: list[str]) -> None:
 
 
 def test_panc_run_exits_1_and_names_the_failed_cases(tmp_path: Path) -> None:
-    done = subprocess.run(
-        [*PANC, "run", str(EXAMPLES / "diverged-bound.yaml"), "--results-dir", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        check=False,
+    done = panc_process(
+        "run", str(EXAMPLES / "diverged-bound.yaml"), "--results-dir", str(tmp_path)
     )
     assert done.returncode == 1, done.stderr
     err = " ".join(done.stderr.split())

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import PAPER, short_text
+from conftest import PAPER, panc_process, short_text
 from typer.testing import CliRunner
 
 from panc_cli.cli import Refused, app, main
@@ -21,7 +21,6 @@ from panc_cli.store import ResultsError
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
-PANC = (sys.executable, "-m", "panc_cli")
 
 
 @pytest.fixture(scope="module")
@@ -104,7 +103,7 @@ SUBPROCESS = ["run ok", "a case diverged", "validation failed", "unknown run", "
 @pytest.mark.parametrize("name", SUBPROCESS)
 def test_exit_code_of_the_real_command(name: str, folder: Path) -> None:
     args, code, _ = CASES[name]
-    done = subprocess.run([*PANC, *args], cwd=folder, capture_output=True, text=True, check=False)
+    done = panc_process(*args, cwd=folder)
     assert done.returncode == code, done.stderr
     assert "Traceback" not in done.stderr
     if code in (0, 1) and args[0] == "run":  # the path written is the last line of stdout

@@ -8,13 +8,11 @@ can be checked against the line of the change.
 from __future__ import annotations
 
 import re
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
-from conftest import run_main
+from conftest import panc_process, run_main
 
 from panc_cli.config import ConfigError, load_experiment, parse_experiment
 
@@ -509,13 +507,7 @@ def test_the_real_command_refuses_without_a_traceback(
 ) -> None:
     (tmp_path / "bad.yaml").write_text(PAPER.replace("record_every: 10", "record_evry: 10"))
     (tmp_path / "broken.yaml").write_text(PAPER.replace("[1.0, 1.0]", "[1.0, 1.0", 1))
-    done = subprocess.run(
-        [sys.executable, "-m", "panc_cli", *args],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    done = panc_process(*args, cwd=tmp_path)
     assert done.returncode == 2, done.stderr
     assert words in " ".join(done.stderr.split()) and "Traceback" not in done.stderr
     assert done.stdout == ""
