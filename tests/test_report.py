@@ -30,6 +30,13 @@ REFERENCE_ATTRIBUTES = {"href", "src", "srcset", "action", "data", "poster", "xl
 PAGE_MARKER = re.compile(rb"/Type\s*/Page\b(?!s)")
 
 
+def one_second(grid: str | None) -> str:
+    """The paper's experiment file over 1 s, its grid section replaced by `grid` (or
+    dropped)."""
+    section = f"\n{grid}\n\n" if grid else "\n\n"
+    return re.sub(r"\ngrid:.*?\n\n", section, short_text(1.0), flags=re.S)
+
+
 def paper_figure_ids() -> set[str]:
     """The figure ids of a report of the twelve paper cases: 12 per group."""
     ids = set()
@@ -168,12 +175,7 @@ def test_report_of_a_short_run(short_run: Path, tmp_path: Path) -> None:
 
 def test_cases_that_did_not_end_ok_are_listed_first(tmp_path: Path) -> None:
     """Two cases diverge at once; the third (given a far bound) runs to the end."""
-    text = re.sub(
-        r"\ngrid:.*?\n\n",
-        "\ngrid: {scenario: [nominal], knc: [plain], torque: [ctc, nnc, tnc]}\n\n",
-        short_text(1.0),
-        flags=re.S,
-    )
+    text = one_second("grid: {scenario: [nominal], knc: [plain], torque: [ctc, nnc, tnc]}")
     text = text.replace("divergence_bound: 1000.0", "divergence_bound: 0.05").replace(
         "overrides: {}", "overrides: {nominal-plain-nnc: {simulation: {divergence_bound: 1000.0}}}"
     )
@@ -204,7 +206,7 @@ def test_cases_that_did_not_end_ok_are_listed_first(tmp_path: Path) -> None:
 @pytest.fixture(scope="module")
 def custom_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """One case outside the paper's grid, over 1 s."""
-    text = re.sub(r"\ngrid:.*?\n\n", "\n\n", short_text(1.0), flags=re.S).replace(
+    text = one_second(None).replace(
         "cases: {}", "cases: {my-case: {scenario: disturbed, knc: neural, torque: tnc}}"
     )
     return write_run(parse_experiment(text, "x.yaml"), tmp_path_factory.mktemp("custom"))
@@ -225,12 +227,7 @@ def test_a_single_custom_case(custom_run: Path, tmp_path: Path) -> None:
 
 
 def test_a_group_without_tnc_says_what_it_omits(tmp_path: Path) -> None:
-    text = re.sub(
-        r"\ngrid:.*?\n\n",
-        "\ngrid: {scenario: [disturbed], knc: [plain], torque: [ctc, nnc]}\n\n",
-        short_text(1.0),
-        flags=re.S,
-    )
+    text = one_second("grid: {scenario: [disturbed], knc: [plain], torque: [ctc, nnc]}")
     results = write_run(parse_experiment(text, "x.yaml"), tmp_path / "results")
     ids = {f"fig-{kind}-disturbed-plain" for kind in (*KINDS, "inertia")}
     ids |= {"fig-ec-disturbed-plain-ctc", "fig-ec-disturbed-plain-nnc"}
