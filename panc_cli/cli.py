@@ -78,7 +78,7 @@ def run(
     jobs: Annotated[
         int | None,
         typer.Option(
-            "--jobs", min=1, metavar="N", help="Processes to run batches on (default: every core)."
+            "--jobs", min=1, metavar="N", help="Threads to simulate on (default: every core)."
         ),
     ] = None,
 ) -> None:

@@ -247,6 +247,14 @@ class Grid(Strict_):
         return value
 
 
+class ResultsOptions(Strict_):
+    """How the results file is written (docs/results.md)."""
+
+    compression: Literal["none", "gzip"] = Field(
+        "none", description="none, or gzip with shuffle: about a third smaller, slower to write"
+    )
+
+
 class ExtraCase(Strict_):
     """A named case beside the grid: its kind, and any parameter sections to override."""
 
@@ -276,6 +284,7 @@ class ExperimentFile(Strict_):
     grid: Grid | None = None
     overrides: dict[str, dict[str, Any]] = {}
     cases: dict[str, ExtraCase] = {}
+    results: ResultsOptions = ResultsOptions()
 
 
 class Case(Strict_):
@@ -302,6 +311,7 @@ class Experiment(Strict_):
     source: str
     text: str
     cases: tuple[Case, ...]
+    compression: Literal["none", "gzip"] = "none"
 
     def sha256(self) -> str:
         return hashlib.sha256(self.text.encode()).hexdigest()
@@ -710,5 +720,10 @@ def parse_experiment(text: str, source: str = "<string>") -> Experiment:
         )
     reporter.raise_if_any()
     return Experiment(
-        name=top.name, description=top.description, source=source, text=text, cases=tuple(cases)
+        name=top.name,
+        description=top.description,
+        source=source,
+        text=text,
+        cases=tuple(cases),
+        compression=top.results.compression,
     )

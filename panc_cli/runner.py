@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import os
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,13 +18,18 @@ from rich.progress import (
 )
 
 from panc_cli.config import Case, Experiment
-from panc_cli.engine.parallel import Workers, available_cores, spread
-from panc_cli.engine.simulate import CaseResult, plan_batches, steps_of
+from panc_cli.engine.kernel import set_threads
+from panc_cli.engine.simulate import (
+    CaseResult,
+    compile_engine,
+    failed,
+    plan_batches,
+    run_batch,
+    steps_of,
+)
 from panc_cli.store import PARTIAL, ResultsError, RunWriter, resolve_run, utc_now
 
-# Cases per batch: a batch is the unit of work flushed to disk (and lost to a kill).
-# Throughput stops growing near a thousand cases (0.81 million case-steps/s at 1024,
-# 0.84 at 2048, 0.79 at 4096), so a larger batch would only lose more to a kill.
+# Cases per batch: a batch is the unit of work written to disk (and lost to a kill).
 MAX_BATCH = 1024
 
 
@@ -85,25 +91,14 @@ def run_experiment(
 ) -> RunOutcome:
     """Simulate `cases` and write them to a new results file (or finish `resume`).
 
-    Batches run on `jobs` processes (default: every core this process may use); each
-    batch's cases are written and flushed as soon as the batch finishes.
+    Batches run one after another, each on `jobs` threads (default: every core this
+    process may use); each batch's cases are written and flushed as soon as it finishes.
     """
     console = console or Console(stderr=True)
-    count = available_cores() if jobs is None else max(1, jobs)
-    # Fork only as many workers as there can be batches, before any file is open.
-    most = len(spread(plan_batches(cases, MAX_BATCH), count))
-    with Workers(min(count, most)) as workers:
-        return _run(experiment, cases, Path(results_dir), resume, console, workers)
-
-
-def _run(
-    experiment: Experiment,
-    cases: Sequence[Case],
-    results_dir: Path,
-    resume: str | None,
-    console: Console,
-    workers: Workers,
-) -> RunOutcome:
+    set_threads(available_cores() if jobs is None else jobs)
+    results_dir = Path(results_dir)
+    if cases:  # before any file is made: compiling may take a while, and be interrupted
+        _prepare_engine(console)
     if resume is not None:
         writer, done = _open_resume(resume, results_dir, experiment, cases)
     else:
@@ -111,7 +106,7 @@ def _run(
     # _open_resume refused any finished case whose parameters changed.
     kept = [c.case_id for c in cases if c.case_id in done]
     todo = [c for c in cases if c.case_id not in done]
-    batches = spread(plan_batches(todo, MAX_BATCH), workers.count)
+    batches = plan_batches(todo, MAX_BATCH)
     results: list[CaseResult] = []
     columns = (
         TextColumn("{task.description}"),
@@ -121,7 +116,6 @@ def _run(
         TimeRemainingColumn(),
     )
     try:
-        # No refresh thread: the workers are forked, and a fork should see one thread.
         with Progress(*columns, console=console, auto_refresh=False) as progress:
             overall = progress.add_task(
                 f"{writer.run_id}: {len(todo)} cases", total=len(todo), clock="cases done"
@@ -145,7 +139,8 @@ def _run(
                 progress.update(tasks[index], completed=k, clock=clock)
                 progress.refresh()
 
-            for index, batch_results in workers.run(batches, report):
+            for index, batch in enumerate(batches):
+                batch_results = _guarded(batch, lambda k, n, index=index: report(index, k, n))
                 for result in batch_results:
                     writer.write_case(result)
                 results.extend(batch_results)
@@ -163,3 +158,27 @@ def _run(
     not_ok += [(r.case.case_id, r.status, r.message) for r in results if r.status != "ok"]
     path = writer.close("complete")
     return RunOutcome(path, results, kept, not_ok)
+
+
+def available_cores() -> int:
+    """The processors this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _prepare_engine(console: Console) -> None:
+    """Load the compiled engine, or compile it on a machine's first run, and say so."""
+    with console.status("loading the engine (the first run on a machine compiles it)"):
+        seconds = compile_engine()
+    if seconds is not None:
+        console.print(f"compiling the engine, once: {seconds:.1f} s")
+
+
+def _guarded(batch: Sequence[Case], report: Callable[[int, int], None]) -> list[CaseResult]:
+    """run_batch, but an unexpected error fails that batch's cases, not the run."""
+    try:
+        return run_batch(batch, report)
+    except Exception as error:  # failure is a value: the other batches go on
+        return failed(batch, error)

@@ -135,6 +135,7 @@ def skeleton(run_id: str, experiment: Experiment, created: dt.datetime) -> bytes
         attrs["h5py_version"] = h5py.__version__
         attrs["platform"] = platform.platform()
         attrs["git_commit"] = git_commit()
+        attrs["compression"] = experiment.compression
         file.create_group("cases")
     return buffer.getvalue()
 
@@ -171,6 +172,8 @@ class RunWriter:
                 "it cannot be resumed"
             )
         self.run_id = str(self.file.attrs["run_id"])
+        # Files written before the choice existed were compressed.
+        self.gzip = _text(self.file.attrs.get("compression", "gzip")) == "gzip"
 
     @classmethod
     def create(cls, results_dir: Path, experiment: Experiment, created: dt.datetime) -> RunWriter:
@@ -235,10 +238,11 @@ class RunWriter:
         attrs["wall_time_s"] = result.wall_time_s
 
         rows = len(result.time)
-        # Chunked along time and compressed; a case that failed before its first step
-        # has no rows, and HDF5 chunks no empty dataset.
-        packing = {"compression": "gzip", "shuffle": True} if rows else {}
-        chunk_rows = min(rows, CHUNK_ROWS)
+        # Chunked along time, compressed if the run says so; a case that failed before its
+        # first step has no rows, and HDF5 chunks no empty dataset.
+        packing = {"compression": "gzip", "shuffle": True} if self.gzip and rows else {}
+        # Chunks of equal size, the last padded by fewer than one row a chunk.
+        chunk_rows = -(-rows // -(-rows // CHUNK_ROWS)) if rows else 0
         time = group.create_dataset(
             "time", data=result.time, chunks=(chunk_rows,) if rows else None, **packing
         )

@@ -1,8 +1,10 @@
-"""The batched engine against the scalar oracle of tests/oracle.py, and Euler's order."""
+"""The compiled engine against the scalar oracle of tests/oracle.py, against itself (batch
+sizes, threads, chunks of steps), against the retired NumPy engine, and Euler's order."""
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,16 +12,17 @@ import yaml
 from conftest import PAPER
 from oracle import simulate_case
 
-from panc_cli.config import Case, parse_experiment
-from panc_cli.engine import simulate
+from panc_cli.config import Case, load_experiment, parse_experiment
+from panc_cli.engine import kernel, simulate
 from panc_cli.engine.simulate import (
     CaseResult,
-    _distinct,
     plan_batches,
     record_steps,
     run_batch,
     steps_of,
 )
+
+NUMPY_ENGINE = Path(__file__).parent / "data" / "numpy_engine_paper_suite.npz"
 
 
 def paper_with(duration: float, **changes: dict) -> dict:
@@ -88,22 +91,49 @@ def test_batch_of_twelve_equals_the_oracle(batch_of_twelve: list[CaseResult]) ->
     print(f"worst scaled difference, engine vs oracle, twelve cases: {worst:.2e}")
 
 
+def assert_bitwise_equal(a: CaseResult, b: CaseResult) -> None:
+    """Two results of one case are the same, bit for bit: status, message, every signal."""
+    assert a.case.case_id == b.case.case_id
+    assert (a.status, a.message, a.steps_completed) == (b.status, b.message, b.steps_completed)
+    assert np.array_equal(a.time, b.time)
+    assert sorted(a.signals) == sorted(b.signals)
+    for name, values in b.signals.items():
+        assert a.signals[name].tobytes() == values.tobytes(), f"{a.case.case_id}: {name}"
+
+
 def test_batch_of_twelve_equals_each_case_run_alone(
     twelve: tuple[Case, ...], batch_of_twelve: list[CaseResult]
 ) -> None:
-    """Rows of a batch do not interact: bitwise the same as a batch of one."""
+    """Robots of a batch do not interact: bitwise the same as a batch of one."""
     for case, batched in zip(twelve, batch_of_twelve, strict=True):
         (alone,) = run_batch([case])
-        assert alone.case.case_id == batched.case.case_id == case.case_id
-        assert (alone.status, alone.message, alone.steps_completed) == (
-            batched.status,
-            batched.message,
-            batched.steps_completed,
-        )
-        assert np.array_equal(alone.time, batched.time)
-        assert sorted(alone.signals) == sorted(batched.signals)
-        for name, values in batched.signals.items():
-            assert np.array_equal(alone.signals[name], values), f"{case.case_id}: {name}"
+        assert_bitwise_equal(alone, batched)
+
+
+def renamed(case: Case, index: int) -> Case:
+    return case.model_copy(update={"case_id": f"{case.case_id}-{index}"})
+
+
+def test_a_robot_alone_equals_itself_among_a_thousand() -> None:
+    """A batch of one equals the same robot in a batch of 1000 of every kind of the mixed
+    batch below (every torque law and option, over and over), bit for bit, on one thread
+    and on two."""
+    kinds = parse_experiment(MIXED.replace("duration: 1.0", "duration: 0.3"), "m.yaml").cases
+    many = [renamed(kinds[i % len(kinds)], i) for i in range(1000)]
+    assert len(plan_batches(many)) == 1
+    try:
+        for threads in (1, 2):
+            kernel.set_threads(threads)
+            crowd = run_batch(many)
+            for index in (0, 4, 5, 6, 7, 999):
+                (alone,) = run_batch([many[index]])
+                assert_bitwise_equal(alone, crowd[index])
+            if threads == 1:
+                on_one = crowd
+        for one, two in zip(on_one, crowd, strict=True):
+            assert_bitwise_equal(one, two)
+    finally:
+        kernel.set_threads(2)
 
 
 MIXED = """
@@ -155,16 +185,17 @@ cases:
 """
 
 
-def test_inputs_in_many_chunks_give_the_same_run(
+def test_steps_in_many_chunks_give_the_same_run(
     monkeypatch: pytest.MonkeyPatch, twelve: tuple[Case, ...], batch_of_twelve: list[CaseResult]
 ) -> None:
-    """The state-free inputs are computed a chunk of steps at a time: chunks of 13 steps
-    (1001 steps in 77 chunks) give the run of one chunk, bit for bit."""
-    monkeypatch.setattr(simulate, "CHUNK_ELEMENTS", 12 * 14 * 13)
-    for chunked, whole in zip(run_batch(twelve), batch_of_twelve, strict=True):
-        assert (chunked.status, chunked.steps_completed) == (whole.status, whole.steps_completed)
-        for name, values in whole.signals.items():
-            assert np.array_equal(chunked.signals[name], values), f"{whole.case.case_id}: {name}"
+    """The kernel is called a chunk of steps at a time: chunks of a step or a few (a chunk
+    shrinks to fit CHUNK_SECONDS) give the run of one chunk, bit for bit."""
+    monkeypatch.setattr(simulate, "CHUNK_SECONDS", 1e-9)
+    calls: list[int] = []
+    chunked = run_batch(twelve, lambda k, n: calls.append(k))
+    assert len(calls) > 500
+    for one, whole in zip(chunked, batch_of_twelve, strict=True):
+        assert_bitwise_equal(one, whole)
 
 
 def test_mixed_batch_with_options_equals_the_oracle() -> None:
@@ -239,10 +270,44 @@ def test_steps_cover_the_duration() -> None:
     assert steps[0] == 0 and steps[-1] == n and steps[-2] == 125660
 
 
-def test_inputs_are_computed_once_per_distinct_row_and_given_back_exactly() -> None:
-    """Rows equal bit for bit share one computation; -0.0 and 0.0 are not merged."""
-    rows = np.array([[0.0, 1.0], [-0.0, 1.0], [0.0, 1.0], [2.0, 3.0]])
-    distinct, index = _distinct(rows)
-    assert len(distinct) == 3
-    assert np.array_equal(distinct[index], rows)
-    assert np.array_equal(np.signbit(distinct[index]), np.signbit(rows))
+def test_the_paper_suite_equals_the_numpy_engine() -> None:
+    """The full-length paper suite against the NumPy engine that this kernel replaced.
+
+    tests/data/numpy_engine_paper_suite.npz holds that engine's signals of the twelve
+    cases (at commit 24ffd95, T = 40 pi s) every 5 s and at the last step. Each signal is
+    equal to 1e-12 of its largest value (at least 1); measured: 2.2e-13.
+    """
+    expected = np.load(NUMPY_ENGINE)
+    worst = 0.0
+    for result in run_batch(load_experiment(PAPER).cases):
+        case_id = result.case.case_id
+        assert result.status == "ok", result.message
+        kept = np.unique(np.r_[np.arange(0, len(result.time), 500), len(result.time) - 1])
+        np.testing.assert_array_equal(result.time[kept], expected[f"{case_id}/time"])
+        for name, values in result.signals.items():
+            reference = expected[f"{case_id}/{name}"]
+            scale = max(1.0, float(np.max(np.abs(reference))))
+            difference = float(np.max(np.abs(values[kept] - reference))) / scale
+            assert difference <= 1e-12, f"{case_id}: {name}: {difference:.2e}"
+            worst = max(worst, difference)
+    print(f"worst scaled difference, kernel vs NumPy engine, paper suite: {worst:.2e}")
+
+
+def test_the_recorded_columns_follow_the_signals() -> None:
+    """The kernel's recorded row is the time, then every signal in panc_cli.signals' order."""
+    from panc_cli.signals import SIGNALS
+
+    start = 1
+    for signal in SIGNALS:
+        assert kernel.R[signal.name] == start, signal.name
+        start += len(signal.components)
+    assert kernel.R["_width"] == start
+
+
+def test_one_compiled_kernel_serves_every_batch(
+    batch_of_twelve: list[CaseResult],
+) -> None:
+    """Every batch (one case, twelve, the mixed options) calls the same specialisation: no
+    second compilation for other array shapes or layouts."""
+    run_batch(parse_experiment(MIXED, "mixed.yaml").cases[:1])
+    assert len(kernel.advance.signatures) == 1

@@ -19,15 +19,13 @@ import yaml
 from conftest import PAPER
 
 from panc_cli.config import TNC, Case, Network, Parameters, PostureNetwork, parse_experiment
-from panc_cli.engine import knc, plant, rbf, torque
-from panc_cli.engine.buffer import Buffer
-from panc_cli.engine.reference import coefficients, reference
+from panc_cli.engine import kernel
+from panc_cli.engine.pack import centres, coefficients
 from panc_cli.engine.simulate import CaseResult, run_batch
 
 HAND = 1e-6  # relative tolerance of the hand-worked numbers
 Q0 = np.array([[0.2, -0.3, math.pi / 3]])
-ONE = np.ones(1)
-K1, K2, K3 = ONE * 1.0, ONE * 1.0, ONE * 0.25
+K1, K2, K3 = 1.0, 1.0, 0.25
 KP = np.array([[7.5, 15.0]])
 H_TRUE = np.array([[22.9644, 0.4732]])
 
@@ -36,29 +34,74 @@ X_TILDE, Y_TILDE, THETA_TILDE = 0.15980762, 0.32320508, -0.58354994
 SIGMA_STAR = (-0.15980762, -0.021015467)
 V_C = (1.2432740, 0.16491137)
 
+# The laws are scalar functions; these helpers give their values as (1, n) rows.
+
+
+def reference(t: float) -> tuple[np.ndarray, np.ndarray]:
+    """q_r (1, 3) and v_ref (1, 2) of the paper's figure eight at time t (21)."""
+    x_r, y_r, theta_r, v_lr, omega_ar = kernel.reference(t, np.array(coefficients(Parameters())))
+    return np.array([[x_r, y_r, theta_r]]), np.array([[v_lr, omega_ar]])
+
 
 def at_t0() -> tuple[np.ndarray, np.ndarray]:
-    q_r, v_ref = reference(np.zeros(1), coefficients(Parameters())[None])
-    return q_r[0], v_ref[0]
+    return reference(0.0)
 
 
 def errors(q: np.ndarray, q_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    e, z_tilde, trig = Buffer.zeros(len(q), 3), Buffer.zeros(len(q), 3), Buffer.zeros(len(q), 2)
-    knc.posture_errors(q, q_r, np.cos(q[:, 2]), np.sin(q[:, 2]), e, z_tilde, trig)
-    return e.array, z_tilde.array
+    """e and z~ (1, 3) each, for the posture q and the reference q_r, (1, 3) each."""
+    (x, y, theta), (x_r, y_r, theta_r) = q[0], q_r[0]
+    e_x, e_y, e_theta, _, _ = kernel.posture_errors(x, y, theta, x_r, y_r, theta_r)
+    z_tilde = kernel.robot_frame(e_x, e_y, e_theta, math.cos(theta), math.sin(theta))
+    return np.array([[e_x, e_y, e_theta]]), np.array([z_tilde])
 
 
 def surfaces(z_tilde: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    sigma, sigma_star = Buffer.zeros(len(z_tilde), 2), Buffer.zeros(len(z_tilde), 2)
-    term = knc.sliding_surfaces(Buffer(z_tilde), K1, K2, K3, sigma, sigma_star)
-    return sigma.array, sigma_star.array, term
+    """sigma (1, 2), sigma* (1, 2) and k2 x~ + k3 (1,) at z~ (1, 3)."""
+    sigma1, sigma2, D, star1, star2 = kernel.sliding_surfaces(*z_tilde[0], K1, K2, K3)
+    return np.array([[sigma1, sigma2]]), np.array([[star1, star2]]), np.array([D])
 
 
 def feedforward(z_tilde: np.ndarray, v_ref: np.ndarray, divisor: np.ndarray) -> np.ndarray:
-    trig = np.stack([np.cos(z_tilde[:, 2]), np.sin(z_tilde[:, 2])], axis=1)
-    terms = knc.reference_terms(v_ref, K1, K2, K3)
-    out = Buffer.zeros(len(z_tilde), 2)
-    return knc.feedforward(Buffer(z_tilde), Buffer(trig), terms, K1, divisor, out)
+    """-B0sigma^-1 A0sigma (1, 2) at z~ (1, 3), v_ref (1, 2), dividing by `divisor` (1,)."""
+    theta_t = z_tilde[0, 2]
+    ff = kernel.feedforward(
+        z_tilde[0, 1],
+        math.cos(theta_t),
+        math.sin(theta_t),
+        *v_ref[0],
+        K1,
+        K2,
+        K3,
+        float(divisor[0]),
+    )
+    return np.array([ff])
+
+
+def velocity_command(
+    ff: np.ndarray, P_hat_v: np.ndarray, sigma_star: np.ndarray, Kp: np.ndarray
+) -> np.ndarray:
+    """v_c (52), (1, 2), channel by channel."""
+    return np.array(
+        [
+            [
+                kernel.velocity_command(ff[0, k], P_hat_v[0, k], sigma_star[0, k], Kp[0, k])
+                for k in (0, 1)
+            ]
+        ]
+    )
+
+
+def features(network: Network, dimension: int, x: np.ndarray) -> np.ndarray:
+    """xi (1, L) of a network over `dimension` inputs at x (1, dimension) (11)."""
+    xi = np.zeros(network.neurons)
+    c = np.ascontiguousarray(centres(network, dimension).T)
+    kernel.features(np.ascontiguousarray(x[0]), c, network.width, xi)
+    return xi[None]
+
+
+def outputs(W: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    """The outputs (1, 2) of the subnets W (1, 2, L) at xi (1, L) (12)."""
+    return np.array([kernel.outputs(W[0], xi[0])])
 
 
 def test_reference_at_t0() -> None:
@@ -70,13 +113,13 @@ def test_reference_at_t0() -> None:
 
 def test_rbf_centres() -> None:
     """Diagonal: centre l at -1 + 2 l / 24; grid: p points per axis, first axis slowest."""
-    diagonal = rbf.centres(Network(), 2)
+    diagonal = centres(Network(), 2)
     assert diagonal.shape == (25, 2)
     np.testing.assert_allclose(diagonal[[0, 6, 12, 24]], [[-1, -1], [-0.5, -0.5], [0, 0], [1, 1]])
-    grid = rbf.centres(Network(layout="grid"), 2)
+    grid = centres(Network(layout="grid"), 2)
     assert grid.shape == (25, 2)
     np.testing.assert_allclose(grid[[0, 1, 5, 24]], [[-1, -1], [-1, -0.5], [-0.5, -1], [1, 1]])
-    cube = rbf.centres(PostureNetwork(neurons=27, layout="grid", range=(-2.0, 2.0)), 3)
+    cube = centres(PostureNetwork(neurons=27, layout="grid", range=(-2.0, 2.0)), 3)
     assert cube.shape == (27, 3)
     np.testing.assert_allclose(
         cube[[0, 1, 3, 9, 26]], [[-2, -2, -2], [-2, -2, 0], [-2, 0, -2], [0, -2, -2], [2, 2, 2]]
@@ -96,18 +139,16 @@ def test_rbf_features() -> None:
                                xi = exp(-6.1210178 / 32) = 0.82589981;
       l = 12, c = 0: 0.04 + 0.09 + 1.0966227 = 1.2266227, xi = exp(-1.2266227 / 32) = 0.96239341.
     """
-    layer = rbf.Layer.of([Network()], 2, 25)
-    xi = layer.features(Buffer(np.array([SIGMA_STAR]))).copy()
+    xi = features(Network(), 2, np.array([SIGMA_STAR]))
     assert xi.shape == (1, 25)
     np.testing.assert_allclose(xi[0, [0, 12]], [0.57419973, 0.99137735], rtol=HAND)
     # sigma* < 0: the centre just below the middle (-1/12) is nearer than the one above.
     assert xi[0, 11] > xi[0, 13]
-    layer_H = rbf.Layer.of([Network(width=4.0)], 3, 25)
-    xi_H = layer_H.features(Buffer(Q0))
+    xi_H = features(Network(width=4.0), 3, Q0)
     np.testing.assert_allclose(xi_H[0, [0, 12]], [0.82589981, 0.96239341], rtol=HAND)
     W = np.zeros((1, 2, 25))
     W[0, 0, 12], W[0, 1, 0] = 2.0, -1.0
-    np.testing.assert_allclose(rbf.output(W, xi), [[2 * 0.99137735, -0.57419973]], rtol=HAND)
+    np.testing.assert_allclose(outputs(W, xi), [[2 * 0.99137735, -0.57419973]], rtol=HAND)
 
 
 def test_posture_errors_and_sliding_surfaces() -> None:
@@ -151,13 +192,13 @@ def test_feedforward_at_zero_error_is_the_reference_velocity(t: float) -> None:
     With z~ = 0: A0sigma = [k1 v_lr, k3 omega_ar], B0sigma = [[-k1, 0], [0, -k3]].
     At t = 0, omega_ar = 0; at 7 s and 31 s it is not, which tests the second row.
     """
-    q_r, v_ref = reference(np.array([t]), coefficients(Parameters())[None])
-    _, z_tilde = errors(q_r[0], q_r[0])
+    q_r, v_ref = reference(t)
+    _, z_tilde = errors(q_r, q_r)
     np.testing.assert_array_equal(z_tilde, 0.0)
     _, _, term = surfaces(z_tilde)
-    np.testing.assert_allclose(feedforward(z_tilde, v_ref[0], term), v_ref[0], rtol=1e-14)
+    np.testing.assert_allclose(feedforward(z_tilde, v_ref, term), v_ref, rtol=1e-14)
     if t > 0:
-        assert abs(v_ref[0, 0, 1]) > 1e-3
+        assert abs(v_ref[0, 1]) > 1e-3
 
 
 def test_velocity_command_at_the_initial_pose() -> None:
@@ -177,11 +218,11 @@ def test_velocity_command_at_the_initial_pose() -> None:
     _, sigma_star, term = surfaces(z_tilde)
     ff = feedforward(z_tilde, v_ref, term)
     np.testing.assert_allclose(ff, [[0.044716879, -0.15032063]], rtol=HAND)
-    v_c = knc.velocity_command(ff, np.zeros((1, 2)), sigma_star, KP)
+    v_c = velocity_command(ff, np.zeros((1, 2)), sigma_star, KP)
     np.testing.assert_allclose(v_c, [V_C], rtol=HAND)
     P_hat_v = np.array([[0.25, -0.5]])
     np.testing.assert_allclose(
-        knc.velocity_command(ff, P_hat_v, sigma_star, KP),
+        velocity_command(ff, P_hat_v, sigma_star, KP),
         [[V_C[0] - 0.25, V_C[1] + 0.5]],
         rtol=HAND,
     )
@@ -215,7 +256,7 @@ V_C_DOT = np.array([[0.5, -2.0]])
 def test_ctc_torque() -> None:
     """(85), (86): tau = H (v_c_dot + K_r e_c)
     = [22.9644 (0.5 + 5 (1.2432740)), 0.4732 (-2 + 5 (0.16491137))] = [154.23741, -0.55621970]."""
-    tau = torque.ctc(V_C_DOT, E_C, H_TRUE, np.array([[5.0, 5.0]]))
+    tau = np.array([[kernel.ctc(V_C_DOT[0, k], E_C[0, k], H_TRUE[0, k], 5.0) for k in (0, 1)]])
     np.testing.assert_allclose(tau, [[154.23741, -0.55621970]], rtol=HAND)
 
 
@@ -226,35 +267,43 @@ def test_nnc_torque_and_law() -> None:
     dW/dt = Gamma v_c_dot e_c = [120 (0.5) (1.2432740), 25 (-2) (0.16491137)]
           = [74.596440, -8.2455685]."""
     W, Gamma, Kv = np.array([[20.0, 0.5]]), np.array([[120.0, 25.0]]), np.array([[45.0, 25.0]])
-    tau, W_dot = np.zeros((1, 2)), np.zeros((1, 2))
-    torque.nnc(V_C_DOT, E_C, W, Gamma, Kv, tau, W_dot)
+    laws = [kernel.nnc(V_C_DOT[0, k], E_C[0, k], W[0, k], Kv[0, k], Gamma[0, k]) for k in (0, 1)]
+    tau, W_dot = np.array([[law[0] for law in laws]]), np.array([[law[1] for law in laws]])
     np.testing.assert_allclose(tau, [[65.947330, 3.1227843]], rtol=HAND)
     np.testing.assert_allclose(W_dot, [[74.596440, -8.2455685]], rtol=HAND)
 
 
-def tnc_parameters(tnc: TNC) -> torque.TncParameters:
-    """The TNC's constants for a batch of one, from its configuration."""
-    L_H, L_P = tnc.inertia_network.neurons, tnc.robust_network.neurons
-    return torque.TncParameters(
-        Lambda=np.array([tnc.Lambda]),
-        Ks=np.array([tnc.Ks]),
-        Gamma_H=np.array([tnc.Gamma_H]),
-        k_H=np.array([[tnc.k_H]]),
-        Gamma_P=np.array([tnc.Gamma_P]),
-        k_P=np.array([[tnc.k_P]]),
-        layer_H=rbf.Layer.of([tnc.inertia_network], 3, L_H),
-        layer_P=rbf.Layer.of([tnc.robust_network], 2, L_P),
+def run_tnc(tnc: TNC, E: np.ndarray, W_H: np.ndarray, W_P: np.ndarray) -> tuple[np.ndarray, ...]:
+    """tau, s, H_hat, P_hat_s, W_H_dot, W_P_dot at q(0), e_c = v_c(0) and V_C_DOT, through
+    the laws (61), (62), (65), (70) channel by channel; the rates as one Euler step of
+    unit length, from a copy of the weights."""
+    laws = [
+        kernel.filtered_error(V_C_DOT[0, k], E_C[0, k], E[0, k], tnc.Lambda[k]) for k in (0, 1)
+    ]
+    s, v_r_dot = np.array([[law[0] for law in laws]]), np.array([[law[1] for law in laws]])
+    xi_H = features(tnc.inertia_network, 3, Q0)
+    xi_P = features(tnc.robust_network, 2, s)
+    H_hat, P_hat_s = outputs(W_H, xi_H), outputs(W_P, xi_P)
+    tau = np.array(
+        [
+            [
+                kernel.tnc(H_hat[0, k], v_r_dot[0, k], s[0, k], tnc.Ks[k], P_hat_s[0, k])
+                for k in (0, 1)
+            ]
+        ]
     )
-
-
-def run_tnc(
-    p: torque.TncParameters, E: np.ndarray, W_H: np.ndarray, W_P: np.ndarray
-) -> tuple[np.ndarray, ...]:
-    """tau, s, H_hat, P_hat_s, W_H_dot, W_P_dot at q(0), e_c = v_c(0) and V_C_DOT."""
-    W_H_dot, W_P_dot = np.zeros_like(W_H), np.zeros_like(W_P)
-    tau, H_hat = np.zeros((1, 2)), np.zeros((1, 2))
-    s, P_hat_s = torque.tnc(V_C_DOT, E_C, E, Buffer(Q0), W_H, W_P, p, W_H_dot, W_P_dot, tau, H_hat)
-    return tau, s.copy(), H_hat, P_hat_s, W_H_dot, W_P_dot
+    norm_s = math.hypot(*s[0])
+    rates = []
+    for W, xi, Gamma, k_e, drive in (
+        (W_H, xi_H, tnc.Gamma_H, tnc.k_H, v_r_dot[0]),
+        (W_P, xi_P, tnc.Gamma_P, tnc.k_P, (1.0, 1.0)),
+    ):
+        W_dot = np.zeros_like(W)
+        for k in (0, 1):
+            gain, leak = kernel.tnc_learning(Gamma[k], k_e, drive[k], s[0, k], norm_s)
+            W_dot[0, k] = [kernel.weight_rate(gain, x, leak, w) for x, w in zip(xi[0], W[0, k])]
+        rates.append(W_dot)
+    return tau, s, H_hat, P_hat_s, *rates
 
 
 def test_tnc_torque_and_laws() -> None:
@@ -280,11 +329,10 @@ def test_tnc_torque_and_laws() -> None:
       [0.5 (0.57182418 (1.2932740) - 0.01 (1.2949020) 1.5), 0.5 (0.57182418 (0.06491137) - ...)]
       = [0.36005091, 0.0088471807]
     """
-    p = tnc_parameters(TNC())
     W_H, W_P = np.zeros((1, 2, 25)), np.zeros((1, 2, 25))
     W_H[0, :, 12] = [30.0, 0.4]
     W_P[0, :, 12] = 1.5
-    tau, s, H_hat, P_hat_s, W_H_dot, W_P_dot = run_tnc(p, np.array([[0.1, -0.2]]), W_H, W_P)
+    tau, s, H_hat, P_hat_s, W_H_dot, W_P_dot = run_tnc(TNC(), np.array([[0.1, -0.2]]), W_H, W_P)
     np.testing.assert_allclose(s, [[1.2932740, 0.06491137]], rtol=HAND)
     np.testing.assert_allclose(H_hat, [[28.871802, 0.38495736]], rtol=HAND)
     np.testing.assert_allclose(P_hat_s, [[0.85773627, 0.85773627]], rtol=HAND)
@@ -389,7 +437,7 @@ def test_tnc_learning_laws_descend_the_lyapunov_rate() -> None:
     give the exact gradient. (70) with k_H = k_P = 0 must equal -Gamma_k times it: the
     law moves the weights the way that makes V2 fall, the cancellation of (68)-(70).
     """
-    p = tnc_parameters(TNC(k_H=0.0, k_P=0.0))
+    p = TNC(k_H=0.0, k_P=0.0)
     rng = np.random.default_rng(7)
     E = np.array([[0.1, -0.2]])
     W_H, W_P = rng.normal(size=(1, 2, 25)), rng.normal(size=(1, 2, 25))
@@ -398,14 +446,14 @@ def test_tnc_learning_laws_descend_the_lyapunov_rate() -> None:
 
     def V_rate(W_H: np.ndarray, W_P: np.ndarray) -> float:
         tau = run_tnc(p, E, W_H, W_P)[0]
-        q_dot, v_dot, u = Buffer.zeros(1, 3), np.zeros((1, 2)), Buffer.zeros(1, 2)
-        zero = np.zeros((1, 2))
-        cos, sin = np.cos(Q0[:, 2]), np.sin(Q0[:, 2])
-        plant.derivatives(cos, sin, zero, zero, zero, tau, zero, H_TRUE, u, q_dot, v_dot)
+        v_dot = np.array(
+            [[kernel.acceleration(tau[0, k], 0.0, H_TRUE[0, k], 0.0) for k in (0, 1)]]
+        )  # (82), (84), nominal: no friction, no d_v
         return float(np.sum(s * H_TRUE * (v_r_dot - v_dot)))
 
     base = V_rate(W_H, W_P)
-    for W, W_dot, Gamma, which in ((W_H, W_H_dot, p.Gamma_H, "H"), (W_P, W_P_dot, p.Gamma_P, "P")):
+    Gamma_H, Gamma_P = np.array([p.Gamma_H]), np.array([p.Gamma_P])
+    for W, W_dot, Gamma, which in ((W_H, W_H_dot, Gamma_H, "H"), (W_P, W_P_dot, Gamma_P, "P")):
         gradient = np.zeros_like(W)
         for k, neuron in np.ndindex(2, 25):
             step = W.copy()

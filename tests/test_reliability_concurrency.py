@@ -99,7 +99,9 @@ def test_readers_read_finished_files_while_a_run_writes(tmp_path: Path, short_ru
     finished = results / short_run.name
     finished.write_bytes(short_run.read_bytes())
     experiments = tmp_path / "long.yaml"
-    experiments.write_text(short_text(20.0).replace("name: short", "name: long"))
+    # Long enough that the run is still writing when the readers are done.
+    long_text = short_text(600.0).replace("record_every: 10 ", "record_every: 100 ")
+    experiments.write_text(long_text.replace("name: short", "name: long"))
     writer = subprocess.Popen(
         [*PANC, "run", str(experiments), "--results-dir", str(results)],
         stdout=subprocess.PIPE,

@@ -14,7 +14,6 @@ import subprocess
 import sys
 import textwrap
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import h5py
@@ -306,11 +305,10 @@ def test_the_same_experiment_twice_gives_bitwise_equal_signals(
 def test_each_batch_is_on_disk_before_the_next_starts(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import panc_cli.engine.parallel as parallel
     import panc_cli.runner as runner
 
     events: list[str] = []
-    run_batch_ = parallel.run_batch
+    run_batch_ = runner.run_batch
     flush = h5py.File.flush
 
     def batch(cases: list, progress: object = None) -> list:
@@ -322,7 +320,7 @@ def test_each_batch_is_on_disk_before_the_next_starts(
         flush(self)
 
     monkeypatch.setattr(runner, "MAX_BATCH", 3)
-    monkeypatch.setattr(parallel, "run_batch", batch)
+    monkeypatch.setattr(runner, "run_batch", batch)
     monkeypatch.setattr(h5py.File, "flush", flushed)
     experiment = parse_experiment(short_text(0.2), "short.yaml")
     quiet = Console(stderr=True, quiet=True)
@@ -330,27 +328,25 @@ def test_each_batch_is_on_disk_before_the_next_starts(
     assert events == ["batch of 3", "flush", "flush", "flush"] * 4
 
 
-def test_batches_on_two_processes_are_each_on_disk_as_they_finish(
+def test_batches_on_two_threads_are_each_on_disk_as_they_finish(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import panc_cli.engine.parallel as parallel
     import panc_cli.runner as runner
 
     events: list[str] = []
-    run = parallel.Workers.run
+    run_batch_ = runner.run_batch
     flush = h5py.File.flush
 
-    def batches(*args: object, **kwargs: object) -> Iterator[tuple[int, list]]:
-        for index, results in run(*args, **kwargs):
-            events.append(f"batch of {len(results)}")
-            yield index, results
+    def batch(cases: list, progress: object = None) -> list:
+        events.append(f"batch of {len(cases)}")
+        return run_batch_(cases, progress)
 
     def flushed(self: h5py.File) -> None:
         events.append("flush")
         flush(self)
 
     monkeypatch.setattr(runner, "MAX_BATCH", 3)
-    monkeypatch.setattr(parallel.Workers, "run", batches)
+    monkeypatch.setattr(runner, "run_batch", batch)
     monkeypatch.setattr(h5py.File, "flush", flushed)
     experiment = parse_experiment(short_text(0.2), "short.yaml")
     quiet = Console(stderr=True, quiet=True)

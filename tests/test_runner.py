@@ -10,7 +10,6 @@ from conftest import short_text
 from rich.console import Console
 from typer.testing import CliRunner
 
-import panc_cli.engine.parallel as parallel
 import panc_cli.runner as runner
 from panc_cli.cli import app, main
 from panc_cli.config import ConfigError, parse_experiment
@@ -32,14 +31,14 @@ overrides:
 def test_a_batch_that_raises_fails_its_cases_and_the_others_finish(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    run_batch = parallel.run_batch
+    run_batch = runner.run_batch
 
     def sometimes(cases: list, progress: object = None) -> list:
         if any(case.torque == "nnc" for case in cases):
             raise MemoryError("no room for the batch")
         return run_batch(cases, progress)
 
-    monkeypatch.setattr(parallel, "run_batch", sometimes)
+    monkeypatch.setattr(runner, "run_batch", sometimes)
     experiment = parse_experiment(TEXT, "two.yaml")
     outcome = runner.run_experiment(experiment, experiment.cases, tmp_path, console=QUIET, jobs=1)
     statuses = {r.case.case_id: r.status for r in outcome.results}
@@ -70,7 +69,7 @@ def test_resume_exits_1_when_a_kept_case_did_not_end_ok(tmp_path: Path) -> None:
     experiment = parse_experiment(text, "e.yaml")
     # An interrupted run: the first case finished (diverged), the rest to do.
     writer = RunWriter.create(tmp_path, experiment, runner.utc_now())
-    (first,) = parallel.run_batch([experiment.cases[0]])
+    (first,) = runner.run_batch([experiment.cases[0]])
     assert first.status == "diverged"
     writer.write_case(first)
     writer.close("incomplete")

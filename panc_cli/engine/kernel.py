@@ -1,0 +1,583 @@
+"""The compiled engine: the paper's laws as scalar functions, and the kernel that steps robots.
+
+Each law is a small `@njit` function of plain floats (and of arrays for the RBF networks),
+named and numbered as in the paper (docs/model.md), callable from Python with hand-worked
+numbers. `advance` strings them together for one robot and runs the robots of a batch in
+parallel (`prange`), the time loop inside. No `fastmath`: every robot's arithmetic is the
+same, bit for bit, whatever the batch, the thread count or the chunking of the steps.
+
+The laws and the kernel share this one file on purpose: numba keys a cached kernel to the
+source file that defines it, and does not notice a change in a function it calls from
+another file. Everything the compiled code reads (laws, layouts, constants) is here, but
+for the recorded signals' order, which comes from `panc_cli.signals`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+from panc_cli.signals import SIGNALS
+
+# Every compiled function: cached on disk, and IEEE arithmetic (a division by zero gives an
+# infinity, which the divergence test then reports, not an exception), as NumPy's.
+law = njit(cache=True, error_model="numpy")
+
+# |k2 x~ + k3| below this, or a change of its sign, makes B0sigma singular (docs/model.md).
+SINGULAR_TOLERANCE = 1e-9
+# With on_singular = floor, B0sigma^-1 divides by at least this instead.
+SINGULAR_FLOOR = 1e-3
+
+# A robot's status. RUNNING until it ends; the other three are its result.
+RUNNING, OK, DIVERGED, SINGULAR = 0, 1, 2, 3
+TORQUE_CODES = {"ctc": 0, "nnc": 1, "tnc": 2}
+CTC, NNC, TNC = 0, 1, 2
+
+
+def _columns(names_widths: tuple[tuple[str, int], ...]) -> dict[str, int]:
+    """The first column of each named block laid out one after another."""
+    start, out = 0, {}
+    for name, width in names_widths:
+        out[name] = start
+        start += width
+    out["_width"] = start
+    return out
+
+
+# A robot's parameters: one float64 row, laid out by name. The trajectory is the ten
+# coefficients (p0, c, a, w, phi) of x_r then y_r (see `reference`).
+PARAMETERS = (
+    ("k1", 1),
+    ("k2", 1),
+    ("k3", 1),
+    ("Kp", 2),
+    ("Gamma_v", 1),
+    ("b_v", 1),
+    ("Kr", 2),
+    ("Gamma_n", 2),
+    ("Kv", 2),
+    ("Lambda", 2),
+    ("Ks", 2),
+    ("b_H", 1),
+    ("Gamma_H", 2),
+    ("k_H", 1),
+    ("b_P", 1),
+    ("Gamma_P", 2),
+    ("k_P", 1),
+    ("H", 2),
+    ("bound", 1),
+    ("trajectory", 10),
+    ("d_v_offset", 2),
+    ("d_v_amplitude", 2),
+    ("d_v_frequency", 2),
+    ("f_s", 2),
+)
+P = _columns(PARAMETERS)
+P_K1, P_K2, P_K3, P_KP = P["k1"], P["k2"], P["k3"], P["Kp"]
+P_GAMMA_V, P_B_V, P_KR, P_GAMMA_N, P_KV = P["Gamma_v"], P["b_v"], P["Kr"], P["Gamma_n"], P["Kv"]
+P_LAMBDA, P_KS, P_B_H, P_GAMMA_H, P_K_H = P["Lambda"], P["Ks"], P["b_H"], P["Gamma_H"], P["k_H"]
+P_B_P, P_GAMMA_P, P_K_P, P_H, P_BOUND = P["b_P"], P["Gamma_P"], P["k_P"], P["H"], P["bound"]
+P_TRAJECTORY, P_OFFSET = P["trajectory"], P["d_v_offset"]
+P_AMPLITUDE, P_FREQUENCY, P_F_S = P["d_v_amplitude"], P["d_v_frequency"], P["f_s"]
+
+# A robot's discrete options: one int64 row.
+OPTIONS = ("torque", "neural", "floor", "disturbed", "sensed")
+O_TORQUE, O_NEURAL, O_FLOOR, O_DISTURBED, O_SENSED = range(len(OPTIONS))
+
+# What the Euler step integrates, in this order (the divergence message names them so),
+# then what the backward differences and the singularity test remember of the step before.
+STATES = ("q", "v", "W_v", "W_n", "E", "W_H", "W_P")
+MEMORY_WIDTH = 7  # v_c (2), sigma (2), sigma* (2), k2 x~ + k3 (1)
+
+# A recorded row: the time, then every signal of panc_cli.signals in its order.
+RECORDED = (("time", 1), *((s.name, len(s.components)) for s in SIGNALS))
+R = _columns(RECORDED)
+R_T, R_Q, R_Q_R, R_E, R_Z = R["time"], R["q"], R["q_r"], R["e"], R["z_tilde"]
+R_V_REF, R_SIGMA, R_SIGMA_DOT = R["v_ref"], R["sigma"], R["sigma_dot"]
+R_STAR, R_STAR_DOT, R_V_C, R_V = R["sigma_star"], R["sigma_star_dot"], R["v_c"], R["v"]
+R_E_C, R_TAU, R_H_HAT, R_P_V = R["e_c"], R["tau"], R["H_hat"], R["P_hat_v"]
+R_D_V, R_TAU_P, R_S, R_P_S = R["d_v"], R["tau_p"], R["s"], R["P_hat_s"]
+
+FLOAT_MAX = float(np.finfo(np.float64).max)  # |x| <= this: x is neither NaN nor infinite
+
+# A stopped robot's details, for its message: the step, then for a singular one D and
+# the step before's D, for a diverged one max |v_k| and a bit mask of the STATES not finite.
+INFO_WIDTH = 4
+
+
+@law
+def state_layout(L: int, L_H: int, L_P: int) -> tuple[int, int, int, int, int, int, int, int, int]:
+    """Where each of STATES starts in a robot's state row, where the integrated part ends
+    and where the row ends: (q, v, W_v, W_n, E, W_H, W_P, integrated, width)."""
+    o_q = 0
+    o_v = o_q + 3
+    o_W_v = o_v + 2
+    o_W_n = o_W_v + 2 * L
+    o_E = o_W_n + 2
+    o_W_H = o_E + 2
+    o_W_P = o_W_H + 2 * L_H
+    integrated = o_W_P + 2 * L_P
+    return o_q, o_v, o_W_v, o_W_n, o_E, o_W_H, o_W_P, integrated, integrated + MEMORY_WIDTH
+
+
+# ---------------------------------------------------------------- reference and plant
+
+
+@law
+def axis(
+    t: float, p0: float, c: float, a: float, w: float, phi: float
+) -> tuple[float, float, float]:
+    """One coordinate of the reference, p(t) = p0 + c t + a sin(w t + phi), and its first
+    and second time derivatives. The figure eight (21), a circle and a line are choices
+    of these five numbers per axis."""
+    angle = w * t + phi
+    sin, cos = math.sin(angle), math.cos(angle)
+    return p0 + c * t + a * sin, c + a * w * cos, -a * w * w * sin
+
+
+@law
+def reference(t: float, coefficients: np.ndarray) -> tuple[float, float, float, float, float]:
+    """(x_r, y_r, theta_r, v_lr, omega_ar) at time t (21), m, m, rad, m/s, rad/s.
+
+    coefficients: (10,), (p0, c, a, w, phi) of x_r then y_r. theta_r takes k = 0 of the
+    paper's + k pi: forward motion.
+    """
+    c = coefficients
+    x_r, x_dot, x_ddot = axis(t, c[0], c[1], c[2], c[3], c[4])
+    y_r, y_dot, y_ddot = axis(t, c[5], c[6], c[7], c[8], c[9])
+    speed2 = x_dot * x_dot + y_dot * y_dot
+    theta_r = math.atan2(y_dot, x_dot)  # (21)
+    v_lr = math.sqrt(speed2)  # (21)
+    omega_ar = (y_ddot * x_dot - x_ddot * y_dot) / speed2  # (21)
+    return x_r, y_r, theta_r, v_lr, omega_ar
+
+
+@law
+def kinematic_disturbance(
+    t: float, offset: float, amplitude: float, frequency: float, cosine: bool
+) -> tuple[float, float]:
+    """One channel of d_v (80) and its analytic derivative at time t.
+
+    d_v,1 = offset + amplitude sin(w t), d_v,2 = offset + amplitude cos(w t) (`cosine`).
+    """
+    angle = frequency * t
+    if cosine:
+        return offset + amplitude * math.cos(angle), amplitude * frequency * -math.sin(angle)
+    return offset + amplitude * math.sin(angle), amplitude * frequency * math.cos(angle)  # (80)
+
+
+@law
+def friction(v_m: float, f_s: float) -> float:
+    """Coulomb friction tau_p = f_s sgn(v_m) (81), with sgn(0) = 0; N or N m."""
+    if v_m > 0.0:
+        return f_s
+    if v_m < 0.0:
+        return -f_s
+    return 0.0
+
+
+@law
+def acceleration(tau: float, tau_p: float, H: float, d_v_dot: float) -> float:
+    """dv/dt of one channel from H v_dot = tau - H d_v_dot - tau_p (82), (84); C = 0 (83)."""
+    return (tau - tau_p) / H - d_v_dot
+
+
+# ---------------------------------------------------------------- KNC (23)-(56)
+
+
+@law
+def posture_errors(
+    x: float, y: float, theta: float, x_r: float, y_r: float, theta_r: float
+) -> tuple[float, float, float, float, float]:
+    """e = q_r - q, with e_theta wrapped to (-pi, pi]; returns (e_x, e_y, e_theta, cos, sin),
+    cos and sin being those of e_theta before its wrapping (equal up to rounding), which
+    the feedforward (36) needs too."""
+    e_x, e_y = x_r - x, y_r - y
+    cos_e, sin_e = math.cos(theta_r - theta), math.sin(theta_r - theta)
+    return e_x, e_y, math.atan2(sin_e, cos_e), cos_e, sin_e
+
+
+@law
+def robot_frame(
+    e_x: float, e_y: float, e_theta: float, cos_theta: float, sin_theta: float
+) -> tuple[float, float, float]:
+    """z~ = [x~, y~, theta~] = R(theta) e (23), with cos and sin of the robot's theta."""
+    x_t = cos_theta * e_x + sin_theta * e_y  # (23)
+    y_t = cos_theta * e_y - sin_theta * e_x  # (23)
+    return x_t, y_t, e_theta
+
+
+@law
+def sliding_surfaces(
+    x_t: float, y_t: float, theta_t: float, k1: float, k2: float, k3: float
+) -> tuple[float, float, float, float, float]:
+    """(sigma_1, sigma_2, D, sigma*_1, sigma*_2): sigma (26), D = k2 x~ + k3 of B0sigma (37)
+    and sigma* = B0sigma^T sigma (46), (47)."""
+    sigma1 = k1 * x_t  # (26)
+    sigma2 = k2 * y_t + k3 * theta_t  # (26)
+    D = k2 * x_t + k3  # (37)
+    return sigma1, sigma2, D, -k1 * sigma1, k1 * y_t * sigma1 - D * sigma2  # (46)
+
+
+@law
+def singular(D: float, D_previous: float) -> bool:
+    """B0sigma is singular at this step, or was crossed since the step before (model.md)."""
+    return abs(D) < SINGULAR_TOLERANCE or D * D_previous < 0.0
+
+
+@law
+def floored(D: float) -> float:
+    """sign(D) max(|D|, 1e-3), sign(0) = +1: what `on_singular: floor` divides by."""
+    sign = -1.0 if D < 0.0 else 1.0
+    return sign * max(abs(D), SINGULAR_FLOOR)
+
+
+@law
+def feedforward(
+    y_t: float,
+    cos_e: float,
+    sin_e: float,
+    v_lr: float,
+    omega_ar: float,
+    k1: float,
+    k2: float,
+    k3: float,
+    divisor: float,
+) -> tuple[float, float]:
+    """-B0sigma^-1 A0sigma (36)-(38), with dsigma/dt = 0; m/s and rad/s.
+
+    cos_e, sin_e: of theta~; `divisor` is D = k2 x~ + k3, or its floored value.
+    """
+    A1 = k1 * v_lr * cos_e  # (36)
+    A2 = k2 * v_lr * sin_e + k3 * omega_ar  # (36)
+    ff2 = A2 / divisor  # (38)
+    return A1 / k1 + y_t * ff2, ff2  # (38)
+
+
+@law
+def velocity_command(
+    feedforward_k: float, P_hat_v_k: float, sigma_star_k: float, Kp_k: float
+) -> float:
+    """One channel of v_c = -B0sigma^-1 A0sigma - P_hat_v(sigma*) - Kp sigma* (52)."""
+    return feedforward_k - P_hat_v_k - Kp_k * sigma_star_k  # (52)
+
+
+# ---------------------------------------------------------------- RBF networks (11), (12)
+
+
+@law
+def features(x: np.ndarray, c: np.ndarray, b: float, xi: np.ndarray) -> None:
+    """xi_l(x) = exp(-||x - c_l||^2 / (2 b^2)) (11), into xi (L,).
+
+    x: (n,) the input; c: (n, L) the centres, component by component (so that the
+    squared distances of all L centres build up side by side); b: the width, the
+    Gaussian's standard deviation.
+    """
+    scale = -0.5 / (b * b)
+    n, L = c.shape
+    xi[:] = 0.0
+    for j in range(n):
+        for i in range(L):
+            difference = x[j] - c[j, i]
+            xi[i] += difference * difference
+    for i in range(L):
+        xi[i] = math.exp(xi[i] * scale)  # (11)
+
+
+@law
+def outputs(W: np.ndarray, xi: np.ndarray) -> tuple[float, float]:
+    """The outputs W_k^T xi (12) of the two subnets: W (2, L), xi (L,)."""
+    first = second = 0.0
+    for i in range(xi.shape[0]):
+        first += W[0, i] * xi[i]
+        second += W[1, i] * xi[i]
+    return first, second
+
+
+@law
+def weight_rate(gain: float, xi_l: float, leak: float, W_kl: float) -> float:
+    """dW_kl/dt = gain xi_l - leak W_kl: the form of the laws (56) and (70)."""
+    return gain * xi_l - leak * W_kl  # (56), (70)
+
+
+@law
+def learn(W: np.ndarray, k: int, xi: np.ndarray, gain: float, leak: float, dt: float) -> None:
+    """One Euler step of subnet k's weights W[k] (L,) under `weight_rate`, in place."""
+    for i in range(xi.shape[0]):
+        W[k, i] += dt * weight_rate(gain, xi[i], leak, W[k, i])
+
+
+# ---------------------------------------------------------------- torque laws (60)-(90)
+
+
+@law
+def ctc(v_c_dot: float, e_c: float, H: float, Kr: float) -> float:
+    """One channel of CTC, tau = H (v_c_dot + K_r e_c) (85), (86), with the true H."""
+    return H * (v_c_dot + Kr * e_c)  # (85), (86)
+
+
+@law
+def nnc(v_c_dot: float, e_c: float, W: float, Kv: float, Gamma: float) -> tuple[float, float]:
+    """One channel of NNC: tau = diag(v_c_dot) W + Kv e_c (88), (89), and dW/dt =
+    Gamma diag(v_c_dot) e_c (90), W being [m_hat, I_hat]."""
+    return v_c_dot * W + Kv * e_c, Gamma * v_c_dot * e_c  # (88), (90)
+
+
+@law
+def filtered_error(v_c_dot: float, e_c: float, E: float, Lambda: float) -> tuple[float, float]:
+    """One channel of TNC's s = e_c + Lambda E and v_r_dot = v_c_dot + Lambda e_c (61)."""
+    return e_c + Lambda * E, v_c_dot + Lambda * e_c  # (61)
+
+
+@law
+def tnc_learning(
+    Gamma: float, k: float, v_r_dot: float, s: float, norm_s: float
+) -> tuple[float, float]:
+    """The gain and leak of one subnet's law (70), dW_k/dt = Gamma_k (xi v_r_dot,k s_k -
+    k ||s|| W_k) for W_H (k = k_H); W_P's (k = k_P) has no v_r_dot: pass 1. ||s||: Euclidean."""
+    return Gamma * v_r_dot * s, Gamma * k * norm_s  # (70)
+
+
+@law
+def tnc(H_hat: float, v_r_dot: float, s: float, Ks: float, P_hat_s: float) -> float:
+    """One channel of TNC, tau = diag(H_hat) v_r_dot + (K_s + I) s + P_hat_s (62), (65);
+    C_hat = 0 since C = 0 (83)."""
+    return H_hat * v_r_dot + (Ks + 1.0) * s + P_hat_s  # (62)
+
+
+# ---------------------------------------------------------------- the kernel
+
+
+@law
+def _robot(
+    k0: int,
+    k1: int,
+    n: int,
+    record_every: int,
+    dt: float,
+    p: np.ndarray,
+    o: np.ndarray,
+    c_v: np.ndarray,
+    c_H: np.ndarray,
+    c_P: np.ndarray,
+    X: np.ndarray,
+    out: np.ndarray,
+    count: int,
+    info: np.ndarray,
+) -> tuple[int, int]:
+    """Steps k0 ... k1 - 1 of one robot (docs/model.md, one time step); returns its status
+    and how many rows it has recorded.
+
+    p, o: its parameter and option rows; c_v (2, L), c_H (3, L_H), c_P (2, L_P): its
+    centres, component by component; X: its state row, advanced in place; out (rows,
+    len(RECORDED)): its recording, row `count` being the step's scratch row until it is
+    kept; info: its INFO_WIDTH details, written when it stops.
+    """
+    L, L_H, L_P = c_v.shape[1], c_H.shape[1], c_P.shape[1]
+    o_q, o_v, o_W_v, o_W_n, o_E, o_W_H, o_W_P, integrated, _ = state_layout(L, L_H, L_P)
+    m = integrated  # the memory of the step before
+    W_v = X[o_W_v : o_W_v + 2 * L].reshape((2, L))
+    W_H = X[o_W_H : o_W_H + 2 * L_H].reshape((2, L_H))
+    W_P = X[o_W_P : o_W_P + 2 * L_P].reshape((2, L_P))
+    xi_v, xi_H, xi_P = np.empty(L), np.empty(L_H), np.empty(L_P)
+    x_v, x_P = np.empty(2), np.empty(2)
+    torque, neural, floor = o[O_TORQUE], o[O_NEURAL] != 0, o[O_FLOOR] != 0
+    disturbed, sensed = o[O_DISTURBED] != 0, o[O_SENSED] != 0
+    k1_, k2, k3 = p[P_K1], p[P_K2], p[P_K3]
+    H1, H2 = p[P_H], p[P_H + 1]
+
+    for k in range(k0, k1):
+        t = k * dt
+        row = out[count]
+        x_r, y_r, theta_r, v_lr, omega_ar = reference(t, p[P_TRAJECTORY : P_TRAJECTORY + 10])
+        d_v1 = d_v2 = d_v_dot1 = d_v_dot2 = 0.0
+        if disturbed:
+            d_v1, d_v_dot1 = kinematic_disturbance(
+                t, p[P_OFFSET], p[P_AMPLITUDE], p[P_FREQUENCY], False
+            )
+            d_v2, d_v_dot2 = kinematic_disturbance(
+                t, p[P_OFFSET + 1], p[P_AMPLITUDE + 1], p[P_FREQUENCY + 1], True
+            )
+
+        x, y, theta, v1, v2 = X[o_q], X[o_q + 1], X[o_q + 2], X[o_v], X[o_v + 1]
+        cos_theta, sin_theta = math.cos(theta), math.sin(theta)
+        e_x, e_y, e_theta, cos_e, sin_e = posture_errors(x, y, theta, x_r, y_r, theta_r)
+        x_t, y_t, theta_t = robot_frame(e_x, e_y, e_theta, cos_theta, sin_theta)
+        sigma1, sigma2, D, star1, star2 = sliding_surfaces(x_t, y_t, theta_t, k1_, k2, k3)
+        D_previous = X[m + 6] if k > 0 else D
+        divisor = D
+        if singular(D, D_previous):
+            if not floor:
+                info[0], info[1], info[2] = k, D, D_previous
+                return SINGULAR, count
+            divisor = floored(D)
+
+        P_hat_v1 = P_hat_v2 = 0.0
+        if neural:
+            x_v[0], x_v[1] = star1, star2
+            features(x_v, c_v, p[P_B_V], xi_v)
+            P_hat_v1, P_hat_v2 = outputs(W_v, xi_v)  # (52)
+        ff1, ff2 = feedforward(y_t, cos_e, sin_e, v_lr, omega_ar, k1_, k2, k3, divisor)
+        v_c1 = velocity_command(ff1, P_hat_v1, star1, p[P_KP])
+        v_c2 = velocity_command(ff2, P_hat_v2, star2, p[P_KP + 1])
+        # Backward differences over one step, zero at step 0.
+        v_c_dot1 = v_c_dot2 = sigma_dot1 = sigma_dot2 = star_dot1 = star_dot2 = 0.0
+        if k > 0:
+            v_c_dot1, v_c_dot2 = (v_c1 - X[m]) / dt, (v_c2 - X[m + 1]) / dt
+            sigma_dot1, sigma_dot2 = (sigma1 - X[m + 2]) / dt, (sigma2 - X[m + 3]) / dt
+            star_dot1, star_dot2 = (star1 - X[m + 4]) / dt, (star2 - X[m + 5]) / dt
+        u1, u2 = v1 + d_v1, v2 + d_v2  # the velocity the robot moves with
+        v_m1, v_m2 = v1, v2
+        if sensed:
+            v_m1, v_m2 = u1, u2
+        e_c1, e_c2 = v_c1 - v_m1, v_c2 - v_m2  # (60)
+
+        s1 = s2 = P_hat_s1 = P_hat_s2 = v_r_dot1 = v_r_dot2 = W_n_dot1 = W_n_dot2 = 0.0
+        if torque == CTC:
+            tau1 = ctc(v_c_dot1, e_c1, H1, p[P_KR])
+            tau2 = ctc(v_c_dot2, e_c2, H2, p[P_KR + 1])
+            H_hat1, H_hat2 = H1, H2
+        elif torque == NNC:
+            H_hat1, H_hat2 = X[o_W_n], X[o_W_n + 1]
+            tau1, W_n_dot1 = nnc(v_c_dot1, e_c1, H_hat1, p[P_KV], p[P_GAMMA_N])
+            tau2, W_n_dot2 = nnc(v_c_dot2, e_c2, H_hat2, p[P_KV + 1], p[P_GAMMA_N + 1])
+        else:
+            s1, v_r_dot1 = filtered_error(v_c_dot1, e_c1, X[o_E], p[P_LAMBDA])
+            s2, v_r_dot2 = filtered_error(v_c_dot2, e_c2, X[o_E + 1], p[P_LAMBDA + 1])
+            features(X[o_q : o_q + 3], c_H, p[P_B_H], xi_H)
+            H_hat1, H_hat2 = outputs(W_H, xi_H)  # (62)
+            x_P[0], x_P[1] = s1, s2
+            features(x_P, c_P, p[P_B_P], xi_P)
+            P_hat_s1, P_hat_s2 = outputs(W_P, xi_P)  # (65)
+            tau1 = tnc(H_hat1, v_r_dot1, s1, p[P_KS], P_hat_s1)
+            tau2 = tnc(H_hat2, v_r_dot2, s2, p[P_KS + 1], P_hat_s2)
+        tau_p1 = tau_p2 = 0.0
+        if disturbed:
+            tau_p1, tau_p2 = friction(v_m1, p[P_F_S]), friction(v_m2, p[P_F_S + 1])
+
+        row[R_T] = t
+        row[R_Q], row[R_Q + 1], row[R_Q + 2] = x, y, theta
+        row[R_Q_R], row[R_Q_R + 1], row[R_Q_R + 2] = x_r, y_r, theta_r
+        row[R_E], row[R_E + 1], row[R_E + 2] = e_x, e_y, e_theta
+        row[R_Z], row[R_Z + 1], row[R_Z + 2] = x_t, y_t, theta_t
+        row[R_V_REF], row[R_V_REF + 1] = v_lr, omega_ar
+        row[R_SIGMA], row[R_SIGMA + 1] = sigma1, sigma2
+        row[R_SIGMA_DOT], row[R_SIGMA_DOT + 1] = sigma_dot1, sigma_dot2
+        row[R_STAR], row[R_STAR + 1] = star1, star2
+        row[R_STAR_DOT], row[R_STAR_DOT + 1] = star_dot1, star_dot2
+        row[R_V_C], row[R_V_C + 1] = v_c1, v_c2
+        row[R_V], row[R_V + 1] = v_m1, v_m2
+        row[R_E_C], row[R_E_C + 1] = e_c1, e_c2
+        row[R_TAU], row[R_TAU + 1] = tau1, tau2
+        row[R_H_HAT], row[R_H_HAT + 1] = H_hat1, H_hat2
+        row[R_P_V], row[R_P_V + 1] = P_hat_v1, P_hat_v2
+        row[R_D_V], row[R_D_V + 1] = d_v1, d_v2
+        row[R_TAU_P], row[R_TAU_P + 1] = tau_p1, tau_p2
+        row[R_S], row[R_S + 1] = s1, s2
+        row[R_P_S], row[R_P_S + 1] = P_hat_s1, P_hat_s2
+        recorded = k % record_every == 0 or k == n
+        if recorded:
+            count += 1
+        if k == n:
+            return OK, count
+
+        # One explicit Euler step of every state, from step-k values only.
+        X[o_q] = x + dt * (u1 * cos_theta)  # (1)
+        X[o_q + 1] = y + dt * (u1 * sin_theta)  # (1)
+        X[o_q + 2] = theta + dt * u2  # (1)
+        X[o_v] = v1 + dt * acceleration(tau1, tau_p1, H1, d_v_dot1)  # (82), (84)
+        X[o_v + 1] = v2 + dt * acceleration(tau2, tau_p2, H2, d_v_dot2)  # (82), (84)
+        if neural:  # (56), for W-hat: dW_k/dt = Gamma xi(sigma*) sigma*_k
+            learn(W_v, 0, xi_v, p[P_GAMMA_V] * star1, 0.0, dt)
+            learn(W_v, 1, xi_v, p[P_GAMMA_V] * star2, 0.0, dt)
+        if torque == NNC:
+            X[o_W_n] = H_hat1 + dt * W_n_dot1  # (90)
+            X[o_W_n + 1] = H_hat2 + dt * W_n_dot2  # (90)
+        elif torque == TNC:
+            norm_s = math.hypot(s1, s2)
+            k_H, k_P = p[P_K_H], p[P_K_P]
+            gain, leak = tnc_learning(p[P_GAMMA_H], k_H, v_r_dot1, s1, norm_s)
+            learn(W_H, 0, xi_H, gain, leak, dt)  # (70)
+            gain, leak = tnc_learning(p[P_GAMMA_H + 1], k_H, v_r_dot2, s2, norm_s)
+            learn(W_H, 1, xi_H, gain, leak, dt)  # (70)
+            gain, leak = tnc_learning(p[P_GAMMA_P], k_P, 1.0, s1, norm_s)
+            learn(W_P, 0, xi_P, gain, leak, dt)  # (70)
+            gain, leak = tnc_learning(p[P_GAMMA_P + 1], k_P, 1.0, s2, norm_s)
+            learn(W_P, 1, xi_P, gain, leak, dt)  # (70)
+            X[o_E] += dt * e_c1  # (61)
+            X[o_E + 1] += dt * e_c2  # (61)
+        X[m], X[m + 1], X[m + 2], X[m + 3] = v_c1, v_c2, sigma1, sigma2
+        X[m + 4], X[m + 5], X[m + 6] = star1, star2, D
+
+        finite = True  # an and of comparisons, which the compiler may vectorise
+        for i in range(integrated):
+            finite &= abs(X[i]) <= FLOAT_MAX
+        speed = max(abs(X[o_v]), abs(X[o_v + 1]))
+        if not finite or speed > p[P_BOUND]:
+            mask = 0
+            starts = (o_q, o_v, o_W_v, o_W_n, o_E, o_W_H, o_W_P, integrated)
+            for j in range(len(STATES)):
+                for i in range(starts[j], starts[j + 1]):
+                    if not math.isfinite(X[i]):
+                        mask |= 1 << j
+                        break
+            info[0], info[1], info[2], info[3] = k, speed, 0.0, mask
+            return DIVERGED, count + (0 if recorded else 1)
+    return RUNNING, count
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def advance(
+    k0: int,
+    k1: int,
+    n: int,
+    record_every: int,
+    dt: float,
+    parameters: np.ndarray,
+    options: np.ndarray,
+    c_v: np.ndarray,
+    c_H: np.ndarray,
+    c_P: np.ndarray,
+    X: np.ndarray,
+    out: np.ndarray,
+    count: np.ndarray,
+    status: np.ndarray,
+    info: np.ndarray,
+) -> None:
+    """Advance every running robot of a batch through steps k0 ... k1 - 1 of 0 ... n.
+
+    parameters (B, len P), options (B, len OPTIONS), centres c_v (B, 2, L), c_H (B, 3, L_H),
+    c_P (B, 2, L_P), state X (B, width of state_layout); out (B, rows, len(RECORDED)), the
+    recording; count (B,) rows recorded; status (B,) RUNNING until a robot ends; info
+    (B, INFO_WIDTH) the details of a robot that stopped. Every array but the inputs is
+    updated in place; a robot never reads another's rows.
+    """
+    for b in prange(X.shape[0]):
+        if status[b] == RUNNING:
+            status[b], count[b] = _robot(
+                k0,
+                k1,
+                n,
+                record_every,
+                dt,
+                parameters[b],
+                options[b],
+                c_v[b],
+                c_H[b],
+                c_P[b],
+                X[b],
+                out[b],
+                count[b],
+                info[b],
+            )
+
+
+def set_threads(count: int) -> int:
+    """Use at most `count` threads in `advance` (at least 1, at most numba's pool);
+    returns the number set."""
+    count = max(1, min(count, numba.config.NUMBA_NUM_THREADS))
+    numba.set_num_threads(count)
+    return count

@@ -1,0 +1,189 @@
+"""Cases into the kernel's arrays: the one module of the engine that reads the config.
+
+`pack(cases)` lays out each case's parameters, options, RBF centres and initial state as
+one row of the arrays that `kernel.advance` reads (the layouts are the kernel's).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from panc_cli.config import Case, Circle, FigureEight, Line, Network, Parameters
+from panc_cli.engine import kernel
+
+
+def steps_of(case: Case) -> int:
+    """n = round(T / dt): the run records steps 0 ... n."""
+    simulation = case.parameters.simulation
+    return round(simulation.duration / simulation.dt)
+
+
+def record_steps(n: int, record_every: int) -> np.ndarray:
+    """The recorded step indices: every `record_every`-th, and always the last, n."""
+    steps = np.arange(0, n + 1, record_every)
+    return steps if steps[-1] == n else np.append(steps, n)
+
+
+def centres(network: Network, dimension: int) -> np.ndarray:
+    """The (L, dimension) centres of a network over `dimension` inputs.
+
+    `diagonal`: centre l has every component low + (high - low) l / (L - 1);
+    `grid`: p = L ** (1/dimension) points per axis, first axis slowest.
+    """
+    low, high = network.range
+    if network.layout == "diagonal":
+        line = _spread(low, high, network.neurons)
+        return np.repeat(line[:, None], dimension, axis=1)
+    axis = _spread(low, high, network.points_per_axis(dimension))
+    return np.array(list(itertools.product(axis, repeat=dimension)))
+
+
+def _spread(low: float, high: float, count: int) -> np.ndarray:
+    """`count` points low + (high - low) l / (count - 1); one point: the midpoint."""
+    if count == 1:
+        return np.array([(low + high) / 2])
+    return low + (high - low) * np.arange(count) / (count - 1)
+
+
+def coefficients(parameters: Parameters) -> tuple[float, ...]:
+    """The ten coefficients (p0, c, a, w, phi) of x_r then y_r for `kernel.reference`."""
+    path = parameters.trajectory
+    if isinstance(path, FigureEight):
+        (a_x, a_y), (w_x, w_y) = path.amplitude, path.frequency
+        return (0.0, 0.0, a_x, w_x, 0.0, 0.0, 0.0, a_y, w_y, 0.0)
+    if isinstance(path, Circle):
+        (c_x, c_y), r, w = path.center, path.radius, path.angular_rate
+        return (c_x, 0.0, r, w, 0.0, c_y, 0.0, r, w, -math.pi / 2)
+    if isinstance(path, Line):
+        (x_0, y_0), (v_x, v_y) = path.start, path.velocity
+        return (x_0, v_x, 0.0, 0.0, 0.0, y_0, v_y, 0.0, 0.0, 0.0)
+    raise TypeError(f"unknown trajectory {path!r}")  # pragma: no cover - config admits none
+
+
+def _parameters(case: Case) -> list[float]:
+    """One row of kernel.PARAMETERS for `case`, in its order."""
+    p = case.parameters
+    knc, ctc, nnc, tnc = (getattr(p.controllers, name) for name in ("knc", "ctc", "nnc", "tnc"))
+    d_v = p.disturbance.d_v
+    values = {
+        "k1": [knc.k1],
+        "k2": [knc.k2],
+        "k3": [knc.k3],
+        "Kp": knc.Kp,
+        "Gamma_v": [knc.Gamma],
+        "b_v": [knc.network.width],
+        "Kr": ctc.Kr,
+        "Gamma_n": nnc.Gamma,
+        "Kv": nnc.Kv,
+        "Lambda": tnc.Lambda,
+        "Ks": tnc.Ks,
+        "b_H": [tnc.inertia_network.width],
+        "Gamma_H": tnc.Gamma_H,
+        "k_H": [tnc.k_H],
+        "b_P": [tnc.robust_network.width],
+        "Gamma_P": tnc.Gamma_P,
+        "k_P": [tnc.k_P],
+        "H": (p.robot.mass, p.robot.inertia),
+        "bound": [p.simulation.divergence_bound],
+        "trajectory": coefficients(p),
+        "d_v_offset": d_v.offset,
+        "d_v_amplitude": d_v.amplitude,
+        "d_v_frequency": d_v.frequency,
+        "f_s": p.disturbance.f_s,
+    }
+    return [float(x) for name, _ in kernel.PARAMETERS for x in values[name]]
+
+
+def _options(case: Case) -> list[int]:
+    """One row of kernel.OPTIONS for `case`, in its order."""
+    p = case.parameters
+    values = {
+        "torque": kernel.TORQUE_CODES[case.torque],
+        "neural": case.knc_neural,
+        "floor": p.controllers.knc.on_singular == "floor",
+        "disturbed": case.scenario == "disturbed",
+        "sensed": p.disturbance.sensors_see_disturbance,
+    }
+    return [int(values[name]) for name in kernel.OPTIONS]
+
+
+def batch_key(case: Case) -> tuple[float, int, int, int, int, int]:
+    """Cases with equal keys share array shapes and can advance in one kernel call."""
+    p = case.parameters
+    c = p.controllers
+    return (
+        p.simulation.dt,
+        steps_of(case),
+        p.simulation.record_every,
+        c.knc.network.neurons,
+        c.tnc.inertia_network.neurons,
+        c.tnc.robust_network.neurons,
+    )
+
+
+@dataclass(frozen=True)
+class Packed:
+    """The kernel's inputs for a batch of B cases of one `batch_key`.
+
+    parameters (B, len P) and options (B, len OPTIONS): one row per case; c_v (B, 2, L),
+    c_H (B, 3, L_H), c_P (B, 2, L_P): the centres of its KNC, TNC inertia and TNC
+    robust-term networks; X0 (B, state width): its initial state; dt (s), n (steps) and
+    record_every shared by the batch.
+    """
+
+    parameters: np.ndarray
+    options: np.ndarray
+    c_v: np.ndarray
+    c_H: np.ndarray
+    c_P: np.ndarray
+    X0: np.ndarray
+    dt: float
+    n: int
+    record_every: int
+
+    @property
+    def rows(self) -> int:
+        """How many rows each case's recording has room for: every recorded step."""
+        return len(record_steps(self.n, self.record_every))
+
+
+def pack(cases: Sequence[Case]) -> Packed:
+    """The arrays of `cases`, which must share one `batch_key`."""
+    if len({batch_key(case) for case in cases}) != 1:
+        raise ValueError("a batch needs cases of one batch_key; use plan_batches")
+    first = cases[0].parameters
+    tnc = first.controllers.tnc
+    L = first.controllers.knc.network.neurons
+    L_H, L_P = tnc.inertia_network.neurons, tnc.robust_network.neurons
+    layout = kernel.state_layout(L, L_H, L_P)
+    X0 = np.zeros((len(cases), layout[-1]))
+    for row, case in enumerate(cases):
+        robot = case.parameters.robot
+        X0[row, layout[0] : layout[0] + 3] = robot.q0
+        X0[row, layout[1] : layout[1] + 2] = robot.v0
+    return Packed(
+        parameters=np.array([_parameters(case) for case in cases], dtype=np.float64),
+        options=np.array([_options(case) for case in cases], dtype=np.int64),
+        c_v=_centres([c.parameters.controllers.knc.network for c in cases], 2),
+        c_H=_centres([c.parameters.controllers.tnc.inertia_network for c in cases], 3),
+        c_P=_centres([c.parameters.controllers.tnc.robust_network for c in cases], 2),
+        X0=X0,
+        dt=first.simulation.dt,
+        n=steps_of(cases[0]),
+        record_every=first.simulation.record_every,
+    )
+
+
+def _centres(networks: list[Network], dimension: int) -> np.ndarray:
+    """(B, dimension, L): each case's centres component by component, computed once per
+    distinct network."""
+    made: dict[Network, np.ndarray] = {}
+    for network in networks:
+        if network not in made:
+            made[network] = centres(network, dimension)
+    return np.ascontiguousarray(np.stack([made[network].T for network in networks]))
