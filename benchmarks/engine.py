@@ -1,26 +1,39 @@
-"""Engine benchmark: steps per second by batch size, the paper suite, the scalar oracle.
+"""Engine benchmark: the paper suite as users run it, the kernel by batch size, the oracle.
 
-Run from the repository root:  python benchmarks/engine.py [--steps N] [--skip-suite]
+Run from the repository root:  python benchmarks/engine.py [--steps N] [--quick]
 
-Every batch is made of copies of the costliest case (disturbed, KNC with its neural
-term, TNC), shortened to N steps. The paper suite is timed as a whole process
-(`python -m panc_cli run experiments.yaml` into a temporary directory), with its peak
-memory. The scalar oracle is the tests' per-case loop (tests/oracle.py). Times on a
-shared machine drift: compare the ratios printed by one run, not absolute times.
+Whole-process rows run `python -m panc_cli run FILE` in a process of their own, with a
+copy of the `panc_cli` package in a temporary directory: its numba cache starts empty, so
+the first run compiles the kernel (the first run on a machine) and the next ones load it.
+Their peak memory is that process's maximum resident set (os.wait4). Rows:
+
+- the paper suite (experiments.yaml), first run with an empty cache, then warm;
+- a file of 1000 disturbed-neural-tnc cases of T = 10 s, warm;
+- in this process, `run_batch` on batches of 1 ... 10,000 copies of the costliest case
+  (disturbed, KNC with its neural term, TNC), shortened to N steps, on every thread, and
+  the batch of 1000 on one thread;
+- the scalar test oracle (tests/oracle.py) on one such case.
+
+A robot's steps are its step indices 0 ... n (each evaluates every law), so a case of
+n = round(T / dt) counts n + 1. Times on a shared machine drift from run to run: compare
+the ratios printed by one run, not absolute times across runs.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import platform
-import resource
+import shutil
 import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -29,19 +42,68 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from oracle import simulate_case  # noqa: E402
 
-from panc_cli.config import Case, load_experiment  # noqa: E402
-from panc_cli.engine.parallel import Workers, available_cores, spread  # noqa: E402
-from panc_cli.engine.simulate import run_batch, steps_of  # noqa: E402
+from panc_cli.config import Case, load_experiment, parse_experiment  # noqa: E402
+from panc_cli.engine import kernel  # noqa: E402
+from panc_cli.engine.simulate import compile_engine, run_batch, steps_of  # noqa: E402
+from panc_cli.runner import available_cores  # noqa: E402
 
+PAPER = ROOT / "experiments.yaml"
 COSTLIEST = "disturbed-neural-tnc"
+BATCH_SIZES = (1, 12, 100, 1000, 10_000)
+# The extra file of many cases: this many copies of COSTLIEST, of this duration, s.
+MANY_CASES, MANY_DURATION, MANY_RECORD_EVERY = 1000, 10.0, 100
+COMPILE_LINE = "compiling the engine, once:"
+# The targets: the largest wall times, s, memory, MiB, and the smallest rate.
+SUITE_WARM_S, FIRST_RUN_S, MANY_CASES_S, SUITE_PEAK_MIB = 2.0, 12.0, 6.0, 300.0
+KERNEL_1000_RATE = 2.5e6
 
 
-def shortened(case: Case, steps: int, index: int) -> Case:
-    """A copy of `case` with its own id, running `steps` Euler steps."""
+@dataclass
+class Row:
+    """One measurement: `robots` robots of `steps` steps each took `wall` s."""
+
+    what: str
+    wall: float
+    steps: int
+    robots: int
+    peak_mib: float | None = None  # a whole process's maximum resident set
+
+    @property
+    def rate(self) -> float:
+        """Each robot's steps a second."""
+        return self.steps / self.wall
+
+    @property
+    def robot_rate(self) -> float:
+        """Robot-steps a second, every robot together."""
+        return self.steps * self.robots / self.wall
+
+
+@dataclass
+class Process:
+    """What one run of a whole process took: wall s, peak memory MiB, its stderr."""
+
+    wall: float
+    peak_mib: float
+    stderr: str
+
+
+def case_steps(case: Case) -> int:
+    """A case's step indices 0 ... n, the kernel's unit of work."""
+    return steps_of(case) + 1
+
+
+def shortened(case: Case, steps: int) -> Case:
+    """`case` cut to `steps` Euler steps (n = steps)."""
     simulation = case.parameters.simulation
     simulation = simulation.model_copy(update={"duration": steps * simulation.dt})
     parameters = case.parameters.model_copy(update={"simulation": simulation})
-    return case.model_copy(update={"case_id": f"{case.case_id}-{index}", "parameters": parameters})
+    return case.model_copy(update={"parameters": parameters})
+
+
+def copies(case: Case, count: int) -> list[Case]:
+    """`count` copies of `case`, each with a case_id of its own."""
+    return [case.model_copy(update={"case_id": f"{case.case_id}-{i}"}) for i in range(count)]
 
 
 def best_of(repeats: int, work: Callable[[], object]) -> float:
@@ -54,55 +116,193 @@ def best_of(repeats: int, work: Callable[[], object]) -> float:
     return min(times)
 
 
-def row(what: str, wall: float, steps: float, robot_steps: float) -> None:
-    print(f"{what:<32}{wall:>10.3f}{steps:>12,.0f}{robot_steps:>16,.0f}")
+def run_process(command: Sequence[str], cwd: Path, env: dict[str, str]) -> Process:
+    """Run `command` to its end; its wall time, its own peak memory and its stderr.
+
+    Raises CalledProcessError, with its stderr, if it fails.
+    """
+    with tempfile.TemporaryFile("w+") as stderr:
+        started = time.perf_counter()
+        child = subprocess.Popen(
+            command, cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=stderr
+        )
+        _, status, usage = os.wait4(child.pid, 0)
+        wall = time.perf_counter() - started
+        child.returncode = os.waitstatus_to_exitcode(status)
+        stderr.seek(0)
+        text = stderr.read()
+    if child.returncode:
+        raise subprocess.CalledProcessError(child.returncode, command, stderr=text)
+    return Process(wall, usage.ru_maxrss / 1024, text)  # ru_maxrss: KiB on Linux
+
+
+def best_process(repeats: int, run: Callable[[], Process]) -> Process:
+    """The shortest wall time of `repeats` runs, with the largest peak memory of them."""
+    runs = [run() for _ in range(repeats)]
+    return Process(min(r.wall for r in runs), max(r.peak_mib for r in runs), runs[-1].stderr)
+
+
+def cache_files(package: Path) -> int:
+    """The numba cache index files (*.nbi) under `package`."""
+    return len(list(package.rglob("*.nbi")))
+
+
+def many_cases_text() -> str:
+    """The experiment file of MANY_CASES disturbed-neural-tnc cases."""
+    lines = [
+        "name: mc1000",
+        f"simulation: {{duration: {MANY_DURATION}, record_every: {MANY_RECORD_EVERY}}}",
+        "cases:",
+        *(
+            f"  r{i:04d}: {{scenario: disturbed, knc: neural, torque: tnc}}"
+            for i in range(MANY_CASES)
+        ),
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def print_row(row: Row) -> None:
+    """One line of the table."""
+    peak = "" if row.peak_mib is None else f"{row.peak_mib:.0f}"
+    print(
+        f"{row.what:<44}{row.wall:>9.3f}{row.rate:>12,.0f}{row.robot_rate:>16,.0f}{peak:>9}",
+        flush=True,
+    )
+
+
+def judged(what: str, value: str, met: bool) -> None:
+    """One target's line: what it asks, the value measured, met or not."""
+    print(f"  {what:<52}{value:>16}  {'met' if met else 'not met'}")
+
+
+def whole_processes(repeats: int) -> tuple[Process, Process, Process, int]:
+    """`panc run` of the paper suite, first (empty numba cache) and warm (best of
+    `repeats`), and of the file of many cases, warm; and the cache indexes the first wrote.
+    """
+    with tempfile.TemporaryDirectory(prefix="panc-bench-") as name:
+        tmp = Path(name)
+        package = tmp / "panc_cli"
+        shutil.copytree(ROOT / "panc_cli", package, ignore=shutil.ignore_patterns("__pycache__"))
+        env = {**os.environ, "PYTHONPATH": str(tmp)}
+        env.pop("NUMBA_CACHE_DIR", None)  # numba then caches next to the copy's source
+        many = tmp / "mc1000.yaml"
+        many.write_text(many_cases_text())
+
+        def panc_run(experiment: Path) -> Process:
+            results = Path(tempfile.mkdtemp(prefix="results-", dir=tmp))
+            command = [sys.executable, "-m", "panc_cli", "run", str(experiment)]
+            try:
+                return run_process([*command, "--results-dir", str(results)], tmp, env)
+            finally:
+                shutil.rmtree(results)
+
+        if cache_files(package):
+            raise RuntimeError(f"the numba cache of {package} is not empty")
+        first = panc_run(PAPER)
+        written = cache_files(package)
+        warm = best_process(repeats, lambda: panc_run(PAPER))
+        mc = best_process(repeats, lambda: panc_run(many))
+    return first, warm, mc, written
 
 
 def main() -> None:
+    """Measure every row, print the table, the ratios and the targets."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=2000, help="Euler steps per batch run")
-    parser.add_argument("--skip-suite", action="store_true", help="do not time the paper suite")
+    parser.add_argument("--steps", type=int, default=None, help="steps a kernel run (2000)")
+    parser.add_argument(
+        "--quick", action="store_true", help="a smoke run: 200 steps, one repeat of each row"
+    )
     args = parser.parse_args()
-    cases = {c.case_id: c for c in load_experiment(ROOT / "experiments.yaml").cases}
-    case = cases[COSTLIEST]
-    if not args.skip_suite:  # first, so that the peak memory is the suite's alone
-        suite_steps = sum(steps_of(c) for c in cases.values())
-        with tempfile.TemporaryDirectory() as results:
-            command = [sys.executable, "-m", "panc_cli", "run", str(ROOT / "experiments.yaml")]
-            started = time.perf_counter()
-            subprocess.run(
-                [*command, "--results-dir", results], check=True, capture_output=True, cwd=ROOT
-            )
-            suite_wall = time.perf_counter() - started
-        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-    print(f"machine: {platform.processor() or platform.machine()}, {platform.python_version()}, "
-          f"numpy {np.__version__}; {args.steps} steps of {COSTLIEST} per batch")  # fmt: skip
-    print(f"{'what':<32}{'wall s':>10}{'steps/s':>12}{'robot-steps/s':>16}")
-    engine_one = 0.0
-    for size in (1, 12, 100, 1000):
-        batch = [shortened(case, args.steps, i) for i in range(size)]
-        wall = best_of(3 if size < 1000 else 2, lambda batch=batch: run_batch(batch))
-        rate = args.steps / wall
-        engine_one = engine_one or rate
-        row(f"engine, batch of {size}", wall, rate, rate * size)
-    cores = available_cores()
-    batch = [shortened(case, args.steps, i) for i in range(1000)]
-    parts = spread([batch], cores)
-    with Workers(cores) as workers:
-        wall = best_of(2, lambda: list(workers.run(parts)))
-    rate = args.steps / wall
-    row(f"engine, 1000 on {cores} processes", wall, rate, rate * 1000)
-    single = shortened(case, args.steps, 0)
-    wall = best_of(3, lambda: simulate_case(single))
-    oracle = args.steps / wall
-    row("scalar oracle, one case", wall, oracle, oracle)
-    print(f"engine (batch of 1) / oracle, steps per second: {engine_one / oracle:.2f}")
-    if not args.skip_suite:
-        print(f"paper suite ({len(cases)} cases, {suite_steps:,} robot-steps), whole process: "
-              f"{suite_wall:.2f} s wall, {suite_steps / suite_wall:,.0f} robot-steps/s, "
-              f"peak memory {peak:.0f} MiB")  # fmt: skip
-        print(f"paper suite / the oracle running its cases one by one (estimated): "
-              f"{suite_steps / oracle / suite_wall:.1f}x faster")  # fmt: skip
+    steps = args.steps or (200 if args.quick else 2000)
+    repeats = 1 if args.quick else 3
+    paper = load_experiment(PAPER).cases
+    many = parse_experiment(many_cases_text()).cases
+    case = shortened(next(c for c in paper if c.case_id == COSTLIEST), steps)
+    threads = kernel.set_threads(available_cores())
+    compile_engine()  # loads this repository's cache (or fills it); not timed
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs "
+        f"({threads} usable), Python {platform.python_version()}, NumPy {np.__version__}, "
+        f"numba {numba.__version__} ({numba.threading_layer()} threading layer); "
+        f"kernel rows: {case_steps(case)} steps of {COSTLIEST}{', quick' if args.quick else ''}"
+    )
+    print(f"{'what':<44}{'wall s':>9}{'steps/s':>12}{'robot-steps/s':>16}{'peak MiB':>9}")
+
+    first, warm, mc, written = whole_processes(repeats)
+    suite_steps = max(case_steps(c) for c in paper)  # every case of the suite is this long
+    suite = f"panc run experiments.yaml ({len(paper)} cases)"
+    print_row(Row(f"{suite}, first", first.wall, suite_steps, len(paper), first.peak_mib))
+    compiled = [line.strip() for line in first.stderr.splitlines() if COMPILE_LINE in line]
+    said = compiled[0] if compiled else "no compile line"
+    print(f"  first run's stderr: {said}; {written} numba cache indexes written")
+    print_row(Row(f"{suite}, warm", warm.wall, suite_steps, len(paper), warm.peak_mib))
+    many_row = Row(
+        f"panc run mc1000.yaml ({len(many)} cases)",
+        mc.wall,
+        case_steps(many[0]),
+        len(many),
+        mc.peak_mib,
+    )
+    print_row(many_row)
+
+    kernel_rows = {}
+    for size in BATCH_SIZES:
+        sized = shortened(case, max(1, steps // 4)) if args.quick and size > 1000 else case
+        batch = copies(sized, size)
+        wall = best_of(repeats if size < 1000 else min(repeats, 2), lambda b=batch: run_batch(b))
+        kernel_rows[size] = Row(
+            f"kernel, batch of {size:,}, {threads} threads", wall, case_steps(sized), size
+        )
+        print_row(kernel_rows[size])
+    batch = copies(case, 1000)
+    kernel.set_threads(1)
+    try:
+        wall = best_of(min(repeats, 2), lambda: run_batch(batch))
+    finally:
+        kernel.set_threads(threads)
+    one_thread = Row("kernel, batch of 1,000, 1 thread", wall, case_steps(case), 1000)
+    print_row(one_thread)
+    wall = best_of(repeats, lambda: simulate_case(case))
+    oracle = Row("scalar oracle, one case", wall, case_steps(case), 1)
+    print_row(oracle)
+
+    print("ratios:")
+    print(f"  kernel batch of 1 / oracle, steps/s: {kernel_rows[1].rate / oracle.rate:.1f}x")
+    oracle_suite = sum(case_steps(c) for c in paper) / oracle.robot_rate
+    print(
+        "  paper suite warm, whole process / the oracle running its cases one by one "
+        f"(est. {oracle_suite:,.0f} s at the costliest case's rate): "
+        f"{oracle_suite / warm.wall:,.0f}x"
+    )
+    thousand = kernel_rows[1000]
+    print(
+        f"  1000 robots, {threads} threads / 1 thread, robot-steps/s: "
+        f"{thousand.robot_rate / one_thread.robot_rate:.2f}x"
+    )
+    print("targets:")
+    judged(
+        f"paper suite warm <= {SUITE_WARM_S} s", f"{warm.wall:.2f} s", warm.wall <= SUITE_WARM_S
+    )
+    judged(
+        f"paper suite first run <= {FIRST_RUN_S} s",
+        f"{first.wall:.2f} s",
+        first.wall <= FIRST_RUN_S,
+    )
+    judged(
+        f"1000 {COSTLIEST} in the kernel >= {KERNEL_1000_RATE / 1e6} M robot-steps/s",
+        f"{thousand.robot_rate / 1e6:.2f} M/s",
+        thousand.robot_rate >= KERNEL_1000_RATE,
+    )
+    judged(
+        f"{len(many)}-case file, whole process <= {MANY_CASES_S} s",
+        f"{mc.wall:.2f} s",
+        mc.wall <= MANY_CASES_S,
+    )
+    judged(
+        f"paper suite warm peak memory <= {SUITE_PEAK_MIB:.0f} MiB",
+        f"{warm.peak_mib:.0f} MiB",
+        warm.peak_mib <= SUITE_PEAK_MIB,
+    )
 
 
 if __name__ == "__main__":

@@ -19,7 +19,6 @@ from rich.console import Console
 from panc_cli import query
 from panc_cli.api import open_store
 from panc_cli.config import ConfigError, load_experiment
-from panc_cli.runner import RunInterrupted, run_experiment
 from panc_cli.store import ResultsError
 
 EXIT_OK, EXIT_NOT_OK, EXIT_REFUSED, EXIT_INTERNAL = 0, 1, 2, 3
@@ -86,6 +85,9 @@ def run(
 
     Example: panc run experiments.yaml --only 'disturbed-*'
     """
+    # Imported here: the engine loads numba, which only this command needs.
+    from panc_cli.runner import RunInterrupted, run_experiment
+
     experiment = load_experiment(experiments)
     cases = list(experiment.cases)
     if only:

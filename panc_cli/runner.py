@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -27,6 +28,7 @@ from panc_cli.engine.simulate import (
     run_batch,
     steps_of,
 )
+from panc_cli.metrics import CaseData, compute_metrics
 from panc_cli.store import PARTIAL, ResultsError, RunWriter, resolve_run, utc_now
 
 # Cases per batch: a batch is the unit of work written to disk (and lost to a kill).
@@ -142,7 +144,7 @@ def run_experiment(
             for index, batch in enumerate(batches):
                 batch_results = _guarded(batch, lambda k, n, index=index: report(index, k, n))
                 for result in batch_results:
-                    writer.write_case(result)
+                    writer.write_case(*record(result))
                 results.extend(batch_results)
                 progress.update(tasks[index], completed=steps_of(batches[index][0]))
                 progress.update(overall, advance=len(batch_results))
@@ -158,6 +160,34 @@ def run_experiment(
     not_ok += [(r.case.case_id, r.status, r.message) for r in results if r.status != "ok"]
     path = writer.close("complete")
     return RunOutcome(path, results, kept, not_ok)
+
+
+def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:
+    """What the results file keeps of an engine result: the case group's record (its
+    attributes of docs/results.md, status and signals) and its metrics."""
+    case = result.case
+    simulation = case.parameters.simulation
+    config_json = case.config_json()
+    attrs = {
+        "case_id": case.case_id,
+        "scenario": case.scenario,
+        "knc_neural": case.knc_neural,
+        "torque": case.torque,
+        "label": case.label,
+        "config_json": config_json,
+        "config_sha256": case.config_sha256(),
+        "status": result.status,
+        "message": result.message,
+        "steps_completed": result.steps_completed,
+        "dt": simulation.dt,
+        "record_every": simulation.record_every,
+        "wall_time_s": result.wall_time_s,
+    }
+    data = CaseData(
+        case.case_id, result.status, result.time, result.signals, json.loads(config_json), attrs
+    )
+    tail_window = case.parameters.metrics.tail_window
+    return data, compute_metrics(result.time, result.signals, tail_window)
 
 
 def available_cores() -> int:

@@ -1,8 +1,9 @@
-"""The HDF5 results files (spec: results.md): writing a run safely, and reading it back.
+"""The HDF5 results files (docs/results.md): writing a run safely, and reading it back.
 
-A run is written to `<run_id>.h5.partial` and renamed to `<run_id>.h5` when it ends.
-Each case group is flushed as soon as its batch finishes; its `status` attribute is
-written last, so a group without one is unfinished.
+The store knows files, arrays and attributes, not what computed them: it imports
+neither the engine nor the config. A run is written to `<run_id>.h5.partial` and renamed
+to `<run_id>.h5` when it ends. Each case group is flushed as soon as it is written; its
+`status` attribute is written last, so a group without one is unfinished.
 """
 
 from __future__ import annotations
@@ -11,22 +12,21 @@ import datetime as dt
 import difflib
 import io
 import json
+import math
 import os
 import platform
 import re
 import subprocess
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import h5py
 import numpy as np
 
 from panc_cli import __version__
-from panc_cli.config import Experiment
-from panc_cli.engine.simulate import CaseResult
-from panc_cli.metrics import CaseData, compute_metrics
+from panc_cli.metrics import CaseData
 from panc_cli.signals import BY_NAME, SIGNALS, equation
 
 SCHEMA = "panc-results/1"
@@ -44,6 +44,18 @@ STRING = h5py.string_dtype()
 
 class ResultsError(Exception):
     """A results file or run that cannot be used; the message says why."""
+
+
+class RunSource(Protocol):
+    """What a results file records of the experiment it was run from."""
+
+    name: str  # the experiment's name, part of the run id
+    text: str  # the experiment file, verbatim
+    compression: str  # "none" or "gzip"
+
+    def sha256(self) -> str:
+        """The SHA-256 of `text`, hex."""
+        ...
 
 
 def utc_now() -> dt.datetime:
@@ -117,7 +129,7 @@ def reserve_run_id(
     raise ResultsError(f"{results_dir}: no free run id for {base}")
 
 
-def skeleton(run_id: str, experiment: Experiment, created: dt.datetime) -> bytes:
+def skeleton(run_id: str, experiment: RunSource, created: dt.datetime) -> bytes:
     """The bytes of a new run's file: its root attributes and an empty `cases` group."""
     buffer = io.BytesIO()
     with h5py.File(buffer, "w") as file:
@@ -176,7 +188,7 @@ class RunWriter:
         self.gzip = _text(self.file.attrs.get("compression", "gzip")) == "gzip"
 
     @classmethod
-    def create(cls, results_dir: Path, experiment: Experiment, created: dt.datetime) -> RunWriter:
+    def create(cls, results_dir: Path, experiment: RunSource, created: dt.datetime) -> RunWriter:
         """Reserve a new run id in `results_dir` and open its `.partial` file."""
         _, partial = reserve_run_id(
             results_dir,
@@ -191,7 +203,7 @@ class RunWriter:
         """Open a `.partial` run again to finish it (`panc run --resume`)."""
         return cls(path)
 
-    def record_experiment(self, experiment: Experiment) -> None:
+    def record_experiment(self, experiment: RunSource) -> None:
         """Make the file's experiment the one a resume finishes it with (the finished
         cases it keeps are those whose resolved configs that experiment gives again)."""
         self.file.attrs["experiment_yaml"] = experiment.text
@@ -217,34 +229,24 @@ class RunWriter:
         if case_id in self.file["cases"]:
             del self.file["cases"][case_id]
 
-    def write_case(self, result: CaseResult) -> None:
-        """Write one case group with its signals and metrics; flush to disk."""
-        case = result.case
+    def write_case(self, case: CaseData, metrics: Mapping[str, float]) -> None:
+        """Write one case group: its attributes (`case.attrs`, docs/results.md), signals and
+        metrics, then its status; flush to disk."""
         self.drop_case(case.case_id)
         group = self.file["cases"].create_group(case.case_id)
-        simulation = case.parameters.simulation
-        attrs = group.attrs
-        attrs["case_id"] = case.case_id
-        attrs["scenario"] = case.scenario
-        attrs["knc_neural"] = case.knc_neural
-        attrs["torque"] = case.torque
-        attrs["label"] = case.label
-        attrs["config_json"] = case.config_json()
-        attrs["config_sha256"] = case.config_sha256()
-        attrs["message"] = result.message
-        attrs["steps_completed"] = result.steps_completed
-        attrs["dt"] = simulation.dt
-        attrs["record_every"] = simulation.record_every
-        attrs["wall_time_s"] = result.wall_time_s
+        for key, value in case.attrs.items():
+            if key != "status":
+                group.attrs[key] = value
+        torque = str(case.attrs["torque"])
 
-        rows = len(result.time)
+        rows = len(case.time)
         # Chunked along time, compressed if the run says so; a case that failed before its
         # first step has no rows, and HDF5 chunks no empty dataset.
         packing = {"compression": "gzip", "shuffle": True} if self.gzip and rows else {}
-        # Chunks of equal size, the last padded by fewer than one row a chunk.
-        chunk_rows = -(-rows // -(-rows // CHUNK_ROWS)) if rows else 0
+        # Chunks of at most CHUNK_ROWS and of equal size, so the last is padded by little.
+        chunk_rows = math.ceil(rows / math.ceil(rows / CHUNK_ROWS)) if rows else 0
         time = group.create_dataset(
-            "time", data=result.time, chunks=(chunk_rows,) if rows else None, **packing
+            "time", data=case.time, chunks=(chunk_rows,) if rows else None, **packing
         )
         time.attrs["long_name"] = "time"
         time.attrs["units"] = "s"
@@ -255,7 +257,7 @@ class RunWriter:
             )
             axis.attrs["long_name"] = f"{axis_name} component"
             axis.make_scale(axis_name)
-        for name, values in result.signals.items():
+        for name, values in case.signals.items():
             signal = BY_NAME[name]
             data = group.create_dataset(
                 name,
@@ -269,15 +271,14 @@ class RunWriter:
             data.attrs.create(
                 "components", np.array(signal.components, dtype=object), dtype=STRING
             )
-            data.attrs["equation"] = equation(name, case.torque)
+            data.attrs["equation"] = equation(name, torque)
             data.dims[0].attach_scale(time)
             data.dims[1].attach_scale(group[COMPONENT_AXES[signal.components]])
 
-        metrics = group.create_group("metrics")
-        tail_window = case.parameters.metrics.tail_window
-        for key, value in compute_metrics(result.time, result.signals, tail_window).items():
-            metrics.attrs[key] = value
-        attrs["status"] = result.status  # last: the group is complete from here on
+        metrics_group = group.create_group("metrics")
+        for key, value in metrics.items():
+            metrics_group.attrs[key] = value
+        group.attrs["status"] = case.status  # last: the group is complete from here on
         self.file.flush()
 
     def close(self, status: str) -> Path:

@@ -24,7 +24,7 @@ from rich.console import Console
 
 from panc_cli.config import Experiment, parse_experiment
 from panc_cli.engine.simulate import run_batch
-from panc_cli.runner import run_experiment
+from panc_cli.runner import record, run_experiment
 from panc_cli.store import PARTIAL, ResultsError, ResultsFile, RunWriter, utc_now
 
 CRASH_YAML = """\
@@ -236,7 +236,7 @@ def test_sigkill_inside_the_writer_then_resume(tmp_path: Path, reference: Path) 
 def test_resume_refuses_when_the_experiment_changed(tmp_path: Path) -> None:
     experiment = crash_experiment()
     writer = RunWriter.create(tmp_path, experiment, utc_now())
-    writer.write_case(run_batch([experiment.cases[0]])[0])
+    writer.write_case(*record(run_batch([experiment.cases[0]])[0]))
     partial = writer.close("incomplete")
     before = partial.read_bytes()
     changed = CRASH_YAML.replace("record_every: 10}", "record_every: 20}")

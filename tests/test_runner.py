@@ -71,7 +71,7 @@ def test_resume_exits_1_when_a_kept_case_did_not_end_ok(tmp_path: Path) -> None:
     writer = RunWriter.create(tmp_path, experiment, runner.utc_now())
     (first,) = runner.run_batch([experiment.cases[0]])
     assert first.status == "diverged"
-    writer.write_case(first)
+    writer.write_case(*runner.record(first))
     writer.close("incomplete")
     result = CliRunner().invoke(
         app,

@@ -22,6 +22,7 @@ from hypothesis.extra.numpy import arrays
 from panc_cli.config import Experiment, parse_experiment
 from panc_cli.engine.simulate import CaseResult, run_batch
 from panc_cli.metrics import compute_metrics
+from panc_cli.runner import record
 from panc_cli.store import ResultsError, ResultsFile, RunWriter, utc_now
 
 # results.md, written out here rather than taken from panc_cli.signals: the contract.
@@ -98,7 +99,7 @@ METRICS = (
 def write(experiment: Experiment, results: list[CaseResult], folder: Path) -> Path:
     writer = RunWriter.create(folder, experiment, utc_now())
     for result in results:
-        writer.write_case(result)
+        writer.write_case(*record(result))
     return writer.close("complete")
 
 
@@ -201,12 +202,14 @@ def test_case_attributes(short_run: Path) -> None:
             assert attrs["dt"] == 0.001 and attrs["wall_time_s"] >= 0
 
 
-def test_signals_are_described_compressed_and_chunked_along_time(short_run: Path) -> None:
+def test_signals_are_described_and_chunked_along_time(short_run: Path) -> None:
+    """Every signal's attributes and layout; uncompressed, the default (see below)."""
     with h5py.File(short_run, "r", locking=False) as file:
+        assert file.attrs["compression"] == "none"
         for case_id, group in file["cases"].items():
             time = group["time"]
             assert time.shape == (301,) and time.dtype == np.float64
-            assert time.compression == "gzip" and time.shuffle
+            assert time.compression is None and not time.shuffle
             expected = {n for n in COMPONENTS if n not in TNC_ONLY or case_id.endswith("-tnc")}
             present = {n for n in COMPONENTS if n in group}
             assert present == expected, case_id
@@ -219,7 +222,7 @@ def test_signals_are_described_compressed_and_chunked_along_time(short_run: Path
                 assert len(data.attrs["units"]) == len(components), name
                 assert all(isinstance(u, str) and u for u in data.attrs["units"]), name
                 assert isinstance(data.attrs["equation"], str), name
-                assert data.compression == "gzip" and data.shuffle, name
+                assert data.compression is None and not data.shuffle, name
                 # Chunks hold whole rows (every component) and split time only.
                 assert data.chunks is not None and data.chunks[1] == len(components), name
                 assert data.chunks[0] <= data.shape[0], name
@@ -235,11 +238,13 @@ def test_signals_are_described_compressed_and_chunked_along_time(short_run: Path
         assert group["sigma_star"].attrs["equation"] == "(46)"
 
 
-def test_long_signals_are_split_into_chunks_along_time(tmp_path: Path) -> None:
-    """A case of 10 001 rows (record_every 1 over 10 s) is stored in several time chunks."""
-    experiment = parse_experiment(
-        short_text(10.0).replace("record_every: 10 ", "record_every: 1 "), "long.yaml"
-    )
+def test_long_signals_are_split_into_chunks_along_time_and_compressed_if_asked(
+    tmp_path: Path,
+) -> None:
+    """A case of 10 001 rows (record_every 1 over 10 s) is stored in several time chunks of
+    one size; `results: {compression: gzip}` compresses them, with shuffle."""
+    text = short_text(10.0).replace("record_every: 10 ", "record_every: 1 ")
+    experiment = parse_experiment(text + "results: {compression: gzip}\n", "long.yaml")
     (case,) = [c for c in experiment.cases if c.case_id == "nominal-plain-ctc"]
     (result,) = run_batch([case])
     path = write(experiment, [result], tmp_path)
@@ -247,7 +252,9 @@ def test_long_signals_are_split_into_chunks_along_time(tmp_path: Path) -> None:
         data = file["cases/nominal-plain-ctc/q"]
         assert data.shape == (10001, 3)
         assert 1 < data.chunks[0] < 10001 and data.chunks[1] == 3
+        assert -10001 % data.chunks[0] < 3  # three chunks, the last padded by under three rows
         assert data.compression == "gzip" and data.shuffle
+        assert file.attrs["compression"] == "gzip"
 
 
 def test_xarray_opens_every_case_with_named_dimensions(short_run: Path) -> None:
