@@ -1,4 +1,4 @@
-"""The Python API: the results store as runs and cases (spec: results.md).
+"""The Python API: the results store as runs and cases (docs/results.md).
 
     import panc_cli as panc
     store = panc.open_store("results")
@@ -104,7 +104,7 @@ class Case:
         return found
 
     def signal_names(self) -> list[str]:
-        """The names of the signals recorded for this case, in results.md order."""
+        """The names of the signals recorded for this case, in docs/results.md order."""
         if self._signal_names is None:
             with ResultsFile(self.run.path) as results:
                 self._signal_names = results.signal_names(self.id)
@@ -211,7 +211,7 @@ class Run:
         return chosen
 
     def metric_names(self) -> list[str]:
-        """The metrics of the run's cases: results.md's order, then any others."""
+        """The metrics of the run's cases: docs/results.md's order, then any others."""
         found: dict[str, None] = {}
         for case in self._cases.values():
             found.update(dict.fromkeys(case.metrics))
@@ -220,7 +220,7 @@ class Run:
         ]
 
     def claims(self) -> list[ClaimResult]:
-        """The paper's claims (claims.md) evaluated on this run's cases."""
+        """The paper's claims (docs/claims.md) evaluated on this run's cases."""
         with ResultsFile(self.path) as results:
             cases = {case_id: results.case_data(case_id) for case_id in self._cases}
         return evaluate_claims(cases)

@@ -1,4 +1,4 @@
-"""The paper's claims made measurable (spec: claims.md), evaluated on recorded cases.
+"""The paper's claims made measurable (docs/claims.md), evaluated on recorded cases.
 
 Each claim is a list of checks; a check compares one measured number with a threshold.
 A claim is reproduced when every check holds, not applicable when a case it needs is
@@ -318,7 +318,7 @@ CLAIMS: tuple[_Claim, ...] = (
            _r5),
 )  # fmt: skip
 
-# Options of model.md whose non-default value changes what a claim measures.
+# Options of docs/model.md whose non-default value changes what a claim measures.
 DEFAULT_OPTIONS = {
     ("disturbance", "sensors_see_disturbance"): True,
     ("controllers", "knc", "on_singular"): "stop",
@@ -357,7 +357,7 @@ def _non_default_options(cases: list[CaseData]) -> list[str]:
 
 
 def evaluate_claims(cases: Mapping[str, CaseData]) -> list[ClaimResult]:
-    """Every claim of claims.md on these cases (keyed by case id)."""
+    """Every claim of docs/claims.md on these cases (keyed by case id)."""
     results = []
     for claim in CLAIMS:
         unfit = {i: _unfit(i, cases.get(i)) for i in claim.needs}

@@ -1,4 +1,4 @@
-"""The command line: a thin typer layer over the library (spec: cli.md).
+"""The command line: a thin typer layer over the library (docs/cli.md).
 
 Progress and messages go to stderr; data and written paths to stdout, the path last.
 Exit codes: 0 done, 1 a case did not end ok, 2 input refused, 3 internal error.
@@ -238,7 +238,7 @@ def query_signal(
     run: RunArg = "latest",
     case: Annotated[str, typer.Option("--case", metavar="ID", help="The case id.")] = ...,
     signal: Annotated[
-        str, typer.Option("--signal", metavar="NAME", help="The signal name (results.md).")
+        str, typer.Option("--signal", metavar="NAME", help="The signal name (docs/results.md).")
     ] = ...,
     every: Annotated[
         int, typer.Option("--every", metavar="N", help="Every N-th recorded sample.")
@@ -301,7 +301,7 @@ def claims_command(
     results_dir: ResultsDir = Path("results"),
     fmt: Format = "table",
 ) -> None:
-    """The paper-claims table (claims.md): each claim's outcome and measured numbers.
+    """The paper-claims table (docs/claims.md): each claim's outcome and measured numbers.
 
     Example: panc claims latest --format json
     """

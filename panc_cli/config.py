@@ -1,6 +1,6 @@
 """The experiment file: pydantic models, YAML loading with positions, grid expansion.
 
-Every parameter of the model (spec: model.md) has a field here, at its paper value by
+Every parameter of the model (docs/model.md) has a field here, at its paper value by
 default, with its unit in the field's description. An experiment file names the
 parameters shared by every case at the top level, a `grid` of scenario x KNC x torque
 controller, per-case `overrides`, and extra named `cases`.
@@ -183,7 +183,7 @@ class KNC(Strict_):
     Gamma: Positive = Field(0.37, description="learning rate of (56)")
     network: Network = Network()
     on_singular: Literal["stop", "floor"] = Field(
-        "stop", description="what a singular B0sigma does (model.md)"
+        "stop", description="what a singular B0sigma does (docs/model.md)"
     )
 
 

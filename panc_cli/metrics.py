@@ -1,4 +1,4 @@
-"""Numbers from recorded signals: the metrics of spec/results.md.
+"""Numbers from recorded signals: the metrics of docs/results.md.
 
 Means and RMS values are over the recorded samples (uniform in time but for the
 last one); integrals use the trapezoidal rule on the recorded time axis.
@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-TAIL_WINDOW = 25.0  # s, the default `tail` of results.md and claims.md
+TAIL_WINDOW = 25.0  # s, the default `tail` of docs/results.md and docs/claims.md
 SETTLING_BAND = 0.02  # m, the position error band of settling_time_e_pos
 
 
@@ -85,7 +85,7 @@ def settling_time(time: np.ndarray, error: np.ndarray, band: float = SETTLING_BA
 def compute_metrics(
     time: np.ndarray, signals: Mapping[str, np.ndarray], tail_window: float = TAIL_WINDOW
 ) -> dict[str, float]:
-    """Every metric of results.md for one case, from its recorded signals.
+    """Every metric of docs/results.md for one case, from its recorded signals.
 
     A diverged case's signals may hold huge values: its metrics are then inf, silently.
     """
@@ -149,5 +149,5 @@ METRIC_UNITS = {
     "H_hat_final_2": "kg m^2",
 }
 
-# The metrics of results.md, in the order compute_metrics returns them.
+# The metrics of docs/results.md, in the order compute_metrics returns them.
 METRIC_NAMES = tuple(METRIC_UNITS)

@@ -1,4 +1,4 @@
-"""The library behind `panc query` and `panc claims` (spec: cli.md): tables of runs,
+"""The library behind `panc query` and `panc claims` (docs/cli.md): tables of runs,
 cases, metrics, signals and claims, the diff of two runs, and their formats.
 
 A `Table` is columns and rows of plain values. `render` writes it as csv or json, both
@@ -223,7 +223,7 @@ def claims_records(results: Sequence[ClaimResult]) -> list[dict[str, Any]]:
 
 def claims_rich(results: Sequence[ClaimResult]) -> RichTable:
     """The claims table for a terminal: one row per claim, its checks one a line."""
-    table = RichTable(title="paper claims (claims.md)", show_lines=True)
+    table = RichTable(title="paper claims (docs/claims.md)", show_lines=True)
     for column in ("id", "kind", "outcome", "measured vs threshold", "note"):
         table.add_column(column)
     for claim in results:

@@ -1,4 +1,4 @@
-"""The recorded signals: names, components, units and equations (spec: results.md)."""
+"""The recorded signals: names, components, units and equations (docs/results.md)."""
 
 from __future__ import annotations
 

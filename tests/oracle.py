@@ -1,6 +1,6 @@
-"""The test oracle: one case of the PANC model as a plain scalar loop (spec: model.md).
+"""The test oracle: one case of the PANC model as a plain scalar loop (docs/model.md).
 
-Written straight from `model.md`, independently of `panc_cli.engine`, in Python floats
+Written straight from `docs/model.md`, independently of `panc_cli.engine`, in Python floats
 and the `math` module only (NumPy builds the returned arrays at the end). One line per
 equation, each citing the paper's number. Speed does not matter; clarity does.
 
@@ -21,7 +21,7 @@ import numpy as np
 
 from panc_cli.config import Case, Network
 
-# Signal name -> number of components (spec: results.md). `s`, `P_hat_s`: TNC only.
+# Signal name -> number of components (docs/results.md). `s`, `P_hat_s`: TNC only.
 COMPONENTS = {
     "q": 3,
     "q_r": 3,
@@ -45,8 +45,8 @@ COMPONENTS = {
 }
 TNC_ONLY = ("s", "P_hat_s")
 
-SINGULAR_TOLERANCE = 1e-9  # |k2 x_tilde + k3| below this is singular (model.md)
-SINGULAR_FLOOR = 1e-3  # on_singular: floor divides by at least this (model.md)
+SINGULAR_TOLERANCE = 1e-9  # |k2 x_tilde + k3| below this is singular (docs/model.md)
+SINGULAR_FLOOR = 1e-3  # on_singular: floor divides by at least this (docs/model.md)
 
 
 @dataclass
@@ -72,7 +72,7 @@ def spread(low: float, high: float, index: int, count: int) -> float:
 
 
 def rbf_centres(network: Network, inputs: int) -> list[tuple[float, ...]]:
-    """The L centres c_l of a network over `inputs` inputs (model.md, centre layout)."""
+    """The L centres c_l of a network over `inputs` inputs (docs/model.md, centre layout)."""
     low, high = network.range
     L = network.neurons
     if network.layout == "diagonal":
@@ -208,7 +208,7 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
         ]  # (36)
         D = k2 * x_tilde + k3  # B0sigma = [[-k1, k1 y_tilde], [0, -D]] (37)
 
-        # Singularity of B0sigma (model.md)
+        # Singularity of B0sigma (docs/model.md)
         crossed = D_previous is not None and D_previous * D < 0
         singular = abs(D) < SINGULAR_TOLERANCE or crossed
         if singular and knc.on_singular == "stop":
@@ -310,7 +310,7 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
             for j in range(2):
                 dW = [
                     knc.Gamma * xi * sigma_star[j] for xi in xi_sigma_star
-                ]  # (56), for W_sigma_star (model.md)
+                ]  # (56), for W_sigma_star (docs/model.md)
                 W_sigma_star[j] = [w + dt * dw for w, dw in zip(W_sigma_star[j], dW, strict=True)]
             states["W_sigma_star"] = W_sigma_star[0] + W_sigma_star[1]
         if torque == "nnc":
@@ -337,7 +337,7 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
         q = [q[i] + dt * q_dot[i] for i in range(3)]  # (1)
         v = [v[j] + dt * v_dot[j] for j in range(2)]  # (82), (84)
 
-        # Divergence (model.md): any state not finite, or |v_j| above the bound
+        # Divergence (docs/model.md): any state not finite, or |v_j| above the bound
         problem = diverged(q, v, states, bound)
         if problem:
             status = "diverged"
@@ -360,7 +360,7 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
 
 
 def diverged(q: list[float], v: list[float], states: dict[str, list[float]], bound: float) -> str:
-    """What has diverged after an update, or "" if nothing (model.md)."""
+    """What has diverged after an update, or "" if nothing (docs/model.md)."""
     for name, values in {"posture q": q, "velocity v": v, **states}.items():
         if not all(math.isfinite(value) for value in values):
             return f"{name} is not finite"

@@ -12,7 +12,7 @@ from conftest import PAPER
 from panc_cli.config import ConfigError, Parameters, load_experiment, parse_experiment
 
 TEXT = PAPER.read_text()
-# The twelve ids of results.md, `<scenario>-<knc>-<torque>`.
+# The twelve ids of docs/results.md, `<scenario>-<knc>-<torque>`.
 PAPER_IDS = {
     f"{scenario}-{knc}-{torque}"
     for scenario, knc, torque in itertools.product(
@@ -52,7 +52,7 @@ def test_paper_file_expands_to_the_twelve_cases() -> None:
 
 
 def test_paper_file_writes_out_the_model_defaults() -> None:
-    """Every parameter in experiments.yaml is at the value of model.md (the defaults)."""
+    """Every parameter in experiments.yaml is at the value of docs/model.md (the defaults)."""
     experiment = load_experiment(PAPER)
     for case in experiment.cases:
         assert case.parameters == Parameters(), case.case_id
@@ -191,7 +191,7 @@ def test_extra_case_sits_beside_the_grid() -> None:
 
 
 def test_grid_layout_must_fit_its_input_dimension() -> None:
-    """25 neurons make a 5 x 5 grid in 2-D, and no grid in 3-D (model.md)."""
+    """25 neurons make a 5 x 5 grid in 2-D, and no grid in 3-D (docs/model.md)."""
     two_d = edited(
         "      range: [-1.0, 1.0]\n      layout: diagonal\n    on_singular",
         "      range: [-1.0, 1.0]\n      layout: grid\n    on_singular",

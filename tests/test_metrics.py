@@ -72,6 +72,7 @@ def test_the_stored_tail_metrics_use_the_cases_tail_window(tmp_path: Path) -> No
 
 
 def test_metric_names_are_what_compute_metrics_returns_in_order() -> None:
-    """METRIC_NAMES and METRIC_UNITS are the list of results.md; compute_metrics keeps to it."""
+    """METRIC_NAMES and METRIC_UNITS are the list of docs/results.md; compute_metrics keeps to
+    it."""
     signals = {name: np.zeros((2, 3)) for name in ("e", "e_c", "tau", "H_hat")}
     assert tuple(compute_metrics(np.array([0.0, 1.0]), signals)) == METRIC_NAMES

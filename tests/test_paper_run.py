@@ -1,4 +1,4 @@
-"""The full-length paper suite (experiments.yaml, T = 40 pi s) against claims.md."""
+"""The full-length paper suite (experiments.yaml, T = 40 pi s) against docs/claims.md."""
 
 from __future__ import annotations
 

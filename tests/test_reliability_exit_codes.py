@@ -1,4 +1,4 @@
-"""Exit codes of cli.md (issue: reliability 9), three ways: typer's CliRunner on the app,
+"""Exit codes of docs/cli.md (issue: reliability 9), three ways: typer's CliRunner on the app,
 `main()` in this process (where library errors become codes), and a real subprocess.
 
 Under CliRunner a refusal surfaces as the library's exception, since `main()` maps it

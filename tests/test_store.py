@@ -1,4 +1,4 @@
-"""The results file against spec/results.md: round trip, attributes, layout, xarray."""
+"""The results file against docs/results.md: round trip, attributes, layout, xarray."""
 
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ from panc_cli.metrics import compute_metrics
 from panc_cli.runner import record
 from panc_cli.store import ResultsError, ResultsFile, RunWriter, utc_now
 
-# results.md, written out here rather than taken from panc_cli.signals: the contract.
+# docs/results.md, written out here rather than taken from panc_cli.signals: the contract.
 COMPONENTS = {
     "q": ("x", "y", "theta"),
     "q_r": ("x", "y", "theta"),

@@ -224,7 +224,7 @@ def sliding_surfaces(
 
 @law
 def singular(D: float, D_previous: float) -> bool:
-    """B0sigma is singular at this step, or was crossed since the step before (model.md)."""
+    """B0sigma is singular at this step, or was crossed since the step before (docs/model.md)."""
     return abs(D) < SINGULAR_TOLERANCE or D * D_previous < 0.0
 
 

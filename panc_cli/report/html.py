@@ -195,7 +195,7 @@ def render_html(report: Report, plan: Plan, svgs: dict[str, str]) -> str:
     )
     parts.append(f'<section id="claims"><h2>Claims</h2>{_claims_html(report)}</section>')
     parts.append(
-        '<section id="metrics"><h2>Metrics</h2><p class="note">Per case, from results.md; '
+        '<section id="metrics"><h2>Metrics</h2><p class="note">Per case, from docs/results.md; '
         "<span class=best>marked</span>: the best of the column within its group, among "
         "the cases that ended ok (lowest; mean e_c: closest to zero; Ĥ: closest to the "
         "true value, Control 1 not ranked).</p>"

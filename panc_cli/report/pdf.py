@@ -76,7 +76,7 @@ def _split(name: str) -> tuple[str, str]:
 
 def _metric_lines(report: Report) -> list[str]:
     lines = [
-        "Per case, from results.md. * marks the best of a column within its group, among the "
+        "Per case, from docs/results.md. * marks the best of a column within its group, among the "
         "cases that ended ok",
         "(lowest; mean e_c: closest to zero; H_hat: closest to the true value, Control 1 not "
         "ranked).",

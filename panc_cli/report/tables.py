@@ -3,7 +3,7 @@
 What a report shows of a results file is loaded once into a `Report` (`load_report`):
 its provenance, its cases (those that did not end `ok` first), the metrics of every case
 grouped as the paper groups them with the best value of each column marked, and the
-claims of claims.md as `panc_cli.claims.evaluate_claims` finds them.
+claims of docs/claims.md as `panc_cli.claims.evaluate_claims` finds them.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ PROVENANCE = (
     ("experiment sha256", "experiment_sha256"),
 )
 
-# The metrics of results.md in tables narrow enough for a page; others go in the last.
+# The metrics of docs/results.md in tables narrow enough for a page; others go in the last.
 METRIC_FAMILIES = (
     (
         "Tracking errors",
