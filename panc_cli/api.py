@@ -14,19 +14,19 @@ read from the file when asked for, so no file stays open between calls.
 
 from __future__ import annotations
 
-import difflib
 import fnmatch
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
 from panc_cli.claims import ClaimResult, evaluate_claims
-from panc_cli.metrics import METRIC_NAMES
+from panc_cli.metrics import METRIC_NAMES, CaseData
 from panc_cli.signals import BY_NAME, equation
 from panc_cli.store import COMPONENT_AXES, ResultsError, ResultsFile, list_runs, resolve_run
+from panc_cli.vocabulary import closest_first, knc_variant
 
 if TYPE_CHECKING:
     import pandas
@@ -35,11 +35,6 @@ if TYPE_CHECKING:
 
 class QueryError(ResultsError):
     """A query names something the store does not have; the message lists what it has."""
-
-
-def closest_first(name: str, names: Iterable[str]) -> list[str]:
-    """`names` ordered by similarity to `name` (difflib ratio), the closest first."""
-    return sorted(names, key=lambda n: -difflib.SequenceMatcher(None, name, n).ratio())
 
 
 def unknown(what: str, name: str, names: Iterable[str], where: str = "") -> QueryError:
@@ -57,7 +52,9 @@ def attribute_text(value: Any) -> str:
 
 
 class SignalData(NamedTuple):
-    """One recorded signal of a case: time (N,) s, values (N, components)."""
+    """One recorded signal of a case: time (N,) s, values (N, components), with its names
+    and units. One signal, where `metrics.CaseData` is a whole case's record and the
+    engine's `CaseResult` is a case as simulated, with the config it ran."""
 
     time: np.ndarray
     values: np.ndarray
@@ -90,7 +87,7 @@ class Case:
     @property
     def knc(self) -> str:
         """`plain` or `neural`: the experiment file's name for the `knc_neural` attribute."""
-        return "neural" if self.attrs.get("knc_neural") else "plain"
+        return knc_variant(bool(self.attrs.get("knc_neural")))
 
     @property
     def filter_attrs(self) -> dict[str, str]:
@@ -219,11 +216,16 @@ class Run:
             m for m in found if m not in METRIC_NAMES
         ]
 
-    def claims(self) -> list[ClaimResult]:
-        """The paper's claims (docs/claims.md) evaluated on this run's cases."""
+    def records(self) -> dict[str, CaseData]:
+        """Every finished case with its signals loaded, by id: what metrics, the claims and
+        the report read."""
         with ResultsFile(self.path) as results:
-            cases = {case_id: results.case_data(case_id) for case_id in self._cases}
-        return evaluate_claims(cases)
+            return {case_id: results.case_data(case_id) for case_id in self._cases}
+
+    def claims(self, records: Mapping[str, CaseData] | None = None) -> list[ClaimResult]:
+        """The paper's claims (docs/claims.md) on this run's cases: on `records`, this run's
+        `records()` already loaded, or else on records read now."""
+        return evaluate_claims(self.records() if records is None else records)
 
     def metrics_frame(self, cases: Sequence[Case] | None = None) -> pandas.DataFrame:
         """One row per case (index `case_id`): its kind, status and every metric.

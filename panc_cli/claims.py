@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from panc_cli.metrics import CaseData, e_pos, tail_mask, total_variation, true_inertia
+from panc_cli.vocabulary import KNC_VARIANTS, TORQUES, is_paper_case, paper_id
 
 REPRODUCED = "reproduced"
 NOT_REPRODUCED = "not reproduced"
@@ -100,7 +101,7 @@ def _inertia_error(case: CaseData, k: int) -> float:
     return abs(float(case.signals["H_hat"][-1, k]) - true) / true
 
 
-NOMINAL = tuple(f"nominal-{k}-{t}" for k in ("plain", "neural") for t in ("ctc", "nnc", "tnc"))
+NOMINAL = tuple(paper_id("nominal", neural, t) for neural in (False, True) for t in TORQUES)
 
 
 def _p1(c: Mapping[str, CaseData]) -> list[Check]:
@@ -198,7 +199,7 @@ def _p8(c: Mapping[str, CaseData]) -> list[Check]:
     for i in ("disturbed-plain-tnc", "disturbed-neural-tnc"):
         f_s = _f_s(c[i])
         for k in (0, 1):
-            value = abs(abs(_mean(c[i], "P_hat_s", k)) - f_s[k]) / f_s[k]
+            value = _ratio(abs(abs(_mean(c[i], "P_hat_s", k)) - f_s[k]), f_s[k])
             checks.append(
                 Check(
                     f"||mean P_hat_s{k + 1}| - f_s{k + 1}| / f_s{k + 1} of C({i})",
@@ -231,7 +232,7 @@ def _r2(c: Mapping[str, CaseData]) -> list[Check]:
             "<=",
             0.1,
         )
-        for v in ("plain", "neural")
+        for v in KNC_VARIANTS
         for k in (1, 2)
     ]
 
@@ -337,9 +338,8 @@ def _unfit(case_id: str, case: CaseData | None) -> str | None:
         return "missing"
     if case.status != "ok":
         return case.status
-    scenario, knc, torque = case_id.split("-")
-    kind = (case.config.get("scenario"), case.config.get("knc_neural"), case.config.get("torque"))
-    if kind != (scenario, knc == "neural", torque):
+    c = case.config
+    if not is_paper_case(case_id, c.get("scenario"), c.get("knc_neural"), c.get("torque")):
         return "not the paper's case of that name"
     return None
 

@@ -20,6 +20,7 @@ from panc_cli import query
 from panc_cli.api import open_store
 from panc_cli.config import ConfigError, load_experiment
 from panc_cli.store import ResultsError
+from panc_cli.vocabulary import closest_first
 
 EXIT_OK, EXIT_NOT_OK, EXIT_REFUSED, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -336,8 +337,6 @@ def report_command(
 
     Example: panc report latest --format html --out reports/latest
     """
-    import difflib
-
     # Imported here: matplotlib is slow to import and only this command needs it.
     from panc_cli.report import FORMATS, render_report
     from panc_cli.store import resolve_run
@@ -345,7 +344,7 @@ def report_command(
     chosen = [name.strip() for name in formats.split(",") if name.strip()]
     for name in chosen or [""]:
         if name not in FORMATS:
-            valid = difflib.get_close_matches(name, FORMATS, n=len(FORMATS), cutoff=0.0)
+            valid = closest_first(name, FORMATS)
             raise Refused(
                 f"--format {formats}: unknown format {name!r}; the formats are "
                 f"{', '.join(valid)} (comma-separated, e.g. --format html,pdf)"

@@ -8,7 +8,6 @@ controller, per-case `overrides`, and extra named `cases`.
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import itertools
 import json
@@ -31,6 +30,18 @@ from pydantic import (
 )
 
 from panc_cli.metrics import TAIL_WINDOW
+from panc_cli.vocabulary import (
+    CONTROL_LABEL,
+    KNC_VARIANTS,
+    PAPER_ID,
+    SCENARIOS,
+    TORQUES,
+    KncVariant,
+    Scenario,
+    Torque,
+    did_you_mean,
+    paper_id,
+)
 
 Real = Annotated[float, Strict(), Field(allow_inf_nan=False)]
 Positive = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
@@ -40,12 +51,7 @@ RealPair = tuple[Real, Real]
 NonNegativePair = tuple[NonNegative, NonNegative]
 Count = Annotated[int, Strict(), Field(ge=1)]
 
-Scenario = Literal["nominal", "disturbed"]
-KncVariant = Literal["plain", "neural"]
-Torque = Literal["ctc", "nnc", "tnc"]
 CASE_ID = re.compile(r"^[a-z0-9_-]+$")
-PAPER_ID = re.compile(r"^(nominal|disturbed)-(plain|neural)-(ctc|nnc|tnc)$")
-CONTROL_LABEL = {"ctc": "Control 1", "nnc": "Control 2", "tnc": "Control 3"}
 
 
 class Strict_(BaseModel):
@@ -235,9 +241,9 @@ PARAMETER_SECTIONS = tuple(Parameters.model_fields)
 
 
 class Grid(Strict_):
-    scenario: list[Scenario] = ["nominal", "disturbed"]
-    knc: list[KncVariant] = ["plain", "neural"]
-    torque: list[Torque] = ["ctc", "nnc", "tnc"]
+    scenario: list[Scenario] = list(SCENARIOS)
+    knc: list[KncVariant] = list(KNC_VARIANTS)
+    torque: list[Torque] = list(TORQUES)
 
     @field_validator("scenario", "knc", "torque")
     @classmethod
@@ -380,13 +386,6 @@ class _Positions:
         return None
 
 
-def closest(word: str, choices: Sequence[str], cutoff: float = 0.6) -> str | None:
-    """The valid spelling nearest to `word`, ignoring case (`KP` -> `Kp`), or None."""
-    lowered = [c.lower() for c in choices]
-    found = difflib.get_close_matches(word.lower(), lowered, n=1, cutoff=cutoff)
-    return choices[lowered.index(found[0])] if found else None
-
-
 def _dotted(path: Path_) -> str:
     """`controllers.tnc.Ks`; a key that is not a plain word is quoted (`cases."a b"`)."""
     parts = [p if re.fullmatch(r"[A-Za-z0-9_-]+", str(p)) else json.dumps(str(p)) for p in path]
@@ -467,6 +466,12 @@ def _clean_loc(model: Any, data: Any, loc: tuple[Any, ...]) -> Path_:
     return tuple(path)
 
 
+def _unknown_key(key: str, allowed: Sequence[str]) -> str:
+    """The problem of a key that is not one of `allowed`, with the closest spelling."""
+    hint = did_you_mean(key, allowed)
+    return f"unknown key; {hint + ' ' if hint else ''}allowed here: {', '.join(allowed) or 'none'}"
+
+
 def _describe(value: Any) -> str:
     text = json.dumps(value) if isinstance(value, (dict, list, str, bool)) else repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
@@ -493,12 +498,7 @@ class _Reporter:
             if kind == "extra_forbidden":
                 parent = path[:-1]
                 allowed = _keys_of(_model_at(model, parent), _get(data, parent))
-                guess = closest(str(path[-1]), allowed)
-                hint = f'did you mean "{guess}"? ' if guess else ""
-                self.add(
-                    full,
-                    f"unknown key; {hint}allowed here: {', '.join(allowed) or 'none'}",
-                )
+                self.add(full, _unknown_key(str(path[-1]), allowed))
             elif kind == "missing" and isinstance(path[-1], int):
                 got = _get(data, path[:-1])
                 self.add(
@@ -510,9 +510,9 @@ class _Reporter:
                 self.add(full, "required key is missing; add it")
             elif kind == "literal_error":
                 choices = re.findall(r"'([^']*)'", item["ctx"]["expected"])
-                guess = closest(str(item["input"]), choices, cutoff=0.5)
-                hint = f'; did you mean "{guess}"?' if guess else ""
-                self.add(full, f"{item['msg']} (got {_describe(item['input'])}){hint}")
+                hint = did_you_mean(str(item["input"]), choices, cutoff=0.5)
+                got = f"{item['msg']} (got {_describe(item['input'])})"
+                self.add(full, f"{got}; {hint}" if hint else got)
             elif kind == "union_tag_invalid":
                 self.add(
                     (*full, "kind"),
@@ -642,7 +642,14 @@ def parse_experiment(text: str, source: str = "<string>") -> Experiment:
         for scenario, knc, torque in itertools.product(
             top.grid.scenario, top.grid.knc, top.grid.torque
         ):
-            kinds[f"{scenario}-{knc}-{torque}"] = (scenario, knc, torque, None, {}, ())
+            kinds[paper_id(scenario, knc == "neural", torque)] = (
+                scenario,
+                knc,
+                torque,
+                None,
+                {},
+                (),
+            )
     for case_id, extra in top.cases.items():
         if not CASE_ID.match(case_id):
             reporter.add(("cases", case_id), "a case id uses only a-z, 0-9, _ and -")
@@ -672,18 +679,15 @@ def parse_experiment(text: str, source: str = "<string>") -> Experiment:
         reporter.add((), "no cases: add a `grid` or `cases`")
     for case_id in top.overrides:
         if case_id not in kinds:
-            guess = closest(case_id, list(kinds), cutoff=0.5)
-            hint = f'did you mean "{guess}"? ' if guess else ""
-            reporter.add(("overrides", case_id), f"no such case; {hint}cases: {', '.join(kinds)}")
+            hint = did_you_mean(case_id, list(kinds), cutoff=0.5)
+            reporter.add(
+                ("overrides", case_id),
+                f"no such case; {hint + ' ' if hint else ''}cases: {', '.join(kinds)}",
+            )
         else:
             unknown = set(top.overrides[case_id]) - set(PARAMETER_SECTIONS)
             for key in sorted(unknown):
-                guess = closest(key, PARAMETER_SECTIONS)
-                hint = f'did you mean "{guess}"? ' if guess else ""
-                reporter.add(
-                    ("overrides", case_id, key),
-                    f"unknown key; {hint}allowed here: {', '.join(PARAMETER_SECTIONS)}",
-                )
+                reporter.add(("overrides", case_id, key), _unknown_key(key, PARAMETER_SECTIONS))
     reporter.raise_if_any()
 
     cases = []

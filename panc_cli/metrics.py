@@ -18,9 +18,12 @@ SETTLING_BAND = 0.02  # m, the position error band of settling_time_e_pos
 
 @dataclass
 class CaseData:
-    """One case as metrics and claims see it: attributes and signals.
+    """One case's record, as the results file keeps it and metrics, claims and the report
+    read it: its attributes (docs/results.md), status and recorded signals.
 
     time: (N,) s; signals[name]: (N, components); config: the resolved case (JSON dict).
+    The engine's `CaseResult` is a case as simulated (with the config object it ran); the
+    runner turns it into this record.
     """
 
     case_id: str

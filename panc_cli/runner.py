@@ -45,15 +45,14 @@ class RunInterrupted(Exception):
 
 @dataclass
 class RunOutcome:
-    """What a run wrote: the file, the cases it simulated, and those a resume kept.
+    """What a run wrote: the file and the cases it simulated.
 
     not_ok: (case_id, status, message) of every case of the run that did not end ok,
-    kept ones included.
+    those a resume kept included.
     """
 
     path: Path
     results: list[CaseResult]
-    kept: list[str]
     not_ok: list[tuple[str, str, str]]
 
 
@@ -67,7 +66,7 @@ def _open_resume(
     path = resolve_run(resume, results_dir)
     if not path.name.endswith(PARTIAL):
         raise ResultsError(f"{path}: this run is complete; there is nothing to resume")
-    writer = RunWriter.reopen(path)
+    writer = RunWriter(path)
     wanted = {c.case_id: c.config_sha256() for c in cases}
     done = writer.finished_cases()
     changed = [
@@ -159,7 +158,7 @@ def run_experiment(
     not_ok = [item for item in not_ok if item[1] != "ok"]
     not_ok += [(r.case.case_id, r.status, r.message) for r in results if r.status != "ok"]
     path = writer.close("complete")
-    return RunOutcome(path, results, kept, not_ok)
+    return RunOutcome(path, results, not_ok)
 
 
 def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:

@@ -9,7 +9,6 @@ to `<run_id>.h5` when it ends. Each case group is flushed as soon as it is writt
 from __future__ import annotations
 
 import datetime as dt
-import difflib
 import io
 import json
 import math
@@ -28,6 +27,7 @@ import numpy as np
 from panc_cli import __version__
 from panc_cli.metrics import CaseData
 from panc_cli.signals import BY_NAME, SIGNALS, equation
+from panc_cli.vocabulary import closest_first
 
 SCHEMA = "panc-results/1"
 PARTIAL = ".partial"
@@ -159,7 +159,8 @@ class RunWriter:
     """
 
     def __init__(self, path: Path) -> None:
-        """Open the `.partial` file of a run for writing (`create` or `reopen` it)."""
+        """Open the `.partial` file of a run for writing: a new one (`create`), or one to
+        finish (`panc run --resume`)."""
         self.path = path
         if path.stat().st_size == 0:
             raise ResultsError(
@@ -197,11 +198,6 @@ class RunWriter:
             lambda run_id: skeleton(run_id, experiment, created),
         )
         return cls(partial)
-
-    @classmethod
-    def reopen(cls, path: Path) -> RunWriter:
-        """Open a `.partial` run again to finish it (`panc run --resume`)."""
-        return cls(path)
 
     def record_experiment(self, experiment: RunSource) -> None:
         """Make the file's experiment the one a resume finishes it with (the finished
@@ -485,6 +481,6 @@ def resolve_run(run: str | None, results_dir: str | Path) -> Path:
     ids = [run_id_of(path) for path in list_runs(folder, partial=True)]
     if not ids:
         raise ResultsError(f"{run}: no such run; {folder} has no runs yet")
-    ids.sort(key=lambda other: -difflib.SequenceMatcher(None, run, other).ratio())
+    ids = closest_first(run, ids)
     shown = ", ".join(ids[:20]) + (f", ... ({len(ids)} in all)" if len(ids) > 20 else "")
     raise ResultsError(f"{run}: no such run in {folder}; the runs, closest first: {shown}")

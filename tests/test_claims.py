@@ -66,3 +66,13 @@ def test_a_non_default_layout_is_noted() -> None:
     network["robust_network"]["layout"] = "grid"
     p8 = outcome(evaluate_claims(cases), "P8")
     assert "controllers.tnc.robust_network.layout = grid in C(disturbed-plain-tnc)" in p8.note
+
+
+def test_no_friction_makes_p8_not_reproduced_rather_than_an_error() -> None:
+    """P8 divides by f_s: with f_s = 0 its checks measure inf (or NaN), and it fails."""
+    cases = paper_cases(1.0)
+    for case_id in ("disturbed-plain-tnc", "disturbed-neural-tnc"):
+        cases[case_id].config["parameters"]["disturbance"]["f_s"] = [0.0, 0.0]
+    p8 = outcome(evaluate_claims(cases), "P8")
+    assert p8.outcome == "not reproduced"
+    assert all(not np.isfinite(check.measured) for check in p8.checks)

@@ -41,7 +41,11 @@ STATUS = {kernel.OK: "ok", kernel.DIVERGED: "diverged", kernel.SINGULAR: "singul
 
 @dataclass
 class CaseResult:
-    """What one case produced. `signals[name]` is (N, components); `time` is (N,), s."""
+    """What the engine produced for one case, with the `Case` it simulated.
+
+    `signals[name]` is (N, components); `time` is (N,), s. The runner turns it into the
+    record that the results file keeps (`metrics.CaseData`).
+    """
 
     case: Case
     status: str

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from panc_cli.claims import ClaimResult, evaluate_claims
+from panc_cli.api import Run
+from panc_cli.claims import ClaimResult
 from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, CaseData, true_inertia
 from panc_cli.report.figures import Group, control_name, group_cases
-from panc_cli.store import ResultsFile
 
 PROVENANCE = (
     ("run id", "run_id"),
@@ -126,16 +126,17 @@ class Report:
 
 
 def load_report(results_path: str | Path) -> Report:
-    """Read a results file (through ResultsFile) into a Report; evaluate the claims.
+    """Read a results file (as `api.Run` reads it) into a Report; evaluate the claims.
 
     Raises ResultsError for a file that is not a results file or whose data is damaged.
     """
-    with ResultsFile(results_path) as results:
-        attrs = results.attrs
-        cases = list(results.cases())
-        metrics = {case.case_id: results.metrics(case.case_id) for case in cases}
-    claims = evaluate_claims({case.case_id: case for case in cases})
-    return Report(Path(results_path), attrs, cases, metrics, claims, group_cases(cases))
+    run = Run(results_path)
+    records = run.records()
+    cases = list(records.values())
+    metrics = {case.id: case.metrics for case in run.cases()}
+    return Report(
+        Path(results_path), run.attrs, cases, metrics, run.claims(records), group_cases(cases)
+    )
 
 
 def number(value: float) -> str:
