@@ -16,7 +16,7 @@ import re
 import types
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Annotated, Any, ClassVar, Literal, Union, get_args, get_origin
+from typing import Annotated, Any, ClassVar, Literal, NamedTuple, Union, get_args, get_origin
 
 import yaml
 from pydantic import (
@@ -616,10 +616,41 @@ def load_experiment(path: str | Path) -> Experiment:
     return parse_experiment(text, source)
 
 
+class _Kind(NamedTuple):
+    """A case before its parameters are resolved: what it is and where its own keys are."""
+
+    scenario: str
+    knc: str
+    torque: str
+    label: str | None
+    own: dict[str, Any]  # its own parameter sections (an extra case's), {} for a grid case
+    own_path: Path_  # where those stand in the file, () for a grid case
+
+
 def parse_experiment(text: str, source: str = "<string>") -> Experiment:
     """Validate and expand the text of an experiment file into resolved cases."""
     data, positions = parse_yaml(text, source)
     reporter = _Reporter(source, positions)
+    top = _validated_top(data, reporter)
+    base = _sections(data)
+    kinds = _case_kinds(top, data, reporter)
+    _check_overrides(top, kinds, reporter)
+    reporter.raise_if_any()
+    cases = [_resolve(case_id, kind, base, top, reporter) for case_id, kind in kinds.items()]
+    reporter.raise_if_any()
+    return Experiment(
+        name=top.name,
+        description=top.description,
+        source=source,
+        text=text,
+        cases=tuple(case for case in cases if case is not None),
+        compression=top.results.compression,
+    )
+
+
+def _validated_top(data: Any, reporter: _Reporter) -> ExperimentFile:
+    """The file's top level, and its shared parameter sections, validated; refused with
+    every problem found otherwise."""
     if data is None:
         reporter.add((), "the file is empty; start from the paper's experiments.yaml")
     elif not isinstance(data, dict):
@@ -636,98 +667,84 @@ def parse_experiment(text: str, source: str = "<string>") -> Experiment:
     except ValidationError as error:
         reporter.pydantic(error.errors(), Parameters, base)
         reporter.raise_if_any()
+    return top
 
-    kinds: dict[str, tuple[str, str, str, str | None, dict[str, Any], Path_]] = {}
+
+def _case_kinds(
+    top: ExperimentFile, data: dict[str, Any], reporter: _Reporter
+) -> dict[str, _Kind]:
+    """Every case of the file by id: the grid's, then the extra cases (their ids checked)."""
+    kinds: dict[str, _Kind] = {}
     if top.grid is not None:
-        for scenario, knc, torque in itertools.product(
-            top.grid.scenario, top.grid.knc, top.grid.torque
-        ):
-            kinds[paper_id(scenario, knc == "neural", torque)] = (
-                scenario,
-                knc,
-                torque,
-                None,
-                {},
-                (),
+        grid = top.grid
+        for scenario, knc, torque in itertools.product(grid.scenario, grid.knc, grid.torque):
+            kinds[paper_id(scenario, knc == "neural", torque)] = _Kind(
+                scenario, knc, torque, None, {}, ()
             )
     for case_id, extra in top.cases.items():
+        where = ("cases", case_id)
+        paper = PAPER_ID.match(case_id)
         if not CASE_ID.match(case_id):
-            reporter.add(("cases", case_id), "a case id uses only a-z, 0-9, _ and -")
+            reporter.add(where, "a case id uses only a-z, 0-9, _ and -")
         elif case_id in kinds:
+            reporter.add(where, "this id is already a grid case; rename it or use overrides")
+        elif paper and paper.groups() != (extra.scenario, extra.knc, extra.torque):
             reporter.add(
-                ("cases", case_id), "this id is already a grid case; rename it or use overrides"
-            )
-        elif (paper := PAPER_ID.match(case_id)) and paper.groups() != (
-            extra.scenario,
-            extra.knc,
-            extra.torque,
-        ):
-            reporter.add(
-                ("cases", case_id),
+                where,
                 f"an id of the paper's form names that case: scenario {paper[1]}, knc "
                 f"{paper[2]}, torque {paper[3]}; give this one another id",
             )
-        kinds[case_id] = (
-            extra.scenario,
-            extra.knc,
-            extra.torque,
-            extra.label,
-            _sections(data["cases"][case_id]),
-            ("cases", case_id),
-        )
+        own = _sections(data["cases"][case_id])
+        kinds[case_id] = _Kind(extra.scenario, extra.knc, extra.torque, extra.label, own, where)
     if not kinds:
         reporter.add((), "no cases: add a `grid` or `cases`")
-    for case_id in top.overrides:
+    return kinds
+
+
+def _check_overrides(top: ExperimentFile, kinds: dict[str, _Kind], reporter: _Reporter) -> None:
+    """Each override names a case of the file and only parameter sections."""
+    for case_id, sections in top.overrides.items():
         if case_id not in kinds:
             hint = did_you_mean(case_id, list(kinds), cutoff=0.5)
             reporter.add(
                 ("overrides", case_id),
                 f"no such case; {hint + ' ' if hint else ''}cases: {', '.join(kinds)}",
             )
-        else:
-            unknown = set(top.overrides[case_id]) - set(PARAMETER_SECTIONS)
-            for key in sorted(unknown):
-                reporter.add(("overrides", case_id, key), _unknown_key(key, PARAMETER_SECTIONS))
-    reporter.raise_if_any()
-
-    cases = []
-    for case_id, (scenario, knc, torque, label, own, own_path) in kinds.items():
-        patch = _merge(own, top.overrides.get(case_id, {}))
-        merged = _merge(base, patch)
-        try:
-            parameters = Parameters.model_validate(merged)
-        except ValidationError as error:
-            for item in error.errors():
-                path = _clean_loc(Parameters, merged, item["loc"])
-                # A list too short is reported at an index it does not have: at the list.
-                key = path[:-1] if path and isinstance(path[-1], int) else path
-                if case_id in top.overrides and _get(top.overrides[case_id], key) is not None:
-                    prefix: Path_ = ("overrides", case_id)
-                elif own_path and _get(own, path[:1]) is not None:
-                    prefix = own_path
-                else:
-                    prefix = ()
-                reporter.pydantic([item], Parameters, merged, prefix)
             continue
-        neural = knc == "neural"
-        cases.append(
-            Case(
-                case_id=case_id,
-                scenario=scenario,
-                knc_neural=neural,
-                torque=torque,
-                label=label
-                or f"{CONTROL_LABEL[torque]}, KNC {'with' if neural else 'without'} "
-                f"neural term, {scenario}",
-                parameters=parameters,
-            )
-        )
-    reporter.raise_if_any()
-    return Experiment(
-        name=top.name,
-        description=top.description,
-        source=source,
-        text=text,
-        cases=tuple(cases),
-        compression=top.results.compression,
+        for key in sorted(set(sections) - set(PARAMETER_SECTIONS)):
+            reporter.add(("overrides", case_id, key), _unknown_key(key, PARAMETER_SECTIONS))
+
+
+def _resolve(
+    case_id: str, kind: _Kind, base: dict[str, Any], top: ExperimentFile, reporter: _Reporter
+) -> Case | None:
+    """The case with its parameters: the file's shared sections, then its own, then its
+    override. None, with the problems reported where the offending key stands, if they
+    do not validate."""
+    override = top.overrides.get(case_id, {})
+    merged = _merge(base, _merge(kind.own, override))
+    try:
+        parameters = Parameters.model_validate(merged)
+    except ValidationError as error:
+        for item in error.errors():
+            path = _clean_loc(Parameters, merged, item["loc"])
+            # A list too short is reported at an index it does not have: at the list.
+            key = path[:-1] if path and isinstance(path[-1], int) else path
+            if case_id in top.overrides and _get(override, key) is not None:
+                prefix: Path_ = ("overrides", case_id)
+            elif kind.own_path and _get(kind.own, path[:1]) is not None:
+                prefix = kind.own_path
+            else:
+                prefix = ()
+            reporter.pydantic([item], Parameters, merged, prefix)
+        return None
+    neural = kind.knc == "neural"
+    label = f"{CONTROL_LABEL[kind.torque]}, KNC {'with' if neural else 'without'} neural term"
+    return Case(
+        case_id=case_id,
+        scenario=kind.scenario,
+        knc_neural=neural,
+        torque=kind.torque,
+        label=kind.label or f"{label}, {kind.scenario}",
+        parameters=parameters,
     )
