@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import partial
+from typing import NamedTuple
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -20,11 +21,10 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.transforms import offset_copy
 
-from panc_cli.config import CONTROL_LABEL
 from panc_cli.metrics import CaseData, true_inertia
 from panc_cli.signals import BY_NAME
+from panc_cli.vocabulary import CONTROL_LABEL, TORQUES, is_paper_case, knc_variant
 
-TORQUES = ("ctc", "nnc", "tnc")
 # One colour per control, everywhere (Okabe-Ito, distinguishable with colour blindness).
 COLOUR = {"ctc": "#0072B2", "nnc": "#D55E00", "tnc": "#009E73"}
 # References dashed black, over the controls' lines so that they stay visible.
@@ -40,7 +40,6 @@ TITLE_Y = 0.08  # from the top edge to the top of the title
 LEGEND_ROW = 0.22
 LEGEND_COLUMNS = 5
 ZOOM_AFTER = 0.02  # the torques' second row leaves out this fraction of the run
-GROUP_ORDER = (("nominal", False), ("nominal", True), ("disturbed", False), ("disturbed", True))
 SECTION = {"nominal": "4.1", "disturbed": "4.2"}
 D_V_LABEL = r"$d_v$ (80)"
 STYLE = {
@@ -76,6 +75,21 @@ SYMBOL = {
     "s": (r"$s_1$", r"$s_2$"),
     "P_hat_s": (r"$\hat P_{s_1}$", r"$\hat P_{s_2}$"),
 }
+
+
+class GroupKey(NamedTuple):
+    """One of the paper's four groups of cases."""
+
+    scenario: str  # 'nominal' or 'disturbed'
+    neural: bool  # whether KNC has its neural term
+
+
+GROUP_ORDER = (
+    GroupKey("nominal", False),
+    GroupKey("nominal", True),
+    GroupKey("disturbed", False),
+    GroupKey("disturbed", True),
+)
 
 # The paper's figure of each kind, by group (scenario, KNC neural); None: no figure.
 PAPER_FIGURE: dict[str, dict[tuple[str, bool], str]] = {
@@ -113,21 +127,22 @@ PAPER_FIGURE: dict[str, dict[tuple[str, bool], str]] = {
 class Group:
     """Cases drawn together: one of the paper's four groups, or one case of its own.
 
-    key: (scenario, KNC neural) of a paper group, None for a case outside the grid.
+    key: that of a paper group, None for a case outside the grid.
     cases: in the order CTC, NNC, TNC.
     """
 
     id: str
     title: str
-    key: tuple[str, bool] | None
+    key: GroupKey | None
     cases: tuple[CaseData, ...]
 
     def section(self) -> str:
         """The paper's section of this group, '' outside the paper's grid."""
         if self.key is None:
             return ""
-        scenario, neural = self.key
-        return "4.3" if scenario == "disturbed" and neural else SECTION[scenario]
+        if self.key.scenario == "disturbed" and self.key.neural:
+            return "4.3"
+        return SECTION[self.key.scenario]
 
 
 @dataclass
@@ -143,19 +158,22 @@ class PlannedFigure:
 
 @dataclass
 class Plan:
+    """The figures of a report, in report order, and what each group's figures leave out."""
+
     figures: list[PlannedFigure]
     omitted: dict[str, list[str]]  # group id -> what its figures leave out, and why
 
 
-def _is_grid_case(case: CaseData) -> bool:
-    a = case.attrs
-    return (
-        case.case_id == f"{a['scenario']}-{'neural' if a['knc_neural'] else 'plain'}-{a['torque']}"
-    )
-
-
 def _by_torque(cases: Sequence[CaseData]) -> tuple[CaseData, ...]:
+    """The cases in the order of TORQUES: CTC, NNC, TNC."""
     return tuple(sorted(cases, key=lambda c: TORQUES.index(c.attrs["torque"])))
+
+
+def _paper_group(key: GroupKey, cases: Sequence[CaseData]) -> Group:
+    """The group of the paper's cases of `key`, id `<scenario>-<plain|neural>`."""
+    term = "with" if key.neural else "without"
+    title = f"{key.scenario.capitalize()}, KNC {term} the neural term"
+    return Group(f"{key.scenario}-{knc_variant(key.neural)}", title, key, _by_torque(cases))
 
 
 def group_cases(cases: Sequence[CaseData]) -> list[Group]:
@@ -164,31 +182,18 @@ def group_cases(cases: Sequence[CaseData]) -> list[Group]:
     A case with no recorded sample (failed before its first step) has nothing to draw:
     it is in no group, only in the list of cases that did not end ok.
     """
-    grid: dict[tuple[str, bool], list[CaseData]] = {}
+    grid: dict[GroupKey, list[CaseData]] = {}
     own = []
     for case in cases:
         if len(case.time) == 0:
             continue
-        if _is_grid_case(case):
-            key = (case.attrs["scenario"], bool(case.attrs["knc_neural"]))
+        a = case.attrs
+        key = GroupKey(a["scenario"], bool(a["knc_neural"]))
+        if is_paper_case(case.case_id, key.scenario, key.neural, a["torque"]):
             grid.setdefault(key, []).append(case)
         else:
             own.append(case)
-    groups = []
-    for key in GROUP_ORDER:
-        if key in grid:
-            scenario, neural = key
-            title = (
-                f"{scenario.capitalize()}, KNC {'with' if neural else 'without'} the neural term"
-            )
-            groups.append(
-                Group(
-                    f"{scenario}-{'neural' if neural else 'plain'}",
-                    title,
-                    key,
-                    _by_torque(grid[key]),
-                )
-            )
+    groups = [_paper_group(key, grid[key]) for key in GROUP_ORDER if key in grid]
     taken = {g.id for g in groups}
     for case in own:
         group_id = case.case_id
@@ -236,6 +241,7 @@ def control_name(case: CaseData) -> str:
 
 
 def _units(text: str) -> str:
+    """Units as mathtext: 'm/s^2' -> 'm/s$^2$'."""
     return text.replace("^2", "$^2$")
 
 
@@ -247,6 +253,7 @@ def axis_label(name: str, k: int) -> str:
 
 
 def _new_figure(title: str, rows: int, cols: int) -> tuple[Figure, np.ndarray]:
+    """A FIG_SIZE figure titled `title` and its axes (rows, cols), sharing the x axis."""
     figure = Figure(figsize=FIG_SIZE)
     FigureCanvasAgg(figure)
     axes = figure.subplots(rows, cols, sharex=True, squeeze=False)
@@ -286,6 +293,7 @@ def _series(ax: Axes, case: CaseData, values: np.ndarray, **style: object) -> No
 
 
 def _control_style(case: CaseData) -> dict[str, object]:
+    """The line style of a case's own signals: its control's colour, dotted if not ok."""
     style: dict[str, object] = {"color": COLOUR[case.attrs["torque"]], "linewidth": LINE_WIDTH}
     if case.status != "ok":
         style["linestyle"] = ":"
@@ -343,6 +351,7 @@ def _draw_cases(ax: Axes, cases: Sequence[CaseData], name: str, k: int) -> None:
 
 
 def _reference_style(case: CaseData, label: str) -> dict[str, object]:
+    """A reference dashed: black, or in the control's colour when it is that case's own."""
     if label == "reference":
         return dict(REFERENCE)
     return {**REFERENCE, "color": COLOUR[case.attrs["torque"]]}
@@ -360,31 +369,38 @@ def _same_samples(a: CaseData, b: CaseData, name: str) -> bool:
     )
 
 
-def _distinct(
-    cases: Sequence[CaseData], name: str, label: str
-) -> list[tuple[str, CaseData, np.ndarray]]:
+class SharedSignal(NamedTuple):
+    """One distinct version of a signal that the cases should share."""
+
+    label: str  # the legend's label
+    case: CaseData  # the case it is taken from
+    values: np.ndarray  # (N, components): the signal of `case`, at case.time
+
+
+def _distinct(cases: Sequence[CaseData], name: str, label: str) -> list[SharedSignal]:
     """A signal that the cases should share (a reference, a disturbance): each distinct one.
 
     The longest is labelled `label`; a case that stopped early shares it when its samples
     agree. One that differs (a per-case override) is labelled with its control, so that
     nothing drawn is silently taken from another case.
     """
-    found: list[tuple[str, CaseData, np.ndarray]] = []
+    found: list[SharedSignal] = []
     for case in sorted(cases, key=lambda c: -len(c.time)):
-        if not any(_same_samples(other, case, name) for _, other, _ in found):
+        if not any(_same_samples(shared.case, case, name) for shared in found):
             label_here = label if not found else f"{label}, {control_name(case)}"
-            found.append((label_here, case, case.signals[name]))
+            found.append(SharedSignal(label_here, case, case.signals[name]))
     return found
 
 
 def _draw_xy(group: Group) -> Figure:
+    """The robots' paths (x, y) in m, with the references dashed and every start marked."""
     figure, axes = _new_figure(f"Trajectory tracking: {group.title}", 1, 1)
     ax = axes[0, 0]
-    for label, case, q_r in _distinct(group.cases, "q_r", "reference"):
-        path = thin(q_r)
-        style = _reference_style(case, label)
-        ax.plot(path[:, 0], path[:, 1], label=label, **style)
-        ax.plot(*q_r[0, :2], marker="s", color=style["color"], linestyle="none")
+    for reference in _distinct(group.cases, "q_r", "reference"):
+        path = thin(reference.values)
+        style = _reference_style(reference.case, reference.label)
+        ax.plot(path[:, 0], path[:, 1], label=reference.label, **style)
+        ax.plot(*reference.values[0, :2], marker="s", color=style["color"], linestyle="none")
     for case in group.cases:
         q = case.signals["q"]
         path = thin(q)
@@ -415,8 +431,9 @@ def _draw_rows(
         for k in range(2):
             ax = axes[r, k]
             ax.set_ylabel(axis_label(name, k))
-            for label, case, values in shared:
-                _series(ax, case, values[:, k], label=label, **_reference_style(case, label))
+            for ref in shared:
+                style = _reference_style(ref.case, ref.label)
+                _series(ax, ref.case, ref.values[:, k], label=ref.label, **style)
             _draw_cases(ax, cases, name, k)
     _finish(figure, axes)
     return figure
@@ -455,9 +472,10 @@ def _draw_disturbances(group: Group, tnc: CaseData | None) -> Figure:
     for k in range(2):
         ax = axes[0, k]
         ax.set_ylabel(axis_label("d_v", k))
-        for label, case, values in d_v:
-            colour = "black" if label == D_V_LABEL else COLOUR[case.attrs["torque"]]
-            _series(ax, case, values[:, k], label=label, color=colour, linewidth=LINE_WIDTH)
+        for shared in d_v:
+            colour = "black" if shared.label == D_V_LABEL else COLOUR[shared.case.attrs["torque"]]
+            style = {"color": colour, "linewidth": LINE_WIDTH}
+            _series(ax, shared.case, shared.values[:, k], label=shared.label, **style)
         axes[1, k].set_ylabel(axis_label("tau_p", k))
         _draw_cases(axes[1, k], group.cases, "tau_p", k)
         if tnc is not None:
@@ -489,6 +507,7 @@ def _draw_inertia(group: Group, estimators: Sequence[CaseData]) -> Figure:
 
 
 def _paper_ref(group: Group, kind: str) -> str:
+    """The caption's sentence on the paper's figure of this kind for this group."""
     if group.key is None:
         return "No figure of the paper: this case is not one of the paper's twelve."
     found = PAPER_FIGURE.get(kind, {}).get(group.key)
@@ -509,6 +528,186 @@ def _status_note(cases: Sequence[CaseData], ranged: bool = True) -> str:
     return " ".join(notes)
 
 
+def _control_names(cases: Sequence[CaseData]) -> str:
+    """'Control 1 (CTC), Control 2 (NNC)': the cases' controls, for a caption."""
+    return ", ".join(control_name(c) for c in cases)
+
+
+@dataclass(frozen=True)
+class _GroupRoles:
+    """A group's cases by the part they play in its figures, and the captions' words."""
+
+    group: Group
+    tnc: CaseData | None  # the one control that has s (61) and P_hat_s (65)
+    estimators: tuple[CaseData, ...]  # NNC and TNC: the controls that estimate H (62)
+    controls: str  # the names of all the group's controls
+
+    @classmethod
+    def of(cls, group: Group) -> _GroupRoles:
+        """The roles of `group`'s cases."""
+        tnc = next((c for c in group.cases if c.attrs["torque"] == "tnc"), None)
+        estimators = tuple(c for c in group.cases if c.attrs["torque"] != "ctc")
+        return cls(group, tnc, estimators, _control_names(group.cases))
+
+    @property
+    def where(self) -> str:
+        """': <group title>', the end of a drawn figure's title."""
+        return f": {self.group.title}"
+
+
+def _planned_figure(
+    group: Group,
+    kind: str,
+    title: str,
+    what: str,
+    draw: Callable[[], Figure],
+    drawn: Sequence[CaseData] | None = None,
+    fig_id: str = "",
+) -> PlannedFigure:
+    """A figure of `kind`, id `fig_id` or `fig-<kind>-<group>`.
+
+    Its caption is `what`, then the paper's figure of it, then what the cases drawn
+    (`drawn`, default all the group's) that did not end ok did.
+    """
+    drawn = group.cases if drawn is None else drawn
+    notes = (what, _paper_ref(group, kind), _status_note(drawn, ranged=kind != "xy"))
+    caption = " ".join(part for part in notes if part)
+    return PlannedFigure(fig_id or f"fig-{kind}-{group.id}", group.id, title, caption, draw)
+
+
+def _plan_xy(roles: _GroupRoles) -> PlannedFigure:
+    """The paths in the plane, with the reference."""
+    what = (
+        f"Trajectory of {roles.controls} in the plane, with the reference (21) dashed; the "
+        "squares mark the reference start, the dots the robot starts."
+    )
+    return _planned_figure(roles.group, "xy", "Trajectory", what, partial(_draw_xy, roles.group))
+
+
+def _plan_errors(roles: _GroupRoles) -> PlannedFigure:
+    """The posture errors e."""
+    what = f"Posture errors e_x, e_y, e_θ (inertial frame) of {roles.controls}."
+    draw = partial(_draw_errors, roles.group)
+    return _planned_figure(roles.group, "errors", "Posture errors", what, draw)
+
+
+def _plan_torques(roles: _GroupRoles) -> PlannedFigure:
+    """The torques τ̄, whole and without the start."""
+    what = (
+        f"Control torques τ̄ of {roles.controls}; bottom: the same without the first "
+        f"{ZOOM_AFTER:.0%} of the run, whose peak hides the rest."
+    )
+    draw = partial(_draw_torques, roles.group)
+    return _planned_figure(roles.group, "torques", "Control torques", what, draw)
+
+
+def _plan_ec(roles: _GroupRoles) -> list[PlannedFigure]:
+    """One figure of e_c and P_hat_v per control, id `fig-ec-<group>-<torque>`."""
+    figures = []
+    for case in roles.group.cases:
+        torque, name = case.attrs["torque"], control_name(case)
+        what = (
+            f"Auxiliary velocity tracking errors e_c (60) of {name} and the KNC neural output "
+            "P̂_v(σ*) (52); P̂_v is zero throughout without the neural term."
+        )
+        draw = partial(
+            _draw_rows, f"e_c and P̂_v of {name}{roles.where}", [case], ["e_c", "P_hat_v"]
+        )
+        fig_id = f"fig-ec-{roles.group.id}-{torque}"
+        title = f"e_c and P̂_v, {name}"
+        figures.append(
+            _planned_figure(roles.group, f"ec-{torque}", title, what, draw, [case], fig_id)
+        )
+    return figures
+
+
+def _plan_s(roles: _GroupRoles) -> list[PlannedFigure]:
+    """The filtered tracking errors s of TNC; none without a TNC case."""
+    if roles.tnc is None:
+        return []
+    what = (
+        f"Filtered tracking errors s (61) of {control_name(roles.tnc)}, the only control that "
+        "has them."
+    )
+    draw = partial(_draw_rows, f"Filtered tracking errors s{roles.where}", [roles.tnc], ["s"])
+    return [
+        _planned_figure(roles.group, "s", "Filtered tracking errors s", what, draw, [roles.tnc])
+    ]
+
+
+def _plan_sigma(roles: _GroupRoles) -> PlannedFigure:
+    """The sliding surfaces σ and σ̇."""
+    what = f"Sliding surfaces σ (26) and their derivatives σ̇ of {roles.controls}."
+    rows = ["sigma", "sigma_dot"]
+    draw = partial(_draw_rows, f"Sliding surfaces{roles.where}", roles.group.cases, rows)
+    return _planned_figure(roles.group, "sigma", "Sliding surfaces σ, σ̇", what, draw)
+
+
+def _plan_sigma_star(roles: _GroupRoles) -> PlannedFigure:
+    """The new sliding surfaces σ* and σ̇*."""
+    what = f"New sliding surfaces σ* (46) and their derivatives σ̇* of {roles.controls}."
+    rows = ["sigma_star", "sigma_star_dot"]
+    draw = partial(_draw_rows, f"New sliding surfaces{roles.where}", roles.group.cases, rows)
+    return _planned_figure(roles.group, "sigma-star", "New sliding surfaces σ*, σ̇*", what, draw)
+
+
+def _plan_disturbances(roles: _GroupRoles) -> PlannedFigure:
+    """The disturbances d_v and τ_p, and TNC's P_hat_s against its τ_p."""
+    if roles.tnc is not None:
+        robust = (
+            f"; bottom: the RBFNN output P̂_s(s) (65) of {control_name(roles.tnc)}'s robust "
+            "term against its friction τ_p, dashed"
+        )
+    else:
+        robust = "; P̂_s (65) is omitted: no TNC case in this group"
+    what = (
+        "Top: the kinematic disturbance d_v (80); middle: the Coulomb friction τ_p (81) of "
+        f"{roles.controls}{robust}. Both disturbances are zero in the nominal scenario."
+    )
+    draw = partial(_draw_disturbances, roles.group, roles.tnc)
+    return _planned_figure(roles.group, "disturbances", "Disturbances and P̂_s", what, draw)
+
+
+def _plan_velocities(roles: _GroupRoles) -> PlannedFigure:
+    """The velocities v and the KNC commands v_c, each against v_ref."""
+    what = (
+        f"Measured velocities v (top) and KNC commands v_c (52) (bottom) of {roles.controls}, "
+        "with the reference velocities v_ref (21) dashed."
+    )
+    draw = partial(
+        _draw_rows,
+        f"Velocities{roles.where}",
+        roles.group.cases,
+        ["v", "v_c"],
+        {"v": "v_ref", "v_c": "v_ref"},
+    )
+    return _planned_figure(roles.group, "velocities", "Velocities v, v_c, v_ref", what, draw)
+
+
+def _plan_inertia(roles: _GroupRoles) -> list[PlannedFigure]:
+    """The inertia estimates Ĥ of NNC and TNC; none without either."""
+    if not roles.estimators:
+        return []
+    what = (
+        f"Estimates Ĥ11, Ĥ22 of the inertia matrix (62) by {_control_names(roles.estimators)}, "
+        "with the true m and I (82) dashed. Control 1 (CTC) uses the true values and is not "
+        "drawn."
+    )
+    draw = partial(_draw_inertia, roles.group, roles.estimators)
+    title = "Inertia estimates Ĥ"
+    return [_planned_figure(roles.group, "inertia", title, what, draw, roles.estimators)]
+
+
+def _omitted(roles: _GroupRoles) -> list[str]:
+    """What the group's figures leave out, and why."""
+    notes = []
+    if roles.tnc is None:
+        notes.append("filtered tracking errors s (61) and P̂_s (65): no TNC case")
+    if not roles.estimators:
+        notes.append("inertia estimates Ĥ: no NNC or TNC case (CTC uses the true values)")
+    return notes
+
+
 def plan_figures(groups: Sequence[Group]) -> Plan:
     """Every figure of every group, in report order, with ids `fig-<kind>-<group>`.
 
@@ -517,134 +716,18 @@ def plan_figures(groups: Sequence[Group]) -> Plan:
     figures: list[PlannedFigure] = []
     omitted: dict[str, list[str]] = {}
     for group in groups:
-        cases = group.cases
-        tnc = next((c for c in cases if c.attrs["torque"] == "tnc"), None)
-        estimators = [c for c in cases if c.attrs["torque"] != "ctc"]
-        controls = ", ".join(control_name(c) for c in cases)
-        where = f": {group.title}"
-
-        def add(
-            kind: str,
-            title: str,
-            what: str,
-            draw: Callable[[], Figure],
-            drawn: Sequence[CaseData] = cases,
-            fig_id: str = "",
-            group: Group = group,
-        ) -> None:
-            notes = (
-                what,
-                _paper_ref(group, kind),
-                _status_note(drawn, kind != "xy"),
-            )
-            caption = " ".join(part for part in notes if part)
-            figures.append(
-                PlannedFigure(fig_id or f"fig-{kind}-{group.id}", group.id, title, caption, draw)
-            )
-
-        add(
-            "xy",
-            "Trajectory",
-            f"Trajectory of {controls} in the plane, with the reference "
-            "(21) dashed; the squares mark the reference start, the dots the robot starts.",
-            partial(_draw_xy, group),
-        )
-        add(
-            "errors",
-            "Posture errors",
-            f"Posture errors e_x, e_y, e_θ (inertial frame) of {controls}.",
-            partial(_draw_errors, group),
-        )
-        add(
-            "torques",
-            "Control torques",
-            f"Control torques τ̄ of {controls}; bottom: the same "
-            f"without the first {ZOOM_AFTER:.0%} of the run, whose peak hides the rest.",
-            partial(_draw_torques, group),
-        )
-        for case in cases:
-            torque, name = case.attrs["torque"], control_name(case)
-            add(
-                f"ec-{torque}",
-                f"e_c and P̂_v, {name}",
-                "Auxiliary velocity tracking errors "
-                f"e_c (60) of {name} and the KNC neural output P̂_v(σ*) (52); P̂_v is zero "
-                "throughout without the neural term.",
-                partial(_draw_rows, f"e_c and P̂_v of {name}{where}", [case], ["e_c", "P_hat_v"]),
-                [case],
-                f"fig-ec-{group.id}-{torque}",
-            )
-        if tnc is not None:
-            add(
-                "s",
-                "Filtered tracking errors s",
-                f"Filtered tracking errors s (61) of "
-                f"{control_name(tnc)}, the only control that has them.",
-                partial(_draw_rows, f"Filtered tracking errors s{where}", [tnc], ["s"]),
-                [tnc],
-            )
-        add(
-            "sigma",
-            "Sliding surfaces σ, σ̇",
-            f"Sliding surfaces σ (26) and their derivatives σ̇ of {controls}.",
-            partial(_draw_rows, f"Sliding surfaces{where}", cases, ["sigma", "sigma_dot"]),
-        )
-        add(
-            "sigma-star",
-            "New sliding surfaces σ*, σ̇*",
-            f"New sliding surfaces σ* (46) and their derivatives σ̇* of {controls}.",
-            partial(
-                _draw_rows, f"New sliding surfaces{where}", cases, ["sigma_star", "sigma_star_dot"]
-            ),
-        )
-        robust = (
-            f"; bottom: the RBFNN output P̂_s(s) (65) of {control_name(tnc)}'s robust term "
-            "against its friction τ_p, dashed"
-            if tnc is not None
-            else "; P̂_s (65) is omitted: no TNC case in this group"
-        )
-        add(
-            "disturbances",
-            "Disturbances and P̂_s",
-            "Top: the kinematic disturbance d_v (80); "
-            f"middle: the Coulomb friction τ_p (81) of {controls}{robust}. Both disturbances "
-            "are zero in the nominal scenario.",
-            partial(_draw_disturbances, group, tnc),
-        )
-        add(
-            "velocities",
-            "Velocities v, v_c, v_ref",
-            f"Measured velocities v (top) and KNC "
-            f"commands v_c (52) (bottom) of {controls}, with the reference velocities v_ref "
-            "(21) dashed.",
-            partial(
-                _draw_rows,
-                f"Velocities{where}",
-                cases,
-                ["v", "v_c"],
-                {"v": "v_ref", "v_c": "v_ref"},
-            ),
-        )
-        if estimators:
-            names = ", ".join(control_name(c) for c in estimators)
-            add(
-                "inertia",
-                "Inertia estimates Ĥ",
-                f"Estimates Ĥ11, Ĥ22 of the inertia matrix "
-                f"(62) by {names}, with the true m and I (82) dashed. Control 1 (CTC) uses the "
-                "true values and is not drawn.",
-                partial(_draw_inertia, group, estimators),
-                estimators,
-            )
-        omitted[group.id] = [
-            note
-            for note, missing in (
-                ("filtered tracking errors s (61) and P̂_s (65): no TNC case", tnc is None),
-                (
-                    "inertia estimates Ĥ: no NNC or TNC case (CTC uses the true values)",
-                    not estimators,
-                ),
-            )
-            if missing
+        roles = _GroupRoles.of(group)
+        figures += [
+            _plan_xy(roles),
+            _plan_errors(roles),
+            _plan_torques(roles),
+            *_plan_ec(roles),
+            *_plan_s(roles),
+            _plan_sigma(roles),
+            _plan_sigma_star(roles),
+            _plan_disturbances(roles),
+            _plan_velocities(roles),
+            *_plan_inertia(roles),
         ]
+        omitted[group.id] = _omitted(roles)
     return Plan(figures, omitted)

@@ -15,7 +15,7 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from panc_cli.claims import NOT_APPLICABLE, NOT_REPRODUCED, REPRODUCED
-from panc_cli.report.figures import Plan
+from panc_cli.report.figures import Group, Plan, PlannedFigure
 from panc_cli.report.tables import (
     MetricTable,
     Report,
@@ -83,10 +83,12 @@ def figure_svg(figure: Figure, fig_id: str) -> str:
 
 
 def _cell(text: str, cls: str = "") -> str:
+    """A `<td>` of `text`, escaped, of class `cls` if any."""
     return f'<td class="{cls}">{escape(text)}</td>' if cls else f"<td>{escape(text)}</td>"
 
 
 def _claims_html(report: Report) -> str:
+    """The claims' summary and table: a `<tbody>` per claim, its checks in a table."""
     bodies = []
     for claim in report.claims:
         checks = "".join(
@@ -122,6 +124,7 @@ def _claims_html(report: Report) -> str:
 
 
 def _metric_table_html(table: MetricTable) -> str:
+    """One metrics table, a header row per group of cases, the best cells marked."""
     head = "".join(
         f'<th class="n">{escape(name)}<br><span class="note">{escape(unit)}</span></th>'
         for name, unit in zip(table.columns, table.units)
@@ -146,6 +149,7 @@ def _metric_table_html(table: MetricTable) -> str:
 
 
 def _cases_table(report: Report) -> str:
+    """Every case: its label, status, message and the time it was simulated to."""
     rows = "".join(
         f"<tr><td>{escape(i)}</td><td>{escape(label)}</td>"
         f'<td class="{"" if status == "ok" else "bad"}">{escape(status)}</td>'
@@ -158,20 +162,36 @@ def _cases_table(report: Report) -> str:
     )
 
 
-def render_html(report: Report, plan: Plan, svgs: dict[str, str]) -> str:
-    """The whole page; svgs: figure id -> its inline SVG (`figure_svg`)."""
-    title = f"panc report: {report.run_id}"
-    parts = [
-        "<!DOCTYPE html>",
-        '<html lang="en"><head><meta charset="utf-8">',
-        '<meta name="viewport" content="width=device-width, initial-scale=1">',
-        f"<title>{escape(title)}</title><style>{CSS}</style></head><body>",
-        f"<h1>{escape(title)}</h1>",
+def _section(section_id: str, heading: str, body: str) -> str:
+    """A `<section>` with its `<h2>` heading, all on one line."""
+    return f'<section id="{section_id}"><h2>{heading}</h2>{body}</section>'
+
+
+def _head(title: str) -> str:
+    """The page up to and including `<body>`: the document's title and the CSS."""
+    return "\n".join(
+        [
+            "<!DOCTYPE html>",
+            '<html lang="en"><head><meta charset="utf-8">',
+            '<meta name="viewport" content="width=device-width, initial-scale=1">',
+            f"<title>{escape(title)}</title><style>{CSS}</style></head><body>",
+        ]
+    )
+
+
+def _intro(report: Report, plan: Plan) -> str:
+    """The paragraph under the title: the experiment, its counts, how lines are thinned."""
+    return (
         f"<p>Experiment <b>{escape(str(report.attrs.get('experiment_name', '')))}</b>, "
         f"{len(report.cases)} cases, {len(plan.figures)} figures. Every number and figure "
         "is read from the results file; lines are thinned for drawing only (the minimum "
-        "and maximum of each short run of samples are kept), the stored data is not.</p>",
-    ]
+        "and maximum of each short run of samples are kept), the stored data is not.</p>"
+    )
+
+
+def _warnings(report: Report) -> list[str]:
+    """The cases that did not end ok, and a note when there is no case; [] if neither."""
+    warnings = []
     problems = report.not_ok()
     if problems:
         items = "".join(
@@ -179,57 +199,100 @@ def render_html(report: Report, plan: Plan, svgs: dict[str, str]) -> str:
             f"{escape(str(c.attrs.get('message', '')))}</li>"
             for c in problems
         )
-        parts.append(
+        warnings.append(
             f'<section class="problems" id="not-ok"><h2>Cases that did not end ok</h2>'
             f"<ul>{items}</ul></section>"
         )
     if not report.cases:
-        parts.append('<p class="bad">This results file has no finished case.</p>')
+        warnings.append('<p class="bad">This results file has no finished case.</p>')
+    return warnings
+
+
+def _nav(report: Report) -> str:
+    """The table of contents: the sections, and each group of figures."""
     toc = "".join(
         f'<li><a href="#group-{escape(g.id)}">{escape(g.title)}</a></li>' for g in report.groups
     )
-    parts.append(
+    return (
         '<nav><ul><li><a href="#claims">Claims</a></li><li><a href="#metrics">Metrics</a></li>'
         f'{toc}<li><a href="#cases">Cases</a></li>'
         '<li><a href="#provenance">Provenance</a></li></ul></nav>'
     )
-    parts.append(f'<section id="claims"><h2>Claims</h2>{_claims_html(report)}</section>')
-    parts.append(
-        '<section id="metrics"><h2>Metrics</h2><p class="note">Per case, from docs/results.md; '
+
+
+def _metrics_html(report: Report) -> str:
+    """How the best values are marked, then every metrics table."""
+    return (
+        '<p class="note">Per case, from docs/results.md; '
         "<span class=best>marked</span>: the best of the column within its group, among "
         "the cases that ended ok (lowest; mean e_c: closest to zero; Ĥ: closest to the "
         "true value, Control 1 not ranked).</p>"
         + "".join(_metric_table_html(t) for t in metric_tables(report))
-        + "</section>"
     )
-    parts.append('<section id="figures"><h2>Figures</h2>')
+
+
+def _figure_html(planned: PlannedFigure, svg: str) -> str:
+    """A `<figure>` of its inline SVG and its caption (which the SVG is labelled by)."""
+    return (
+        f'<figure id="{planned.id}">{svg}'
+        f'<figcaption id="{planned.id}-caption"><b>{escape(planned.title)}</b> '
+        f"({planned.id}). {escape(planned.caption)}</figcaption></figure>"
+    )
+
+
+def _group_figures_html(group: Group, plan: Plan, svgs: dict[str, str]) -> list[str]:
+    """The lines of a group's `<section>`: its title, what it omits, its figures."""
+    lines = [f'<section id="group-{escape(group.id)}"><h3>{escape(group.title)}</h3>']
+    omitted = plan.omitted.get(group.id, [])
+    if omitted:
+        lines.append(f'<p class="note">Omitted: {escape("; ".join(omitted))}.</p>')
+    lines += [_figure_html(f, svgs[f.id]) for f in plan.figures if f.group == group.id]
+    lines.append("</section>")
+    return lines
+
+
+def _figures_section(report: Report, plan: Plan, svgs: dict[str, str]) -> str:
+    """The figures, a section per group, a figure per line."""
+    lines = ['<section id="figures"><h2>Figures</h2>']
     for group in report.groups:
-        parts.append(f'<section id="group-{escape(group.id)}"><h3>{escape(group.title)}</h3>')
-        omitted = plan.omitted.get(group.id, [])
-        if omitted:
-            parts.append(f'<p class="note">Omitted: {escape("; ".join(omitted))}.</p>')
-        for planned in (f for f in plan.figures if f.group == group.id):
-            parts.append(
-                f'<figure id="{planned.id}">{svgs[planned.id]}'
-                f'<figcaption id="{planned.id}-caption"><b>{escape(planned.title)}</b> '
-                f"({planned.id}). {escape(planned.caption)}</figcaption></figure>"
-            )
-        parts.append("</section>")
-    parts.append("</section>")
-    parts.append(f'<section id="cases"><h2>Cases</h2>{_cases_table(report)}</section>')
+        lines += _group_figures_html(group, plan, svgs)
+    lines.append("</section>")
+    return "\n".join(lines)
+
+
+def _provenance_html(report: Report) -> str:
+    """Where the results come from, and the experiment file as it was run."""
     provenance = "".join(
         f"<dt>{escape(k)}</dt><dd>{escape(v)}</dd>" for k, v in provenance_rows(report)
     )
-    parts.append(
-        f'<section id="provenance"><h2>Provenance</h2><dl class="prov">{provenance}'
+    return (
+        f'<dl class="prov">{provenance}'
         f"<dt>results file</dt><dd>{escape(report.path.name)}</dd></dl>"
         "<details><summary>The experiment file</summary><pre>"
-        f"{escape(str(report.attrs.get('experiment_yaml', '')))}</pre></details></section>"
+        f"{escape(str(report.attrs.get('experiment_yaml', '')))}</pre></details>"
     )
-    parts.append("</body></html>\n")
+
+
+def render_html(report: Report, plan: Plan, svgs: dict[str, str]) -> str:
+    """The whole page; svgs: figure id -> its inline SVG (`figure_svg`)."""
+    title = f"panc report: {report.run_id}"
+    parts = [
+        _head(title),
+        f"<h1>{escape(title)}</h1>",
+        _intro(report, plan),
+        *_warnings(report),
+        _nav(report),
+        _section("claims", "Claims", _claims_html(report)),
+        _section("metrics", "Metrics", _metrics_html(report)),
+        _figures_section(report, plan, svgs),
+        _section("cases", "Cases", _cases_table(report)),
+        _section("provenance", "Provenance", _provenance_html(report)),
+        "</body></html>\n",
+    ]
     return "\n".join(parts)
 
 
 def write_html(report: Report, plan: Plan, svgs: dict[str, str], path: Path) -> Path:
+    """Write the page (`render_html`) to `path`, UTF-8; returns `path`."""
     path.write_text(render_html(report, plan, svgs), encoding="utf-8")
     return path
