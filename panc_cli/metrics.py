@@ -47,7 +47,8 @@ def e_pos(signals: Mapping[str, np.ndarray]) -> np.ndarray:
 
 
 def tail_mask(time: np.ndarray, window: float = TAIL_WINDOW) -> np.ndarray:
-    """(N,) True for the samples of the last `window` seconds."""
+    """(N,) True for the samples of the last `window` seconds: every sample of a run
+    shorter than the window (the `tail_duration` metric then says how long it was)."""
     return time >= time[-1] - window if len(time) else np.zeros(0, dtype=bool)
 
 
@@ -127,6 +128,7 @@ def _metrics(
         "settling_time_e_pos": settling_time(time, pos),
         "H_hat_final_1": float(H_hat[0]),
         "H_hat_final_2": float(H_hat[1]),
+        "tail_duration": float(time[-1] - time[tail][0]),
     }
 
 
@@ -150,6 +152,7 @@ METRIC_UNITS = {
     "settling_time_e_pos": "s",
     "H_hat_final_1": "kg",
     "H_hat_final_2": "kg m^2",
+    "tail_duration": "s",
 }
 
 # The metrics of docs/results.md, in the order compute_metrics returns them.

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import time
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -118,12 +119,11 @@ def run_experiment(
     )
     try:
         with Progress(*columns, console=console, auto_refresh=False) as progress:
-            overall = progress.add_task(
-                f"{writer.run_id}: {len(todo)} cases", total=len(todo), clock="cases done"
-            )
+            progress.console.print(f"{writer.run_id}: {plural(len(todo), 'case')}", markup=False)
+            overall = progress.add_task("all cases", total=len(todo), clock="done")
             tasks = [
                 progress.add_task(
-                    f"  batch of {batch[0].case_id if len(batch) == 1 else f'{len(batch)} cases'}",
+                    f"  {batch[0].case_id if len(batch) == 1 else plural(len(batch), 'case')}",
                     total=steps_of(batch[0]),
                     clock="t = 0.0 s",
                 )
@@ -145,7 +145,11 @@ def run_experiment(
                 for result in batch_results:
                     writer.write_case(*record(result))
                 results.extend(batch_results)
-                progress.update(tasks[index], completed=steps_of(batches[index][0]))
+                progress.update(
+                    tasks[index],
+                    completed=steps_of(batches[index][0]),
+                    clock=_summary(batch_results),
+                )
                 progress.update(overall, advance=len(batch_results))
                 progress.refresh()
     except KeyboardInterrupt:
@@ -154,11 +158,45 @@ def run_experiment(
     except BaseException:
         writer.close("incomplete")
         raise
+    notes = _short_tails(results)
+    for note in notes[:1]:
+        more = f" (and {plural(len(notes) - 1, 'other case')} alike)" if len(notes) > 1 else ""
+        console.print(f"note: {note}{more}", markup=False)
     not_ok = [(case_id, *writer.case_status(case_id)) for case_id in kept]
     not_ok = [item for item in not_ok if item[1] != "ok"]
     not_ok += [(r.case.case_id, r.status, r.message) for r in results if r.status != "ok"]
     path = writer.close("complete")
     return RunOutcome(path, results, not_ok)
+
+
+def plural(count: int, noun: str) -> str:
+    """`1 case`, `12 cases`."""
+    return f"{count:,} {noun}{'' if count == 1 else 's'}"
+
+
+def _summary(results: Sequence[CaseResult]) -> str:
+    """A finished batch in a few words: the time its cases reached, and their statuses."""
+    dt = results[0].case.parameters.simulation.dt
+    reached = max(r.steps_completed for r in results) * dt
+    if len(results) == 1:
+        (result,) = results
+        return f"{result.status} at t = {result.steps_completed * dt:.4g} s"
+    counts = Counter(r.status for r in results)
+    return f"t = {reached:.4g} s, " + ", ".join(f"{n:,} {status}" for status, n in counts.items())
+
+
+def _short_tails(results: Sequence[CaseResult]) -> list[str]:
+    """A note for each case that ran to its end in less time than its tail window."""
+    notes = []
+    for r in results:
+        window = r.case.parameters.metrics.tail_window
+        if r.status == "ok" and r.time[-1] - r.time[0] < window:
+            notes.append(
+                f"{r.case.case_id}: its {r.time[-1] - r.time[0]:.3g} s are shorter than the "
+                f"tail window of {window:g} s, so its tail metrics cover the whole run "
+                "(metric tail_duration)"
+            )
+    return notes
 
 
 def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:

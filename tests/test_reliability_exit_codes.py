@@ -141,14 +141,14 @@ def test_an_internal_error_is_exit_3_with_one_line(folder: Path, debug: bool) ->
 def test_interrupted_is_exit_130_through_every_way(
     folder: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import panc_cli.cli as cli
+    import panc_cli.runner as runner
     from panc_cli.runner import RunInterrupted
 
     def interrupted(*args: object, **kwargs: object) -> None:
         raise RunInterrupted(folder / "x.h5.partial")
 
     monkeypatch.chdir(folder)
-    monkeypatch.setattr(cli, "run_experiment", interrupted)
+    monkeypatch.setattr(runner, "run_experiment", interrupted)
     result = CliRunner().invoke(app, ["run", "short.yaml"])
     assert result.exit_code == 130
     monkeypatch.setattr(sys, "argv", ["panc", "run", "short.yaml"])
