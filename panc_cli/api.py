@@ -24,7 +24,7 @@ import numpy as np
 
 from panc_cli.claims import ClaimResult, evaluate_claims
 from panc_cli.metrics import METRIC_NAMES, CaseData
-from panc_cli.signals import BY_NAME, equation
+from panc_cli.signals import BY_NAME, column_name, equation
 from panc_cli.store import COMPONENT_AXES, ResultsError, ResultsFile, list_runs, resolve_run
 from panc_cli.vocabulary import closest_first, knc_variant
 
@@ -62,6 +62,21 @@ class SignalData(NamedTuple):
     name: str
     units: list[str]
     long_name: str
+
+    def between(self, start: float | None = None, stop: float | None = None) -> SignalData:
+        """The samples with start <= time <= stop, s (either bound may be left open)."""
+        keep = np.ones(len(self.time), dtype=bool)
+        if start is not None:
+            keep &= self.time >= start
+        if stop is not None:
+            keep &= self.time <= stop
+        return self._replace(time=self.time[keep], values=self.values[keep])
+
+    def column_names(self) -> list[str]:
+        """The csv columns of this signal, units in the names: `time_s`, `e_c_v_m/s`, ..."""
+        return ["time_s"] + [
+            column_name(self.name, c, u) for c, u in zip(self.components, self.units)
+        ]
 
 
 class Case:
@@ -122,6 +137,17 @@ class Case:
                 raise unknown("signal", name, names, f"case {self.id}") from None
         signal = BY_NAME[name]
         return SignalData(time, values, components, name, list(signal.units), signal.long_name)
+
+    def columns(self) -> tuple[list[str], np.ndarray]:
+        """Every signal side by side: the column names (`time_s`, then each signal's
+        components with their units, e.g. `q_x_m`) and the (N, columns) values."""
+        names = ["time_s"]
+        with ResultsFile(self.run.path) as results:
+            data = results.case_data(self.id)
+        for name in data.signals:
+            signal = BY_NAME[name]
+            names += [column_name(name, c, u) for c, u in zip(signal.components, signal.units)]
+        return names, np.column_stack([data.time, *data.signals.values()])
 
     def to_xarray(self) -> xarray.Dataset:
         """Every signal as an `xarray.Dataset` over `time` and named component axes.

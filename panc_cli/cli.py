@@ -16,7 +16,7 @@ from typing import Annotated
 import typer
 from rich.console import Console
 
-from panc_cli import query
+from panc_cli import __version__, query
 from panc_cli.api import open_store
 from panc_cli.config import ConfigError, load_experiment
 from panc_cli.store import ResultsError
@@ -27,7 +27,6 @@ EXIT_OK, EXIT_NOT_OK, EXIT_REFUSED, EXIT_INTERNAL = 0, 1, 2, 3
 app = typer.Typer(
     help="Reproduce and extend the PANC paper: simulate, store, report and query.",
     no_args_is_help=True,
-    add_completion=False,
     pretty_exceptions_enable=False,
 )
 stderr = Console(stderr=True, highlight=False, soft_wrap=True)  # messages stay greppable
@@ -38,10 +37,22 @@ class Refused(Exception):
     """The input was refused (exit 2); the message says what and how to fix it."""
 
 
+def _version(shown: bool) -> None:
+    if shown:
+        typer.echo(f"panc {__version__}")
+        raise typer.Exit()
+
+
 @app.callback()
 def _options(
     debug: Annotated[
         bool, typer.Option("--debug", help="Show the traceback of an internal error.")
+    ] = False,
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_version, is_eager=True, help="Print panc's version and exit."
+        ),
     ] = False,
 ) -> None:
     _debug["on"] = debug
@@ -244,16 +255,24 @@ def query_signal(
     every: Annotated[
         int, typer.Option("--every", metavar="N", help="Every N-th recorded sample.")
     ] = 1,
+    start: Annotated[
+        float | None, typer.Option("--from", metavar="T", help="From this time on, s.")
+    ] = None,
+    stop: Annotated[
+        float | None, typer.Option("--to", metavar="T", help="Up to this time, s.")
+    ] = None,
     results_dir: ResultsDir = Path("results"),
     fmt: Annotated[str, typer.Option("--format", metavar="FORMAT", help="csv or json.")] = "csv",
 ) -> None:
-    """One signal of one case as columns `time, <components>`.
+    """One signal of one case: columns of time and its components.
 
-    Example: panc query signal --case disturbed-neural-tnc --signal e_c --every 10
+    The csv header gives the units in the names (time_s, e_c_v_m/s, e_c_omega_rad/s).
+
+    Example: panc query signal --case disturbed-neural-tnc --signal e_c --from 100 --to 101
     """
     query.check_format(fmt, query.DATA_FORMATS)
     data = open_store(results_dir).run(run).case(case).signal(signal)
-    _emit(query.signal_table(data, every), fmt)
+    _emit(query.signal_table(data.between(start, stop), every), fmt)
 
 
 @query_app.command("diff")
@@ -294,6 +313,38 @@ def query_diff(
         stdout.print(f"a = {diff.run_a}\nb = {diff.run_b}", markup=False)
         stdout.print(query.to_rich(diff.parameters))
         stdout.print(query.to_rich(diff.metrics))
+
+
+@app.command("export")
+def export_command(
+    run: RunArg = "latest",
+    case: Annotated[str, typer.Option("--case", metavar="ID", help="The case id.")] = ...,
+    out: Annotated[
+        Path,
+        typer.Option("--out", metavar="FILE", help="The file to write: FILE.csv or FILE.nc."),
+    ] = ...,
+    results_dir: ResultsDir = Path("results"),
+) -> None:
+    """Every signal of one case into one file, csv or NetCDF.
+
+    FILE.csv: a column per component, units in the names (time_s, q_x_m, ...).
+    FILE.nc: NetCDF-4 with named dimensions (needs xarray and h5netcdf).
+
+    Example: panc export latest --case disturbed-neural-tnc --out dnt.csv
+    """
+    chosen = open_store(results_dir).run(run).case(case)
+    if out.suffix == ".csv":
+        names, values = chosen.columns()
+        table = query.Table(names, values.tolist(), title=chosen.id)
+        out.write_text(query.to_csv(table))
+    elif out.suffix == ".nc":
+        try:
+            chosen.to_xarray().to_netcdf(out, engine="h5netcdf")
+        except ImportError as missing:  # xarray or h5netcdf: optional
+            raise Refused(f"--out {out}: {missing}") from None
+    else:
+        raise Refused(f"--out {out}: name a .csv or a .nc file")
+    typer.echo(str(out))
 
 
 @app.command("claims")

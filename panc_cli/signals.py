@@ -57,3 +57,9 @@ _BY_TORQUE = {
 def equation(name: str, torque: str) -> str:
     """The paper's equation number of a signal in a case of torque law `torque`."""
     return _BY_TORQUE.get(name, {}).get(torque, BY_NAME[name].equation)
+
+
+def column_name(name: str, component: str, unit: str) -> str:
+    """A signal component's column in a csv file, its unit in its name: `H_hat_22_kg_m^2`,
+    `e_c_v_m/s`; the time is `time_s`."""
+    return f"{name}_{component}_{unit.replace(' ', '_')}"
