@@ -15,6 +15,7 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from panc_cli import __version__, query
 from panc_cli.api import open_store
@@ -382,11 +383,17 @@ def report_command(
             "--format", metavar="FORMATS", help="What to write, comma-separated: html, pdf."
         ),
     ] = "html,pdf",
+    cases: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--case", metavar="GLOB", help="Report only the cases matching this glob (repeatable)."
+        ),
+    ] = None,
     results_dir: ResultsDir = Path("results"),
 ) -> None:
     """Render a run's figures, metrics and claims as report.html (self-contained) and report.pdf.
 
-    Example: panc report latest --format html --out reports/latest
+    Example: panc report latest --format html --case 'disturbed-*' --out reports/disturbed
     """
     # Imported here: matplotlib is slow to import and only this command needs it.
     from panc_cli.report import FORMATS, render_report
@@ -400,7 +407,15 @@ def report_command(
                 f"--format {formats}: unknown format {name!r}; the formats are "
                 f"{', '.join(valid)} (comma-separated, e.g. --format html,pdf)"
             )
-    for path in render_report(resolve_run(run, results_dir), out, chosen):
+    columns = (TextColumn("figures"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with Progress(*columns, console=stderr, transient=True) as bar:
+        task = bar.add_task("figures", total=None)
+
+        def drawn(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        paths = render_report(resolve_run(run, results_dir), out, chosen, cases or (), drawn)
+    for path in paths:
         typer.echo(str(path))
 
 

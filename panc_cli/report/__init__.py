@@ -7,7 +7,7 @@ format asked for.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from contextlib import nullcontext
 from pathlib import Path
 
@@ -29,17 +29,20 @@ def render_report(
     results_path: str | Path,
     out_dir: str | Path | None = None,
     formats: Sequence[str] = FORMATS,
+    cases: Sequence[str] = (),
+    progress: Callable[[int, int], None] | None = None,
 ) -> list[Path]:
     """Write `report.html` and/or `report.pdf` of one results file into `out_dir`.
 
-    out_dir: default `reports/<run_id>`. formats: names from FORMATS. Returns the paths
-    written, in the order of FORMATS. Raises ResultsError when the file is not a
-    readable results file.
+    out_dir: default `reports/<run_id>`. formats: names from FORMATS. cases: globs of the
+    case ids to report (default every case). progress(done, total) is called as each
+    figure is drawn. Returns the paths written, in the order of FORMATS. Raises
+    ResultsError when the file is not a readable results file, or no case matches.
     """
     unknown = sorted(set(formats) - set(FORMATS))
     if unknown:
         raise ValueError(f"unknown report formats {unknown}; the formats are {FORMATS}")
-    report = load_report(results_path)
+    report = load_report(results_path, cases)
     plan = plan_figures(report.groups)
     folder = Path("reports") / report.run_id if out_dir is None else Path(out_dir)
     make_folder(folder)
@@ -47,12 +50,16 @@ def render_report(
     svgs: dict[str, str] = {}
     pdf_context = PdfReport(pdf_path, report) if "pdf" in formats else nullcontext()
     with matplotlib.rc_context(STYLE), pdf_context as pdf:
-        for planned in plan.figures:
+        for done, planned in enumerate(plan.figures):
+            if progress is not None:
+                progress(done, len(plan.figures))
             figure = planned.draw()
             if "html" in formats:
                 svgs[planned.id] = figure_svg(figure, planned.id)
             if pdf is not None:
                 pdf.add_figure(figure, planned)
+    if progress is not None:
+        progress(len(plan.figures), len(plan.figures))
     written = []
     if "html" in formats:
         written.append(write_html(report, plan, svgs, html_path))

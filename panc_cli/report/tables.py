@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from fnmatch import fnmatchcase
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +19,7 @@ from panc_cli.api import Run
 from panc_cli.claims import ClaimResult
 from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, CaseData, true_inertia
 from panc_cli.report.figures import Group, control_name, group_cases
+from panc_cli.store import ResultsError
 
 PROVENANCE = (
     ("run id", "run_id"),
@@ -125,15 +127,23 @@ class Report:
         return self.not_ok() + [c for c in self.cases if c.status == "ok"]
 
 
-def load_report(results_path: str | Path) -> Report:
+def load_report(results_path: str | Path, cases: Sequence[str] = ()) -> Report:
     """Read a results file (as `api.Run` reads it) into a Report; evaluate the claims.
 
-    Raises ResultsError for a file that is not a results file or whose data is damaged.
+    cases: globs of the case ids to keep (default every case). Raises ResultsError for a
+    file that is not a results file or whose data is damaged, or when no case matches.
     """
     run = Run(results_path)
     records = run.records()
+    if cases:
+        records = {i: r for i, r in records.items() if any(fnmatchcase(i, g) for g in cases)}
+        if not records:
+            raise ResultsError(
+                f"--case {' '.join(cases)}: no case of {run.id} matches; its cases are: "
+                f"{', '.join(run.case_ids())}"
+            )
     cases = list(records.values())
-    metrics = {case.id: case.metrics for case in run.cases()}
+    metrics = {case.id: case.metrics for case in run.cases() if case.id in records}
     return Report(
         Path(results_path), run.attrs, cases, metrics, run.claims(records), group_cases(cases)
     )
