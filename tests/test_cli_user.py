@@ -1,0 +1,113 @@
+"""The command line as a new user meets it, through the real command in its own process."""
+
+from __future__ import annotations
+
+import csv
+import io
+import re
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from conftest import panc_process, short_text
+
+import panc_cli
+
+
+def test_version() -> None:
+    done = panc_process("--version")
+    assert done.returncode == 0
+    assert done.stdout.strip() == f"panc {panc_cli.__version__}"
+
+
+def test_shell_completion_is_offered() -> None:
+    done = panc_process("--help")
+    assert done.returncode == 0
+    assert "--install-completion" in done.stdout and "--show-completion" in done.stdout
+
+
+def test_a_signal_between_two_times_with_units_in_the_header(short_run: Path) -> None:
+    done = panc_process(
+        "query", "signal", str(short_run), "--case", "disturbed-neural-tnc", "--signal",
+        "H_hat", "--from", "1.0", "--to", "1.05", "--format", "csv",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    rows = list(csv.reader(io.StringIO(done.stdout)))
+    assert rows[0] == ["time_s", "H_hat_11_kg", "H_hat_22_kg_m^2"]
+    times = [float(row[0]) for row in rows[1:]]
+    assert times == pytest.approx([1.0, 1.01, 1.02, 1.03, 1.04, 1.05])
+
+
+def test_export_a_whole_case_to_csv_and_netcdf(short_run: Path, tmp_path: Path) -> None:
+    out = tmp_path / "case.csv"
+    done = panc_process(
+        "export", str(short_run), "--case", "disturbed-neural-tnc", "--out", str(out)
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == str(out)
+    header, *rows = list(csv.reader(out.open()))
+    assert header[:4] == ["time_s", "q_x_m", "q_y_m", "q_theta_rad"]
+    assert "P_hat_s_2_N_m" in header and "e_c_omega_rad/s" in header
+    with h5py.File(short_run, "r", locking=False) as file:
+        group = file["cases/disturbed-neural-tnc"]
+        assert len(rows) == len(group["time"])
+        column = header.index("e_c_omega_rad/s")
+        recorded = group["e_c"][:, 1]
+    np.testing.assert_array_equal([float(row[column]) for row in rows], recorded)
+
+    import xarray as xr
+
+    nc = tmp_path / "case.nc"
+    done = panc_process("export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(nc))
+    assert done.returncode == 0, done.stderr
+    with xr.open_dataset(nc, engine="h5netcdf") as dataset:
+        assert dataset["q"].dims == ("time", "pose")
+        assert dataset.attrs["case_id"] == "nominal-plain-ctc"
+
+    refused = panc_process("export", str(short_run), "--case", "x", "--out", str(nc))
+    assert refused.returncode == 2 and "no case 'x'" in refused.stderr
+    refused = panc_process(
+        "export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(tmp_path / "a.txt")
+    )
+    assert refused.returncode == 2 and "name a .csv or a .nc file" in refused.stderr
+    assert "Traceback" not in refused.stderr
+
+
+def test_report_of_a_subset_of_cases(short_run: Path, tmp_path: Path) -> None:
+    done = panc_process(
+        "report", str(short_run), "--case", "nominal-*-ctc", "--format", "html",
+        "--out", str(tmp_path),
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    page = (tmp_path / "report.html").read_text()
+    figures = set(re.findall(r'<figure id="(fig-[a-z-]+)"', page))
+    assert figures and all("-nominal-" in figure for figure in figures), figures
+    assert "fig-ec-nominal-plain-ctc" in figures and "fig-ec-nominal-neural-ctc" in figures
+    assert not any(figure.endswith(("-nnc", "-tnc")) for figure in figures)
+    refused = panc_process("report", str(short_run), "--case", "nope-*", "--out", str(tmp_path))
+    assert refused.returncode == 2
+    assert "no case of" in refused.stderr and "nominal-plain-ctc" in refused.stderr
+
+
+def test_progress_says_where_an_early_stop_left_a_case(tmp_path: Path) -> None:
+    """A case that stops singular shows its status and time, not the run's full length."""
+    example = Path(__file__).resolve().parent.parent / "examples" / "singular-stop.yaml"
+    text = example.read_text().replace("knc: [plain, neural]", "knc: [plain]")
+    (tmp_path / "one.yaml").write_text(text)
+    done = panc_process("run", str(tmp_path / "one.yaml"), "--results-dir", str(tmp_path))
+    assert done.returncode == 1
+    err = " ".join(done.stderr.split())
+    assert "singular at t = 0.166 s" in err
+    assert ": 1 case" in err and "1 cases" not in err
+
+
+def test_a_run_shorter_than_its_tail_window_says_so(tmp_path: Path) -> None:
+    (tmp_path / "short.yaml").write_text(short_text(2.0))
+    done = panc_process("run", str(tmp_path / "short.yaml"), "--results-dir", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+    err = " ".join(done.stderr.split())
+    assert "shorter than the tail window of 25 s" in err and "11 other cases" in err
+    path = Path(done.stdout.strip().splitlines()[-1])
+    with h5py.File(path, "r", locking=False) as file:
+        assert file["cases/nominal-plain-ctc/metrics"].attrs["tail_duration"] == 2.0
