@@ -14,9 +14,14 @@ Their peak memory is that process's maximum resident set (os.wait4). Rows:
   the batch of 1000 on one thread;
 - the scalar test oracle (tests/oracle.py) on one such case.
 
+Each row but the first run is the best of 3 (of 2 for batches of 1000 and more); a warm
+row's peak memory is the largest of its runs. --quick is a smoke run: N = 200, 50 steps
+for the batch of 10,000, one run a row.
+
 A robot's steps are its step indices 0 ... n (each evaluates every law), so a case of
-n = round(T / dt) counts n + 1. Times on a shared machine drift from run to run: compare
-the ratios printed by one run, not absolute times across runs.
+n = round(T / dt) counts n + 1. Times on a shared machine drift from run to run (the load
+average is printed at the start and the end): compare the ratios printed by one run, not
+absolute times across runs.
 """
 
 from __future__ import annotations
@@ -50,8 +55,9 @@ from panc_cli.runner import available_cores  # noqa: E402
 PAPER = ROOT / "experiments.yaml"
 COSTLIEST = "disturbed-neural-tnc"
 BATCH_SIZES = (1, 12, 100, 1000, 10_000)
-# The extra file of many cases: this many copies of COSTLIEST, of this duration, s.
-MANY_CASES, MANY_DURATION, MANY_RECORD_EVERY = 1000, 10.0, 100
+# The extra file of many cases: this many copies of COSTLIEST, of this duration, s
+# (--quick: QUICK_MANY), recorded every MANY_RECORD_EVERY steps.
+MANY_CASES, MANY_DURATION, QUICK_MANY, MANY_RECORD_EVERY = 1000, 10.0, (100, 1.0), 100
 COMPILE_LINE = "compiling the engine, once:"
 # The targets: the largest wall times, s, memory, MiB, and the smallest rate.
 SUITE_WARM_S, FIRST_RUN_S, MANY_CASES_S, SUITE_PEAK_MIB = 2.0, 12.0, 6.0, 300.0
@@ -147,16 +153,13 @@ def cache_files(package: Path) -> int:
     return len(list(package.rglob("*.nbi")))
 
 
-def many_cases_text() -> str:
-    """The experiment file of MANY_CASES disturbed-neural-tnc cases."""
+def many_cases_text(count: int, duration: float) -> str:
+    """The experiment file `mc<count>` of `count` disturbed-neural-tnc cases of `duration` s."""
     lines = [
-        "name: mc1000",
-        f"simulation: {{duration: {MANY_DURATION}, record_every: {MANY_RECORD_EVERY}}}",
+        f"name: mc{count}",
+        f"simulation: {{duration: {duration}, record_every: {MANY_RECORD_EVERY}}}",
         "cases:",
-        *(
-            f"  r{i:04d}: {{scenario: disturbed, knc: neural, torque: tnc}}"
-            for i in range(MANY_CASES)
-        ),
+        *(f"  r{i:04d}: {{scenario: disturbed, knc: neural, torque: tnc}}" for i in range(count)),
     ]
     return "\n".join(lines) + "\n"
 
@@ -170,23 +173,27 @@ def print_row(row: Row) -> None:
     )
 
 
-def judged(what: str, value: str, met: bool) -> None:
-    """One target's line: what it asks, the value measured, met or not."""
-    print(f"  {what:<52}{value:>16}  {'met' if met else 'not met'}")
+def judged(what: str, value: str, met: bool | None) -> None:
+    """One target's line: what it asks, the value measured, met or not (None: not judged,
+    the run measured something else)."""
+    status = "not judged (--quick)" if met is None else "met" if met else "not met"
+    print(f"  {what:<64}{value:>12}  {status}")
 
 
-def whole_processes(repeats: int) -> tuple[Process, Process, Process, int]:
+def whole_processes(
+    repeats: int, many_name: str, many_text: str
+) -> tuple[Process, Process, Process, int]:
     """`panc run` of the paper suite, first (empty numba cache) and warm (best of
-    `repeats`), and of the file of many cases, warm; and the cache indexes the first wrote.
-    """
+    `repeats`), and of the file `many_name` of text `many_text`, warm; and the cache
+    indexes the first run wrote."""
     with tempfile.TemporaryDirectory(prefix="panc-bench-") as name:
         tmp = Path(name)
         package = tmp / "panc_cli"
         shutil.copytree(ROOT / "panc_cli", package, ignore=shutil.ignore_patterns("__pycache__"))
         env = {**os.environ, "PYTHONPATH": str(tmp)}
         env.pop("NUMBA_CACHE_DIR", None)  # numba then caches next to the copy's source
-        many = tmp / "mc1000.yaml"
-        many.write_text(many_cases_text())
+        many = tmp / many_name
+        many.write_text(many_text)
 
         def panc_run(experiment: Path) -> Process:
             results = Path(tempfile.mkdtemp(prefix="results-", dir=tmp))
@@ -196,8 +203,6 @@ def whole_processes(repeats: int) -> tuple[Process, Process, Process, int]:
             finally:
                 shutil.rmtree(results)
 
-        if cache_files(package):
-            raise RuntimeError(f"the numba cache of {package} is not empty")
         first = panc_run(PAPER)
         written = cache_files(package)
         warm = best_process(repeats, lambda: panc_run(PAPER))
@@ -216,7 +221,6 @@ def main() -> None:
     steps = args.steps or (200 if args.quick else 2000)
     repeats = 1 if args.quick else 3
     paper = load_experiment(PAPER).cases
-    many = parse_experiment(many_cases_text()).cases
     case = shortened(next(c for c in paper if c.case_id == COSTLIEST), steps)
     threads = kernel.set_threads(available_cores())
     compile_engine()  # loads this repository's cache (or fills it); not timed
@@ -226,9 +230,12 @@ def main() -> None:
         f"numba {numba.__version__} ({numba.threading_layer()} threading layer); "
         f"kernel rows: {case_steps(case)} steps of {COSTLIEST}{', quick' if args.quick else ''}"
     )
+    print(f"load average (1 min) at the start: {os.getloadavg()[0]:.2f}")
     print(f"{'what':<44}{'wall s':>9}{'steps/s':>12}{'robot-steps/s':>16}{'peak MiB':>9}")
 
-    first, warm, mc, written = whole_processes(repeats)
+    many_count, many_duration = QUICK_MANY if args.quick else (MANY_CASES, MANY_DURATION)
+    many_name, many_text = f"mc{many_count}.yaml", many_cases_text(many_count, many_duration)
+    first, warm, mc, written = whole_processes(repeats, many_name, many_text)
     suite_steps = max(case_steps(c) for c in paper)  # every case of the suite is this long
     suite = f"panc run experiments.yaml ({len(paper)} cases)"
     print_row(Row(f"{suite}, first", first.wall, suite_steps, len(paper), first.peak_mib))
@@ -236,14 +243,9 @@ def main() -> None:
     said = compiled[0] if compiled else "no compile line"
     print(f"  first run's stderr: {said}; {written} numba cache indexes written")
     print_row(Row(f"{suite}, warm", warm.wall, suite_steps, len(paper), warm.peak_mib))
-    many_row = Row(
-        f"panc run mc1000.yaml ({len(many)} cases)",
-        mc.wall,
-        case_steps(many[0]),
-        len(many),
-        mc.peak_mib,
-    )
-    print_row(many_row)
+    many = parse_experiment(many_text).cases
+    what = f"panc run {many_name} ({many_count} cases of {many_duration:g} s)"
+    print_row(Row(what, mc.wall, case_steps(many[0]), many_count, mc.peak_mib))
 
     kernel_rows = {}
     for size in BATCH_SIZES:
@@ -294,15 +296,16 @@ def main() -> None:
         thousand.robot_rate >= KERNEL_1000_RATE,
     )
     judged(
-        f"{len(many)}-case file, whole process <= {MANY_CASES_S} s",
+        f"{MANY_CASES}-case file, whole process <= {MANY_CASES_S} s",
         f"{mc.wall:.2f} s",
-        mc.wall <= MANY_CASES_S,
+        None if args.quick else mc.wall <= MANY_CASES_S,
     )
     judged(
         f"paper suite warm peak memory <= {SUITE_PEAK_MIB:.0f} MiB",
         f"{warm.peak_mib:.0f} MiB",
         warm.peak_mib <= SUITE_PEAK_MIB,
     )
+    print(f"load average (1 min) at the end: {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":
