@@ -9,6 +9,7 @@ to `<run_id>.h5` when it ends. Each case group is flushed as soon as it is writt
 from __future__ import annotations
 
 import datetime as dt
+import functools
 import io
 import json
 import math
@@ -40,6 +41,58 @@ COMPONENT_AXES = {
 }
 CHUNK_ROWS = 4096
 STRING = h5py.string_dtype()
+
+
+# HDF5 types and dataspace of what RunWriter.write_case writes, made once.
+_STRING_TYPE = h5py.h5t.py_create(STRING, logical=True)  # variable-length UTF-8
+_FLOAT64_TYPE = h5py.h5t.py_create(np.dtype("f8"), logical=True)
+_SCALAR = h5py.h5s.create(h5py.h5s.SCALAR)
+GZIP_LEVEL = 4  # h5py's default, the level of every compressed file written so far
+
+
+@functools.lru_cache(maxsize=64)
+def _dataset_properties(
+    chunks: tuple[int, ...] | None = None, gzip: bool = False
+) -> h5py.h5p.PropDCID:
+    """A dataset's creation properties as h5py's `create_dataset` makes them (no
+    timestamps): contiguous, or in `chunks`, shuffled and deflated if `gzip`. HDF5 copies
+    them at each use, so one serves every dataset alike."""
+    dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
+    dcpl.set_obj_track_times(False)
+    if chunks is not None:
+        dcpl.set_chunk(chunks)
+        if gzip:
+            dcpl.set_shuffle()
+            dcpl.set_deflate(GZIP_LEVEL)
+    return dcpl
+
+
+def _write_dataset(
+    parent: h5py.h5g.GroupID,
+    name: str,
+    values: np.ndarray,
+    file_type: h5py.h5t.TypeID,
+    dcpl: h5py.h5p.PropDCID,
+) -> h5py.h5d.DatasetID:
+    """Create dataset `name` of `parent` holding `values` (C-contiguous), as `file_type`."""
+    space = h5py.h5s.create_simple(values.shape)
+    dataset = h5py.h5d.create(parent, name.encode(), file_type, space, dcpl=dcpl)
+    dataset.write(h5py.h5s.ALL, h5py.h5s.ALL, values)
+    return dataset
+
+
+def _write_attribute(owner: h5py.h5g.GroupID | h5py.h5d.DatasetID, name: str, value: Any) -> None:
+    """Create attribute `name` of an object that has none of that name, as h5py's
+    `attrs[name] = value` would: a str, or a tuple of them, as variable-length UTF-8
+    strings; a number or bool as the numpy scalar it makes (bool as h5py's enum)."""
+    if isinstance(value, (str, tuple)):
+        data, file_type = np.array(value, dtype=STRING), _STRING_TYPE
+    else:
+        data = np.asarray(value)
+        file_type = h5py.h5t.py_create(data.dtype, logical=True)
+    space = _SCALAR if data.ndim == 0 else h5py.h5s.create_simple(data.shape)
+    attribute = h5py.h5a.create(owner, name.encode(), file_type, space)
+    attribute.write(data)
 
 
 class ResultsError(Exception):
@@ -227,55 +280,64 @@ class RunWriter:
 
     def write_case(self, case: CaseData, metrics: Mapping[str, float]) -> None:
         """Write one case group: its attributes (`case.attrs`, docs/results.md), signals and
-        metrics, then its status; flush to disk."""
+        metrics, then its status; flush to disk.
+
+        Datasets, attributes and dimension scales are made with h5py's low-level API: the
+        high-level one (type guessing, existence checks, lookups) costs more than HDF5's own
+        work here, for the same file.
+        """
         self.drop_case(case.case_id)
-        group = self.file["cases"].create_group(case.case_id)
+        case_group = self.file["cases"].create_group(case.case_id)
+        group = case_group.id
         for key, value in case.attrs.items():
             if key != "status":
-                group.attrs[key] = value
+                _write_attribute(group, key, value)
         torque = str(case.attrs["torque"])
 
         rows = len(case.time)
-        # Chunked along time, compressed if the run says so; a case that failed before its
-        # first step has no rows, and HDF5 chunks no empty dataset.
-        packing = {"compression": "gzip", "shuffle": True} if self.gzip and rows else {}
         # Chunks of at most CHUNK_ROWS and of equal size, so the last is padded by little.
         chunk_rows = math.ceil(rows / math.ceil(rows / CHUNK_ROWS)) if rows else 0
-        time = group.create_dataset(
-            "time", data=case.time, chunks=(chunk_rows,) if rows else None, **packing
+        time_values = np.asarray(case.time, order="C")
+        time = _write_dataset(
+            group,
+            "time",
+            time_values,
+            h5py.h5t.py_create(time_values.dtype, logical=True),
+            self._layout((chunk_rows,)),
         )
-        time.attrs["long_name"] = "time"
-        time.attrs["units"] = "s"
-        time.make_scale("time")
+        _write_attribute(time, "long_name", "time")
+        _write_attribute(time, "units", "s")
+        h5py.h5ds.set_scale(time, b"time")
+        axes = {}
         for components, axis_name in COMPONENT_AXES.items():
-            axis = group.create_dataset(
-                axis_name, data=np.array(components, dtype=object), dtype=STRING
-            )
-            axis.attrs["long_name"] = f"{axis_name} component"
-            axis.make_scale(axis_name)
+            labels = np.array(components, dtype=STRING)
+            axis = _write_dataset(group, axis_name, labels, _STRING_TYPE, _dataset_properties())
+            _write_attribute(axis, "long_name", f"{axis_name} component")
+            h5py.h5ds.set_scale(axis, axis_name.encode())
+            axes[components] = axis
         for name, values in case.signals.items():
             signal = BY_NAME[name]
-            data = group.create_dataset(
-                name,
-                data=values,
-                dtype="f8",
-                chunks=(chunk_rows, values.shape[1]) if rows else None,
-                **packing,
-            )
-            data.attrs["long_name"] = signal.long_name
-            data.attrs.create("units", np.array(signal.units, dtype=object), dtype=STRING)
-            data.attrs.create(
-                "components", np.array(signal.components, dtype=object), dtype=STRING
-            )
-            data.attrs["equation"] = equation(name, torque)
-            data.dims[0].attach_scale(time)
-            data.dims[1].attach_scale(group[COMPONENT_AXES[signal.components]])
+            values = np.asarray(values, order="C")
+            layout = self._layout((chunk_rows, values.shape[1]))
+            data = _write_dataset(group, name, values, _FLOAT64_TYPE, layout)
+            _write_attribute(data, "long_name", signal.long_name)
+            _write_attribute(data, "units", signal.units)
+            _write_attribute(data, "components", signal.components)
+            _write_attribute(data, "equation", equation(name, torque))
+            h5py.h5ds.attach_scale(data, time, 0)
+            h5py.h5ds.attach_scale(data, axes[signal.components], 1)
 
-        metrics_group = group.create_group("metrics")
+        metrics_group = case_group.create_group("metrics").id
         for key, value in metrics.items():
-            metrics_group.attrs[key] = value
-        group.attrs["status"] = case.status  # last: the group is complete from here on
+            _write_attribute(metrics_group, key, value)
+        _write_attribute(group, "status", case.status)  # last: the group is complete from here
         self.file.flush()
+
+    def _layout(self, chunks: tuple[int, ...]) -> h5py.h5p.PropDCID:
+        """How a dataset of time rows is stored: in `chunks`, compressed if the run says so;
+        a case that failed before its first step has no rows, and HDF5 chunks no empty
+        dataset."""
+        return _dataset_properties(chunks, self.gzip) if chunks[0] else _dataset_properties()
 
     def close(self, status: str) -> Path:
         """Set the run's status; a complete run is renamed from `.partial` to `.h5`."""
