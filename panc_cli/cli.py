@@ -7,6 +7,7 @@ Exit codes: 0 done, 1 a case did not end ok, 2 input refused, 3 internal error.
 from __future__ import annotations
 
 import fnmatch
+import re
 import shlex
 import sys
 import traceback
@@ -93,6 +94,15 @@ def run(
             "--jobs", min=1, metavar="N", help="Threads to simulate on (default: every core)."
         ),
     ] = None,
+    name: Annotated[
+        str | None,
+        typer.Option(
+            "--name",
+            metavar="NAME",
+            help="The run's name in its id [default: the experiment's; with --only, "
+            "followed by -only-<globs>].",
+        ),
+    ] = None,
 ) -> None:
     """Validate, expand and simulate every case; write results/<run_id>.h5.
 
@@ -101,6 +111,8 @@ def run(
     # Imported here: the engine loads numba, which only this command needs.
     from panc_cli.runner import RunInterrupted, run_experiment
 
+    if name is not None and not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
+        raise Refused(f"--name {name}: use only letters, digits, _, . and -")
     experiment = load_experiment(experiments)
     cases = list(experiment.cases)
     if only:
@@ -110,7 +122,14 @@ def run(
             raise Refused(f"--only {' '.join(only)}: no case matches; the cases are: {ids}")
     try:
         outcome = run_experiment(
-            experiment, cases, results_dir, resume=resume, console=stderr, jobs=jobs
+            experiment,
+            cases,
+            results_dir,
+            resume=resume,
+            console=stderr,
+            jobs=jobs,
+            selection=only or (),
+            run_name=name,
         )
     except RunInterrupted as stop:
         again = [f"--only {shlex.quote(glob)}" for glob in only or []]
@@ -153,7 +172,12 @@ query_app = typer.Typer(
 app.add_typer(query_app, name="query")
 
 RunArg = Annotated[
-    str, typer.Argument(metavar="RUN", help="A results file's path, a run id, or `latest`.")
+    str,
+    typer.Argument(
+        metavar="RUN",
+        help="A results file's path, a run id, `latest` (the newest complete run of a whole "
+        "experiment) or `latest:NAME` (the newest of that name).",
+    ),
 ]
 Where = Annotated[
     list[str] | None,

@@ -90,8 +90,13 @@ def run_experiment(
     resume: str | None = None,
     console: Console | None = None,
     jobs: int | None = None,
+    selection: Sequence[str] = (),
+    run_name: str | None = None,
 ) -> RunOutcome:
     """Simulate `cases` and write them to a new results file (or finish `resume`).
+
+    selection: the `--only` globs that chose `cases`, and run_name the `--name`, both
+    recorded in the file and its run id (RunWriter.create).
 
     Batches run one after another, each on `jobs` threads (default: every core this
     process may use); each batch's cases are written and flushed as soon as it finishes.
@@ -104,7 +109,8 @@ def run_experiment(
     if resume is not None:
         writer, done = _open_resume(resume, results_dir, experiment, cases)
     else:
-        writer, done = RunWriter.create(results_dir, experiment, utc_now()), {}
+        writer = RunWriter.create(results_dir, experiment, utc_now(), selection, run_name)
+        done = {}
     # _open_resume refused any finished case whose parameters changed.
     kept = [c.case_id for c in cases if c.case_id in done]
     todo = [c for c in cases if c.case_id not in done]

@@ -17,7 +17,7 @@ import os
 import platform
 import re
 import subprocess
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Protocol
@@ -182,7 +182,19 @@ def reserve_run_id(
     raise ResultsError(f"{results_dir}: no free run id for {base}")
 
 
-def skeleton(run_id: str, experiment: RunSource, created: dt.datetime) -> bytes:
+def selection_suffix(globs: Sequence[str]) -> str:
+    """`-only-disturbed-neural-tnc`: what a run id says of the `--only` globs of its run."""
+    parts = [re.sub(r"[^A-Za-z0-9_.-]+", "", glob).strip("-_.") or "x" for glob in globs]
+    return "-only-" + "_".join(parts)[:60]
+
+
+def skeleton(
+    run_id: str,
+    experiment: RunSource,
+    created: dt.datetime,
+    run_name: str,
+    selection: Sequence[str] = (),
+) -> bytes:
     """The bytes of a new run's file: its root attributes and an empty `cases` group."""
     buffer = io.BytesIO()
     with h5py.File(buffer, "w") as file:
@@ -190,6 +202,8 @@ def skeleton(run_id: str, experiment: RunSource, created: dt.datetime) -> bytes:
         attrs["schema"] = SCHEMA
         attrs["run_id"] = run_id
         attrs["experiment_name"] = experiment.name
+        attrs["run_name"] = run_name
+        attrs["selection"] = " ".join(selection)
         attrs["created_utc"] = created.isoformat().replace("+00:00", "Z")
         attrs["status"] = "running"
         attrs["experiment_yaml"] = experiment.text
@@ -242,13 +256,26 @@ class RunWriter:
         self.gzip = _text(self.file.attrs.get("compression", "gzip")) == "gzip"
 
     @classmethod
-    def create(cls, results_dir: Path, experiment: RunSource, created: dt.datetime) -> RunWriter:
-        """Reserve a new run id in `results_dir` and open its `.partial` file."""
+    def create(
+        cls,
+        results_dir: Path,
+        experiment: RunSource,
+        created: dt.datetime,
+        selection: Sequence[str] = (),
+        run_name: str | None = None,
+    ) -> RunWriter:
+        """Reserve a new run id in `results_dir` and open its `.partial` file.
+
+        selection: the `--only` globs of a run of some of the experiment's cases; the run
+        id then names them. run_name: the name in the run id (`--name`), by default the
+        experiment's, and for a selection the experiment's followed by `-only-...`.
+        """
+        name = run_name or experiment.name + (selection_suffix(selection) if selection else "")
         _, partial = reserve_run_id(
             results_dir,
-            experiment.name,
+            name,
             created,
-            lambda run_id: skeleton(run_id, experiment, created),
+            lambda run_id: skeleton(run_id, experiment, created, name, selection),
         )
         return cls(partial)
 
@@ -496,6 +523,32 @@ class ResultsFile:
 RUN_ID = re.compile(r"^(\d{8}T\d{6}Z)-.+$")
 
 
+def _latest(folder: Path, name: str | None) -> Path:
+    """The newest complete run of `folder`: named `name`, or else the newest of every case
+    of its experiment (then the newest of any)."""
+    runs = [path for path in list_runs(folder) if RUN_ID.match(run_id_of(path))]
+    if not runs:
+        raise ResultsError(f"{folder}: no runs yet; run `panc run experiments.yaml` first")
+    described = []
+    for path in reversed(runs):
+        try:
+            with h5py.File(path, "r", locking=False) as file:
+                attrs = {k: _text(file.attrs.get(k, "")) for k in ("run_name", "selection")}
+                experiment = _text(file.attrs.get("experiment_name", ""))
+        except OSError:
+            continue
+        run_name = attrs["run_name"] or experiment
+        if name is None and not attrs["selection"]:
+            return path
+        if name is not None and run_name == name:
+            return path
+        described.append(run_name)
+    if name is None:
+        return runs[-1]
+    names = ", ".join(closest_first(name, dict.fromkeys(described)))
+    raise ResultsError(f"latest:{name}: no complete run of that name in {folder}; names: {names}")
+
+
 def run_id_of(path: Path) -> str:
     """The run id a results file's name carries (its name less `.h5` or `.h5.partial`)."""
     name = path.name
@@ -522,16 +575,15 @@ def list_runs(results_dir: str | Path, partial: bool = False) -> list[Path]:
 
 
 def resolve_run(run: str | None, results_dir: str | Path) -> Path:
-    """RUN of the command line: a path, a run id, or `latest` (the default).
+    """RUN of the command line: a path, a run id, `latest` (the default) or `latest:NAME`.
 
-    `latest` is the newest complete run whose file name is a run id.
+    `latest` is the newest complete run of every case of its experiment (not one made with
+    `--only`), or if there is none the newest complete run; `latest:NAME` the newest
+    complete run named NAME (`panc run --name`, by default the experiment's name).
     """
     folder = Path(results_dir)
-    if run in (None, "latest"):
-        runs = [path for path in list_runs(folder) if RUN_ID.match(run_id_of(path))]
-        if not runs:
-            raise ResultsError(f"{folder}: no runs yet; run `panc run experiments.yaml` first")
-        return runs[-1]
+    if run is None or run == "latest" or run.startswith("latest:"):
+        return _latest(folder, None if run in (None, "latest") else run.split(":", 1)[1])
     candidate = Path(run)
     if candidate.suffix in (".h5", PARTIAL) or candidate.exists():
         if not candidate.exists():

@@ -111,3 +111,42 @@ def test_a_run_shorter_than_its_tail_window_says_so(tmp_path: Path) -> None:
     path = Path(done.stdout.strip().splitlines()[-1])
     with h5py.File(path, "r", locking=False) as file:
         assert file["cases/nominal-plain-ctc/metrics"].attrs["tail_duration"] == 2.0
+
+
+def test_a_run_of_some_cases_says_so_and_latest_stays_the_whole_run(
+    short_run: Path, tmp_path: Path
+) -> None:
+    """--only names its selection in the run id and the file; `latest` is then still the
+    newest run of every case, `latest:NAME` picks by name, and --name sets the name."""
+    results = tmp_path / "results"
+    results.mkdir()
+    whole = results / short_run.name
+    whole.write_bytes(short_run.read_bytes())
+    (tmp_path / "e.yaml").write_text(short_text(0.5))
+    done = panc_process(
+        "run", str(tmp_path / "e.yaml"), "--results-dir", str(results), "--only", "*-tnc"
+    )
+    assert done.returncode == 0, done.stderr
+    subset = Path(done.stdout.strip().splitlines()[-1])
+    assert subset.name.endswith("-short-only-tnc.h5")
+    with h5py.File(subset, "r", locking=False) as file:
+        assert file.attrs["selection"] == "*-tnc" and file.attrs["run_name"] == "short-only-tnc"
+    cases = panc_process("query", "cases", "--results-dir", str(results), "--format", "csv")
+    assert cases.returncode == 0 and len(cases.stdout.strip().splitlines()) == 13
+    claims = panc_process("claims", "--results-dir", str(results), "--format", "json")
+    assert '"not applicable"' not in claims.stdout.split('"P1"')[1].split("}")[0]
+    named = panc_process(
+        "query", "cases", "latest:short-only-tnc", "--results-dir", str(results), "--format",
+        "csv",
+    )  # fmt: skip
+    assert named.returncode == 0 and len(named.stdout.strip().splitlines()) == 5
+    done = panc_process(
+        "run", str(tmp_path / "e.yaml"), "--results-dir", str(results), "--only",
+        "nominal-plain-ctc", "--name", "ks-25",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().endswith("-ks-25.h5")
+    refused = panc_process("query", "cases", "latest:nope", "--results-dir", str(results))
+    assert refused.returncode == 2 and "names: " in refused.stderr
+    refused = panc_process("run", str(tmp_path / "e.yaml"), "--name", "a b")
+    assert refused.returncode == 2 and "--name a b" in refused.stderr
