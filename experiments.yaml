@@ -20,7 +20,8 @@ trajectory:                  # (21): x_r = a_x sin(w_x t), y_r = a_y sin(w_y t)
 robot:                       # Magellan PRO, (82)-(83)
   mass: 22.9644              # kg, m
   inertia: 0.4732            # kg m^2, I
-  q0: [0.2, -0.3, 1.0471975511965976]  # m, m, rad: x, y, theta = pi/3
+  q0: [0.2, -0.3, 1.0471975511965976]  # m, m, rad: x, y, theta = pi/3, absolute; or
+                             # {relative: [dx, dy, dtheta]} from the reference at t = 0
   v0: [0.0, 0.0]             # m/s, rad/s: not given by the paper
 
 disturbance:                 # the `disturbed` scenario only
@@ -79,7 +80,9 @@ grid:                        # 2 x 2 x 3 = the paper's twelve cases
 #   disturbed-neural-tnc: {controllers: {tnc: {Ks: [25.0, 12.0]}}}
 overrides: {}
 
-# Extra named cases beside the grid, e.g.
+# Extra named cases beside the grid, e.g. a circle, started as the paper starts the
+# figure eight: q(0) = q_r(0) + (0.2, -0.3, pi/3 - atan2(0.05, 0.1)) (model.md)
 #   circle-tnc: {scenario: disturbed, knc: neural, torque: tnc,
-#                trajectory: {kind: circle, radius: 1.0, angular_rate: 0.1}}
+#                trajectory: {kind: circle, radius: 1.0, angular_rate: 0.1},
+#                robot: {q0: {relative: [0.2, -0.3, 0.5836]}}}
 cases: {}

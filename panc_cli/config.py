@@ -22,8 +22,10 @@ import yaml
 from pydantic import (
     BaseModel,
     ConfigDict,
+    Discriminator,
     Field,
     Strict,
+    Tag,
     ValidationError,
     field_validator,
     model_validator,
@@ -49,6 +51,7 @@ NonNegative = Annotated[float, Strict(), Field(ge=0, allow_inf_nan=False)]
 PositivePair = tuple[Positive, Positive]
 RealPair = tuple[Real, Real]
 NonNegativePair = tuple[NonNegative, NonNegative]
+RealTriple = tuple[Real, Real, Real]
 Count = Annotated[int, Strict(), Field(ge=1)]
 
 CASE_ID = re.compile(r"^[a-z0-9_-]+$")
@@ -112,11 +115,33 @@ class Line(Strict_):
 Trajectory = Annotated[FigureEight | Circle | Line, Field(discriminator="kind")]
 
 
+class RelativeStart(Strict_):
+    """q(0) = q_r(0) + [dx, dy, dtheta]: the start as an offset from the pose of the case's
+    own reference at t = 0, (x_r(0), y_r(0), theta_r(0)). The engine resolves it."""
+
+    relative: RealTriple = Field(description="dx, dy, dtheta: m, m, rad")
+
+
+def _start_kind(value: Any) -> str:
+    """Which form of `robot.q0` a value is: a mapping is a relative start."""
+    return "relative" if isinstance(value, (dict, RelativeStart)) else "absolute"
+
+
+# `robot.q0`: [x, y, theta], or {relative: [dx, dy, dtheta]}. Told apart by the value's
+# type, so a bad value is reported against the one form it meant (see _clean_loc).
+Start = Annotated[
+    Annotated[RealTriple, Tag("absolute")] | Annotated[RelativeStart, Tag("relative")],
+    Discriminator(_start_kind),
+]
+
+
 class Robot(Strict_):
     mass: Positive = Field(22.9644, description="m, kg")
     inertia: Positive = Field(0.4732, description="I, kg m^2")
-    q0: tuple[Real, Real, Real] = Field(
-        (0.2, -0.3, math.pi / 3), description="initial posture x, y, theta: m, m, rad"
+    q0: Start = Field(
+        (0.2, -0.3, math.pi / 3),
+        description="initial posture x, y, theta (m, m, rad), absolute; or "
+        "{relative: [dx, dy, dtheta]} from the reference's pose at t = 0",
     )
     v0: RealPair = Field((0.0, 0.0), description="initial velocity v_l, omega_a: m/s, rad/s")
 
@@ -427,9 +452,11 @@ def _keys_of(model: Any, data: Any) -> list[str]:
     """The keys a mapping validated by `model` may have (a union: the chosen member)."""
     if get_origin(model) in UNIONS:
         kind = data.get("kind") if isinstance(data, dict) else None
-        for member in get_args(model):
-            member = _unwrap(member)
-            if member.model_fields["kind"].default == kind or kind is None:
+        for member in map(_unwrap, get_args(model)):
+            if not (isinstance(member, type) and issubclass(member, BaseModel)):
+                continue  # a form that is not a mapping (robot.q0's [x, y, theta])
+            tag = member.model_fields.get("kind")
+            if tag is None or kind is None or tag.default == kind:
                 return list(member.model_fields)
         return []
     if isinstance(model, type) and issubclass(model, BaseModel):
@@ -448,11 +475,28 @@ def _get(data: Any, path: Path_) -> Any:
     return data
 
 
+def _tags(model: Any) -> set[str]:
+    """The tags of a union told apart by a callable discriminator (`Start`), else none."""
+    if get_origin(model) not in UNIONS:
+        return set()
+    return {
+        meta.tag
+        for member in get_args(model)
+        if get_origin(member) is Annotated
+        for meta in get_args(member)[1:]
+        if isinstance(meta, Tag)
+    }
+
+
 def _clean_loc(model: Any, data: Any, loc: tuple[Any, ...]) -> Path_:
     """Drop what pydantic adds to a location that is not a key of the document."""
     path: list[Any] = []
+    tagged: Path_ | None = None  # where a union's tag was dropped: only one per place
     for part in loc:
         here = _get(data, tuple(path))
+        if tagged != tuple(path) and part in _tags(_model_at(model, tuple(path))):
+            tagged = tuple(path)
+            continue  # the tag of robot.q0's form, which may also be a key ("relative")
         if isinstance(here, dict) and part in here:
             path.append(part)
         elif isinstance(here, list) and isinstance(part, int):
@@ -477,6 +521,20 @@ def _describe(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
+# Keys whose value takes one of several forms: the forms, told with any problem of the
+# value (but an unknown key, which comes with its own spelling).
+FORMS: dict[Path_, str] = {
+    ("robot", "q0"): "write [x, y, theta] (absolute) or {relative: [dx, dy, dtheta]}",
+}
+
+
+def _form_of(path: Path_) -> str | None:
+    """The forms of the value at `path` or at a key above it, if it has several."""
+    return next(
+        (FORMS[path[:end]] for end in range(len(path), 0, -1) if path[:end] in FORMS), None
+    )
+
+
 class _Reporter:
     """Turns validation errors into lines naming file, line, column, key path and fix."""
 
@@ -495,6 +553,7 @@ class _Reporter:
             path = _clean_loc(model, data, item["loc"])
             full = (*prefix, *path)
             kind = item["type"]
+            kept = len(self.problems)
             if kind == "extra_forbidden":
                 parent = path[:-1]
                 allowed = _keys_of(_model_at(model, parent), _get(data, parent))
@@ -526,6 +585,9 @@ class _Reporter:
                 got = item.get("input")
                 got_text = "" if isinstance(got, dict) else f" (got {_describe(got)})"
                 self.add(full, f"{message}{got_text}")
+            form = _form_of(path)
+            if form and kind != "extra_forbidden":  # an unknown key has its fix already
+                self.problems[kept:] = [f"{p}; {form}" for p in self.problems[kept:]]
 
     def raise_if_any(self) -> None:
         if self.problems:

@@ -126,6 +126,16 @@ def reference(trajectory, t: float) -> tuple[float, float, float, float, float]:
     return x_r, y_r, theta_r, v_lr, omega_ar
 
 
+def start(p) -> list[float]:
+    """q(0): robot.q0 as [x, y, theta], or q_r(0) + [dx, dy, dtheta] for {relative: ...}."""
+    q0 = p.robot.q0
+    if hasattr(q0, "relative"):
+        x_r, y_r, theta_r, _, _ = reference(p.trajectory, 0.0)  # (21) at t = 0
+        dx, dy, dtheta = q0.relative
+        return [x_r + dx, y_r + dy, theta_r + dtheta]
+    return list(q0)
+
+
 def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
     """Simulate one case by explicit Euler; `steps` Euler steps (default round(T / dt))."""
     p = case.parameters
@@ -161,7 +171,7 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
     W_P = [[0.0] * tnc.robust_network.neurons for _ in range(2)]
 
     # State
-    q = list(p.robot.q0)  # [x, y, theta], theta integrated, never wrapped
+    q = start(p)  # [x, y, theta], theta integrated, never wrapped
     v = list(p.robot.v0)  # [v_l, omega_a]
 
     names = [name for name in COMPONENTS if torque == "tnc" or name not in TNC_ONLY]

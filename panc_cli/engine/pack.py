@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from panc_cli.config import Case, Circle, FigureEight, Line, Network, Parameters
+from panc_cli.config import Case, Circle, FigureEight, Line, Network, Parameters, RelativeStart
 from panc_cli.engine import kernel
 
 
@@ -63,6 +63,17 @@ def coefficients(parameters: Parameters) -> tuple[float, ...]:
         (x_0, y_0), (v_x, v_y) = path.start, path.velocity
         return (x_0, v_x, 0.0, 0.0, 0.0, y_0, v_y, 0.0, 0.0, 0.0)
     raise TypeError(f"unknown trajectory {path!r}")  # pragma: no cover - config admits none
+
+
+def initial_posture(parameters: Parameters) -> tuple[float, float, float]:
+    """q(0), m, m, rad: `robot.q0` as written, or, for {relative: [dx, dy, dtheta]}, the
+    reference's pose at t = 0 from the kernel's own law plus the offset."""
+    q0 = parameters.robot.q0
+    if not isinstance(q0, RelativeStart):
+        return q0
+    x_r, y_r, theta_r, _, _ = kernel.reference(0.0, np.array(coefficients(parameters)))
+    dx, dy, dtheta = q0.relative
+    return (x_r + dx, y_r + dy, theta_r + dtheta)
 
 
 def _parameters(case: Case) -> list[float]:
@@ -164,7 +175,7 @@ def pack(cases: Sequence[Case]) -> Packed:
     X0 = np.zeros((len(cases), layout[-1]))
     for row, case in enumerate(cases):
         robot = case.parameters.robot
-        X0[row, layout[0] : layout[0] + 3] = robot.q0
+        X0[row, layout[0] : layout[0] + 3] = initial_posture(case.parameters)
         X0[row, layout[1] : layout[1] + 2] = robot.v0
     return Packed(
         parameters=np.array([_parameters(case) for case in cases], dtype=np.float64),
