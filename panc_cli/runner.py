@@ -164,10 +164,9 @@ def run_experiment(
     except BaseException:
         writer.close("incomplete")
         raise
-    notes = _short_tails(results)
-    for note in notes[:1]:
-        more = f" (and {plural(len(notes) - 1, 'other case')} alike)" if len(notes) > 1 else ""
-        console.print(f"note: {note}{more}", markup=False)
+    note = _short_tails(results)
+    if note:
+        console.print(note, markup=False)
     not_ok = [(case_id, *writer.case_status(case_id)) for case_id in kept]
     not_ok = [item for item in not_ok if item[1] != "ok"]
     not_ok += [(r.case.case_id, r.status, r.message) for r in results if r.status != "ok"]
@@ -191,18 +190,19 @@ def _summary(results: Sequence[CaseResult]) -> str:
     return f"t = {reached:.4g} s, " + ", ".join(f"{n:,} {status}" for status, n in counts.items())
 
 
-def _short_tails(results: Sequence[CaseResult]) -> list[str]:
-    """A note for each case that ran to its end in less time than its tail window."""
-    notes = []
-    for r in results:
-        window = r.case.parameters.metrics.tail_window
-        if r.status == "ok" and r.time[-1] - r.time[0] < window:
-            notes.append(
-                f"{r.case.case_id}: its {r.time[-1] - r.time[0]:.3g} s are shorter than the "
-                f"tail window of {window:g} s, so its tail metrics cover the whole run "
-                "(metric tail_duration)"
-            )
-    return notes
+def _short_tails(results: Sequence[CaseResult]) -> str:
+    """A note on the cases that ran to their end in less time than their tail window, or ''."""
+    short = [
+        r.case.parameters.metrics.tail_window
+        for r in results
+        if r.status == "ok" and r.time[-1] - r.time[0] < r.case.parameters.metrics.tail_window
+    ]
+    if not short:
+        return ""
+    return (
+        f"note: {plural(len(short), 'case')} ran for less than the tail window "
+        f"({max(short):g} s): their tail metrics cover the whole run (metric tail_duration)"
+    )
 
 
 def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:

@@ -107,7 +107,7 @@ def test_a_run_shorter_than_its_tail_window_says_so(tmp_path: Path) -> None:
     done = panc_process("run", str(tmp_path / "short.yaml"), "--results-dir", str(tmp_path))
     assert done.returncode == 0, done.stderr
     err = " ".join(done.stderr.split())
-    assert "shorter than the tail window of 25 s" in err and "11 other cases" in err
+    assert "12 cases ran for less than the tail window (25 s)" in err
     path = Path(done.stdout.strip().splitlines()[-1])
     with h5py.File(path, "r", locking=False) as file:
         assert file["cases/nominal-plain-ctc/metrics"].attrs["tail_duration"] == 2.0

@@ -144,17 +144,22 @@ KILL_SCRIPT = textwrap.dedent(
     import h5py
     from panc_cli.cli import main
 
+    import panc_cli.store as store
+
     target, calls = int(sys.argv[1]), []
-    def counted(original, kind):
-        def call(self, *args, **kwargs):
-            calls.append(f"{kind}:{args[0] if args else ''}")
+    def counted(original, kind, name_at):
+        def call(*args, **kwargs):
+            calls.append(f"{kind}:{args[name_at] if len(args) > name_at else ''}")
             if len(calls) == target:
                 os.kill(os.getpid(), signal.SIGKILL)
-            return original(self, *args, **kwargs)
+            return original(*args, **kwargs)
         return call
-    h5py.Group.create_dataset = counted(h5py.Group.create_dataset, "dataset")
-    h5py.AttributeManager.create = counted(h5py.AttributeManager.create, "attr")
-    h5py.File.flush = counted(h5py.File.flush, "flush")
+    # The skeleton's attributes go through h5py; a case group's through the store's own
+    # writers (owner, name, ...).
+    h5py.AttributeManager.create = counted(h5py.AttributeManager.create, "attr", 1)
+    store._write_attribute = counted(store._write_attribute, "attr", 1)
+    store._write_dataset = counted(store._write_dataset, "dataset", 1)
+    h5py.File.flush = counted(h5py.File.flush, "flush", 1)
     sys.argv = ["panc", "run", *sys.argv[2:]]
     try:
         main()
@@ -260,9 +265,9 @@ def test_resume_refuses_when_the_experiment_changed(tmp_path: Path) -> None:
 
 
 def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(tmp_path: Path) -> None:
-    # Four times the crash experiment's length, so that the interrupt lands mid-run
-    # even with the batches on every core.
-    long_yaml = CRASH_YAML.replace("duration: 1.0", "duration: 4.0")
+    # A hundred times the crash experiment's length, so that the interrupt lands mid-run
+    # even with the compiled engine on every core.
+    long_yaml = CRASH_YAML.replace("duration: 1.0", "duration: 100.0")
     reference = write_run(parse_experiment(long_yaml, "long.yaml"), tmp_path / "reference")
     experiments = tmp_path / "crash.yaml"
     experiments.write_text(long_yaml)
