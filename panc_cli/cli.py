@@ -7,6 +7,7 @@ Exit codes: 0 done, 1 a case did not end ok, 2 input refused, 3 internal error.
 from __future__ import annotations
 
 import fnmatch
+import json
 import re
 import shlex
 import sys
@@ -15,14 +16,15 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+import yaml
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from panc_cli import __version__, query
 from panc_cli.api import open_store
-from panc_cli.config import ConfigError, load_experiment
+from panc_cli.config import ConfigError, changes_from_defaults, load_experiment
 from panc_cli.store import ResultsError
-from panc_cli.vocabulary import closest_first
+from panc_cli.vocabulary import closest_first, did_you_mean, plural
 
 EXIT_OK, EXIT_NOT_OK, EXIT_REFUSED, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -150,13 +152,40 @@ def validate(
     experiments: Annotated[
         Path, typer.Argument(metavar="EXPERIMENTS.yaml", help="The experiment file (YAML).")
     ],
+    show: Annotated[
+        str | None,
+        typer.Option("--show", metavar="CASE", help="Print this case's resolved parameters."),
+    ] = None,
+    changes: Annotated[
+        bool,
+        typer.Option("--changes", help="Print, per case, every value not at the paper's."),
+    ] = False,
 ) -> None:
     """Validate the experiment file and print its expanded cases; run nothing.
 
-    Example: panc validate experiments.yaml
+    Example: panc validate experiments.yaml --changes
     """
     experiment = load_experiment(experiments)
-    typer.echo(f"{experiment.source}: {len(experiment.cases)} cases")
+    by_id = {case.case_id: case for case in experiment.cases}
+    if show is not None:
+        if show not in by_id:
+            hint = did_you_mean(show, list(by_id), cutoff=0.5)
+            hint = hint + " " if hint else ""
+            raise Refused(f"--show {show}: no such case; {hint}cases: {', '.join(by_id)}")
+        case = by_id[show]
+        typer.echo(f"# {case.case_id}: {case.label}")
+        resolved = case.parameters.model_dump(mode="json")
+        typer.echo(yaml.safe_dump(resolved, sort_keys=False, default_flow_style=None), nl=False)
+        return
+    if changes:
+        for case in experiment.cases:
+            differ = changes_from_defaults(case)
+            typer.echo(f"{case.case_id}: {plural(len(differ), 'change')} from the paper")
+            for path, (paper, value) in differ.items():
+                was = "no such key" if paper is None else json.dumps(paper)
+                typer.echo(f"  {path}: {json.dumps(value)} (paper: {was})")
+        return
+    typer.echo(f"{experiment.source}: {plural(len(experiment.cases), 'case')}")
     for case in experiment.cases:
         simulation = case.parameters.simulation
         typer.echo(

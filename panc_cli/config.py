@@ -810,3 +810,24 @@ def _resolve(
         label=kind.label or f"{label}, {kind.scenario}",
         parameters=parameters,
     )
+
+
+def flat(value: Any, prefix: str = "") -> dict[str, Any]:
+    """A nested mapping (a model's JSON dump) as {dotted key path: leaf value}; lists stay
+    leaves."""
+    if not isinstance(value, dict):
+        return {prefix: value}
+    out: dict[str, Any] = {}
+    for key, item in value.items():
+        out.update(flat(item, f"{prefix}.{key}" if prefix else str(key)))
+    return out
+
+
+def changes_from_defaults(case: Case) -> dict[str, tuple[Any, Any]]:
+    """Every parameter of `case` that differs from the paper's value (docs/model.md), by
+    key path: (the paper's value, or None where the paper has no such key; the case's)."""
+    paper = flat(Parameters().model_dump(mode="json"))
+    own = flat(case.parameters.model_dump(mode="json"))
+    return {
+        path: (paper.get(path), value) for path, value in own.items() if paper.get(path) != value
+    }

@@ -31,6 +31,7 @@ from panc_cli.engine.simulate import (
 )
 from panc_cli.metrics import CaseData, compute_metrics
 from panc_cli.store import PARTIAL, ResultsError, RunWriter, resolve_run, utc_now
+from panc_cli.vocabulary import plural
 
 # Cases per batch: a batch is the unit of work written to disk (and lost to a kill).
 MAX_BATCH = 1024
@@ -172,11 +173,6 @@ def run_experiment(
     not_ok += [(r.case.case_id, r.status, r.message) for r in results if r.status != "ok"]
     path = writer.close("complete")
     return RunOutcome(path, results, not_ok)
-
-
-def plural(count: int, noun: str) -> str:
-    """`1 case`, `12 cases`."""
-    return f"{count:,} {noun}{'' if count == 1 else 's'}"
 
 
 def _summary(results: Sequence[CaseResult]) -> str:

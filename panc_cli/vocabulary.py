@@ -55,3 +55,8 @@ def did_you_mean(word: str, choices: Sequence[str], cutoff: float = 0.6) -> str:
     """`did you mean "x"?` for the closest valid spelling of `word`, or '' if none is close."""
     guess = closest(word, choices, cutoff)
     return f'did you mean "{guess}"?' if guess else ""
+
+
+def plural(count: int, noun: str) -> str:
+    """`1 case`, `12 cases`."""
+    return f"{count:,} {noun}{'' if count == 1 else 's'}"

@@ -10,6 +10,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+import yaml
 from conftest import panc_process, short_text
 
 import panc_cli
@@ -150,3 +151,26 @@ def test_a_run_of_some_cases_says_so_and_latest_stays_the_whole_run(
     assert refused.returncode == 2 and "names: " in refused.stderr
     refused = panc_process("run", str(tmp_path / "e.yaml"), "--name", "a b")
     assert refused.returncode == 2 and "--name a b" in refused.stderr
+
+
+def test_validate_shows_a_case_and_what_an_edit_changed(tmp_path: Path) -> None:
+    edited = short_text(5.0).replace(
+        "overrides: {}",
+        "overrides: {disturbed-neural-tnc: {controllers: {tnc: {Ks: [25.0, 12.0]}}}}",
+    )
+    (tmp_path / "ks.yaml").write_text(edited)
+    done = panc_process("validate", str(tmp_path / "ks.yaml"), "--changes")
+    assert done.returncode == 0, done.stderr
+    blocks = done.stdout.split("\n")
+    assert "disturbed-neural-tnc: 2 changes from the paper" in blocks
+    assert "  controllers.tnc.Ks: [25.0, 12.0] (paper: [20.0, 12.0])" in blocks
+    assert "nominal-plain-ctc: 1 change from the paper" in blocks
+    assert "  simulation.duration: 5.0 (paper: 125.66370614359172)" in blocks
+    shown = panc_process("validate", str(tmp_path / "ks.yaml"), "--show", "disturbed-neural-tnc")
+    assert shown.returncode == 0, shown.stderr
+    resolved = yaml.safe_load(shown.stdout)
+    assert resolved["controllers"]["tnc"]["Ks"] == [25.0, 12.0]
+    assert resolved["simulation"]["duration"] == 5.0 and resolved["robot"]["mass"] == 22.9644
+    refused = panc_process("validate", str(tmp_path / "ks.yaml"), "--show", "disturbed-neural-tnk")
+    assert refused.returncode == 2
+    assert 'did you mean "disturbed-neural-tnc"?' in " ".join(refused.stderr.split())
