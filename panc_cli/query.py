@@ -3,7 +3,9 @@ cases, metrics, signals and claims, the diff of two runs, and their formats.
 
 A `Table` is columns and rows of plain values. `render` writes it as csv or json, both
 exact (floats as their shortest round-trip text, so a reader gets the file's numbers
-back bit for bit), or as a rich table for people.
+back bit for bit), or as a rich table for people: drawn to the terminal's width, numbers
+to 4 significant digits, and no number or id ever broken across lines or cut silently
+(columns that do not fit go on in a further table below, see `FittedTable`).
 """
 
 from __future__ import annotations
@@ -13,10 +15,19 @@ import fnmatch
 import io
 import json
 import math
+import numbers
+import re
+import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
+from rich import box
+from rich.cells import cell_len
+from rich.console import Console, ConsoleOptions, Group, RenderableType, RenderResult
+from rich.measure import Measurement
+from rich.segment import Segment
 from rich.table import Table as RichTable
 from rich.text import Text
 
@@ -35,6 +46,8 @@ class Table:
     columns: list[str]
     rows: list[list[Any]] = field(default_factory=list)
     title: str = ""
+    key_columns: int = 1  # the first columns name a row: repeated when a table is split
+    note: str = ""  # said under the rich table (csv and json leave it out)
 
     def records(self) -> list[dict[str, Any]]:
         return [dict(zip(self.columns, row)) for row in self.rows]
@@ -66,11 +79,29 @@ def select_cases(run: Run, where: Sequence[str] = ()) -> list[Case]:
     return run.cases(**parse_where(where))
 
 
+# What `panc query metrics` shows in a terminal when no `-m` chose metrics.
+DEFAULT_METRICS = (
+    "rms_e_pos_tail",
+    "mean_e_c_tail_1",
+    "mean_e_c_tail_2",
+    "effort",
+    "tv_tau_1",
+    "tv_tau_2",
+)
+
+
+class AllMetrics(list[str]):
+    """Every metric name of a run, as `select_metrics` gives them when no glob chose
+    any: csv and json write them all, the `table` format of `metrics_table` shows the
+    `DEFAULT_METRICS` and says how to get the others."""
+
+
 def select_metrics(run: Run, patterns: Sequence[str] = ()) -> list[str]:
-    """The run's metric names matching any of the glob `patterns` (all when none)."""
+    """The run's metric names matching any of the glob `patterns` (all, as an
+    `AllMetrics`, when none)."""
     names = run.metric_names()
     if not patterns:
-        return names
+        return AllMetrics(names)
     chosen = []
     for pattern in patterns:
         matched = [n for n in names if fnmatch.fnmatchcase(n, pattern)]
@@ -136,16 +167,35 @@ def cases_table(run: Run, cases: Sequence[Case], brief: bool = False) -> Table:
 
 
 def metrics_table(
-    run: Run, cases: Sequence[Case], metrics: Sequence[str], brief: bool = False
+    run: Run,
+    cases: Sequence[Case],
+    metrics: Sequence[str],
+    brief: bool = False,
+    sort: str | None = None,
 ) -> Table:
     """One row per case: case_id, scenario, knc, torque, status, then each metric.
 
-    `brief` leaves out scenario, knc and torque (for people: the case id has them).
+    `brief` (for people) leaves out scenario, knc and torque, which the case id has, and,
+    when `metrics` is the `AllMetrics` of no `-m`, shows only the `DEFAULT_METRICS` of
+    them (and the `sort` metric, `--sort`, if it is another), with a note naming the
+    others and how to get them.
     """
     identity = (
         ["case_id", "status"] if brief else ["case_id", "scenario", "knc", "torque", "status"]
     )
-    table = Table([*identity, *metrics], title=f"metrics of {run.id}")
+    note = ""
+    if brief and isinstance(metrics, AllMetrics):
+        shown = [m for m in DEFAULT_METRICS if m in metrics] or metrics[: len(DEFAULT_METRICS)]
+        sorted_by = (sort or "").removeprefix("-")
+        shown += [sorted_by] if sorted_by in metrics and sorted_by not in shown else []
+        hidden = [m for m in metrics if m not in shown]
+        metrics = shown
+        if hidden:
+            note = (
+                f"{len(hidden)} more metrics (-m GLOB picks metrics, e.g. -m 'rms_*'; "
+                f"--format csv or json gives them all): {', '.join(hidden)}"
+            )
+    table = Table([*identity, *metrics], title=f"metrics of {run.id}", note=note)
     for case in cases:
         attrs = _with_knc(case)
         table.rows.append(
@@ -221,25 +271,9 @@ def claims_records(results: Sequence[ClaimResult]) -> list[dict[str, Any]]:
     ]
 
 
-def claims_rich(results: Sequence[ClaimResult]) -> RichTable:
-    """The claims table for a terminal: one row per claim, its checks one a line."""
-    table = RichTable(title="paper claims (docs/claims.md)", show_lines=True)
-    for column in ("id", "kind", "outcome", "measured vs threshold", "note"):
-        table.add_column(column)
-    for claim in results:
-        checks = "\n".join(
-            f"{'✓' if c.holds else '✗'} {c.what}: {_human(c.measured)} {c.op} {c.threshold:g}"
-            for c in claim.checks
-        )
-        style = _OUTCOME_STYLE.get(claim.outcome, "yellow")
-        table.add_row(
-            claim.id,
-            claim.kind,
-            Text(claim.outcome, style=style),
-            Text(checks or "-"),
-            Text(claim.note),
-        )
-    return table
+def claims_rich(results: Sequence[ClaimResult]) -> ClaimsView:
+    """The claims for a terminal: one block per claim, its checks one a line."""
+    return ClaimsView(list(results))
 
 
 def flatten_config(config: dict[str, Any]) -> dict[str, Any]:
@@ -293,9 +327,13 @@ def diff_runs(
     cases_a = {case.id: case for case in select_cases(run_a, where)}
     cases_b = {case.id: case for case in select_cases(run_b, where)}
     both = [case_id for case_id in cases_a if case_id in cases_b]
-    parameters = Table(["case_id", "parameter", "a", "b"], title="parameters that differ")
+    parameters = Table(
+        ["case_id", "parameter", "a", "b"], title="parameters that differ", key_columns=2
+    )
     metrics = Table(
-        ["case_id", "metric", "a", "b", "change", "relative_change"], title="metrics (b - a)"
+        ["case_id", "metric", "a", "b", "change", "relative_change"],
+        title="metrics (b - a)",
+        key_columns=2,
     )
     names = select_metrics(run_a, metric_globs)
     unchanged = 0
@@ -371,11 +409,35 @@ def _csv_value(value: Any) -> str:
     return attribute_text(value)
 
 
+def _is_number(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def _number(value: float) -> str:
+    """`value` to 4 significant digits, for people: fixed from 0.001 up to 1e5 (0.005,
+    -0.06388, 2507, 12350), scientific outside with a short exponent (2.604e-4, -1.062e-5,
+    3.2e7); integers whole; nan, inf and -inf as such."""
+    if isinstance(value, numbers.Integral):
+        return str(value)
+    value = float(value)
+    if not math.isfinite(value):
+        return repr(value)
+    if value == 0:
+        return "0"
+    mantissa, exponent = f"{value:.3e}".split("e")
+    power = int(exponent)
+    if not -3 <= power <= 4:
+        return f"{mantissa.rstrip('0').rstrip('.')}e{power}"
+    fixed = f"{float(mantissa) * 10.0**power:.{max(0, 3 - power)}f}"
+    return fixed.rstrip("0").rstrip(".") if "." in fixed else fixed
+
+
 def _human(value: Any) -> str:
+    """`value` for people; csv and json carry every digit."""
     if value is None:
         return "-"
-    if isinstance(value, float):
-        return f"{value:.4g}"  # for people; csv and json carry every digit
+    if _is_number(value):
+        return _number(value)
     if isinstance(value, (list, dict)):
         return json.dumps(value)
     return attribute_text(value)
@@ -395,25 +457,336 @@ def to_json(value: Any) -> str:
     return json.dumps(_json_value(records), allow_nan=False) + "\n"
 
 
-def to_rich(table: Table) -> RichTable:
-    rich = RichTable(title=table.title or None)
-    numeric = {
-        i
-        for i in range(len(table.columns))
-        if table.rows and all(isinstance(row[i], (int, float)) for row in table.rows)
-    }
-    for i, column in enumerate(table.columns):
-        # fold, not ellipsis: a narrow terminal wraps a cell rather than hiding part of it;
-        # the first column, the row's id, is kept whole while there is room.
+def to_rich(table: Table) -> FittedTable:
+    """`table` for a terminal, laid out for its width when printed (`FittedTable`)."""
+    return FittedTable(table)
+
+
+# A rule under the header, broken between columns; no other lines. Columns are one space
+# apart (the box's vertical is a space, cells have no padding).
+_HEADER_RULE = box.Box("    \n    \n ─  \n    \n    \n    \n    \n    \n")
+_GAP = 1
+
+
+@dataclass
+class _Column:
+    """A column as drawn: its header, its cells as text, and what they are.
+
+    `kind`: `number` (right-aligned, never wrapped), `word` (ids, names, paths: never
+    wrapped) or `prose` (cells with spaces, wrapped between words).
+    """
+
+    header: str
+    cells: list[str]
+    kind: str
+    _lines: dict[int, int] = field(default_factory=dict, repr=False)
+
+    @cached_property
+    def widest(self) -> int:
+        return max((cell_len(c) for c in self.cells), default=0)
+
+    @cached_property
+    def natural(self) -> int:
+        """The width that shows the header and every cell on one line."""
+        return max(cell_len(self.header), self.widest)
+
+    @cached_property
+    def least(self) -> int:
+        """The narrowest width that shortens no number or word, headers in two lines
+        (only a word of prose over 24 characters may end in an ellipsis)."""
+        if self.kind == "prose":
+            longest_word = max((cell_len(w) for c in self.cells for w in c.split()), default=0)
+            cells = min(self.widest, max(10, min(longest_word, 24)))
+        else:
+            cells = self.widest
+        return max(1, _header_least(self.header), cells)
+
+    def lines(self, width: int) -> int:
+        """The most lines a cell takes at `width` (prose wraps between words)."""
+        if self.kind != "prose":
+            return 1
+        if width not in self._lines:
+            wrapped = (textwrap.wrap(c, width, break_long_words=False) for c in self.cells)
+            self._lines[width] = max((len(lines) for lines in wrapped), default=1)
+        return self._lines[width]
+
+
+def _header_lines(header: str, width: int) -> list[str]:
+    """`header` in lines of at most `width`, broken before an underscore or after a
+    space (`mean_e_c_tail_1` at 8: `mean_e_c`, `_tail_1`); a piece wider stays whole."""
+    if cell_len(header) <= width:
+        return [header]
+    pieces = [p for p in re.split(r"(?=_)|(?<= )", header) if p]
+    lines = [""]
+    for piece in pieces:
+        if lines[-1] and cell_len(lines[-1] + piece.rstrip()) > width:
+            lines[-1] = lines[-1].rstrip()
+            lines.append("")
+        lines[-1] += piece
+    return [line.rstrip() for line in lines]
+
+
+def _header_least(header: str) -> int:
+    """The narrowest width that shows `header` whole in at most two lines."""
+    for width in range(1, cell_len(header)):
+        lines = _header_lines(header, width)
+        if len(lines) <= 2 and max(map(cell_len, lines)) <= width:
+            return width
+    return cell_len(header)
+
+
+def _shorten(text: str, width: int) -> str:
+    """`text` in `width` cells, an ellipsis showing where it was cut: a path keeps its
+    end (the file name), anything else its beginning."""
+    if cell_len(text) <= width:
+        return text
+    if width <= 1:
+        return "…"[:width]
+    if "/" in text:
+        while cell_len(text) > width - 1:
+            text = text[1:]
+        return "…" + text
+    while cell_len(text) > width - 1:
+        text = text[:-1]
+    return text + "…"
+
+
+def _columns(table: Table) -> list[_Column]:
+    columns = []
+    for i, header in enumerate(table.columns):
+        values = [row[i] for row in table.rows]
+        cells = [_human(v) for v in values]
+        present = [v for v in values if v is not None]
+        if present and all(_is_number(v) for v in present):
+            kind = "number"
+        elif any(any(ch.isspace() for ch in c) for c in cells):
+            kind = "prose"
+        else:
+            kind = "word"
+        columns.append(_Column(header, cells, kind))
+    return columns
+
+
+def _span(widths: Sequence[int]) -> int:
+    return sum(widths) + _GAP * (len(widths) - 1)
+
+
+def _chunks(columns: Sequence[_Column], keys: int, width: int) -> list[list[int]]:
+    """The columns (by index) of each table a too-wide table is split into: every one
+    starts with the `keys` columns and takes the next columns while their least widths
+    fit in `width`."""
+    keys = min(keys, len(columns))
+    head = list(range(keys))
+    rest = list(range(keys, len(columns)))
+    if not rest:
+        return [head]
+    chunks: list[list[int]] = [[]]
+    for i in rest:
+        trial = [*head, *chunks[-1], i]
+        if chunks[-1] and _span([columns[j].least for j in trial]) > width:
+            chunks.append([])
+        chunks[-1].append(i)
+    return [[*head, *chunk] for chunk in chunks]
+
+
+def _widths(columns: Sequence[_Column], width: int) -> list[int]:
+    """Each column's width for a table at most `width` wide.
+
+    From the least widths, the room left widens prose (the tallest cells first, and no
+    wider than their fewest lines need), then headers (on one line, the cheapest first).
+    Below the least widths (a very narrow terminal) the widest columns give way, their
+    cells ending in an ellipsis.
+    """
+    widths = [c.least for c in columns]
+    room = width - _span(widths)
+    if room < 0:
+        for _ in range(-room):  # the widest column gives way, a cell at a time
+            widest = max(range(len(widths)), key=lambda i: widths[i])
+            if widths[widest] == 1:
+                break
+            widths[widest] -= 1
+        return widths
+    prose = [i for i, c in enumerate(columns) if c.kind == "prose"]
+    while room > 0:
+        wanting = [i for i in prose if widths[i] < columns[i].natural]
+        if not wanting:
+            break
+        widths[
+            max(
+                wanting,
+                key=lambda i: (columns[i].lines(widths[i]), columns[i].natural - widths[i]),
+            )
+        ] += 1
+        room -= 1
+    for i in prose:  # no wider than the fewest lines need
+        lines = columns[i].lines(widths[i])
+        while widths[i] > columns[i].least and columns[i].lines(widths[i] - 1) == lines:
+            widths[i] -= 1
+            room += 1
+    for i in sorted(range(len(columns)), key=lambda i: columns[i].natural - widths[i]):
+        need = columns[i].natural - widths[i]
+        if 0 < need <= room and columns[i].kind != "prose":
+            widths[i] += need
+            room -= need
+    return widths
+
+
+def _draw(columns: Sequence[_Column], widths: Sequence[int], title: str) -> RichTable:
+    """The columns at these widths as a rich table: cells that do not fit end in `…`."""
+    rich = RichTable(
+        title=title or None,
+        title_justify="left",
+        box=_HEADER_RULE,
+        show_edge=False,
+        padding=0,
+        pad_edge=False,
+        header_style="bold",
+    )
+    headers = [_header_lines(c.header, w) for c, w in zip(columns, widths)]
+    height = max(len(lines) for lines in headers)
+    for column, width, lines in zip(columns, widths, headers):
+        lines = [_shorten(line, width) for line in lines]
         rich.add_column(
-            column, justify="right" if i in numeric else "left", overflow="fold", no_wrap=i == 0
+            Text("\n" * (height - len(lines)) + "\n".join(lines)),
+            justify="right" if column.kind == "number" else "left",
+            width=width,
+            no_wrap=column.kind != "prose",
+            overflow="ellipsis",
         )
-    for row in table.rows:
-        rich.add_row(*(Text(_human(v)) for v in row))
+    for r in range(len(columns[0].cells)):
+        rich.add_row(
+            *(
+                Text(c.cells[r] if c.kind == "prose" else _shorten(c.cells[r], w))
+                for c, w in zip(columns, widths)
+            )
+        )
     return rich
 
 
-def render(table: Table, fmt: str) -> str | RichTable:
+def _lines(
+    console: Console, options: ConsoleOptions, renderable: RenderableType, indent: int
+) -> RenderResult:
+    """`renderable` at the width left after `indent` spaces, its lines without trailing
+    spaces."""
+    width = options.max_width - indent
+    for line in console.render_lines(renderable, options.update_width(width), pad=False):
+        while line and not line[-1].text.rstrip():
+            line.pop()
+        if line:
+            last = line.pop()
+            line.append(Segment(last.text.rstrip(), last.style, last.control))
+        yield from [Segment(" " * indent), *line, Segment.line()] if line else [Segment.line()]
+
+
+class FittedTable:
+    """A `Table` drawn for the width it is printed at: columns one space apart, a rule
+    under the header, numbers to 4 significant digits, prose wrapped between words.
+
+    No number or word (an id, a name, a path) is broken across lines. Where the columns
+    do not fit, long headers take two lines (broken before an underscore), then the
+    columns that still do not fit go on in further tables below, each starting with the
+    row's key columns (the case id). Only where even one column does not fit beside the
+    keys are cells shortened, an ellipsis (…) showing it. The table's note follows.
+    """
+
+    def __init__(self, table: Table) -> None:
+        self.table = table
+        self.columns = _columns(table)
+
+    def __rich_console__(self, console: Console, options: ConsoleOptions) -> RenderResult:
+        width = options.max_width
+        # One space in from the edge, unless that takes one more table.
+        plans = {indent: self._plan(width - indent) for indent in (1, 0)}
+        indent = 1 if len(plans[1]) <= len(plans[0]) else 0
+        parts: list[RenderableType] = []
+        for n, (chunk, widths) in enumerate(plans[indent]):
+            if n:
+                parts.append(Text(""))
+            columns = [self.columns[i] for i in chunk]
+            parts.append(_draw(columns, widths, self.table.title if not n else ""))
+        if self.table.note:
+            parts.append(Text(self.table.note, overflow="ellipsis"))
+        yield from _lines(console, options, Group(*parts), indent)
+
+    def _plan(self, width: int) -> list[tuple[list[int], list[int]]]:
+        """The tables to draw at `width`: each one's columns (by index) and widths."""
+        chunks = _chunks(self.columns, self.table.key_columns, width)
+        return [(chunk, _widths([self.columns[i] for i in chunk], width)) for chunk in chunks]
+
+    def __rich_measure__(self, console: Console, options: ConsoleOptions) -> Measurement:
+        """From the keys and the widest other column (one table of many) to one table."""
+        keys = self.columns[: self.table.key_columns]
+        others = self.columns[self.table.key_columns :]
+        least = [c.least for c in keys] + ([max(c.least for c in others)] if others else [])
+        most = 1 + _span([c.natural for c in self.columns])
+        return Measurement(min(_span(least), most), most).clamp(max_width=options.max_width)
+
+
+class ClaimsView:
+    """The claims for a terminal: per claim a line `id  kind  outcome`, then each check
+    as `✓|✗ what  measured op threshold` (the numbers in aligned columns, the text
+    wrapped between words), then its note; a count of the outcomes last."""
+
+    def __init__(self, results: list[ClaimResult]) -> None:
+        self.results = results
+
+    def __rich_console__(self, console: Console, options: ConsoleOptions) -> RenderResult:
+        checks = [c for claim in self.results for c in claim.checks]
+        widths = {
+            "measured": max((cell_len(_human(c.measured)) for c in checks), default=1),
+            "op": max((cell_len(c.op) for c in checks), default=1),
+            "threshold": max((cell_len(_human(c.threshold)) for c in checks), default=1),
+        }
+        # after the indent (2) and the mark: what, measured, op and threshold
+        what = options.max_width - 2 - 1 - sum(widths.values()) - 4 * _GAP
+        what = min(what, max((cell_len(c.what) for c in checks), default=1))
+        # the columns only where they cut no word of a check (a case id): else one a line
+        longest_word = max((cell_len(w) for c in checks for w in c.what.split()), default=1)
+        columns = what >= min(30, longest_word)
+        yield Text("paper claims (docs/claims.md)", style="table.title")
+        for claim in self.results:
+            style = _OUTCOME_STYLE.get(claim.outcome, "yellow")
+            yield Text.assemble((claim.id, "bold"), "  ", claim.kind, "  ", (claim.outcome, style))
+            if claim.checks:
+                checks_view = (
+                    self._grid(claim.checks, what, widths)
+                    if columns
+                    else Group(*(self._line(c) for c in claim.checks))
+                )
+                yield from _lines(console, options, checks_view, 2)
+            if claim.note or not claim.checks:
+                note = Text(claim.note or "-", style="italic", overflow="ellipsis")
+                yield from _lines(console, options, note, 2)
+        outcomes: dict[str, int] = {}
+        for claim in self.results:
+            outcomes[claim.outcome] = outcomes.get(claim.outcome, 0) + 1
+        counts = ", ".join(f"{n} {outcome}" for outcome, n in outcomes.items())
+        yield Text(f"{len(self.results)} claims: {counts}")
+
+    @staticmethod
+    def _mark(check: Any) -> Text:
+        return Text("✓", style="green") if check.holds else Text("✗", style="red")
+
+    def _grid(self, checks: Sequence[Any], what: int, widths: dict[str, int]) -> RichTable:
+        grid = RichTable.grid(padding=(0, _GAP, 0, 0))
+        grid.add_column(width=1, no_wrap=True)
+        grid.add_column(width=what, overflow="ellipsis")
+        grid.add_column(width=widths["measured"], justify="right", no_wrap=True)
+        grid.add_column(width=widths["op"], no_wrap=True)
+        grid.add_column(width=widths["threshold"], no_wrap=True)
+        for c in checks:
+            grid.add_row(self._mark(c), c.what, _human(c.measured), c.op, _human(c.threshold))
+        return grid
+
+    def _line(self, check: Any) -> Text:
+        return Text.assemble(
+            self._mark(check),
+            f" {check.what}: {_human(check.measured)} {check.op} {_human(check.threshold)}",
+            overflow="ellipsis",
+        )
+
+
+def render(table: Table, fmt: str) -> str | FittedTable:
     """`table` as csv or json text, or as a rich table (`fmt` = table)."""
     if fmt == "csv":
         return to_csv(table)
