@@ -296,7 +296,7 @@ def query_metrics(
     cases = query.select_cases(chosen, where or [])
     cases = query.sort_cases(cases, sort, chosen.metric_names())
     _none_match(where, cases)
-    _emit(query.metrics_table(chosen, cases, metrics, brief=fmt == "table"), fmt)
+    _emit(query.metrics_table(chosen, cases, metrics, brief=fmt == "table", sort=sort), fmt)
 
 
 @query_app.command("signal")

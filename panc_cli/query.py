@@ -210,14 +210,15 @@ def _with_knc(case: Case) -> dict[str, Any]:
 
 
 def signal_table(signal: SignalData, every: int = 1) -> Table:
-    """Columns `time` and the signal's components; every `every`-th recorded sample."""
+    """Columns of the time and the signal's components, units in their names (`time_s`,
+    `e_c_v_m/s`, ...); every `every`-th recorded sample."""
     if every < 1:
         raise QueryError(f"--every {every}: give a whole number of samples, 1 or more")
     rows = [
         [t, *values]
         for t, values in zip(signal.time[::every].tolist(), signal.values[::every].tolist())
     ]
-    return Table(["time", *signal.components], rows, title=signal.name)
+    return Table(signal.column_names(), rows, title=signal.name)
 
 
 CLAIM_CHECK_COLUMNS = ["id", "kind", "outcome", "check", "measured", "op", "threshold", "holds"]

@@ -181,11 +181,11 @@ def test_signal_csv_and_json_equal_the_dataset_exactly(short_run: Path) -> None:
         values = file["cases"][case]["P_hat_s"][()]
     args = ("query", "signal", short_run, "--case", case, "--signal", "P_hat_s")
     rows = list(csv.reader(io.StringIO(panc(*args))))
-    assert rows[0] == ["time", "1", "2"]
+    assert rows[0] == ["time_s", "P_hat_s_1_N", "P_hat_s_2_N_m"]  # units in the names
     np.testing.assert_array_equal(np.array(rows[1:], dtype=float), np.column_stack([time, values]))
     records = json.loads(panc(*args, "--format", "json"))
-    assert [r["time"] for r in records] == time.tolist()
-    assert [[r["1"], r["2"]] for r in records] == values.tolist()
+    assert [r["time_s"] for r in records] == time.tolist()
+    assert [[r["P_hat_s_1_N"], r["P_hat_s_2_N_m"]] for r in records] == values.tolist()
     thinned = list(csv.reader(io.StringIO(panc(*args, "--every", "7"))))[1:]
     np.testing.assert_array_equal(
         np.array(thinned, dtype=float), np.column_stack([time, values])[::7]
