@@ -70,6 +70,17 @@ ResultsDir = Annotated[
 ]
 
 
+Sets = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set",
+        metavar="PATH=VALUE",
+        help="Set a key of the file, a YAML value at a dotted path, e.g. "
+        "controllers.tnc.Ks=[25,12] (repeatable); recorded with the run.",
+    ),
+]
+
+
 @app.command()
 def run(
     experiments: Annotated[
@@ -96,6 +107,7 @@ def run(
             "--jobs", min=1, metavar="N", help="Threads to simulate on (default: every core)."
         ),
     ] = None,
+    sets: Sets = None,
     name: Annotated[
         str | None,
         typer.Option(
@@ -115,7 +127,7 @@ def run(
 
     if name is not None and not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
         raise Refused(f"--name {name}: use only letters, digits, _, . and -")
-    experiment = load_experiment(experiments)
+    experiment = load_experiment(experiments, sets or ())
     cases = list(experiment.cases)
     if only:
         cases = [c for c in cases if any(fnmatch.fnmatchcase(c.case_id, g) for g in only)]
@@ -135,6 +147,7 @@ def run(
         )
     except RunInterrupted as stop:
         again = [f"--only {shlex.quote(glob)}" for glob in only or []]
+        again += [f"--set {shlex.quote(given)}" for given in sets or []]
         again += [f"--jobs {jobs}"] if jobs is not None else []
         command = " ".join(["panc run", shlex.quote(str(experiments)), *again, "--resume"])
         stderr.print(f"[yellow]interrupted[/]; finished cases are kept in {stop.path}")
@@ -160,12 +173,13 @@ def validate(
         bool,
         typer.Option("--changes", help="Print, per case, every value not at the paper's."),
     ] = False,
+    sets: Sets = None,
 ) -> None:
     """Validate the experiment file and print its expanded cases; run nothing.
 
     Example: panc validate experiments.yaml --changes
     """
-    experiment = load_experiment(experiments)
+    experiment = load_experiment(experiments, sets or ())
     by_id = {case.case_id: case for case in experiment.cases}
     if show is not None:
         if show not in by_id:

@@ -343,6 +343,7 @@ class Experiment(Strict_):
     text: str
     cases: tuple[Case, ...]
     compression: Literal["none", "gzip"] = "none"
+    sets: tuple[str, ...] = ()  # the `--set PATH=VALUE` changes applied over the file
 
     def sha256(self) -> str:
         return hashlib.sha256(self.text.encode()).hexdigest()
@@ -381,6 +382,7 @@ class _Positions:
 
     def __init__(self) -> None:
         self.at: dict[Path_, tuple[int, int]] = {}
+        self.given: dict[Path_, str] = {}  # key paths set on the command line: `--set ...`
         self.duplicates: list[tuple[Path_, tuple[int, int]]] = []
         self.count = 0
 
@@ -403,12 +405,15 @@ class _Positions:
             for index, item in enumerate(node.value):
                 self.walk(item, (*path, index))
 
-    def find(self, path: Path_) -> tuple[int, int] | None:
-        """The position of the longest prefix of `path` that the document has."""
+    def where(self, source: str, path: Path_) -> str:
+        """`file:line:column` of `path` in the document, or the `--set` that gave it."""
         for end in range(len(path), -1, -1):
+            if path[:end] in self.given:
+                return self.given[path[:end]]
             if path[:end] in self.at:
-                return self.at[path[:end]]
-        return None
+                line, column = self.at[path[:end]]
+                return f"{source}:{line}:{column}"
+        return source
 
 
 def _dotted(path: Path_) -> str:
@@ -544,8 +549,7 @@ class _Reporter:
         self.problems: list[str] = []
 
     def add(self, path: Path_, message: str) -> None:
-        place = self.positions.find(path)
-        where = f"{self.source}:{place[0]}:{place[1]}" if place else self.source
+        where = self.positions.where(self.source, path)
         self.problems.append(f"{where}: {_dotted(path)}: {message}")
 
     def pydantic(self, errors: list[Any], model: Any, data: Any, prefix: Path_ = ()) -> None:
@@ -663,8 +667,9 @@ def parse_yaml(text: str, source: str) -> tuple[Any, _Positions]:
     return data, positions
 
 
-def load_experiment(path: str | Path) -> Experiment:
-    """Read, validate and expand an experiment file. Raises ConfigError, never more."""
+def load_experiment(path: str | Path, sets: Sequence[str] = ()) -> Experiment:
+    """Read, validate and expand an experiment file, with the `--set PATH=VALUE` changes
+    `sets` applied over it. Raises ConfigError, never more."""
     source = str(path)
     file = Path(path)
     if not file.exists():
@@ -675,7 +680,7 @@ def load_experiment(path: str | Path) -> Experiment:
         text = file.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
         raise ConfigError(source, [f"{source}: cannot be read ({error})"]) from None
-    return parse_experiment(text, source)
+    return parse_experiment(text, source, sets)
 
 
 class _Kind(NamedTuple):
@@ -689,9 +694,11 @@ class _Kind(NamedTuple):
     own_path: Path_  # where those stand in the file, () for a grid case
 
 
-def parse_experiment(text: str, source: str = "<string>") -> Experiment:
-    """Validate and expand the text of an experiment file into resolved cases."""
+def parse_experiment(text: str, source: str = "<string>", sets: Sequence[str] = ()) -> Experiment:
+    """Validate and expand the text of an experiment file into resolved cases, with the
+    changes `sets` (`PATH=VALUE`, a YAML value at a dotted key path) applied over it."""
     data, positions = parse_yaml(text, source)
+    data = _apply_sets(data, sets, source, positions)
     reporter = _Reporter(source, positions)
     top = _validated_top(data, reporter)
     base = _sections(data)
@@ -707,7 +714,42 @@ def parse_experiment(text: str, source: str = "<string>") -> Experiment:
         text=text,
         cases=tuple(case for case in cases if case is not None),
         compression=top.results.compression,
+        sets=tuple(sets),
     )
+
+
+def _apply_sets(data: Any, sets: Sequence[str], source: str, positions: _Positions) -> Any:
+    """The document with each `PATH=VALUE` of `sets` written in at its key path (mappings
+    made where missing); the paths are remembered in `positions` for the messages."""
+    problems = []
+    for given in sets:
+        path_text, equals, value_text = given.partition("=")
+        path = tuple(path_text.strip().split("."))
+        if not equals or not all(path):
+            problems.append(f"--set {given}: write PATH=VALUE, e.g. --set simulation.dt=0.0005")
+            continue
+        try:
+            value = yaml.load(value_text, Loader=_Loader)  # _Loader is the safe loader
+        except yaml.YAMLError as error:
+            problem = getattr(error, "problem", None) or error
+            problems.append(f"--set {given}: the value is not YAML ({problem}); quote it")
+            continue
+        if data is None:
+            data = {}
+        here = data
+        for depth, key in enumerate(path[:-1]):
+            if not isinstance(here, dict) or not isinstance(here.setdefault(key, {}), dict):
+                parent = ".".join(path[: depth + 1])
+                problems.append(f"--set {given}: {parent} is not a mapping of keys")
+                break
+            here = here[key]
+        else:
+            if isinstance(here, dict):
+                here[path[-1]] = value
+                positions.given[path] = f"--set {given}"
+    if problems:
+        raise ConfigError(source, problems)
+    return data
 
 
 def _validated_top(data: Any, reporter: _Reporter) -> ExperimentFile:

@@ -105,6 +105,7 @@ class RunSource(Protocol):
     name: str  # the experiment's name, part of the run id
     text: str  # the experiment file, verbatim
     compression: str  # "none" or "gzip"
+    sets: Sequence[str]  # `--set PATH=VALUE` changes applied over `text`
 
     def sha256(self) -> str:
         """The SHA-256 of `text`, hex."""
@@ -215,6 +216,7 @@ def skeleton(
         attrs["platform"] = platform.platform()
         attrs["git_commit"] = git_commit()
         attrs["compression"] = experiment.compression
+        attrs["set"] = json.dumps(list(experiment.sets))
         file.create_group("cases")
     return buffer.getvalue()
 

@@ -62,3 +62,12 @@ def short_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return write_run(
         parse_experiment(short_text(), "short.yaml"), tmp_path_factory.mktemp("short")
     )
+
+
+@pytest.fixture(scope="session")
+def ks_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The short run again, but with K_s,1 = 25 instead of 20 in disturbed-neural-tnc."""
+    gain = "overrides: {disturbed-neural-tnc: {controllers: {tnc: {Ks: [25.0, 12.0]}}}}"
+    text = short_text().replace("overrides: {}", gain)
+    assert gain in text
+    return write_run(parse_experiment(text, "short-ks.yaml"), tmp_path_factory.mktemp("ks"))

@@ -11,25 +11,15 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import panc_process, short_text, write_run
+from conftest import panc_process
 from typer.testing import CliRunner
 
 from panc_cli import cli
 from panc_cli.claims import evaluate_claims
-from panc_cli.config import parse_experiment
 from panc_cli.metrics import METRIC_NAMES
 from panc_cli.store import ResultsError, ResultsFile
 
 runner = CliRunner()
-TNC_GAIN = "overrides: {disturbed-neural-tnc: {controllers: {tnc: {Ks: [25.0, 12.0]}}}}"
-
-
-@pytest.fixture(scope="module")
-def ks_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The short run again, but with K_s,1 = 25 instead of 20 in one case."""
-    text = short_text().replace("overrides: {}", TNC_GAIN)
-    assert TNC_GAIN in text
-    return write_run(parse_experiment(text, "short-ks.yaml"), tmp_path_factory.mktemp("ks"))
 
 
 def panc(*args: str | Path, columns: int = 80) -> str:

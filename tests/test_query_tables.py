@@ -14,13 +14,12 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from conftest import PANC, short_text, write_run
+from conftest import PANC
 from rich.console import Console
 from typer.testing import CliRunner
 
 from panc_cli import cli, query
 from panc_cli.api import open_store
-from panc_cli.config import parse_experiment
 from panc_cli.metrics import METRIC_NAMES
 from panc_cli.store import ResultsFile
 
@@ -37,15 +36,6 @@ DEFAULT = [
 TITLE = re.compile(r"(metrics|cases) of |runs$|parameters that differ$|metrics \(b - a\)$")
 NUMBER = re.compile(r"-?(\d+(\.\d+)?(e-?\d+)?|inf)|nan")
 CHECK_END = re.compile(r" (\S+) (<=|>=|<|>) +(\S+)$")
-CHANGED_GAIN = "overrides: {disturbed-neural-tnc: {controllers: {tnc: {Ks: [25.0, 12.0]}}}}"
-
-
-@pytest.fixture(scope="module")
-def changed_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The short run again with K_s,1 = 25 in one case (for `query diff`)."""
-    text = short_text().replace("overrides: {}", CHANGED_GAIN)
-    assert CHANGED_GAIN in text
-    return write_run(parse_experiment(text, "changed.yaml"), tmp_path_factory.mktemp("changed"))
 
 
 @pytest.fixture(scope="module")
@@ -228,13 +218,13 @@ def test_cases_and_runs_keep_ids_and_numbers_whole(
 
 
 @pytest.mark.parametrize("width", WIDTHS)
-def test_diff_keeps_ids_and_numbers_whole(short_run: Path, changed_run: Path, width: int) -> None:
+def test_diff_keeps_ids_and_numbers_whole(short_run: Path, ks_run: Path, width: int) -> None:
     diff = json.loads(
         runner.invoke(
-            cli.app, ["query", "diff", str(short_run), str(changed_run), "--format", "json"]
+            cli.app, ["query", "diff", str(short_run), str(ks_run), "--format", "json"]
         ).stdout
     )
-    lines = panc("query", "diff", short_run, changed_run, columns=width)
+    lines = panc("query", "diff", short_run, ks_run, columns=width)
     assert_fits(lines, width)
     (params, [param]), *metric_tables = tables(lines, rows=1)
     assert params == ["case_id", "parameter", "a", "b"]
