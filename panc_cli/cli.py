@@ -1,7 +1,8 @@
 """The command line: a thin typer layer over the library (docs/cli.md).
 
 Progress and messages go to stderr; data and written paths to stdout, the path last.
-Exit codes: 0 done, 1 a case did not end ok, 2 input refused, 3 internal error.
+Exit codes: 0 done, 1 a case did not end ok, 2 input refused, 3 internal error,
+130 interrupted.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from panc_cli import __version__, query
 from panc_cli.api import open_store
 from panc_cli.config import ConfigError, changes_from_defaults, load_experiment
-from panc_cli.store import ResultsError
+from panc_cli.store import ResultsError, make_folder
 from panc_cli.vocabulary import closest_first, did_you_mean, plural
 
 EXIT_OK, EXIT_NOT_OK, EXIT_REFUSED, EXIT_INTERNAL = 0, 1, 2, 3
@@ -113,8 +114,8 @@ def run(
         typer.Option(
             "--name",
             metavar="NAME",
-            help="The run's name in its id [default: the experiment's; with --only, "
-            "followed by -only-<globs>].",
+            help="The run's name in its id (default: the experiment's; with --only, "
+            "followed by -only-<globs>).",
         ),
     ] = None,
 ) -> None:
@@ -346,10 +347,16 @@ def query_signal(
 @query_app.command("diff")
 def query_diff(
     run_a: Annotated[
-        str, typer.Argument(metavar="RUN_A", help="The first run: path, run id, or `latest`.")
+        str,
+        typer.Argument(
+            metavar="RUN_A", help="The first run: a path, a run id, `latest` or `latest:NAME`."
+        ),
     ],
     run_b: Annotated[
-        str, typer.Argument(metavar="RUN_B", help="The second run: path, run id, or `latest`.")
+        str,
+        typer.Argument(
+            metavar="RUN_B", help="The second run: a path, a run id, `latest` or `latest:NAME`."
+        ),
     ],
     where: Where = None,
     everything: Annotated[
@@ -401,17 +408,18 @@ def export_command(
     Example: panc export latest --case disturbed-neural-tnc --out dnt.csv
     """
     chosen = open_store(results_dir).run(run).case(case)
+    if out.suffix not in (".csv", ".nc"):
+        raise Refused(f"--out {out}: name a .csv or a .nc file")
+    make_folder(out.parent)
     if out.suffix == ".csv":
         names, values = chosen.columns()
         table = query.Table(names, values.tolist(), title=chosen.id)
         out.write_text(query.to_csv(table))
-    elif out.suffix == ".nc":
+    else:
         try:
             chosen.to_xarray().to_netcdf(out, engine="h5netcdf")
         except ImportError as missing:  # xarray or h5netcdf: optional
             raise Refused(f"--out {out}: {missing}") from None
-    else:
-        raise Refused(f"--out {out}: name a .csv or a .nc file")
     typer.echo(str(out))
 
 
@@ -441,7 +449,7 @@ def report_command(
     out: Annotated[
         Path | None,
         typer.Option(
-            "--out", metavar="DIR", help="The folder to write into [default: reports/<run_id>]."
+            "--out", metavar="DIR", help="The folder to write into (default: reports/<run_id>)."
         ),
     ] = None,
     formats: Annotated[

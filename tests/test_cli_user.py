@@ -41,7 +41,7 @@ def test_a_signal_between_two_times_with_units_in_the_header(short_run: Path) ->
 
 
 def test_export_a_whole_case_to_csv_and_netcdf(short_run: Path, tmp_path: Path) -> None:
-    out = tmp_path / "case.csv"
+    out = tmp_path / "new-folder" / "case.csv"
     done = panc_process(
         "export", str(short_run), "--case", "disturbed-neural-tnc", "--out", str(out)
     )
