@@ -54,9 +54,10 @@ GZIP_LEVEL = 4  # h5py's default, the level of every compressed file written so 
 def _dataset_properties(
     chunks: tuple[int, ...] | None = None, gzip: bool = False
 ) -> h5py.h5p.PropDCID:
-    """A dataset's creation properties as h5py's `create_dataset` makes them (no
-    timestamps): contiguous, or in `chunks`, shuffled and deflated if `gzip`. HDF5 copies
-    them at each use, so one serves every dataset alike."""
+    """A dataset's creation properties (no timestamps): contiguous, or in `chunks`,
+    shuffled and deflated if `gzip`, and with a Fletcher-32 checksum per chunk, so that a
+    damaged file is refused rather than read wrong. HDF5 copies them at each use, so one
+    serves every dataset alike."""
     dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
     dcpl.set_obj_track_times(False)
     if chunks is not None:
@@ -64,6 +65,7 @@ def _dataset_properties(
         if gzip:
             dcpl.set_shuffle()
             dcpl.set_deflate(GZIP_LEVEL)
+        dcpl.set_fletcher32()
     return dcpl
 
 

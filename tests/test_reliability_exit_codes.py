@@ -115,7 +115,7 @@ def test_exit_code_of_the_real_command(name: str, folder: Path) -> None:
 INTERNAL = """
 import sys
 import panc_cli.cli as cli
-def broken(path):
+def broken(*args, **kwargs):
     raise ZeroDivisionError("a bug")
 cli.load_experiment = broken
 sys.argv = ["panc", *sys.argv[1:]]
