@@ -115,50 +115,8 @@ def run_experiment(
     # _open_resume refused any finished case whose parameters changed.
     kept = [c.case_id for c in cases if c.case_id in done]
     todo = [c for c in cases if c.case_id not in done]
-    batches = plan_batches(todo, MAX_BATCH)
-    results: list[CaseResult] = []
-    columns = (
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TaskProgressColumn(),
-        TextColumn("{task.fields[clock]}"),
-        TimeRemainingColumn(),
-    )
     try:
-        with Progress(*columns, console=console, auto_refresh=False) as progress:
-            progress.console.print(f"{writer.run_id}: {plural(len(todo), 'case')}", markup=False)
-            overall = progress.add_task("all cases", total=len(todo), clock="done")
-            tasks = [
-                progress.add_task(
-                    f"  {batch[0].case_id if len(batch) == 1 else plural(len(batch), 'case')}",
-                    total=steps_of(batch[0]),
-                    clock="t = 0.0 s",
-                )
-                for batch in batches
-            ]
-            first_seen: dict[int, tuple[float, int]] = {}
-
-            def report(index: int, k: int, _n: int) -> None:
-                now = time.perf_counter()
-                since, k0 = first_seen.setdefault(index, (now, k))
-                rate = (k - k0) / (now - since) if now > since else 0.0
-                dt = batches[index][0].parameters.simulation.dt
-                clock = f"t = {k * dt:.1f} s, {rate:,.0f} steps/s"
-                progress.update(tasks[index], completed=k, clock=clock)
-                progress.refresh()
-
-            for index, batch in enumerate(batches):
-                batch_results = _guarded(batch, lambda k, n, index=index: report(index, k, n))
-                for result in batch_results:
-                    writer.write_case(*record(result))
-                results.extend(batch_results)
-                progress.update(
-                    tasks[index],
-                    completed=steps_of(batches[index][0]),
-                    clock=_summary(batch_results),
-                )
-                progress.update(overall, advance=len(batch_results))
-                progress.refresh()
+        results = _simulate_and_write(plan_batches(todo, MAX_BATCH), writer, console)
     except KeyboardInterrupt:
         writer.close("incomplete")
         raise RunInterrupted(writer.path) from None
@@ -173,6 +131,54 @@ def run_experiment(
     not_ok += [(r.case.case_id, r.status, r.message) for r in results if r.status != "ok"]
     path = writer.close("complete")
     return RunOutcome(path, results, not_ok)
+
+
+def _simulate_and_write(
+    batches: Sequence[Sequence[Case]], writer: RunWriter, console: Console
+) -> list[CaseResult]:
+    """Run the batches one after another, writing each batch's cases as it finishes, with
+    a progress bar for all cases and one per batch (time reached, rate, then statuses)."""
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TaskProgressColumn(),
+        TextColumn("{task.fields[clock]}"),
+        TimeRemainingColumn(),
+    )
+    results: list[CaseResult] = []
+    with Progress(*columns, console=console, auto_refresh=False) as progress:
+        count = sum(len(batch) for batch in batches)
+        progress.console.print(f"{writer.run_id}: {plural(count, 'case')}", markup=False)
+        overall = progress.add_task("all cases", total=count, clock="done")
+        tasks = [
+            progress.add_task(
+                f"  {batch[0].case_id if len(batch) == 1 else plural(len(batch), 'case')}",
+                total=steps_of(batch[0]),
+                clock="t = 0.0 s",
+            )
+            for batch in batches
+        ]
+        first_seen: dict[int, tuple[float, int]] = {}
+
+        def report(index: int, k: int, _n: int) -> None:
+            now = time.perf_counter()
+            since, k0 = first_seen.setdefault(index, (now, k))
+            rate = (k - k0) / (now - since) if now > since else 0.0
+            dt = batches[index][0].parameters.simulation.dt
+            clock = f"t = {k * dt:.1f} s, {rate:,.0f} steps/s"
+            progress.update(tasks[index], completed=k, clock=clock)
+            progress.refresh()
+
+        for index, batch in enumerate(batches):
+            batch_results = _guarded(batch, lambda k, n, index=index: report(index, k, n))
+            for result in batch_results:
+                writer.write_case(*record(result))
+            results.extend(batch_results)
+            done = _summary(batch_results)
+            progress.update(tasks[index], completed=steps_of(batch[0]), clock=done)
+            progress.update(overall, advance=len(batch_results))
+            progress.refresh()
+    return results
 
 
 def _summary(results: Sequence[CaseResult]) -> str:

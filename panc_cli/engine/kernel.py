@@ -371,6 +371,10 @@ def _robot(
     """Steps k0 ... k1 - 1 of one robot (docs/model.md, one time step); returns its status
     and how many rows it has recorded.
 
+    Long on purpose: it is one step in the paper's order, a law a line, every value a
+    local that the compiler keeps in registers; split, its parts would trade a dozen
+    values each way.
+
     p, o: its parameter and option rows; c_v (2, L), c_H (3, L_H), c_P (2, L_P): its
     centres, component by component; X: its state row, advanced in place; out (rows,
     len(RECORDED)): its recording, row `count` being the step's scratch row until it is
