@@ -8,7 +8,7 @@ The Python API over the results store:
     case.signal("e_c"), case.metrics["rms_e_pos_tail"], run.claims()
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 # After __version__: the store, imported here, reads it from this package.
 from panc_cli.api import Case, QueryError, Run, SignalData, Store, open_store

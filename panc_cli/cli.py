@@ -340,6 +340,8 @@ def query_signal(
     Example: panc query signal --case disturbed-neural-tnc --signal e_c --from 100 --to 101
     """
     query.check_format(fmt, query.DATA_FORMATS)
+    if start is not None and stop is not None and start > stop:
+        raise Refused(f"--from {start:g} --to {stop:g}: the window ends before it starts")
     data = open_store(results_dir).run(run).case(case).signal(signal)
     _emit(query.signal_table(data.between(start, stop), every), fmt)
 
@@ -410,16 +412,23 @@ def export_command(
     chosen = open_store(results_dir).run(run).case(case)
     if out.suffix not in (".csv", ".nc"):
         raise Refused(f"--out {out}: name a .csv or a .nc file")
+    try:  # everything is made before the folder and the file, so a refusal writes nothing
+        if out.suffix == ".csv":
+            names, values = chosen.columns()
+            text = query.to_csv(query.Table(names, values.tolist(), title=chosen.id))
+        else:
+            dataset = chosen.to_xarray()
+            import h5netcdf  # noqa: F401 - the engine to_netcdf needs, optional like xarray
+    except ImportError as missing:
+        raise Refused(f"--out {out}: {missing}; pip install xarray h5netcdf") from None
     make_folder(out.parent)
-    if out.suffix == ".csv":
-        names, values = chosen.columns()
-        table = query.Table(names, values.tolist(), title=chosen.id)
-        out.write_text(query.to_csv(table))
-    else:
-        try:
-            chosen.to_xarray().to_netcdf(out, engine="h5netcdf")
-        except ImportError as missing:  # xarray or h5netcdf: optional
-            raise Refused(f"--out {out}: {missing}") from None
+    try:
+        if out.suffix == ".csv":
+            out.write_text(text)
+        else:
+            dataset.to_netcdf(out, engine="h5netcdf")
+    except OSError as error:
+        raise Refused(f"--out {out}: cannot write it ({error.strerror or error})") from None
     typer.echo(str(out))
 
 

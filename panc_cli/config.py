@@ -854,10 +854,14 @@ def _resolve(
     )
 
 
+# Keys whose value takes one of several forms: compared whole, not key by key.
+WHOLE_VALUES = ("robot.q0",)
+
+
 def flat(value: Any, prefix: str = "") -> dict[str, Any]:
-    """A nested mapping (a model's JSON dump) as {dotted key path: leaf value}; lists stay
-    leaves."""
-    if not isinstance(value, dict):
+    """A nested mapping (a model's JSON dump) as {dotted key path: leaf value}; lists, and
+    the keys of WHOLE_VALUES, stay leaves."""
+    if not isinstance(value, dict) or prefix in WHOLE_VALUES:
         return {prefix: value}
     out: dict[str, Any] = {}
     for key, item in value.items():

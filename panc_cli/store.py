@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import datetime as dt
 import functools
+import importlib.metadata
 import io
 import json
 import math
@@ -135,6 +136,14 @@ def git_commit() -> str:
     return done.stdout.strip() if done.returncode == 0 else ""
 
 
+def _installed(package: str) -> str:
+    """The installed version of `package` (read from its metadata, not imported), or ''."""
+    try:
+        return importlib.metadata.version(package)
+    except importlib.metadata.PackageNotFoundError:
+        return ""
+
+
 def make_folder(folder: Path) -> None:
     """Create `folder` (and its parents); a path that cannot be one is the user's to fix."""
     try:
@@ -215,6 +224,7 @@ def skeleton(
         attrs["python_version"] = platform.python_version()
         attrs["numpy_version"] = np.__version__
         attrs["h5py_version"] = h5py.__version__
+        attrs["numba_version"] = _installed("numba")
         attrs["platform"] = platform.platform()
         attrs["git_commit"] = git_commit()
         attrs["compression"] = experiment.compression
@@ -288,6 +298,7 @@ class RunWriter:
         cases it keeps are those whose resolved configs that experiment gives again)."""
         self.file.attrs["experiment_yaml"] = experiment.text
         self.file.attrs["experiment_sha256"] = experiment.sha256()
+        self.file.attrs["set"] = json.dumps(list(experiment.sets))
         self.file.attrs["status"] = "running"
         self.file.flush()
 
@@ -536,7 +547,7 @@ def _latest(folder: Path, name: str | None) -> Path:
     described = []
     for path in reversed(runs):
         try:
-            with h5py.File(path, "r", locking=False) as file:
+            with _open_for_reading(path) as file:
                 attrs = {k: _text(file.attrs.get(k, "")) for k in ("run_name", "selection")}
                 experiment = _text(file.attrs.get("experiment_name", ""))
         except OSError:
@@ -586,6 +597,8 @@ def resolve_run(run: str | None, results_dir: str | Path) -> Path:
     complete run named NAME (`panc run --name`, by default the experiment's name).
     """
     folder = Path(results_dir)
+    if run == "latest:":
+        raise ResultsError("latest:: give a run name after the colon, e.g. latest:paper")
     if run is None or run == "latest" or run.startswith("latest:"):
         return _latest(folder, None if run in (None, "latest") else run.split(":", 1)[1])
     candidate = Path(run)

@@ -174,3 +174,35 @@ def test_validate_shows_a_case_and_what_an_edit_changed(tmp_path: Path) -> None:
     refused = panc_process("validate", str(tmp_path / "ks.yaml"), "--show", "disturbed-neural-tnk")
     assert refused.returncode == 2
     assert 'did you mean "disturbed-neural-tnc"?' in " ".join(refused.stderr.split())
+
+
+def test_export_refuses_what_it_cannot_write_and_writes_nothing(
+    short_run: Path, tmp_path: Path
+) -> None:
+    (tmp_path / "taken.csv").mkdir()
+    (tmp_path / "a-file").write_text("")
+    for out in (tmp_path / "taken.csv", tmp_path / "a-file" / "x.csv"):
+        refused = panc_process(
+            "export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(out)
+        )
+        assert refused.returncode == 2, refused.stderr
+        assert str(out.parent) in refused.stderr and "Traceback" not in refused.stderr
+    window = panc_process(
+        "query", "signal", str(short_run), "--case", "nominal-plain-ctc", "--signal", "q",
+        "--from", "2", "--to", "1",
+    )  # fmt: skip
+    assert window.returncode == 2 and "the window ends before it starts" in window.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file", "taken.csv"]
+
+
+def test_validate_changes_shows_a_relative_start_whole(tmp_path: Path) -> None:
+    (tmp_path / "e.yaml").write_text(short_text(1.0))
+    done = panc_process(
+        "validate", str(tmp_path / "e.yaml"), "--changes", "--set",
+        "robot.q0={relative: [0.2, -0.3, 0.5836]}",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert (
+        '  robot.q0: {"relative": [0.2, -0.3, 0.5836]} (paper: [0.2, -0.3, 1.0471975511965976])'
+        in done.stdout.splitlines()
+    )

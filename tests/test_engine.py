@@ -43,7 +43,8 @@ def assert_equals_oracle(results: list[CaseResult]) -> float:
     """Every case equals the oracle: status, times, signal names, every signal to 1e-12.
 
     The tolerance is absolute, scaled by the signal's largest value (at least 1): the two
-    loops round differently (NumPy's vectorised sums against Python's), nothing more.
+    loops round differently (factored gains, hypot against sqrt, cos of the unwrapped
+    e_theta, the circle's phase), nothing more.
     Returns the worst scaled difference seen.
     """
     worst = 0.0

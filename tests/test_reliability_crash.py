@@ -126,7 +126,7 @@ def test_sigkill_at_a_wall_clock_moment_then_resume(
         return
     assert code == -signal.SIGKILL
     complete = list(results_dir.glob("*.h5")) if results_dir.exists() else []
-    if complete:  # killed after the rename, while the workers were being stopped
+    if complete:  # killed after the rename, while the run was closing
         assert_same_run(complete[0], reference)
         return
     partial, finished = survivors(results_dir, reference) if results_dir.exists() else (None, [])

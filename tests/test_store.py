@@ -60,8 +60,13 @@ ROOT_ATTRIBUTES = (
     "python_version",
     "numpy_version",
     "h5py_version",
+    "numba_version",
     "platform",
     "git_commit",
+    "compression",
+    "set",
+    "run_name",
+    "selection",
 )
 CASE_TEXT_ATTRIBUTES = (
     "case_id",

@@ -33,8 +33,8 @@ SINGULAR_FLOOR = 1e-3
 
 # A robot's status. RUNNING until it ends; the other three are its result.
 RUNNING, OK, DIVERGED, SINGULAR = 0, 1, 2, 3
-TORQUE_CODES = {"ctc": 0, "nnc": 1, "tnc": 2}
 CTC, NNC, TNC = 0, 1, 2
+TORQUE_CODES = {"ctc": CTC, "nnc": NNC, "tnc": TNC}
 
 
 def _columns(names_widths: tuple[tuple[str, int], ...]) -> dict[str, int]:
@@ -92,8 +92,33 @@ O_TORQUE, O_NEURAL, O_FLOOR, O_DISTURBED, O_SENSED = range(len(OPTIONS))
 STATES = ("q", "v", "W_v", "W_n", "E", "W_H", "W_P")
 MEMORY_WIDTH = 7  # v_c (2), sigma (2), sigma* (2), k2 x~ + k3 (1)
 
-# A recorded row: the time, then every signal of panc_cli.signals in its order.
-RECORDED = (("time", 1), *((s.name, len(s.components)) for s in SIGNALS))
+# A recorded row: the time, then every signal of panc_cli.signals in its order. Written
+# out here, not built from SIGNALS, because numba caches the kernel against this file
+# alone: a change of the signals must change this file too (checked below).
+RECORDED = (
+    ("time", 1),
+    ("q", 3),
+    ("q_r", 3),
+    ("e", 3),
+    ("z_tilde", 3),
+    ("v_ref", 2),
+    ("sigma", 2),
+    ("sigma_dot", 2),
+    ("sigma_star", 2),
+    ("sigma_star_dot", 2),
+    ("v_c", 2),
+    ("v", 2),
+    ("e_c", 2),
+    ("tau", 2),
+    ("H_hat", 2),
+    ("P_hat_v", 2),
+    ("d_v", 2),
+    ("tau_p", 2),
+    ("s", 2),
+    ("P_hat_s", 2),
+)
+if RECORDED[1:] != tuple((s.name, len(s.components)) for s in SIGNALS):
+    raise RuntimeError("kernel.RECORDED must list panc_cli.signals.SIGNALS in order")
 R = _columns(RECORDED)
 R_T, R_Q, R_Q_R, R_E, R_Z = R["time"], R["q"], R["q_r"], R["e"], R["z_tilde"]
 R_V_REF, R_SIGMA, R_SIGMA_DOT = R["v_ref"], R["sigma"], R["sigma_dot"]

@@ -107,7 +107,12 @@ def _parameters(case: Case) -> list[float]:
         "d_v_frequency": d_v.frequency,
         "f_s": p.disturbance.f_s,
     }
-    return [float(x) for name, _ in kernel.PARAMETERS for x in values[name]]
+    row = []
+    for name, width in kernel.PARAMETERS:
+        if len(values[name]) != width:  # a wrong width would shift every later column
+            raise ValueError(f"parameter {name}: {len(values[name])} values, not {width}")
+        row += [float(x) for x in values[name]]
+    return row
 
 
 def _options(case: Case) -> list[int]:
