@@ -69,3 +69,25 @@ def test_a_run_records_its_sets_and_a_refused_one_writes_nothing(tmp_path: Path)
     shown = panc_process("validate", str(tmp_path / "e.yaml"), "--set", "robot.mass=25.0",
                          "--changes")  # fmt: skip
     assert shown.returncode == 0 and "  robot.mass: 25.0 (paper: 22.9644)" in shown.stdout
+
+
+def test_a_resume_records_the_sets_it_finished_the_run_with(tmp_path: Path) -> None:
+    from panc_cli.runner import record, run_batch
+    from panc_cli.store import RunWriter, utc_now
+
+    (tmp_path / "e.yaml").write_text(short_text(0.2))
+    sets = ["controllers.tnc.k_P=0.02"]
+    experiment = parse_experiment(short_text(0.2), "e.yaml", sets)
+    writer = RunWriter.create(tmp_path, experiment.model_copy(update={"sets": ()}), utc_now())
+    (first,) = run_batch([experiment.cases[0]])  # nominal-plain-ctc: k_P does not touch it
+    writer.write_case(*record(first))
+    writer.close("incomplete")
+    done = panc_process(
+        "run", str(tmp_path / "e.yaml"), "--results-dir", str(tmp_path), "--set", sets[0],
+        "--resume", str(writer.path),
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    with h5py.File(done.stdout.strip().splitlines()[-1], "r", locking=False) as file:
+        assert json.loads(file.attrs["set"]) == sets
+        config = json.loads(file["cases/nominal-plain-tnc"].attrs["config_json"])
+        assert config["parameters"]["controllers"]["tnc"]["k_P"] == 0.02
