@@ -47,6 +47,7 @@ controllers:
     on_singular: stop        # or floor (model.md)
   ctc:                       # (85), (86)
     Kr: [5.0, 5.0]           # 1/s
+    H_bar: [22.9644, 0.4732]  # kg, kg m^2: CTC's own model of diag(m, I), kept when robot changes
   nnc:                       # (88)-(90)
     Gamma: [120.0, 25.0]
     Kv: [45.0, 25.0]

@@ -220,6 +220,11 @@ class KNC(Strict_):
 
 class CTC(Strict_):
     Kr: PositivePair = Field((5.0, 5.0), description="diagonal of K_r (86), 1/s")
+    H_bar: PositivePair = Field(
+        (22.9644, 0.4732),
+        description="the nominal model diag(m, I) that CTC (85) uses, kg and kg m^2; the "
+        "plant's own is robot.mass and robot.inertia",
+    )
 
 
 class NNC(Strict_):

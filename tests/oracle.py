@@ -264,8 +264,9 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
 
         # Torque
         if torque == "ctc":
-            tau = [H_bar[j] * (v_c_dot[j] + ctc.Kr[j] * e_c[j]) for j in range(2)]  # (85), (86)
-            H_hat = H_bar
+            H_model = list(ctc.H_bar)  # CTC's nominal model, not the plant's H_bar
+            tau = [H_model[j] * (v_c_dot[j] + ctc.Kr[j] * e_c[j]) for j in range(2)]  # (85), (86)
+            H_hat = H_model
         elif torque == "nnc":
             tau = [v_c_dot[j] * W_hat[j] + nnc.Kv[j] * e_c[j] for j in range(2)]  # (88), (89)
             H_hat = list(W_hat)

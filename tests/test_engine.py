@@ -312,3 +312,27 @@ def test_one_compiled_kernel_serves_every_batch(
     second compilation for other array shapes or layouts."""
     run_batch(parse_experiment(MIXED, "mixed.yaml").cases[:1])
     assert len(kernel.advance.signatures) == 1
+
+
+def test_ctc_uses_its_own_model_of_the_inertia() -> None:
+    """controllers.ctc.H_bar is CTC's nominal model (85): a heavier robot than CTC assumes
+    equals the oracle, records CTC's model as H_hat, and gives other torques than a model
+    that knows the robot."""
+    text = """
+name: uncertain
+simulation: {duration: 2.0}
+robot: {mass: 30.0, inertia: 0.6}
+grid: {scenario: [disturbed], knc: [plain], torque: [ctc]}
+cases:
+  knows-the-robot:
+    scenario: disturbed
+    knc: plain
+    torque: ctc
+    controllers: {ctc: {H_bar: [30.0, 0.6]}}
+"""
+    results = run_batch(parse_experiment(text, "u.yaml").cases)
+    assert_equals_oracle(results)
+    wrong, right = results
+    np.testing.assert_array_equal(wrong.signals["H_hat"][-1], [22.9644, 0.4732])
+    np.testing.assert_array_equal(right.signals["H_hat"][-1], [30.0, 0.6])
+    assert not np.array_equal(wrong.signals["tau"], right.signals["tau"])

@@ -57,6 +57,7 @@ PARAMETERS = (
     ("Gamma_v", 1),
     ("b_v", 1),
     ("Kr", 2),
+    ("H_bar", 2),
     ("Gamma_n", 2),
     ("Kv", 2),
     ("Lambda", 2),
@@ -78,6 +79,7 @@ PARAMETERS = (
 P = _columns(PARAMETERS)
 P_K1, P_K2, P_K3, P_KP = P["k1"], P["k2"], P["k3"], P["Kp"]
 P_GAMMA_V, P_B_V, P_KR, P_GAMMA_N, P_KV = P["Gamma_v"], P["b_v"], P["Kr"], P["Gamma_n"], P["Kv"]
+P_H_BAR = P["H_bar"]
 P_LAMBDA, P_KS, P_B_H, P_GAMMA_H, P_K_H = P["Lambda"], P["Ks"], P["b_H"], P["Gamma_H"], P["k_H"]
 P_B_P, P_GAMMA_P, P_K_P, P_H, P_BOUND = P["b_P"], P["Gamma_P"], P["k_P"], P["H"], P["bound"]
 P_TRAJECTORY, P_OFFSET = P["trajectory"], P["d_v_offset"]
@@ -339,9 +341,10 @@ def learn(W: np.ndarray, k: int, xi: np.ndarray, gain: float, leak: float, dt: f
 
 
 @law
-def ctc(v_c_dot: float, e_c: float, H: float, Kr: float) -> float:
-    """One channel of CTC, tau = H (v_c_dot + K_r e_c) (85), (86), with the true H."""
-    return H * (v_c_dot + Kr * e_c)  # (85), (86)
+def ctc(v_c_dot: float, e_c: float, H_bar: float, Kr: float) -> float:
+    """One channel of CTC, tau = H_bar (v_c_dot + K_r e_c) (85), (86), with CTC's nominal
+    model H_bar (controllers.ctc.H_bar; the plant's own by default)."""
+    return H_bar * (v_c_dot + Kr * e_c)  # (85), (86)
 
 
 @law
@@ -466,9 +469,9 @@ def _robot(
 
         s1 = s2 = P_hat_s1 = P_hat_s2 = v_r_dot1 = v_r_dot2 = W_n_dot1 = W_n_dot2 = 0.0
         if torque == CTC:
-            tau1 = ctc(v_c_dot1, e_c1, H1, p[P_KR])
-            tau2 = ctc(v_c_dot2, e_c2, H2, p[P_KR + 1])
-            H_hat1, H_hat2 = H1, H2
+            H_hat1, H_hat2 = p[P_H_BAR], p[P_H_BAR + 1]
+            tau1 = ctc(v_c_dot1, e_c1, H_hat1, p[P_KR])
+            tau2 = ctc(v_c_dot2, e_c2, H_hat2, p[P_KR + 1])
         elif torque == NNC:
             H_hat1, H_hat2 = X[o_W_n], X[o_W_n + 1]
             tau1, W_n_dot1 = nnc(v_c_dot1, e_c1, H_hat1, p[P_KV], p[P_GAMMA_N])

@@ -89,6 +89,7 @@ def _parameters(case: Case) -> list[float]:
         "Gamma_v": [knc.Gamma],
         "b_v": [knc.network.width],
         "Kr": ctc.Kr,
+        "H_bar": ctc.H_bar,
         "Gamma_n": nnc.Gamma,
         "Kv": nnc.Kv,
         "Lambda": tnc.Lambda,
