@@ -3,7 +3,8 @@
 Every parameter of the model (docs/model.md) has a field here, at its paper value by
 default, with its unit in the field's description. An experiment file names the
 parameters shared by every case at the top level, a `grid` of scenario x KNC x torque
-controller, per-case `overrides`, and extra named `cases`.
+controller, per-case `overrides`, extra named `cases`, and an optional `study`: sweep
+points x Monte Carlo samples ("worlds"), every case run in every world (docs/studies.md).
 """
 
 from __future__ import annotations
@@ -14,10 +15,12 @@ import json
 import math
 import re
 import types
+import zlib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal, NamedTuple, Union, get_args, get_origin
 
+import numpy as np
 import yaml
 from pydantic import (
     BaseModel,
@@ -32,6 +35,7 @@ from pydantic import (
 )
 
 from panc_cli.metrics import TAIL_WINDOW
+from panc_cli.signals import SIGNALS
 from panc_cli.vocabulary import (
     CONTROL_LABEL,
     KNC_VARIANTS,
@@ -43,6 +47,7 @@ from panc_cli.vocabulary import (
     Torque,
     did_you_mean,
     paper_id,
+    plural,
 )
 
 Real = Annotated[float, Strict(), Field(allow_inf_nan=False)]
@@ -291,6 +296,173 @@ class ResultsOptions(Strict_):
     )
 
 
+Reals = Real | list[Real]  # a scalar, or one value per component of the parameter
+SignalName = Literal[tuple(signal.name for signal in SIGNALS)]
+# What a study keeps of each case when its `store` is not given: enough for the path, the
+# errors, the effort and the estimates; the metrics are computed from every signal first.
+STUDY_STORE = ("q", "q_r", "e", "e_c", "tau", "H_hat")
+
+
+def _components(value: float | list[float], size: int | None) -> np.ndarray:
+    """A distribution's parameter as the parameter's shape: a scalar stays one, a list
+    must have one value per component, and a scalar is repeated over them."""
+    if isinstance(value, list):
+        return np.array(value, dtype=float)
+    return np.full(size, float(value)) if size is not None else np.array(float(value))
+
+
+def _sizes(**values: float | list[float]) -> int | None:
+    """The components that a distribution's parameters give (None: scalars only);
+    refuses lists of different lengths."""
+    lengths = {len(v) for v in values.values() if isinstance(v, list)}
+    if len(lengths) > 1:
+        given = ", ".join(f"{k} {len(v)}" for k, v in values.items() if isinstance(v, list))
+        raise ValueError(f"the lists have different lengths ({given}); give each the same")
+    return lengths.pop() if lengths else None
+
+
+class Uniform(Strict_):
+    """Uniform on [low, high], component by component."""
+
+    low: Reals
+    high: Reals
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Uniform:
+        size = _sizes(low=self.low, high=self.high)
+        if np.any(_components(self.low, size) > _components(self.high, size)):
+            raise ValueError("low is above high; give low <= high")
+        return self
+
+    def draw(self, rng: np.random.Generator, size: int | None) -> np.ndarray:
+        low, high = _components(self.low, size), _components(self.high, size)
+        return rng.uniform(low, high, size)
+
+
+class Normal(Strict_):
+    """Normal of `mean` and standard deviation `std`; `truncated: [low, high]` keeps it
+    within the bounds (the normal conditioned on them, not clipped)."""
+
+    mean: Reals
+    std: Reals
+    truncated: tuple[Reals, Reals] | None = None
+
+    @model_validator(mode="after")
+    def _valid(self) -> Normal:
+        bounds = self.truncated or (None, None)
+        given = {"mean": self.mean, "std": self.std, "low": bounds[0], "high": bounds[1]}
+        size = _sizes(**{k: v for k, v in given.items() if v is not None})
+        if np.any(_components(self.std, size) < 0):
+            raise ValueError("std is negative; give std >= 0")
+        if self.truncated is not None:
+            low, high = (_components(bound, size) for bound in self.truncated)
+            if np.any(low >= high):
+                raise ValueError("truncated: [low, high] needs low < high")
+            mean = _components(self.mean, size)
+            if np.any((_components(self.std, size) == 0) & ((mean < low) | (mean > high))):
+                raise ValueError("with std 0 the mean must lie within truncated: [low, high]")
+        return self
+
+    def draw(self, rng: np.random.Generator, size: int | None) -> np.ndarray:
+        mean, std = _components(self.mean, size), _components(self.std, size)
+        if self.truncated is None:
+            return rng.normal(mean, std, size)
+        from scipy.stats import truncnorm  # imported here: only truncated draws need it
+
+        low, high = (_components(bound, size) for bound in self.truncated)
+        spread = np.where(std > 0, std, 1.0)  # std 0: the mean itself, drawn as such below
+        drawn = truncnorm.rvs(
+            (low - mean) / spread, (high - mean) / spread, mean, spread, size, random_state=rng
+        )
+        return np.where(std > 0, drawn, mean)
+
+
+class LogNormal(Strict_):
+    """exp(y), y normal of mean `mean` and standard deviation `sigma` (numpy's lognormal):
+    positive, with median exp(mean)."""
+
+    mean: Reals
+    sigma: Reals
+
+    @model_validator(mode="after")
+    def _valid(self) -> LogNormal:
+        size = _sizes(mean=self.mean, sigma=self.sigma)
+        if np.any(_components(self.sigma, size) < 0):
+            raise ValueError("sigma is negative; give sigma >= 0")
+        return self
+
+    def draw(self, rng: np.random.Generator, size: int | None) -> np.ndarray:
+        return rng.lognormal(_components(self.mean, size), _components(self.sigma, size), size)
+
+
+class Draw(Strict_):
+    """How one parameter is drawn in each world: exactly one of the distributions, or
+    `choice`, a list of whole values of the parameter, one taken with equal chances."""
+
+    uniform: Uniform | None = None
+    normal: Normal | None = None
+    lognormal: LogNormal | None = None
+    choice: Annotated[list[Any], Field(min_length=1)] | None = None
+
+    @model_validator(mode="after")
+    def _one(self) -> Draw:
+        given = [name for name in type(self).model_fields if getattr(self, name) is not None]
+        if len(given) != 1:
+            raise ValueError(
+                f"give exactly one of uniform, normal, lognormal or choice (got "
+                f"{', '.join(given) or 'none'})"
+            )
+        return self
+
+    @property
+    def numeric(self) -> bool:
+        return self.choice is None
+
+    def size(self) -> int | None:
+        """The components the distribution's parameters give, None for scalars only."""
+        law = self.uniform or self.normal or self.lognormal
+        if law is None:
+            return None
+        given = [value for _, value in law if value is not None]
+        if isinstance(law, Normal) and law.truncated is not None:
+            given = [*given[:-1], *law.truncated]
+        return _sizes(**{str(i): value for i, value in enumerate(given)})
+
+    def draw(self, rng: np.random.Generator, size: int | None) -> Any:
+        """One value: a float (size None), a list of `size` floats, or a choice."""
+        if self.choice is not None:
+            return self.choice[int(rng.integers(len(self.choice)))]
+        law = self.uniform or self.normal or self.lognormal
+        assert law is not None  # _one made sure
+        value = law.draw(rng, size)
+        return float(value) if size is None else [float(x) for x in value]
+
+
+class Study(Strict_):
+    """Sweep points x samples: every case of the file runs in every world (docs/studies.md)."""
+
+    sweep: dict[str, Annotated[list[Any], Field(min_length=1)]] = Field(
+        {}, description="key path -> values: a full factorial over the paths, first slowest"
+    )
+    samples: Count = Field(1, description="Monte Carlo worlds per sweep point")
+    seed: Annotated[int, Strict(), Field(ge=0)] = Field(0, description="of every draw")
+    vary: dict[str, Draw] = Field({}, description="key path -> how it is drawn in each world")
+    store: list[SignalName] | None = Field(
+        None, description=f"the signals kept per case (default {', '.join(STUDY_STORE)})"
+    )
+
+    @field_validator("store")
+    @classmethod
+    def _once(cls, value: list[str] | None) -> list[str] | None:
+        if value is not None and len(set(value)) != len(value):
+            raise ValueError("list each signal once")
+        return value
+
+    @property
+    def points(self) -> int:
+        return math.prod(len(values) for values in self.sweep.values())
+
+
 class ExtraCase(Strict_):
     """A named case beside the grid: its kind, and any parameter sections to override."""
 
@@ -321,6 +493,7 @@ class ExperimentFile(Strict_):
     overrides: dict[str, dict[str, Any]] = {}
     cases: dict[str, ExtraCase] = {}
     results: ResultsOptions = ResultsOptions()
+    study: Study | None = None
 
 
 class Case(Strict_):
@@ -341,6 +514,23 @@ class Case(Strict_):
         return hashlib.sha256(self.config_json().encode()).hexdigest()
 
 
+class World(Strict_):
+    """Where a case of a study runs: its sweep point and sample, and their values."""
+
+    case: str  # the id of the file's case that this one runs in the world
+    point: int  # the sweep point, 0 ... points - 1 (first swept path slowest)
+    sample: int  # 0 ... samples - 1
+    index: int  # the world, point * samples + sample
+    values: dict[str, Any]  # key path -> its swept or drawn value, sweep first
+    store: tuple[str, ...]  # the signals the results keep
+
+
+class WorldCase(Case):
+    """A case of a study: the file's case `world.case` with the world's values."""
+
+    world: World
+
+
 class Experiment(Strict_):
     name: str
     description: str
@@ -349,6 +539,8 @@ class Experiment(Strict_):
     cases: tuple[Case, ...]
     compression: Literal["none", "gzip"] = "none"
     sets: tuple[str, ...] = ()  # the `--set PATH=VALUE` changes applied over the file
+    study: Study | None = None
+    points: tuple[dict[str, Any], ...] = ()  # a study's sweep points: key path -> value
 
     def sha256(self) -> str:
         return hashlib.sha256(self.text.encode()).hexdigest()
@@ -710,16 +902,23 @@ def parse_experiment(text: str, source: str = "<string>", sets: Sequence[str] = 
     kinds = _case_kinds(top, data, reporter)
     _check_overrides(top, kinds, reporter)
     reporter.raise_if_any()
-    cases = [_resolve(case_id, kind, base, top, reporter) for case_id, kind in kinds.items()]
+    resolved = [_resolve(case_id, kind, base, top, reporter) for case_id, kind in kinds.items()]
     reporter.raise_if_any()
+    cases: list[Case] = [case for case in resolved if case is not None]
+    points: list[dict[str, Any]] = []
+    if top.study is not None:
+        points = _sweep_points(top.study)
+        cases = _study_cases(top.study, points, cases, reporter)
     return Experiment(
         name=top.name,
         description=top.description,
         source=source,
         text=text,
-        cases=tuple(case for case in cases if case is not None),
+        cases=tuple(cases),
         compression=top.results.compression,
         sets=tuple(sets),
+        study=top.study,
+        points=tuple(points),
     )
 
 
@@ -882,3 +1081,225 @@ def changes_from_defaults(case: Case) -> dict[str, tuple[Any, Any]]:
     return {
         path: (paper.get(path), value) for path, value in own.items() if paper.get(path) != value
     }
+
+
+def _sweep_points(study: Study) -> list[dict[str, Any]]:
+    """The full factorial of the sweep, first path slowest: key path -> value per point."""
+    paths = list(study.sweep)
+    return [dict(zip(paths, values)) for values in itertools.product(*study.sweep.values())]
+
+
+def _point_indices(study: Study, point: int) -> tuple[int, ...]:
+    """The index of a point's value in each swept list, first path first."""
+    indices = []
+    for values in reversed(study.sweep.values()):
+        point, index = divmod(point, len(values))
+        indices.append(index)
+    return tuple(reversed(indices))
+
+
+def world_rng(seed: int, indices: tuple[int, ...], sample: int, path: str) -> np.random.Generator:
+    """The generator of one parameter's draw in one world: keyed by the study's seed, the
+    point's index in each swept list, the sample and the parameter's key path, so that
+    more samples, values added at the end of a swept list, or another parameter drawn,
+    leave every other draw as it was, whatever runs it and in what order."""
+    key = (*indices, sample, zlib.crc32(path.encode()))
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=key))
+
+
+def world_id(point: int, sample: int, study: Study) -> str:
+    """`p<point>.s<sample>`, zero-padded so that ids sort as the worlds do."""
+    p_width, s_width = len(str(study.points - 1)), len(str(study.samples - 1))
+    return f"p{point:0{p_width}d}.s{sample:0{s_width}d}"
+
+
+def _at(dump: dict[str, Any], parts: Sequence[str]) -> Any:
+    """The value at a key path of a case's parameters (KeyError if there is none)."""
+    value: Any = dump
+    for part in parts:
+        if not isinstance(value, dict):
+            raise KeyError(part)
+        value = value[part]
+    return value
+
+
+def _with(dump: dict[str, Any], parts: Sequence[str], value: Any) -> dict[str, Any]:
+    """A copy of `dump` with `value` at the key path (only the mappings on the path are
+    copied; the rest is shared, and never changed)."""
+    out = dict(dump)
+    out[parts[0]] = value if len(parts) == 1 else _with(dump[parts[0]], parts[1:], value)
+    return out
+
+
+def _study_paths(study: Study, cases: Sequence[Case], reporter: _Reporter) -> dict[str, Any]:
+    """Check every swept and drawn key path against every case; the size each draw
+    takes (None: a scalar; n: a list of n). Problems are reported, not raised."""
+    given = [("sweep", path) for path in study.sweep] + [("vary", path) for path in study.vary]
+    dumps = [(case.case_id, case.parameters.model_dump(mode="json")) for case in cases]
+    sizes: dict[str, Any] = {}
+    for section, path in given:
+        where = ("study", section, path)
+        parts = path.split(".")
+        problem = _missing_path(parts, dumps)
+        if problem:
+            reporter.add(where, problem)
+            continue
+        others = [p for _, p in given if p != path]
+        clash = next((p for p in others if f"{p}.".startswith(f"{path}.")), None)
+        clash = clash or next((p for p in others if f"{path}.".startswith(f"{p}.")), None)
+        if clash or [p for _, p in given].count(path) > 1:
+            reporter.add(where, f"{clash or path} is swept or drawn too; give each value once")
+        if section == "vary":
+            draw = study.vary[path]
+            shapes = {_shape(_at(dump, parts)) for _, dump in dumps}
+            if draw.numeric and shapes & {"other"}:
+                reporter.add(
+                    where,
+                    "is not a number or a list of numbers; draw its values with `choice: [...]`",
+                )
+            elif draw.numeric and len(shapes) > 1:
+                reporter.add(where, "has other shapes in other cases; draw it with `choice`")
+            elif draw.numeric:
+                (shape,) = shapes
+                size = draw.size()
+                if size is not None and size != shape:
+                    want = "one number" if shape is None else f"one or {shape} numbers"
+                    reporter.add(
+                        where, f"the distribution gives {size} values; the parameter takes {want}"
+                    )
+                sizes[path] = shape
+    return sizes
+
+
+def _shape(value: Any) -> Any:
+    """None for a number, n for a list of n numbers, "other" for anything else."""
+    number = (int, float)
+    if isinstance(value, number) and not isinstance(value, bool):
+        return None
+    if isinstance(value, list) and all(
+        isinstance(v, number) and not isinstance(v, bool) for v in value
+    ):
+        return len(value)
+    return "other"
+
+
+def _missing_path(parts: Sequence[str], dumps: Sequence[tuple[str, dict[str, Any]]]) -> str:
+    """Why a key path names no parameter of some case, or "" when it names one in each."""
+    if parts[0] not in PARAMETER_SECTIONS:
+        return f"not a parameter: {_unknown_key(parts[0], PARAMETER_SECTIONS)}"
+    for case_id, dump in dumps:
+        here: Any = dump
+        for depth, part in enumerate(parts):
+            above = ".".join(parts[:depth]) or "(top level)"
+            if not isinstance(here, dict):
+                return f"{above} is a value in case {case_id}, with no key {part}"
+            if part not in here:
+                return f"no parameter {part} under {above} in case {case_id}: " + _unknown_key(
+                    part, list(here)
+                )
+            here = here[part]
+    return ""
+
+
+# At most this many refused worlds are named for one drawn parameter.
+MAX_REFUSED_WORLDS = 3
+
+
+def _study_cases(
+    study: Study, points: list[dict[str, Any]], cases: Sequence[Case], reporter: _Reporter
+) -> list[Case]:
+    """Every case in every world: for each point and sample, each case with the point's
+    swept values and the world's draws, validated like the file. Refused values are
+    reported at the study key that gave them."""
+    sizes = _study_paths(study, cases, reporter)
+    reporter.raise_if_any()
+    split = {path: path.split(".") for path in [*study.sweep, *study.vary]}
+    store = tuple(study.store if study.store is not None else STUDY_STORE)
+    refused: dict[str, list[str]] = {}
+    out: list[Case] = []
+    for point, swept in enumerate(points):
+        indices = _point_indices(study, point)
+        # Cases whose parameters are equal (the paper's twelve are) are validated once.
+        distinct: list[tuple[dict[str, Any], list[Case]]] = []
+        for case in cases:
+            dump = case.parameters.model_dump(mode="json")
+            for path, value in swept.items():
+                dump = _with(dump, split[path], value)
+            same = next((group for known, group in distinct if known == dump), None)
+            if same is not None:
+                same.append(case)
+            elif _refused(dump, swept, {}, split, refused, f"point {point}") is not None:
+                distinct.append((dump, [case]))
+        for sample in range(study.samples):
+            drawn = {
+                path: draw.draw(world_rng(study.seed, indices, sample, path), sizes.get(path))
+                for path, draw in study.vary.items()
+            }
+            world = world_id(point, sample, study)
+            for dump, group in distinct:
+                for path, value in drawn.items():
+                    dump = _with(dump, split[path], value)
+                parameters = _refused(dump, {}, drawn, split, refused, f"world {world}")
+                if parameters is None:
+                    continue
+                for case in group:  # every part was validated: constructed as they are
+                    here = World.model_construct(
+                        case=case.case_id,
+                        point=point,
+                        sample=sample,
+                        index=point * study.samples + sample,
+                        values={**swept, **drawn},
+                        store=store,
+                    )
+                    out.append(
+                        WorldCase.model_construct(
+                            case_id=f"{case.case_id}.{world}",
+                            scenario=case.scenario,
+                            knc_neural=case.knc_neural,
+                            torque=case.torque,
+                            label=case.label,
+                            parameters=parameters,
+                            world=here,
+                        )
+                    )
+    for key, problems in refused.items():
+        section = "sweep" if key in study.sweep else "vary"
+        more = len(problems) - MAX_REFUSED_WORLDS
+        tail = [f"and in {plural(more, 'more world')}"] if more > 0 else []
+        fix = (
+            "give values the parameter takes"
+            if section == "sweep"
+            else "bound the draw (uniform, or normal with truncated: [low, high])"
+        )
+        head = "; ".join(problems[:MAX_REFUSED_WORLDS] + tail)
+        reporter.add(("study", section, key) if key else ("study",), f"{head}; {fix}")
+    reporter.raise_if_any()
+    return out
+
+
+def _refused(
+    dump: dict[str, Any],
+    swept: dict[str, Any],
+    drawn: dict[str, Any],
+    split: dict[str, list[str]],
+    refused: dict[str, list[str]],
+    where: str,
+) -> Parameters | None:
+    """`dump` validated, or None with each problem noted in `refused` under the study key
+    path that gave the value (the first one, for a problem of a whole section)."""
+    try:
+        return Parameters.model_validate(dump)
+    except ValidationError as error:
+        given = {**swept, **drawn}
+        for item in error.errors():
+            loc = [str(part) for part in _clean_loc(Parameters, dump, item["loc"])]
+            key = next(
+                (path for path in given if loc[: len(split[path])] == split[path][: len(loc)]),
+                "",
+            )
+            value = _describe(given[key]) if key else ""
+            message = item["msg"].removeprefix("Value error, ")
+            problem = f"{where} gives {key} = {value}: {message}" if key else f"{where}: {message}"
+            if problem not in refused.setdefault(key, []):
+                refused[key].append(problem)
+        return None

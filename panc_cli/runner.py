@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import time
@@ -19,7 +20,8 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from panc_cli.config import Case, Experiment
+from panc_cli import study
+from panc_cli.config import Case, Experiment, WorldCase
 from panc_cli.engine.kernel import set_threads
 from panc_cli.engine.simulate import (
     CaseResult,
@@ -115,8 +117,11 @@ def run_experiment(
     # _open_resume refused any finished case whose parameters changed.
     kept = [c.case_id for c in cases if c.case_id in done]
     todo = [c for c in cases if c.case_id not in done]
+    rows: dict[str, dict[str, object]] = {}
     try:
-        results = _simulate_and_write(plan_batches(todo, MAX_BATCH), writer, console)
+        results = _simulate_and_write(plan_batches(todo, MAX_BATCH), writer, console, rows)
+        if experiment.study is not None:
+            _write_study_table(experiment, cases, writer, rows)
     except KeyboardInterrupt:
         writer.close("incomplete")
         raise RunInterrupted(writer.path) from None
@@ -133,11 +138,44 @@ def run_experiment(
     return RunOutcome(path, results, not_ok)
 
 
+def _write_study_table(
+    experiment: Experiment,
+    cases: Sequence[Case],
+    writer: RunWriter,
+    rows: dict[str, dict[str, object]],
+) -> None:
+    """The `/study` table of the run's cases, in the experiment's order: the rows of the
+    cases written now (`rows`) and of those a resume kept, read back from their groups."""
+    assert experiment.study is not None
+    ordered = [
+        rows[c.case_id] if c.case_id in rows else study.row(*writer.case_summary(c.case_id))
+        for c in cases
+    ]
+    columns, metrics = study.columns(ordered)
+    writer.write_table(
+        "study",
+        columns,
+        {
+            "definition": experiment.study.model_dump_json(exclude_none=True),
+            "points": json.dumps(list(experiment.points)),
+            "samples": experiment.study.samples,
+            "metrics": metrics,
+        },
+    )
+
+
 def _simulate_and_write(
-    batches: Sequence[Sequence[Case]], writer: RunWriter, console: Console
+    batches: Sequence[Sequence[Case]],
+    writer: RunWriter,
+    console: Console,
+    rows: dict[str, dict[str, object]],
 ) -> list[CaseResult]:
     """Run the batches one after another, writing each batch's cases as it finishes, with
-    a progress bar for all cases and one per batch (time reached, rate, then statuses)."""
+    a progress bar for all cases and one per batch (time reached, rate, then statuses).
+
+    Each study case written adds its row to `rows` (by case id). The results returned
+    keep the statuses and the first and last recorded times, not the signals: a study's
+    recordings would not fit in memory together."""
     columns = (
         TextColumn("{task.description}"),
         BarColumn(),
@@ -172,13 +210,22 @@ def _simulate_and_write(
         for index, batch in enumerate(batches):
             batch_results = _guarded(batch, lambda k, n, index=index: report(index, k, n))
             for result in batch_results:
-                writer.write_case(*record(result))
-            results.extend(batch_results)
+                data, metrics = record(result)
+                writer.write_case(data, metrics)
+                if isinstance(result.case, WorldCase):
+                    rows[result.case.case_id] = study.row(data.attrs, metrics)
+            results.extend(_without_signals(result) for result in batch_results)
             done = _summary(batch_results)
             progress.update(tasks[index], completed=steps_of(batch[0]), clock=done)
             progress.update(overall, advance=len(batch_results))
             progress.refresh()
     return results
+
+
+def _without_signals(result: CaseResult) -> CaseResult:
+    """The result with its first and last recorded times only, and no signals."""
+    ends = result.time[[0, -1]] if len(result.time) else result.time
+    return dataclasses.replace(result, time=ends, signals={})
 
 
 def _summary(results: Sequence[CaseResult]) -> str:
@@ -209,7 +256,9 @@ def _short_tails(results: Sequence[CaseResult]) -> str:
 
 def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:
     """What the results file keeps of an engine result: the case group's record (its
-    attributes of docs/results.md, status and signals) and its metrics."""
+    attributes of docs/results.md, status and signals) and its metrics. A study's case
+    keeps the signals of its `store` and names its world; its metrics are computed from
+    every signal."""
     case = result.case
     simulation = case.parameters.simulation
     config_json = case.config_json()
@@ -228,8 +277,19 @@ def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:
         "record_every": simulation.record_every,
         "wall_time_s": result.wall_time_s,
     }
+    signals = result.signals
+    if isinstance(case, WorldCase):
+        world = case.world
+        attrs.update(
+            study_case=world.case,
+            study_world=world.index,
+            study_point=world.point,
+            study_sample=world.sample,
+            study_values=json.dumps(world.values),
+        )
+        signals = {name: values for name, values in signals.items() if name in world.store}
     data = CaseData(
-        case.case_id, result.status, result.time, result.signals, json.loads(config_json), attrs
+        case.case_id, result.status, result.time, signals, json.loads(config_json), attrs
     )
     tail_window = case.parameters.metrics.tail_window
     return data, compute_metrics(result.time, result.signals, tail_window)

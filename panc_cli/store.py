@@ -316,6 +316,32 @@ class RunWriter:
         attrs = self.file["cases"][case_id].attrs
         return str(attrs["status"]), str(attrs["message"])
 
+    def case_summary(self, case_id: str) -> tuple[dict[str, Any], dict[str, float]]:
+        """The attributes and metrics of a finished case group."""
+        group = self.file["cases"][case_id]
+        metrics = group["metrics"].attrs if "metrics" in group else {}
+        return (
+            {key: _text(value) for key, value in group.attrs.items()},
+            {key: float(value) for key, value in metrics.items()},
+        )
+
+    def write_table(
+        self, name: str, columns: Mapping[str, np.ndarray], attrs: Mapping[str, Any]
+    ) -> None:
+        """Write the group `/<name>` (replacing one written before): one 1-D dataset of
+        equal length per column, text as UTF-8 strings, the column order in its attribute
+        `columns`, and `attrs` as further attributes; flush to disk."""
+        if name in self.file:
+            del self.file[name]
+        group = self.file.create_group(name)
+        for column, values in columns.items():
+            text = values.dtype == object
+            group.create_dataset(column, data=values, dtype=STRING if text else values.dtype)
+        group.attrs["columns"] = list(columns)
+        for key, value in attrs.items():
+            group.attrs[key] = value
+        self.file.flush()
+
     def drop_case(self, case_id: str) -> None:
         if case_id in self.file["cases"]:
             del self.file["cases"][case_id]
@@ -470,6 +496,21 @@ class ResultsFile:
     def attrs(self) -> dict[str, Any]:
         with self._intact():
             return {key: _text(value) for key, value in self.file.attrs.items()}
+
+    def table(self, name: str) -> tuple[dict[str, np.ndarray], dict[str, Any]] | None:
+        """The columns (text as str) and attributes of the table group `/<name>`
+        (`RunWriter.write_table`), or None if the file has none."""
+        with self._intact():
+            if name not in self.file:
+                return None
+            group = self.file[name]
+            attrs = {key: _text(value) for key, value in group.attrs.items()}
+            columns = {}
+            for column in attrs["columns"]:
+                data = group[column]
+                text = h5py.check_string_dtype(data.dtype) is not None
+                columns[column] = data.asstr()[()] if text else data[()]
+            return columns, attrs
 
     def case_ids(self) -> list[str]:
         """Ids of the finished cases (those whose status is set), in file order."""

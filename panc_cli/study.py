@@ -1,0 +1,136 @@
+"""A study's table (docs/studies.md): one row per case, its world and its metrics.
+
+The runner makes a row of each case it writes (`row`); the results file keeps the rows as
+the columnar `/study` group (`columns`), which `panc query`, the API and the claims read
+instead of opening thousands of case groups. Nothing here simulates or reads config.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+# The case attributes (docs/results.md) a row keeps, under their column names.
+ROW_ATTRIBUTES = {
+    "case_id": "case_id",
+    "study_case": "case",
+    "study_world": "world",
+    "study_point": "point",
+    "study_sample": "sample",
+    "scenario": "scenario",
+    "knc_neural": "knc_neural",
+    "torque": "torque",
+    "label": "label",
+    "status": "status",
+    "message": "message",
+    "steps_completed": "steps_completed",
+    "dt": "dt",
+    "record_every": "record_every",
+    "wall_time_s": "wall_time_s",
+}
+# The row's columns, in order, that name a case and its world.
+WORLD_COLUMNS = ("case", "world", "point", "sample")
+
+
+def value_columns(values: Mapping[str, Any]) -> dict[str, Any]:
+    """Swept and drawn values by key path as scalar columns: a list gives one column a
+    component, `robot.q0[2]`; a mapping one a key, `robot.q0.relative[0]`."""
+    out: dict[str, Any] = {}
+    for path, value in values.items():
+        if isinstance(value, Mapping):
+            out.update(value_columns({f"{path}.{k}": v for k, v in value.items()}))
+        elif isinstance(value, list):
+            for index, item in enumerate(value):
+                out.update(value_columns({f"{path}[{index}]": item}))
+        else:
+            out[path] = value
+    return out
+
+
+def row(attrs: Mapping[str, Any], metrics: Mapping[str, float]) -> dict[str, Any]:
+    """One case's row: its identity and world, then its swept and drawn values (from
+    `study_values`, JSON), then every metric."""
+    out = {column: attrs[key] for key, column in ROW_ATTRIBUTES.items() if key in attrs}
+    out.update(value_columns(json.loads(attrs.get("study_values", "{}"))))
+    out.update({f"metric:{name}": value for name, value in metrics.items()})
+    return out
+
+
+def columns(rows: Sequence[Mapping[str, Any]]) -> tuple[dict[str, np.ndarray], list[str]]:
+    """Rows as columns (one array of len(rows) each), and which of them are metrics.
+
+    A metric column is a float; a value a case lacks is NaN (a `failed` case has no
+    metrics). Text columns hold str, the others numbers or booleans as numpy makes them.
+    """
+    names: dict[str, None] = {}
+    for item in rows:
+        names.update(dict.fromkeys(item))
+    out: dict[str, np.ndarray] = {}
+    metrics = []
+    for name in names:
+        values = [item.get(name) for item in rows]
+        if name.startswith("metric:"):
+            metrics.append(name.removeprefix("metric:"))
+            out[metrics[-1]] = np.array(
+                [math.nan if v is None else v for v in values], dtype=np.float64
+            )
+        elif all(isinstance(v, str) for v in values):
+            out[name] = np.array(values, dtype=object)
+        elif all(isinstance(v, (bool, np.bool_)) for v in values):
+            out[name] = np.array(values, dtype=bool)
+        elif all(isinstance(v, (int, np.integer)) for v in values):
+            out[name] = np.array(values, dtype=np.int64)
+        elif all(isinstance(v, (int, float, np.number)) for v in values if v is not None):
+            out[name] = np.array([math.nan if v is None else v for v in values], dtype=float)
+        else:
+            out[name] = np.array([json.dumps(v) for v in values], dtype=object)
+    return out, metrics
+
+
+def quantile_summary(
+    table: Mapping[str, np.ndarray], metric: str, keys: Iterable[str] = ("point", "case")
+) -> list[dict[str, Any]]:
+    """Per distinct `keys` (by default sweep point and case): the worlds counted, the
+    median, the 5 % and 95 % quantiles and the largest value of `metric` over the worlds
+    where it is a number, and the world of that largest value.
+
+    NaN values (a case that failed, or a metric undefined for it) are left out and
+    counted in `missing`.
+    """
+    keys = list(keys)
+    values = np.asarray(table[metric], dtype=float)
+    groups: dict[tuple[Any, ...], list[int]] = {}
+    for index, key in enumerate(zip(*(table[k].tolist() for k in keys))):
+        groups.setdefault(key, []).append(index)
+    out = []
+    for key, indices in groups.items():
+        chosen = values[indices]
+        finite = ~np.isnan(chosen)
+        here = dict(zip(keys, key))
+        here.update(worlds=len(indices), missing=int((~finite).sum()))
+        if finite.any():
+            kept = chosen[finite]
+            worst = int(np.array(indices)[finite][np.argmax(kept)])
+            here.update(
+                median=float(np.median(kept)),
+                q05=float(np.quantile(kept, 0.05)),
+                q95=float(np.quantile(kept, 0.95)),
+                worst=float(kept.max()),
+                worst_world=int(table["world"][worst]),
+                worst_case_id=str(table["case_id"][worst]),
+            )
+        else:
+            here.update(
+                median=math.nan,
+                q05=math.nan,
+                q95=math.nan,
+                worst=math.nan,
+                worst_world=None,
+                worst_case_id=None,
+            )
+        out.append(here)
+    return out
