@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
+from panc_cli import study
 from panc_cli.claims import ClaimResult, evaluate_claims
 from panc_cli.metrics import METRIC_NAMES, CaseData
 from panc_cli.signals import BY_NAME, column_name, equation
@@ -80,19 +81,46 @@ class SignalData(NamedTuple):
 
 
 class Case:
-    """One case of a run: its attributes and metrics, and its signals on demand."""
+    """One case of a run: its attributes and metrics, and its signals on demand.
+
+    A case of a study run is made from its row of the `/study` table: `summary` and
+    `metrics` come from the row, and `attrs`, every attribute of its group, is read from
+    the file the first time it is asked for.
+    """
 
     def __init__(
-        self, run: Run, case_id: str, attrs: dict[str, Any], metrics: dict[str, float]
+        self,
+        run: Run,
+        case_id: str,
+        attrs: dict[str, Any] | None,
+        metrics: dict[str, float],
+        summary: dict[str, Any] | None = None,
     ) -> None:
         self.run = run
         self.id = case_id
-        self.attrs = attrs
+        self._attrs = attrs
         self.metrics = metrics
+        if summary is None:
+            assert attrs is not None  # a case is made from its attributes or its row
+            summary = {**attrs, **_world_columns(attrs)}
+        self.summary = summary
         self._signal_names: list[str] | None = None
 
     def __repr__(self) -> str:
-        return f"<panc case {self.id} of {self.run.id}: {self.attrs.get('status')}>"
+        return f"<panc case {self.id} of {self.run.id}: {self.summary.get('status')}>"
+
+    @property
+    def attrs(self) -> dict[str, Any]:
+        """Every attribute of the case's group (docs/results.md)."""
+        if self._attrs is None:
+            with ResultsFile(self.run.path) as results:
+                self._attrs = results.case_attrs(self.id)
+        return self._attrs
+
+    def value(self, key: str) -> Any:
+        """An attribute, a column of its study row (`robot.mass`, `sample`) or a metric;
+        None if the case has none of that name."""
+        return self.summary.get(key, self.metrics.get(key))
 
     @property
     def config(self) -> dict[str, Any]:
@@ -102,16 +130,17 @@ class Case:
     @property
     def knc(self) -> str:
         """`plain` or `neural`: the experiment file's name for the `knc_neural` attribute."""
-        return knc_variant(bool(self.attrs.get("knc_neural")))
+        return knc_variant(bool(self.summary.get("knc_neural")))
 
     @property
     def filter_attrs(self) -> dict[str, str]:
         """The attributes `--where` and `Run.cases` match, as text.
 
-        Every attribute of the case group, plus `knc` (`plain` or `neural`), the
-        experiment file's name for `knc_neural`.
+        Every attribute of the case group (of a study's table row: its columns but the
+        metrics), plus `knc` (`plain` or `neural`), the experiment file's name for
+        `knc_neural`.
         """
-        found = {key: attribute_text(value) for key, value in self.attrs.items()}
+        found = {key: attribute_text(value) for key, value in self.summary.items()}
         found["knc"] = self.knc
         return found
 
@@ -132,7 +161,7 @@ class Case:
                 if name in BY_NAME and BY_NAME[name].tnc_only:
                     raise QueryError(
                         f"signal {name!r} is recorded in TNC cases only, and case {self.id} "
-                        f"uses {self.attrs.get('torque')}; its signals are: {', '.join(names)}"
+                        f"uses {self.summary.get('torque')}; its signals are: {', '.join(names)}"
                     ) from None
                 raise unknown("signal", name, names, f"case {self.id}") from None
         signal = BY_NAME[name]
@@ -164,7 +193,7 @@ class Case:
                 {
                     "long_name": BY_NAME[name].long_name,
                     "units": list(BY_NAME[name].units),
-                    "equation": equation(name, self.attrs["torque"]),
+                    "equation": equation(name, self.summary["torque"]),
                 },
             )
             for name, values in data.signals.items()
@@ -180,18 +209,118 @@ class Case:
         return xr.Dataset(variables, coords=coords, attrs={"run_id": self.run.id, **attrs})
 
 
+def _world_columns(attrs: Mapping[str, Any]) -> dict[str, Any]:
+    """A study case's world as its `/study` row names it (`point`, `robot.mass`, ...);
+    nothing for a case of no study."""
+    if "study_case" not in attrs:
+        return {}
+    return {k: v for k, v in study.row(attrs, {}).items() if k not in attrs}
+
+
 class Run:
-    """One results file: its root attributes and its finished cases."""
+    """One results file: its root attributes and its finished cases.
+
+    A study run that completed has its `/study` table: its cases are read from the table
+    (thousands in well under a second), not from their groups.
+    """
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
         with ResultsFile(self.path) as results:
             self.attrs: dict[str, Any] = results.attrs
-            self._cases = {
-                case_id: Case(self, case_id, results.case_attrs(case_id), results.metrics(case_id))
-                for case_id in results.case_ids()
-            }
+            self._table = results.table("study")
+            if self._table is not None:
+                self._cases = self._from_table(*self._table)
+            else:
+                self._cases = {
+                    case_id: Case(
+                        self, case_id, results.case_attrs(case_id), results.metrics(case_id)
+                    )
+                    for case_id in results.case_ids()
+                }
         self.id: str = str(self.attrs.get("run_id", self.path.name))
+
+    def _from_table(
+        self, columns: dict[str, np.ndarray], attrs: dict[str, Any]
+    ) -> dict[str, Case]:
+        """The cases of the `/study` table, one per row."""
+        metrics = list(attrs["metrics"])
+        described = [name for name in columns if name not in metrics]
+        as_lists = {name: values.tolist() for name, values in columns.items()}
+        cases = {}
+        for index, case_id in enumerate(as_lists["case_id"]):
+            summary = {name: as_lists[name][index] for name in described}
+            values = {name: float(as_lists[name][index]) for name in metrics}
+            cases[case_id] = Case(self, case_id, None, values, summary)
+        return cases
+
+    @property
+    def is_study(self) -> bool:
+        """Whether the run is a study: its cases run in worlds (docs/studies.md)."""
+        return self._table is not None or any(
+            "case" in case.summary and "world" in case.summary for case in self._cases.values()
+        )
+
+    def study_table(self) -> dict[str, np.ndarray]:
+        """The study's table as columns of one value per case: `case_id`, `case`, `world`,
+        `point`, `sample`, `status`, ..., a column per swept or drawn scalar (`robot.q0[2]`)
+        and one per metric. A run still being written has no `/study` group yet: its rows
+        are made from its finished case groups. `QueryError` for a run of no study."""
+        if self._table is not None:
+            return self._table[0]
+        if not self.is_study:
+            raise QueryError(f"run {self.id} is not a study (its experiment has no `study`)")
+        rows = [study.row(case.attrs, case.metrics) for case in self._cases.values()]
+        return study.columns(rows)[0]
+
+    def study_definition(self) -> dict[str, Any]:
+        """The study section the run was made from (as validated, JSON), and its `points`:
+        each sweep point's values by key path. Read from the experiment file for a run
+        still being written."""
+        if self._table is not None:
+            attrs = self._table[1]
+            return {**json.loads(attrs["definition"]), "points": json.loads(attrs["points"])}
+        raise QueryError(f"run {self.id}: the study's definition is written when the run ends")
+
+    def study_frame(self) -> pandas.DataFrame:
+        """The study table as a pandas DataFrame, one row per case (index `case_id`).
+
+        Needs pandas (`pip install pandas`).
+        """
+        pd = _optional("pandas", "Run.study_frame")
+        return pd.DataFrame(self.study_table()).set_index("case_id")
+
+    def study_dataset(self) -> xarray.Dataset:
+        """The study table as an xarray Dataset over the dimensions `point`, `sample` and
+        `case` (the experiment's case ids): one variable per other column, NaN (or "")
+        where the run has no such case.
+
+        Needs xarray (`pip install xarray`).
+        """
+        xr = _optional("xarray", "Run.study_dataset")
+        table = self.study_table()
+        points, samples = np.unique(table["point"]), np.unique(table["sample"])
+        names = list(dict.fromkeys(table["case"].tolist()))
+        at = (
+            np.searchsorted(points, table["point"]),
+            np.searchsorted(samples, table["sample"]),
+            np.array([names.index(name) for name in table["case"].tolist()]),
+        )
+        shape = (len(points), len(samples), len(names))
+        variables = {}
+        for column, values in table.items():
+            if column in ("point", "sample", "case"):
+                continue
+            if values.dtype == object:
+                grid = np.full(shape, "", dtype=object)
+            elif values.dtype == bool:
+                grid = np.zeros(shape, dtype=bool)
+            else:
+                grid = np.full(shape, np.nan)
+            grid[at] = values
+            variables[column] = (("point", "sample", "case"), grid)
+        coords = {"point": points, "sample": samples, "case": names}
+        return xr.Dataset(variables, coords=coords, attrs={"run_id": self.id})
 
     def __repr__(self) -> str:
         return f"<panc run {self.id}: {self.attrs.get('status')}, {len(self._cases)} cases>"

@@ -12,6 +12,7 @@ import json
 import re
 import shlex
 import sys
+import textwrap
 import traceback
 from pathlib import Path
 from typing import Annotated
@@ -23,7 +24,15 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from panc_cli import __version__, query
 from panc_cli.api import open_store
-from panc_cli.config import ConfigError, changes_from_defaults, load_experiment
+from panc_cli.config import (
+    ConfigError,
+    Experiment,
+    WorldCase,
+    changes_from_defaults,
+    load_experiment,
+)
+from panc_cli.machine import available_cores
+from panc_cli.signals import BY_NAME
 from panc_cli.store import ResultsError, make_folder
 from panc_cli.vocabulary import closest_first, did_you_mean, plural
 
@@ -200,6 +209,9 @@ def validate(
                 was = "no such key" if paper is None else json.dumps(paper)
                 typer.echo(f"  {path}: {json.dumps(value)} (paper: {was})")
         return
+    if experiment.study is not None:
+        _describe_study(experiment)
+        return
     typer.echo(f"{experiment.source}: {plural(len(experiment.cases), 'case')}")
     for case in experiment.cases:
         simulation = case.parameters.simulation
@@ -207,6 +219,69 @@ def validate(
             f"{case.case_id}\t{case.label}\tdt={simulation.dt:g} s\t"
             f"T={simulation.duration:g} s\tsha256={case.config_sha256()[:12]}"
         )
+
+
+# For `panc validate`'s estimate of a study: robot-steps a second on one core for the
+# costliest case (TNC with the KNC neural term), as the benchmark measured it (README),
+# and the bytes a case group takes beside its signals (attributes, scales, metrics).
+ESTIMATE_RATE = 0.25e6
+CASE_OVERHEAD_BYTES = 30_000
+
+
+def _describe_study(experiment: Experiment) -> None:
+    """A study's size before it runs: worlds, cases, robot-steps, an estimate of the time
+    on this machine's cores and of the results file's size, and the file's cases."""
+    assert experiment.study is not None
+    study = experiment.study
+    cases = experiment.cases
+    worlds = len({case.world.index for case in cases if isinstance(case, WorldCase)})
+    first = [c for c in cases if isinstance(c, WorldCase) and c.world.index == 0]
+    steps = sum(case.parameters.simulation.steps for case in cases)
+    stored = sum(
+        case.parameters.simulation.rows
+        * (1 + sum(len(BY_NAME[name].components) for name in case.world.store))
+        * 8
+        + CASE_OVERHEAD_BYTES
+        for case in cases
+        if isinstance(case, WorldCase)
+    )
+    cores = available_cores()
+    seconds = steps / (ESTIMATE_RATE * cores)
+    _echo_wrapped(
+        f"{experiment.source}: a study of {plural(worlds, 'world')} "
+        f"({plural(study.points, 'sweep point')} x {plural(study.samples, 'sample')}), "
+        f"{plural(len(first), 'case')} in each: {plural(len(cases), 'run')}"
+    )
+    for path, values in study.sweep.items():
+        typer.echo(f"  swept: {path}: {plural(len(values), 'value')}")
+    for path, draw in study.vary.items():
+        law = next(name for name, value in draw if value is not None)
+        typer.echo(f"  drawn: {path}: {law}")
+    typer.echo(f"  seed {study.seed}; signals kept: {', '.join(first[0].world.store) or 'none'}")
+    _echo_wrapped(
+        f"  {steps:,} robot-steps: about {_duration(seconds)} on {plural(cores, 'core')} "
+        f"(at {ESTIMATE_RATE / 1e6:g} M robot-steps/s a core); results about "
+        f"{stored / 1e9:.2g} GB"
+    )
+    for case in first:
+        simulation = case.parameters.simulation
+        typer.echo(
+            f"{case.world.case}\t{case.label}\tdt={simulation.dt:g} s\tT={simulation.duration:g} s"
+        )
+
+
+def _echo_wrapped(text: str) -> None:
+    """A line of prose on stdout, wrapped to 79 columns, later lines indented."""
+    typer.echo(textwrap.fill(text, 79, subsequent_indent="  ", break_on_hyphens=False))
+
+
+def _duration(seconds: float) -> str:
+    """A time to wait, in the unit that reads best: `40 s`, `12 min`, `3.5 h`."""
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
 
 
 query_app = typer.Typer(
@@ -228,8 +303,9 @@ Where = Annotated[
     typer.Option(
         "--where",
         metavar="KEY=GLOB",
-        help="KEY=GLOB on case attributes (torque=tnc, 'scenario=dist*', knc=neural); "
-        "repeatable, every one must match.",
+        help="KEY=GLOB on case attributes (torque=tnc, 'scenario=dist*', knc=neural), or "
+        "KEY<op>NUMBER with < <= > >= == != on a number ('robot.mass>25', 'sample<10', "
+        "'rms_e_pos_tail<0.05'); repeatable, every one must hold.",
     ),
 ]
 Format = Annotated[str, typer.Option("--format", metavar="FORMAT", help="table, csv or json.")]
@@ -312,6 +388,27 @@ def query_metrics(
     cases = query.sort_cases(cases, sort, chosen.metric_names())
     _none_match(where, cases)
     _emit(query.metrics_table(chosen, cases, metrics, brief=fmt == "table", sort=sort), fmt)
+
+
+@query_app.command("study")
+def query_study(
+    run: RunArg = "latest",
+    metric: Metrics = None,
+    where: Where = None,
+    results_dir: ResultsDir = Path("results"),
+    fmt: Format = "table",
+) -> None:
+    """A study's metrics over its worlds, per sweep point and case: median, 5 % and 95 %
+    quantiles, and the largest value with its world (default metric rms_e_pos_tail).
+
+    Example: panc query study latest -m rms_e_pos_tail --where 'robot.mass>25'
+    """
+    query.check_format(fmt)
+    chosen = open_store(results_dir).run(run)
+    metrics = query.select_metrics(chosen, metric or ["rms_e_pos_tail"])
+    cases = query.select_cases(chosen, where or [])
+    _none_match(where, cases)
+    _emit(query.study_summary_table(chosen, cases, metrics), fmt)
 
 
 @query_app.command("signal")

@@ -75,6 +75,16 @@ class Simulation(Strict_):
     integrator: Literal["euler"] = Field("euler", description="explicit Euler (paper)")
     divergence_bound: Positive = Field(1e3, description="a case diverges when |v_k| exceeds this")
 
+    @property
+    def steps(self) -> int:
+        """n = round(T / dt): a run records steps 0 ... n."""
+        return round(self.duration / self.dt)
+
+    @property
+    def rows(self) -> int:
+        """The recorded samples: every `record_every`-th step, and always the last, n."""
+        return self.steps // self.record_every + 1 + (self.steps % self.record_every != 0)
+
     @model_validator(mode="after")
     def _dt_fits(self) -> Simulation:
         if self.dt > self.duration:
@@ -1125,9 +1135,15 @@ def _at(dump: dict[str, Any], parts: Sequence[str]) -> Any:
 
 def _with(dump: dict[str, Any], parts: Sequence[str], value: Any) -> dict[str, Any]:
     """A copy of `dump` with `value` at the key path (only the mappings on the path are
-    copied; the rest is shared, and never changed)."""
+    copied; the rest is shared, and never changed). A mapping is merged over the mapping
+    there, as the file's sections are (`_merge`)."""
     out = dict(dump)
-    out[parts[0]] = value if len(parts) == 1 else _with(dump[parts[0]], parts[1:], value)
+    if len(parts) > 1:
+        out[parts[0]] = _with(dump[parts[0]], parts[1:], value)
+    elif isinstance(value, dict) and isinstance(dump[parts[0]], dict):
+        out[parts[0]] = _merge(dump[parts[0]], value)
+    else:
+        out[parts[0]] = value
     return out
 
 
@@ -1144,11 +1160,20 @@ def _study_paths(study: Study, cases: Sequence[Case], reporter: _Reporter) -> di
         if problem:
             reporter.add(where, problem)
             continue
-        others = [p for _, p in given if p != path]
-        clash = next((p for p in others if f"{p}.".startswith(f"{path}.")), None)
-        clash = clash or next((p for p in others if f"{path}.".startswith(f"{p}.")), None)
-        if clash or [p for _, p in given].count(path) > 1:
-            reporter.add(where, f"{clash or path} is swept or drawn too; give each value once")
+        clash = next(
+            (
+                (other_section, other)
+                for other_section, other in given
+                if (other_section, other) != (section, path)
+                and (f"{other}.".startswith(f"{path}.") or f"{path}.".startswith(f"{other}."))
+            ),
+            None,
+        )
+        if clash:
+            reporter.add(
+                where,
+                f"overlaps study.{clash[0]} {clash[1]}: sweep or draw each parameter once",
+            )
         if section == "vary":
             draw = study.vary[path]
             shapes = {_shape(_at(dump, parts)) for _, dump in dumps}

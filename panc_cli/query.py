@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
+import numpy as np
 from rich import box
 from rich.cells import cell_len
 from rich.console import Console, ConsoleOptions, Group, RenderableType, RenderResult
@@ -31,6 +32,7 @@ from rich.segment import Segment
 from rich.table import Table as RichTable
 from rich.text import Text
 
+from panc_cli import study
 from panc_cli.api import Case, QueryError, Run, SignalData, attribute_text, unknown
 from panc_cli.claims import NOT_REPRODUCED, REPRODUCED, ClaimResult
 
@@ -60,23 +62,73 @@ def check_format(fmt: str, allowed: Sequence[str] = FORMATS) -> str:
     return fmt
 
 
-def parse_where(items: Sequence[str]) -> dict[str, str]:
-    """`KEY=GLOB` items (from `--where`) as {key: glob}; all of them must match."""
-    globs: dict[str, str] = {}
+# `--where KEY=GLOB`, or a comparison of numbers: `robot.mass>25`, `sample<10`, `world==3`.
+WHERE = re.compile(r"^\s*([^<>=!\s]+)\s*(<=|>=|==|!=|<|>|=)\s*(.*)$")
+COMPARE = {
+    "<": lambda a, b: a < b,
+    "<=": lambda a, b: a <= b,
+    ">": lambda a, b: a > b,
+    ">=": lambda a, b: a >= b,
+    "==": lambda a, b: a == b,
+    "!=": lambda a, b: a != b,
+}
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One `--where`: `KEY=GLOB` on an attribute's text, or `KEY<op>NUMBER` on a number
+    (an attribute, a study column or a metric)."""
+
+    key: str
+    op: str
+    operand: str
+
+    def holds(self, case: Case) -> bool:
+        """Whether the case meets this comparison (a glob is matched by `Run.cases`). A
+        case without a number under the key (NaN, text, none) meets only `!=`."""
+        value = case.value(self.key)
+        try:
+            number = float(value) if not isinstance(value, bool) else math.nan
+        except (TypeError, ValueError):
+            number = math.nan
+        if math.isnan(number):
+            return self.op == "!="
+        return COMPARE[self.op](number, float(self.operand))
+
+
+def parse_where(items: Sequence[str]) -> list[Condition]:
+    """`--where` items as conditions, all of which must hold."""
+    conditions = []
     for item in items:
-        key, sep, glob = item.partition("=")
-        if not sep or not key:
+        match = WHERE.match(item)
+        if not match:
             raise QueryError(
-                f"--where {item!r}: expected KEY=GLOB, e.g. --where torque=tnc "
-                "--where 'scenario=dist*'"
+                f"--where {item!r}: expected KEY=GLOB or KEY<op>NUMBER (op: < <= > >= == !=), "
+                "e.g. --where torque=tnc --where 'robot.mass>25'"
             )
-        globs[key.strip()] = glob
-    return globs
+        key, op, operand = match.groups()
+        if op != "=":
+            try:
+                float(operand)
+            except ValueError:
+                raise QueryError(
+                    f"--where {item!r}: {op} compares numbers; give one after it, e.g. "
+                    f"--where '{key}{op}0.5', or KEY=GLOB to match text"
+                ) from None
+        conditions.append(Condition(key, op, operand))
+    return conditions
 
 
 def select_cases(run: Run, where: Sequence[str] = ()) -> list[Case]:
-    """The cases of `run` whose attributes match every `--where KEY=GLOB`."""
-    return run.cases(**parse_where(where))
+    """The cases of `run` that meet every `--where` (KEY=GLOB or KEY<op>NUMBER)."""
+    conditions = parse_where(where)
+    cases = run.cases(**{c.key: c.operand for c in conditions if c.op == "="})
+    compared = [c for c in conditions if c.op != "="]
+    keys = [*run.filter_keys(), *run.metric_names()]
+    for condition in compared:
+        if condition.key not in keys:
+            raise unknown("case attribute or metric", condition.key, keys, f"run {run.id}")
+    return [case for case in cases if all(c.holds(case) for c in compared)]
 
 
 # What `panc query metrics` shows in a terminal when no `-m` chose metrics.
@@ -207,6 +259,43 @@ def metrics_table(
 def _with_knc(case: Case) -> dict[str, Any]:
     """The case's attributes and its `knc` (`plain` or `neural`)."""
     return {**case.attrs, "knc": case.knc}
+
+
+STUDY_COLUMNS = ["metric", "point", "case", "worlds", "missing", "median", "q05", "q95"]
+
+
+def study_summary_table(run: Run, cases: Sequence[Case], metrics: Sequence[str]) -> Table:
+    """Per metric, sweep point and case of a study: the worlds counted, those without a
+    number (`missing`), the median, the 5 % and 95 % quantiles, and the largest value
+    (`worst`) with the world it came from (`worst_world`, e.g. `p1.s017`)."""
+    if not run.is_study:
+        raise QueryError(
+            f"run {run.id} is not a study (its experiment has no `study`); "
+            "`panc query metrics` gives its cases' metrics"
+        )
+    table = Table(
+        [*STUDY_COLUMNS, "worst", "worst_world"], title=f"study of {run.id}", key_columns=3
+    )
+    columns = {
+        key: np.array([case.value(key) for case in cases], dtype=object)
+        for key in ("case_id", "case", "point", "world")
+    }
+    for metric in metrics:
+        values = np.array([case.metrics.get(metric, math.nan) for case in cases], dtype=float)
+        for here in study.quantile_summary({**columns, metric: values}, metric):
+            worst = here["worst_case_id"]
+            world = worst[len(here["case"]) + 1 :] if worst else None
+            table.rows.append(
+                [metric, *(here[c] for c in STUDY_COLUMNS[1:]), here["worst"], world]
+            )
+    if run.attrs.get("status") == "complete":
+        points = run.study_definition()["points"]
+        table.note = "; ".join(
+            f"point {index}: " + ", ".join(f"{path} = {json.dumps(v)}" for path, v in p.items())
+            for index, p in enumerate(points)
+            if p
+        )
+    return table
 
 
 def signal_table(signal: SignalData, every: int = 1) -> Table:

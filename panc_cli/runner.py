@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -31,6 +30,7 @@ from panc_cli.engine.simulate import (
     run_batch,
     steps_of,
 )
+from panc_cli.machine import available_cores
 from panc_cli.metrics import CaseData, compute_metrics
 from panc_cli.store import PARTIAL, ResultsError, RunWriter, resolve_run, utc_now
 from panc_cli.vocabulary import plural
@@ -293,14 +293,6 @@ def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:
     )
     tail_window = case.parameters.metrics.tail_window
     return data, compute_metrics(result.time, result.signals, tail_window)
-
-
-def available_cores() -> int:
-    """The processors this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
 
 
 def _prepare_engine(console: Console) -> None:

@@ -19,8 +19,7 @@ from panc_cli.engine import kernel
 
 def steps_of(case: Case) -> int:
     """n = round(T / dt): the run records steps 0 ... n."""
-    simulation = case.parameters.simulation
-    return round(simulation.duration / simulation.dt)
+    return case.parameters.simulation.steps
 
 
 def record_steps(n: int, record_every: int) -> np.ndarray:

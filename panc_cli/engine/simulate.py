@@ -58,9 +58,7 @@ class CaseResult:
 
 def recording_bytes(case: Case) -> int:
     """The bytes one case's recording takes in memory while its batch runs."""
-    simulation = case.parameters.simulation
-    rows = len(record_steps(steps_of(case), simulation.record_every))
-    return rows * kernel.R["_width"] * 8
+    return case.parameters.simulation.rows * kernel.R["_width"] * 8
 
 
 def plan_batches(

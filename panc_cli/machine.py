@@ -1,0 +1,13 @@
+"""The machine a run is on: what the engine's threads and `panc validate`'s estimate use."""
+
+from __future__ import annotations
+
+import os
+
+
+def available_cores() -> int:
+    """The processors this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
