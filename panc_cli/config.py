@@ -932,6 +932,10 @@ def parse_experiment(text: str, source: str = "<string>", sets: Sequence[str] = 
     )
 
 
+# The mappings of a study whose keys are key paths of a case (`robot.mass`).
+STUDY_KEYED = ("sweep", "vary")
+
+
 def _apply_sets(data: Any, sets: Sequence[str], source: str, positions: _Positions) -> Any:
     """The document with each `PATH=VALUE` of `sets` written in at its key path (mappings
     made where missing); the paths are remembered in `positions` for the messages."""
@@ -939,6 +943,8 @@ def _apply_sets(data: Any, sets: Sequence[str], source: str, positions: _Positio
     for given in sets:
         path_text, equals, value_text = given.partition("=")
         path = tuple(path_text.strip().split("."))
+        if path[:1] == ("study",) and len(path) > 3 and path[1] in STUDY_KEYED:
+            path = (*path[:2], ".".join(path[2:]))  # the key there is itself a key path
         if not equals or not all(path):
             problems.append(f"--set {given}: write PATH=VALUE, e.g. --set simulation.dt=0.0005")
             continue

@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from panc_cli.metrics import METRIC_NAMES
+
 # The case attributes (docs/results.md) a row keeps, under their column names.
 ROW_ATTRIBUTES = {
     "case_id": "case_id",
@@ -56,7 +58,9 @@ def row(attrs: Mapping[str, Any], metrics: Mapping[str, float]) -> dict[str, Any
     `study_values`, JSON), then every metric."""
     out = {column: attrs[key] for key, column in ROW_ATTRIBUTES.items() if key in attrs}
     out.update(value_columns(json.loads(attrs.get("study_values", "{}"))))
-    out.update({f"metric:{name}": value for name, value in metrics.items()})
+    known = [name for name in METRIC_NAMES if name in metrics]  # a group's are alphabetical
+    ordered = known + sorted(set(metrics) - set(known))
+    out.update({f"metric:{name}": metrics[name] for name in ordered})
     return out
 
 
