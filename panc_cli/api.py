@@ -377,10 +377,43 @@ class Run:
         with ResultsFile(self.path) as results:
             return {case_id: results.case_data(case_id) for case_id in self._cases}
 
+    def worlds(self) -> list[str]:
+        """The worlds of a study run, as its case ids end (`p0.s000`), in table order; []
+        for a run of no study."""
+        found: dict[str, None] = {}
+        for case in self._cases.values():
+            base = case.summary.get("case")
+            if base is not None and "world" in case.summary:
+                found[case.id[len(base) + 1 :]] = None
+        return list(found)
+
+    def world_records(self, world: str | None = None) -> tuple[str, dict[str, CaseData]]:
+        """One world of a study (`p0.s000`; None: its first) and its cases with their
+        signals loaded, by the experiment's case ids (`disturbed-neural-tnc`): a world's
+        cases are what the claims and the paper's figures read."""
+        worlds = self.worlds()
+        if not worlds:
+            raise QueryError(f"run {self.id} is not a study: it has no worlds")
+        world = worlds[0] if world is None else world
+        if world not in worlds:
+            raise unknown("world", world, worlds, f"run {self.id}")
+        records = {}
+        with ResultsFile(self.path) as results:
+            for case in self._cases.values():
+                base = case.summary.get("case")
+                if base is not None and case.id == f"{base}.{world}":
+                    record = results.case_data(case.id)
+                    record.case_id = base
+                    records[base] = record
+        return world, records
+
     def claims(self, records: Mapping[str, CaseData] | None = None) -> list[ClaimResult]:
         """The paper's claims (docs/claims.md) on this run's cases: on `records`, this run's
-        `records()` already loaded, or else on records read now."""
-        return evaluate_claims(self.records() if records is None else records)
+        `records()` already loaded, or else on records read now; for a study, on its first
+        world (`world_records`)."""
+        if records is None:
+            records = self.world_records()[1] if self.is_study else self.records()
+        return evaluate_claims(records)
 
     def metrics_frame(self, cases: Sequence[Case] | None = None) -> pandas.DataFrame:
         """One row per case (index `case_id`): its kind, status and every metric.

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from panc_cli.metrics import CaseData, e_pos, tail_mask, total_variation, true_inertia
+from panc_cli.signals import BY_NAME
 from panc_cli.vocabulary import KNC_VARIANTS, TORQUES, is_paper_case, paper_id
 
 REPRODUCED = "reproduced"
@@ -366,7 +367,14 @@ def evaluate_claims(cases: Mapping[str, CaseData]) -> list[ClaimResult]:
         if missing:
             result.note = "needs " + ", ".join(f"C({i}) ({why})" for i, why in missing.items())
         else:
-            result.checks = claim.evaluate(cases)
+            try:
+                result.checks = claim.evaluate(cases)
+            except KeyError as absent:  # a study keeps the signals of its `store` only
+                if absent.args[0] not in BY_NAME:
+                    raise
+                result.note = f"needs the signal {absent.args[0]}, which the run did not keep"
+                results.append(result)
+                continue
             ok = all(check.holds for check in result.checks)
             result.outcome = REPRODUCED if ok else NOT_REPRODUCED
             options = _non_default_options([cases[i] for i in claim.needs])

@@ -532,6 +532,14 @@ def export_command(
 @app.command("claims")
 def claims_command(
     run: RunArg = "latest",
+    world: Annotated[
+        str | None,
+        typer.Option(
+            "--world",
+            metavar="WORLD",
+            help="For a study, the world whose claims to test (p0.s000; default its first).",
+        ),
+    ] = None,
     results_dir: ResultsDir = Path("results"),
     fmt: Format = "table",
 ) -> None:
@@ -540,7 +548,18 @@ def claims_command(
     Example: panc claims latest --format json
     """
     query.check_format(fmt)
-    results = open_store(results_dir).run(run).claims()
+    chosen = open_store(results_dir).run(run)
+    if chosen.is_study or world is not None:
+        picked, records = chosen.world_records(world)
+        count = len(chosen.worlds())
+        stderr.print(
+            f"a study of {plural(count, 'world')}: the claims of world {picked} "
+            "(--world chooses one)",
+            markup=False,
+        )
+        results = chosen.claims(records)
+    else:
+        results = chosen.claims()
     if fmt == "json":
         typer.echo(query.to_json(query.claims_records(results)), nl=False)
     elif fmt == "csv":

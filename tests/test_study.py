@@ -323,6 +323,24 @@ def test_the_api_gives_the_study_as_a_frame_and_a_dataset(small_run: Path) -> No
     np.testing.assert_array_equal(mass.isel(case=0), mass.isel(case=1))
 
 
+def test_the_claims_of_a_study_are_those_of_one_world(small_run: Path) -> None:
+    done = panc_process("claims", str(small_run), "--world", "p1.s2", "--format", "json")
+    assert done.returncode == 0, done.stderr
+    assert "a study of 6 worlds: the claims of world p1.s2" in done.stderr
+    p7 = next(claim for claim in json.loads(done.stdout) if claim["id"] == "P7")
+    assert p7["outcome"] == "not applicable"  # P_hat_v is not in the default store
+    assert "needs the signal P_hat_v, which the run did not keep" in p7["note"]
+    run = open_store(small_run.parent).run(str(small_run))
+    world, records = run.world_records("p1.s2")
+    assert world == "p1.s2" and sorted(records) == ["disturbed-neural-ctc", "disturbed-neural-tnc"]
+    with ResultsFile(small_run) as results:
+        e = results.signal("disturbed-neural-tnc.p1.s2", "e")[1]
+    np.testing.assert_array_equal(records["disturbed-neural-tnc"].signals["e"], e)
+    assert run.world_records()[0] == "p0.s0"
+    refused = panc_process("claims", str(small_run), "--world", "p9.s0")
+    assert refused.returncode == 2 and "p0.s0" in refused.stderr
+
+
 def test_a_study_of_one_world_equals_the_plain_run_bit_for_bit(tmp_path: Path) -> None:
     every = "[" + ", ".join(s.name for s in SIGNALS) + "]"
     experiment = parse_experiment(SMALL, "small.yaml", ("study.samples=1", f"study.store={every}"))
