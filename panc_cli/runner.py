@@ -208,24 +208,31 @@ def _simulate_and_write(
             progress.refresh()
 
         for index, batch in enumerate(batches):
-            batch_results = _guarded(batch, lambda k, n, index=index: report(index, k, n))
-            for result in batch_results:
-                data, metrics = record(result)
-                writer.write_case(data, metrics)
-                if isinstance(result.case, WorldCase):
-                    rows[result.case.case_id] = study.row(data.attrs, metrics)
-            results.extend(_without_signals(result) for result in batch_results)
-            done = _summary(batch_results)
-            progress.update(tasks[index], completed=steps_of(batch[0]), clock=done)
-            progress.update(overall, advance=len(batch_results))
+            # The batch's signals view its recording, which is freed once they are written.
+            written = _write_batch(
+                _guarded(batch, lambda k, n, index=index: report(index, k, n)), writer, rows
+            )
+            results.extend(written)
+            progress.update(tasks[index], completed=steps_of(batch[0]), clock=_summary(written))
+            progress.update(overall, advance=len(written))
             progress.refresh()
     return results
 
 
-def _without_signals(result: CaseResult) -> CaseResult:
-    """The result with its first and last recorded times only, and no signals."""
-    ends = result.time[[0, -1]] if len(result.time) else result.time
-    return dataclasses.replace(result, time=ends, signals={})
+def _write_batch(
+    batch_results: Sequence[CaseResult], writer: RunWriter, rows: dict[str, dict[str, object]]
+) -> list[CaseResult]:
+    """Write a finished batch's cases (and note each study case's row in `rows`); the
+    results with their first and last recorded times only, and no signals."""
+    kept = []
+    for result in batch_results:
+        data, metrics = record(result)
+        writer.write_case(data, metrics)
+        if isinstance(result.case, WorldCase):
+            rows[result.case.case_id] = study.row(data.attrs, metrics)
+        ends = result.time[[0, -1]] if len(result.time) else result.time
+        kept.append(dataclasses.replace(result, time=ends, signals={}))
+    return kept
 
 
 def _summary(results: Sequence[CaseResult]) -> str:

@@ -34,8 +34,9 @@ Progress = Callable[[int, int], None]
 CHUNK_SECONDS = 0.1
 # Robot-steps a second assumed for the first call; each call's time corrects the next.
 FIRST_GUESS_RATE = 1e6
-# The recording of one batch is held in memory until the batch ends; bytes at most.
-RECORDING_BYTES = 512 * 2**20
+# The recording of one batch is held in memory until its cases are written; bytes at
+# most. A study's peak memory is about this plus the process (benchmarks/study.py).
+RECORDING_BYTES = 256 * 2**20
 STATUS = {kernel.OK: "ok", kernel.DIVERGED: "diverged", kernel.SINGULAR: "singular"}
 
 
@@ -43,8 +44,9 @@ STATUS = {kernel.OK: "ok", kernel.DIVERGED: "diverged", kernel.SINGULAR: "singul
 class CaseResult:
     """What the engine produced for one case, with the `Case` it simulated.
 
-    `signals[name]` is (N, components); `time` is (N,), s. The runner turns it into the
-    record that the results file keeps (`metrics.CaseData`).
+    `signals[name]` is (N, components), a view of its batch's recording; `time` is (N,),
+    s. The runner turns it into the record that the results file keeps
+    (`metrics.CaseData`).
     """
 
     case: Case
@@ -167,10 +169,9 @@ def _result(case: Case, arrays: _Arrays, row: int, wall_time_s: float) -> CaseRe
     """Case `row` of a finished batch: its status, message and recorded signals."""
     code, count = int(arrays.status[row]), int(arrays.count[row])
     recording = arrays.out[row, :count]
+    # Views of the batch's recording, not copies: a batch is held in memory once.
     signals = {
-        s.name: np.ascontiguousarray(
-            recording[:, kernel.R[s.name] : kernel.R[s.name] + len(s.components)]
-        )
+        s.name: recording[:, kernel.R[s.name] : kernel.R[s.name] + len(s.components)]
         for s in SIGNALS
         if not s.tnc_only or case.torque == "tnc"
     }
