@@ -158,6 +158,15 @@ class Case:
                 time, values, components = results.signal(self.id, name)
             except KeyError:
                 names = results.signal_names(self.id)
+                if (
+                    name in BY_NAME
+                    and "case" in self.summary
+                    and (self.summary.get("torque") == "tnc" or not BY_NAME[name].tnc_only)
+                ):
+                    raise QueryError(
+                        f"signal {name!r} was not kept for case {self.id}: a study keeps the "
+                        f"signals of its `store`, here: {', '.join(names) or 'none'}"
+                    ) from None
                 if name in BY_NAME and BY_NAME[name].tnc_only:
                     raise QueryError(
                         f"signal {name!r} is recorded in TNC cases only, and case {self.id} "

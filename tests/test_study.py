@@ -212,7 +212,13 @@ def test_a_study_run_stores_its_signals_worlds_and_table(small_run: Path) -> Non
         assert attrs["study_world"] == 5
         case = next(c for c in experiment.cases if c.case_id == "disturbed-neural-tnc.p1.s2")
         assert json.loads(attrs["study_values"]) == case.world.values
-        table = file["study"]
+    absent = panc_process(
+        "query", "signal", str(small_run), "--case", "disturbed-neural-tnc.p1.s2", "--signal", "s"
+    )
+    assert absent.returncode == 2
+    assert "signal 's' was not kept for case disturbed-neural-tnc.p1.s2" in absent.stderr
+    with h5py.File(small_run) as file:
+        groups, table = file["cases"], file["study"]
         assert table["case_id"].asstr()[()].tolist() == [c.case_id for c in experiment.cases]
         assert json.loads(table.attrs["points"]) == [
             {"controllers.tnc.Ks": [20.0, 12.0]},
