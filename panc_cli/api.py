@@ -348,8 +348,8 @@ class Run:
         """The attribute names that `cases(**globs)` and `--where` accept."""
         keys: dict[str, None] = {}
         for case in self._cases.values():
-            keys.update(dict.fromkeys(case.filter_attrs))
-        return list(keys)
+            keys.update(dict.fromkeys(case.summary))  # the keys of filter_attrs, but knc
+        return [*keys, "knc"] if keys else []
 
     def cases(self, **globs: Any) -> list[Case]:
         """The cases whose attributes match every shell-style glob, e.g. `torque="tnc"`.

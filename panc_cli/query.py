@@ -124,7 +124,7 @@ def select_cases(run: Run, where: Sequence[str] = ()) -> list[Case]:
     conditions = parse_where(where)
     cases = run.cases(**{c.key: c.operand for c in conditions if c.op == "="})
     compared = [c for c in conditions if c.op != "="]
-    keys = [*run.filter_keys(), *run.metric_names()]
+    keys = [*run.filter_keys(), *run.metric_names()] if compared else []
     for condition in compared:
         if condition.key not in keys:
             raise unknown("case attribute or metric", condition.key, keys, f"run {run.id}")
@@ -184,7 +184,7 @@ def runs_table(runs: Sequence[Run]) -> Table:
     """One row per run: id, creation time, status, finished and `ok` cases, path."""
     table = Table(["run_id", "created_utc", "status", "cases", "ok", "path"], title="runs")
     for run in runs:
-        statuses = [case.attrs.get("status") for case in run.cases()]
+        statuses = [case.summary.get("status") for case in run.cases()]
         table.rows.append(
             [
                 run.id,
@@ -258,7 +258,7 @@ def metrics_table(
 
 def _with_knc(case: Case) -> dict[str, Any]:
     """The case's attributes and its `knc` (`plain` or `neural`)."""
-    return {**case.attrs, "knc": case.knc}
+    return {**case.summary, "knc": case.knc}
 
 
 STUDY_COLUMNS = ["metric", "point", "case", "worlds", "missing", "median", "q05", "q95"]
