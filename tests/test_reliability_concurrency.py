@@ -8,6 +8,7 @@ writes another.
 from __future__ import annotations
 
 import re
+import signal
 import subprocess
 import threading
 import time
@@ -113,6 +114,9 @@ def test_readers_read_finished_files_while_a_run_writes(tmp_path: Path, short_ru
         while not list(results.glob("*" + PARTIAL)) and time.monotonic() < deadline:
             time.sleep(0.02)
         assert writer.poll() is None and list(results.glob("*" + PARTIAL))
+        # Paused, the run holds its file open for writing however long the readers take
+        # on a busy machine.
+        writer.send_signal(signal.SIGSTOP)
         with ResultsFile(short_run) as want:
             for _ in range(3):
                 with ResultsFile(finished) as got:
@@ -135,6 +139,7 @@ def test_readers_read_finished_files_while_a_run_writes(tmp_path: Path, short_ru
         assert report.returncode == 0, report.stderr
         assert (tmp_path / "r" / "report.html").stat().st_size > 10_000
     finally:
+        writer.send_signal(signal.SIGCONT)
         _, err = writer.communicate(timeout=300)
     assert writer.returncode == 0, err
     assert len(list(results.glob("*.h5"))) == 2 and not list(results.glob("*" + PARTIAL))
