@@ -50,7 +50,7 @@ from oracle import simulate_case  # noqa: E402
 from panc_cli.config import Case, load_experiment, parse_experiment  # noqa: E402
 from panc_cli.engine import kernel  # noqa: E402
 from panc_cli.engine.simulate import compile_engine, run_batch, steps_of  # noqa: E402
-from panc_cli.runner import available_cores  # noqa: E402
+from panc_cli.executors import available_cores  # noqa: E402
 
 PAPER = ROOT / "experiments.yaml"
 COSTLIEST = "disturbed-neural-tnc"

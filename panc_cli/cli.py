@@ -24,6 +24,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from panc_cli import __version__, query
 from panc_cli.api import open_store
 from panc_cli.config import ConfigError, changes_from_defaults, load_experiment
+from panc_cli.executors import ClusterRefused, WorkerError
 from panc_cli.store import ResultsError, make_folder
 from panc_cli.vocabulary import closest_first, did_you_mean, plural
 
@@ -118,16 +119,54 @@ def run(
             "followed by -only-<globs>).",
         ),
     ] = None,
+    executor: Annotated[
+        str,
+        typer.Option(
+            "--executor",
+            metavar="local|dask",
+            help="Where the batches run: local (this process's threads) or dask (a Dask "
+            "cluster: --scheduler, --scheduler-file, or else one started on this machine).",
+        ),
+    ] = "local",
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler",
+            metavar="ADDRESS",
+            help="With --executor dask: the scheduler's address, e.g. tcp://10.0.0.5:8786.",
+        ),
+    ] = None,
+    scheduler_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--scheduler-file",
+            metavar="PATH",
+            help="With --executor dask: the file that dask scheduler --scheduler-file wrote.",
+        ),
+    ] = None,
 ) -> None:
     """Validate, expand and simulate every case; write results/<run_id>.h5.
 
     Example: panc run experiments.yaml --only 'disturbed-*'
+
+    On a Dask cluster: panc run experiments.yaml --executor dask --scheduler tcp://host:8786
     """
     # Imported here: the engine loads numba, which only this command needs.
+    from panc_cli.executors import DaskExecutor, LocalExecutor
     from panc_cli.runner import RunInterrupted, run_experiment
 
     if name is not None and not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
         raise Refused(f"--name {name}: use only letters, digits, _, . and -")
+    if executor not in ("local", "dask"):
+        raise Refused(f"--executor {executor}: choose local or dask")
+    if executor == "local" and (scheduler is not None or scheduler_file is not None):
+        given = "--scheduler" if scheduler is not None else "--scheduler-file"
+        raise Refused(f"{given} needs --executor dask")
+    chosen = (
+        LocalExecutor(jobs)
+        if executor == "local"
+        else DaskExecutor(scheduler, scheduler_file, workers=jobs)
+    )
     experiment = load_experiment(experiments, sets or ())
     cases = list(experiment.cases)
     if only:
@@ -145,11 +184,16 @@ def run(
             jobs=jobs,
             selection=only or (),
             run_name=name,
+            executor=chosen,
         )
     except RunInterrupted as stop:
         again = [f"--only {shlex.quote(glob)}" for glob in only or []]
         again += [f"--set {shlex.quote(given)}" for given in sets or []]
         again += [f"--jobs {jobs}"] if jobs is not None else []
+        again += [f"--executor {executor}"] if executor != "local" else []
+        again += [f"--scheduler {shlex.quote(scheduler)}"] if scheduler is not None else []
+        if scheduler_file is not None:
+            again += [f"--scheduler-file {shlex.quote(str(scheduler_file))}"]
         command = " ".join(["panc run", shlex.quote(str(experiments)), *again, "--resume"])
         stderr.print(f"[yellow]interrupted[/]; finished cases are kept in {stop.path}")
         stderr.print(f"resume with: {command} {shlex.quote(str(stop.path))}", markup=False)
@@ -508,9 +552,12 @@ def main() -> None:
     try:
         # Without standalone mode, typer returns the code of a `typer.Exit` instead of raising.
         code = app(standalone_mode=False)
-    except (ConfigError, ResultsError, Refused) as error:
+    except (ConfigError, ResultsError, Refused, ClusterRefused) as error:
         stderr.print(str(error), markup=False)
         sys.exit(EXIT_REFUSED)
+    except WorkerError as error:  # the cluster's environment, not the input: exit 3
+        stderr.print(f"panc: {error}", markup=False)
+        sys.exit(EXIT_INTERNAL)
     except typer.Exit as done:
         sys.exit(done.exit_code)
     except (typer.Abort, KeyboardInterrupt):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -20,15 +19,8 @@ from rich.progress import (
 )
 
 from panc_cli.config import Case, Experiment
-from panc_cli.engine.kernel import set_threads
-from panc_cli.engine.simulate import (
-    CaseResult,
-    compile_engine,
-    failed,
-    plan_batches,
-    run_batch,
-    steps_of,
-)
+from panc_cli.engine.simulate import CaseResult, failed, run_batch, steps_of
+from panc_cli.executors import Executor, LocalExecutor, Recorded
 from panc_cli.metrics import CaseData, compute_metrics
 from panc_cli.store import PARTIAL, ResultsError, RunWriter, resolve_run, utc_now
 from panc_cli.vocabulary import plural
@@ -93,20 +85,37 @@ def run_experiment(
     jobs: int | None = None,
     selection: Sequence[str] = (),
     run_name: str | None = None,
+    executor: Executor | None = None,
 ) -> RunOutcome:
     """Simulate `cases` and write them to a new results file (or finish `resume`).
 
     selection: the `--only` globs that chose `cases`, and run_name the `--name`, both
     recorded in the file and its run id (RunWriter.create).
 
-    Batches run one after another, each on `jobs` threads (default: every core this
-    process may use); each batch's cases are written and flushed as soon as it finishes.
+    executor: where the batches run (executors.py); by default one after another in this
+    process, each on `jobs` threads (default: every core this process may use). Each
+    batch's cases are written and flushed as soon as it finishes.
     """
     console = console or Console(stderr=True)
-    set_threads(available_cores() if jobs is None else jobs)
-    results_dir = Path(results_dir)
+    with executor or LocalExecutor(jobs) as chosen:
+        return _run(
+            experiment, cases, Path(results_dir), resume, console, selection, run_name, chosen
+        )
+
+
+def _run(
+    experiment: Experiment,
+    cases: Sequence[Case],
+    results_dir: Path,
+    resume: str | None,
+    console: Console,
+    selection: Sequence[str],
+    run_name: str | None,
+    executor: Executor,
+) -> RunOutcome:
+    """run_experiment on an executor that the caller closes."""
     if cases:  # before any file is made: compiling may take a while, and be interrupted
-        _prepare_engine(console)
+        executor.start(console)
     if resume is not None:
         writer, done = _open_resume(resume, results_dir, experiment, cases)
     else:
@@ -116,7 +125,7 @@ def run_experiment(
     kept = [c.case_id for c in cases if c.case_id in done]
     todo = [c for c in cases if c.case_id not in done]
     try:
-        results = _simulate_and_write(plan_batches(todo, MAX_BATCH), writer, console)
+        results = _simulate_and_write(executor.plan(todo, MAX_BATCH), writer, console, executor)
     except KeyboardInterrupt:
         writer.close("incomplete")
         raise RunInterrupted(writer.path) from None
@@ -134,10 +143,12 @@ def run_experiment(
 
 
 def _simulate_and_write(
-    batches: Sequence[Sequence[Case]], writer: RunWriter, console: Console
+    batches: Sequence[Sequence[Case]], writer: RunWriter, console: Console, executor: Executor
 ) -> list[CaseResult]:
-    """Run the batches one after another, writing each batch's cases as it finishes, with
-    a progress bar for all cases and one per batch (time reached, rate, then statuses)."""
+    """Run the batches on `executor`, writing each batch's cases as it finishes, with a
+    progress bar for all cases and, where the executor shows steps (local), one per batch
+    (time reached, rate, then statuses); else the bar of all cases shows the robot-steps a
+    second of the batches finished."""
     columns = (
         TextColumn("{task.description}"),
         BarColumn(),
@@ -157,6 +168,7 @@ def _simulate_and_write(
                 clock="t = 0.0 s",
             )
             for batch in batches
+            if executor.shows_steps
         ]
         first_seen: dict[int, tuple[float, int]] = {}
 
@@ -169,14 +181,21 @@ def _simulate_and_write(
             progress.update(tasks[index], completed=k, clock=clock)
             progress.refresh()
 
-        for index, batch in enumerate(batches):
-            batch_results = _guarded(batch, lambda k, n, index=index: report(index, k, n))
-            for result in batch_results:
-                writer.write_case(*record(result))
+        started, robot_steps = time.perf_counter(), 0
+        for index, records in executor.completed(batches, _simulate_batch, report):
+            for _, data, metrics in records:
+                writer.write_case(data, metrics)
+            batch_results = [result for result, _, _ in records]
             results.extend(batch_results)
-            done = _summary(batch_results)
-            progress.update(tasks[index], completed=steps_of(batch[0]), clock=done)
-            progress.update(overall, advance=len(batch_results))
+            if executor.shows_steps:
+                done = _summary(batch_results)
+                progress.update(tasks[index], completed=steps_of(batches[index][0]), clock=done)
+                progress.update(overall, advance=len(batch_results))
+            else:
+                robot_steps += sum(r.steps_completed for r in batch_results)
+                rate = robot_steps / (time.perf_counter() - started)
+                clock = f"{rate:,.0f} robot-steps/s"
+                progress.update(overall, advance=len(batch_results), clock=clock)
             progress.refresh()
     return results
 
@@ -235,23 +254,14 @@ def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:
     return data, compute_metrics(result.time, result.signals, tail_window)
 
 
-def available_cores() -> int:
-    """The processors this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
+def _simulate_batch(
+    batch: Sequence[Case], report: Callable[[int, int], None] | None
+) -> list[Recorded]:
+    """A batch's results, each with what the file keeps of it: what an executor runs."""
+    return [(result, *record(result)) for result in _guarded(batch, report)]
 
 
-def _prepare_engine(console: Console) -> None:
-    """Load the compiled engine, or compile it on a machine's first run, and say so."""
-    with console.status("loading the engine (the first run on a machine compiles it)"):
-        seconds = compile_engine()
-    if seconds is not None:
-        console.print(f"compiling the engine, once: {seconds:.1f} s")
-
-
-def _guarded(batch: Sequence[Case], report: Callable[[int, int], None]) -> list[CaseResult]:
+def _guarded(batch: Sequence[Case], report: Callable[[int, int], None] | None) -> list[CaseResult]:
     """run_batch, but an unexpected error fails that batch's cases, not the run."""
     try:
         return run_batch(batch, report)

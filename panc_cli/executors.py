@@ -1,0 +1,399 @@
+"""Where a run's batches are simulated: here, on this process's threads, or on a Dask cluster.
+
+The runner plans the batches, hands them to an executor with the function that simulates
+one (`Simulate`: a batch of cases -> its results and what the results file keeps of each),
+and writes each batch as the executor yields it. The executor only decides where that
+function runs:
+
+- `LocalExecutor`: in this process, one batch after another, each on `jobs` threads, with
+  progress inside each batch.
+- `DaskExecutor`: as Dask tasks, one batch a task, on the workers of a scheduler at an
+  address, or of a `distributed.LocalCluster` it starts (one worker process per core).
+  The client stays the one writer of the results file; the workers send back their
+  batches' recorded signals, statuses and metrics.
+
+This module imports neither the engine nor Dask at import time: the command line imports
+its errors, and `panc query` must not load numba.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import pickle
+import signal
+import threading
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Protocol
+
+from panc_cli import __version__
+from panc_cli.vocabulary import plural
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from panc_cli.config import Case
+    from panc_cli.engine.simulate import CaseResult
+    from panc_cli.metrics import CaseData
+
+# A case's result, and what the results file keeps of it (runner.record).
+Recorded = tuple["CaseResult", "CaseData", dict[str, float]]
+# Simulates one batch; the second argument, if not None, is called with (step, steps).
+Simulate = Callable[[Sequence["Case"], Callable[[int, int], None] | None], list[Recorded]]
+# Seconds to wait for a scheduler to answer, and for its first worker.
+CONNECT_SECONDS = 5.0
+WORKER_WAIT_SECONDS = 30.0
+# Dask batches per worker thread: enough that a worker that finishes early finds work,
+# few enough that a batch amortises its task's overhead.
+BATCHES_PER_THREAD = 4
+
+
+class ClusterRefused(Exception):
+    """The cluster cannot be used as asked (exit 2): Dask missing, no scheduler at the
+    address or scheduler file, no worker, options that do not go together."""
+
+
+class WorkerError(Exception):
+    """A worker could not simulate a batch (exit 3): no panc or another version, or an
+    error on the worker; the message names the worker where Dask tells which."""
+
+
+def available_cores() -> int:
+    """The processors this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+class Executor(Protocol):
+    """Runs a run's batches; a context manager that releases what `start` took."""
+
+    shows_steps: bool  # whether `report` is called inside a batch (local) or not (Dask)
+
+    def start(self, console: Console) -> None:
+        """Make ready to simulate (load the engine, reach the workers), before any file
+        is written: a refusal here writes nothing."""
+
+    def plan(self, cases: Sequence[Case], max_batch: int) -> list[list[Case]]:
+        """The batches of `cases`, each of at most `max_batch` cases."""
+
+    def completed(
+        self,
+        batches: Sequence[Sequence[Case]],
+        simulate: Simulate,
+        report: Callable[[int, int, int], None],
+    ) -> Iterator[tuple[int, list[Recorded]]]:
+        """(batch index, its records) of each batch as it finishes, in any order;
+        `report(index, k, n)` on progress inside batch `index` where it can be seen."""
+
+    def __enter__(self) -> Executor: ...
+
+    def __exit__(self, *exc: object) -> None: ...
+
+
+class LocalExecutor:
+    """Batches one after another in this process, each on `jobs` threads (default: every
+    core this process may use)."""
+
+    shows_steps = True
+
+    def __init__(self, jobs: int | None = None) -> None:
+        self.jobs = jobs
+
+    def __enter__(self) -> LocalExecutor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def start(self, console: Console) -> None:
+        from panc_cli.engine.kernel import set_threads
+
+        set_threads(available_cores() if self.jobs is None else self.jobs)
+        prepare_engine(console)
+
+    def plan(self, cases: Sequence[Case], max_batch: int) -> list[list[Case]]:
+        from panc_cli.engine.simulate import plan_batches
+
+        return plan_batches(cases, max_batch)
+
+    def completed(
+        self,
+        batches: Sequence[Sequence[Case]],
+        simulate: Simulate,
+        report: Callable[[int, int, int], None],
+    ) -> Iterator[tuple[int, list[Recorded]]]:
+        for index, batch in enumerate(batches):
+            yield index, simulate(batch, lambda k, n, index=index: report(index, k, n))
+
+
+def prepare_engine(console: Console) -> None:
+    """Load the compiled engine, or compile it on a machine's first run, and say so."""
+    from panc_cli.engine.simulate import compile_engine
+
+    with console.status("loading the engine (the first run on a machine compiles it)"):
+        seconds = compile_engine()
+    if seconds is not None:
+        console.print(f"compiling the engine, once: {seconds:.1f} s")
+
+
+class DaskExecutor:
+    """Batches as Dask tasks on a cluster's workers, written by this client as they finish.
+
+    scheduler: a scheduler's address (`tcp://host:8786`); scheduler_file: the JSON file a
+    scheduler wrote (`dask scheduler --scheduler-file PATH`, dask-jobqueue); neither: a
+    LocalCluster of `workers` processes (default: one per core) of one thread each.
+    """
+
+    shows_steps = False
+
+    def __init__(
+        self,
+        scheduler: str | None = None,
+        scheduler_file: Path | None = None,
+        workers: int | None = None,
+    ) -> None:
+        if scheduler is not None and scheduler_file is not None:
+            raise ClusterRefused("--scheduler and --scheduler-file: give one, not both")
+        if workers is not None and (scheduler is not None or scheduler_file is not None):
+            raise ClusterRefused(
+                "--jobs sets the workers of a cluster on this machine; a scheduler's workers "
+                "bring their own threads (dask worker --nthreads N): leave --jobs out"
+            )
+        self.scheduler = scheduler
+        self.scheduler_file = scheduler_file
+        self.workers = workers
+        self.client: Any = None
+        self.cluster: Any = None
+        self.threads = 0
+        self.futures: dict[Any, int] = {}
+
+    def __enter__(self) -> DaskExecutor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def start(self, console: Console) -> None:
+        try:
+            import distributed
+        except ImportError:
+            raise ClusterRefused(
+                "--executor dask needs Dask's distributed scheduler: pip install 'panc[dask]'"
+            ) from None
+        where = self._connect(distributed, console)
+        prepare, _ = worker_functions(__version__)
+        with console.status(f"loading the engine on the workers of {where}"):
+            loaded = self.client.run(prepare, on_error="return")
+        # A worker without panc, or with another version, fails before anything is written.
+        unfit = [str(answer) for answer in loaded.values() if isinstance(answer, Exception)]
+        if unfit:
+            raise WorkerError("; ".join(unfit))
+        compiled = [seconds for seconds in loaded.values() if seconds is not None]
+        if compiled:
+            console.print(f"compiling the engine on the workers, once: {max(compiled):.1f} s")
+        self.threads = sum(self.client.nthreads().values())
+        console.print(
+            f"Dask: {plural(len(loaded), 'worker')}, {plural(self.threads, 'thread')} at {where}",
+            markup=False,
+        )
+
+    def _connect(self, distributed: Any, console: Console) -> str:
+        """Reach the scheduler (or start a LocalCluster) and wait for a worker; where it is."""
+        if self.scheduler is None and self.scheduler_file is None:
+            starting = console.status("starting a Dask cluster on this machine")
+            with starting, _no_ctrl_c_in_children():
+                self.cluster = distributed.LocalCluster(
+                    n_workers=self.workers or available_cores(),
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=logging.ERROR,
+                )
+            self.client = distributed.Client(self.cluster)
+            return f"a LocalCluster ({self.cluster.scheduler_address})"
+        if self.scheduler_file is not None:
+            address = _address_in(self.scheduler_file)
+            where = f"{address} (from --scheduler-file {self.scheduler_file})"
+        else:
+            address = self.scheduler
+            where = address
+        try:
+            with console.status(f"connecting to the Dask scheduler at {address}"):
+                self.client = distributed.Client(
+                    address, timeout=CONNECT_SECONDS, set_as_default=False
+                )
+        except (OSError, TimeoutError, ValueError) as error:
+            raise ClusterRefused(
+                f"no Dask scheduler answered at {where} within {CONNECT_SECONDS:g} s "
+                f"({error}); start one (dask scheduler) or correct the address"
+            ) from None
+        try:
+            with console.status(f"waiting for a Dask worker at {address}"):
+                self.client.wait_for_workers(1, timeout=WORKER_WAIT_SECONDS)
+        except TimeoutError:
+            raise ClusterRefused(
+                f"the Dask scheduler at {where} has no worker after "
+                f"{WORKER_WAIT_SECONDS:g} s; start one with: dask worker {address}"
+            ) from None
+        return where
+
+    def plan(self, cases: Sequence[Case], max_batch: int) -> list[list[Case]]:
+        from panc_cli.engine.simulate import plan_batches
+
+        # Split so that every worker thread has work, and work to steal at the end.
+        share = len(cases) // (BATCHES_PER_THREAD * max(1, self.threads))
+        return plan_batches(cases, max(1, min(max_batch, share)))
+
+    def completed(
+        self,
+        batches: Sequence[Sequence[Case]],
+        simulate: Simulate,
+        report: Callable[[int, int, int], None],
+    ) -> Iterator[tuple[int, list[Recorded]]]:
+        import distributed
+
+        _, on_worker = worker_functions(__version__)
+        # Pickled here, unpickled on the worker after its panc is checked: a scheduler or a
+        # worker without panc cannot unpickle a Case.
+        self.futures = {
+            self.client.submit(on_worker, pickle.dumps((simulate, batch)), pure=False): index
+            for index, batch in enumerate(batches)
+        }
+        for future in distributed.as_completed(list(self.futures), loop=self.client.loop):
+            index = self.futures.pop(future)
+            try:
+                records = pickle.loads(future.result())
+            except Exception as error:
+                batch = batches[index]
+                raise WorkerError(
+                    f"the batch of {plural(len(batch), 'case')} from {batch[0].case_id} "
+                    f"failed on the Dask cluster: {error}"
+                ) from None
+            yield index, records
+
+    def close(self) -> None:
+        """Cancel the batches not yet done, leave the scheduler, stop a LocalCluster."""
+        if self.client is not None:
+            if self.futures:
+                self.client.cancel(list(self.futures))
+                self.futures = {}
+            self.client.close()
+            self.client = None
+        if self.cluster is not None:
+            self.cluster.close()
+            self.cluster = None
+
+
+def _address_in(scheduler_file: Path) -> str:
+    """The scheduler address that a `dask scheduler --scheduler-file` wrote."""
+    try:
+        address = json.loads(Path(scheduler_file).read_text())["address"]
+    except FileNotFoundError:
+        raise ClusterRefused(
+            f"--scheduler-file {scheduler_file}: no such file; start a scheduler with "
+            f"dask scheduler --scheduler-file {scheduler_file}"
+        ) from None
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise ClusterRefused(
+            f"--scheduler-file {scheduler_file}: not a Dask scheduler file ({error!r}); "
+            "name the file that dask scheduler --scheduler-file wrote"
+        ) from None
+    if not isinstance(address, str):
+        raise ClusterRefused(f"--scheduler-file {scheduler_file}: its address is not text")
+    return address
+
+
+@contextmanager
+def _no_ctrl_c_in_children() -> Iterator[None]:
+    """Start processes that ignore SIGINT: Ctrl-C in a terminal reaches the whole process
+    group, and the LocalCluster's workers must be stopped by this client, not die mid-task.
+
+    CPython installs its KeyboardInterrupt handler only where SIGINT is not ignored, and an
+    ignored signal stays ignored in a spawned child.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def worker_functions(
+    version: str,
+) -> tuple[Callable[[Any], float | None], Callable[[bytes], bytes]]:
+    """The two functions a Dask worker runs: `prepare(dask_worker)` (through `Client.run`)
+    loads the engine (its compile seconds, or None), the task `simulate(payload)` runs a
+    pickled `(Simulate, batch)` and returns its records, pickled.
+
+    Both first check that the worker's panc is `version`, and raise a RuntimeError naming
+    the worker and both versions if not. They are closures on purpose: cloudpickle sends
+    them by value, so that a worker (or scheduler) without panc can run them and say so.
+    """
+
+    def check(address: str) -> None:
+        import sys
+
+        try:
+            import panc_cli
+        except ImportError:
+            found = f"no panc (its Python, {sys.executable}, cannot import panc_cli)"
+        else:
+            if panc_cli.__version__ == version:
+                return
+            found = f"panc {panc_cli.__version__}"
+        raise RuntimeError(
+            f"the Dask worker at {address} has {found}, this client panc "
+            f"{version}: install panc {version} on every worker"
+        )
+
+    def prepare(dask_worker: Any) -> float | None:
+        check(dask_worker.address)
+        from panc_cli.engine.simulate import compile_engine
+
+        return compile_engine()
+
+    def simulate(payload: bytes) -> bytes:
+        import pickle
+
+        from distributed import get_worker
+
+        check(get_worker().address)
+
+        from panc_cli.executors import simulate_here
+
+        return pickle.dumps(simulate_here(*pickle.loads(payload)))
+
+    return prepare, simulate
+
+
+_ONE_AT_A_TIME = threading.Lock()
+
+
+def simulate_here(simulate: Simulate, batch: Sequence[Case]) -> list[Recorded]:
+    """A batch on this Dask worker, on one core: the worker's threads are its cores.
+
+    numba's `workqueue` threading layer (the one left where neither OpenMP nor TBB is
+    found) cannot run two kernels at once: there the batches of a worker take turns, each
+    on all of its threads.
+    """
+    import numba
+    from distributed import get_worker
+
+    from panc_cli.engine.kernel import set_threads
+    from panc_cli.engine.simulate import compile_engine
+
+    compile_engine()  # the threading layer is known once a kernel has run
+    if numba.threading_layer() != "workqueue":
+        set_threads(1)  # per thread: the other Dask threads have their own
+        return simulate(batch, None)
+    with _ONE_AT_A_TIME:
+        set_threads(get_worker().state.nthreads)
+        return simulate(batch, None)

@@ -1,0 +1,338 @@
+"""`panc run --executor dask` (issue 16): the same file as a local run, and its faults.
+
+Every test here starts real processes: `panc run` and, on 127.0.0.1, a `dask scheduler`
+and `dask worker`s (tests/dask_cluster.py), or the LocalCluster panc starts itself; every
+wait is bounded. Files are compared with the local executor's, signals bitwise.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from conftest import PANC, PAPER, ROOT, panc_process, short_text, write_run
+from dask_cluster import OTHER_VERSION, WITHOUT_PANC, Cluster, free_port
+from rich.console import Console
+from test_reliability_crash import assert_same_case, assert_same_run
+
+import panc_cli
+from panc_cli.config import parse_experiment
+from panc_cli.executors import ClusterRefused, DaskExecutor
+from panc_cli.store import PARTIAL, ResultsFile
+
+QUIET = Console(stderr=True, quiet=True)
+# Seconds a `panc run` of this module may take before the test fails instead of hanging.
+RUN_SECONDS = 180
+# Extra cases of 100 s, three kinds in turn, each its own start: on one thread a batch of a
+# few takes about a second, so that a kill lands inside one.
+MANY_CASES, MANY_DURATION = 40, 100.0
+KINDS = (
+    ("nominal", "plain", "ctc"),
+    ("disturbed", "neural", "tnc"),
+    ("disturbed", "plain", "nnc"),
+)
+
+
+def many_text() -> str:
+    """An experiment of one grid case and MANY_CASES extra cases."""
+    lines = [
+        "name: many",
+        f"simulation: {{duration: {MANY_DURATION}, record_every: 100}}",
+        "grid: {scenario: [disturbed], knc: [neural], torque: [tnc]}",
+        "cases:",
+    ]
+    for i in range(MANY_CASES):
+        scenario, knc, torque = KINDS[i % len(KINDS)]
+        start = f"{{relative: [0.2, -0.3, {0.5 + 0.001 * i:.3f}]}}"
+        lines.append(
+            f"  w{i:03d}: {{scenario: {scenario}, knc: {knc}, torque: {torque}, "
+            f"robot: {{q0: {start}}}}}"
+        )
+    return "\n".join(lines) + "\n"
+
+
+@pytest.fixture(scope="module")
+def many(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """The many-case file, and its run by the local executor."""
+    folder = tmp_path_factory.mktemp("many")
+    (folder / "many.yaml").write_text(many_text())
+    reference = write_run(parse_experiment(many_text(), "many.yaml"), folder / "local")
+    return folder / "many.yaml", reference
+
+
+@pytest.fixture(scope="module")
+def short(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """The paper suite shortened to 2 s, and its run by the local executor."""
+    folder = tmp_path_factory.mktemp("short")
+    (folder / "short.yaml").write_text(short_text(2.0))
+    reference = write_run(parse_experiment(short_text(2.0), "short.yaml"), folder / "local")
+    return folder / "short.yaml", reference
+
+
+def the_file(results_dir: Path, pattern: str = "*.h5") -> Path:
+    (path,) = results_dir.glob(pattern)
+    return path
+
+
+def wait_for(condition: object, seconds: float, what: str) -> None:
+    """Poll `condition()` every 20 ms; fail the test after `seconds`."""
+    deadline = time.monotonic() + seconds
+    while not condition():  # type: ignore[operator]
+        if time.monotonic() > deadline:
+            pytest.fail(f"waited {seconds:g} s for {what}")
+        time.sleep(0.02)
+
+
+def finished_in(results_dir: Path) -> int:
+    """The cases of the `.partial` file in `results_dir`, read while its run may still
+    write it: 0 before the file is there or while it cannot be read."""
+    partials = list(results_dir.glob("*" + PARTIAL)) if results_dir.exists() else []
+    try:
+        with ResultsFile(partials[0]) as results:
+            return len(results.case_ids())
+    except Exception:  # none yet, or caught between two writes
+        return 0
+
+
+def test_a_local_cluster_writes_the_file_of_the_local_executor(
+    tmp_path: Path, short: tuple[Path, Path]
+) -> None:
+    experiments, reference = short
+    done = panc_process(
+        "run", str(experiments), "--executor", "dask", "--jobs", "2",
+        "--results-dir", str(tmp_path), timeout=RUN_SECONDS,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "Dask: 2 workers, 2 threads at a LocalCluster" in done.stderr
+    assert re.search(r"all cases .*100% [\d,]+ robot-steps/s", done.stderr), done.stderr
+    assert_same_run(Path(done.stdout.strip().splitlines()[-1]), reference)
+
+
+def readme_commands() -> list[str]:
+    """The commands of README's "Beyond one machine" that start a cluster by hand."""
+    text = (ROOT / "README.md").read_text()
+    section = text.split("## Beyond one machine", 1)[1].split("\n## ", 1)[0]
+    block = re.search(r"```text\n(.*?)```", section, re.DOTALL)
+    assert block, "no command block in Beyond one machine"
+    commands = [line.split("  #", 1)[0].strip() for line in block.group(1).splitlines()]
+    return [command for command in commands if command]
+
+
+def test_the_readme_commands_run_on_loopback(tmp_path: Path, short: tuple[Path, Path]) -> None:
+    scheduler, worker, run = readme_commands()
+    assert scheduler.startswith("dask scheduler --host ") and worker.startswith("dask worker ")
+    assert run.startswith("panc run experiments.yaml --executor dask --scheduler ")
+    port = str(free_port())
+
+    def loopback(command: str) -> list[str]:
+        words = command.replace("SCHEDULER_HOST", "127.0.0.1").replace("8786", port).split()
+        if words[:2] == ["dask", "scheduler"]:
+            words[words.index("--host") + 1] = "127.0.0.1"  # loopback only, whatever it says
+        return [str(Path(PANC[0]).parent / words[0]), *words[1:]]
+
+    reference = short[1]
+    shutil.copy(PAPER, tmp_path / "experiments.yaml")
+    processes = []
+    try:
+        for command in (scheduler, worker):
+            log = open(tmp_path / f"{command.split()[1]}.log", "wb")  # noqa: SIM115
+            processes.append(subprocess.Popen(loopback(command), stdout=log, stderr=log))
+        done = subprocess.run(
+            [*loopback(run), "--set", "simulation.duration=2", "--results-dir", "results"],
+            cwd=tmp_path, capture_output=True, text=True, timeout=RUN_SECONDS, check=False,
+        )  # fmt: skip
+    finally:
+        for process in reversed(processes):
+            process.terminate()
+            process.wait(timeout=30)
+    assert done.returncode == 0, done.stderr
+    assert "Dask: 1 worker" in done.stderr
+    assert_same_run(tmp_path / done.stdout.strip().splitlines()[-1], reference)
+
+
+def test_a_worker_killed_during_a_batch_its_batch_runs_again_elsewhere(
+    tmp_path: Path, many: tuple[Path, Path]
+) -> None:
+    experiments, reference = many
+    results_dir = tmp_path / "results"
+    with Cluster(tmp_path) as cluster:
+        cluster.add_worker()
+        cluster.add_worker()
+        process = subprocess.Popen(
+            [*PANC, "run", str(experiments), "--executor", "dask", "--scheduler",
+             cluster.address, "--results-dir", str(results_dir)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        victim, pid = sorted(cluster.worker_pids().items())[0]
+        wait_for(lambda: finished_in(results_dir) > 0, 60, "a finished batch")
+        # A batch takes about a second; the kill follows the look at once.
+        wait_for(lambda: cluster.client.processing([victim])[victim], 60, "a batch on it")
+        os.kill(pid, signal.SIGKILL)
+        kept = finished_in(results_dir)
+        out, err = process.communicate(timeout=RUN_SECONDS)
+    assert process.returncode == 0, err
+    print(f"worker killed with {kept} of {MANY_CASES + 1} cases written")
+    assert kept < MANY_CASES + 1
+    assert_same_run(Path(out.strip().splitlines()[-1]), reference)
+
+
+def test_the_client_killed_its_partial_file_resumes_with_either_executor(
+    tmp_path: Path, many: tuple[Path, Path]
+) -> None:
+    experiments, reference = many
+    results_dir = tmp_path / "results"
+    with Cluster(tmp_path) as cluster:
+        cluster.add_worker(threads=2)
+        dask = ["--executor", "dask", "--scheduler", cluster.address]
+        process = subprocess.Popen(
+            [*PANC, "run", str(experiments), *dask, "--results-dir", str(results_dir)],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )  # fmt: skip
+        wait_for(lambda: finished_in(results_dir) > 0, 60, "a finished batch")
+        partial = the_file(results_dir, "*" + PARTIAL)
+        process.send_signal(signal.SIGKILL)
+        assert process.wait(timeout=30) == -signal.SIGKILL
+        with ResultsFile(partial) as kept:
+            assert kept.attrs["status"] == "running"  # killed: no time to close it
+            assert 0 < len(kept.case_ids()) < MANY_CASES + 1
+        other = tmp_path / "other"
+        other.mkdir()
+        shutil.copy(partial, other / partial.name)
+        for executor, folder in (([], results_dir), (dask, other)):
+            done = panc_process(
+                "run", str(experiments), *executor, "--results-dir", str(folder),
+                "--resume", str(folder / partial.name), timeout=RUN_SECONDS,
+            )  # fmt: skip
+            assert done.returncode == 0, done.stderr
+            assert_same_run(Path(done.stdout.strip().splitlines()[-1]), reference)
+
+
+def test_ctrl_c_with_a_local_cluster_keeps_the_finished_batches_and_resumes(
+    tmp_path: Path, many: tuple[Path, Path]
+) -> None:
+    experiments, reference = many
+    results_dir = tmp_path / "results"
+    process = subprocess.Popen(
+        [*PANC, "run", str(experiments), "--executor", "dask", "--results-dir",
+         str(results_dir)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    wait_for(lambda: finished_in(results_dir) > 0, 60, "a finished batch")
+    partial = the_file(results_dir, "*" + PARTIAL)
+    process.send_signal(signal.SIGINT)
+    sent = time.monotonic()
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130, err
+    assert time.monotonic() - sent < 15  # s: the cluster's shutdown included
+    assert "Traceback" not in err
+    command = f"panc run {experiments} --executor dask --resume {partial}"
+    assert command in err.replace("\n", "")
+    with ResultsFile(partial) as kept:
+        assert kept.attrs["status"] == "incomplete"
+        assert len(kept.case_ids()) < MANY_CASES + 1
+    done = panc_process(*command.split()[1:], timeout=RUN_SECONDS)
+    assert done.returncode == 0, done.stderr
+    assert_same_run(Path(done.stdout.strip().splitlines()[-1]), reference)
+
+
+def test_no_scheduler_at_the_address_exits_2_within_10_s(tmp_path: Path) -> None:
+    (tmp_path / "short.yaml").write_text(short_text(0.1))
+    address = f"tcp://127.0.0.1:{free_port()}"
+    scheduler_file = tmp_path / "scheduler.json"
+    scheduler_file.write_text(f'{{"type": "Scheduler", "address": "{address}"}}')
+    missing = tmp_path / "missing.json"
+    for where, said in (
+        (["--scheduler", address], f"no Dask scheduler answered at {address} within"),
+        (["--scheduler-file", str(scheduler_file)], f"{address} (from --scheduler-file "),
+        (["--scheduler-file", str(missing)], f"--scheduler-file {missing}: no such file"),
+    ):
+        started = time.monotonic()
+        done = panc_process(
+            "run", str(tmp_path / "short.yaml"), "--executor", "dask", *where,
+            "--results-dir", str(tmp_path / "results"), timeout=60,
+        )  # fmt: skip
+        assert time.monotonic() - started < 10  # s, process start included
+        assert done.returncode == 2, done.stderr
+        assert said in done.stderr and "Traceback" not in done.stderr
+        assert not (tmp_path / "results").exists()  # nothing written
+
+
+@pytest.mark.parametrize(
+    ("prelude", "found"),
+    [(WITHOUT_PANC, "has no panc (its Python"), (OTHER_VERSION, "has panc 0.0.1")],
+    ids=["without-panc", "another-version"],
+)
+def test_a_worker_unfit_for_panc_exits_3_naming_it(
+    tmp_path: Path, prelude: str, found: str
+) -> None:
+    (tmp_path / "short.yaml").write_text(short_text(0.1))
+    with Cluster(tmp_path) as cluster:
+        cluster.add_worker(prelude)
+        (worker,) = cluster.client.nthreads()
+        done = panc_process(
+            "run", str(tmp_path / "short.yaml"), "--executor", "dask", "--scheduler",
+            cluster.address, "--results-dir", str(tmp_path / "results"), timeout=RUN_SECONDS,
+        )  # fmt: skip
+    assert done.returncode == 3, done.stderr
+    said = f"panc: the Dask worker at {worker} {found}"
+    assert said in done.stderr and f"this client panc {panc_cli.__version__}" in done.stderr
+    assert "Traceback" not in done.stderr
+    assert not (tmp_path / "results").exists()  # refused before the file
+
+
+def test_a_worker_with_another_version_joining_late_stops_the_run_at_exit_3(
+    tmp_path: Path, many: tuple[Path, Path]
+) -> None:
+    experiments, reference = many
+    results_dir = tmp_path / "results"
+    with Cluster(tmp_path) as cluster:
+        cluster.add_worker()
+        process = subprocess.Popen(
+            [*PANC, "run", str(experiments), "--executor", "dask", "--scheduler",
+             cluster.address, "--results-dir", str(results_dir)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        wait_for(lambda: finished_in(results_dir) > 0, 60, "a finished batch")
+        cluster.add_worker(OTHER_VERSION)
+        _, err = process.communicate(timeout=RUN_SECONDS)
+    assert process.returncode == 3, err
+    assert "has panc 0.0.1, this client panc" in err and "Traceback" not in err
+    with ResultsFile(the_file(results_dir, "*" + PARTIAL)) as kept, ResultsFile(reference) as want:
+        assert kept.attrs["status"] == "incomplete"
+        assert len(kept.case_ids()) < MANY_CASES + 1
+        for case_id in kept.case_ids():  # finished batches only, each equal to the local one
+            assert_same_case(kept, want, case_id)
+
+
+def test_options_that_do_not_go_together_are_refused(tmp_path: Path) -> None:
+    (tmp_path / "short.yaml").write_text(short_text(0.1))
+    for options, said in (
+        (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler needs --executor dask"),
+        (["--executor", "threads"], "--executor threads: choose local or dask"),
+        (["--executor", "dask", "--scheduler", "tcp://a:1", "--scheduler-file", "f"],
+         "give one, not both"),
+        (["--executor", "dask", "--scheduler", "tcp://a:1", "--jobs", "2"],
+         "leave --jobs out"),
+    ):  # fmt: skip
+        done = panc_process("run", str(tmp_path / "short.yaml"), *options, timeout=60)
+        assert done.returncode == 2, (options, done.stderr)
+        assert said in done.stderr and "Traceback" not in done.stderr
+    with pytest.raises(ClusterRefused):
+        DaskExecutor("tcp://a:1", Path("f"))
+
+
+def test_dask_batches_give_every_worker_thread_work() -> None:
+    experiment = parse_experiment(many_text(), "many.yaml")
+    executor = DaskExecutor()
+    executor.threads = 2
+    batches = executor.plan(experiment.cases, max_batch=1024)
+    assert len(batches) >= 4 * 2
+    assert sorted(c.case_id for b in batches for c in b) == sorted(
+        c.case_id for c in experiment.cases
+    )
