@@ -46,9 +46,10 @@ Simulate = Callable[[Sequence["Case"], Callable[[int, int], None] | None], list[
 # Seconds to wait for a scheduler to answer, and for its first worker.
 CONNECT_SECONDS = 5.0
 WORKER_WAIT_SECONDS = 30.0
-# Dask batches per worker thread: enough that a worker that finishes early finds work,
-# few enough that a batch amortises its task's overhead.
-BATCHES_PER_THREAD = 4
+# Dask batches: at least this many per worker thread, so that a worker that finishes
+# early finds work; at most this many cases each, so that the client writes while the
+# workers simulate and has little left to write when they are done.
+BATCHES_PER_THREAD, DASK_BATCH_CASES = 4, 50
 
 
 class ClusterRefused(Exception):
@@ -190,7 +191,13 @@ class DaskExecutor:
         with console.status(f"loading the engine on the workers of {where}"):
             loaded = self.client.run(prepare, on_error="return")
         # A worker without panc, or with another version, fails before anything is written.
-        unfit = [str(answer) for answer in loaded.values() if isinstance(answer, Exception)]
+        unfit = [
+            str(answer)  # worker_functions' check: it names the worker
+            if isinstance(answer, RuntimeError)
+            else f"the Dask worker at {address} could not load the engine: {answer!r}"
+            for address, answer in loaded.items()
+            if isinstance(answer, Exception)
+        ]
         if unfit:
             raise WorkerError("; ".join(unfit))
         compiled = [seconds for seconds in loaded.values() if seconds is not None]
@@ -212,6 +219,8 @@ class DaskExecutor:
                     threads_per_worker=1,
                     processes=True,
                     dashboard_address=None,
+                    # No dashboard; the scheduler's HTTP server on loopback, on a free port.
+                    scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                     silence_logs=logging.ERROR,
                 )
             self.client = distributed.Client(self.cluster)
@@ -245,9 +254,8 @@ class DaskExecutor:
     def plan(self, cases: Sequence[Case], max_batch: int) -> list[list[Case]]:
         from panc_cli.engine.simulate import plan_batches
 
-        # Split so that every worker thread has work, and work to steal at the end.
         share = len(cases) // (BATCHES_PER_THREAD * max(1, self.threads))
-        return plan_batches(cases, max(1, min(max_batch, share)))
+        return plan_batches(cases, max(1, min(max_batch, DASK_BATCH_CASES, share)))
 
     def completed(
         self,
