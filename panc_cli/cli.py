@@ -24,7 +24,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from panc_cli import __version__, query
 from panc_cli.api import open_store
 from panc_cli.config import ConfigError, changes_from_defaults, load_experiment
-from panc_cli.executors import ClusterRefused, WorkerError
+from panc_cli.executors import ClusterRefused, DaskExecutor, LocalExecutor, WorkerError
 from panc_cli.store import ResultsError, make_folder
 from panc_cli.vocabulary import closest_first, did_you_mean, plural
 
@@ -152,7 +152,6 @@ def run(
     On a Dask cluster: panc run experiments.yaml --executor dask --scheduler tcp://host:8786
     """
     # Imported here: the engine loads numba, which only this command needs.
-    from panc_cli.executors import DaskExecutor, LocalExecutor
     from panc_cli.runner import RunInterrupted, run_experiment
 
     if name is not None and not re.fullmatch(r"[A-Za-z0-9_.-]+", name):

@@ -44,7 +44,7 @@ Recorded = tuple["CaseResult", "CaseData", dict[str, float]]
 # Simulates one batch; the second argument, if not None, is called with (step, steps).
 Simulate = Callable[[Sequence["Case"], Callable[[int, int], None] | None], list[Recorded]]
 # Seconds to wait for a scheduler to answer, and for its first worker.
-CONNECT_SECONDS = 5.0
+CONNECT_SECONDS = 3.0
 WORKER_WAIT_SECONDS = 30.0
 # Dask batches: at least this many per worker thread, so that a worker that finishes
 # early finds work; at most this many cases each, so that the client writes while the
