@@ -21,16 +21,8 @@ from rich.progress import (
 
 from panc_cli import study
 from panc_cli.config import Case, Experiment, WorldCase
-from panc_cli.engine.kernel import set_threads
-from panc_cli.engine.simulate import (
-    CaseResult,
-    compile_engine,
-    failed,
-    plan_batches,
-    run_batch,
-    steps_of,
-)
-from panc_cli.machine import available_cores
+from panc_cli.engine.simulate import CaseResult, failed, run_batch, steps_of
+from panc_cli.executors import Executor, LocalExecutor, Recorded
 from panc_cli.metrics import CaseData, compute_metrics
 from panc_cli.store import PARTIAL, ResultsError, RunWriter, resolve_run, utc_now
 from panc_cli.vocabulary import plural
@@ -95,20 +87,37 @@ def run_experiment(
     jobs: int | None = None,
     selection: Sequence[str] = (),
     run_name: str | None = None,
+    executor: Executor | None = None,
 ) -> RunOutcome:
     """Simulate `cases` and write them to a new results file (or finish `resume`).
 
     selection: the `--only` globs that chose `cases`, and run_name the `--name`, both
     recorded in the file and its run id (RunWriter.create).
 
-    Batches run one after another, each on `jobs` threads (default: every core this
-    process may use); each batch's cases are written and flushed as soon as it finishes.
+    executor: where the batches run (executors.py); by default one after another in this
+    process, each on `jobs` threads (default: every core this process may use). Each
+    batch's cases are written and flushed as soon as it finishes.
     """
     console = console or Console(stderr=True)
-    set_threads(available_cores() if jobs is None else jobs)
-    results_dir = Path(results_dir)
+    with executor or LocalExecutor(jobs) as chosen:
+        return _run(
+            experiment, cases, Path(results_dir), resume, console, selection, run_name, chosen
+        )
+
+
+def _run(
+    experiment: Experiment,
+    cases: Sequence[Case],
+    results_dir: Path,
+    resume: str | None,
+    console: Console,
+    selection: Sequence[str],
+    run_name: str | None,
+    executor: Executor,
+) -> RunOutcome:
+    """run_experiment on an executor that the caller closes."""
     if cases:  # before any file is made: compiling may take a while, and be interrupted
-        _prepare_engine(console)
+        executor.start(console)
     if resume is not None:
         writer, done = _open_resume(resume, results_dir, experiment, cases)
     else:
@@ -119,7 +128,9 @@ def run_experiment(
     todo = [c for c in cases if c.case_id not in done]
     rows: dict[str, dict[str, object]] = {}
     try:
-        results = _simulate_and_write(plan_batches(todo, MAX_BATCH), writer, console, rows)
+        results = _simulate_and_write(
+            executor.plan(todo, MAX_BATCH), writer, console, executor, rows
+        )
         if experiment.study is not None:
             _write_study_table(experiment, cases, writer, rows)
     except KeyboardInterrupt:
@@ -168,10 +179,13 @@ def _simulate_and_write(
     batches: Sequence[Sequence[Case]],
     writer: RunWriter,
     console: Console,
+    executor: Executor,
     rows: dict[str, dict[str, object]],
 ) -> list[CaseResult]:
-    """Run the batches one after another, writing each batch's cases as it finishes, with
-    a progress bar for all cases and one per batch (time reached, rate, then statuses).
+    """Run the batches on `executor`, writing each batch's cases as it finishes, with a
+    progress bar for all cases and, where the executor shows steps (local), one per batch
+    (time reached, rate, then statuses); else the bar of all cases shows the robot-steps a
+    second of the batches finished.
 
     Each study case written adds its row to `rows` (by case id). The results returned
     keep the statuses and the first and last recorded times, not the signals: a study's
@@ -195,6 +209,7 @@ def _simulate_and_write(
                 clock="t = 0.0 s",
             )
             for batch in batches
+            if executor.shows_steps
         ]
         first_seen: dict[int, tuple[float, int]] = {}
 
@@ -207,32 +222,27 @@ def _simulate_and_write(
             progress.update(tasks[index], completed=k, clock=clock)
             progress.refresh()
 
-        for index, batch in enumerate(batches):
-            # The batch's signals view its recording, which is freed once they are written.
-            written = _write_batch(
-                _guarded(batch, lambda k, n, index=index: report(index, k, n)), writer, rows
-            )
-            results.extend(written)
-            progress.update(tasks[index], completed=steps_of(batch[0]), clock=_summary(written))
-            progress.update(overall, advance=len(written))
+        started, robot_steps = time.perf_counter(), 0
+        for index, records in executor.completed(batches, _simulate_batch, report):
+            for result, data, metrics in records:
+                writer.write_case(data, metrics)
+                if isinstance(result.case, WorldCase):
+                    rows[result.case.case_id] = study.row(data.attrs, metrics)
+            batch_results = [result for result, _, _ in records]
+            # The records' signals view the batch's recording: freed before the next batch.
+            del records, data
+            results.extend(batch_results)
+            if executor.shows_steps:
+                done = _summary(batch_results)
+                progress.update(tasks[index], completed=steps_of(batches[index][0]), clock=done)
+                progress.update(overall, advance=len(batch_results))
+            else:
+                robot_steps += sum(r.steps_completed for r in batch_results)
+                rate = robot_steps / (time.perf_counter() - started)
+                clock = f"{rate:,.0f} robot-steps/s"
+                progress.update(overall, advance=len(batch_results), clock=clock)
             progress.refresh()
     return results
-
-
-def _write_batch(
-    batch_results: Sequence[CaseResult], writer: RunWriter, rows: dict[str, dict[str, object]]
-) -> list[CaseResult]:
-    """Write a finished batch's cases (and note each study case's row in `rows`); the
-    results with their first and last recorded times only, and no signals."""
-    kept = []
-    for result in batch_results:
-        data, metrics = record(result)
-        writer.write_case(data, metrics)
-        if isinstance(result.case, WorldCase):
-            rows[result.case.case_id] = study.row(data.attrs, metrics)
-        ends = result.time[[0, -1]] if len(result.time) else result.time
-        kept.append(dataclasses.replace(result, time=ends, signals={}))
-    return kept
 
 
 def _summary(results: Sequence[CaseResult]) -> str:
@@ -302,15 +312,22 @@ def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:
     return data, compute_metrics(result.time, result.signals, tail_window)
 
 
-def _prepare_engine(console: Console) -> None:
-    """Load the compiled engine, or compile it on a machine's first run, and say so."""
-    with console.status("loading the engine (the first run on a machine compiles it)"):
-        seconds = compile_engine()
-    if seconds is not None:
-        console.print(f"compiling the engine, once: {seconds:.1f} s")
+def _simulate_batch(
+    batch: Sequence[Case], report: Callable[[int, int], None] | None
+) -> list[Recorded]:
+    """A batch's results, each with what the file keeps of it: what an executor runs. The
+    results keep their first and last recorded times, not their signals (the records
+    have those), so that a worker sends them once."""
+    return [(_without_signals(result), *record(result)) for result in _guarded(batch, report)]
 
 
-def _guarded(batch: Sequence[Case], report: Callable[[int, int], None]) -> list[CaseResult]:
+def _without_signals(result: CaseResult) -> CaseResult:
+    """The result with its first and last recorded times only, and no signals."""
+    ends = result.time[[0, -1]] if len(result.time) else result.time
+    return dataclasses.replace(result, time=ends, signals={})
+
+
+def _guarded(batch: Sequence[Case], report: Callable[[int, int], None] | None) -> list[CaseResult]:
     """run_batch, but an unexpected error fails that batch's cases, not the run."""
     try:
         return run_batch(batch, report)
