@@ -264,10 +264,19 @@ def test_resume_refuses_when_the_experiment_changed(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["changed.yaml", partial.name])
 
 
+def finished_cases(path: Path) -> list[str]:
+    """The finished cases of a file a run is writing; none while it cannot be read yet."""
+    try:
+        with ResultsFile(path) as growing:
+            return growing.case_ids()
+    except ResultsError:  # reserved, but its root attributes not yet written
+        return []
+
+
 def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(tmp_path: Path) -> None:
-    # A hundred times the crash experiment's length, so that the interrupt lands mid-run
-    # even with the compiled engine on every core.
-    long_yaml = CRASH_YAML.replace("duration: 1.0", "duration: 100.0")
+    # 300 times the crash experiment's length, so that the interrupt lands mid-run even
+    # with the compiled engine on every core.
+    long_yaml = CRASH_YAML.replace("duration: 1.0", "duration: 300.0")
     reference = write_run(parse_experiment(long_yaml, "long.yaml"), tmp_path / "reference")
     experiments = tmp_path / "crash.yaml"
     experiments.write_text(long_yaml)
@@ -281,7 +290,10 @@ def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(tmp_path: Pa
     deadline = time.monotonic() + 30
     while not list(results_dir.glob("*.partial")) and time.monotonic() < deadline:
         time.sleep(0.02)
-    time.sleep(0.3)  # into the first batches
+    (partial,) = results_dir.glob("*.partial")
+    # After the first batch is on disk, however busy the machine: three are still to run.
+    while time.monotonic() < deadline and not finished_cases(partial):
+        time.sleep(0.02)
     process.send_signal(signal.SIGINT)
     sent = time.monotonic()
     _, err = process.communicate(timeout=30)
@@ -289,7 +301,6 @@ def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(tmp_path: Pa
     assert process.returncode == 130, err
     assert stopped_after < 1.0  # seconds
     assert "Traceback" not in err
-    (partial,) = results_dir.glob("*.h5" + PARTIAL)
     command = f"panc run {experiments} --resume {partial}"
     assert command in err.replace("\n", "")
     with ResultsFile(partial) as got:
