@@ -473,6 +473,12 @@ def report_command(
             "--case", metavar="GLOB", help="Report only the cases matching this glob (repeatable)."
         ),
     ] = None,
+    jobs: Annotated[
+        int | None,
+        typer.Option(
+            "--jobs", min=1, metavar="N", help="Processes to draw on (default: every core)."
+        ),
+    ] = None,
     results_dir: ResultsDir = Path("results"),
 ) -> None:
     """Render a run's figures, metrics and claims as report.html (self-contained) and report.pdf.
@@ -498,7 +504,7 @@ def report_command(
         def drawn(done: int, total: int) -> None:
             bar.update(task, completed=done, total=total)
 
-        paths = render_report(resolve_run(run, results_dir), out, chosen, cases or (), drawn)
+        paths = render_report(resolve_run(run, results_dir), out, chosen, cases or (), drawn, jobs)
     for path in paths:
         typer.echo(str(path))
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -20,6 +19,7 @@ from rich.progress import (
 )
 
 from panc_cli.config import Case, Experiment
+from panc_cli.cores import available_cores
 from panc_cli.engine.kernel import set_threads
 from panc_cli.engine.simulate import (
     CaseResult,
@@ -233,14 +233,6 @@ def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:
     )
     tail_window = case.parameters.metrics.tail_window
     return data, compute_metrics(result.time, result.signals, tail_window)
-
-
-def available_cores() -> int:
-    """The processors this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
 
 
 def _prepare_engine(console: Console) -> None:

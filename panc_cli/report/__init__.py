@@ -1,22 +1,26 @@
 """`panc report`: a results file as one self-contained HTML page and a PDF.
 
 The report reads results files only (through `panc_cli.store.ResultsFile`); it never
-simulates. Figures are drawn once each with matplotlib (Agg canvas) and written to every
-format asked for.
+simulates. Figures are drawn with matplotlib (Agg canvas), on every core: the PDF's in
+this process, the HTML page's SVGs in worker processes (`workers`); on one core, each
+figure is drawn once and written to every format asked for.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from contextlib import nullcontext
+from concurrent.futures import as_completed
+from contextlib import ExitStack
 from pathlib import Path
 
 import matplotlib
 
+from panc_cli.cores import available_cores
 from panc_cli.report.figures import STYLE, plan_figures
 from panc_cli.report.html import figure_svg, write_html
 from panc_cli.report.pdf import PdfReport
 from panc_cli.report.tables import Report, load_report
+from panc_cli.report.workers import svg_futures
 from panc_cli.store import make_folder
 
 FORMATS = ("html", "pdf")
@@ -25,19 +29,32 @@ FILE_NAME = "report"
 __all__ = ["FORMATS", "Report", "load_report", "render_report"]
 
 
+def _svg_workers(formats: Sequence[str], jobs: int, figures: int) -> int:
+    """How many worker processes draw the SVGs: none on one core or without HTML.
+
+    With the PDF too, the parent draws the PDF's pages and keeps one core for it.
+    """
+    if "html" not in formats or jobs < 2 or figures < 2:
+        return 0
+    return min(jobs - 1 if "pdf" in formats else jobs, figures)
+
+
 def render_report(
     results_path: str | Path,
     out_dir: str | Path | None = None,
     formats: Sequence[str] = FORMATS,
     cases: Sequence[str] = (),
     progress: Callable[[int, int], None] | None = None,
+    jobs: int | None = None,
 ) -> list[Path]:
     """Write `report.html` and/or `report.pdf` of one results file into `out_dir`.
 
     out_dir: default `reports/<run_id>`. formats: names from FORMATS. cases: globs of the
     case ids to report (default every case). progress(done, total) is called as each
-    figure is drawn. Returns the paths written, in the order of FORMATS. Raises
-    ResultsError when the file is not a readable results file, or no case matches.
+    figure is drawn in each format (total: figures x formats). jobs: processes to draw
+    on (default every core; 1 draws each figure once for both formats, in this
+    process). Returns the paths written, in the order of FORMATS. Raises ResultsError
+    when the file is not a readable results file, or no case matches.
     """
     unknown = sorted(set(formats) - set(FORMATS))
     if unknown:
@@ -47,19 +64,37 @@ def render_report(
     folder = Path("reports") / report.run_id if out_dir is None else Path(out_dir)
     make_folder(folder)
     html_path, pdf_path = folder / f"{FILE_NAME}.html", folder / f"{FILE_NAME}.pdf"
+    total = len(plan.figures) * len(formats)
+    workers = _svg_workers(formats, jobs or available_cores(), len(plan.figures))
+    html_here = "html" in formats and not workers
     svgs: dict[str, str] = {}
-    pdf_context = PdfReport(pdf_path, report) if "pdf" in formats else nullcontext()
-    with matplotlib.rc_context(STYLE), pdf_context as pdf:
-        for done, planned in enumerate(plan.figures):
+    drawn = 0
+    with ExitStack() as stack:
+        futures = (
+            stack.enter_context(svg_futures(Path(results_path), cases, len(plan.figures), workers))
+            if workers
+            else []
+        )
+        pdf = stack.enter_context(PdfReport(pdf_path, report)) if "pdf" in formats else None
+        with matplotlib.rc_context(STYLE):
+            for planned in plan.figures if pdf is not None or html_here else ():
+                if progress is not None:
+                    progress(drawn + sum(f.done() for f in futures), total)
+                figure = planned.draw()
+                if html_here:
+                    svgs[planned.id] = figure_svg(figure, planned.id)
+                    drawn += 1
+                if pdf is not None:
+                    pdf.add_figure(figure, planned)
+                    drawn += 1
+        for future in as_completed(futures):
+            fig_id, svg = future.result()
+            svgs[fig_id] = svg
+            drawn += 1
             if progress is not None:
-                progress(done, len(plan.figures))
-            figure = planned.draw()
-            if "html" in formats:
-                svgs[planned.id] = figure_svg(figure, planned.id)
-            if pdf is not None:
-                pdf.add_figure(figure, planned)
+                progress(drawn, total)
     if progress is not None:
-        progress(len(plan.figures), len(plan.figures))
+        progress(total, total)
     written = []
     if "html" in formats:
         written.append(write_html(report, plan, svgs, html_path))
