@@ -509,6 +509,53 @@ def report_command(
         typer.echo(str(path))
 
 
+@app.command("plot")
+def plot_command(
+    run: RunArg = "latest",
+    cases: Annotated[
+        list[str],
+        typer.Option(
+            "--case",
+            metavar="ID",
+            help="A case id or glob (repeatable); several cases are overlaid.",
+        ),
+    ] = ...,
+    signal: Annotated[
+        str, typer.Option("--signal", metavar="NAME", help="The signal name (docs/results.md).")
+    ] = ...,
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out",
+            metavar="FILE",
+            help="FILE.png or FILE.svg (default: reports/<run_id>-<case>-<signal>.png).",
+        ),
+    ] = None,
+    results_dir: ResultsDir = Path("results"),
+) -> None:
+    """One signal of one or more cases against time, as a PNG or an SVG file.
+
+    Each case is drawn in its control's colour, as in the report; cases of the same
+    control in different line styles.
+
+    Example: panc plot latest --case 'disturbed-neural-*' --signal e_c --out e_c.svg
+    """
+    # Imported here: matplotlib is slow to import and only plot and report need it.
+    from panc_cli.report.plot import SUFFIXES, default_path, render_signal
+
+    chosen = open_store(results_dir).run(run)
+    path = default_path(chosen.id, cases, signal) if out is None else out
+    if path.suffix not in SUFFIXES:
+        raise Refused(f"--out {path}: name a .png or a .svg file")
+    data = render_signal(chosen, cases, signal, path.suffix)  # before anything is written
+    make_folder(path.parent)
+    try:
+        path.write_bytes(data)
+    except OSError as error:
+        raise Refused(f"--out {path}: cannot write it ({error.strerror or error})") from None
+    typer.echo(str(path))
+
+
 def main() -> None:
     """Entry point: run the app, mapping library errors to exit codes in one place."""
     try:

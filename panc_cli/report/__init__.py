@@ -18,7 +18,6 @@ import matplotlib
 from panc_cli.cores import available_cores
 from panc_cli.report.figures import STYLE, plan_figures
 from panc_cli.report.html import figure_svg, write_html
-from panc_cli.report.pdf import PdfReport
 from panc_cli.report.tables import Report, load_report
 from panc_cli.report.workers import svg_futures
 from panc_cli.store import make_folder
@@ -59,6 +58,9 @@ def render_report(
     unknown = sorted(set(formats) - set(FORMATS))
     if unknown:
         raise ValueError(f"unknown report formats {unknown}; the formats are {FORMATS}")
+    # Imported here: matplotlib's PDF backend loads fontTools, which `panc plot` needs not.
+    from panc_cli.report.pdf import PdfReport
+
     report = load_report(results_path, cases)
     plan = plan_figures(report.groups)
     folder = Path("reports") / report.run_id if out_dir is None else Path(out_dir)

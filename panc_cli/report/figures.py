@@ -10,6 +10,7 @@ Lines are thinned for drawing only (`envelope`, `thin`); the stored data never c
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import partial
@@ -30,6 +31,8 @@ COLOUR = {"ctc": "#0072B2", "nnc": "#D55E00", "tnc": "#009E73"}
 # References dashed black, over the controls' lines so that they stay visible.
 REFERENCE = {"color": "black", "linestyle": "--", "linewidth": 1.0, "zorder": 2.5}
 LINE_WIDTH = 1.1
+# `panc plot`: the line styles of the cases of one control, in turn.
+OVERLAY_STYLES = ("-", "--", "-.", ":")
 DRAW_BUCKETS = 600  # a time series is drawn from at most this many (min, max) pairs
 XY_POINTS = 4000  # a trajectory is drawn from at most this many points
 FIG_SIZE = (8.0, 5.0)  # in, as drawn for the HTML page
@@ -348,6 +351,33 @@ def _draw_cases(ax: Axes, cases: Sequence[CaseData], name: str, k: int) -> None:
     ok = [c.signals[name][:, k] for c in cases if c.status == "ok"]
     if ok and len(ok) < len(cases):
         _set_range(ax, np.concatenate(ok))
+
+
+def draw_signal(title: str, cases: Sequence[CaseData], name: str) -> Figure:
+    """Signal `name` (N, components) of each case against time, a row per component.
+
+    Each case in its control's colour (COLOUR); cases of the same control are told apart
+    by the line style (OVERLAY_STYLES) and the legend, which names each case.
+    """
+    figure, axes = _new_figure(title, cases[0].signals[name].shape[1], 1)
+    of_control: Counter[str] = Counter()
+    for case in cases:
+        torque = case.attrs["torque"]
+        style = {
+            **_control_style(case),
+            "linestyle": OVERLAY_STYLES[of_control[torque] % len(OVERLAY_STYLES)],
+        }
+        of_control[torque] += 1
+        label = case.case_id if case.status == "ok" else f"{case.case_id}, {case.status}"
+        for k, ax in enumerate(axes[:, 0]):
+            _series(ax, case, case.signals[name][:, k], label=label, **style)
+    ok = [c.signals[name] for c in cases if c.status == "ok"]
+    for k, ax in enumerate(axes[:, 0]):
+        ax.set_ylabel(axis_label(name, k))
+        if ok and len(ok) < len(cases):
+            _set_range(ax, np.concatenate([values[:, k] for values in ok]))
+    _finish(figure, axes)
+    return figure
 
 
 def _reference_style(case: CaseData, label: str) -> dict[str, object]:
