@@ -1,8 +1,8 @@
 """The PDF report through matplotlib's PdfPages: text pages, then one figure per page.
 
 The text pages are the title page (provenance, the cases that did not end ok, the claims
-in one line each), the claims with their checks, and the metrics tables. All pages are
-A4 landscape; text is set in a monospaced font, `LINES_PER_PAGE` lines a page.
+in one line each), the claims with their checks, the metrics tables and the cases, set
+as tables (`pdftable`). All pages are A4 landscape.
 """
 
 from __future__ import annotations
@@ -11,105 +11,162 @@ import textwrap
 from pathlib import Path
 from types import TracebackType
 
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.backends.backend_pdf import PdfPages
 from matplotlib.figure import Figure
 
 from panc_cli import __version__
+from panc_cli.claims import NOT_APPLICABLE, NOT_REPRODUCED, REPRODUCED
 from panc_cli.report.figures import PlannedFigure, place
-from panc_cli.report.tables import Report, metric_tables, number, provenance_rows
+from panc_cli.report.pdftable import (
+    GREY,
+    INK,
+    PAGE,
+    TEXT_WIDTH,
+    Cell,
+    Column,
+    Row,
+    TextPages,
+)
+from panc_cli.report.tables import Report, case_rows, metric_tables, number, provenance_rows
 
-PAGE = (11.69, 8.27)  # in, A4 landscape
-LINES_PER_PAGE = 50
-TEXT_WIDTH = 150  # characters of the monospaced text per line
 CAPTION_WIDTH = 150  # characters of a figure caption per line
 CAPTION_LINE = 0.17  # in, the height of one line of a caption
-NAME_WIDTH = 26  # characters of the case column of a metrics table
-VALUE_WIDTH = 14
+GOOD, BAD, BEST = "#17692c", "#b42318", "#e3f1e3"
+GROUP_FILL = "#f0f0f0"
+OUTCOME_COLOUR = {REPRODUCED: GOOD, NOT_REPRODUCED: BAD, NOT_APPLICABLE: GREY}
+CASE_COLUMN = 2.2  # in, the case column of a metrics table
+METRIC_COLUMN = 1.2  # in, at most, a metric's column
+HEAD_CUT = 14  # characters: a longer metric name takes two header lines
 
 
-def _wrap(text: str, indent: str = "", width: int = TEXT_WIDTH) -> list[str]:
-    return textwrap.wrap(text, width, initial_indent=indent, subsequent_indent=indent) or [""]
-
-
-def _title_lines(report: Report) -> list[str]:
-    lines = [f"{label:<20}{value}" for label, value in provenance_rows(report)]
-    lines.append(f"{'results file':<20}{report.path.name}")
-    if problems := report.not_ok():
-        lines += ["", "CASES THAT DID NOT END OK"]
-        for c in problems:
-            lines += _wrap(f"{c.case_id}: {c.status}: {c.attrs.get('message', '')}", "  ")
-    if not report.cases:
-        lines += ["", "This results file has no finished case."]
-    lines += ["", "CLAIMS (details on the next pages)"]
-    for claim in report.claims:
-        lines += _wrap(f"{claim.id:<4}{claim.outcome:<16}{claim.kind:<10}{claim.paper}")
-    return lines
-
-
-def _claim_lines(report: Report) -> list[str]:
-    lines = ["Each check reads: measured op threshold, and whether it holds.", ""]
-    for claim in report.claims:
-        lines += _wrap(f"{claim.id}  {claim.outcome.upper()}  ({claim.kind})  {claim.paper}")
-        lines += _wrap(f"test: {claim.test}", "    ")
-        for check in claim.checks:
-            verdict = "holds" if check.holds else "FAILS"
-            lines += _wrap(
-                f"{verdict}  {check.what}: {number(check.measured)} {check.op} "
-                f"{number(check.threshold)}",
-                "    ",
-            )
-        if claim.note:
-            lines += _wrap(claim.note, "    ")
-        lines.append("")
-    return lines
-
-
-def _split(name: str) -> tuple[str, str]:
-    """A column name over two header lines, cut at an underscore when it is too long."""
-    if len(name) < VALUE_WIDTH - 1:
-        return "", name
-    cuts = [i for i, c in enumerate(name) if c == "_" and i < VALUE_WIDTH - 1]
-    cut = min(cuts, key=lambda i: abs(len(name) / 2 - i)) if cuts else VALUE_WIDTH - 2
-    return name[:cut], name[cut:]
-
-
-def _metric_lines(report: Report) -> list[str]:
-    lines = [
-        "Per case, from docs/results.md. * marks the best of a column within its group, among the "
-        "cases that ended ok",
-        "(lowest; mean e_c: closest to zero; H_hat: closest to the true value, Control 1 not "
-        "ranked).",
-    ]
-    for table in metric_tables(report):
-        lines += ["", table.title.upper()]
-        heads = [_split(name) for name in table.columns]
-        for line in range(2):
-            lines.append(" " * NAME_WIDTH + "".join(f"{h[line]:>{VALUE_WIDTH}}" for h in heads))
-        lines.append(" " * NAME_WIDTH + "".join(f"{unit:>{VALUE_WIDTH}}" for unit in table.units))
-        for title, rows in table.sections:
-            lines.append(title)
-            for row in rows:
-                cells = "".join(
-                    f"{cell.text + ('*' if cell.best else ' '):>{VALUE_WIDTH}}"
-                    for cell in row.cells
-                )
-                lines.append(f"  {row.case_id[: NAME_WIDTH - 3]:<{NAME_WIDTH - 2}}{cells}")
-    return lines
-
-
-def text_pages(report: Report) -> list[tuple[str, list[str]]]:
-    """The text pages: (heading, lines) each, at most LINES_PER_PAGE lines."""
-    pages = []
-    blocks = (
-        (f"panc report: {report.run_id}", _title_lines(report)),
-        ("Claims", _claim_lines(report)),
-        ("Metrics", _metric_lines(report)),
+def _title_page(pages: TextPages, report: Report) -> None:
+    """Provenance, the cases that did not end ok, and the claims in one line each."""
+    pages.heading(f"panc report: {report.run_id}", size=16)
+    rows = [(label, value) for label, value in provenance_rows(report)]
+    rows.append(("results file", report.path.name))
+    pages.table(
+        (Column("", 1.6), Column("", TEXT_WIDTH - 1.6)),
+        [Row((Cell(label, bold=True), Cell(value))) for label, value in rows],
     )
-    for heading, lines in blocks:
-        for start in range(0, len(lines), LINES_PER_PAGE):
-            title = heading if start == 0 else f"{heading} (continued)"
-            pages.append((title, lines[start : start + LINES_PER_PAGE]))
+    if problems := report.not_ok():
+        pages.heading("Cases that did not end ok", size=11)
+        pages.table(
+            (Column("case", 2.2), Column("status", 1.0), Column("message", TEXT_WIDTH - 3.2)),
+            [
+                Row((Cell(c.case_id), Cell(c.status, bold=True, colour=BAD),
+                     Cell(str(c.attrs.get("message", "")))))
+                for c in problems
+            ],
+        )  # fmt: skip
+    if not report.cases:
+        pages.paragraph("This results file has no finished case.", colour=BAD)
+    pages.heading("Claims (details on the next pages)", size=11)
+    pages.table(
+        (Column("id", 0.45), Column("outcome", 1.25), Column("kind", 0.8),
+         Column("claim", TEXT_WIDTH - 2.5)),
+        [
+            Row((Cell(c.id, bold=True), _outcome(c.outcome), Cell(c.kind), Cell(c.paper)))
+            for c in report.claims
+        ],
+    )  # fmt: skip
+
+
+def _outcome(outcome: str) -> Cell:
+    return Cell(outcome, bold=True, colour=OUTCOME_COLOUR[outcome])
+
+
+def _claims(pages: TextPages, report: Report) -> None:
+    """Every claim, its test, its checks (measured, threshold, verdict) and its note."""
+    pages.heading("Claims")
+    pages.paragraph(
+        "Each check reads: what is measured, the number measured, the operator and the "
+        "threshold, and whether it holds. Asserted claims hold under the model's defaults; "
+        "reported ones are shown as they come out (docs/claims.md)."
+    )
+    columns = (
+        Column("id", 0.45), Column("kind", 0.75), Column("claim, its test and its checks", 5.6),
+        Column("measured", 1.0, right=True), Column("threshold", 1.15, right=True),
+        Column("outcome", TEXT_WIDTH - 8.95),
+    )  # fmt: skip
+    rows = []
+    for claim in report.claims:
+        head = (Cell(claim.id, bold=True), Cell(claim.kind), Cell(claim.paper, bold=True))
+        rows.append(Row((*head, Cell(""), Cell(""), _outcome(claim.outcome)), rule=True))
+        rows.append(Row((Cell(""), Cell(""), Cell(f"Test: {claim.test}", colour=GREY))))
+        for check in claim.checks:
+            verdict = Cell("✓ holds", colour=GOOD) if check.holds else Cell("✗ fails", colour=BAD)
+            rows.append(
+                Row((Cell(""), Cell(""), Cell(check.what), Cell(number(check.measured), bold=True),
+                     Cell(f"{check.op} {number(check.threshold)}"), verdict))
+            )  # fmt: skip
+        if claim.note:
+            rows.append(Row((Cell(""), Cell(""), Cell(claim.note, colour=GREY, italic=True))))
+    pages.table(columns, rows)
+
+
+def _head(name: str, unit: str) -> str:
+    """A metric's header: its name, over two lines at an underscore when long, its unit."""
+    if len(name) > HEAD_CUT:
+        cuts = [i for i, c in enumerate(name) if c == "_"]
+        if cuts:
+            cut = min(cuts, key=lambda i: abs(len(name) / 2 - i))
+            name = f"{name[:cut]}\n{name[cut:]}"
+    return f"{name}\n{unit}" if unit else name
+
+
+def _metrics(pages: TextPages, report: Report) -> None:
+    """Every metrics table, its rows in the groups of the figures, the best cells shaded."""
+    pages.heading("Metrics")
+    pages.paragraph(
+        "Per case, from docs/results.md. Shaded and bold: the best of the column within its "
+        "group, among the cases that ended ok (lowest; mean e_c: closest to zero; H_hat: "
+        "closest to the true value, Control 1 not ranked). A case that did not end ok is in "
+        "red."
+    )
+    for table in metric_tables(report):
+        width = min(METRIC_COLUMN, (TEXT_WIDTH - CASE_COLUMN) / max(1, len(table.columns)))
+        columns = (
+            Column("case", CASE_COLUMN),
+            *(Column(_head(n, u), width, right=True) for n, u in zip(table.columns, table.units)),
+        )
+        rows = []
+        for title, members in table.sections:
+            rows.append(Row((Cell(title, bold=True),), fill=GROUP_FILL))
+            for row in members:
+                colour = INK if row.status == "ok" else BAD
+                cells = (
+                    Cell(c.text, bold=c.best, fill=BEST if c.best else None) for c in row.cells
+                )
+                rows.append(Row((Cell(f"{row.control}\n{row.case_id}", colour=colour), *cells)))
+        pages.heading(table.title, size=11)
+        pages.table(columns, rows)
+
+
+def _cases(pages: TextPages, report: Report) -> None:
+    """Every case: its label, status, message and the time it was simulated to."""
+    pages.heading("Cases")
+    columns = (
+        Column("case", 2.2), Column("label", 3.6), Column("status", 0.9),
+        Column("message", TEXT_WIDTH - 7.9), Column("simulated to", 1.2, right=True),
+    )  # fmt: skip
+    rows = [
+        Row((Cell(i), Cell(label), Cell(status, colour=GOOD if status == "ok" else BAD),
+             Cell(message), Cell(end)))
+        for i, label, status, message, end in case_rows(report)
+    ]  # fmt: skip
+    pages.table(columns, rows)
+
+
+def text_pages(report: Report) -> list[Figure]:
+    """The pages before the figures: the title page, the claims, the metrics, the cases.
+
+    Each section starts on a page of its own; a table runs onto as many as it needs.
+    """
+    pages: list[Figure] = []
+    for section in (_title_page, _claims, _metrics, _cases):
+        flow = TextPages()
+        section(flow, report)
+        pages += flow.pages
     return pages
 
 
@@ -127,12 +184,7 @@ class PdfReport:
         self._pdf = PdfPages(path, metadata={**metadata, "CreationDate": None})
 
     def __enter__(self) -> PdfReport:
-        for heading, lines in text_pages(self.report):
-            page = Figure(figsize=PAGE)
-            FigureCanvasAgg(page)
-            page.text(0.05, 0.94, heading, size=15, weight="bold", va="top")
-            text = "\n".join(lines)
-            page.text(0.05, 0.88, text, family="monospace", size=8, va="top", linespacing=1.25)
+        for page in text_pages(self.report):
             self._save(page)
         return self
 
