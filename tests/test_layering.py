@@ -55,3 +55,11 @@ def test_a_run_loads_no_plotting_or_dataframe_library(tmp_path: Path) -> None:
     modules, engine = loaded("run", str(short), "--results-dir", str(tmp_path))
     assert engine and "numba" in modules
     assert not modules & {"matplotlib", "pandas", "xarray"}
+
+
+def test_a_plot_loads_neither_the_engine_nor_numba(paper_run: Path, tmp_path: Path) -> None:
+    out = tmp_path / "e_c.png"
+    args = ("plot", str(paper_run), "--case", "disturbed-neural-tnc", "--signal", "e_c")
+    modules, engine = loaded(*args, "--out", str(out))
+    assert out.exists()
+    assert "numba" not in modules and not engine
