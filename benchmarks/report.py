@@ -69,6 +69,7 @@ def main() -> None:
         for _ in range(options.runs):
             for name, checkout in sides.items():
                 times[name].append(timed(checkout, ["report", options.run, "--out", str(out)]))
+                print(f"  report, {name}: {times[name][-1]:.2f} s", flush=True)
         for name, values in times.items():
             shown = ", ".join(f"{v:.2f}" for v in values)
             print(f"report, {name}: median {statistics.median(values):.2f} s ({shown})")

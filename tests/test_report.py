@@ -18,7 +18,7 @@ from panc_cli import cli
 from panc_cli.claims import NOT_APPLICABLE, evaluate_claims
 from panc_cli.config import parse_experiment
 from panc_cli.report import render_report
-from panc_cli.report.figures import DRAW_BUCKETS, envelope
+from panc_cli.report.figures import DRAW_BUCKETS, envelope, plan_figures
 from panc_cli.report.pdf import text_pages
 from panc_cli.report.tables import load_report, number
 from panc_cli.store import ResultsError, ResultsFile
@@ -297,3 +297,20 @@ def test_cli_refuses_an_unknown_format(custom_run: Path, tmp_path: Path) -> None
     assert "unknown format 'pfd'; the formats are pdf, html" in message
     assert "Traceback" not in done.stderr and done.stdout == ""
     assert list(tmp_path.iterdir()) == []
+
+
+def test_drawn_on_one_core_or_several_the_files_are_the_same(
+    custom_run: Path, tmp_path: Path
+) -> None:
+    """Workers draw the SVGs while this process writes the PDF; on one core (jobs=1)
+    each figure is drawn once for both: the same bytes either way, and the progress
+    counts every figure in each format up to the total, never back."""
+    seen: list[tuple[int, int]] = []
+    render_report(custom_run, tmp_path / "one", jobs=1)
+    render_report(custom_run, tmp_path / "two", jobs=2, progress=lambda *d: seen.append(d))
+    for name in ("report.html", "report.pdf"):
+        assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes()
+    total = 2 * len(plan_figures(load_report(custom_run).groups).figures)
+    done = [d for d, _ in seen]
+    assert done == sorted(done) and seen[-1] == (total, total)
+    assert {t for _, t in seen} == {total}

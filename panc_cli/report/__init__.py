@@ -19,7 +19,7 @@ from panc_cli.cores import available_cores
 from panc_cli.report.figures import STYLE, plan_figures
 from panc_cli.report.html import figure_svg, write_html
 from panc_cli.report.tables import Report, load_report
-from panc_cli.report.workers import svg_futures
+from panc_cli.report.workers import FORK, svg_futures
 from panc_cli.store import make_folder
 
 FORMATS = ("html", "pdf")
@@ -29,11 +29,11 @@ __all__ = ["FORMATS", "Report", "load_report", "render_report"]
 
 
 def _svg_workers(formats: Sequence[str], jobs: int, figures: int) -> int:
-    """How many worker processes draw the SVGs: none on one core or without HTML.
+    """How many worker processes draw the SVGs: none on one core, without HTML or fork.
 
     With the PDF too, the parent draws the PDF's pages and keeps one core for it.
     """
-    if "html" not in formats or jobs < 2 or figures < 2:
+    if "html" not in formats or jobs < 2 or figures < 2 or not FORK:
         return 0
     return min(jobs - 1 if "pdf" in formats else jobs, figures)
 
@@ -72,11 +72,7 @@ def render_report(
     svgs: dict[str, str] = {}
     drawn = 0
     with ExitStack() as stack:
-        futures = (
-            stack.enter_context(svg_futures(Path(results_path), cases, len(plan.figures), workers))
-            if workers
-            else []
-        )
+        futures = stack.enter_context(svg_futures(plan, workers)) if workers else []
         pdf = stack.enter_context(PdfReport(pdf_path, report)) if "pdf" in formats else None
         with matplotlib.rc_context(STYLE):
             for planned in plan.figures if pdf is not None or html_here else ():
@@ -92,9 +88,8 @@ def render_report(
         for future in as_completed(futures):
             fig_id, svg = future.result()
             svgs[fig_id] = svg
-            drawn += 1
-            if progress is not None:
-                progress(drawn, total)
+            if progress is not None:  # the futures done, counted as in the loop above
+                progress(drawn + sum(f.done() for f in futures), total)
     if progress is not None:
         progress(total, total)
     written = []

@@ -2,35 +2,34 @@
 
 A figure is drawn by matplotlib in pure Python, about half a second of one core per
 format, so the report is drawn on every core: the parent writes the PDF while the
-workers draw the HTML page's SVGs. Each worker loads the report from the results file
-once (`start`) and draws the figures it is given by their index in the plan (`svg`);
-the plan is the same in every process, as it is made from the file alone. Workers are
-spawned, not forked: they inherit neither the parent's threads (a progress bar's) nor
-its state.
+workers draw the HTML page's SVGs, each figure given by its index in the plan (`svg`).
+Workers are forked from the parent once it has loaded the report and planned its
+figures, so they share them as they are and import nothing: a spawned worker would
+import the caller's main module again, which a script without an
+`if __name__ == "__main__"` guard cannot bear. Where there is no fork (Windows),
+`FORK` is False and the parent draws everything.
 """
 
 from __future__ import annotations
 
 import signal
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
-from multiprocessing import get_context
-from pathlib import Path
+from multiprocessing import get_all_start_methods, get_context
 
 import matplotlib
 
-from panc_cli.report.figures import STYLE, Plan, plan_figures
+from panc_cli.report.figures import STYLE, Plan
 from panc_cli.report.html import figure_svg
-from panc_cli.report.tables import load_report
 
-_PLAN: dict[str, Plan] = {}  # in a worker: "plan", the plan of the report it draws
+FORK = "fork" in get_all_start_methods()
+_PLAN: dict[str, Plan] = {}  # "plan": the plan being drawn, which the workers inherit
 
 
-def start(results_path: str, cases: Sequence[str]) -> None:
-    """A worker's initializer: load the report of `results_path`, `cases` kept."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is for the parent to handle
-    _PLAN["plan"] = plan_figures(load_report(results_path, cases).groups)
+def _ignore_interrupts() -> None:
+    """A worker's initializer: Ctrl-C is for the parent to handle."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def svg(index: int) -> tuple[str, str]:
@@ -41,20 +40,17 @@ def svg(index: int) -> tuple[str, str]:
 
 
 @contextmanager
-def svg_futures(
-    results_path: Path, cases: Sequence[str], figures: int, workers: int
-) -> Iterator[list[Future[tuple[str, str]]]]:
-    """The SVGs of figures 0 .. figures - 1 being drawn by `workers` processes.
+def svg_futures(plan: Plan, workers: int) -> Iterator[list[Future[tuple[str, str]]]]:
+    """The SVGs of every figure of `plan` being drawn by `workers` forked processes.
 
     Leaving the block before they are done (an error, Ctrl-C) cancels those not started.
     """
+    _PLAN["plan"] = plan
     pool = ProcessPoolExecutor(
-        workers,
-        mp_context=get_context("spawn"),
-        initializer=start,
-        initargs=(str(results_path), tuple(cases)),
+        workers, mp_context=get_context("fork"), initializer=_ignore_interrupts
     )
     try:
-        yield [pool.submit(svg, index) for index in range(figures)]
+        yield [pool.submit(svg, index) for index in range(len(plan.figures))]
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+        _PLAN.clear()
