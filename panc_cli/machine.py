@@ -1,4 +1,5 @@
-"""The machine a run is on: what the engine's threads and `panc validate`'s estimate use."""
+"""The machine panc runs on: its processors, for `panc run`'s threads, `panc report`'s
+processes and `panc validate`'s estimate."""
 
 from __future__ import annotations
 
