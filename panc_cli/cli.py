@@ -638,6 +638,14 @@ def report_command(
             "--jobs", min=1, metavar="N", help="Processes to draw on (default: every core)."
         ),
     ] = None,
+    world: Annotated[
+        str | None,
+        typer.Option(
+            "--world",
+            metavar="WORLD",
+            help="For a study, the world to report (p0.s000; default its first).",
+        ),
+    ] = None,
     results_dir: ResultsDir = Path("results"),
 ) -> None:
     """Render a run's figures, metrics and claims as report.html (self-contained) and report.pdf.
@@ -663,7 +671,9 @@ def report_command(
         def drawn(done: int, total: int) -> None:
             bar.update(task, completed=done, total=total)
 
-        paths = render_report(resolve_run(run, results_dir), out, chosen, cases or (), drawn, jobs)
+        paths = render_report(
+            resolve_run(run, results_dir), out, chosen, cases or (), drawn, jobs, world
+        )
     for path in paths:
         typer.echo(str(path))
 

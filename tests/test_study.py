@@ -347,6 +347,19 @@ def test_the_claims_of_a_study_are_those_of_one_world(small_run: Path) -> None:
     assert refused.returncode == 2 and "p0.s0" in refused.stderr
 
 
+def test_the_report_of_a_study_is_that_of_one_world_that_kept_every_signal(
+    small_run: Path, tmp_path: Path
+) -> None:
+    refused = panc_process("report", str(small_run), "--out", str(tmp_path / "r"))
+    assert refused.returncode == 2, refused.stderr
+    said = " ".join(refused.stderr.split())
+    assert "world p0.s0 of" in said and "did not keep z_tilde, v_ref, sigma," in said
+    assert "panc run EXPERIMENTS.yaml --only '*.p0.s0' --set 'study.store=[q, q_r," in said
+    assert not (tmp_path / "r").exists()
+    refused = panc_process("report", str(small_run), "--world", "p5.s0")
+    assert refused.returncode == 2 and "p1.s2" in refused.stderr
+
+
 def test_a_study_of_one_world_equals_the_plain_run_bit_for_bit(tmp_path: Path) -> None:
     every = "[" + ", ".join(s.name for s in SIGNALS) + "]"
     experiment = parse_experiment(SMALL, "small.yaml", ("study.samples=1", f"study.store={every}"))

@@ -45,6 +45,7 @@ def render_report(
     cases: Sequence[str] = (),
     progress: Callable[[int, int], None] | None = None,
     jobs: int | None = None,
+    world: str | None = None,
 ) -> list[Path]:
     """Write `report.html` and/or `report.pdf` of one results file into `out_dir`.
 
@@ -52,7 +53,8 @@ def render_report(
     case ids to report (default every case). progress(done, total) is called as each
     figure is drawn in each format (total: figures x formats). jobs: processes to draw
     on (default every core; 1 draws each figure once for both formats, in this
-    process). Returns the paths written, in the order of FORMATS. Raises ResultsError
+    process). world: of a study, the world to report (default its first). Returns the
+    paths written, in the order of FORMATS. Raises ResultsError
     when the file is not a readable results file, or no case matches.
     """
     unknown = sorted(set(formats) - set(FORMATS))
@@ -61,7 +63,7 @@ def render_report(
     # Imported here: matplotlib's PDF backend loads fontTools, which `panc plot` needs not.
     from panc_cli.report.pdf import PdfReport
 
-    report = load_report(results_path, cases)
+    report = load_report(results_path, cases, world)
     plan = plan_figures(report.groups)
     folder = Path("reports") / report.run_id if out_dir is None else Path(out_dir)
     make_folder(folder)

@@ -24,6 +24,7 @@ from panc_cli.report.tables import (
     number,
     provenance_rows,
 )
+from panc_cli.vocabulary import plural
 
 CSS = """
 body{font:15px/1.5 system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;color:#1d1d1f;
@@ -181,9 +182,17 @@ def _head(title: str) -> str:
 
 def _intro(report: Report, plan: Plan) -> str:
     """The paragraph under the title: the experiment, its counts, how lines are thinned."""
+    world = report.attrs.get("study_world")
+    study = (
+        f"the cases of world {escape(str(world))} of a study of "
+        f"{plural(int(report.attrs.get('worlds', 0)), 'world')} (panc report --world chooses "
+        "another), "
+        if world
+        else ""
+    )
     return (
         f"<p>Experiment <b>{escape(str(report.attrs.get('experiment_name', '')))}</b>, "
-        f"{len(report.cases)} cases, {len(plan.figures)} figures. Every number and figure "
+        f"{study}{len(report.cases)} cases, {len(plan.figures)} figures. Every number and figure "
         "is read from the results file; lines are thinned for drawing only (the minimum "
         "and maximum of each short run of samples are kept), the stored data is not.</p>"
     )

@@ -9,7 +9,7 @@ claims of docs/claims.md as `panc_cli.claims.evaluate_claims` finds them.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from fnmatch import fnmatchcase
 from pathlib import Path
@@ -19,6 +19,7 @@ from panc_cli.api import Run
 from panc_cli.claims import ClaimResult
 from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, CaseData, true_inertia
 from panc_cli.report.figures import Group, control_name, group_cases
+from panc_cli.signals import BY_NAME, SIGNALS
 from panc_cli.store import ResultsError
 
 PROVENANCE = (
@@ -127,14 +128,25 @@ class Report:
         return self.not_ok() + [c for c in self.cases if c.status == "ok"]
 
 
-def load_report(results_path: str | Path, cases: Sequence[str] = ()) -> Report:
+def load_report(
+    results_path: str | Path, cases: Sequence[str] = (), world: str | None = None
+) -> Report:
     """Read a results file (as `api.Run` reads it) into a Report; evaluate the claims.
 
-    cases: globs of the case ids to keep (default every case). Raises ResultsError for a
-    file that is not a results file or whose data is damaged, or when no case matches.
+    cases: globs of the case ids to keep (default every case). world: of a study, the
+    world to report (`p0.s000`, default its first), its cases under the experiment's ids.
+    Raises ResultsError for a file that is not a results file or whose data is damaged,
+    or when no case matches.
     """
     run = Run(results_path)
-    records = run.records()
+    if run.is_study or world is not None:
+        world, records = run.world_records(world)
+        _every_signal_kept(run, world, records)
+        attrs = {**run.attrs, "study_world": world, "worlds": len(run.worlds())}
+        metrics = {base: run.case(f"{base}.{world}").metrics for base in records}
+    else:
+        records, attrs = run.records(), run.attrs
+        metrics = {case.id: case.metrics for case in run.cases()}
     if cases:
         records = {i: r for i, r in records.items() if any(fnmatchcase(i, g) for g in cases)}
         if not records:
@@ -143,10 +155,26 @@ def load_report(results_path: str | Path, cases: Sequence[str] = ()) -> Report:
                 f"{', '.join(run.case_ids())}"
             )
     cases = list(records.values())
-    metrics = {case.id: case.metrics for case in run.cases() if case.id in records}
+    metrics = {case_id: values for case_id, values in metrics.items() if case_id in records}
     return Report(
-        Path(results_path), run.attrs, cases, metrics, run.claims(records), group_cases(cases)
+        Path(results_path), attrs, cases, metrics, run.claims(records), group_cases(cases)
     )
+
+
+def _every_signal_kept(run: Run, world: str, records: Mapping[str, CaseData]) -> None:
+    """Refuse a study's world whose cases did not keep every signal the figures draw."""
+    every = [s.name for s in SIGNALS]
+    for case_id, record in records.items():
+        torque = record.attrs.get("torque")
+        absent = [s.name for s in SIGNALS if s.name not in record.signals]
+        absent = [n for n in absent if torque == "tnc" or not BY_NAME[n].tnc_only]
+        if absent:
+            raise ResultsError(
+                f"world {world} of {run.id}: case {case_id} did not keep "
+                f"{', '.join(absent)} (the study's store), which the figures draw; run the "
+                f"world again with every signal: panc run EXPERIMENTS.yaml --only '*.{world}' "
+                f"--set 'study.store=[{', '.join(every)}]'"
+            )
 
 
 def number(value: float) -> str:
