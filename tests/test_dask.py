@@ -102,6 +102,12 @@ def finished_in(results_dir: Path) -> int:
         return 0
 
 
+def written_bytes(results_dir: Path) -> int:
+    """The size of the `.partial` file in `results_dir`, 0 before it is there."""
+    partials = list(results_dir.glob("*" + PARTIAL)) if results_dir.exists() else []
+    return partials[0].stat().st_size if partials else 0
+
+
 def test_a_local_cluster_writes_the_file_of_the_local_executor(
     tmp_path: Path, short: tuple[Path, Path]
 ) -> None:
@@ -244,7 +250,9 @@ def test_ctrl_c_with_a_local_cluster_keeps_the_finished_batches_and_resumes(
          str(results_dir)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
-    wait_for(lambda: finished_in(results_dir) > 0, 60, "a finished batch")
+    # A case's signals (about 320 kB) on disk: its size tells, where reading a file that
+    # is being written may fail.
+    wait_for(lambda: written_bytes(results_dir) > 320_000, 60, "a finished case")
     partial = the_file(results_dir, "*" + PARTIAL)
     process.send_signal(signal.SIGINT)
     sent = time.monotonic()

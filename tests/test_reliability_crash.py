@@ -264,15 +264,6 @@ def test_resume_refuses_when_the_experiment_changed(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["changed.yaml", partial.name])
 
 
-def finished_cases(path: Path) -> list[str]:
-    """The finished cases of a file a run is writing; none while it cannot be read yet."""
-    try:
-        with ResultsFile(path) as growing:
-            return growing.case_ids()
-    except ResultsError:  # reserved, but its root attributes not yet written
-        return []
-
-
 def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(tmp_path: Path) -> None:
     # 300 times the crash experiment's length, so that the interrupt lands mid-run even
     # with the compiled engine on every core.
@@ -291,8 +282,10 @@ def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(tmp_path: Pa
     while not list(results_dir.glob("*.partial")) and time.monotonic() < deadline:
         time.sleep(0.02)
     (partial,) = results_dir.glob("*.partial")
-    # After the first batch is on disk, however busy the machine: three are still to run.
-    while time.monotonic() < deadline and not finished_cases(partial):
+    # Once a case's signals (about 9.6 MB) are on disk, however busy the machine: three
+    # batches at least are still to run. Its size tells, where reading a file that is
+    # being written may fail.
+    while time.monotonic() < deadline and partial.stat().st_size < 9_000_000:
         time.sleep(0.02)
     process.send_signal(signal.SIGINT)
     sent = time.monotonic()
