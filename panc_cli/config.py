@@ -95,7 +95,20 @@ class Simulation(Strict_):
         return self
 
 
-class FigureEight(Strict_):
+class Reference(Strict_):
+    """What every trajectory shares: how theta_r is obtained (docs/model.md, readings)."""
+
+    theta_r: Literal["formula", "integrated"] = Field(
+        "formula",
+        description="formula: atan2(y_r', x_r') at every t (21); integrated: theta_r(0) = "
+        "theta_r0, then d theta_r / dt = omega_ar",
+    )
+    theta_r0: Real = Field(
+        math.pi / 6, description="theta_r(0) when theta_r is integrated, rad (as printed)"
+    )
+
+
+class FigureEight(Reference):
     """x_r = a_x sin(w_x t), y_r = a_y sin(w_y t) (section 4)."""
 
     kind: Literal["figure_eight"] = "figure_eight"
@@ -103,7 +116,7 @@ class FigureEight(Strict_):
     frequency: PositivePair = Field((0.1, 0.05), description="w_x, w_y, rad/s")
 
 
-class Circle(Strict_):
+class Circle(Reference):
     """x_r = c_x + R sin(w t), y_r = c_y - R cos(w t): counter-clockwise from (c_x, c_y - R)."""
 
     kind: Literal["circle"]
@@ -112,7 +125,7 @@ class Circle(Strict_):
     center: RealPair = Field((0.0, 0.0), description="c_x, c_y, m")
 
 
-class Line(Strict_):
+class Line(Reference):
     """x_r = x_0 + v_x t, y_r = y_0 + v_y t."""
 
     kind: Literal["line"]
@@ -150,6 +163,18 @@ Start = Annotated[
 ]
 
 
+def _velocity_kind(value: Any) -> str:
+    """Which form of `robot.v0` a value is: a string is the reference's."""
+    return "reference" if isinstance(value, str) else "numbers"
+
+
+# `robot.v0`: [v_l, omega_a], or `reference` for the reference's own at t = 0.
+InitialVelocity = Annotated[
+    Annotated[RealPair, Tag("numbers")] | Annotated[Literal["reference"], Tag("reference")],
+    Discriminator(_velocity_kind),
+]
+
+
 class Robot(Strict_):
     mass: Positive = Field(22.9644, description="m, kg")
     inertia: Positive = Field(0.4732, description="I, kg m^2")
@@ -158,7 +183,11 @@ class Robot(Strict_):
         description="initial posture x, y, theta (m, m, rad), absolute; or "
         "{relative: [dx, dy, dtheta]} from the reference's pose at t = 0",
     )
-    v0: RealPair = Field((0.0, 0.0), description="initial velocity v_l, omega_a: m/s, rad/s")
+    v0: InitialVelocity = Field(
+        (0.0, 0.0),
+        description="initial velocity v_l, omega_a (m/s, rad/s); or reference: "
+        "[v_lr(0), omega_ar(0)]",
+    )
 
 
 class KinematicDisturbance(Strict_):
@@ -227,6 +256,11 @@ class KNC(Strict_):
     k3: Positive = Field(0.25, description="(26)")
     Kp: PositivePair = Field((7.5, 15.0), description="diagonal of K_p (52)")
     Gamma: Positive = Field(0.37, description="learning rate of (56)")
+    law: Literal["lyapunov", "as_printed"] = Field(
+        "lyapunov",
+        description="the sign of (56): lyapunov, dW/dt = +Gamma xi sigma*; as_printed, "
+        "(56) for W~ = W - W-hat taken literally, dW/dt = -Gamma xi sigma*",
+    )
     network: Network = Network()
     on_singular: Literal["stop", "floor"] = Field(
         "stop", description="what a singular B0sigma does (docs/model.md)"
@@ -245,12 +279,20 @@ class CTC(Strict_):
 class NNC(Strict_):
     Gamma: PositivePair = Field((120.0, 25.0), description="diagonal of Gamma-bar (90)")
     Kv: PositivePair = Field((45.0, 25.0), description="diagonal of K-bar_v (88)")
+    H_hat0: RealPair = Field(
+        (0.0, 0.0), description="initial estimates W(0) = [m_hat, I_hat] (88), kg, kg m^2"
+    )
 
 
 class TNC(Strict_):
     Lambda: PositivePair = Field((0.5, 0.5), description="diagonal of Lambda_s (61)")
     Ks: PositivePair = Field((20.0, 12.0), description="diagonal of K_s (62)")
     inertia_network: PostureNetwork = PostureNetwork(width=4.0)
+    H_hat0: RealPair = Field(
+        (0.0, 0.0),
+        description="initial estimates H_hat_11(0), H_hat_22(0) (62), kg, kg m^2: every "
+        "weight of W_H,k starts at H_hat0_k / sum of xi_H(q(0))",
+    )
     Gamma_H: PositivePair = Field((3.75, 10.0), description="Gamma_H,k (70)")
     k_H: NonNegative = Field(0.01, description="e-modification of W_H (70)")
     robust_network: Network = Network()
@@ -737,6 +779,7 @@ def _describe(value: Any) -> str:
 # value (but an unknown key, which comes with its own spelling).
 FORMS: dict[Path_, str] = {
     ("robot", "q0"): "write [x, y, theta] (absolute) or {relative: [dx, dy, dtheta]}",
+    ("robot", "v0"): "write [v_l, omega_a] or reference",
 }
 
 

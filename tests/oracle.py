@@ -126,11 +126,19 @@ def reference(trajectory, t: float) -> tuple[float, float, float, float, float]:
     return x_r, y_r, theta_r, v_lr, omega_ar
 
 
+def reference_at_start(p) -> tuple[float, float, float, float, float]:
+    """The reference at t = 0 (21), theta_r(0) being theta_r0 when theta_r is integrated."""
+    x_r, y_r, theta_r, v_lr, omega_ar = reference(p.trajectory, 0.0)
+    if p.trajectory.theta_r == "integrated":
+        theta_r = p.trajectory.theta_r0
+    return x_r, y_r, theta_r, v_lr, omega_ar
+
+
 def start(p) -> list[float]:
     """q(0): robot.q0 as [x, y, theta], or q_r(0) + [dx, dy, dtheta] for {relative: ...}."""
     q0 = p.robot.q0
     if hasattr(q0, "relative"):
-        x_r, y_r, theta_r, _, _ = reference(p.trajectory, 0.0)  # (21) at t = 0
+        x_r, y_r, theta_r, _, _ = reference_at_start(p)
         dx, dy, dtheta = q0.relative
         return [x_r + dx, y_r + dy, theta_r + dtheta]
     return list(q0)
@@ -159,20 +167,26 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
     centres_sigma_star = rbf_centres(knc.network, 2)
     b_sigma_star = knc.network.width
     W_sigma_star = [[0.0] * knc.network.neurons for _ in range(2)]
+    sign_56 = -1.0 if knc.law == "as_printed" else 1.0  # (56) as printed, or Lyapunov's
 
     # Torque controllers
     torque = case.torque
     ctc, nnc, tnc = p.controllers.ctc, p.controllers.nnc, p.controllers.tnc
-    W_hat = [0.0, 0.0]  # NNC (88): [m_hat, I_hat]
+    W_hat = list(nnc.H_hat0)  # NNC (88): [m_hat, I_hat]
     E = [0.0, 0.0]  # TNC (61): integral of e_c
     centres_H = rbf_centres(tnc.inertia_network, 3)
     centres_P = rbf_centres(tnc.robust_network, 2)
-    W_H = [[0.0] * tnc.inertia_network.neurons for _ in range(2)]
     W_P = [[0.0] * tnc.robust_network.neurons for _ in range(2)]
 
     # State
     q = start(p)  # [x, y, theta], theta integrated, never wrapped
-    v = list(p.robot.v0)  # [v_l, omega_a]
+    # [v_l, omega_a], or the reference's [v_lr(0), omega_ar(0)]
+    v = list(reference_at_start(p)[3:] if p.robot.v0 == "reference" else p.robot.v0)
+    # TNC: every weight of W_H,j starts at H_hat0_j / sum(xi_H(q(0))), so H_hat_jj(0) = H_hat0_j
+    xi_H_0 = rbf(q, centres_H, tnc.inertia_network.width)
+    W_H = [[h / sum(xi_H_0) if h != 0 else 0.0] * tnc.inertia_network.neurons for h in tnc.H_hat0]
+    integrated = p.trajectory.theta_r == "integrated"
+    theta_r_state = p.trajectory.theta_r0  # theta_r(0) when integrated
 
     names = [name for name in COMPONENTS if torque == "tnc" or name not in TNC_ONLY]
     times: list[float] = []
@@ -186,6 +200,8 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
 
         # Reference (21)
         x_r, y_r, theta_r, v_lr, omega_ar = reference(p.trajectory, t)
+        if integrated:
+            theta_r = theta_r_state
         q_r = [x_r, y_r, theta_r]
         v_ref = [v_lr, omega_ar]
 
@@ -320,7 +336,7 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
         if neural:
             for j in range(2):
                 dW = [
-                    knc.Gamma * xi * sigma_star[j] for xi in xi_sigma_star
+                    sign_56 * knc.Gamma * xi * sigma_star[j] for xi in xi_sigma_star
                 ]  # (56), for W_sigma_star (docs/model.md)
                 W_sigma_star[j] = [w + dt * dw for w, dw in zip(W_sigma_star[j], dW, strict=True)]
             states["W_sigma_star"] = W_sigma_star[0] + W_sigma_star[1]
@@ -347,6 +363,9 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
             states["E"] = E
         q = [q[i] + dt * q_dot[i] for i in range(3)]  # (1)
         v = [v[j] + dt * v_dot[j] for j in range(2)]  # (82), (84)
+        if integrated:
+            theta_r_state = theta_r + dt * omega_ar  # d theta_r / dt = omega_ar
+            states["theta_r"] = [theta_r_state]
 
         # Divergence (docs/model.md): any state not finite, or |v_j| above the bound
         problem = diverged(q, v, states, bound)

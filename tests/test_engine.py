@@ -183,6 +183,20 @@ cases:
     knc: plain
     torque: nnc
     simulation: {divergence_bound: 0.5}
+  readings-tnc:
+    scenario: disturbed
+    knc: neural
+    torque: tnc
+    trajectory: {kind: figure_eight, theta_r: integrated}
+    robot: {v0: reference}
+    controllers: {knc: {law: as_printed}, tnc: {H_hat0: [20.0, 0.4]}}
+  readings-nnc:
+    scenario: nominal
+    knc: neural
+    torque: nnc
+    trajectory: {kind: circle, theta_r: integrated, theta_r0: 0.1}
+    robot: {q0: {relative: [0.1, -0.1, 0.2]}, v0: reference}
+    controllers: {nnc: {H_hat0: [20.0, 0.5]}}
 """
 
 
@@ -219,6 +233,8 @@ def test_mixed_batch_with_options_equals_the_oracle() -> None:
         "singular-stop-ctc": "singular",
         "singular-floor-ctc": "ok",
         "diverged-nnc": "diverged",
+        "readings-tnc": "ok",
+        "readings-nnc": "ok",
     }
     floor = next(r for r in results if r.case.case_id == "singular-floor-ctc")
     term = floor.signals["z_tilde"][:, 0] + 0.25  # k2 x~ + k3, k2 = 1, k3 = 0.25

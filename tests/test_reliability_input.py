@@ -85,7 +85,7 @@ BAD = {
         "amplitude: [1.0, 1.0]",
         "amplitud: [1.0, 1.0]",
         "trajectory.amplitud",
-        'did you mean "amplitude"? allowed here: kind, amplitude, frequency',
+        'did you mean "amplitude"? allowed here: theta_r, theta_r0, kind, amplitude, frequency',
         "amplitud",
     ),
     "trajectory kind": (

@@ -86,12 +86,16 @@ P_TRAJECTORY, P_OFFSET = P["trajectory"], P["d_v_offset"]
 P_AMPLITUDE, P_FREQUENCY, P_F_S = P["d_v_amplitude"], P["d_v_frequency"], P["f_s"]
 
 # A robot's discrete options: one int64 row.
-OPTIONS = ("torque", "neural", "floor", "disturbed", "sensed")
-O_TORQUE, O_NEURAL, O_FLOOR, O_DISTURBED, O_SENSED = range(len(OPTIONS))
+# `integrated`: theta_r is a state from theta_r(0), not (21)'s formula; `as_printed`: the
+# sign of (56) as printed (docs/model.md, readings).
+OPTIONS = ("torque", "neural", "floor", "disturbed", "sensed", "integrated", "as_printed")
+O_TORQUE, O_NEURAL, O_FLOOR, O_DISTURBED, O_SENSED, O_INTEGRATED, O_AS_PRINTED = range(
+    len(OPTIONS)
+)
 
 # What the Euler step integrates, in this order (the divergence message names them so),
 # then what the backward differences and the singularity test remember of the step before.
-STATES = ("q", "v", "W_v", "W_n", "E", "W_H", "W_P")
+STATES = ("q", "v", "W_v", "W_n", "E", "W_H", "W_P", "theta_r")
 MEMORY_WIDTH = 7  # v_c (2), sigma (2), sigma* (2), k2 x~ + k3 (1)
 
 # A recorded row: the time, then every signal of panc_cli.signals in its order. Written
@@ -136,9 +140,11 @@ INFO_WIDTH = 4
 
 
 @law
-def state_layout(L: int, L_H: int, L_P: int) -> tuple[int, int, int, int, int, int, int, int, int]:
+def state_layout(
+    L: int, L_H: int, L_P: int
+) -> tuple[int, int, int, int, int, int, int, int, int, int]:
     """Where each of STATES starts in a robot's state row, where the integrated part ends
-    and where the row ends: (q, v, W_v, W_n, E, W_H, W_P, integrated, width)."""
+    and where the row ends: (q, v, W_v, W_n, E, W_H, W_P, theta_r, integrated, width)."""
     o_q = 0
     o_v = o_q + 3
     o_W_v = o_v + 2
@@ -146,8 +152,10 @@ def state_layout(L: int, L_H: int, L_P: int) -> tuple[int, int, int, int, int, i
     o_E = o_W_n + 2
     o_W_H = o_E + 2
     o_W_P = o_W_H + 2 * L_H
-    integrated = o_W_P + 2 * L_P
-    return o_q, o_v, o_W_v, o_W_n, o_E, o_W_H, o_W_P, integrated, integrated + MEMORY_WIDTH
+    o_theta_r = o_W_P + 2 * L_P
+    integrated = o_theta_r + 1
+    width = integrated + MEMORY_WIDTH
+    return o_q, o_v, o_W_v, o_W_n, o_E, o_W_H, o_W_P, o_theta_r, integrated, width
 
 
 # ---------------------------------------------------------------- reference and plant
@@ -409,7 +417,7 @@ def _robot(
     kept; info: its INFO_WIDTH details, written when it stops.
     """
     L, L_H, L_P = c_v.shape[1], c_H.shape[1], c_P.shape[1]
-    o_q, o_v, o_W_v, o_W_n, o_E, o_W_H, o_W_P, integrated, _ = state_layout(L, L_H, L_P)
+    o_q, o_v, o_W_v, o_W_n, o_E, o_W_H, o_W_P, o_theta_r, integrated, _ = state_layout(L, L_H, L_P)
     m = integrated  # the memory of the step before
     W_v = X[o_W_v : o_W_v + 2 * L].reshape((2, L))
     W_H = X[o_W_H : o_W_H + 2 * L_H].reshape((2, L_H))
@@ -418,6 +426,8 @@ def _robot(
     x_v, x_P = np.empty(2), np.empty(2)
     torque, neural, floor = o[O_TORQUE], o[O_NEURAL] != 0, o[O_FLOOR] != 0
     disturbed, sensed = o[O_DISTURBED] != 0, o[O_SENSED] != 0
+    integrated_theta_r = o[O_INTEGRATED] != 0
+    sign_v = -1.0 if o[O_AS_PRINTED] != 0 else 1.0  # of (56)
     k1_, k2, k3 = p[P_K1], p[P_K2], p[P_K3]
     H1, H2 = p[P_H], p[P_H + 1]
 
@@ -425,6 +435,8 @@ def _robot(
         t = k * dt
         row = out[count]
         x_r, y_r, theta_r, v_lr, omega_ar = reference(t, p[P_TRAJECTORY : P_TRAJECTORY + 10])
+        if integrated_theta_r:
+            theta_r = X[o_theta_r]
         d_v1 = d_v2 = d_v_dot1 = d_v_dot2 = 0.0
         if disturbed:
             d_v1, d_v_dot1 = kinematic_disturbance(
@@ -522,9 +534,11 @@ def _robot(
         X[o_q + 2] = theta + dt * u2  # (1)
         X[o_v] = v1 + dt * acceleration(tau1, tau_p1, H1, d_v_dot1)  # (82), (84)
         X[o_v + 1] = v2 + dt * acceleration(tau2, tau_p2, H2, d_v_dot2)  # (82), (84)
-        if neural:  # (56), for W-hat: dW_k/dt = Gamma xi(sigma*) sigma*_k
-            learn(W_v, 0, xi_v, p[P_GAMMA_V] * star1, 0.0, dt)
-            learn(W_v, 1, xi_v, p[P_GAMMA_V] * star2, 0.0, dt)
+        if integrated_theta_r:
+            X[o_theta_r] = theta_r + dt * omega_ar
+        if neural:  # (56), for W-hat: dW_k/dt = +-Gamma xi(sigma*) sigma*_k
+            learn(W_v, 0, xi_v, sign_v * p[P_GAMMA_V] * star1, 0.0, dt)
+            learn(W_v, 1, xi_v, sign_v * p[P_GAMMA_V] * star2, 0.0, dt)
         if torque == NNC:
             X[o_W_n] = H_hat1 + dt * W_n_dot1  # (90)
             X[o_W_n + 1] = H_hat2 + dt * W_n_dot2  # (90)
@@ -550,7 +564,7 @@ def _robot(
         speed = max(abs(X[o_v]), abs(X[o_v + 1]))
         if not finite or speed > p[P_BOUND]:
             mask = 0
-            starts = (o_q, o_v, o_W_v, o_W_n, o_E, o_W_H, o_W_P, integrated)
+            starts = (o_q, o_v, o_W_v, o_W_n, o_E, o_W_H, o_W_P, o_theta_r, integrated)
             for j in range(len(STATES)):
                 for i in range(starts[j], starts[j + 1]):
                     if not math.isfinite(X[i]):

@@ -64,15 +64,47 @@ def coefficients(parameters: Parameters) -> tuple[float, ...]:
     raise TypeError(f"unknown trajectory {path!r}")  # pragma: no cover - config admits none
 
 
+def initial_reference(parameters: Parameters) -> tuple[float, float, float, float, float]:
+    """(x_r, y_r, theta_r, v_lr, omega_ar) at t = 0 from the kernel's own law (21), with
+    theta_r(0) = `trajectory.theta_r0` when theta_r is integrated."""
+    x_r, y_r, theta_r, v_lr, omega_ar = kernel.reference(0.0, np.array(coefficients(parameters)))
+    if parameters.trajectory.theta_r == "integrated":
+        theta_r = parameters.trajectory.theta_r0
+    return x_r, y_r, theta_r, v_lr, omega_ar
+
+
 def initial_posture(parameters: Parameters) -> tuple[float, float, float]:
     """q(0), m, m, rad: `robot.q0` as written, or, for {relative: [dx, dy, dtheta]}, the
-    reference's pose at t = 0 from the kernel's own law plus the offset."""
+    reference's pose at t = 0 plus the offset."""
     q0 = parameters.robot.q0
     if not isinstance(q0, RelativeStart):
         return q0
-    x_r, y_r, theta_r, _, _ = kernel.reference(0.0, np.array(coefficients(parameters)))
+    x_r, y_r, theta_r, _, _ = initial_reference(parameters)
     dx, dy, dtheta = q0.relative
     return (x_r + dx, y_r + dy, theta_r + dtheta)
+
+
+def initial_velocity(parameters: Parameters) -> tuple[float, float]:
+    """v(0) = [v_l, omega_a], m/s and rad/s: `robot.v0` as written, or for `reference`
+    the reference's [v_lr(0), omega_ar(0)] (21)."""
+    v0 = parameters.robot.v0
+    if v0 == "reference":
+        return initial_reference(parameters)[3:]
+    return v0
+
+
+def initial_inertia_weights(parameters: Parameters, q0: tuple[float, float, float]) -> np.ndarray:
+    """TNC's W_H(0) (2, L_H): every weight of subnet k is H_hat0_k / sum_l xi_H,l(q(0)), so
+    that H_hat_kk(0) = W_H,k^T xi_H(q(0)) = H_hat0_k (62); zero when H_hat0_k is."""
+    tnc = parameters.controllers.tnc
+    network = tnc.inertia_network
+    if not any(tnc.H_hat0):  # the default: no network to evaluate
+        return np.zeros((2, network.neurons))
+    xi = np.empty(network.neurons)
+    kernel.features(np.array(q0), np.ascontiguousarray(centres(network, 3).T), network.width, xi)
+    total = float(np.sum(xi))
+    weights = [h / total if h != 0 else 0.0 for h in tnc.H_hat0]
+    return np.repeat(np.array(weights)[:, None], network.neurons, axis=1)
 
 
 def _parameters(case: Case) -> list[float]:
@@ -124,6 +156,8 @@ def _options(case: Case) -> list[int]:
         "floor": p.controllers.knc.on_singular == "floor",
         "disturbed": case.scenario == "disturbed",
         "sensed": p.disturbance.sensors_see_disturbance,
+        "integrated": p.trajectory.theta_r == "integrated",
+        "as_printed": p.controllers.knc.law == "as_printed",
     }
     return [int(values[name]) for name in kernel.OPTIONS]
 
@@ -178,10 +212,15 @@ def pack(cases: Sequence[Case]) -> Packed:
     L_H, L_P = tnc.inertia_network.neurons, tnc.robust_network.neurons
     layout = kernel.state_layout(L, L_H, L_P)
     X0 = np.zeros((len(cases), layout[-1]))
+    o_q, o_v, _, o_W_n, _, o_W_H, _, o_theta_r = layout[:8]
     for row, case in enumerate(cases):
-        robot = case.parameters.robot
-        X0[row, layout[0] : layout[0] + 3] = initial_posture(case.parameters)
-        X0[row, layout[1] : layout[1] + 2] = robot.v0
+        p = case.parameters
+        q0 = initial_posture(p)
+        X0[row, o_q : o_q + 3] = q0
+        X0[row, o_v : o_v + 2] = initial_velocity(p)
+        X0[row, o_W_n : o_W_n + 2] = p.controllers.nnc.H_hat0
+        X0[row, o_W_H : o_W_H + 2 * L_H] = initial_inertia_weights(p, q0).ravel()
+        X0[row, o_theta_r] = initial_reference(p)[2]
     return Packed(
         parameters=np.array([_parameters(case) for case in cases], dtype=np.float64),
         options=np.array([_options(case) for case in cases], dtype=np.int64),
