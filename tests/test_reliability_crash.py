@@ -278,7 +278,8 @@ def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(tmp_path: Pa
         stderr=subprocess.PIPE,
         text=True,
     )
-    deadline = time.monotonic() + 30
+    # Generous: on a loaded machine loading the compiled engine alone takes seconds.
+    deadline = time.monotonic() + 180
     while not list(results_dir.glob("*.partial")) and time.monotonic() < deadline:
         time.sleep(0.02)
     (partial,) = results_dir.glob("*.partial")
@@ -287,6 +288,7 @@ def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(tmp_path: Pa
     # being written may fail.
     while time.monotonic() < deadline and partial.stat().st_size < 9_000_000:
         time.sleep(0.02)
+    assert partial.stat().st_size >= 9_000_000, "no batch was written within the deadline"
     process.send_signal(signal.SIGINT)
     sent = time.monotonic()
     _, err = process.communicate(timeout=30)
