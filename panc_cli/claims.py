@@ -3,18 +3,26 @@
 Each claim is a list of checks; a check compares one measured number with a threshold.
 A claim is reproduced when every check holds, not applicable when a case it needs is
 missing or did not end `ok`.
+
+The checks read a case through its claim quantities (`claim_quantities`): a few named
+scalars, tail means and final values, computed by one function from the case's signals.
+A study's runner computes them while every signal is still there and keeps them in the
+case group and in the `/study` table, so that the claims of thousands of worlds read the
+table only (`evaluate_worlds`, `summarize`).
 """
 
 from __future__ import annotations
 
+import json
+import math
 import operator
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from panc_cli.metrics import CaseData, e_pos, tail_mask, total_variation, true_inertia
-from panc_cli.signals import BY_NAME
+from panc_cli.metrics import CaseData, e_pos, tail_mask, total_variation
 from panc_cli.vocabulary import KNC_VARIANTS, TORQUES, is_paper_case, paper_id
 
 REPRODUCED = "reproduced"
@@ -40,7 +48,19 @@ class Check:
 
     @property
     def holds(self) -> bool:
-        return not np.isnan(self.measured) and _OPS[self.op](self.measured, self.threshold)
+        return not math.isnan(self.measured) and _OPS[self.op](self.measured, self.threshold)
+
+    @property
+    def margin(self) -> float:
+        """How far `measured` is on the holding side of the threshold, in units of the
+        threshold (every threshold of docs/claims.md is positive): `(threshold −
+        measured) / threshold` for `<=` and `<`, `(measured − threshold) / threshold` for
+        `>=` and `>`; −inf when `measured` is NaN. A check that fails has a margin ≤ 0."""
+        if math.isnan(self.measured):
+            return -math.inf
+        below = self.op in ("<=", "<")
+        gap = self.threshold - self.measured if below else self.measured - self.threshold
+        return gap / abs(self.threshold)
 
 
 @dataclass
@@ -53,6 +73,141 @@ class ClaimResult:
     checks: list[Check] = field(default_factory=list)
     note: str = ""
 
+    def worst_check(self) -> Check | None:
+        """The check of least margin (`Check.margin`): the one closest to failing, or
+        failing by most; the first of them on a tie; None without checks."""
+        return min(self.checks, key=lambda check: check.margin, default=None)
+
+
+# The claim quantities: name -> (unit, the signal it is computed from, or None for a
+# parameter of the case). Tail means are over the claims' 25 s tail (docs/claims.md).
+QUANTITIES: dict[str, tuple[str, str | None]] = {
+    "mean_e_pos": ("m", "e"),
+    "mean_abs_e_theta": ("rad", "e"),
+    "mean_e_c_1": ("m/s", "e_c"),
+    "mean_e_c_2": ("rad/s", "e_c"),
+    "mean_abs_sigma_1": ("m", "sigma"),
+    "mean_abs_sigma_2": ("m", "sigma"),
+    "mean_P_hat_v_1": ("m/s", "P_hat_v"),
+    "mean_P_hat_v_2": ("rad/s", "P_hat_v"),
+    "mean_P_hat_s_1": ("N", "P_hat_s"),
+    "mean_P_hat_s_2": ("N m", "P_hat_s"),
+    "final_H_hat_1": ("kg", "H_hat"),
+    "final_H_hat_2": ("kg m^2", "H_hat"),
+    "tv_tau_1": ("N/s", "tau"),
+    "tv_tau_2": ("N m/s", "tau"),
+    "mass": ("kg", None),
+    "inertia": ("kg m^2", None),
+    "f_s_1": ("N", None),
+    "f_s_2": ("N m", None),
+}
+# The case-group attributes of a study's case that keep its quantities (a JSON object)
+# and its non-default options (a JSON list), computed when it was recorded.
+QUANTITIES_ATTRIBUTE = "claim_quantities"
+OPTIONS_ATTRIBUTE = "claim_options"
+
+
+def claim_quantities(
+    time: np.ndarray, signals: Mapping[str, np.ndarray], parameters: Mapping[str, Any]
+) -> dict[str, float]:
+    """Every claim quantity of one case (`QUANTITIES`, in that order) that its signals
+    allow: those of a signal it lacks are left out; all but the parameters' for a case
+    with no recorded sample.
+
+    time: (N,) s; signals[name]: (N, components); parameters: the resolved case's
+    `parameters` (JSON dict). A diverged case's quantities may be inf or NaN, silently.
+    """
+    robot, f_s = parameters["robot"], parameters["disturbance"]["f_s"]
+    out: dict[str, float] = {}
+    if len(time):
+        tail = tail_mask(time)
+        with np.errstate(over="ignore", invalid="ignore"):
+            if "e" in signals:
+                out["mean_e_pos"] = float(np.mean(e_pos(signals)[tail]))
+                out["mean_abs_e_theta"] = float(np.mean(np.abs(signals["e"][tail, 2])))
+            for name, key, absolute in (
+                ("e_c", "mean_e_c", False),
+                ("sigma", "mean_abs_sigma", True),
+                ("P_hat_v", "mean_P_hat_v", False),
+                ("P_hat_s", "mean_P_hat_s", False),
+            ):
+                if name in signals:
+                    values = signals[name][tail]
+                    for k in (0, 1):
+                        column = np.abs(values[:, k]) if absolute else values[:, k]
+                        out[f"{key}_{k + 1}"] = float(np.mean(column))
+            if "H_hat" in signals:
+                for k in (0, 1):
+                    out[f"final_H_hat_{k + 1}"] = float(signals["H_hat"][-1, k])
+            if "tau" in signals:
+                per_second = total_variation(time, signals["tau"])
+                out.update(tv_tau_1=float(per_second[0]), tv_tau_2=float(per_second[1]))
+    out.update(mass=float(robot["mass"]), inertia=float(robot["inertia"]))
+    out.update(f_s_1=float(f_s[0]), f_s_2=float(f_s[1]))
+    return {name: out[name] for name in QUANTITIES if name in out}
+
+
+# Options of docs/model.md whose non-default value changes what a claim measures.
+DEFAULT_OPTIONS = {
+    ("disturbance", "sensors_see_disturbance"): True,
+    ("controllers", "knc", "on_singular"): "stop",
+    ("controllers", "knc", "network", "layout"): "diagonal",
+    ("controllers", "tnc", "inertia_network", "layout"): "diagonal",
+    ("controllers", "tnc", "robust_network", "layout"): "diagonal",
+    ("simulation", "integrator"): "euler",
+    ("trajectory", "kind"): "figure_eight",
+}
+
+
+_OPTION_PATHS = tuple(".".join(path) for path in DEFAULT_OPTIONS)
+
+
+def claim_options(parameters: Mapping[str, Any]) -> list[str]:
+    """The options of `DEFAULT_OPTIONS` the case sets otherwise, as `path = value`."""
+    found = []
+    for path, default in DEFAULT_OPTIONS.items():
+        value: Any = parameters
+        for part in path:
+            value = value.get(part, default) if isinstance(value, dict) else default
+        if value != default:
+            found.append(f"{'.'.join(path)} = {value}")
+    return found
+
+
+@dataclass(frozen=True)
+class ClaimCase:
+    """What the claims read of one case: its kind and status, its claim quantities and
+    its non-default options (`claim_options`)."""
+
+    status: str
+    scenario: str | None
+    knc_neural: bool | None
+    torque: str | None
+    quantities: Mapping[str, float]
+    options: tuple[str, ...] = ()
+
+
+def claim_case(case: CaseData) -> ClaimCase:
+    """A recorded case as the claims read it: the quantities and options its group keeps
+    (a study's case, computed from every signal when it was recorded), or else computed
+    now from the signals it has."""
+    c = case.config
+    parameters = c.get("parameters", {})
+    if QUANTITIES_ATTRIBUTE in case.attrs:
+        quantities = json.loads(case.attrs[QUANTITIES_ATTRIBUTE])
+        options = json.loads(case.attrs.get(OPTIONS_ATTRIBUTE, "[]"))
+    else:
+        quantities = claim_quantities(case.time, case.signals, parameters)
+        options = claim_options(parameters)
+    return ClaimCase(
+        case.status,
+        c.get("scenario"),
+        c.get("knc_neural"),
+        c.get("torque"),
+        quantities,
+        tuple(options),
+    )
+
 
 @dataclass(frozen=True)
 class _Claim:
@@ -61,7 +216,7 @@ class _Claim:
     test: str
     kind: str
     needs: tuple[str, ...]
-    evaluate: Callable[[Mapping[str, CaseData]], list[Check]]
+    evaluate: Callable[[Mapping[str, ClaimCase]], list[Check]]
 
 
 def _ratio(a: float, b: float) -> float:
@@ -71,70 +226,61 @@ def _ratio(a: float, b: float) -> float:
     return a / b
 
 
-def _tail(case: CaseData, name: str) -> np.ndarray:
-    return case.signals[name][tail_mask(case.time)]
+def _q(case: ClaimCase, name: str) -> float:
+    """A claim quantity; KeyError(name) when the case lacks it (a signal not kept)."""
+    return float(case.quantities[name])
 
 
-def _mean_e_pos(case: CaseData) -> float:
-    return float(np.mean(e_pos(case.signals)[tail_mask(case.time)]))
+def _mean_e_pos(case: ClaimCase) -> float:
+    return _q(case, "mean_e_pos")
 
 
-def _mean(case: CaseData, name: str, k: int) -> float:
-    return float(np.mean(_tail(case, name)[:, k]))
-
-
-def _mean_abs(case: CaseData, name: str, k: int) -> float:
-    return float(np.mean(np.abs(_tail(case, name)[:, k])))
-
-
-def _f_s(case: CaseData) -> tuple[float, float]:
-    return tuple(case.config["parameters"]["disturbance"]["f_s"])  # type: ignore[return-value]
-
-
-def _total_variation(case: CaseData) -> float:
+def _total_variation(case: ClaimCase) -> float:
     """tv_tau_1 + tv_tau_2: the torques' total variation per second."""
-    return float(np.sum(total_variation(case.time, case.signals["tau"])))
+    return _q(case, "tv_tau_1") + _q(case, "tv_tau_2")
 
 
-def _inertia_error(case: CaseData, k: int) -> float:
+def _inertia_error(case: ClaimCase, k: int) -> float:
     """|H_hat_kk(final) - H_kk| / H_kk, with H = diag(m, I) of the case's robot."""
-    true = true_inertia(case)[k]
-    return abs(float(case.signals["H_hat"][-1, k]) - true) / true
+    true = _q(case, ("mass", "inertia")[k])
+    return abs(_q(case, f"final_H_hat_{k + 1}") - true) / true
 
 
 NOMINAL = tuple(paper_id("nominal", neural, t) for neural in (False, True) for t in TORQUES)
 
 
-def _p1(c: Mapping[str, CaseData]) -> list[Check]:
+def _p1(c: Mapping[str, ClaimCase]) -> list[Check]:
     checks = []
     for i in NOMINAL:
         checks.append(Check(f"mean e_pos of C({i}), m", _mean_e_pos(c[i]), "<=", 0.005))
-        checks.append(Check(f"mean |e_theta| of C({i}), rad", _mean_abs(c[i], "e", 2), "<=", 0.01))
+        checks.append(
+            Check(f"mean |e_theta| of C({i}), rad", _q(c[i], "mean_abs_e_theta"), "<=", 0.01)
+        )
     return checks
 
 
-def _p2(c: Mapping[str, CaseData]) -> list[Check]:
+def _p2(c: Mapping[str, ClaimCase]) -> list[Check]:
     checks = []
     for t in ("ctc", "nnc", "tnc"):
         i = f"nominal-neural-{t}"
         for k in (0, 1):
-            value = abs(_mean(c[i], "P_hat_v", k))
+            value = abs(_q(c[i], f"mean_P_hat_v_{k + 1}"))
             checks.append(Check(f"|mean P_hat_v{k + 1}| of C({i})", value, "<=", 0.01))
     for i in ("nominal-plain-tnc", "nominal-neural-tnc"):
         for k in (0, 1):
-            value = abs(_mean(c[i], "P_hat_s", k))
+            value = abs(_q(c[i], f"mean_P_hat_s_{k + 1}"))
             checks.append(Check(f"|mean P_hat_s{k + 1}| of C({i})", value, "<=", 0.05))
     return checks
 
 
-def _p3(c: Mapping[str, CaseData]) -> list[Check]:
+def _p3(c: Mapping[str, ClaimCase]) -> list[Check]:
     i = "disturbed-plain-ctc"
     case = c[i]
-    sigma1, sigma2 = _mean_abs(case, "sigma", 0), _mean_abs(case, "sigma", 1)
+    sigma1, sigma2 = _q(case, "mean_abs_sigma_1"), _q(case, "mean_abs_sigma_2")
     return [
         Check(f"mean e_pos of C({i}), m", _mean_e_pos(case), ">=", 0.05),
-        Check(f"|mean e_c2| of C({i}), rad/s", abs(_mean(case, "e_c", 1)), ">=", 0.1),
-        Check(f"|mean e_c1| of C({i}), m/s", abs(_mean(case, "e_c", 0)), "<=", 0.05),
+        Check(f"|mean e_c2| of C({i}), rad/s", abs(_q(case, "mean_e_c_2")), ">=", 0.1),
+        Check(f"|mean e_c1| of C({i}), m/s", abs(_q(case, "mean_e_c_1")), "<=", 0.05),
         Check(
             f"mean |sigma2| / mean |sigma1| of C({i})",
             _ratio(sigma2, sigma1),
@@ -144,7 +290,7 @@ def _p3(c: Mapping[str, CaseData]) -> list[Check]:
     ]
 
 
-def _p4(c: Mapping[str, CaseData]) -> list[Check]:
+def _p4(c: Mapping[str, ClaimCase]) -> list[Check]:
     ctc = _mean_e_pos(c["disturbed-plain-ctc"])
     return [
         Check(
@@ -157,7 +303,7 @@ def _p4(c: Mapping[str, CaseData]) -> list[Check]:
     ]
 
 
-def _p5(c: Mapping[str, CaseData]) -> list[Check]:
+def _p5(c: Mapping[str, ClaimCase]) -> list[Check]:
     ratio = _ratio(_mean_e_pos(c["disturbed-neural-ctc"]), _mean_e_pos(c["disturbed-plain-ctc"]))
     return [
         Check(
@@ -169,7 +315,7 @@ def _p5(c: Mapping[str, CaseData]) -> list[Check]:
     ]
 
 
-def _p6(c: Mapping[str, CaseData]) -> list[Check]:
+def _p6(c: Mapping[str, ClaimCase]) -> list[Check]:
     return [
         Check(
             f"mean e_pos of C(disturbed-neural-{t}), m",
@@ -181,10 +327,10 @@ def _p6(c: Mapping[str, CaseData]) -> list[Check]:
     ]
 
 
-def _p7(c: Mapping[str, CaseData]) -> list[Check]:
+def _p7(c: Mapping[str, ClaimCase]) -> list[Check]:
     case = c["disturbed-neural-ctc"]
-    e_c2 = _mean(case, "e_c", 1)
-    residual = abs(_mean(case, "P_hat_v", 1) + e_c2)
+    e_c2 = _q(case, "mean_e_c_2")
+    residual = abs(_q(case, "mean_P_hat_v_2") + e_c2)
     return [
         Check(
             "|mean P_hat_v2 + mean e_c2| / |mean e_c2| of C(disturbed-neural-ctc)",
@@ -195,12 +341,12 @@ def _p7(c: Mapping[str, CaseData]) -> list[Check]:
     ]
 
 
-def _p8(c: Mapping[str, CaseData]) -> list[Check]:
+def _p8(c: Mapping[str, ClaimCase]) -> list[Check]:
     checks = []
     for i in ("disturbed-plain-tnc", "disturbed-neural-tnc"):
-        f_s = _f_s(c[i])
+        f_s = (_q(c[i], "f_s_1"), _q(c[i], "f_s_2"))
         for k in (0, 1):
-            value = _ratio(abs(abs(_mean(c[i], "P_hat_s", k)) - f_s[k]), f_s[k])
+            value = _ratio(abs(abs(_q(c[i], f"mean_P_hat_s_{k + 1}")) - f_s[k]), f_s[k])
             checks.append(
                 Check(
                     f"||mean P_hat_s{k + 1}| - f_s{k + 1}| / f_s{k + 1} of C({i})",
@@ -212,7 +358,7 @@ def _p8(c: Mapping[str, CaseData]) -> list[Check]:
     return checks
 
 
-def _r1(c: Mapping[str, CaseData]) -> list[Check]:
+def _r1(c: Mapping[str, ClaimCase]) -> list[Check]:
     i = "nominal-plain-nnc"
     return [
         Check(
@@ -225,7 +371,7 @@ def _r1(c: Mapping[str, CaseData]) -> list[Check]:
     ]
 
 
-def _r2(c: Mapping[str, CaseData]) -> list[Check]:
+def _r2(c: Mapping[str, ClaimCase]) -> list[Check]:
     return [
         Check(
             f"relative error of final H_hat{k}{k} of C(nominal-{v}-tnc)",
@@ -238,7 +384,7 @@ def _r2(c: Mapping[str, CaseData]) -> list[Check]:
     ]
 
 
-def _r3(c: Mapping[str, CaseData]) -> list[Check]:
+def _r3(c: Mapping[str, ClaimCase]) -> list[Check]:
     i = "disturbed-plain-nnc"
     return [
         Check(f"relative error of final H_hat11 of C({i})", _inertia_error(c[i], 0), ">", 0.25),
@@ -246,7 +392,7 @@ def _r3(c: Mapping[str, CaseData]) -> list[Check]:
     ]
 
 
-def _r4(c: Mapping[str, CaseData]) -> list[Check]:
+def _r4(c: Mapping[str, ClaimCase]) -> list[Check]:
     i = "disturbed-plain-tnc"
     return [
         Check(f"relative error of final H_hat11 of C({i})", _inertia_error(c[i], 0), "<=", 0.25),
@@ -254,7 +400,7 @@ def _r4(c: Mapping[str, CaseData]) -> list[Check]:
     ]
 
 
-def _r5(c: Mapping[str, CaseData]) -> list[Check]:
+def _r5(c: Mapping[str, ClaimCase]) -> list[Check]:
     nnc = _total_variation(c["disturbed-plain-nnc"])
     return [
         Check(
@@ -320,45 +466,21 @@ CLAIMS: tuple[_Claim, ...] = (
            _r5),
 )  # fmt: skip
 
-# Options of docs/model.md whose non-default value changes what a claim measures.
-DEFAULT_OPTIONS = {
-    ("disturbance", "sensors_see_disturbance"): True,
-    ("controllers", "knc", "on_singular"): "stop",
-    ("controllers", "knc", "network", "layout"): "diagonal",
-    ("controllers", "tnc", "inertia_network", "layout"): "diagonal",
-    ("controllers", "tnc", "robust_network", "layout"): "diagonal",
-    ("simulation", "integrator"): "euler",
-    ("trajectory", "kind"): "figure_eight",
-}
 
-
-def _unfit(case_id: str, case: CaseData | None) -> str | None:
+def _unfit(case_id: str, case: ClaimCase | None) -> str | None:
     """Why C(case_id) cannot serve a claim, or None: missing, not ok, or another kind of
     case under a paper id (a custom case may take any free id)."""
     if case is None:
         return "missing"
     if case.status != "ok":
         return case.status
-    c = case.config
-    if not is_paper_case(case_id, c.get("scenario"), c.get("knc_neural"), c.get("torque")):
+    if not is_paper_case(case_id, case.scenario, case.knc_neural, case.torque):
         return "not the paper's case of that name"
     return None
 
 
-def _non_default_options(cases: list[CaseData]) -> list[str]:
-    found = []
-    for path, default in DEFAULT_OPTIONS.items():
-        for case in cases:
-            value = case.config.get("parameters", {})
-            for part in path:
-                value = value.get(part, default) if isinstance(value, dict) else default
-            if value != default:
-                found.append(f"{'.'.join(path)} = {value} in C({case.case_id})")
-    return found
-
-
-def evaluate_claims(cases: Mapping[str, CaseData]) -> list[ClaimResult]:
-    """Every claim of docs/claims.md on these cases (keyed by case id)."""
+def evaluate(cases: Mapping[str, ClaimCase]) -> list[ClaimResult]:
+    """Every claim of docs/claims.md on these cases (keyed by the experiment's case id)."""
     results = []
     for claim in CLAIMS:
         unfit = {i: _unfit(i, cases.get(i)) for i in claim.needs}
@@ -370,15 +492,152 @@ def evaluate_claims(cases: Mapping[str, CaseData]) -> list[ClaimResult]:
             try:
                 result.checks = claim.evaluate(cases)
             except KeyError as absent:  # a study keeps the signals of its `store` only
-                if absent.args[0] not in BY_NAME:
+                signal = QUANTITIES.get(absent.args[0], ("", None))[1]
+                if signal is None:
                     raise
-                result.note = f"needs the signal {absent.args[0]}, which the run did not keep"
+                result.note = f"needs the signal {signal}, which the run did not keep"
                 results.append(result)
                 continue
             ok = all(check.holds for check in result.checks)
             result.outcome = REPRODUCED if ok else NOT_REPRODUCED
-            options = _non_default_options([cases[i] for i in claim.needs])
+            options = [
+                f"{option} in C({i})"
+                for path in _OPTION_PATHS
+                for i in claim.needs
+                for option in cases[i].options
+                if option.startswith(f"{path} = ")
+            ]
             if options:
                 result.note = "run with non-default options: " + "; ".join(options)
         results.append(result)
     return results
+
+
+def evaluate_claims(cases: Mapping[str, CaseData]) -> list[ClaimResult]:
+    """Every claim of docs/claims.md on these recorded cases (keyed by case id)."""
+    return evaluate({case_id: claim_case(case) for case_id, case in cases.items()})
+
+
+# z of a two-sided 95 % interval: the 0.975 quantile of the standard normal.
+Z95 = 1.959963984540054
+
+
+def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """The Wilson score interval (low, high) of a proportion: k successes of n trials, at
+    the level that `z` gives (95 % by default); (NaN, NaN) for n = 0.
+
+    (k + z²/2) / (n + z²) ± z / (n + z²) · √(k (n − k) / n + z²/4)
+    """
+    if n == 0:
+        return math.nan, math.nan
+    centre = (k + z * z / 2) / (n + z * z)
+    half = z / (n + z * z) * math.sqrt(k * (n - k) / n + z * z / 4)
+    # The bounds are exactly 0 for k = 0 and 1 for k = n, where rounding would miss them.
+    low = 0.0 if k == 0 else centre - half
+    high = 1.0 if k == n else centre + half
+    return low, high
+
+
+@dataclass(frozen=True)
+class World:
+    """One world of a study (docs/studies.md) and its cases as the claims read them, by
+    the experiment's case ids (`disturbed-neural-tnc`)."""
+
+    id: str  # p0.s017
+    point: int
+    sample: int
+    cases: dict[str, ClaimCase]
+
+
+@dataclass(frozen=True)
+class WorldClaim:
+    """One claim in one world: a row of the long table world × claim."""
+
+    world: str
+    point: int
+    sample: int
+    result: ClaimResult
+
+
+def evaluate_worlds(worlds: Sequence[World]) -> list[WorldClaim]:
+    """Every claim in every world, world by world in the order given."""
+    return [
+        WorldClaim(world.id, world.point, world.sample, result)
+        for world in worlds
+        for result in evaluate(world.cases)
+    ]
+
+
+@dataclass(frozen=True)
+class ClaimSummary:
+    """One claim over the worlds of one sweep point.
+
+    reproduced of worlds: k / N over the worlds where the claim could be evaluated;
+    not_applicable: the worlds where it could not (a case missing or not `ok`), not in N;
+    low, high: the 95 % Wilson score interval of k / N (NaN when N = 0); worst_world and
+    worst_check: the evaluated world whose claim has the least margin (the least
+    `Check.margin` of its checks: closest to failing, or failing by most), the first such
+    world on a tie, and that check; note: why it was not applicable (the first such
+    world's reason) and the worst world's note, if any.
+    """
+
+    point: int
+    id: str
+    kind: str
+    reproduced: int
+    worlds: int
+    not_applicable: int
+    low: float
+    high: float
+    worst_world: str | None
+    worst_check: Check | None
+    note: str
+
+    @property
+    def share(self) -> float:
+        """k / N; NaN when no world could be evaluated."""
+        return self.reproduced / self.worlds if self.worlds else math.nan
+
+
+def summarize(claims: Sequence[WorldClaim]) -> list[ClaimSummary]:
+    """Per sweep point (in order of first appearance) and claim (in the order of
+    docs/claims.md): how many worlds reproduce it, with its Wilson interval and its
+    worst world (`ClaimSummary`)."""
+    groups: dict[tuple[int, str], list[WorldClaim]] = {}
+    for item in claims:
+        groups.setdefault((item.point, item.result.id), []).append(item)
+    out = []
+    for (point, claim_id), items in groups.items():
+        evaluated = [item for item in items if item.result.outcome != NOT_APPLICABLE]
+        skipped = [item for item in items if item.result.outcome == NOT_APPLICABLE]
+        k = sum(item.result.outcome == REPRODUCED for item in evaluated)
+        worst = min(evaluated, key=_claim_margin, default=None)
+        notes = []
+        if skipped:
+            first = skipped[0]
+            notes.append(
+                f"not applicable in {len(skipped)} of {len(items)} worlds, first "
+                f"{first.world}: {first.result.note}"
+            )
+        if worst is not None and worst.result.note:
+            notes.append(f"{worst.world}: {worst.result.note}")
+        out.append(
+            ClaimSummary(
+                point,
+                claim_id,
+                items[0].result.kind,
+                k,
+                len(evaluated),
+                len(skipped),
+                *wilson_interval(k, len(evaluated)),
+                worst.world if worst else None,
+                worst.result.worst_check() if worst else None,
+                "; ".join(notes),
+            )
+        )
+    return out
+
+
+def _claim_margin(item: WorldClaim) -> float:
+    check = item.result.worst_check()
+    return check.margin if check is not None else math.inf

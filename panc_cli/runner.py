@@ -20,6 +20,12 @@ from rich.progress import (
 )
 
 from panc_cli import study
+from panc_cli.claims import (
+    OPTIONS_ATTRIBUTE,
+    QUANTITIES_ATTRIBUTE,
+    claim_options,
+    claim_quantities,
+)
 from panc_cli.config import Case, Experiment, WorldCase
 from panc_cli.engine.simulate import CaseResult, failed, run_batch, steps_of
 from panc_cli.executors import Executor, LocalExecutor, Recorded
@@ -274,8 +280,9 @@ def _short_tails(results: Sequence[CaseResult]) -> str:
 def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:
     """What the results file keeps of an engine result: the case group's record (its
     attributes of docs/results.md, status and signals) and its metrics. A study's case
-    keeps the signals of its `store` and names its world; its metrics are computed from
-    every signal."""
+    keeps the signals of its `store` and names its world; its metrics and its claim
+    quantities (claims.claim_quantities, kept as attributes) are computed from every
+    signal."""
     case = result.case
     simulation = case.parameters.simulation
     config_json = case.config_json()
@@ -295,8 +302,11 @@ def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:
         "wall_time_s": result.wall_time_s,
     }
     signals = result.signals
+    config = json.loads(config_json)
     if isinstance(case, WorldCase):
         world = case.world
+        parameters = config["parameters"]
+        quantities = claim_quantities(result.time, signals, parameters)
         attrs.update(
             study_case=world.case,
             study_world=world.index,
@@ -304,10 +314,10 @@ def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:
             study_sample=world.sample,
             study_values=json.dumps(world.values),
         )
+        attrs[QUANTITIES_ATTRIBUTE] = json.dumps(quantities)
+        attrs[OPTIONS_ATTRIBUTE] = json.dumps(claim_options(parameters))
         signals = {name: values for name, values in signals.items() if name in world.store}
-    data = CaseData(
-        case.case_id, result.status, result.time, signals, json.loads(config_json), attrs
-    )
+    data = CaseData(case.case_id, result.status, result.time, signals, config, attrs)
     tail_window = case.parameters.metrics.tail_window
     return data, compute_metrics(result.time, result.signals, tail_window)
 

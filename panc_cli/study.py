@@ -14,6 +14,13 @@ from typing import Any
 
 import numpy as np
 
+from panc_cli.claims import (
+    OPTIONS_ATTRIBUTE,
+    QUANTITIES,
+    QUANTITIES_ATTRIBUTE,
+    ClaimCase,
+    World,
+)
 from panc_cli.metrics import METRIC_NAMES
 
 # The case attributes (docs/results.md) a row keeps, under their column names.
@@ -36,6 +43,8 @@ ROW_ATTRIBUTES = {
 }
 # The row's columns, in order, that name a case and its world.
 WORLD_COLUMNS = ("case", "world", "point", "sample")
+# The columns of the claim quantities are their names after this.
+CLAIM_PREFIX = "claim_"
 
 
 def value_columns(values: Mapping[str, Any]) -> dict[str, Any]:
@@ -55,12 +64,18 @@ def value_columns(values: Mapping[str, Any]) -> dict[str, Any]:
 
 def row(attrs: Mapping[str, Any], metrics: Mapping[str, float]) -> dict[str, Any]:
     """One case's row: its identity and world, then its swept and drawn values (from
-    `study_values`, JSON), then every metric."""
+    `study_values`, JSON), then every metric, then its claim quantities (`claim_<name>`,
+    every one of claims.QUANTITIES, None where the case has none) and options
+    (`claim_options`, JSON) when its group keeps them."""
     out = {column: attrs[key] for key, column in ROW_ATTRIBUTES.items() if key in attrs}
     out.update(value_columns(json.loads(attrs.get("study_values", "{}"))))
     known = [name for name in METRIC_NAMES if name in metrics]  # a group's are alphabetical
     ordered = known + sorted(set(metrics) - set(known))
     out.update({f"metric:{name}": metrics[name] for name in ordered})
+    if QUANTITIES_ATTRIBUTE in attrs:
+        quantities = json.loads(attrs[QUANTITIES_ATTRIBUTE])
+        out.update({f"{CLAIM_PREFIX}{name}": quantities.get(name) for name in QUANTITIES})
+        out[OPTIONS_ATTRIBUTE] = attrs[OPTIONS_ATTRIBUTE]
     return out
 
 
@@ -138,3 +153,28 @@ def quantile_summary(
             )
         out.append(here)
     return out
+
+
+def claim_worlds(table: Mapping[str, np.ndarray]) -> list[World]:
+    """The worlds of a study's table, in its order, each with its cases as the claims read
+    them: status and kind from their columns, the claim quantities from the `claim_<name>`
+    columns (NaN where a case has none) and the options from `claim_options` (a table
+    written by a runner that kept them: KeyError otherwise)."""
+    lists = {name: values.tolist() for name, values in table.items()}
+    quantities = {name: lists[f"{CLAIM_PREFIX}{name}"] for name in QUANTITIES}
+    worlds: dict[str, World] = {}
+    for index, case_id in enumerate(lists["case_id"]):
+        case = lists["case"][index]
+        world_id = case_id[len(case) + 1 :]
+        if world_id not in worlds:
+            point, sample = lists["point"][index], lists["sample"][index]
+            worlds[world_id] = World(world_id, point, sample, {})
+        worlds[world_id].cases[case] = ClaimCase(
+            lists["status"][index],
+            lists["scenario"][index],
+            lists["knc_neural"][index],
+            lists["torque"][index],
+            {name: values[index] for name, values in quantities.items()},
+            tuple(json.loads(lists[OPTIONS_ATTRIBUTE][index])),
+        )
+    return list(worlds.values())

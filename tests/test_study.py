@@ -334,8 +334,8 @@ def test_the_claims_of_a_study_are_those_of_one_world(small_run: Path) -> None:
     assert done.returncode == 0, done.stderr
     assert "a study of 6 worlds: the claims of world p1.s2" in done.stderr
     p7 = next(claim for claim in json.loads(done.stdout) if claim["id"] == "P7")
-    assert p7["outcome"] == "not applicable"  # P_hat_v is not in the default store
-    assert "needs the signal P_hat_v, which the run did not keep" in p7["note"]
+    # P_hat_v is not in the default store, but its tail means were kept when recorded
+    assert p7["outcome"] in ("reproduced", "not reproduced") and len(p7["checks"]) == 1
     run = open_store(small_run.parent).run(str(small_run))
     world, records = run.world_records("p1.s2")
     assert world == "p1.s2" and sorted(records) == ["disturbed-neural-ctc", "disturbed-neural-tnc"]
@@ -456,6 +456,7 @@ def test_a_killed_study_resumes_to_the_uninterrupted_results(tmp_path: Path, tar
         table_got, _ = got.table("study")  # type: ignore[misc]
         table_want, _ = want.table("study")  # type: ignore[misc]
         assert list(table_got) == list(table_want)
+        assert "claim_mean_e_pos" in table_want and "claim_options" in table_want
         for column, values in table_want.items():
             if column != "wall_time_s":
                 np.testing.assert_array_equal(table_got[column], values, err_msg=column)
