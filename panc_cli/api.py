@@ -23,7 +23,15 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 
 from panc_cli import study
-from panc_cli.claims import ClaimResult, evaluate_claims
+from panc_cli.claims import (
+    QUANTITIES,
+    ClaimResult,
+    ClaimSummary,
+    WorldClaim,
+    evaluate_claims,
+    evaluate_worlds,
+    summarize,
+)
 from panc_cli.metrics import METRIC_NAMES, CaseData
 from panc_cli.signals import BY_NAME, column_name, equation
 from panc_cli.store import COMPONENT_AXES, ResultsError, ResultsFile, list_runs, resolve_run
@@ -416,13 +424,63 @@ class Run:
                     records[base] = record
         return world, records
 
-    def claims(self, records: Mapping[str, CaseData] | None = None) -> list[ClaimResult]:
-        """The paper's claims (docs/claims.md) on this run's cases: on `records`, this run's
-        `records()` already loaded, or else on records read now; for a study, on its first
-        world (`world_records`)."""
-        if records is None:
-            records = self.world_records()[1] if self.is_study else self.records()
-        return evaluate_claims(records)
+    def claims(
+        self, records: Mapping[str, CaseData] | None = None
+    ) -> list[ClaimResult] | list[ClaimSummary]:
+        """The paper's claims (docs/claims.md) on this run's cases: on `records` (this
+        run's `records()` already loaded, or one world's `world_records`), or else on
+        records read now.
+
+        A study without `records`: per sweep point, how many of its worlds reproduce each
+        claim, with a 95 % Wilson interval and the worst world (`ClaimSummary`, from the
+        study's table alone; `world_claims` gives each world's outcome).
+        """
+        if records is None and self.is_study:
+            return summarize(self.world_claims())
+        return evaluate_claims(self.records() if records is None else records)
+
+    def world_claims(self) -> list[WorldClaim]:
+        """Every claim in every world of a study, world by world (the long table world ×
+        claim), read from the study's table: the claim quantities the runner kept
+        (docs/results.md), no signal. `QueryError` for a run of no study, or one whose
+        table has no claim quantities (written by an older panc)."""
+        table = self.study_table()
+        if f"{study.CLAIM_PREFIX}{next(iter(QUANTITIES))}" not in table:
+            raise QueryError(
+                f"run {self.id}: its study table has no claim quantities (it was written by "
+                "an older panc); `panc claims RUN --world WORLD` tests one world from the "
+                "signals it kept, or run the study again"
+            )
+        return evaluate_worlds(study.claim_worlds(table))
+
+    def world_claims_frame(self) -> pandas.DataFrame:
+        """`world_claims` as a pandas DataFrame, one row per world and claim: `world`,
+        `point`, `sample`, `claim`, `kind`, `outcome`, its check of least margin (`check`,
+        `measured`, `op`, `threshold`, `margin`, docs/claims.md) and `note`.
+
+        Needs pandas (`pip install pandas`).
+        """
+        pd = _optional("pandas", "Run.world_claims_frame")
+        rows = []
+        for item in self.world_claims():
+            result, check = item.result, item.result.worst_check()
+            rows.append(
+                {
+                    "world": item.world,
+                    "point": item.point,
+                    "sample": item.sample,
+                    "claim": result.id,
+                    "kind": result.kind,
+                    "outcome": result.outcome,
+                    "check": check.what if check else None,
+                    "measured": check.measured if check else np.nan,
+                    "op": check.op if check else None,
+                    "threshold": check.threshold if check else np.nan,
+                    "margin": check.margin if check else np.nan,
+                    "note": result.note,
+                }
+            )
+        return pd.DataFrame(rows)
 
     def metrics_frame(self, cases: Sequence[Case] | None = None) -> pandas.DataFrame:
         """One row per case (index `case_id`): its kind, status and every metric.

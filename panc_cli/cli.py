@@ -580,7 +580,7 @@ def claims_command(
         typer.Option(
             "--world",
             metavar="WORLD",
-            help="For a study, the world whose claims to test (p0.s000; default its first).",
+            help="For a study, the one world whose claims to test (p0.s000; default: all).",
         ),
     ] = None,
     results_dir: ResultsDir = Path("results"),
@@ -588,11 +588,32 @@ def claims_command(
 ) -> None:
     """The paper-claims table (docs/claims.md): each claim's outcome and measured numbers.
 
+    A study: per sweep point, how many worlds reproduce each claim (k / N, 95 % Wilson
+    interval) and the worst world's numbers, from the study's table; --world gives one
+    world's claims table.
+
     Example: panc claims latest --format json
     """
     query.check_format(fmt)
     chosen = open_store(results_dir).run(run)
-    if chosen.is_study or world is not None:
+    if chosen.is_study and world is None:
+        count = len(chosen.worlds())
+        stderr.print(
+            f"a study of {plural(count, 'world')}: each claim over its worlds, per sweep "
+            "point (--world WORLD gives one world's checks)",
+            markup=False,
+        )
+        summaries = chosen.claims()
+        if fmt == "json":
+            typer.echo(query.to_json(query.study_claims_records(summaries)), nl=False)
+        elif fmt == "csv":
+            typer.echo(query.to_csv(query.study_claims_table(summaries)), nl=False)
+        else:
+            complete = chosen.attrs.get("status") == "complete"
+            points = chosen.study_definition()["points"] if complete else []
+            Console().print(query.study_claims_rich(summaries, points))
+        return
+    if world is not None:
         picked, records = chosen.world_records(world)
         count = len(chosen.worlds())
         stderr.print(

@@ -34,7 +34,7 @@ from rich.text import Text
 
 from panc_cli import study
 from panc_cli.api import Case, QueryError, Run, SignalData, attribute_text, unknown
-from panc_cli.claims import NOT_REPRODUCED, REPRODUCED, ClaimResult
+from panc_cli.claims import NOT_REPRODUCED, REPRODUCED, ClaimResult, ClaimSummary
 
 FORMATS = ("table", "csv", "json")
 DATA_FORMATS = ("csv", "json")
@@ -364,6 +364,98 @@ def claims_records(results: Sequence[ClaimResult]) -> list[dict[str, Any]]:
 def claims_rich(results: Sequence[ClaimResult]) -> ClaimsView:
     """The claims for a terminal: one block per claim, its checks one a line."""
     return ClaimsView(list(results))
+
+
+STUDY_CLAIM_COLUMNS = [
+    "point",
+    "id",
+    "kind",
+    "reproduced",
+    "worlds",
+    "not_applicable",
+    "share",
+    "wilson_low",
+    "wilson_high",
+    "worst_world",
+    "check",
+    "measured",
+    "op",
+    "threshold",
+    "holds",
+    "note",
+]
+
+
+def study_claims_table(summaries: Sequence[ClaimSummary]) -> Table:
+    """One row per sweep point and claim (`ClaimSummary`): k (`reproduced`) of N
+    (`worlds`), the worlds not applicable, k / N and its 95 % Wilson interval, and the
+    worst world with its check of least margin."""
+    table = Table(STUDY_CLAIM_COLUMNS, title="paper claims over the worlds", key_columns=2)
+    for item in summaries:
+        check = item.worst_check
+        table.rows.append(
+            [
+                item.point,
+                item.id,
+                item.kind,
+                item.reproduced,
+                item.worlds,
+                item.not_applicable,
+                item.share,
+                item.low,
+                item.high,
+                item.worst_world,
+                *(
+                    (check.what, check.measured, check.op, check.threshold, check.holds)
+                    if check
+                    else (None,) * 5
+                ),
+                item.note,
+            ]
+        )
+    return table
+
+
+def study_claims_records(summaries: Sequence[ClaimSummary]) -> list[dict[str, Any]]:
+    """Every sweep point's claims with the worst world nested (None when no world could
+    be evaluated), for json."""
+    out = []
+    for item in summaries:
+        check = item.worst_check
+        worst = None
+        if check is not None:
+            worst = {
+                "world": item.worst_world,
+                "check": check.what,
+                "measured": _json_value(check.measured),
+                "op": check.op,
+                "threshold": check.threshold,
+                "holds": check.holds,
+                "margin": _json_value(check.margin),
+            }
+        out.append(
+            {
+                "point": item.point,
+                "id": item.id,
+                "kind": item.kind,
+                "reproduced": item.reproduced,
+                "worlds": item.worlds,
+                "not_applicable": item.not_applicable,
+                "share": _json_value(item.share),
+                "wilson_95": [_json_value(item.low), _json_value(item.high)],
+                "worst": worst,
+                "note": item.note,
+            }
+        )
+    return out
+
+
+def study_claims_rich(
+    summaries: Sequence[ClaimSummary], points: Sequence[dict[str, Any]] = ()
+) -> StudyClaimsView:
+    """The claims over a study's worlds for a terminal: per sweep point (named by its
+    swept values, `points`), a line a claim, and its worst world's check below it."""
+    return StudyClaimsView(list(summaries), list(points))
 
 
 def flatten_config(config: dict[str, Any]) -> dict[str, Any]:
@@ -874,6 +966,73 @@ class ClaimsView:
             f" {check.what}: {_human(check.measured)} {check.op} {_human(check.threshold)}",
             overflow="ellipsis",
         )
+
+
+class StudyClaimsView:
+    """The claims over a study's worlds: per sweep point a heading, then per claim a line
+    `id  kind  k / N  [low, high]  n/a` (k of the N evaluable worlds reproduce it, the
+    95 % Wilson interval, the worlds not applicable), then `worst WORLD ✓|✗ check:
+    measured op threshold`, then its note; a legend last."""
+
+    def __init__(self, summaries: list[ClaimSummary], points: list[dict[str, Any]]) -> None:
+        self.summaries = summaries
+        self.points = points
+
+    def __rich_console__(self, console: Console, options: ConsoleOptions) -> RenderResult:
+        cells = [
+            (
+                s.id,
+                s.kind,
+                f"{s.reproduced} / {s.worlds}",
+                f"[{_human(s.low)}, {_human(s.high)}]" if s.worlds else "-",
+                str(s.not_applicable),
+            )
+            for s in self.summaries
+        ]
+        head = ("id", "kind", "k / N", "95 % interval", "n/a")
+        widths = [max(cell_len(row[i]) for row in [head, *cells]) for i in range(len(head))]
+
+        def line(row: Sequence[str], style: str = "") -> Text:
+            parts = [
+                row[i].rjust(widths[i]) if i in (2, 4) else row[i].ljust(widths[i])
+                for i in range(len(row))
+            ]
+            return Text("  ".join(parts).rstrip(), style=style, overflow="ellipsis")
+
+        yield Text("paper claims over the worlds (docs/claims.md)", style="table.title")
+        point = None
+        for summary, row in zip(self.summaries, cells):
+            if summary.point != point:
+                point = summary.point
+                values = self.points[point] if point < len(self.points) else {}
+                said = ", ".join(f"{path} = {json.dumps(v)}" for path, v in values.items())
+                heading = f"point {point}: {said}" if said else f"point {point} (no sweep)"
+                yield Text("")
+                yield from _lines(console, options, Text(heading), 0)
+                yield from _lines(console, options, line(head, "bold"), 1)
+            style = "green" if summary.reproduced == summary.worlds else "red"
+            style = style if summary.worlds else "yellow"
+            yield from _lines(console, options, line(row, style), 1)
+            check = summary.worst_check
+            if check is not None:
+                worst = Text.assemble(
+                    f"worst {summary.worst_world} ",
+                    ClaimsView._mark(check),
+                    f" {check.what}: {_human(check.measured)} {check.op} "
+                    f"{_human(check.threshold)}",
+                )
+                yield from _lines(console, options, worst, 3)
+            if summary.note:
+                note = Text(summary.note, style="italic")
+                yield from _lines(console, options, note, 3)
+        yield Text("")
+        legend = (
+            "k / N: the worlds that reproduce the claim, of the N where it could be "
+            "evaluated; n/a: the worlds where it could not (a case missing or not ok); "
+            "worst: the world whose check is closest to failing, or fails by most "
+            "(docs/claims.md)"
+        )
+        yield from _lines(console, options, Text(legend), 0)
 
 
 def render(table: Table, fmt: str) -> str | FittedTable:
