@@ -147,15 +147,21 @@ def claim_quantities(
     return {name: out[name] for name in QUANTITIES if name in out}
 
 
-# Options of docs/model.md whose non-default value changes what a claim measures.
+# The readings of docs/model.md (options, and values the paper does not give) whose
+# non-default value changes what a claim measures.
 DEFAULT_OPTIONS = {
     ("disturbance", "sensors_see_disturbance"): True,
     ("controllers", "knc", "on_singular"): "stop",
+    ("controllers", "knc", "law"): "lyapunov",
     ("controllers", "knc", "network", "layout"): "diagonal",
     ("controllers", "tnc", "inertia_network", "layout"): "diagonal",
     ("controllers", "tnc", "robust_network", "layout"): "diagonal",
     ("simulation", "integrator"): "euler",
     ("trajectory", "kind"): "figure_eight",
+    ("trajectory", "theta_r"): "formula",
+    ("robot", "v0"): [0.0, 0.0],
+    ("controllers", "nnc", "H_hat0"): [0.0, 0.0],
+    ("controllers", "tnc", "H_hat0"): [0.0, 0.0],
 }
 
 
