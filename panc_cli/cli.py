@@ -586,11 +586,11 @@ def claims_command(
     results_dir: ResultsDir = Path("results"),
     fmt: Format = "table",
 ) -> None:
-    """The paper-claims table (docs/claims.md): each claim's outcome and measured numbers.
+    """The paper-claims table (docs/claims.md): each claim's outcome and numbers.
 
-    A study: per sweep point, how many worlds reproduce each claim (k / N, 95 % Wilson
-    interval) and the worst world's numbers, from the study's table; --world gives one
-    world's claims table.
+    A study: per sweep point, how many worlds reproduce each claim (k / N,
+    95 % Wilson interval) and the worst world's numbers, from the study's
+    table; --world gives one world's claims table.
 
     Example: panc claims latest --format json
     """
