@@ -599,8 +599,8 @@ def claims_command(
     if chosen.is_study and world is None:
         count = len(chosen.worlds())
         stderr.print(
-            f"a study of {plural(count, 'world')}: each claim over its worlds, per sweep "
-            "point (--world WORLD gives one world's checks)",
+            f"a study of {plural(count, 'world')}: each claim over its worlds "
+            "(--world WORLD: one world's checks)",
             markup=False,
         )
         summaries = chosen.claims()
