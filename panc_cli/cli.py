@@ -604,13 +604,13 @@ def claims_command(
             markup=False,
         )
         summaries = chosen.claims()
+        complete = chosen.attrs.get("status") == "complete"
+        points = chosen.study_definition()["points"] if complete else []
         if fmt == "json":
-            typer.echo(query.to_json(query.study_claims_records(summaries)), nl=False)
+            typer.echo(query.to_json(query.study_claims_records(summaries, points)), nl=False)
         elif fmt == "csv":
-            typer.echo(query.to_csv(query.study_claims_table(summaries)), nl=False)
+            typer.echo(query.to_csv(query.study_claims_table(summaries, points)), nl=False)
         else:
-            complete = chosen.attrs.get("status") == "complete"
-            points = chosen.study_definition()["points"] if complete else []
             Console().print(query.study_claims_rich(summaries, points))
         return
     if world is not None:

@@ -386,12 +386,19 @@ STUDY_CLAIM_COLUMNS = [
 ]
 
 
-def study_claims_table(summaries: Sequence[ClaimSummary]) -> Table:
+def study_claims_table(
+    summaries: Sequence[ClaimSummary], points: Sequence[dict[str, Any]] = ()
+) -> Table:
     """One row per sweep point and claim (`ClaimSummary`): k (`reproduced`) of N
-    (`worlds`), the worlds not applicable, k / N and its 95 % Wilson interval, and the
-    worst world with its check of least margin."""
-    table = Table(STUDY_CLAIM_COLUMNS, title="paper claims over the worlds", key_columns=2)
+    (`worlds`), the worlds not applicable, k / N and its 95 % Wilson interval, the worst
+    world with its check of least margin, then the point's swept values (`points`, one
+    column per key path; JSON text for a list or a mapping)."""
+    swept = list(points[0]) if points else []
+    table = Table(
+        [*STUDY_CLAIM_COLUMNS, *swept], title="paper claims over the worlds", key_columns=2
+    )
     for item in summaries:
+        values = points[item.point] if points else {}
         check = item.worst_check
         table.rows.append(
             [
@@ -411,14 +418,25 @@ def study_claims_table(summaries: Sequence[ClaimSummary]) -> Table:
                     else (None,) * 5
                 ),
                 item.note,
+                *(_json_text(values[path]) for path in swept),
             ]
         )
     return table
 
 
-def study_claims_records(summaries: Sequence[ClaimSummary]) -> list[dict[str, Any]]:
+def _json_text(value: Any) -> Any:
+    """A swept value for a csv cell: numbers, booleans and text as they are, a list or a
+    mapping as JSON text."""
+    if isinstance(value, (bool, int, float, str)):
+        return value
+    return json.dumps(value)
+
+
+def study_claims_records(
+    summaries: Sequence[ClaimSummary], points: Sequence[dict[str, Any]] = ()
+) -> list[dict[str, Any]]:
     """Every sweep point's claims with the worst world nested (None when no world could
-    be evaluated), for json."""
+    be evaluated) and the point's swept values (`sweep`, from `points`), for json."""
     out = []
     for item in summaries:
         check = item.worst_check
@@ -436,6 +454,7 @@ def study_claims_records(summaries: Sequence[ClaimSummary]) -> list[dict[str, An
         out.append(
             {
                 "point": item.point,
+                "sweep": points[item.point] if points else {},
                 "id": item.id,
                 "kind": item.kind,
                 "reproduced": item.reproduced,
