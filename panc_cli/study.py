@@ -97,8 +97,10 @@ def columns(rows: Sequence[Mapping[str, Any]]) -> tuple[dict[str, np.ndarray], l
             out[metrics[-1]] = np.array(
                 [math.nan if v is None else v for v in values], dtype=np.float64
             )
-        elif all(isinstance(v, str) for v in values):
-            out[name] = np.array(values, dtype=object)
+        elif all(isinstance(v, str) for v in values if v is not None):
+            # "" where a row has no such value: a swept `robot.v0` is [v, w] in some
+            # points (columns robot.v0[0], robot.v0[1]) and `reference` in others
+            out[name] = np.array(["" if v is None else v for v in values], dtype=object)
         elif all(isinstance(v, (bool, np.bool_)) for v in values):
             out[name] = np.array(values, dtype=bool)
         elif all(isinstance(v, (int, np.integer)) for v in values):

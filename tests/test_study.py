@@ -21,6 +21,7 @@ from panc_cli import open_store
 from panc_cli.config import STUDY_STORE, ConfigError, WorldCase, parse_experiment
 from panc_cli.signals import SIGNALS
 from panc_cli.store import PARTIAL, ResultsFile
+from panc_cli.study import columns, value_columns
 
 # The issue's example, on the paper's twelve cases.
 ISSUE_STUDY = """\
@@ -474,3 +475,16 @@ def test_validate_tells_a_studys_size_before_it_runs(tmp_path: Path) -> None:
     assert "results about" in said and "GB" in said
     assert "signals kept: e, e_c, tau, H_hat" in said
     assert done.stdout.count("\n") < 30  # the file's cases, not every run
+
+
+def test_a_value_swept_over_two_forms_keeps_both_in_the_table() -> None:
+    """`robot.v0` swept over [[0.1, 0.0], reference]: numbers in robot.v0[0] and [1]
+    (NaN where the point says reference), the text in robot.v0 ("" where it is numbers)."""
+    rows = [
+        {"case_id": "a", **value_columns({"robot.v0": [0.1, 0.0]})},
+        {"case_id": "b", **value_columns({"robot.v0": "reference"})},
+    ]
+    table, _ = columns(rows)
+    np.testing.assert_array_equal(table["robot.v0[0]"], [0.1, np.nan])
+    np.testing.assert_array_equal(table["robot.v0[1]"], [0.0, np.nan])
+    assert table["robot.v0"].tolist() == ["", "reference"]
