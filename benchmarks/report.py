@@ -32,11 +32,14 @@ PLOTS = (
 
 
 def timed(checkout: Path, args: list[str]) -> float:
-    """Wall seconds of `python -m panc_cli ARGS` with `checkout`'s panc_cli first."""
+    """Wall seconds of `python -m panc_cli ARGS` with `checkout`'s panc_cli first.
+
+    `-P`: the working directory, this checkout, must not come before PYTHONPATH.
+    """
     env = {**os.environ, "PYTHONPATH": str(checkout)}
     start = time.perf_counter()
     subprocess.run(
-        [sys.executable, "-m", "panc_cli", *args],
+        [sys.executable, "-P", "-m", "panc_cli", *args],
         cwd=ROOT,
         env=env,
         check=True,

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import hashlib
+import io
 import re
 import subprocess
 import sys
 from html.parser import HTMLParser
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 import pytest
 from conftest import short_text, write_run
@@ -18,8 +20,17 @@ from panc_cli import cli
 from panc_cli.claims import NOT_APPLICABLE, evaluate_claims
 from panc_cli.config import parse_experiment
 from panc_cli.report import render_report
-from panc_cli.report.figures import DRAW_BUCKETS, envelope, plan_figures
+from panc_cli.report.figures import (
+    DRAW_BUCKETS,
+    FIG_SIZE,
+    STYLE,
+    drawing,
+    envelope,
+    plan_figures,
+)
+from panc_cli.report.html import figure_svg
 from panc_cli.report.pdf import text_pages
+from panc_cli.report.pdftable import PAGE
 from panc_cli.report.tables import load_report, number
 from panc_cli.store import ResultsError, ResultsFile
 
@@ -314,3 +325,27 @@ def test_drawn_on_one_core_or_several_the_files_are_the_same(
     done = [d for d, _ in seen]
     assert done == sorted(done) and seen[-1] == (total, total)
     assert {t for _, t in seen} == {total}
+
+
+def test_figures_drawn_on_a_reused_figure_with_shared_text_caches_are_drawn_fresh(
+    custom_run: Path,
+) -> None:
+    """Within `drawing()`, figures of one shape are drawn on one emptied figure, and
+    texts are measured and parsed once for every renderer: each SVG is the one that a
+    new figure gives without those caches, byte for byte, even drawn after its PDF page
+    (whose renderer measures the same texts in its own way)."""
+    plan = plan_figures(load_report(custom_run).groups)
+    chosen = [f for f in plan.figures if f.id.startswith(("fig-ec-", "fig-sigma-"))][:3]
+    shapes = {len(f.draw().axes) for f in chosen}  # drawn before, in another style
+    assert len(chosen) == 3 and shapes == {4}  # one shape: each drawn on the one before
+    shared = []
+    with drawing():
+        for planned in chosen:
+            figure = planned.draw()
+            figure.set_size_inches(*PAGE)
+            figure.savefig(io.BytesIO(), format="pdf")
+            figure.set_size_inches(*FIG_SIZE)
+            shared.append(figure_svg(figure, planned.id))
+    for planned, svg in zip(chosen, shared):
+        with matplotlib.rc_context(STYLE):
+            assert figure_svg(planned.draw(), planned.id) == svg, planned.id

@@ -13,10 +13,8 @@ from concurrent.futures import as_completed
 from contextlib import ExitStack
 from pathlib import Path
 
-import matplotlib
-
 from panc_cli.machine import available_cores
-from panc_cli.report.figures import STYLE, plan_figures
+from panc_cli.report.figures import drawing, plan_figures
 from panc_cli.report.html import figure_svg, write_html
 from panc_cli.report.tables import Report, load_report
 from panc_cli.report.workers import FORK, svg_futures
@@ -76,7 +74,7 @@ def render_report(
     with ExitStack() as stack:
         futures = stack.enter_context(svg_futures(plan, workers)) if workers else []
         pdf = stack.enter_context(PdfReport(pdf_path, report)) if "pdf" in formats else None
-        with matplotlib.rc_context(STYLE):
+        with drawing():
             for planned in plan.figures if pdf is not None or html_here else ():
                 if progress is not None:
                     progress(drawn + sum(f.done() for f in futures), total)

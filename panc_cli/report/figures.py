@@ -11,18 +11,22 @@ Lines are thinned for drawing only (`envelope`, `thin`); the stored data never c
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import partial
 from typing import NamedTuple
 
+import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.text import Text
 from matplotlib.transforms import offset_copy
 
 from panc_cli.metrics import CaseData, true_inertia
+from panc_cli.report.textcache import shared_text
 from panc_cli.signals import BY_NAME
 from panc_cli.vocabulary import CONTROL_LABEL, TORQUES, is_paper_case, knc_variant
 
@@ -78,6 +82,19 @@ SYMBOL = {
     "s": (r"$s_1$", r"$s_2$"),
     "P_hat_s": (r"$\hat P_{s_1}$", r"$\hat P_{s_2}$"),
 }
+
+
+@contextmanager
+def drawing() -> Iterator[None]:
+    """Within the block, figures are drawn in STYLE, each shape of figure on one figure
+    emptied each time (`_new_figure`), texts measured and parsed once for all of them
+    (`textcache`). The figures are those drawn without it, byte for byte."""
+    with matplotlib.rc_context(STYLE), shared_text():
+        _SHAPES.append({})
+        try:
+            yield
+        finally:
+            _SHAPES.pop()
 
 
 class GroupKey(NamedTuple):
@@ -150,7 +167,11 @@ class Group:
 
 @dataclass
 class PlannedFigure:
-    """A figure to draw: `draw()` returns a new matplotlib Figure of size FIG_SIZE."""
+    """A figure to draw: `draw()` returns a matplotlib Figure of size FIG_SIZE.
+
+    Within `drawing()`, the figure is good until the next `draw()` of any PlannedFigure,
+    which may empty it and draw on it again (`_new_figure`).
+    """
 
     id: str
     group: str
@@ -255,14 +276,60 @@ def axis_label(name: str, k: int) -> str:
     return f"{symbol} ({_units(signal.units[k])})"
 
 
+class _Shape(NamedTuple):
+    """A figure of some (rows, cols) of axes, kept to be emptied and drawn again."""
+
+    figure: Figure
+    axes: np.ndarray  # (rows, cols) of Axes
+    title: Text
+
+
+# Within `drawing()`: the figure of each shape, made in that block's STYLE.
+_SHAPES: list[dict[tuple[int, int], _Shape]] = []
+
+
 def _new_figure(title: str, rows: int, cols: int) -> tuple[Figure, np.ndarray]:
-    """A FIG_SIZE figure titled `title` and its axes (rows, cols), sharing the x axis."""
-    figure = Figure(figsize=FIG_SIZE)
-    FigureCanvasAgg(figure)
-    axes = figure.subplots(rows, cols, sharex=True, squeeze=False)
-    below_top = offset_copy(figure.transFigure, fig=figure, y=-TITLE_Y, units="inches")
-    figure.suptitle(title, x=0.5, y=1.0, va="top", transform=below_top)
-    return figure, axes
+    """A FIG_SIZE figure titled `title` and its axes (rows, cols), sharing the x axis.
+
+    Within `drawing()`, the figure of each shape is made once, then emptied for the next
+    figure of that shape (`_empty`): making the axes and their ticks takes a good part
+    of the time a figure takes to draw. So a figure is good until the next one of its
+    shape is drawn, and the style it was made in is the block's.
+    """
+    shapes = _SHAPES[-1] if _SHAPES else {}
+    if (rows, cols) not in shapes:
+        figure = Figure(figsize=FIG_SIZE)
+        FigureCanvasAgg(figure)
+        axes = figure.subplots(rows, cols, sharex=True, squeeze=False)
+        below_top = offset_copy(figure.transFigure, fig=figure, y=-TITLE_Y, units="inches")
+        text = figure.suptitle(title, x=0.5, y=1.0, va="top", transform=below_top)
+        shapes[(rows, cols)] = _Shape(figure, axes, text)
+        return figure, axes
+    shape = shapes[(rows, cols)]
+    _empty(shape)
+    shape.title.set_text(title)
+    return shape.figure, shape.axes
+
+
+def _empty(shape: _Shape) -> None:
+    """Take back a drawn figure to what `_new_figure` first made: FIG_SIZE, no title,
+    no artist but the axes', no label, the view limits (0, 1) and scaled to the data."""
+    figure = shape.figure
+    figure.set_size_inches(FIG_SIZE)
+    for artist in [*figure.legends, *figure.texts]:
+        if artist is not shape.title:
+            artist.remove()
+    for ax in shape.axes.flat:
+        for artist in [*ax.lines, *ax.texts, *ax.patches, *ax.collections, *ax.images]:
+            artist.remove()
+        if ax.legend_ is not None:
+            ax.legend_.remove()
+        ax.set_xlabel("")
+        ax.set_ylabel("")
+        ax.set_aspect("auto", adjustable="box")
+        ax.relim()
+        ax.set_xlim(0.0, 1.0, auto=True)
+        ax.set_ylim(0.0, 1.0, auto=True)
 
 
 def place(figure: Figure, caption: float = 0.0) -> None:

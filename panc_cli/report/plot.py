@@ -13,11 +13,9 @@ from collections.abc import Sequence
 from fnmatch import fnmatchcase
 from pathlib import Path
 
-import matplotlib
-
 from panc_cli.api import Run, unknown
 from panc_cli.metrics import CaseData
-from panc_cli.report.figures import STYLE, draw_signal
+from panc_cli.report.figures import draw_signal, drawing
 from panc_cli.signals import BY_NAME
 from panc_cli.store import ResultsError
 
@@ -67,7 +65,7 @@ def render_signal(run: Run, globs: Sequence[str], signal: str, suffix: str) -> b
         cases.append(CaseData(case_id, status, data.time, {signal: data.values}, {}, case.attrs))
     title = f"{BY_NAME[signal].long_name} ({signal}): {run.id}"
     buffer = io.BytesIO()
-    with matplotlib.rc_context(STYLE):
+    with drawing():
         figure = draw_signal(title, cases, signal)
         if suffix == ".svg":
             figure.savefig(buffer, format="svg", metadata={"Date": None})

@@ -18,9 +18,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from multiprocessing import get_all_start_methods, get_context
 
-import matplotlib
-
-from panc_cli.report.figures import STYLE, Plan
+from panc_cli.report.figures import Plan, drawing
 from panc_cli.report.html import figure_svg
 
 FORK = "fork" in get_all_start_methods()
@@ -35,7 +33,7 @@ def _ignore_interrupts() -> None:
 def svg(index: int) -> tuple[str, str]:
     """(figure id, inline SVG) of the figure at `index` of the plan."""
     planned = _PLAN["plan"].figures[index]
-    with matplotlib.rc_context(STYLE):
+    with drawing():
         return planned.id, figure_svg(planned.draw(), planned.id)
 
 
