@@ -32,6 +32,7 @@ from panc_cli.report.html import figure_svg
 from panc_cli.report.pdf import text_pages
 from panc_cli.report.pdftable import PAGE
 from panc_cli.report.tables import load_report, number
+from panc_cli.signals import SIGNALS
 from panc_cli.store import ResultsError, ResultsFile
 
 KINDS = ("xy", "errors", "torques", "sigma", "sigma-star", "disturbances", "velocities")
@@ -349,3 +350,43 @@ def test_figures_drawn_on_a_reused_figure_with_shared_text_caches_are_drawn_fres
     for planned, svg in zip(chosen, shared):
         with matplotlib.rc_context(STYLE):
             assert figure_svg(planned.draw(), planned.id) == svg, planned.id
+
+
+STUDY = """\
+name: two-sweeps
+simulation: {duration: 0.5}
+grid: {scenario: [disturbed], knc: [neural], torque: [ctc, tnc]}
+study:
+  sweep:
+    controllers.tnc.Ks: [[20.0, 12.0], [30.0, 12.0]]
+    disturbance.f_s: [[1.5, 1.5], [3.0, 3.0]]
+  samples: 2
+  seed: 3
+  vary:
+    robot.mass: {uniform: {low: 20.0, high: 26.0}}
+  store: [EVERY]
+"""
+
+
+def test_the_report_of_a_study_shows_every_world_then_one(tmp_path: Path) -> None:
+    every = ", ".join(s.name for s in SIGNALS)
+    experiment = parse_experiment(STUDY.replace("EVERY", every), "two-sweeps.yaml")
+    results = write_run(experiment, tmp_path / "results")
+    render_report(results, tmp_path / "r", ["html"], jobs=1, world="p3.s1")
+    html = (tmp_path / "r" / "report.html").read_text()
+    page = read_page(tmp_path / "r" / "report.html")
+    assert_self_contained(page)
+    assert page.order.index("study") < page.order.index("claims")
+    spreads = {f"fig-study-{m}" for m in ("rms-e-pos-tail", "effort", "tv-tau-1", "tv-tau-2")}
+    assert spreads | {"fig-study-scatter", "fig-study-heat-map"} <= set(page.figures)
+    assert "fig-xy-disturbed-neural" in page.figures  # then the paper figures of one world
+    assert "the cases of world p3.s1 of a study of 8 worlds" in html
+    # the definition, the shares (4 points x 2 cases), the worst worlds and their commands
+    assert "controllers.tnc.Ks" in html and "4 sweep points × 2 samples = 8" in html
+    assert html.count('<td>p3</td><td>disturbed-neural-tnc</td><td class="n">2</td>') == 1
+    commands = re.findall(r"<code>panc run EXPERIMENTS.yaml --only &#x27;\*\.(p\d\.s\d)", html)
+    assert len(commands) == 8 and len(set(commands)) == 8  # fewer worlds than WORST: all
+    study = load_report(results, world="p0.s0").study
+    assert study is not None and study.claims_over_worlds is None
+    titles = [t.get_text() for page in text_pages(load_report(results)) for t in page.texts]
+    assert "Study: every world" in titles and "The 10 worst worlds" in titles

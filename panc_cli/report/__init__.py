@@ -14,10 +14,11 @@ from contextlib import ExitStack
 from pathlib import Path
 
 from panc_cli.machine import available_cores
-from panc_cli.report.figures import drawing, plan_figures
+from panc_cli.report.figures import Plan, drawing, plan_figures
 from panc_cli.report.html import figure_svg, write_html
 from panc_cli.report.tables import Report, load_report
 from panc_cli.report.workers import FORK, svg_futures
+from panc_cli.report.worlds import plan_study_figures
 from panc_cli.store import make_folder
 
 FORMATS = ("html", "pdf")
@@ -63,6 +64,8 @@ def render_report(
 
     report = load_report(results_path, cases, world)
     plan = plan_figures(report.groups)
+    if report.study is not None:  # the study's figures first, then those of its world
+        plan = Plan(plan_study_figures(report.study) + plan.figures, plan.omitted)
     folder = Path("reports") / report.run_id if out_dir is None else Path(out_dir)
     make_folder(folder)
     html_path, pdf_path = folder / f"{FILE_NAME}.html", folder / f"{FILE_NAME}.pdf"
@@ -72,19 +75,21 @@ def render_report(
     svgs: dict[str, str] = {}
     drawn = 0
     with ExitStack() as stack:
+        # The PDF within the style too: its fonts are embedded as the style says when it
+        # closes, in the type its pages were drawn with.
+        stack.enter_context(drawing())
         futures = stack.enter_context(svg_futures(plan, workers)) if workers else []
         pdf = stack.enter_context(PdfReport(pdf_path, report)) if "pdf" in formats else None
-        with drawing():
-            for planned in plan.figures if pdf is not None or html_here else ():
-                if progress is not None:
-                    progress(drawn + sum(f.done() for f in futures), total)
-                figure = planned.draw()
-                if html_here:
-                    svgs[planned.id] = figure_svg(figure, planned.id)
-                    drawn += 1
-                if pdf is not None:
-                    pdf.add_figure(figure, planned)
-                    drawn += 1
+        for planned in plan.figures if pdf is not None or html_here else ():
+            if progress is not None:
+                progress(drawn + sum(f.done() for f in futures), total)
+            figure = planned.draw()
+            if html_here:
+                svgs[planned.id] = figure_svg(figure, planned.id)
+                drawn += 1
+            if pdf is not None:
+                pdf.add_figure(figure, planned)
+                drawn += 1
         for future in as_completed(futures):
             fig_id, svg = future.result()
             svgs[fig_id] = svg

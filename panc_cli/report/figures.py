@@ -19,6 +19,7 @@ from typing import NamedTuple
 
 import matplotlib
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -301,14 +302,34 @@ def _new_figure(title: str, rows: int, cols: int) -> tuple[Figure, np.ndarray]:
         figure = Figure(figsize=FIG_SIZE)
         FigureCanvasAgg(figure)
         axes = figure.subplots(rows, cols, sharex=True, squeeze=False)
-        below_top = offset_copy(figure.transFigure, fig=figure, y=-TITLE_Y, units="inches")
-        text = figure.suptitle(title, x=0.5, y=1.0, va="top", transform=below_top)
-        shapes[(rows, cols)] = _Shape(figure, axes, text)
+        shapes[(rows, cols)] = _Shape(figure, axes, figure_title(figure, title))
         return figure, axes
     shape = shapes[(rows, cols)]
     _empty(shape)
     shape.title.set_text(title)
     return shape.figure, shape.axes
+
+
+def figure_title(figure: Figure, title: str) -> Text:
+    """The figure's title, TITLE_Y in below its top edge."""
+    below_top = offset_copy(figure.transFigure, fig=figure, y=-TITLE_Y, units="inches")
+    return figure.suptitle(title, x=0.5, y=1.0, va="top", transform=below_top)
+
+
+def figure_legend(figure: Figure, handles: dict[str, Artist]) -> None:
+    """One legend for the figure (label -> handle), in rows under its title."""
+    figure.legend(
+        list(handles.values()),
+        list(handles),
+        loc="upper center",
+        bbox_to_anchor=(0.5, 1.0),
+        bbox_transform=offset_copy(
+            figure.transFigure, fig=figure, y=-TITLE_Y - 0.25, units="inches"
+        ),
+        ncols=min(len(handles), LEGEND_COLUMNS),
+        frameon=False,
+        borderaxespad=0.0,
+    )
 
 
 def _empty(shape: _Shape) -> None:
@@ -385,23 +406,12 @@ def _finish(figure: Figure, axes: np.ndarray, time_axis: bool = True) -> None:
         for ax in axes[-1]:
             ax.set_xlabel("t (s)")
     flat = axes.ravel()
-    handles: dict[str, object] = {}
+    handles: dict[str, Artist] = {}
     for ax in flat:
         for handle, label in zip(*ax.get_legend_handles_labels()):
             handles.setdefault(label, handle)
     if handles:
-        figure.legend(
-            list(handles.values()),
-            list(handles),
-            loc="upper center",
-            bbox_to_anchor=(0.5, 1.0),
-            bbox_transform=offset_copy(
-                figure.transFigure, fig=figure, y=-TITLE_Y - 0.25, units="inches"
-            ),
-            ncols=min(len(handles), LEGEND_COLUMNS),
-            frameon=False,
-            borderaxespad=0.0,
-        )
+        figure_legend(figure, handles)
     figure.align_ylabels(flat)
     place(figure)
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import re
+from collections.abc import Sequence
 from html import escape
 from pathlib import Path
 
@@ -23,6 +24,18 @@ from panc_cli.report.tables import (
     metric_tables,
     number,
     provenance_rows,
+    rerun_command,
+)
+from panc_cli.report.worlds import (
+    GROUP,
+    SHARE_HEAD,
+    WITHIN,
+    WORST,
+    Study,
+    definition_rows,
+    point_label,
+    share_rows,
+    worst_worlds,
 )
 from panc_cli.vocabulary import plural
 
@@ -222,10 +235,63 @@ def _nav(report: Report) -> str:
     toc = "".join(
         f'<li><a href="#group-{escape(g.id)}">{escape(g.title)}</a></li>' for g in report.groups
     )
+    study = '<li><a href="#study">Study</a></li>' if report.study is not None else ""
     return (
-        '<nav><ul><li><a href="#claims">Claims</a></li><li><a href="#metrics">Metrics</a></li>'
-        f'{toc}<li><a href="#cases">Cases</a></li>'
+        f'<nav><ul>{study}<li><a href="#claims">Claims</a></li>'
+        f'<li><a href="#metrics">Metrics</a></li>{toc}<li><a href="#cases">Cases</a></li>'
         '<li><a href="#provenance">Provenance</a></li></ul></nav>'
+    )
+
+
+def _table(head: Sequence[str], rows: Sequence[Sequence[str]], numeric: Sequence[int] = ()) -> str:
+    """A plain table of text cells, escaped; columns `numeric` right-aligned."""
+    cells = "".join(
+        f'<th class="n">{escape(h)}</th>' if k in numeric else f"<th>{escape(h)}</th>"
+        for k, h in enumerate(head)
+    )
+    body = "".join(
+        "<tr>"
+        + "".join(_cell(c, "n" if k in numeric else "") for k, c in enumerate(row))
+        + "</tr>"
+        for row in rows
+    )
+    return (
+        f'<div class="scroll"><table><thead><tr>{cells}</tr></thead>'
+        f"<tbody>{body}</tbody></table></div>"
+    )
+
+
+def _study_html(study: Study, plan: Plan, svgs: dict[str, str]) -> str:
+    """The study over all its worlds: its definition, the shares of worlds ok and within
+    WITHIN, the figures of group GROUP, and the worst worlds with their commands."""
+    points = "".join(f"<li>{escape(point_label(study, p))}</li>" for p in range(len(study.points)))
+    worst = worst_worlds(study, rerun_command)
+    worst_rows = "".join(
+        f"<tr><td>{escape(w.world)}</td><td>{escape(w.case)}</td>"
+        f"<td class=n>{number(w.tail)}</td><td class=n>{w.not_ok}</td>"
+        f"<td>{escape(w.values)}</td><td><code>{escape(w.command)}</code></td></tr>"
+        for w in worst
+    )
+    figures = "".join(_figure_html(f, svgs[f.id]) for f in plan.figures if f.group == GROUP)
+    return (
+        "<p>Every world of the study, read from its table (one row per case: metrics, no "
+        "signal). The figures further down are those of one world.</p>"
+        "<h3>What was swept and drawn</h3>"
+        + _table(("", "key path", "values"), definition_rows(study))
+        + f"<p>The sweep points:</p><ul>{points}</ul>"
+        f"<h3>Worlds that end ok, and within {WITHIN:g} m</h3>"
+        f'<p class="note">Per sweep point and case: its worlds, the share that ended ok, and '
+        f"the share that ended ok with the tail position error rms_e_pos_tail at most "
+        f"{WITHIN:g} m.</p>"
+        + _table(SHARE_HEAD, share_rows(study), (2, 3, 4))
+        + figures
+        + f"<h3>The {WORST} worst worlds</h3>"
+        '<p class="note">By the largest rms_e_pos_tail of their cases, those with a case that '
+        "did not end ok first. The command runs one world again alone, with every signal "
+        "(the same draws), for the figures of that world (panc report --world).</p>"
+        '<div class="scroll"><table><thead><tr><th>world</th><th>worst case</th>'
+        '<th class="n">rms_e_pos_tail (m)</th><th class="n">not ok</th><th>drawn values</th>'
+        f"<th>to run it again</th></tr></thead><tbody>{worst_rows}</tbody></table></div>"
     )
 
 
@@ -291,6 +357,11 @@ def render_html(report: Report, plan: Plan, svgs: dict[str, str]) -> str:
         _intro(report, plan),
         *_warnings(report),
         _nav(report),
+        *(
+            [_section("study", "Study: every world", _study_html(report.study, plan, svgs))]
+            if report.study is not None
+            else []
+        ),
         _section("claims", "Claims", _claims_html(report)),
         _section("metrics", "Metrics", _metrics_html(report)),
         _figures_section(report, plan, svgs),

@@ -27,7 +27,23 @@ from panc_cli.report.pdftable import (
     Row,
     TextPages,
 )
-from panc_cli.report.tables import Report, case_rows, metric_tables, number, provenance_rows
+from panc_cli.report.tables import (
+    Report,
+    case_rows,
+    metric_tables,
+    number,
+    provenance_rows,
+    rerun_command,
+)
+from panc_cli.report.worlds import (
+    SHARE_HEAD,
+    WITHIN,
+    WORST,
+    definition_rows,
+    point_label,
+    share_rows,
+    worst_worlds,
+)
 
 CAPTION_WIDTH = 150  # characters of a figure caption per line
 CAPTION_LINE = 0.17  # in, the height of one line of a caption
@@ -157,13 +173,57 @@ def _cases(pages: TextPages, report: Report) -> None:
     pages.table(columns, rows)
 
 
+def _study(pages: TextPages, report: Report) -> None:
+    """A study over all its worlds: its definition, the shares of worlds ok and within
+    WITHIN, the worst worlds and the commands that run them again (its figures follow
+    the text pages)."""
+    study = report.study
+    if study is None:
+        return
+    pages.heading("Study: every world")
+    pages.paragraph(
+        "Every world of the study, read from its table (one row per case: metrics, no "
+        "signal); its figures come first after these pages, then those of one world."
+    )
+    pages.table(
+        (Column("", 1.2), Column("key path", 2.6), Column("values", TEXT_WIDTH - 3.8)),
+        [Row(tuple(Cell(c) for c in row)) for row in definition_rows(study)],
+    )
+    pages.table(
+        (Column("sweep point", TEXT_WIDTH),),
+        [Row((Cell(point_label(study, p)),)) for p in range(len(study.points))],
+    )
+    pages.heading(f"Worlds that end ok, and within {WITHIN:g} m", size=11)
+    widths = (1.0, 2.6, 1.0, 1.4, 1.6)
+    pages.table(
+        tuple(Column(h, w, right=k >= 2) for k, (h, w) in enumerate(zip(SHARE_HEAD, widths))),
+        [Row(tuple(Cell(c) for c in row)) for row in share_rows(study)],
+    )
+    pages.heading(f"The {WORST} worst worlds", size=11)
+    pages.paragraph(
+        "By the largest rms_e_pos_tail of their cases, those with a case that did not end ok "
+        "first; the command runs one world again alone, with every signal (the same draws)."
+    )
+    columns = (
+        Column("world", 0.9), Column("worst case", 1.9), Column("rms_e_pos_tail", 1.1, right=True),
+        Column("not ok", 0.6, right=True), Column("drawn values, command", TEXT_WIDTH - 4.5),
+    )  # fmt: skip
+    rows = [
+        Row((Cell(w.world, bold=True), Cell(w.case), Cell(number(w.tail)), Cell(str(w.not_ok)),
+             Cell(f"{w.values}\n{w.command}")), rule=True)
+        for w in worst_worlds(study, rerun_command)
+    ]  # fmt: skip
+    pages.table(columns, rows)
+
+
 def text_pages(report: Report) -> list[Figure]:
-    """The pages before the figures: the title page, the claims, the metrics, the cases.
+    """The pages before the figures: the title page, a study's, the claims, the metrics,
+    the cases.
 
     Each section starts on a page of its own; a table runs onto as many as it needs.
     """
     pages: list[Figure] = []
-    for section in (_title_page, _claims, _metrics, _cases):
+    for section in (_title_page, _study, _claims, _metrics, _cases):
         flow = TextPages()
         section(flow, report)
         pages += flow.pages

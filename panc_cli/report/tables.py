@@ -19,6 +19,7 @@ from panc_cli.api import Run
 from panc_cli.claims import ClaimResult
 from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, CaseData, true_inertia
 from panc_cli.report.figures import Group, control_name, group_cases
+from panc_cli.report.worlds import Study, load_study
 from panc_cli.signals import BY_NAME, SIGNALS
 from panc_cli.store import ResultsError
 
@@ -115,6 +116,7 @@ class Report:
     metrics: dict[str, dict[str, float]]
     claims: list[ClaimResult]
     groups: list[Group]
+    study: Study | None = None  # of a study run: its table over every world
 
     @property
     def run_id(self) -> str:
@@ -156,14 +158,14 @@ def load_report(
             )
     cases = list(records.values())
     metrics = {case_id: values for case_id, values in metrics.items() if case_id in records}
+    study = load_study(run) if run.is_study else None
     return Report(
-        Path(results_path), attrs, cases, metrics, run.claims(records), group_cases(cases)
+        Path(results_path), attrs, cases, metrics, run.claims(records), group_cases(cases), study
     )
 
 
 def _every_signal_kept(run: Run, world: str, records: Mapping[str, CaseData]) -> None:
     """Refuse a study's world whose cases did not keep every signal the figures draw."""
-    every = [s.name for s in SIGNALS]
     for case_id, record in records.items():
         torque = record.attrs.get("torque")
         absent = [s.name for s in SIGNALS if s.name not in record.signals]
@@ -172,9 +174,15 @@ def _every_signal_kept(run: Run, world: str, records: Mapping[str, CaseData]) ->
             raise ResultsError(
                 f"world {world} of {run.id}: case {case_id} did not keep "
                 f"{', '.join(absent)} (the study's store), which the figures draw; run the "
-                f"world again with every signal: panc run EXPERIMENTS.yaml --only '*.{world}' "
-                f"--set 'study.store=[{', '.join(every)}]'"
+                f"world again with every signal: {rerun_command(world)}"
             )
+
+
+def rerun_command(world: str) -> str:
+    """The command that runs world `world` of a study again alone, with every signal (the
+    same draws: docs/studies.md)."""
+    every = ", ".join(s.name for s in SIGNALS)
+    return f"panc run EXPERIMENTS.yaml --only '*.{world}' --set 'study.store=[{every}]'"
 
 
 def number(value: float) -> str:

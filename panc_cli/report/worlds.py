@@ -1,0 +1,385 @@
+"""The report of a study over all its worlds, from the study table (docs/results.md).
+
+What was swept and drawn (the definition), per sweep point and case the spread of a few
+metrics over the worlds, the share of worlds that end `ok` and within WITHIN of the
+reference, the tail error against each drawn parameter, a heat map when two parameters
+are swept, and the worst worlds with the command that runs one of them again. Read from
+`Run.study_table()` only: one row per case, no signal.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from functools import partial
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import LogNorm
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+from panc_cli.api import QueryError, Run
+from panc_cli.metrics import METRIC_UNITS
+from panc_cli.report.figures import (
+    COLOUR,
+    FIG_SIZE,
+    PlannedFigure,
+    figure_legend,
+    figure_title,
+    place,
+)
+from panc_cli.vocabulary import CONTROL_LABEL, knc_variant
+
+GROUP = "study.worlds"  # the group of the study's figures (no case id has a dot)
+TAIL = "rms_e_pos_tail"  # the tail position error, m
+WITHIN = 0.02  # m: a world "within" ends with its tail position error at most this
+WORST = 10  # worlds in the table of the worst
+SHARE_HEAD = ("point", "case", "worlds", "ok", f"ok, ≤ {WITHIN:g} m")  # of `share_rows`
+# The metrics whose spread over the worlds is drawn, and what they are in words.
+SPREAD = (
+    (TAIL, "tail position error (RMS)"),
+    ("mean_e_c_tail_1", "mean e_c,1 over the tail"),
+    ("mean_e_c_tail_2", "mean e_c,2 over the tail"),
+    ("effort", "control effort (the integral of the squared torques)"),
+    ("tv_tau_1", "chattering index of torque 1 (total variation per second)"),
+    ("tv_tau_2", "chattering index of torque 2 (total variation per second)"),
+)
+QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
+SCATTER_AXES = 12  # drawn parameters shown at most, in the definition's order
+LOG_RANGE = 50.0  # a positive metric spread over more than this ratio is drawn on a log scale
+
+
+@dataclass(frozen=True)
+class Study:
+    """A study's table and definition, as the report reads them.
+
+    table: column -> (rows,) values (`Run.study_table`); cases: the experiment's case ids
+    in table order; points: each sweep point's values by key path; swept, drawn: the
+    table's scalar columns of the swept and of the drawn key paths.
+    """
+
+    run_id: str
+    definition: dict[str, Any]
+    table: dict[str, np.ndarray]
+    cases: list[str]
+    points: list[dict[str, Any]]
+    swept: list[str]
+    drawn: list[str]
+    claims_over_worlds: None = None  # the claims' k / N per sweep point go here (issue 15)
+
+    @property
+    def worlds(self) -> np.ndarray:
+        """(rows,) the world id of each row, as the case ids end (`p0.s017`)."""
+        return np.array(
+            [i[len(c) + 1 :] for i, c in zip(self.table["case_id"], self.table["case"])]
+        )
+
+    def rows(self, case: str, point: int) -> np.ndarray:
+        """(rows,) bool: the rows of `case` at sweep point `point`."""
+        return (self.table["case"] == case) & (self.table["point"] == point)
+
+
+def _columns_of(paths: Sequence[str], columns: Sequence[str]) -> list[str]:
+    """The table's scalar columns of each key path (`robot.q0` -> `robot.q0[0]`, ...)."""
+    return [
+        c for path in paths for c in columns if c == path or c.startswith((f"{path}[", f"{path}."))
+    ]
+
+
+def load_study(run: Run) -> Study | None:
+    """The study of a study run; None for a run still being written, which has no study
+    table with its definition yet."""
+    table = run.study_table()
+    try:
+        definition = run.study_definition()
+    except QueryError:
+        return None
+    columns = list(table)
+    return Study(
+        run.id,
+        definition,
+        table,
+        list(dict.fromkeys(table["case"].tolist())),
+        definition["points"],
+        _columns_of(list(definition.get("sweep") or {}), columns),
+        _columns_of(list(definition.get("vary") or {}), columns),
+    )
+
+
+def _short(value: Any) -> str:
+    """A parameter's value in few characters: numbers to 4 significant digits."""
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_short(v) for v in value) + "]"
+    return json.dumps(value) if not isinstance(value, str) else value
+
+
+def point_label(study: Study, point: int) -> str:
+    """`p1: controllers.tnc.Ks = [30, 12]`: the point and its swept values."""
+    values = study.points[point] if point < len(study.points) else {}
+    said = "; ".join(f"{path} = {_short(v)}" for path, v in values.items())
+    return f"p{point}: {said}" if said else f"p{point}"
+
+
+def definition_rows(study: Study) -> list[tuple[str, str, str]]:
+    """(what, key path, values) rows: each swept path, each drawn one, then the sizes."""
+    rows = [("swept", path, _short(values)) for path, values in study.definition["sweep"].items()]
+    rows += [("drawn", path, _short(how)) for path, how in study.definition["vary"].items()]
+    samples = int(study.definition["samples"])
+    worlds = len(study.points) * samples
+    rows += [
+        ("worlds", "", f"{len(study.points)} sweep points × {samples} samples = {worlds}"),
+        ("cases", "", f"{len(study.cases)} a world: {', '.join(study.cases)}"),
+        ("seed", "", str(study.definition["seed"])),
+        ("signals kept", "", ", ".join(study.definition.get("store") or []) or "none"),
+    ]
+    return rows
+
+
+def share_rows(study: Study) -> list[tuple[str, str, str, str, str]]:
+    """(point, case, worlds, share ok, share ok within WITHIN) per sweep point and case."""
+    rows = []
+    status, tail = study.table["status"], study.table[TAIL]
+    for point in range(len(study.points)):
+        for case in study.cases:
+            rows_here = study.rows(case, point)
+            count = int(rows_here.sum())
+            ok = rows_here & (status == "ok")
+            within = ok & (tail <= WITHIN)
+            rows.append(
+                (
+                    f"p{point}",
+                    case,
+                    str(count),
+                    _share(ok.sum(), count),
+                    _share(within.sum(), count),
+                )
+            )
+    return rows
+
+
+def _share(part: int, whole: int) -> str:
+    return f"{part / whole:.0%} ({part})" if whole else "–"
+
+
+@dataclass(frozen=True)
+class WorstWorld:
+    """One of the worst worlds: its id, its worst case, and how to run it again."""
+
+    world: str
+    case: str
+    tail: float  # m, the worst case's tail position error (NaN: no metric)
+    not_ok: int  # cases of the world that did not end ok
+    values: str  # the world's drawn values, `path = value; ...`
+    command: str
+
+
+def worst_worlds(
+    study: Study, rerun: Callable[[str], str], count: int = WORST
+) -> list[WorstWorld]:
+    """The `count` worlds whose worst case has the largest tail position error, those with
+    cases that did not end ok first; rerun(world) is the command that runs one again."""
+    worlds = study.worlds
+    tail = np.where(np.isnan(study.table[TAIL]), np.inf, study.table[TAIL])
+    found = []
+    for world in dict.fromkeys(worlds.tolist()):
+        rows = np.flatnonzero(worlds == world)
+        worst = rows[np.argmax(tail[rows])]
+        not_ok = int(np.sum(study.table["status"][rows] != "ok"))
+        found.append((not_ok, float(tail[worst]), world, worst))
+    found.sort(key=lambda f: (-f[0], -f[1]))
+    picked = []
+    for not_ok, _, world, row in found[:count]:
+        values = "; ".join(f"{c} = {_short(float(study.table[c][row]))}" for c in study.drawn)
+        picked.append(
+            WorstWorld(
+                world, str(study.table["case"][row]), float(study.table[TAIL][row]), not_ok,
+                values, rerun(world),
+            )
+        )  # fmt: skip
+    return picked
+
+
+def _groups(study: Study) -> list[tuple[str, list[str]]]:
+    """(title, cases) of each (scenario, KNC) group of the study's cases, in case order."""
+    found: dict[tuple[str, bool], list[str]] = {}
+    first = {case: int(np.argmax(study.table["case"] == case)) for case in study.cases}
+    for case in study.cases:
+        row = first[case]
+        key = (str(study.table["scenario"][row]), bool(study.table["knc_neural"][row]))
+        found.setdefault(key, []).append(case)
+    return [(f"{s}, KNC {knc_variant(n)}", cases) for (s, n), cases in found.items()]
+
+
+def _torque(study: Study, case: str) -> str:
+    return str(study.table["torque"][np.argmax(study.table["case"] == case)])
+
+
+def _figure(count: int) -> tuple[Figure, list[Axes]]:
+    """A FIG_SIZE figure of `count` axes, two or three a row, each its own x axis."""
+    cols = 1 if count == 1 else 2 if count <= 4 else 3
+    rows = -(-count // cols)
+    figure = Figure(figsize=FIG_SIZE)
+    FigureCanvasAgg(figure)
+    axes = list(figure.subplots(rows, cols, squeeze=False).ravel())
+    for ax in axes[count:]:
+        ax.set_visible(False)
+    return figure, axes[:count]
+
+
+def _legend(figure: Figure, torques: Sequence[str]) -> None:
+    """One legend of the controls' colours, under the title."""
+    figure_legend(
+        figure,
+        {
+            f"{CONTROL_LABEL[t]} ({t.upper()})": Line2D([], [], color=COLOUR[t], linewidth=3)
+            for t in torques
+        },
+    )
+
+
+def _lay_out(figure: Figure, gap: float) -> None:
+    """The report's layout (`place`), `gap` in between rows of axes (in axis heights)."""
+    place(figure)
+    figure.subplots_adjust(hspace=gap)
+
+
+def _draw_spread(study: Study, metric: str, words: str) -> Figure:
+    """Per (scenario, KNC) group an axes; per sweep point and case, the metric's quantiles
+    over the worlds: 5-95 % thin, 25-75 % thick, the median a dot."""
+    groups = _groups(study)
+    figure, axes = _figure(len(groups))
+    values = study.table[metric]
+    finite = values[np.isfinite(values)]
+    log = bool(len(finite)) and finite.min() > 0 and finite.max() > LOG_RANGE * finite.min()
+    points = len(study.points)
+    torques = []
+    for ax, (title, cases) in zip(axes, groups):
+        for k, case in enumerate(cases):
+            torque = _torque(study, case)
+            torques.append(torque)
+            x, q = [], []
+            for point in range(points):
+                here = values[study.rows(case, point)]
+                here = here[np.isfinite(here)]
+                if len(here):
+                    x.append(point + (k + 1) / (len(cases) + 1) - 0.5)
+                    q.append(np.quantile(here, QUANTILES))
+            if not q:
+                continue
+            quantiles = np.array(q)
+            colour = COLOUR[torque]
+            ax.vlines(x, quantiles[:, 0], quantiles[:, 4], color=colour, linewidth=0.8)
+            ax.vlines(x, quantiles[:, 1], quantiles[:, 3], color=colour, linewidth=3.0)
+            ax.plot(x, quantiles[:, 2], "_", color="black", markersize=5, markeredgewidth=1.2)
+        ax.set_title(title, fontsize=8, pad=3)
+        ax.set_xticks(range(points), [f"p{p}" for p in range(points)])
+        ax.set_xlim(-0.6, points - 0.4)
+        if log:
+            ax.set_yscale("log")
+        ax.set_ylabel(f"{metric} ({METRIC_UNITS[metric]})")
+    figure_title(figure, f"{words[0].upper()}{words[1:]} over the worlds: {study.run_id}")
+    _legend(figure, list(dict.fromkeys(torques)))
+    _lay_out(figure, 0.35)
+    return figure
+
+
+def _draw_scatter(study: Study) -> Figure:
+    """The tail position error of every case against each drawn parameter, by control."""
+    columns = study.drawn[:SCATTER_AXES]
+    figure, axes = _figure(len(columns))
+    tail = study.table[TAIL]
+    torques = [t for t in COLOUR if np.any(study.table["torque"] == t)]
+    for ax, column in zip(axes, columns):
+        for torque in torques:
+            rows = (study.table["torque"] == torque) & np.isfinite(tail)
+            x, y = study.table[column][rows], tail[rows]
+            ax.scatter(x, y, s=3, color=COLOUR[torque], alpha=0.5, linewidths=0, rasterized=True)
+        positive = tail[np.isfinite(tail) & (tail > 0)]
+        if len(positive) and positive.max() > LOG_RANGE * positive.min():
+            ax.set_yscale("log")
+        ax.set_xlabel(column)
+        ax.set_ylabel(f"{TAIL} (m)")
+    figure_title(figure, f"Tail position error against the drawn parameters: {study.run_id}")
+    _legend(figure, torques)
+    _lay_out(figure, 0.6)
+    return figure
+
+
+def _draw_heat_map(study: Study) -> Figure:
+    """With two swept key paths: the median tail position error over the worlds of each
+    pair of their values, an axes per case."""
+    first, second = list(study.definition["sweep"])
+    rows_of = [_short(v) for v in study.definition["sweep"][first]]
+    cols_of = [_short(v) for v in study.definition["sweep"][second]]
+    figure, axes = _figure(len(study.cases))
+    tail = study.table[TAIL]
+    grids = []
+    for case in study.cases:
+        grid = np.full((len(rows_of), len(cols_of)), np.nan)
+        for point, values in enumerate(study.points):
+            i = rows_of.index(_short(values[first]))
+            j = cols_of.index(_short(values[second]))
+            here = tail[study.rows(case, point)]
+            here = here[np.isfinite(here)]
+            grid[i, j] = np.median(here) if len(here) else np.nan
+        grids.append(grid)
+    finite = np.concatenate([g[np.isfinite(g) & (g > 0)] for g in grids])
+    norm = LogNorm(finite.min(), finite.max()) if len(finite) else None
+    for ax, case, grid in zip(axes, study.cases, grids):
+        image = ax.imshow(grid, norm=norm, cmap="viridis", aspect="auto", origin="lower")
+        ax.set_title(case, fontsize=8)
+        ax.set_xticks(range(len(cols_of)), cols_of, fontsize=7)
+        ax.set_yticks(range(len(rows_of)), rows_of, fontsize=7)
+        ax.grid(False)
+    figure_title(figure, f"Median {TAIL} (m): {first} (rows) × {second} (columns)")
+    _lay_out(figure, 0.7)
+    figure.colorbar(image, ax=axes, shrink=0.8, label=f"{TAIL} (m)")
+    return figure
+
+
+def plan_study_figures(study: Study) -> list[PlannedFigure]:
+    """The study's figures, group GROUP: the spreads, the scatter, the heat map."""
+    figures = [
+        PlannedFigure(
+            f"fig-study-{metric.replace('_', '-')}",
+            GROUP,
+            f"{words[0].upper()}{words[1:]} over the worlds",
+            f"Per sweep point (p0, p1, ...) and case, in its control's colour: {metric} "
+            "over the worlds of the point, its 5-95 % range (thin), 25-75 % (thick) and "
+            "median (dot); a case's worlds that did not give the metric are left out.",
+            partial(_draw_spread, study, metric, words),
+        )
+        for metric, words in SPREAD
+    ]
+    if study.drawn:
+        shown = study.drawn[:SCATTER_AXES]
+        more = len(study.drawn) - len(shown)
+        figures.append(
+            PlannedFigure(
+                "fig-study-scatter",
+                GROUP,
+                "Tail position error against the drawn parameters",
+                f"{TAIL} of every case of every world against each drawn parameter, in its "
+                "control's colour: the parameter that matters shows as a trend."
+                + (f" {more} more drawn parameters are not shown." if more else ""),
+                partial(_draw_scatter, study),
+            )
+        )
+    if len(study.definition["sweep"]) == 2:
+        figures.append(
+            PlannedFigure(
+                "fig-study-heat-map",
+                GROUP,
+                "Median tail position error over the two swept parameters",
+                f"The median of {TAIL} over the worlds of each sweep point, a panel per case, "
+                "on one logarithmic colour scale.",
+                partial(_draw_heat_map, study),
+            )
+        )
+    return figures
