@@ -700,6 +700,15 @@ def plot_command(
             help="FILE.png or FILE.svg (default: reports/<run_id>-<case>-<signal>.png).",
         ),
     ] = None,
+    world: Annotated[
+        str | None,
+        typer.Option(
+            "--world",
+            metavar="WORLD",
+            help="For a study, the world (p0.s000) whose cases --case names by the "
+            "experiment's ids.",
+        ),
+    ] = None,
     results_dir: ResultsDir = Path("results"),
 ) -> None:
     """One signal of one or more cases against time, as a PNG or an SVG file.
@@ -713,10 +722,10 @@ def plot_command(
     from panc_cli.report.plot import SUFFIXES, default_path, render_signal
 
     chosen = open_store(results_dir).run(run)
-    path = default_path(chosen.id, cases, signal) if out is None else out
+    path = default_path(chosen.id, cases, signal, world) if out is None else out
     if path.suffix not in SUFFIXES:
         raise Refused(f"--out {path}: name a .png or a .svg file")
-    data = render_signal(chosen, cases, signal, path.suffix)  # before anything is written
+    data = render_signal(chosen, cases, signal, path.suffix, world)  # before anything is written
     make_folder(path.parent)
     try:
         path.write_bytes(data)

@@ -6,9 +6,10 @@ import re
 from pathlib import Path
 
 import pytest
-from conftest import panc_process, run_main
+from conftest import panc_process, run_main, write_run
 
 from panc_cli.api import Run
+from panc_cli.config import parse_experiment
 from panc_cli.report.figures import COLOUR
 from panc_cli.report.plot import default_path, matching_cases
 
@@ -100,3 +101,50 @@ def test_an_unwritable_path_is_one_line_without_a_traceback(
     assert len(done.stderr.strip().splitlines()) == 1, done.stderr
     assert "cannot be used as a folder" in done.stderr and "Traceback" not in done.stderr
     assert done.stdout == "" and folder.read_text() == ""
+
+
+STUDY = """\
+name: tiny-study
+simulation: {duration: 0.3}
+grid: {scenario: [disturbed], knc: [neural], torque: [ctc, tnc]}
+study:
+  samples: 2
+  seed: 5
+  vary:
+    robot.mass: {uniform: {low: 20.0, high: 26.0}}
+"""
+
+
+def test_a_study_world_is_chosen_as_the_report_chooses_it(tmp_path: Path) -> None:
+    results = write_run(parse_experiment(STUDY, "tiny.yaml"), tmp_path / "results")
+    out = tmp_path / "tau.svg"
+    done = panc_process(
+        "plot", str(results), "--world", "p0.s1", "--case", "disturbed-*", "--signal", "tau",
+        "--out", str(out),
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    svg = out.read_text()
+    assert ">disturbed-neural-ctc<" in svg and ">disturbed-neural-tnc<" in svg
+    assert "world p0.s1" in svg
+    values = Run(results).case("disturbed-neural-tnc.p0.s1").signal("tau").values
+    assert values.shape[1] == 2 and len(values) > 2
+    assert default_path("RUN", ["disturbed-*"], "tau", "p0.s1") == Path(
+        "reports/RUN-p0.s1-disturbed-all-tau.png"
+    )
+    unknown = panc_process(
+        "plot", str(results), "--world", "p0.s9", "--case", "x", "--signal", "e"
+    )
+    assert unknown.returncode == 2 and "no world 'p0.s9'" in unknown.stderr
+    assert "p0.s0" in unknown.stderr
+    not_kept = panc_process(
+        "plot", str(results), "--world", "p0.s0", "--case", "disturbed-neural-tnc", "--signal", "v"
+    )
+    assert not_kept.returncode == 2
+    assert "signal 'v' was not kept for case disturbed-neural-tnc.p0.s0" in not_kept.stderr
+
+
+def test_world_is_refused_for_a_run_of_no_study(short_run: Path) -> None:
+    done = panc_process(
+        "plot", str(short_run), "--world", "p0.s0", "--case", "nominal-plain-tnc", "--signal", "e"
+    )
+    assert done.returncode == 2 and "is not a study" in done.stderr
