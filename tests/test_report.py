@@ -386,7 +386,11 @@ def test_the_report_of_a_study_shows_every_world_then_one(tmp_path: Path) -> Non
     assert html.count('<td>p3</td><td>disturbed-neural-tnc</td><td class="n">2</td>') == 1
     commands = re.findall(r"<code>panc run EXPERIMENTS.yaml --only &#x27;\*\.(p\d\.s\d)", html)
     assert len(commands) == 8 and len(set(commands)) == 8  # fewer worlds than WORST: all
+    # the claims over the worlds: a point x claim matrix of k/N, then each cell's detail
     study = load_report(results, world="p0.s0").study
-    assert study is not None and study.claims_over_worlds is None
+    assert study is not None and len(study.claims) == 4 * 13
+    assert "<h3>The paper's claims over the worlds</h3>" in html
+    assert '<tr><td>p3</td><td class="n">n/a</td>' in html  # P1 needs nominal cases: none
+    assert html.count("<td>P8</td>") == 4  # the detail: a row per point
     titles = [t.get_text() for page in text_pages(load_report(results)) for t in page.texts]
     assert "Study: every world" in titles and "The 10 worst worlds" in titles

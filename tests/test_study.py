@@ -348,15 +348,24 @@ def test_the_claims_of_a_study_are_those_of_one_world(small_run: Path) -> None:
     assert refused.returncode == 2 and "p0.s0" in refused.stderr
 
 
-def test_the_report_of_a_study_is_that_of_one_world_that_kept_every_signal(
+def test_the_report_of_a_study_that_kept_few_signals_shows_every_world_and_no_figure(
     small_run: Path, tmp_path: Path
 ) -> None:
-    refused = panc_process("report", str(small_run), "--out", str(tmp_path / "r"))
-    assert refused.returncode == 2, refused.stderr
-    said = " ".join(refused.stderr.split())
-    assert "world p0.s0 of" in said and "did not keep z_tilde, v_ref, sigma," in said
-    assert "panc run EXPERIMENTS.yaml --only '*.p0.s0' --set 'study.store=[q, q_r," in said
-    assert not (tmp_path / "r").exists()
+    """The study's own section reads its table; the paper figures of its world need every
+    signal, which the default store does not keep: the report says so, and how to rerun
+    that world with them."""
+    done = panc_process("report", str(small_run), "--format", "html", "--out", str(tmp_path))
+    assert done.returncode == 0, done.stderr
+    html = (tmp_path / "report.html").read_text()
+    said = " ".join(html.split())
+    assert "The figures of world p0.s0 are not drawn" in said
+    assert "did not keep z_tilde, v_ref, sigma," in said
+    assert (
+        "panc run EXPERIMENTS.yaml --only &#x27;*.p0.s0&#x27; --set &#x27;study.store=[q, q_r,"
+        in said
+    )
+    assert 'id="study"' in html and "fig-study-rms-e-pos-tail" in html
+    assert "fig-xy-" not in html  # no figure of the world
     refused = panc_process("report", str(small_run), "--world", "p5.s0")
     assert refused.returncode == 2 and "p1.s2" in refused.stderr
 

@@ -18,9 +18,12 @@ from matplotlib.figure import Figure
 from panc_cli.claims import NOT_APPLICABLE, NOT_REPRODUCED, REPRODUCED
 from panc_cli.report.figures import Group, Plan, PlannedFigure
 from panc_cli.report.tables import (
+    CLAIM_DETAIL_HEAD,
     MetricTable,
     Report,
     case_rows,
+    claim_detail_rows,
+    claims_matrix,
     metric_tables,
     number,
     provenance_rows,
@@ -227,6 +230,8 @@ def _warnings(report: Report) -> list[str]:
         )
     if not report.cases:
         warnings.append('<p class="bad">This results file has no finished case.</p>')
+    if report.figures_note:
+        warnings.append(f'<p class="note">{escape(report.figures_note)}</p>')
     return warnings
 
 
@@ -275,11 +280,13 @@ def _study_html(study: Study, plan: Plan, svgs: dict[str, str]) -> str:
     figures = "".join(_figure_html(f, svgs[f.id]) for f in plan.figures if f.group == GROUP)
     return (
         "<p>Every world of the study, read from its table (one row per case: metrics, no "
-        "signal). The figures further down are those of one world.</p>"
+        "signal). The figures further down are those of one world, when its cases kept "
+        "every signal.</p>"
         "<h3>What was swept and drawn</h3>"
         + _table(("", "key path", "values"), definition_rows(study))
         + f"<p>The sweep points:</p><ul>{points}</ul>"
-        f"<h3>Worlds that end ok, and within {WITHIN:g} m</h3>"
+        + _study_claims_html(study)
+        + f"<h3>Worlds that end ok, and within {WITHIN:g} m</h3>"
         f'<p class="note">Per sweep point and case: its worlds, the share that ended ok, and '
         f"the share that ended ok with the tail position error rms_e_pos_tail at most "
         f"{WITHIN:g} m.</p>"
@@ -292,6 +299,31 @@ def _study_html(study: Study, plan: Plan, svgs: dict[str, str]) -> str:
         '<div class="scroll"><table><thead><tr><th>world</th><th>worst case</th>'
         '<th class="n">rms_e_pos_tail (m)</th><th class="n">not ok</th><th>drawn values</th>'
         f"<th>to run it again</th></tr></thead><tbody>{worst_rows}</tbody></table></div>"
+    )
+
+
+def _study_claims_html(study: Study) -> str:
+    """The claims over the worlds: the point × claim matrix of k / N, and for a few points
+    each cell's interval and worst world."""
+    head, rows = claims_matrix(study)
+    if not rows:
+        return (
+            "<h3>The paper's claims over the worlds</h3><p class=note>This study's table has "
+            "no claim quantities (an older panc wrote it); panc claims RUN --world WORLD tests "
+            "one world.</p>"
+        )
+    detail = claim_detail_rows(study)
+    more = (
+        _table(CLAIM_DETAIL_HEAD, detail, (2, 4))
+        if detail
+        else "<p class=note>Each cell's 95 % Wilson interval and worst world: panc claims "
+        f"{escape(study.run_id)} (table, csv or json).</p>"
+    )
+    return (
+        "<h3>The paper's claims over the worlds</h3>"
+        '<p class="note">Per sweep point, k/N: the worlds that reproduce each claim of '
+        "docs/claims.md, of the N where it could be evaluated (n/a: none could, a case it "
+        "needs did not end ok).</p>" + _table(head, rows, range(1, len(head))) + more
     )
 
 

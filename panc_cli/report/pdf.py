@@ -28,8 +28,11 @@ from panc_cli.report.pdftable import (
     TextPages,
 )
 from panc_cli.report.tables import (
+    CLAIM_DETAIL_HEAD,
     Report,
     case_rows,
+    claim_detail_rows,
+    claims_matrix,
     metric_tables,
     number,
     provenance_rows,
@@ -39,6 +42,7 @@ from panc_cli.report.worlds import (
     SHARE_HEAD,
     WITHIN,
     WORST,
+    Study,
     definition_rows,
     point_label,
     share_rows,
@@ -76,7 +80,11 @@ def _title_page(pages: TextPages, report: Report) -> None:
         )  # fmt: skip
     if not report.cases:
         pages.paragraph("This results file has no finished case.", colour=BAD)
-    pages.heading("Claims (details on the next pages)", size=11)
+    if report.figures_note:
+        pages.paragraph(report.figures_note)
+    world = report.attrs.get("study_world")
+    claims = f"Claims of world {world}" if world else "Claims"
+    pages.heading(f"{claims} (details on the next pages)", size=11)
     pages.table(
         (Column("id", 0.45), Column("outcome", 1.25), Column("kind", 0.8),
          Column("claim", TEXT_WIDTH - 2.5)),
@@ -183,7 +191,8 @@ def _study(pages: TextPages, report: Report) -> None:
     pages.heading("Study: every world")
     pages.paragraph(
         "Every world of the study, read from its table (one row per case: metrics, no "
-        "signal); its figures come first after these pages, then those of one world."
+        "signal); its figures come first after these pages, then those of one world when "
+        "its cases kept every signal."
     )
     pages.table(
         (Column("", 1.2), Column("key path", 2.6), Column("values", TEXT_WIDTH - 3.8)),
@@ -193,6 +202,7 @@ def _study(pages: TextPages, report: Report) -> None:
         (Column("sweep point", TEXT_WIDTH),),
         [Row((Cell(point_label(study, p)),)) for p in range(len(study.points))],
     )
+    _study_claims(pages, study)
     pages.heading(f"Worlds that end ok, and within {WITHIN:g} m", size=11)
     widths = (1.0, 2.6, 1.0, 1.4, 1.6)
     pages.table(
@@ -214,6 +224,40 @@ def _study(pages: TextPages, report: Report) -> None:
         for w in worst_worlds(study, rerun_command)
     ]  # fmt: skip
     pages.table(columns, rows)
+
+
+def _study_claims(pages: TextPages, study: Study) -> None:
+    """The claims over the worlds: the point x claim matrix of k / N, and for a few points
+    each cell's interval and worst world."""
+    pages.heading("The paper's claims over the worlds", size=11)
+    head, rows = claims_matrix(study)
+    if not rows:
+        pages.paragraph(
+            "This study's table has no claim quantities (an older panc wrote it); panc "
+            "claims RUN --world WORLD tests one world."
+        )
+        return
+    pages.paragraph(
+        "Per sweep point, k/N: the worlds that reproduce each claim of docs/claims.md, of "
+        "the N where it could be evaluated (n/a: none could, a case it needs did not end ok)."
+    )
+    width = min(0.75, (TEXT_WIDTH - 0.7) / (len(head) - 1))
+    pages.table(
+        (Column(head[0], 0.7), *(Column(h, width, right=True) for h in head[1:])),
+        [Row(tuple(Cell(c) for c in row)) for row in rows],
+    )
+    detail = claim_detail_rows(study)
+    if not detail:
+        pages.paragraph(
+            f"Each cell's 95 % Wilson interval and worst world: panc claims {study.run_id}."
+        )
+        return
+    widths = (0.6, 0.6, 0.9, 1.5, 0.5)
+    columns = [
+        Column(h, w, right=k in (2, 4)) for k, (h, w) in enumerate(zip(CLAIM_DETAIL_HEAD, widths))
+    ]
+    columns.append(Column(CLAIM_DETAIL_HEAD[-1], TEXT_WIDTH - sum(widths)))
+    pages.table(tuple(columns), [Row(tuple(Cell(c) for c in row)) for row in detail])
 
 
 def text_pages(report: Report) -> list[Figure]:

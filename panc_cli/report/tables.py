@@ -117,6 +117,9 @@ class Report:
     claims: list[ClaimResult]
     groups: list[Group]
     study: Study | None = None  # of a study run: its table over every world
+    # Why the figures of a study's world are not drawn (its cases did not keep every
+    # signal), with the command that runs it again with them; "" when they are.
+    figures_note: str = ""
 
     @property
     def run_id(self) -> str:
@@ -141,9 +144,10 @@ def load_report(
     or when no case matches.
     """
     run = Run(results_path)
+    figures_note = ""
     if run.is_study or world is not None:
         world, records = run.world_records(world)
-        _every_signal_kept(run, world, records)
+        figures_note = _signals_not_kept(world, records)
         attrs = {**run.attrs, "study_world": world, "worlds": len(run.worlds())}
         metrics = {base: run.case(f"{base}.{world}").metrics for base in records}
     else:
@@ -159,23 +163,28 @@ def load_report(
     cases = list(records.values())
     metrics = {case_id: values for case_id, values in metrics.items() if case_id in records}
     study = load_study(run) if run.is_study else None
+    groups = [] if figures_note else group_cases(cases)
     return Report(
-        Path(results_path), attrs, cases, metrics, run.claims(records), group_cases(cases), study
-    )
+        Path(results_path), attrs, cases, metrics, run.claims(records), groups, study,
+        figures_note,
+    )  # fmt: skip
 
 
-def _every_signal_kept(run: Run, world: str, records: Mapping[str, CaseData]) -> None:
-    """Refuse a study's world whose cases did not keep every signal the figures draw."""
+def _signals_not_kept(world: str, records: Mapping[str, CaseData]) -> str:
+    """Why the figures of a study's world cannot be drawn: a case that did not keep every
+    signal they draw, and the command that runs the world again with them; "" if none."""
     for case_id, record in records.items():
         torque = record.attrs.get("torque")
         absent = [s.name for s in SIGNALS if s.name not in record.signals]
         absent = [n for n in absent if torque == "tnc" or not BY_NAME[n].tnc_only]
         if absent:
-            raise ResultsError(
-                f"world {world} of {run.id}: case {case_id} did not keep "
-                f"{', '.join(absent)} (the study's store), which the figures draw; run the "
-                f"world again with every signal: {rerun_command(world)}"
+            return (
+                f"The figures of world {world} are not drawn: its case {case_id} did not "
+                f"keep {', '.join(absent)} (the study's store). To see them, run the world "
+                f"again with every signal (the same draws): {rerun_command(world)}, then "
+                "panc report on that run."
             )
+    return ""
 
 
 def rerun_command(world: str) -> str:
@@ -190,6 +199,49 @@ def number(value: float) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "–"
     return f"{value:.4g}"
+
+
+CLAIM_DETAIL_POINTS = 4  # at most this many sweep points get a row per claim and point
+
+
+def claims_matrix(study: Study) -> tuple[tuple[str, ...], list[tuple[str, ...]]]:
+    """The claims over the worlds as a matrix: a row per sweep point (`p3`), a column per
+    claim, each cell `k/N` (the worlds that reproduce it, of those where it could be
+    evaluated; `n/a` where none could). For a sweep of readings, the reading × claim
+    matrix. Empty when the study has no claims (`Study.claims` None)."""
+    if not study.claims:
+        return (), []
+    ids = tuple(dict.fromkeys(s.id for s in study.claims))
+    cells: dict[int, dict[str, str]] = {}
+    for s in study.claims:
+        cells.setdefault(s.point, {})[s.id] = f"{s.reproduced}/{s.worlds}" if s.worlds else "n/a"
+    return ("point", *ids), [(f"p{p}", *(row[i] for i in ids)) for p, row in cells.items()]
+
+
+CLAIM_DETAIL_HEAD = ("point", "claim", "k / N", "95 % interval", "n/a", "worst world: its check")
+
+
+def claim_detail_rows(study: Study) -> list[tuple[str, ...]]:
+    """Per sweep point and claim: k / N, its 95 % Wilson interval, the worlds not
+    applicable, and the worst world with its check; [] when the study has more than
+    CLAIM_DETAIL_POINTS points (`panc claims` gives them) or no claims."""
+    if not study.claims or len(study.points) > CLAIM_DETAIL_POINTS:
+        return []
+    rows = []
+    for s in study.claims:
+        check = s.worst_check
+        worst = (
+            f"{s.worst_world}: {'✓' if check.holds else '✗'} {check.what}: "
+            f"{number(check.measured)} {check.op} {number(check.threshold)}"
+            if check is not None
+            else "–"
+        )
+        interval = f"[{number(s.low)}, {number(s.high)}]" if s.worlds else "–"
+        rows.append(
+            (f"p{s.point}", s.id, f"{s.reproduced} / {s.worlds}", interval,
+             str(s.not_applicable), worst)
+        )  # fmt: skip
+    return rows
 
 
 def provenance_rows(report: Report) -> list[tuple[str, str]]:

@@ -23,6 +23,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from panc_cli.api import QueryError, Run
+from panc_cli.claims import ClaimSummary
 from panc_cli.metrics import METRIC_UNITS
 from panc_cli.report.figures import (
     COLOUR,
@@ -69,7 +70,9 @@ class Study:
     points: list[dict[str, Any]]
     swept: list[str]
     drawn: list[str]
-    claims_over_worlds: None = None  # the claims' k / N per sweep point go here (issue 15)
+    # Per sweep point and claim, k / N worlds (docs/claims.md); None for a table that an
+    # older panc wrote, without claim quantities.
+    claims: list[ClaimSummary] | None = None
 
     @property
     def worlds(self) -> np.ndarray:
@@ -99,6 +102,10 @@ def load_study(run: Run) -> Study | None:
     except QueryError:
         return None
     columns = list(table)
+    try:
+        claims = run.claims()
+    except QueryError:  # no claim quantities in the table
+        claims = None
     return Study(
         run.id,
         definition,
@@ -107,6 +114,7 @@ def load_study(run: Run) -> Study | None:
         definition["points"],
         _columns_of(list(definition.get("sweep") or {}), columns),
         _columns_of(list(definition.get("vary") or {}), columns),
+        claims,  # type: ignore[arg-type]
     )
 
 
