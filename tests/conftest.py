@@ -1,7 +1,9 @@
-"""Shared fixtures: results files made once per test session."""
+"""Shared fixtures: results files, and the reports of two of them, made once per test
+session."""
 
 from __future__ import annotations
 
+import hashlib
 import subprocess
 import sys
 from pathlib import Path
@@ -71,3 +73,25 @@ def ks_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     text = short_text().replace("overrides: {}", gain)
     assert gain in text
     return write_run(parse_experiment(text, "short-ks.yaml"), tmp_path_factory.mktemp("ks"))
+
+
+def _rendered_once(results: Path, out: Path) -> tuple[Path, Path]:
+    """report.html and report.pdf of `results`, which rendering only reads."""
+    from panc_cli.report import render_report  # matplotlib: only for the tests that draw
+
+    before = hashlib.sha256(results.read_bytes()).hexdigest()
+    html, pdf = render_report(results, out, ["html", "pdf"])
+    assert hashlib.sha256(results.read_bytes()).hexdigest() == before
+    return html, pdf
+
+
+@pytest.fixture(scope="session")
+def paper_report(paper_run: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """The paper run's report.html and report.pdf, rendered once; tests only read them."""
+    return _rendered_once(paper_run, tmp_path_factory.mktemp("paper-report"))
+
+
+@pytest.fixture(scope="session")
+def short_report(short_run: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """The short run's report.html and report.pdf, rendered once; tests only read them."""
+    return _rendered_once(short_run, tmp_path_factory.mktemp("short-report"))

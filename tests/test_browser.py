@@ -146,22 +146,19 @@ def assert_reads_well(browser: Browser, html: Path, shots: Path) -> None:
 
 
 @pytest.mark.slow
-def test_the_paper_report_in_a_browser(browser: Browser, paper_run: Path, tmp_path: Path) -> None:
-    (html,) = render_report(paper_run, tmp_path, ["html"])
-    assert_reads_well(browser, html, tmp_path)
-
-
-@pytest.fixture(scope="module")
-def short_report(short_run: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    (html,) = render_report(short_run, tmp_path_factory.mktemp("report"), ["html"])
-    return html
+def test_the_paper_report_in_a_browser(
+    browser: Browser, paper_report: tuple[Path, Path], tmp_path: Path
+) -> None:
+    assert_reads_well(browser, paper_report[0], tmp_path)
 
 
 def test_the_checks_find_a_figure_wider_than_the_page(
-    browser: Browser, short_report: Path, tmp_path: Path
+    browser: Browser, short_run: Path, tmp_path: Path
 ) -> None:
     """The browser checks fail on a figure made 3000 px wide, a link to nowhere and a
-    console error, and pass on the same page without them."""
+    console error, and pass on the same page without them: the report of the nominal
+    cases without the neural term, whose figures the checks need no more of."""
+    (short_report,) = render_report(short_run, tmp_path / "r", ["html"], ["nominal-plain-*"])
     assert_reads_well(browser, short_report, tmp_path)
     broken = tmp_path / "broken.html"
     mistakes = (

@@ -7,6 +7,7 @@ import io
 import re
 import subprocess
 import sys
+from collections.abc import Sequence
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -155,18 +156,25 @@ def check_report(results: Path, out: Path, figure_ids: set[str]) -> Page:
     written = render_report(results, out, ["html", "pdf"])
     assert written == [out / "report.html", out / "report.pdf"]
     assert hashlib.sha256(results.read_bytes()).hexdigest() == before  # only read
-    page = read_page(written[0])
+    return check_rendered(results, written, figure_ids)
+
+
+def check_rendered(results: Path, written: Sequence[Path], figure_ids: set[str]) -> Page:
+    """Of a report.html and report.pdf of `results`: ids, self-containment, claims and
+    the PDF's pages."""
+    html, pdf = written
+    page = read_page(html)
     assert set(page.figures) == figure_ids
     assert len(page.ids) == len(set(page.ids)), "ids repeat within the page"
     assert_self_contained(page)
     assert_claims_match(page, results)
-    assert pdf_pages(written[1]) == len(text_pages(load_report(results))) + len(figure_ids)
+    assert pdf_pages(pdf) == len(text_pages(load_report(results))) + len(figure_ids)
     return page
 
 
 @pytest.mark.slow
-def test_report_of_the_paper_run(paper_run: Path, tmp_path: Path) -> None:
-    page = check_report(paper_run, tmp_path, paper_figure_ids())
+def test_report_of_the_paper_run(paper_run: Path, paper_report: tuple[Path, Path]) -> None:
+    page = check_rendered(paper_run, paper_report, paper_figure_ids())
     assert len(page.figures) >= 15
     assert "not-ok" not in page.order
     assert page.order[:2] == ["claims", "metrics"]
@@ -175,9 +183,9 @@ def test_report_of_the_paper_run(paper_run: Path, tmp_path: Path) -> None:
     assert page.outcomes["P3"] == page.outcomes["P5"] == "reproduced"
 
 
-def test_report_of_a_short_run(short_run: Path, tmp_path: Path) -> None:
-    page = check_report(short_run, tmp_path, paper_figure_ids())
-    text = (tmp_path / "report.html").read_text()
+def test_report_of_a_short_run(short_run: Path, short_report: tuple[Path, Path]) -> None:
+    page = check_rendered(short_run, short_report, paper_figure_ids())
+    text = short_report[0].read_text()
     for figure_id in ("fig-xy-disturbed-plain", "fig-inertia-nominal-plain"):
         assert f'<figure id="{figure_id}"><svg' in text
     assert "Corresponds to the paper&#x27;s Fig. 13 (section 4.2)." in text
