@@ -19,10 +19,14 @@ from panc_cli.claims import NOT_APPLICABLE, NOT_REPRODUCED, REPRODUCED
 from panc_cli.report.figures import Group, Plan, PlannedFigure
 from panc_cli.report.tables import (
     CLAIM_DETAIL_HEAD,
+    CLAIMS_HEADING,
+    CLAIMS_MATRIX_NOTE,
+    NO_CLAIM_QUANTITIES,
     MetricTable,
     Report,
     case_rows,
     claim_detail_rows,
+    claims_detail_elsewhere,
     claims_matrix,
     metric_tables,
     number,
@@ -305,25 +309,20 @@ def _study_html(study: Study, plan: Plan, svgs: dict[str, str]) -> str:
 def _study_claims_html(study: Study) -> str:
     """The claims over the worlds: the point × claim matrix of k / N, and for a few points
     each cell's interval and worst world."""
+    heading = f"<h3>{escape(CLAIMS_HEADING, quote=False)}</h3>"
     head, rows = claims_matrix(study)
     if not rows:
-        return (
-            "<h3>The paper's claims over the worlds</h3><p class=note>This study's table has "
-            "no claim quantities (an older panc wrote it); panc claims RUN --world WORLD tests "
-            "one world.</p>"
-        )
+        return f'{heading}<p class="note">{escape(NO_CLAIM_QUANTITIES, quote=False)}</p>'
     detail = claim_detail_rows(study)
     more = (
         _table(CLAIM_DETAIL_HEAD, detail, (2, 4))
         if detail
-        else "<p class=note>Each cell's 95 % Wilson interval and worst world: panc claims "
-        f"{escape(study.run_id)} (table, csv or json).</p>"
+        else f'<p class="note">{escape(claims_detail_elsewhere(study), quote=False)}</p>'
     )
     return (
-        "<h3>The paper's claims over the worlds</h3>"
-        '<p class="note">Per sweep point, k/N: the worlds that reproduce each claim of '
-        "docs/claims.md, of the N where it could be evaluated (n/a: none could, a case it "
-        "needs did not end ok).</p>" + _table(head, rows, range(1, len(head))) + more
+        f'{heading}<p class="note">{escape(CLAIMS_MATRIX_NOTE, quote=False)}</p>'
+        + _table(head, rows, range(1, len(head)))
+        + more
     )
 
 

@@ -29,9 +29,13 @@ from panc_cli.report.pdftable import (
 )
 from panc_cli.report.tables import (
     CLAIM_DETAIL_HEAD,
+    CLAIMS_HEADING,
+    CLAIMS_MATRIX_NOTE,
+    NO_CLAIM_QUANTITIES,
     Report,
     case_rows,
     claim_detail_rows,
+    claims_detail_elsewhere,
     claims_matrix,
     metric_tables,
     number,
@@ -229,18 +233,12 @@ def _study(pages: TextPages, report: Report) -> None:
 def _study_claims(pages: TextPages, study: Study) -> None:
     """The claims over the worlds: the point x claim matrix of k / N, and for a few points
     each cell's interval and worst world."""
-    pages.heading("The paper's claims over the worlds", size=11)
+    pages.heading(CLAIMS_HEADING, size=11)
     head, rows = claims_matrix(study)
     if not rows:
-        pages.paragraph(
-            "This study's table has no claim quantities (an older panc wrote it); panc "
-            "claims RUN --world WORLD tests one world."
-        )
+        pages.paragraph(NO_CLAIM_QUANTITIES)
         return
-    pages.paragraph(
-        "Per sweep point, k/N: the worlds that reproduce each claim of docs/claims.md, of "
-        "the N where it could be evaluated (n/a: none could, a case it needs did not end ok)."
-    )
+    pages.paragraph(CLAIMS_MATRIX_NOTE)
     width = min(0.75, (TEXT_WIDTH - 0.7) / (len(head) - 1))
     pages.table(
         (Column(head[0], 0.7), *(Column(h, width, right=True) for h in head[1:])),
@@ -248,9 +246,7 @@ def _study_claims(pages: TextPages, study: Study) -> None:
     )
     detail = claim_detail_rows(study)
     if not detail:
-        pages.paragraph(
-            f"Each cell's 95 % Wilson interval and worst world: panc claims {study.run_id}."
-        )
+        pages.paragraph(claims_detail_elsewhere(study))
         return
     widths = (0.6, 0.6, 0.9, 1.5, 0.5)
     columns = [

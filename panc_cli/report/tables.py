@@ -218,6 +218,23 @@ def claims_matrix(study: Study) -> tuple[tuple[str, ...], list[tuple[str, ...]]]
     return ("point", *ids), [(f"p{p}", *(row[i] for i in ids)) for p, row in cells.items()]
 
 
+# The words of the claims over the worlds, the same in the HTML and the PDF.
+CLAIMS_HEADING = "The paper's claims over the worlds"
+CLAIMS_MATRIX_NOTE = (
+    "Per sweep point, k/N: the worlds that reproduce each claim of docs/claims.md, of the N "
+    "where it could be evaluated (n/a: none could, a case it needs did not end ok)."
+)
+NO_CLAIM_QUANTITIES = (
+    "This study's table has no claim quantities (an older panc wrote it); panc claims RUN "
+    "--world WORLD tests one world."
+)
+
+
+def claims_detail_elsewhere(study: Study) -> str:
+    """Where each cell's interval and worst world are when the report does not list them."""
+    return f"Each cell's 95 % Wilson interval and worst world: panc claims {study.run_id}."
+
+
 CLAIM_DETAIL_HEAD = ("point", "claim", "k / N", "95 % interval", "n/a", "worst world: its check")
 
 
