@@ -158,7 +158,8 @@ def run(
 
     Example: panc run experiments.yaml --only 'disturbed-*'
 
-    On a Dask cluster: panc run experiments.yaml --executor dask --scheduler tcp://host:8786
+    On a Dask cluster:
+    panc run experiments.yaml --executor dask --scheduler tcp://host:8786
     """
     # Imported here: the engine loads numba, which only this command needs.
     from panc_cli.runner import RunInterrupted, run_experiment
@@ -671,7 +672,7 @@ def report_command(
 ) -> None:
     """Render a run's figures, metrics and claims as report.html (self-contained) and report.pdf.
 
-    Example: panc report latest --format html --case 'disturbed-*' --out reports/disturbed
+    Example: panc report --case 'disturbed-*' --out reports/disturbed
     """
     # Imported here: matplotlib is slow to import and only this command needs it.
     from panc_cli.report import FORMATS, render_report
@@ -734,10 +735,10 @@ def plot_command(
 ) -> None:
     """One signal of one or more cases against time, as a PNG or an SVG file.
 
-    Each case is drawn in its control's colour, as in the report; cases of the same
-    control in different line styles.
+    Each case is drawn in its control's colour, as in the report; cases of
+    the same control in different line styles.
 
-    Example: panc plot latest --case 'disturbed-neural-*' --signal e_c --out e_c.svg
+    Example: panc plot --case 'disturbed-neural-*' --signal e_c --out e_c.svg
     """
     # Imported here: matplotlib is slow to import and only plot and report need it.
     from panc_cli.report.plot import SUFFIXES, default_path, render_signal
