@@ -93,15 +93,19 @@ def initial_velocity(parameters: Parameters) -> tuple[float, float]:
     return v0
 
 
-def initial_inertia_weights(parameters: Parameters, q0: tuple[float, float, float]) -> np.ndarray:
+def initial_inertia_weights(
+    parameters: Parameters, q0: tuple[float, float, float], c_H: np.ndarray
+) -> np.ndarray:
     """TNC's W_H(0) (2, L_H): every weight of subnet k is H_hat0_k / sum_l xi_H,l(q(0)), so
-    that H_hat_kk(0) = W_H,k^T xi_H(q(0)) = H_hat0_k (62); zero when H_hat0_k is."""
+    that H_hat_kk(0) = W_H,k^T xi_H(q(0)) = H_hat0_k (62); zero when H_hat0_k is.
+
+    c_H (3, L_H): the inertia network's centres, component by component, as packed."""
     tnc = parameters.controllers.tnc
     network = tnc.inertia_network
     if not any(tnc.H_hat0):  # the default: no network to evaluate
         return np.zeros((2, network.neurons))
     xi = np.empty(network.neurons)
-    kernel.features(np.array(q0), np.ascontiguousarray(centres(network, 3).T), network.width, xi)
+    kernel.features(np.array(q0), c_H, network.width, xi)
     total = float(np.sum(xi))
     weights = [h / total if h != 0 else 0.0 for h in tnc.H_hat0]
     return np.repeat(np.array(weights)[:, None], network.neurons, axis=1)
@@ -212,6 +216,7 @@ def pack(cases: Sequence[Case]) -> Packed:
     L_H, L_P = tnc.inertia_network.neurons, tnc.robust_network.neurons
     layout = kernel.state_layout(L, L_H, L_P)
     X0 = np.zeros((len(cases), layout[-1]))
+    c_H = _centres([c.parameters.controllers.tnc.inertia_network for c in cases], 3)
     o_q, o_v, _, o_W_n, _, o_W_H, _, o_theta_r = layout[:8]
     for row, case in enumerate(cases):
         p = case.parameters
@@ -219,13 +224,13 @@ def pack(cases: Sequence[Case]) -> Packed:
         X0[row, o_q : o_q + 3] = q0
         X0[row, o_v : o_v + 2] = initial_velocity(p)
         X0[row, o_W_n : o_W_n + 2] = p.controllers.nnc.H_hat0
-        X0[row, o_W_H : o_W_H + 2 * L_H] = initial_inertia_weights(p, q0).ravel()
-        X0[row, o_theta_r] = initial_reference(p)[2]
+        X0[row, o_W_H : o_W_H + 2 * L_H] = initial_inertia_weights(p, q0, c_H[row]).ravel()
+        X0[row, o_theta_r] = p.trajectory.theta_r0  # read only when theta_r is integrated
     return Packed(
         parameters=np.array([_parameters(case) for case in cases], dtype=np.float64),
         options=np.array([_options(case) for case in cases], dtype=np.int64),
         c_v=_centres([c.parameters.controllers.knc.network for c in cases], 2),
-        c_H=_centres([c.parameters.controllers.tnc.inertia_network for c in cases], 3),
+        c_H=c_H,
         c_P=_centres([c.parameters.controllers.tnc.robust_network for c in cases], 2),
         X0=X0,
         dt=first.simulation.dt,
