@@ -14,7 +14,9 @@ import itertools
 import json
 import math
 import re
+import shlex
 import types
+import unicodedata
 import zlib
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,6 +25,7 @@ from typing import Annotated, Any, ClassVar, Literal, NamedTuple, Union, get_arg
 import numpy as np
 import yaml
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Discriminator,
@@ -59,7 +62,33 @@ NonNegativePair = tuple[NonNegative, NonNegative]
 RealTriple = tuple[Real, Real, Real]
 Count = Annotated[int, Strict(), Field(ge=1)]
 
-CASE_ID = re.compile(r"^[a-z0-9_-]+$")
+CASE_ID = re.compile(r"[a-z0-9_-]+")  # a whole case id (fullmatch)
+
+# The limits of one run (docs/cli.md, "Limits"), checked from the definition before
+# anything is expanded or allocated: each is far above what the paper needs, and at each
+# the run still fits this 24 GiB machine.
+MAX_CASES = 1_000_000  # runs of a study (points x samples x cases): ~10 GB expanded
+MAX_STEPS = 1_000_000_000  # steps of a case, duration / dt: 8,000 x the paper's
+MAX_NEURONS = 10_000  # a network's neurons: 400 x the paper's; ~1 MB of state a robot
+MAX_ROWS = 10_000_000  # recorded rows of a case, held in memory while it runs
+# A recorded row: the time, then every component of every signal, 8 bytes each.
+ROW_BYTES = 8 * (1 + sum(len(signal.components) for signal in SIGNALS))
+
+
+def _one_line(text: str, allowed: str = "") -> str:
+    """`text`, refused if it has a control character (NUL, a newline, an escape...) other
+    than those `allowed`: it is stored in the results and shown in terminals and reports."""
+    for at, char in enumerate(text, 1):
+        if unicodedata.category(char) == "Cc" and char not in allowed:
+            raise ValueError(
+                f"has a control character (U+{ord(char):04X}) at character {at}; remove it"
+            )
+    return text
+
+
+# A label: one line of plain text. A description may also have newlines and tabs.
+Label = Annotated[str, AfterValidator(_one_line)]
+Description = Annotated[str, AfterValidator(lambda text: _one_line(text, "\n\t"))]
 
 
 class Strict_(BaseModel):
@@ -85,12 +114,34 @@ class Simulation(Strict_):
         """The recorded samples: every `record_every`-th step, and always the last, n."""
         return self.steps // self.record_every + 1 + (self.steps % self.record_every != 0)
 
+    @field_validator("record_every")
+    @classmethod
+    def _record_bounded(cls, value: int) -> int:
+        if value > MAX_STEPS:
+            raise ValueError(
+                f"more than panc's limit of {MAX_STEPS:,} steps a case; record every "
+                f"{MAX_STEPS:,} steps at most"
+            )
+        return value
+
     @model_validator(mode="after")
     def _dt_fits(self) -> Simulation:
         if self.dt > self.duration:
             raise ValueError(
                 f"dt ({self.dt} s) is longer than duration ({self.duration} s); "
                 "make dt smaller than the duration"
+            )
+        steps = self.duration / self.dt  # inf past float64's range: refused as well
+        if not steps <= MAX_STEPS:
+            raise ValueError(
+                f"duration / dt is {steps:.3g} steps, more than panc's limit of "
+                f"{MAX_STEPS:,} a case; make dt larger or duration shorter"
+            )
+        if self.rows > MAX_ROWS:
+            raise ValueError(
+                f"a case records {self.rows:,} rows ({self.rows * ROW_BYTES / 1e9:.3g} GB "
+                f"held in memory while it runs), more than panc's limit of {MAX_ROWS:,}; "
+                f"make record_every at least {-(-self.steps // (MAX_ROWS - 2)):,}"
             )
         return self
 
@@ -221,6 +272,15 @@ class Network(Strict_):
     def _ordered(cls, value: tuple[float, float]) -> tuple[float, float]:
         if not value[0] < value[1]:
             raise ValueError("range must be [low, high] with low < high")
+        return value
+
+    @field_validator("neurons")
+    @classmethod
+    def _bounded(cls, value: int) -> int:
+        if value > MAX_NEURONS:
+            raise ValueError(
+                f"more than panc's limit of {MAX_NEURONS:,} neurons a network; use fewer"
+            )
         return value
 
     # The number of inputs of the network: sigma* and s have 2, the posture q has 3.
@@ -391,6 +451,27 @@ class Uniform(Strict_):
         return rng.uniform(low, high, size)
 
 
+def _check_mass(mean: np.ndarray, std: np.ndarray, low: np.ndarray, high: np.ndarray) -> None:
+    """Refuse a truncated normal whose bounds hold no probability that a float64 can hold
+    (an interval more than about 38.5 std beyond the mean): nothing could be drawn there.
+    The probability is computed in the tail where [low, high] lies (erfc), so that a far
+    but representable tail is kept."""
+    arrays = np.broadcast_arrays(mean, std, low, high)
+    for index in np.ndindex(arrays[0].shape):
+        m, s, lo, hi = (float(array[index]) for array in arrays)
+        if s == 0 or lo <= m <= hi:
+            continue  # the mean itself, or an interval around it: mass to draw from
+        near, far = sorted((abs(lo - m) / s, abs(hi - m) / s))  # inf past float64's range
+        if 0.5 * (math.erfc(near / math.sqrt(2)) - math.erfc(far / math.sqrt(2))) > 0:
+            continue
+        component = f" (component {index[0] + 1})" if index else ""
+        raise ValueError(
+            f"truncated: [low, high] lies {near:.3g} standard deviations from the mean"
+            f"{component}: the normal has no probability there that a float64 can hold; "
+            "widen the bounds, bring the mean nearer or raise std"
+        )
+
+
 class Normal(Strict_):
     """Normal of `mean` and standard deviation `std`; `truncated: [low, high]` keeps it
     within the bounds (the normal conditioned on them, not clipped)."""
@@ -410,9 +491,10 @@ class Normal(Strict_):
             low, high = (_components(bound, size) for bound in self.truncated)
             if np.any(low >= high):
                 raise ValueError("truncated: [low, high] needs low < high")
-            mean = _components(self.mean, size)
-            if np.any((_components(self.std, size) == 0) & ((mean < low) | (mean > high))):
+            mean, std = _components(self.mean, size), _components(self.std, size)
+            if np.any((std == 0) & ((mean < low) | (mean > high))):
                 raise ValueError("with std 0 the mean must lie within truncated: [low, high]")
+            _check_mass(mean, std, low, high)
         return self
 
     def draw(self, rng: np.random.Generator, size: int | None) -> np.ndarray:
@@ -521,7 +603,7 @@ class ExtraCase(Strict_):
     scenario: Scenario
     knc: KncVariant
     torque: Torque
-    label: str | None = None
+    label: Label | None = None
     simulation: dict[str, Any] | None = None
     trajectory: dict[str, Any] | None = None
     robot: dict[str, Any] | None = None
@@ -534,7 +616,7 @@ class ExperimentFile(Strict_):
     """The top level of experiments.yaml. Parameter sections are validated separately."""
 
     name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$")]
-    description: str = ""
+    description: Description = ""
     simulation: dict[str, Any] | None = None
     trajectory: dict[str, Any] | None = None
     robot: dict[str, Any] | None = None
@@ -655,10 +737,16 @@ class _Positions:
                 self.walk(item, (*path, index))
 
     def where(self, source: str, path: Path_) -> str:
-        """`file:line:column` of `path` in the document, or the `--set` that gave it."""
+        """The `--set` that gave `path` (at it, above it, or, for a problem of a whole
+        mapping, the last one inside it), else `file:line:column` of `path` in the
+        document: a `--set` replaces what the file has there."""
         for end in range(len(path), -1, -1):
             if path[:end] in self.given:
                 return self.given[path[:end]]
+        inside = [given for at, given in self.given.items() if path and at[: len(path)] == path]
+        if inside:
+            return inside[-1]
+        for end in range(len(path), -1, -1):
             if path[:end] in self.at:
                 line, column = self.at[path[:end]]
                 return f"{source}:{line}:{column}"
@@ -766,8 +854,25 @@ def _clean_loc(model: Any, data: Any, loc: tuple[Any, ...]) -> Path_:
 
 def _unknown_key(key: str, allowed: Sequence[str]) -> str:
     """The problem of a key that is not one of `allowed`, with the closest spelling."""
-    hint = did_you_mean(key, allowed)
+    hint = did_you_mean(key, allowed, cutoff=0.5)  # 0.5: `Kz` is one letter from `Ks`
     return f"unknown key; {hint + ' ' if hint else ''}allowed here: {', '.join(allowed) or 'none'}"
+
+
+# pydantic's wording of a problem, and panc's.
+WORDING = (
+    (re.compile(r"^Value error, "), ""),
+    (re.compile(r"^Input should be "), "must be "),
+    (
+        re.compile(r"^String should match pattern '\^(.*)\$'"),
+        r"use only letters, digits, _, . and - (the pattern \1)",
+    ),
+)
+
+
+def _in_panc_words(message: str) -> str:
+    for pattern, words in WORDING:
+        message = pattern.sub(words, message)
+    return message
 
 
 def _describe(value: Any) -> str:
@@ -824,7 +929,7 @@ class _Reporter:
             elif kind == "literal_error":
                 choices = re.findall(r"'([^']*)'", item["ctx"]["expected"])
                 hint = did_you_mean(str(item["input"]), choices, cutoff=0.5)
-                got = f"{item['msg']} (got {_describe(item['input'])})"
+                got = f"{_in_panc_words(item['msg'])} (got {_describe(item['input'])})"
                 self.add(full, f"{got}; {hint}" if hint else got)
             elif kind == "union_tag_invalid":
                 self.add(
@@ -835,7 +940,7 @@ class _Reporter:
             elif kind == "union_tag_not_found":
                 self.add(full, "needs a `kind` (figure_eight, circle or line)")
             else:
-                message = item["msg"].removeprefix("Value error, ")
+                message = _in_panc_words(item["msg"])
                 got = item.get("input")
                 got_text = "" if isinstance(got, dict) else f" (got {_describe(got)})"
                 self.add(full, f"{message}{got_text}")
@@ -951,6 +1056,7 @@ def parse_experiment(text: str, source: str = "<string>", sets: Sequence[str] = 
     data = _apply_sets(data, sets, source, positions)
     reporter = _Reporter(source, positions)
     top = _validated_top(data, reporter)
+    _check_swept_sets(top.study, data, positions, reporter)
     base = _sections(data)
     kinds = _case_kinds(top, data, reporter)
     _check_overrides(top, kinds, reporter)
@@ -960,6 +1066,7 @@ def parse_experiment(text: str, source: str = "<string>", sets: Sequence[str] = 
     cases: list[Case] = [case for case in resolved if case is not None]
     points: list[dict[str, Any]] = []
     if top.study is not None:
+        _check_size(top.study, len(cases), reporter)
         points = _sweep_points(top.study)
         cases = _study_cases(top.study, points, cases, reporter)
     return Experiment(
@@ -984,18 +1091,31 @@ def _apply_sets(data: Any, sets: Sequence[str], source: str, positions: _Positio
     made where missing); the paths are remembered in `positions` for the messages."""
     problems = []
     for given in sets:
+        shown = f"--set {_escaped(given)}"
         path_text, equals, value_text = given.partition("=")
         path = tuple(path_text.strip().split("."))
         if path[:1] == ("study",) and len(path) > 3 and path[1] in STUDY_KEYED:
             path = (*path[:2], ".".join(path[2:]))  # the key there is itself a key path
         if not equals or not all(path):
-            problems.append(f"--set {given}: write PATH=VALUE, e.g. --set simulation.dt=0.0005")
+            problems.append(f"{shown}: write PATH=VALUE, e.g. --set simulation.dt=0.0005")
+            continue
+        if not value_text.strip():
+            problems.append(
+                f"{shown}: no value after =; give one (null removes the key, '' is an "
+                "empty text)"
+            )
             continue
         try:
+            events = list(yaml.parse(value_text, Loader=_Loader))
             value = yaml.load(value_text, Loader=_Loader)  # _Loader is the safe loader
         except yaml.YAMLError as error:
             problem = getattr(error, "problem", None) or error
-            problems.append(f"--set {given}: the value is not YAML ({problem}); quote it")
+            problems.append(f"{shown}: the value is not YAML ({problem}); quote it")
+            continue
+        if any(isinstance(e, yaml.AliasEvent) or getattr(e, "anchor", None) for e in events):
+            problems.append(
+                f"{shown}: the value has a YAML anchor or alias (&name, *name); write it out"
+            )
             continue
         if data is None:
             data = {}
@@ -1003,16 +1123,63 @@ def _apply_sets(data: Any, sets: Sequence[str], source: str, positions: _Positio
         for depth, key in enumerate(path[:-1]):
             if not isinstance(here, dict) or not isinstance(here.setdefault(key, {}), dict):
                 parent = ".".join(path[: depth + 1])
-                problems.append(f"--set {given}: {parent} is not a mapping of keys")
+                problems.append(f"{shown}: {parent} is not a mapping of keys")
                 break
             here = here[key]
         else:
             if isinstance(here, dict):
                 here[path[-1]] = value
-                positions.given[path] = f"--set {given}"
+                positions.given[path] = shown
     if problems:
         raise ConfigError(source, problems)
     return data
+
+
+def _escaped(text: str) -> str:
+    """`text` with its control characters written as escapes (`\\x00`): fit for a message."""
+    return "".join(
+        char.encode("unicode_escape").decode() if unicodedata.category(char) == "Cc" else char
+        for char in text
+    )
+
+
+def _check_swept_sets(
+    study: Study | None, data: dict[str, Any], positions: _Positions, reporter: _Reporter
+) -> None:
+    """Refuse a `--set` of a parameter that the study sweeps or draws: each world's value
+    would replace it, and the change be lost without a word."""
+    if study is None:
+        return
+    for path, shown in positions.given.items():
+        for leaf in _leaves(_get(data, path), path):
+            # the parameter set: a shared section's, or an override's or extra case's own
+            parameter = leaf[2:] if leaf[:1] in (("overrides",), ("cases",)) else leaf
+            for section, keys in (("sweep", study.sweep), ("vary", study.vary)):
+                key = next((k for k in keys if parameter[: k.count(".") + 1] == _split(k)), None)
+                if key is None:
+                    continue
+                if section == "sweep":
+                    value = shown.partition("=")[2] if leaf == path == _split(key) else "..."
+                    fix, how, what = f"study.sweep.{key}=[{value}]", "sweeps", "sweep"
+                else:
+                    fix, how = f"study.vary.{key}={{uniform: {{low: ..., high: ...}}}}", "draws"
+                    what = "draw"
+                reporter.add(
+                    path,
+                    f"the study {how} {key} in every world, which replaces this value; "
+                    f"change the {what} instead: --set {shlex.quote(fix)}",
+                )
+
+
+def _split(key: str) -> Path_:
+    return tuple(key.split("."))
+
+
+def _leaves(value: Any, path: Path_) -> list[Path_]:
+    """The key paths of the values in `value` (at `path`): a mapping's, key by key."""
+    if isinstance(value, dict) and value:
+        return [leaf for key, item in value.items() for leaf in _leaves(item, (*path, key))]
+    return [path]
 
 
 def _validated_top(data: Any, reporter: _Reporter) -> ExperimentFile:
@@ -1051,7 +1218,7 @@ def _case_kinds(
     for case_id, extra in top.cases.items():
         where = ("cases", case_id)
         paper = PAPER_ID.match(case_id)
-        if not CASE_ID.match(case_id):
+        if not CASE_ID.fullmatch(case_id):
             reporter.add(where, "a case id uses only a-z, 0-9, _ and -")
         elif case_id in kinds:
             reporter.add(where, "this id is already a grid case; rename it or use overrides")
@@ -1140,6 +1307,19 @@ def changes_from_defaults(case: Case) -> dict[str, tuple[Any, Any]]:
     return {
         path: (paper.get(path), value) for path, value in own.items() if paper.get(path) != value
     }
+
+
+def _check_size(study: Study, cases: int, reporter: _Reporter) -> None:
+    """Refuse a study of more than MAX_CASES runs, counted before any is made."""
+    runs = study.points * study.samples * cases
+    if runs > MAX_CASES:
+        reporter.add(
+            ("study",),
+            f"{plural(study.points, 'sweep point')} x {plural(study.samples, 'sample')} x "
+            f"{plural(cases, 'case')} is {runs:,} runs, more than panc's limit of "
+            f"{MAX_CASES:,}; take fewer samples, sweep values or cases",
+        )
+        reporter.raise_if_any()
 
 
 def _sweep_points(study: Study) -> list[dict[str, Any]]:
@@ -1372,7 +1552,7 @@ def _refused(
                 "",
             )
             value = _describe(given[key]) if key else ""
-            message = item["msg"].removeprefix("Value error, ")
+            message = _in_panc_words(item["msg"])
             problem = f"{where} gives {key} = {value}: {message}" if key else f"{where}: {message}"
             if problem not in refused.setdefault(key, []):
                 refused[key].append(problem)

@@ -36,7 +36,7 @@ def test_a_set_value_is_the_file_with_that_key_changed() -> None:
     [
         ("controllers.tnc.Ks=[25]", "--set controllers.tnc.Ks=[25]: controllers.tnc.Ks: too few"),
         ("controllers.tnc.Kss=[25, 12]", 'controllers.tnc.Kss: unknown key; did you mean "Ks"?'),
-        ("simulation.dt=-1", "--set simulation.dt=-1: simulation.dt: Input should be greater"),
+        ("simulation.dt=-1", "--set simulation.dt=-1: simulation.dt: must be greater than 0"),
         ("simulation.dt", "--set simulation.dt: write PATH=VALUE"),
         ("simulation.dt=[1,", "--set simulation.dt=[1,: the value is not YAML"),
         ("name.first=x", "--set name.first=x: name is not a mapping of keys"),
