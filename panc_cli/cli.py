@@ -25,6 +25,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from panc_cli import __version__, query
 from panc_cli.api import open_store
 from panc_cli.config import (
+    ROW_BYTES,
     ConfigError,
     Experiment,
     WorldCase,
@@ -289,6 +290,7 @@ def _describe_study(experiment: Experiment) -> None:
         for case in cases
         if isinstance(case, WorldCase)
     )
+    rows = max(case.parameters.simulation.rows for case in cases)
     cores = available_cores()
     seconds = steps / (ESTIMATE_RATE * cores)
     _echo_wrapped(
@@ -306,6 +308,10 @@ def _describe_study(experiment: Experiment) -> None:
         f"  {steps:,} robot-steps: about {_duration(seconds)} on {plural(cores, 'core')} "
         f"(at {ESTIMATE_RATE / 1e6:g} M robot-steps/s a core); results about "
         f"{stored / 1e9:.2g} GB"
+    )
+    _echo_wrapped(
+        f"  memory: a case records up to {plural(rows, 'row')} "
+        f"({rows * ROW_BYTES / 1e6:.3g} MB while its batch runs); limits: docs/cli.md"
     )
     for case in first:
         simulation = case.parameters.simulation

@@ -743,7 +743,7 @@ class _Positions:
         for end in range(len(path), -1, -1):
             if path[:end] in self.given:
                 return self.given[path[:end]]
-        inside = [given for at, given in self.given.items() if path and at[: len(path)] == path]
+        inside = [given for at, given in self.given.items() if at[: len(path)] == path]
         if inside:
             return inside[-1]
         for end in range(len(path), -1, -1):

@@ -527,3 +527,153 @@ def test_aliases_that_expand_past_reason_are_refused_quickly() -> None:
 def test_a_document_nested_too_deeply_is_a_syntax_error() -> None:
     with pytest.raises(ConfigError, match="YAML syntax error"):
         parse_experiment("name: a\nx: " + "[" * 5000 + "]" * 5000 + "\n", SOURCE)
+
+
+# Bounded validation (issue 28, item 7): definitions past a limit of docs/cli.md are
+# refused from the definition, before anything is expanded, allocated or written.
+# --set -> (the --set named, the key path, words of the message: the limit and the fix)
+BEYOND_LIMITS = {
+    "study={samples: 1000000000}": (
+        "study",
+        "1 sweep point x 1,000,000,000 samples x 12 cases is 12,000,000,000 runs, more than "
+        "panc's limit of 1,000,000; take fewer samples, sweep values or cases",
+    ),
+    "controllers.knc.network.neurons=1000000000": (
+        "controllers.knc.network.neurons",
+        "more than panc's limit of 10,000 neurons a network; use fewer (got 1000000000)",
+    ),
+    "simulation.duration=1e12": (
+        "simulation",
+        "duration / dt is 1e+15 steps, more than panc's limit of 1,000,000,000 a case; "
+        "make dt larger or duration shorter",
+    ),
+    "simulation.dt=1e-300": ("simulation", "duration / dt is 1.26e+302 steps, more than"),
+    "simulation.duration=1e308": ("simulation", "duration / dt is inf steps, more than"),
+    "simulation.record_every=1000000000000000000000": (
+        "simulation.record_every",
+        "more than panc's limit of 1,000,000,000 steps a case; record every",
+    ),
+    "simulation.dt=1e-5": (
+        "simulation",
+        "a case records 12,566,372 rows (4.32 GB held in memory while it runs), more than "
+        "panc's limit of 10,000,000; make record_every at least 2",
+    ),
+}
+
+
+@pytest.mark.parametrize("command", ["validate", "run"])
+@pytest.mark.parametrize("given", list(BEYOND_LIMITS))
+def test_a_definition_beyond_a_limit_is_refused_before_anything_is_written(
+    given: str,
+    command: str,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture,
+) -> None:
+    experiments = tmp_path / SOURCE
+    experiments.write_text(PAPER.replace("record_every: 10 ", "record_every: 1 "))
+    results = tmp_path / "results"
+    args = [command, str(experiments), "--set", given, "--results-dir", str(results)]
+    if command == "validate":
+        args = args[:-2]
+    assert run_main(args, monkeypatch) == 2
+    out, err = capsys.readouterr()
+    path, words = BEYOND_LIMITS[given]
+    assert out == "" and "Traceback" not in err
+    assert f"--set {given}: {path}: {words}" in " ".join(err.split()), err
+    assert not results.exists()
+
+
+def test_validate_counts_a_huge_study_without_making_it(tmp_path: Path) -> None:
+    """`study: {samples: 1000000000}` allocated without bound (675 MB after 20 s); now it
+    is refused from its count within a 1 GiB address space."""
+    import resource
+    import subprocess
+
+    from conftest import PANC
+
+    experiments = tmp_path / SOURCE
+    experiments.write_text(PAPER + "study: {samples: 1000000000}\n")
+
+    def small() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (2**30, 2**30))
+
+    done = subprocess.run(
+        [*PANC, "validate", str(experiments)],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=60,
+        preexec_fn=small,
+    )
+    assert done.returncode == 2, done.stderr
+    line = PAPER.count("\n") + 1
+    assert (
+        f"{experiments}:{line}:1: study: 1 sweep point x 1,000,000,000 samples x 12 cases is "
+        "12,000,000,000 runs, more than panc's limit of 1,000,000"
+    ) in done.stderr
+    assert done.stdout == "" and "Traceback" not in done.stderr
+
+
+DESCRIPTION = next(line for line in PAPER.splitlines() if line.startswith("description:"))
+# A control character in a text of the file: (old, new, key path, words).
+CONTROL = {
+    "NUL in a label": (
+        "cases: {}",
+        'cases:\n  mine:\n    {scenario: nominal, knc: plain, torque: ctc, label: "a\\0b"}',
+        "cases.mine.label",
+        'has a control character (U+0000) at character 2; remove it (got "a\\u0000b")',
+    ),
+    "escape in a label": (
+        "cases: {}",
+        'cases:\n  mine:\n    {scenario: nominal, knc: plain, torque: ctc, label: "\\e[31mred"}',
+        "cases.mine.label",
+        "has a control character (U+001B) at character 1",
+    ),
+    "newline in a label": (
+        "cases: {}",
+        'cases:\n  mine:\n    {scenario: nominal, knc: plain, torque: ctc, label: "a\\nb"}',
+        "cases.mine.label",
+        "has a control character (U+000A) at character 2",
+    ),
+    "NUL in the description": (
+        DESCRIPTION,
+        'description: "\\0PANC section 4"',
+        "description",
+        "has a control character (U+0000) at character 1",
+    ),
+    "newline in a case id": (
+        "cases: {}",
+        'cases:\n  "mine\\n": {scenario: nominal, knc: plain, torque: ctc}',
+        'cases."mine\\n"',
+        "a case id uses only a-z, 0-9, _ and -",
+    ),
+    "NUL in the name": (
+        "name: paper",
+        'name: "pap\\0er"',
+        "name",
+        "use only letters, digits, _, . and -",
+    ),
+}
+
+
+@pytest.mark.parametrize("name", list(CONTROL))
+def test_control_characters_in_names_labels_and_ids_are_refused(
+    name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
+) -> None:
+    old, new, path, words = CONTROL[name]
+    experiments = tmp_path / SOURCE
+    experiments.write_text(mutated(old, new))
+    results = tmp_path / "results"
+    assert run_main(["run", str(experiments), "--results-dir", str(results)], monkeypatch) == 2
+    out, err = capsys.readouterr()
+    line = line_of(mutated(old, new), new.split("\n")[-1].strip())
+    assert f"{experiments}:{line}:" in err and f": {path}: {words}" in err, err
+    assert out == "" and "Traceback" not in err and not results.exists()
+    # the message itself holds no control character: it is shown in a terminal
+    assert not re.search(r"[\x00-\x08\x0b-\x1f\x7f]", err)
+
+
+def test_a_description_may_have_several_lines() -> None:
+    text = PAPER.replace(DESCRIPTION, 'description: "PANC\\n\\tsection 4:"')
+    assert parse_experiment(text, SOURCE).description.startswith("PANC\n\tsection 4:")

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from panc_cli.config import Case
+from panc_cli.config import ROW_BYTES, Case
 from panc_cli.engine import kernel
 from panc_cli.engine.pack import Packed, batch_key, pack, record_steps, steps_of
 from panc_cli.signals import SIGNALS
@@ -60,7 +60,7 @@ class CaseResult:
 
 def recording_bytes(case: Case) -> int:
     """The bytes one case's recording takes in memory while its batch runs."""
-    return case.parameters.simulation.rows * kernel.R["_width"] * 8
+    return case.parameters.simulation.rows * ROW_BYTES
 
 
 def plan_batches(
