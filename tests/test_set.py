@@ -91,3 +91,80 @@ def test_a_resume_records_the_sets_it_finished_the_run_with(tmp_path: Path) -> N
         assert json.loads(file.attrs["set"]) == sets
         config = json.loads(file["cases/nominal-plain-tnc"].attrs["config_json"])
         assert config["parameters"]["controllers"]["tnc"]["k_P"] == 0.02
+
+
+STUDY = (
+    "study:\n  sweep:\n    controllers.tnc.Ks: [[20.0, 12.0], [30.0, 12.0]]\n"
+    "  vary:\n    robot.mass: {uniform: {low: 20.0, high: 26.0}}\n"
+)
+
+# --set -> the problem's line on stderr, whole (issue 28, item 7).
+REFUSED_SETS = {
+    "simulation.dt=&a [*a]": "--set simulation.dt=&a [*a]: the value has a YAML anchor or "
+    "alias (&name, *name); write it out",
+    "simulation.dt=&a 0.0005": "--set simulation.dt=&a 0.0005: the value has a YAML anchor "
+    "or alias (&name, *name); write it out",
+    "simulation=": "--set simulation=: no value after =; give one (null removes the key, '' "
+    "is an empty text)",
+    "controller.tnc.Ks=[25,12]": '--set controller.tnc.Ks=[25,12]: controller: unknown key; '
+    'did you mean "controllers"? allowed here:',
+    "controllers.tnc.Kz=[25,12]": "--set controllers.tnc.Kz=[25,12]: controllers.tnc.Kz: "
+    'unknown key; did you mean "Ks"? allowed here:',
+    "controllers.tnc.Ks=[25,12]": "--set controllers.tnc.Ks=[25,12]: controllers.tnc.Ks: the "
+    "study sweeps controllers.tnc.Ks in every world, which replaces this value; change the "
+    "sweep instead: --set 'study.sweep.controllers.tnc.Ks=[[25,12]]'",
+    "robot.mass=30": "--set robot.mass=30: robot.mass: the study draws robot.mass in every "
+    "world, which replaces this value; change the draw instead: --set "
+    "'study.vary.robot.mass={uniform: {low: ..., high: ...}}'",
+    "overrides.nominal-plain-tnc.robot={mass: 30}": "--set "
+    "overrides.nominal-plain-tnc.robot={mass: 30}: overrides.nominal-plain-tnc.robot: the "
+    "study draws robot.mass in every world",
+    "simulation.integrator=rk4": "--set simulation.integrator=rk4: simulation.integrator: "
+    "must be 'euler' (got \"rk4\")",
+    "simulation.duration=0.0001": "--set simulation.duration=0.0001: simulation: dt (0.001 s) "
+    "is longer than duration (0.0001 s)",
+}
+
+
+@pytest.mark.parametrize("command", ["validate", "run"])
+@pytest.mark.parametrize("given", list(REFUSED_SETS))
+def test_a_refused_set_is_named_in_panc_words_and_nothing_is_written(
+    given: str,
+    command: str,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture,
+) -> None:
+    from conftest import run_main
+
+    experiments = tmp_path / "e.yaml"
+    experiments.write_text(short_text(0.2) + STUDY)
+    results = tmp_path / "results"
+    args = [command, str(experiments), "--set", given]
+    args += ["--results-dir", str(results)] if command == "run" else []
+    assert run_main(args, monkeypatch) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "Traceback" not in err and not results.exists()
+    problems = err.splitlines()[1:]
+    assert len(problems) == 1 and problems[0].startswith(f"  {REFUSED_SETS[given]}"), err
+    assert "e.yaml:" not in problems[0] and "Input should" not in err  # no line of the file
+
+
+def test_a_set_that_empties_a_section_is_refused_in_a_real_process(tmp_path: Path) -> None:
+    """`--set simulation=` dropped the whole section, and ran the paper's 40 pi s."""
+    (tmp_path / "e.yaml").write_text(short_text(0.2))
+    results = tmp_path / "results"
+    done = panc_process(
+        "run", str(tmp_path / "e.yaml"), "--set", "simulation=", "--results-dir", str(results)
+    )
+    assert done.returncode == 2 and "--set simulation=: no value after =" in done.stderr
+    assert done.stdout == "" and "Traceback" not in done.stderr and not results.exists()
+
+
+def test_an_unswept_key_of_a_study_can_still_be_set() -> None:
+    experiment = parse_experiment(short_text(0.2) + STUDY, "e.yaml", ["robot.inertia=0.5"])
+    assert {case.parameters.robot.inertia for case in experiment.cases} == {0.5}
+    swept = parse_experiment(
+        short_text(0.2) + STUDY, "e.yaml", ["study.sweep.controllers.tnc.Ks=[[25, 12]]"]
+    )
+    assert {case.parameters.controllers.tnc.Ks for case in swept.cases} == {(25.0, 12.0)}
