@@ -817,6 +817,15 @@ def _get(data: Any, path: Path_) -> Any:
     return data
 
 
+def _has(data: Any, path: Path_) -> bool:
+    """Whether `data` has a value, null included, at `path`."""
+    return (
+        bool(path)
+        and isinstance(_get(data, path[:-1]), dict)
+        and path[-1] in _get(data, path[:-1])
+    )
+
+
 def _tags(model: Any) -> set[str]:
     """The tags of a union told apart by a callable discriminator (`Start`), else none."""
     if get_origin(model) not in UNIONS:
@@ -861,6 +870,7 @@ def _unknown_key(key: str, allowed: Sequence[str]) -> str:
 # pydantic's wording of a problem, and panc's.
 WORDING = (
     (re.compile(r"^Value error, "), ""),
+    (re.compile(r"^Input should be a valid dictionary or instance of \w+"), "must be a mapping"),
     (re.compile(r"^Input should be "), "must be "),
     (
         re.compile(r"^String should match pattern '\^(.*)\$'"),
@@ -1101,15 +1111,14 @@ def _apply_sets(data: Any, sets: Sequence[str], source: str, positions: _Positio
             continue
         if not value_text.strip():
             problems.append(
-                f"{shown}: no value after =; give one (null removes the key, '' is an "
-                "empty text)"
+                f"{shown}: no value after =; give one (null removes the key, '' is an empty text)"
             )
             continue
         try:
             events = list(yaml.parse(value_text, Loader=_Loader))
             value = yaml.load(value_text, Loader=_Loader)  # _Loader is the safe loader
         except yaml.YAMLError as error:
-            problem = getattr(error, "problem", None) or error
+            problem = str(getattr(error, "problem", None) or error).splitlines()[0]
             problems.append(f"{shown}: the value is not YAML ({problem}); quote it")
             continue
         if any(isinstance(e, yaml.AliasEvent) or getattr(e, "anchor", None) for e in events):
@@ -1264,7 +1273,7 @@ def _resolve(
             path = _clean_loc(Parameters, merged, item["loc"])
             # A list too short is reported at an index it does not have: at the list.
             key = path[:-1] if path and isinstance(path[-1], int) else path
-            if case_id in top.overrides and _get(override, key) is not None:
+            if case_id in top.overrides and _has(override, key):
                 prefix: Path_ = ("overrides", case_id)
             elif kind.own_path and _get(kind.own, path[:1]) is not None:
                 prefix = kind.own_path

@@ -12,6 +12,7 @@ import copy as copy_module
 import math
 import re
 import tempfile
+import unicodedata
 from pathlib import Path
 from typing import Any
 
@@ -200,3 +201,43 @@ def test_random_bytes(data: st.DataObject) -> None:
             assert error.problems
             for problem in error.problems:
                 assert LINE.match(problem.replace(str(file), SOURCE)), problem
+
+
+# `--set PATH=VALUE` (issue 28, item 7): paths of the file, misspelt or not, and values
+# made of YAML's pieces (anchors, aliases, flow collections, tags, escapes) or any text.
+SET_PATHS = st.one_of(
+    st.sampled_from(
+        [
+            "simulation", "simulation.dt", "simulation.record_every", "controllers.tnc.Ks",
+            "controller.tnc.Ks", "robot", "robot.q0", "name", "description", "grid",
+            "grid.torque", "cases.mine", "overrides.nominal-plain-ctc.robot", "study",
+            "study.vary.robot.mass", "study.sweep.robot.mass", "study.seed",
+        ]
+    ),
+    st.text(st.characters(codec="utf-8"), max_size=12),
+)  # fmt: skip
+YAML_PIECES = [
+    "&a ", "*a", "[", "]", "{", "}", ", ", ": ", "- ", "1e9", "-1", "0.5", "null", "''",
+    '"\\0"', '"\\e"', "!!str ", "!!binary ", "? ", "x", "mass", "kind: line", "\n", "#",
+]  # fmt: skip
+SET_VALUES = st.one_of(
+    st.lists(st.sampled_from(YAML_PIECES), max_size=8).map("".join),
+    st.text(st.characters(codec="utf-8"), max_size=16),
+)
+
+
+@FUZZ
+@given(SET_PATHS, SET_VALUES)
+def test_a_set_is_taken_or_refused_naming_it(path: str, value: str) -> None:
+    given = f"{path}={value}"
+    try:
+        parse_experiment(PAPER_TEXT, SOURCE, [given])
+    except ConfigError as error:
+        assert error.problems
+        shown = "--set " + "".join(
+            c.encode("unicode_escape").decode() if unicodedata.category(c) == "Cc" else c
+            for c in given
+        )
+        for problem in error.problems:
+            assert problem.startswith(shown), problem  # the --set, never a line of the file
+            assert "Input should" not in problem and "\n" not in problem, problem

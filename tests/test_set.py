@@ -106,7 +106,7 @@ REFUSED_SETS = {
     "or alias (&name, *name); write it out",
     "simulation=": "--set simulation=: no value after =; give one (null removes the key, '' "
     "is an empty text)",
-    "controller.tnc.Ks=[25,12]": '--set controller.tnc.Ks=[25,12]: controller: unknown key; '
+    "controller.tnc.Ks=[25,12]": "--set controller.tnc.Ks=[25,12]: controller: unknown key; "
     'did you mean "controllers"? allowed here:',
     "controllers.tnc.Kz=[25,12]": "--set controllers.tnc.Kz=[25,12]: controllers.tnc.Kz: "
     'unknown key; did you mean "Ks"? allowed here:',
