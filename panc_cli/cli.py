@@ -310,8 +310,8 @@ def _describe_study(experiment: Experiment) -> None:
         f"{stored / 1e9:.2g} GB"
     )
     _echo_wrapped(
-        f"  memory: a case records up to {plural(rows, 'row')} "
-        f"({rows * ROW_BYTES / 1e6:.3g} MB while its batch runs); limits: docs/cli.md"
+        f"  memory: up to {rows:,} recorded rows a case ({rows * ROW_BYTES / 1e6:.3g} MB "
+        "while its batch runs)"
     )
     for case in first:
         simulation = case.parameters.simulation
