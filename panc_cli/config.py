@@ -67,7 +67,7 @@ CASE_ID = re.compile(r"[a-z0-9_-]+")  # a whole case id (fullmatch)
 # The limits of one run (docs/cli.md, "Limits"), checked from the definition before
 # anything is expanded or allocated: each is far above what the paper needs, and at each
 # the run still fits this 24 GiB machine.
-MAX_CASES = 1_000_000  # runs of a study (points x samples x cases): ~10 GB expanded
+MAX_CASES = 1_000_000  # runs of a study (points x samples x cases): ~3.5 GB expanded
 MAX_STEPS = 1_000_000_000  # steps of a case, duration / dt: 8,000 x the paper's
 MAX_NEURONS = 10_000  # a network's neurons: 400 x the paper's; ~1 MB of state a robot
 MAX_ROWS = 10_000_000  # recorded rows of a case, held in memory while it runs
@@ -819,11 +819,8 @@ def _get(data: Any, path: Path_) -> Any:
 
 def _has(data: Any, path: Path_) -> bool:
     """Whether `data` has a value, null included, at `path`."""
-    return (
-        bool(path)
-        and isinstance(_get(data, path[:-1]), dict)
-        and path[-1] in _get(data, path[:-1])
-    )
+    parent = _get(data, path[:-1])
+    return bool(path) and isinstance(parent, dict) and path[-1] in parent
 
 
 def _tags(model: Any) -> set[str]:
@@ -1156,19 +1153,31 @@ def _check_swept_sets(
     study: Study | None, data: dict[str, Any], positions: _Positions, reporter: _Reporter
 ) -> None:
     """Refuse a `--set` of a parameter that the study sweeps or draws: each world's value
-    would replace it, and the change be lost without a word."""
+    would replace it, and the change be lost without a word. A swept or drawn mapping
+    replaces only its own keys (it is merged over the section)."""
     if study is None:
         return
+    replaced = {
+        (section, key): {
+            leaf
+            for value in (values if section == "sweep" else values.choice or [None])
+            for leaf in _leaves(value, tuple(key.split(".")))
+        }
+        for section, given in (("sweep", study.sweep), ("vary", study.vary))
+        for key, values in given.items()
+    }
     for path, shown in positions.given.items():
         for leaf in _leaves(_get(data, path), path):
             # the parameter set: a shared section's, or an override's or extra case's own
             parameter = leaf[2:] if leaf[:1] in (("overrides",), ("cases",)) else leaf
-            for section, keys in (("sweep", study.sweep), ("vary", study.vary)):
-                key = next((k for k in keys if parameter[: k.count(".") + 1] == _split(k)), None)
-                if key is None:
+            for (section, key), leaves in replaced.items():
+                # the set value lies under a replaced one, or holds one (a value, not a
+                # mapping, that the world's replaces or merges into)
+                if not any(_nested(parameter, each) for each in leaves):
                     continue
                 if section == "sweep":
-                    value = shown.partition("=")[2] if leaf == path == _split(key) else "..."
+                    direct = leaf == path == tuple(key.split("."))
+                    value = shown.partition("=")[2] if direct else "..."
                     fix, how, what = f"study.sweep.{key}=[{value}]", "sweeps", "sweep"
                 else:
                     fix, how = f"study.vary.{key}={{uniform: {{low: ..., high: ...}}}}", "draws"
@@ -1180,8 +1189,10 @@ def _check_swept_sets(
                 )
 
 
-def _split(key: str) -> Path_:
-    return tuple(key.split("."))
+def _nested(one: Path_, other: Path_) -> bool:
+    """Whether one key path lies under the other, or they are equal."""
+    depth = min(len(one), len(other))
+    return one[:depth] == other[:depth]
 
 
 def _leaves(value: Any, path: Path_) -> list[Path_]:

@@ -168,3 +168,12 @@ def test_an_unswept_key_of_a_study_can_still_be_set() -> None:
         short_text(0.2) + STUDY, "e.yaml", ["study.sweep.controllers.tnc.Ks=[[25, 12]]"]
     )
     assert {case.parameters.controllers.tnc.Ks for case in swept.cases} == {(25.0, 12.0)}
+
+
+def test_a_swept_mapping_refuses_only_the_keys_it_replaces() -> None:
+    sweep = "study.sweep={robot: [{mass: 30.0}, {mass: 31.0}]}"
+    kept = parse_experiment(short_text(0.2), "e.yaml", [sweep, "robot.inertia=0.5"])
+    assert {case.parameters.robot.inertia for case in kept.cases} == {0.5}
+    with pytest.raises(ConfigError) as refused:
+        parse_experiment(short_text(0.2), "e.yaml", [sweep, "robot.mass=29"])
+    assert "--set robot.mass=29: robot.mass: the study sweeps robot in" in str(refused.value)
