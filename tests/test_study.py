@@ -181,6 +181,42 @@ def test_a_bad_study_is_refused_with_where_and_a_fix(given: str, where: str, fix
     assert where in text and fix in text, text
 
 
+# A truncated normal whose bounds hold no probability a float64 can hold: scipy drew inf
+# (or failed with "Domain error"); refused from the definition, at its key path.
+NO_MASS = {
+    "std: 1e-300, truncated: [22.97, 23.0]": "lies 5.6e+297 standard deviations from the mean",
+    "std: 1e-10, truncated: [30.0, 40.0]": "lies 7.04e+10 standard deviations from the mean",
+    "std: 1.0, truncated: [62.0, 63.0]": "lies 39 standard deviations from the mean",
+}
+
+
+@pytest.mark.parametrize("command", ["validate", "run"])
+@pytest.mark.parametrize("normal", list(NO_MASS))
+def test_a_truncated_normal_without_probability_is_refused(
+    normal: str, command: str, tmp_path: Path
+) -> None:
+    experiments = tmp_path / "study.yaml"
+    experiments.write_text(SMALL.replace("std: 2.3, truncated: [20.0, 26.0]", normal))
+    results = tmp_path / "results"
+    args = ["--results-dir", str(results)] if command == "run" else []
+    refused = panc_process(command, str(experiments), *args)
+    assert refused.returncode == 2, refused.stderr
+    assert (
+        f'study.yaml:11:18: study.vary."robot.mass".normal: truncated: [low, high] '
+        f"{NO_MASS[normal]}: the normal has no probability there that a float64 can hold; "
+        "widen the bounds, bring the mean nearer or raise std"
+    ) in refused.stderr
+    assert "Traceback" not in refused.stderr and refused.stdout == ""
+    assert not results.exists()
+
+
+def test_a_far_but_representable_tail_is_drawn() -> None:
+    """38 std beyond the mean the normal still has 2.9e-316 to draw from: kept."""
+    text = SMALL.replace("std: 2.3, truncated: [20.0, 26.0]", "std: 1.0, truncated: [61, 62]")
+    masses = [case.world.values["robot.mass"] for case in study(text)]
+    assert all(61.0 <= mass <= 62.0 for mass in masses)
+
+
 def test_a_refusal_in_the_file_names_its_line(tmp_path: Path) -> None:
     text = SMALL.replace("std: 2.3, truncated: [20.0, 26.0]", "std: -2.3")
     experiments = tmp_path / "study.yaml"
