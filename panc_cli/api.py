@@ -485,6 +485,9 @@ class Run:
     def metrics_frame(self, cases: Sequence[Case] | None = None) -> pandas.DataFrame:
         """One row per case (index `case_id`): its kind, status and every metric.
 
+        Made from what the run read when it was opened (a study's `/study` table, or the
+        case groups' attributes): the file is not opened again.
+
         Needs pandas (`pip install pandas`).
         """
         pd = _optional("pandas", "Run.metrics_frame")
@@ -493,11 +496,11 @@ class Run:
         rows = [
             {
                 "case_id": case.id,
-                "scenario": case.attrs.get("scenario"),
+                "scenario": case.summary.get("scenario"),
                 "knc": case.knc,
-                "torque": case.attrs.get("torque"),
-                "label": case.attrs.get("label"),
-                "status": case.attrs.get("status"),
+                "torque": case.summary.get("torque"),
+                "label": case.summary.get("label"),
+                "status": case.summary.get("status"),
                 **{name: case.metrics.get(name, float("nan")) for name in names},
             }
             for case in chosen
@@ -539,7 +542,9 @@ class Store:
 
 
 def open_store(results_dir: str | Path = "results") -> Store:
-    """The results store in `results_dir` (default `results`)."""
+    """The results store in `results_dir` (default `results`). Nothing is read here: a
+    folder that does not exist is refused (`ResultsError`) when runs are looked up in it,
+    not when a run is named by its path."""
     return Store(results_dir)
 
 

@@ -17,6 +17,7 @@ import math
 import os
 import platform
 import re
+import shlex
 import subprocess
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -29,7 +30,7 @@ import numpy as np
 from panc_cli import __version__
 from panc_cli.metrics import CaseData
 from panc_cli.signals import BY_NAME, SIGNALS, equation
-from panc_cli.vocabulary import closest_first
+from panc_cli.vocabulary import closest, closest_first
 
 SCHEMA = "panc-results/1"
 PARTIAL = ".partial"
@@ -584,7 +585,7 @@ def _latest(folder: Path, name: str | None) -> Path:
     of its experiment (then the newest of any)."""
     runs = [path for path in list_runs(folder) if RUN_ID.match(run_id_of(path))]
     if not runs:
-        raise ResultsError(f"{folder}: no runs yet; run `panc run experiments.yaml` first")
+        raise ResultsError(f"{folder}: no runs yet; {_first_run(folder)}")
     described = []
     for path in reversed(runs):
         try:
@@ -605,6 +606,32 @@ def _latest(folder: Path, name: str | None) -> Path:
     raise ResultsError(f"latest:{name}: no complete run of that name in {folder}; names: {names}")
 
 
+def _first_run(folder: Path) -> str:
+    """The advice for a folder with no run: the command that writes one there."""
+    command = f"panc run experiments.yaml --results-dir {shlex.quote(str(folder))}"
+    return f"write one there with `{command}`"
+
+
+def results_folder(results_dir: str | Path) -> Path:
+    """`results_dir` as a folder to read runs from; `ResultsError` if it is none, naming
+    the existing folder beside it whose name is closest, if one is close (a misspelling
+    must not read as an empty store)."""
+    folder = Path(results_dir)
+    if folder.is_dir():
+        return folder
+    if folder.exists():
+        raise ResultsError(f"{folder}: not a folder; give the folder of the results files")
+    try:
+        beside = [path.name for path in folder.parent.iterdir() if path.is_dir()]
+    except OSError:  # the parent is missing too, or unreadable
+        beside = []
+    guess = closest(folder.name, beside)
+    advice = _first_run(folder)
+    if guess:
+        advice = f"did you mean {folder.parent / guess}? Or {advice}"
+    raise ResultsError(f"{folder}: no such folder, so no runs yet; {advice}")
+
+
 def run_id_of(path: Path) -> str:
     """The run id a results file's name carries (its name less `.h5` or `.h5.partial`)."""
     name = path.name
@@ -612,14 +639,13 @@ def run_id_of(path: Path) -> str:
 
 
 def list_runs(results_dir: str | Path, partial: bool = False) -> list[Path]:
-    """The results files of a directory, oldest first; with `partial`, unfinished ones too.
+    """The results files of a directory, oldest first; with `partial`, unfinished ones too;
+    `ResultsError` for a directory that does not exist (`results_folder`).
 
     Ordered by the UTC time their run id starts with, then by modification time (runs
     started in the same second); files whose name is not a run id come first.
     """
-    folder = Path(results_dir)
-    if not folder.is_dir():
-        return []
+    folder = results_folder(results_dir)
     patterns = ("*.h5", f"*.h5{PARTIAL}") if partial else ("*.h5",)
     files = [path for pattern in patterns for path in folder.glob(pattern)]
 
@@ -652,7 +678,7 @@ def resolve_run(run: str | None, results_dir: str | Path) -> Path:
             return path
     ids = [run_id_of(path) for path in list_runs(folder, partial=True)]
     if not ids:
-        raise ResultsError(f"{run}: no such run; {folder} has no runs yet")
+        raise ResultsError(f"{run}: no such run; {folder} has no runs yet; {_first_run(folder)}")
     ids = closest_first(run, ids)
     shown = ", ".join(ids[:20]) + (f", ... ({len(ids)} in all)" if len(ids) > 20 else "")
     raise ResultsError(f"{run}: no such run in {folder}; the runs, closest first: {shown}")
