@@ -183,7 +183,9 @@ def claim_options(parameters: Mapping[str, Any]) -> list[str]:
 @dataclass(frozen=True)
 class ClaimCase:
     """What the claims read of one case: its kind and status, its claim quantities and
-    its non-default options (`claim_options`)."""
+    its non-default options (`claim_options`); unrecorded: the quantities its results
+    file has no place for (a study table written before they were added), which the
+    claims read as absent."""
 
     status: str
     scenario: str | None
@@ -191,19 +193,21 @@ class ClaimCase:
     torque: str | None
     quantities: Mapping[str, float]
     options: tuple[str, ...] = ()
+    unrecorded: frozenset[str] = frozenset()
 
 
 def claim_case(case: CaseData) -> ClaimCase:
     """A recorded case as the claims read it: the quantities and options its group keeps
     (a study's case, computed from every signal when it was recorded), or else computed
-    now from the signals it has."""
+    now from the signals it has; a quantity added after its group was written is
+    computed now too, if its signals allow."""
     c = case.config
     parameters = c.get("parameters", {})
+    quantities = claim_quantities(case.time, case.signals, parameters)
     if QUANTITIES_ATTRIBUTE in case.attrs:
-        quantities = json.loads(case.attrs[QUANTITIES_ATTRIBUTE])
+        quantities.update(json.loads(case.attrs[QUANTITIES_ATTRIBUTE]))
         options = json.loads(case.attrs.get(OPTIONS_ATTRIBUTE, "[]"))
     else:
-        quantities = claim_quantities(case.time, case.signals, parameters)
         options = claim_options(parameters)
     return ClaimCase(
         case.status,
@@ -485,6 +489,21 @@ def _unfit(case_id: str, case: ClaimCase | None) -> str | None:
     return None
 
 
+def _absent_note(quantity: str, cases: Sequence[ClaimCase]) -> str:
+    """Why a claim quantity that a claim needs is absent from one of its `cases`: the
+    results file has no place for it (written before it was added), or a study did not
+    keep its signal (a study keeps the signals of its `store` only)."""
+    if any(quantity in case.unrecorded for case in cases):
+        return (
+            f"needs the claim quantity {quantity}, which the results file does not have "
+            "(an older panc wrote it)"
+        )
+    signal = QUANTITIES.get(quantity, ("", None))[1]
+    if signal is None:  # a parameter is always there: a missing one is panc's fault
+        raise KeyError(quantity)
+    return f"needs the signal {signal}, which the run did not keep"
+
+
 def evaluate(cases: Mapping[str, ClaimCase]) -> list[ClaimResult]:
     """Every claim of docs/claims.md on these cases (keyed by the experiment's case id)."""
     results = []
@@ -497,11 +516,8 @@ def evaluate(cases: Mapping[str, ClaimCase]) -> list[ClaimResult]:
         else:
             try:
                 result.checks = claim.evaluate(cases)
-            except KeyError as absent:  # a study keeps the signals of its `store` only
-                signal = QUANTITIES.get(absent.args[0], ("", None))[1]
-                if signal is None:
-                    raise
-                result.note = f"needs the signal {signal}, which the run did not keep"
+            except KeyError as absent:
+                result.note = _absent_note(absent.args[0], [cases[i] for i in claim.needs])
                 results.append(result)
                 continue
             ok = all(check.holds for check in result.checks)

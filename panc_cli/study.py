@@ -45,6 +45,7 @@ ROW_ATTRIBUTES = {
 WORLD_COLUMNS = ("case", "world", "point", "sample")
 # The columns of the claim quantities are their names after this.
 CLAIM_PREFIX = "claim_"
+QUANTITY_COLUMNS = frozenset(f"{CLAIM_PREFIX}{name}" for name in QUANTITIES)
 
 
 def value_columns(values: Mapping[str, Any]) -> dict[str, Any]:
@@ -82,8 +83,9 @@ def row(attrs: Mapping[str, Any], metrics: Mapping[str, float]) -> dict[str, Any
 def columns(rows: Sequence[Mapping[str, Any]]) -> tuple[dict[str, np.ndarray], list[str]]:
     """Rows as columns (one array of len(rows) each), and which of them are metrics.
 
-    A metric column is a float; a value a case lacks is NaN (a `failed` case has no
-    metrics). Text columns hold str, the others numbers or booleans as numpy makes them.
+    A metric or claim quantity column is a float; a value a case lacks is NaN (a `failed`
+    case has no metrics, a CTC case no P_hat_s), in every row if no case has it. Text
+    columns hold str, the others numbers or booleans as numpy makes them.
     """
     names: dict[str, None] = {}
     for item in rows:
@@ -92,9 +94,11 @@ def columns(rows: Sequence[Mapping[str, Any]]) -> tuple[dict[str, np.ndarray], l
     metrics = []
     for name in names:
         values = [item.get(name) for item in rows]
-        if name.startswith("metric:"):
-            metrics.append(name.removeprefix("metric:"))
-            out[metrics[-1]] = np.array(
+        column = name.removeprefix("metric:")
+        if column != name or name in QUANTITY_COLUMNS:
+            if column != name:
+                metrics.append(column)
+            out[column] = np.array(
                 [math.nan if v is None else v for v in values], dtype=np.float64
             )
         elif all(isinstance(v, str) for v in values if v is not None):
@@ -160,10 +164,13 @@ def quantile_summary(
 def claim_worlds(table: Mapping[str, np.ndarray]) -> list[World]:
     """The worlds of a study's table, in its order, each with its cases as the claims read
     them: status and kind from their columns, the claim quantities from the `claim_<name>`
-    columns (NaN where a case has none) and the options from `claim_options` (a table
-    written by a runner that kept them: KeyError otherwise)."""
+    columns (NaN where a case has none; absent, `ClaimCase.unrecorded`, for a quantity a
+    table written before it was added has no column of) and the options from
+    `claim_options` (a table written by a runner that kept them: KeyError otherwise)."""
     lists = {name: values.tolist() for name, values in table.items()}
-    quantities = {name: lists[f"{CLAIM_PREFIX}{name}"] for name in QUANTITIES}
+    named = {name: f"{CLAIM_PREFIX}{name}" for name in QUANTITIES}
+    quantities = {name: lists[column] for name, column in named.items() if column in lists}
+    unrecorded = frozenset(QUANTITIES) - set(quantities)
     worlds: dict[str, World] = {}
     for index, case_id in enumerate(lists["case_id"]):
         case = lists["case"][index]
@@ -178,5 +185,6 @@ def claim_worlds(table: Mapping[str, np.ndarray]) -> list[World]:
             lists["torque"][index],
             {name: values[index] for name, values in quantities.items()},
             tuple(json.loads(lists[OPTIONS_ATTRIBUTE][index])),
+            unrecorded,
         )
     return list(worlds.values())

@@ -118,25 +118,46 @@ def load_study(run: Run) -> Study | None:
     )
 
 
-def _short(value: Any) -> str:
-    """A parameter's value in few characters: numbers to 4 significant digits."""
+def _short(value: Any, digits: int | None = 4) -> str:
+    """A parameter's value in few characters: numbers to `digits` significant digits, or
+    exactly (Python's shortest repr) for None."""
     if isinstance(value, float):
-        return f"{value:.4g}"
+        return repr(value) if digits is None else f"{value:.{digits}g}"
     if isinstance(value, list):
-        return "[" + ", ".join(_short(v) for v in value) + "]"
+        return "[" + ", ".join(_short(v, digits) for v in value) + "]"
     return json.dumps(value) if not isinstance(value, str) else value
+
+
+def value_labels(values: Sequence[Any]) -> list[str]:
+    """`_short` labels of a sweep's values: to 4 digits, or exact where two different
+    values would read the same (22.96 and 22.9644, not 22.96 twice)."""
+    labels = [_short(value) for value in values]
+    if len(set(labels)) < len({json.dumps(value) for value in values}):
+        return [_short(value, None) for value in values]
+    return labels
+
+
+def _cell(column: np.ndarray, row: int) -> Any:
+    """One value of a table column as Python's str, float, int or bool."""
+    return column[row : row + 1].tolist()[0]
 
 
 def point_label(study: Study, point: int) -> str:
     """`p1: controllers.tnc.Ks = [30, 12]`: the point and its swept values."""
     values = study.points[point] if point < len(study.points) else {}
-    said = "; ".join(f"{path} = {_short(v)}" for path, v in values.items())
+    sweep = study.definition["sweep"]
+    said = "; ".join(
+        f"{path} = {value_labels(sweep[path])[sweep[path].index(v)]}" for path, v in values.items()
+    )
     return f"p{point}: {said}" if said else f"p{point}"
 
 
 def definition_rows(study: Study) -> list[tuple[str, str, str]]:
     """(what, key path, values) rows: each swept path, each drawn one, then the sizes."""
-    rows = [("swept", path, _short(values)) for path, values in study.definition["sweep"].items()]
+    rows = [
+        ("swept", path, f"[{', '.join(value_labels(values))}]")
+        for path, values in study.definition["sweep"].items()
+    ]
     rows += [("drawn", path, _short(how)) for path, how in study.definition["vary"].items()]
     samples = int(study.definition["samples"])
     worlds = len(study.points) * samples
@@ -203,7 +224,7 @@ def worst_worlds(
     found.sort(key=lambda f: (-f[0], -f[1]))
     picked = []
     for not_ok, _, world, row in found[:count]:
-        values = "; ".join(f"{c} = {_short(float(study.table[c][row]))}" for c in study.drawn)
+        values = "; ".join(f"{c} = {_short(_cell(study.table[c], row))}" for c in study.drawn)
         picked.append(
             WorstWorld(
                 world, str(study.table["case"][row]), float(study.table[TAIL][row]), not_ok,
@@ -298,15 +319,22 @@ def _draw_spread(study: Study, metric: str, words: str) -> Figure:
 
 
 def _draw_scatter(study: Study) -> Figure:
-    """The tail position error of every case against each drawn parameter, by control."""
+    """The tail position error of every case against each drawn parameter, by control; a
+    parameter of text or booleans (`choice: [diagonal, grid]`) as categories, in order."""
     columns = study.drawn[:SCATTER_AXES]
     figure, axes = _figure(len(columns))
     tail = study.table[TAIL]
     torques = [t for t in COLOUR if np.any(study.table["torque"] == t)]
     for ax, column in zip(axes, columns):
+        values = study.table[column]
+        if values.dtype.kind in "Ob":
+            text = [_short(value) for value in values.tolist()]
+            categories, values = np.unique(np.array(text, dtype=object), return_inverse=True)
+            ax.set_xticks(range(len(categories)), categories.tolist())
+            ax.set_xlim(-0.5, len(categories) - 0.5)
         for torque in torques:
             rows = (study.table["torque"] == torque) & np.isfinite(tail)
-            x, y = study.table[column][rows], tail[rows]
+            x, y = values[rows], tail[rows]
             ax.scatter(x, y, s=3, color=COLOUR[torque], alpha=0.5, linewidths=0, rasterized=True)
         positive = tail[np.isfinite(tail) & (tail > 0)]
         if len(positive) and positive.max() > LOG_RANGE * positive.min():
@@ -323,16 +351,16 @@ def _draw_heat_map(study: Study) -> Figure:
     """With two swept key paths: the median tail position error over the worlds of each
     pair of their values, an axes per case."""
     first, second = list(study.definition["sweep"])
-    rows_of = [_short(v) for v in study.definition["sweep"][first]]
-    cols_of = [_short(v) for v in study.definition["sweep"][second]]
+    rows_of = value_labels(study.definition["sweep"][first])
+    cols_of = value_labels(study.definition["sweep"][second])
     figure, axes = _figure(len(study.cases))
     tail = study.table[TAIL]
     grids = []
     for case in study.cases:
         grid = np.full((len(rows_of), len(cols_of)), np.nan)
-        for point, values in enumerate(study.points):
-            i = rows_of.index(_short(values[first]))
-            j = cols_of.index(_short(values[second]))
+        for point in range(len(study.points)):
+            # the points are the sweep's full factorial, its first path slowest
+            i, j = divmod(point, len(cols_of))
             here = tail[study.rows(case, point)]
             here = here[np.isfinite(here)]
             grid[i, j] = np.median(here) if len(here) else np.nan
