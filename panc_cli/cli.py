@@ -372,7 +372,9 @@ def _emit(table: query.Table, fmt: str) -> None:
 
 def _none_match(where: list[str] | None, cases: list) -> None:
     if where and not cases:
-        stderr.print(f"no case matches --where {' '.join(where)}", markup=False)
+        given = " ".join(f"--where {shlex.quote(item)}" for item in where)
+        every = " (every one must hold)" if len(where) > 1 else ""
+        stderr.print(f"no case matches {given}{every}", markup=False)
 
 
 @query_app.command("runs")

@@ -122,7 +122,10 @@ def parse_where(items: Sequence[str]) -> list[Condition]:
 def select_cases(run: Run, where: Sequence[str] = ()) -> list[Case]:
     """The cases of `run` that meet every `--where` (KEY=GLOB or KEY<op>NUMBER)."""
     conditions = parse_where(where)
-    cases = run.cases(**{c.key: c.operand for c in conditions if c.op == "="})
+    cases = run.cases()
+    for glob in (c for c in conditions if c.op == "="):  # one key may be given twice: AND
+        matched = {case.id for case in run.cases(**{glob.key: glob.operand})}
+        cases = [case for case in cases if case.id in matched]
     compared = [c for c in conditions if c.op != "="]
     keys = [*run.filter_keys(), *run.metric_names()] if compared else []
     for condition in compared:
