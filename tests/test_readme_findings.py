@@ -1,0 +1,188 @@
+"""The README's findings that come from a few points of a study, recomputed from a run of
+those cases alone (`panc run EXAMPLE --only ...`), so that a finding cannot drift from
+what panc computes: each number is looked for, as the README words it, in its section."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+import pytest
+from conftest import ROOT, panc_process
+
+import panc_cli as panc
+from panc_cli.claims import REPRODUCED
+from panc_cli.config import WorldCase, load_experiment
+from panc_cli.metrics import tail_mask
+
+EXAMPLES = ROOT / "examples"
+TRUE_H = [22.9644, 0.4732]  # kg, kg m^2: the plant's mass and inertia, the "true" Ĥ(0)
+
+
+def findings() -> str:
+    """The README's section "What the studies find", its lines joined by spaces."""
+    text = (ROOT / "README.md").read_text()
+    start = text.index("## What the studies find")
+    return " ".join(text[start : text.index("\n## ", start + 1)].split())
+
+
+def run_worlds(
+    example: str, wanted: Callable[[WorldCase], bool], out: Path, *sets: str
+) -> panc.Run:
+    """The run of the cases of study `example` that `wanted` picks, each by its id."""
+    experiment = load_experiment(EXAMPLES / example, sets)
+    ids = [case.case_id for case in experiment.cases if wanted(case)]  # type: ignore[arg-type]
+    only = [arg for case_id in ids for arg in ("--only", case_id)]
+    sets_given = [arg for given in sets for arg in ("--set", given)]
+    done = panc_process("run", str(EXAMPLES / example), *only, *sets_given, "--results-dir", out)
+    assert done.returncode == 0, done.stderr
+    run = panc.open_store(out).run(done.stdout.splitlines()[-1])
+    assert sorted(run.case_ids()) == sorted(ids)
+    return run
+
+
+def _first(values: dict[str, Any], paths: Iterable[str], sweep: dict[str, list[Any]]) -> bool:
+    """Whether each key path of `paths` is at the first value of its `sweep`."""
+    return all(values[path] == sweep[path][0] for path in paths)
+
+
+class Estimate(NamedTuple):
+    """A TNC case's final inertia estimate in one world, as panc's claims measure it."""
+
+    point: dict[str, Any]  # the world's swept values by key path
+    h11: float  # %, |final Ĥ11 - m| / m
+    h22: float  # %, |final Ĥ22 - I| / I
+    r4: str  # R4's outcome in the world
+
+
+DEFAULT_GAMMA_H = [3.75, 10.0]  # the inertia study's first Gamma_H, the paper's
+
+
+@pytest.fixture(scope="module")
+def inertia(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], Estimate]:
+    """The inertia study's TNC cases at its first NNC setting (NNC's keys do not act on
+    them), at the TNC settings the README quotes, by (case, world)."""
+    experiment = load_experiment(EXAMPLES / "inertia-study.yaml")
+    sweep = experiment.study.sweep
+    nnc_only = [path for path in sweep if path.startswith("controllers.nnc.")]
+    assert len(nnc_only) == 2 and len(sweep) - len(nnc_only) == 5  # 2 x 2 NNC, 2^5 TNC
+
+    def wanted(case: WorldCase) -> bool:
+        values = case.world.values
+        if not _first(values, nnc_only, sweep) or not case.world.case.endswith("-tnc"):
+            return False
+        default_gain = values["controllers.tnc.Gamma_H"] == DEFAULT_GAMMA_H
+        if case.world.case.startswith("nominal-"):
+            true_start = values["controllers.tnc.H_hat0"] == TRUE_H
+            return (default_gain and true_start) or (
+                not default_gain and values["controllers.tnc.k_H"] == 0.0
+            )
+        four_cycles = values["simulation.duration"] == sweep["simulation.duration"][1]
+        return (
+            case.world.case == "disturbed-plain-tnc"
+            and values["controllers.tnc.k_H"] == 0.01
+            and values["controllers.tnc.H_hat0"] == [0.0, 0.0]
+            and default_gain == four_cycles
+        )
+
+    run = run_worlds("inertia-study.yaml", wanted, tmp_path_factory.mktemp("inertia"))
+    points = run.study_definition()["points"]
+    measured: dict[tuple[str, str], list[float]] = {}
+    r4, point = {}, {}
+    for item in run.world_claims():
+        point[item.world] = points[item.point]
+        if item.result.id in ("R2", "R4"):  # each checks Ĥ11 then Ĥ22 of its cases
+            for check in item.result.checks:
+                case = check.what.rsplit("C(", 1)[1].rstrip(")")
+                measured.setdefault((case, item.world), []).append(100 * check.measured)
+        if item.result.id == "R4":
+            r4[item.world] = item.result.outcome
+    return {
+        (case, world): Estimate(point[world], h11, h22, r4[world])
+        for (case, world), (h11, h22) in measured.items()
+    }
+
+
+def _range(
+    found: dict[tuple[str, str], Estimate], case: str, pick: Callable[[dict[str, Any]], bool]
+) -> str:
+    """`lo to hi`: the least and largest final Ĥ11 error, %, of `case` over the worlds
+    whose point `pick` takes."""
+    errors = [e.h11 for (c, _), e in found.items() if c == case and pick(e.point)]
+    assert len(errors) in (4, 8), case
+    return f"{min(errors):.1f} to {max(errors):.1f}"
+
+
+def test_tnc_inertia_from_the_true_inertia_as_the_readme_says(
+    inertia: dict[tuple[str, str], Estimate],
+) -> None:
+    said = findings()
+
+    def default_gain(point: dict[str, Any]) -> bool:  # from the truth, by `wanted`
+        return point["controllers.tnc.Gamma_H"] == DEFAULT_GAMMA_H
+
+    def tenfold(start: list[float]) -> Callable[[dict[str, Any]], bool]:
+        return lambda point: not default_gain(point) and point["controllers.tnc.H_hat0"] == start
+
+    plain = _range(inertia, "nominal-plain-tnc", default_gain)
+    neural = _range(inertia, "nominal-neural-tnc", default_gain)
+    expected = f"nominal Ĥ11 ends {plain} % off in C(nominal-plain-tnc) and {neural} % off in "
+    assert expected in said
+    truth = [_range(inertia, f"nominal-{v}-tnc", tenfold(TRUE_H)) for v in ("plain", "neural")]
+    zero = [_range(inertia, f"nominal-{v}-tnc", tenfold([0.0, 0.0])) for v in ("plain", "neural")]
+    assert (
+        f"leaves Ĥ11 {truth[0]} % off from the true inertia ({truth[1]} % in the neural "
+        f"case), and {zero[0]} % off from zero ({zero[1]} % in the neural case)"
+    ) in said
+
+
+def test_r4s_two_tnc_settings_as_the_readme_says(
+    inertia: dict[tuple[str, str], Estimate],
+) -> None:
+    said = findings()
+    # (Gamma_H x 10, v(0) from the reference) -> the estimate
+    found = {
+        (
+            e.point["controllers.tnc.Gamma_H"] != DEFAULT_GAMMA_H,
+            e.point["robot.v0"] == "reference",
+        ): e
+        for (case, _), e in inertia.items()
+        if case == "disturbed-plain-tnc"
+    }
+    assert len(found) == 4
+    fast, slow = found[True, True], found[False, True]
+    assert fast.r4 == slow.r4 == REPRODUCED  # R4 holds at these two TNC settings
+    assert found[True, False].r4 != REPRODUCED and found[False, False].r4 != REPRODUCED
+    assert f"(Ĥ11 {fast.h11:.1f} % off, Ĥ22 {fast.h22:.0f} % off)" in said
+    assert f"(Ĥ11 {slow.h11:.1f} % off, R4 wanting ≤ 25 %; Ĥ22 {slow.h22:.0f} % off)" in said
+    from_rest = f"{found[True, False].h11:.1f} % and {found[False, False].h11:.1f} %"
+    assert f"from v(0) = 0 the same settings leave Ĥ11 {from_rest} off" in said
+
+
+def test_theta_r_integrated_leads_the_paths_heading_as_the_readme_says(tmp_path: Path) -> None:
+    """Points 0 and 2 of the readings study (θ_r from the formula, and integrated), with
+    the reference posture kept."""
+    experiment = load_experiment(EXAMPLES / "readings.yaml")
+    others = [path for path in experiment.study.sweep if path != "trajectory.theta_r"]
+
+    def wanted(case: WorldCase) -> bool:
+        return case.world.case == "nominal-plain-ctc" and _first(
+            case.world.values, others, experiment.study.sweep
+        )
+
+    run = run_worlds("readings.yaml", wanted, tmp_path, "study.store=[q_r, e]")
+    by_reading = {case.config["parameters"]["trajectory"]["theta_r"]: case for case in run.cases()}
+    formula, integrated = by_reading["formula"], by_reading["integrated"]
+    lead = integrated.signal("q_r").values[:, 2] - formula.signal("q_r").values[:, 2]
+    lead = (lead + np.pi) % (2 * np.pi) - np.pi
+    assert np.all(np.round(lead, 3) == 0.060)  # the whole run
+    e = integrated.signal("e")
+    lag = float(np.mean(e.values[tail_mask(e.time), 2]))  # e_theta = theta_r - theta
+    said = findings()
+    assert "integrated minus formula is +0.060 rad" in said
+    assert f"(e_θ = θ_r − θ averages +{lag:.3f} rad in C(nominal-plain-ctc))" in said
+    low, high = 0.059, 0.061  # the README's range over the nominal cases
+    assert f"mean |e_θ| = {low} to {high} rad in the nominal cases" in said
+    assert low <= abs(lag) <= high
