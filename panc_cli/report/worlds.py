@@ -320,7 +320,7 @@ def _draw_spread(study: Study, metric: str, words: str) -> Figure:
 
 def _draw_scatter(study: Study) -> Figure:
     """The tail position error of every case against each drawn parameter, by control; a
-    parameter of text or booleans (`choice: [diagonal, grid]`) as categories, in order."""
+    parameter of text or booleans (`choice: [diagonal, grid]`) as its sorted categories."""
     columns = study.drawn[:SCATTER_AXES]
     figure, axes = _figure(len(columns))
     tail = study.table[TAIL]
