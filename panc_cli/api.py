@@ -257,6 +257,27 @@ class Run:
                 }
         self.id: str = str(self.attrs.get("run_id", self.path.name))
 
+    @property
+    def name(self) -> str:
+        """The run's name (`panc run --name`; by default the experiment's), as `latest:NAME`
+        matches it."""
+        return str(self.attrs.get("run_name") or self.attrs.get("experiment_name", ""))
+
+    @property
+    def selection(self) -> list[str]:
+        """The `--only` globs the run was made with; [] for every case of its experiment."""
+        return str(self.attrs.get("selection", "")).split()
+
+    @property
+    def sets(self) -> list[str]:
+        """The `--set PATH=VALUE` changes the run was made with, in order (root attribute
+        `set`, a JSON list); [] for none, or an attribute that is not such a list."""
+        try:
+            found = json.loads(str(self.attrs.get("set", "[]")))
+        except json.JSONDecodeError:
+            return []
+        return [str(item) for item in found] if isinstance(found, list) else []
+
     def _from_table(
         self, columns: dict[str, np.ndarray], attrs: dict[str, Any]
     ) -> dict[str, Case]:
@@ -536,6 +557,20 @@ class Store:
     def run(self, run: str | Path) -> Run:
         """A run by results file path, run id, or `latest`."""
         return Run(resolve_run(str(run), self.results_dir))
+
+    def latest_forms(self, runs: Sequence[Run]) -> dict[Path, list[str]]:
+        """The RUN forms `latest` and `latest:NAME` (NAME each name of `runs`) by the path
+        each resolves to (`store.resolve_run`, the one rule); a form naming no run is
+        left out."""
+        forms = ["latest", *dict.fromkeys(f"latest:{run.name}" for run in runs if run.name)]
+        found: dict[Path, list[str]] = {}
+        for form in forms:
+            try:
+                path = resolve_run(form, self.results_dir)
+            except ResultsError:
+                continue
+            found.setdefault(path, []).append(form)
+        return found
 
 
 def open_store(results_dir: str | Path = "results") -> Store:

@@ -22,7 +22,15 @@ from typing import Any
 
 import numpy as np
 
-from panc_cli.metrics import CaseData, e_pos, tail_mask, total_variation
+from panc_cli.metrics import (
+    SETTLING_BAND,
+    TAIL_WINDOW,
+    CaseData,
+    e_pos,
+    settling_time,
+    tail_mask,
+    total_variation,
+)
 from panc_cli.vocabulary import KNC_VARIANTS, TORQUES, is_paper_case, paper_id
 
 REPRODUCED = "reproduced"
@@ -72,6 +80,7 @@ class ClaimResult:
     outcome: str
     checks: list[Check] = field(default_factory=list)
     note: str = ""
+    context: str = ""  # why the outcome may not mean what the paper's run would (`context`)
 
     def worst_check(self) -> Check | None:
         """The check of least margin (`Check.margin`): the one closest to failing, or
@@ -191,6 +200,8 @@ class ClaimCase:
     torque: str | None
     quantities: Mapping[str, float]
     options: tuple[str, ...] = ()
+    t_end: float = math.nan  # s, the last recorded time
+    settled: float = math.nan  # s, settling_time_e_pos: e_pos within 0.02 m from then on
 
 
 def claim_case(case: CaseData) -> ClaimCase:
@@ -205,6 +216,8 @@ def claim_case(case: CaseData) -> ClaimCase:
     else:
         quantities = claim_quantities(case.time, case.signals, parameters)
         options = claim_options(parameters)
+    t_end = float(case.time[-1]) if len(case.time) else math.nan
+    settled = settling_time(case.time, e_pos(case.signals)) if "e" in case.signals else math.nan
     return ClaimCase(
         case.status,
         c.get("scenario"),
@@ -212,6 +225,8 @@ def claim_case(case: CaseData) -> ClaimCase:
         c.get("torque"),
         quantities,
         tuple(options),
+        t_end,
+        settled,
     )
 
 
@@ -223,6 +238,8 @@ class _Claim:
     kind: str
     needs: tuple[str, ...]
     evaluate: Callable[[Mapping[str, ClaimCase]], list[Check]]
+    tail: bool = True  # whether its checks read the 25 s tail (R1-R5 read final values or
+    # the whole run)
 
 
 def _ratio(a: float, b: float) -> float:
@@ -455,21 +472,21 @@ CLAIMS: tuple[_Claim, ...] = (
            "asserted", ("disturbed-plain-tnc", "disturbed-neural-tnc"), _p8),
     _Claim("R1", "4.1, Fig. 9: NNC estimates reach the true inertia",
            "C(nominal-plain-nnc): final H_hat11 and H_hat22 within 10 % of 22.9644 and 0.4732",
-           "reported", ("nominal-plain-nnc",), _r1),
+           "reported", ("nominal-plain-nnc",), _r1, tail=False),
     _Claim("R2", "4.1, Figs. 10, 12: TNC estimates stay close to the true inertia",
            "C(nominal-{plain,neural}-tnc): final H_hat within 10 %",
-           "reported", ("nominal-plain-tnc", "nominal-neural-tnc"), _r2),
+           "reported", ("nominal-plain-tnc", "nominal-neural-tnc"), _r2, tail=False),
     _Claim("R3", "4.2, Fig. 26: under disturbance NNC's H_hat11 drifts away, H_hat22 approaches",
            "C(disturbed-plain-nnc): H_hat11 off by > 25 %, H_hat22 within 25 %",
-           "reported", ("disturbed-plain-nnc",), _r3),
+           "reported", ("disturbed-plain-nnc",), _r3, tail=False),
     _Claim("R4", "4.2, Fig. 27: under disturbance TNC's H_hat11 approaches, H_hat22 drifts away",
            "C(disturbed-plain-tnc): H_hat11 within 25 %, H_hat22 off by > 25 %",
-           "reported", ("disturbed-plain-tnc",), _r4),
+           "reported", ("disturbed-plain-tnc",), _r4, tail=False),
     _Claim("R5", "4.2, Fig. 15: Control 2 chatters more than Controls 1 and 3",
            "over the whole run, tv_tau_1 + tv_tau_2 of C(disturbed-plain-nnc) exceeds that of "
            "C(disturbed-plain-ctc) and of C(disturbed-plain-tnc)",
            "reported", ("disturbed-plain-ctc", "disturbed-plain-nnc", "disturbed-plain-tnc"),
-           _r5),
+           _r5, tail=False),
 )  # fmt: skip
 
 
@@ -483,6 +500,41 @@ def _unfit(case_id: str, case: ClaimCase | None) -> str | None:
     if not is_paper_case(case_id, case.scenario, case.knc_neural, case.torque):
         return "not the paper's case of that name"
     return None
+
+
+PAPER_T = 40 * math.pi  # s, the length of the paper's runs (section 4)
+SHORT_BY = 0.1  # s: a run whose t_end is further below PAPER_T is shorter than the paper's
+
+
+def context(needs: Sequence[str], cases: Mapping[str, ClaimCase], tail: bool = True) -> str:
+    """What the outcome of a claim on `needs` must be read with (docs/claims.md, "Read
+    with its context"), "" if nothing: that the run is shorter than the paper's T = 40π
+    s, and, for a claim that reads the tail (`tail`), that its 25 s tail starts before
+    e_pos has settled (`settling_time_e_pos`, within 0.02 m from then on) in some of the
+    cases it reads; a case that never settles is not in a transient, and says nothing
+    here."""
+    read = [(i, cases[i]) for i in needs]
+    said = []
+    t_end = max(case.t_end for _, case in read)
+    if t_end < PAPER_T - SHORT_BY:
+        said.append(f"a run of {t_end:.4g} s, shorter than the paper's T = 40π s")
+    late = [(case.settled, i) for i, case in read if case.settled > case.t_end - TAIL_WINDOW]
+    late = late if tail else []
+    if late:
+        settled, last = max(late)
+        start = min(cases[i].t_end for _, i in late) - TAIL_WINDOW
+        n = len(read)
+        count = f"all {n} of its cases" if len(late) == n else f"{len(late)} of its {n} cases"
+        where = (
+            f"C({last}), at {settled:.4g} s"
+            if n == 1
+            else f"{count}, the last C({last}) at {settled:.4g} s"
+        )
+        said.append(
+            f"the {TAIL_WINDOW:g} s tail starts at t = {max(start, 0.0):.4g} s, before "
+            f"e_pos settles (within {SETTLING_BAND:g} m) in {where}"
+        )
+    return "; ".join(said)
 
 
 def evaluate(cases: Mapping[str, ClaimCase]) -> list[ClaimResult]:
@@ -506,6 +558,7 @@ def evaluate(cases: Mapping[str, ClaimCase]) -> list[ClaimResult]:
                 continue
             ok = all(check.holds for check in result.checks)
             result.outcome = REPRODUCED if ok else NOT_REPRODUCED
+            result.context = context(claim.needs, cases, claim.tail)
             options = [
                 f"{option} in C({i})"
                 for path in _OPTION_PATHS
@@ -598,6 +651,7 @@ class ClaimSummary:
     worst_world: str | None
     worst_check: Check | None
     note: str
+    context: str = ""  # in how many evaluated worlds the claim has a context, the first's
 
     @property
     def share(self) -> float:
@@ -627,6 +681,13 @@ def summarize(claims: Sequence[WorldClaim]) -> list[ClaimSummary]:
             )
         if worst is not None and worst.result.note:
             notes.append(f"{worst.world}: {worst.result.note}")
+        read_with = [item for item in evaluated if item.result.context]
+        said = (
+            f"in {len(read_with)} of {len(evaluated)} worlds, first {read_with[0].world}: "
+            f"{read_with[0].result.context}"
+            if read_with
+            else ""
+        )
         out.append(
             ClaimSummary(
                 point,
@@ -639,6 +700,7 @@ def summarize(claims: Sequence[WorldClaim]) -> list[ClaimSummary]:
                 worst.world if worst else None,
                 worst.result.worst_check() if worst else None,
                 "; ".join(notes),
+                said,
             )
         )
     return out

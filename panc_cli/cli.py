@@ -23,7 +23,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from panc_cli import __version__, query
-from panc_cli.api import open_store
+from panc_cli.api import Run, open_store
 from panc_cli.config import (
     ConfigError,
     Experiment,
@@ -370,6 +370,32 @@ def _emit(table: query.Table, fmt: str) -> None:
         Console().print(rendered)
 
 
+RUN_LINE = 80  # columns: the line naming the run read says its changes if they fit
+
+
+def _read_run(run: str, results_dir: Path) -> Run:
+    """The run that RUN names, named on stderr with the form that chose it (`latest`,
+    `latest:NAME`, a file or an id), its status if not complete and its `--only` and
+    `--set`: `run 20261217T101500Z-heavy30 (latest:heavy30), --set robot.mass=29.85`."""
+    chosen = open_store(results_dir).run(run)
+    if run == "latest" or run.startswith("latest:"):
+        form = run
+    elif run == chosen.id:
+        form = "its id"
+    else:
+        form = "the file given"
+    status = chosen.attrs.get("status")
+    line = f"run {chosen.id} ({form})" + ("" if status == "complete" else f", {status}")
+    only = [f"--only {' '.join(chosen.selection)}"] if chosen.selection else []
+    said = ", ".join([*only, *(f"--set {change}" for change in chosen.sets)])
+    if len(line) + 2 + len(said) > RUN_LINE:
+        counted = [plural(len(chosen.sets), "--set")] if chosen.sets else []
+        said = ", ".join([*only, *counted]) + " (panc query runs)"
+    line += f", {said}" if said else ""
+    stderr.print(line, markup=False)
+    return chosen
+
+
 def _none_match(where: list[str] | None, cases: list) -> None:
     if where and not cases:
         stderr.print(f"no case matches --where {' '.join(where)}", markup=False)
@@ -377,15 +403,17 @@ def _none_match(where: list[str] | None, cases: list) -> None:
 
 @query_app.command("runs")
 def query_runs(results_dir: ResultsDir = Path("results"), fmt: Format = "table") -> None:
-    """The runs in the store: id, time, status, cases (oldest first).
+    """The runs in the store (oldest first): id, name, status, cases, --only, --set,
+    which run `latest` and each `latest:NAME` read, time and path.
 
     Example: panc query runs --format csv
     """
     query.check_format(fmt)
-    runs, refused = open_store(results_dir).scan()
+    store = open_store(results_dir)
+    runs, refused = store.scan()
     for error in refused:
         stderr.print(f"skipped: {error}", markup=False)
-    _emit(query.runs_table(runs), fmt)
+    _emit(query.runs_table(runs, store.latest_forms(runs)), fmt)
 
 
 @query_app.command("cases")
@@ -400,7 +428,7 @@ def query_cases(
     Example: panc query cases latest --where 'status=*' --format json
     """
     query.check_format(fmt)
-    chosen = open_store(results_dir).run(run)
+    chosen = _read_run(run, results_dir)
     cases = query.select_cases(chosen, where or [])
     _none_match(where, cases)
     _emit(query.cases_table(chosen, cases, brief=fmt == "table"), fmt)
@@ -426,7 +454,7 @@ def query_metrics(
     --sort=-rms_e_pos_tail -m 'rms_*' --format csv
     """
     query.check_format(fmt)
-    chosen = open_store(results_dir).run(run)
+    chosen = _read_run(run, results_dir)
     metrics = query.select_metrics(chosen, metric or [])
     cases = query.select_cases(chosen, where or [])
     cases = query.sort_cases(cases, sort, chosen.metric_names())
@@ -448,7 +476,7 @@ def query_study(
     Example: panc query study latest -m rms_e_pos_tail --where 'robot.mass>25'
     """
     query.check_format(fmt)
-    chosen = open_store(results_dir).run(run)
+    chosen = _read_run(run, results_dir)
     metrics = query.select_metrics(chosen, metric or ["rms_e_pos_tail"])
     cases = query.select_cases(chosen, where or [])
     _none_match(where, cases)
@@ -483,7 +511,7 @@ def query_signal(
     query.check_format(fmt, query.DATA_FORMATS)
     if start is not None and stop is not None and start > stop:
         raise Refused(f"--from {start:g} --to {stop:g}: the window ends before it starts")
-    data = open_store(results_dir).run(run).case(case).signal(signal)
+    data = _read_run(run, results_dir).case(case).signal(signal)
     _emit(query.signal_table(data.between(start, stop), every), fmt)
 
 
@@ -514,9 +542,12 @@ def query_diff(
     Example: panc query diff 20260101T000000Z-paper latest --where torque=tnc -m 'rms_*'
     """
     query.check_format(fmt)
-    store = open_store(results_dir)
     diff = query.diff_runs(
-        store.run(run_a), store.run(run_b), where or [], everything, metric or []
+        _read_run(run_a, results_dir),
+        _read_run(run_b, results_dir),
+        where or [],
+        everything,
+        metric or [],
     )
     for side, only in (("a", diff.only_a), ("b", diff.only_b)):
         if only:
@@ -550,7 +581,7 @@ def export_command(
 
     Example: panc export latest --case disturbed-neural-tnc --out dnt.csv
     """
-    chosen = open_store(results_dir).run(run).case(case)
+    chosen = _read_run(run, results_dir).case(case)
     if out.suffix not in (".csv", ".nc"):
         raise Refused(f"--out {out}: name a .csv or a .nc file")
     try:  # everything is made before the folder and the file, so a refusal writes nothing
@@ -596,7 +627,7 @@ def claims_command(
     Example: panc claims latest --format json
     """
     query.check_format(fmt)
-    chosen = open_store(results_dir).run(run)
+    chosen = _read_run(run, results_dir)
     if chosen.is_study and world is None:
         count = len(chosen.worlds())
         stderr.print(
@@ -676,7 +707,6 @@ def report_command(
     """
     # Imported here: matplotlib is slow to import and only this command needs it.
     from panc_cli.report import FORMATS, render_report
-    from panc_cli.store import resolve_run
 
     chosen = [name.strip() for name in formats.split(",") if name.strip()]
     for name in chosen or [""]:
@@ -686,6 +716,7 @@ def report_command(
                 f"--format {formats}: unknown format {name!r}; the formats are "
                 f"{', '.join(valid)} (comma-separated, e.g. --format html,pdf)"
             )
+    read = _read_run(run, results_dir)
     columns = (TextColumn("figures"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
     with Progress(*columns, console=stderr, transient=True) as bar:
         task = bar.add_task("figures", total=None)
@@ -693,9 +724,7 @@ def report_command(
         def drawn(done: int, total: int) -> None:
             bar.update(task, completed=done, total=total)
 
-        paths = render_report(
-            resolve_run(run, results_dir), out, chosen, cases or (), drawn, jobs, world
-        )
+        paths = render_report(read, out, chosen, cases or (), drawn, jobs, world)
     for path in paths:
         typer.echo(str(path))
 
@@ -743,7 +772,7 @@ def plot_command(
     # Imported here: matplotlib is slow to import and only plot and report need it.
     from panc_cli.report.plot import SUFFIXES, default_path, render_signal
 
-    chosen = open_store(results_dir).run(run)
+    chosen = _read_run(run, results_dir)
     path = default_path(chosen.id, cases, signal, world) if out is None else out
     if path.suffix not in SUFFIXES:
         raise Refused(f"--out {path}: name a .png or a .svg file")

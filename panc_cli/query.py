@@ -18,9 +18,10 @@ import math
 import numbers
 import re
 import textwrap
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -180,18 +181,27 @@ def sort_cases(cases: Sequence[Case], sort: str | None, metric_names: Sequence[s
     return sorted(cases, key=key)
 
 
-def runs_table(runs: Sequence[Run]) -> Table:
-    """One row per run: id, creation time, status, finished and `ok` cases, path."""
-    table = Table(["run_id", "created_utc", "status", "cases", "ok", "path"], title="runs")
+def runs_table(runs: Sequence[Run], latest: Mapping[Path, Sequence[str]] | None = None) -> Table:
+    """One row per run: id, name (`latest:NAME`), status, finished and `ok` cases, its
+    `--only` globs (`selection`) and `--set` changes (`set`), which of `latest` and
+    `latest:NAME` resolve to it (`latest`: path -> those forms, `Store.latest_forms`),
+    creation time and path. Several globs or changes are joined by a space (the globs)
+    and by `; ` (the changes)."""
+    columns = ["run_id", "name", "status", "cases", "ok", "selection", "set", "latest"]
+    table = Table([*columns, "created_utc", "path"], title="runs")
     for run in runs:
         statuses = [case.summary.get("status") for case in run.cases()]
         table.rows.append(
             [
                 run.id,
-                run.attrs.get("created_utc"),
+                run.name,
                 run.attrs.get("status"),
                 len(statuses),
                 statuses.count("ok"),
+                " ".join(run.selection),
+                "; ".join(run.sets),
+                " ".join((latest or {}).get(run.path, ())),
+                run.attrs.get("created_utc"),
                 str(run.path),
             ]
         )
@@ -315,12 +325,12 @@ CLAIM_CHECK_COLUMNS = ["id", "kind", "outcome", "check", "measured", "op", "thre
 
 def claims_table(results: Sequence[ClaimResult]) -> Table:
     """One row per check of every claim (a claim without checks: one row, no check)."""
-    table = Table([*CLAIM_CHECK_COLUMNS, "note"], title="paper claims")
+    table = Table([*CLAIM_CHECK_COLUMNS, "note", "context"], title="paper claims")
     for claim in results:
         head = [claim.id, claim.kind, claim.outcome]
         for check in claim.checks or [None]:
             if check is None:
-                table.rows.append([*head, None, None, None, None, None, claim.note])
+                table.rows.append([*head, None, None, None, None, None, claim.note, claim.context])
             else:
                 table.rows.append(
                     [
@@ -331,6 +341,7 @@ def claims_table(results: Sequence[ClaimResult]) -> Table:
                         check.threshold,
                         check.holds,
                         claim.note,
+                        claim.context,
                     ]
                 )
     return table
@@ -346,6 +357,7 @@ def claims_records(results: Sequence[ClaimResult]) -> list[dict[str, Any]]:
             "kind": claim.kind,
             "outcome": claim.outcome,
             "note": claim.note,
+            "context": claim.context,
             "checks": [
                 {
                     "check": check.what,
@@ -383,6 +395,7 @@ STUDY_CLAIM_COLUMNS = [
     "threshold",
     "holds",
     "note",
+    "context",
 ]
 
 
@@ -418,6 +431,7 @@ def study_claims_table(
                     else (None,) * 5
                 ),
                 item.note,
+                item.context,
                 *(_json_text(values[path]) for path in swept),
             ]
         )
@@ -464,6 +478,7 @@ def study_claims_records(
                 "wilson_95": [_json_value(item.low), _json_value(item.high)],
                 "worst": worst,
                 "note": item.note,
+                "context": item.context,
             }
         )
     return out
@@ -948,6 +963,10 @@ class ClaimsView:
         for claim in self.results:
             style = _OUTCOME_STYLE.get(claim.outcome, "yellow")
             yield Text.assemble((claim.id, "bold"), "  ", claim.kind, "  ", (claim.outcome, style))
+            if claim.context:
+                yield from _lines(
+                    console, options, Text(f"read with: {claim.context}", "yellow"), 2
+                )
             if claim.checks:
                 checks_view = (
                     self._grid(claim.checks, what, widths)
@@ -1032,6 +1051,9 @@ class StudyClaimsView:
             style = "green" if summary.reproduced == summary.worlds else "red"
             style = style if summary.worlds else "yellow"
             yield from _lines(console, options, line(row, style), 1)
+            if summary.context:
+                said = Text(f"read with: {summary.context}", "yellow")
+                yield from _lines(console, options, said, 3)
             check = summary.worst_check
             if check is not None:
                 worst = Text.assemble(

@@ -178,5 +178,8 @@ def claim_worlds(table: Mapping[str, np.ndarray]) -> list[World]:
             lists["torque"][index],
             {name: values[index] for name, values in quantities.items()},
             tuple(json.loads(lists[OPTIONS_ATTRIBUTE][index])),
+            # the last step's time, and the metric the claims' context reads
+            lists["steps_completed"][index] * lists["dt"][index],
+            lists.get("settling_time_e_pos", [math.nan] * len(lists["case_id"]))[index],
         )
     return list(worlds.values())

@@ -13,6 +13,7 @@ from concurrent.futures import as_completed
 from contextlib import ExitStack
 from pathlib import Path
 
+from panc_cli.api import Run
 from panc_cli.machine import available_cores
 from panc_cli.report.figures import Plan, drawing, plan_figures
 from panc_cli.report.html import figure_svg, write_html
@@ -38,7 +39,7 @@ def _svg_workers(formats: Sequence[str], jobs: int, figures: int) -> int:
 
 
 def render_report(
-    results_path: str | Path,
+    results_path: str | Path | Run,
     out_dir: str | Path | None = None,
     formats: Sequence[str] = FORMATS,
     cases: Sequence[str] = (),
@@ -46,7 +47,8 @@ def render_report(
     jobs: int | None = None,
     world: str | None = None,
 ) -> list[Path]:
-    """Write `report.html` and/or `report.pdf` of one results file into `out_dir`.
+    """Write `report.html` and/or `report.pdf` of one results file (or its run, opened)
+    into `out_dir`.
 
     out_dir: default `reports/<run_id>`. formats: names from FORMATS. cases: globs of the
     case ids to report (default every case). progress(done, total) is called as each

@@ -134,16 +134,17 @@ class Report:
 
 
 def load_report(
-    results_path: str | Path, cases: Sequence[str] = (), world: str | None = None
+    results_path: str | Path | Run, cases: Sequence[str] = (), world: str | None = None
 ) -> Report:
-    """Read a results file (as `api.Run` reads it) into a Report; evaluate the claims.
+    """Read a results file (as `api.Run` reads it, or its run already opened) into a
+    Report; evaluate the claims.
 
     cases: globs of the case ids to keep (default every case). world: of a study, the
     world to report (`p0.s000`, default its first), its cases under the experiment's ids.
     Raises ResultsError for a file that is not a results file or whose data is damaged,
     or when no case matches.
     """
-    run = Run(results_path)
+    run = results_path if isinstance(results_path, Run) else Run(results_path)
     figures_note = ""
     if run.is_study or world is not None:
         world, records = run.world_records(world)
@@ -165,7 +166,7 @@ def load_report(
     study = load_study(run) if run.is_study else None
     groups = [] if figures_note else group_cases(cases)
     return Report(
-        Path(results_path), attrs, cases, metrics, run.claims(records), groups, study,
+        run.path, attrs, cases, metrics, run.claims(records), groups, study,
         figures_note,
     )  # fmt: skip
 
