@@ -234,6 +234,26 @@ def _world_columns(attrs: Mapping[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in study.row(attrs, {}).items() if k not in attrs}
 
 
+def run_name(attrs: Mapping[str, Any]) -> str:
+    """A run's name from its root attributes: `run_name`, or else `experiment_name`."""
+    return str(attrs.get("run_name") or attrs.get("experiment_name", ""))
+
+
+def run_selection(attrs: Mapping[str, Any]) -> list[str]:
+    """A run's `--only` globs from its root attribute `selection` ([]: every case)."""
+    return str(attrs.get("selection", "")).split()
+
+
+def run_sets(attrs: Mapping[str, Any]) -> list[str]:
+    """A run's `--set PATH=VALUE` changes from its root attribute `set` (a JSON list); []
+    for none, or an attribute that is not such a list."""
+    try:
+        found = json.loads(str(attrs.get("set", "[]")))
+    except json.JSONDecodeError:
+        return []
+    return [str(item) for item in found] if isinstance(found, list) else []
+
+
 class Run:
     """One results file: its root attributes and its finished cases.
 
@@ -261,22 +281,17 @@ class Run:
     def name(self) -> str:
         """The run's name (`panc run --name`; by default the experiment's), as `latest:NAME`
         matches it."""
-        return str(self.attrs.get("run_name") or self.attrs.get("experiment_name", ""))
+        return run_name(self.attrs)
 
     @property
     def selection(self) -> list[str]:
         """The `--only` globs the run was made with; [] for every case of its experiment."""
-        return str(self.attrs.get("selection", "")).split()
+        return run_selection(self.attrs)
 
     @property
     def sets(self) -> list[str]:
-        """The `--set PATH=VALUE` changes the run was made with, in order (root attribute
-        `set`, a JSON list); [] for none, or an attribute that is not such a list."""
-        try:
-            found = json.loads(str(self.attrs.get("set", "[]")))
-        except json.JSONDecodeError:
-            return []
-        return [str(item) for item in found] if isinstance(found, list) else []
+        """The `--set PATH=VALUE` changes the run was made with, in order."""
+        return run_sets(self.attrs)
 
     def _from_table(
         self, columns: dict[str, np.ndarray], attrs: dict[str, Any]

@@ -471,7 +471,7 @@ CLAIMS: tuple[_Claim, ...] = (
            "C(disturbed-{plain,neural}-tnc), k = 1, 2: ||mean P_hat_s,k| - f_s,k| <= 0.2 f_s,k",
            "asserted", ("disturbed-plain-tnc", "disturbed-neural-tnc"), _p8),
     _Claim("R1", "4.1, Fig. 9: NNC estimates reach the true inertia",
-           "C(nominal-plain-nnc): final H_hat11 and H_hat22 within 10 % of 22.9644 and 0.4732",
+           "C(nominal-plain-nnc): final H_hat11 and H_hat22 within 10 % of the plant's m and I",
            "reported", ("nominal-plain-nnc",), _r1, tail=False),
     _Claim("R2", "4.1, Figs. 10, 12: TNC estimates stay close to the true inertia",
            "C(nominal-{plain,neural}-tnc): final H_hat within 10 %",

@@ -8,7 +8,6 @@ Exit codes: 0 done, 1 a case did not end ok, 2 input refused, 3 internal error,
 from __future__ import annotations
 
 import fnmatch
-import json
 import re
 import shlex
 import sys
@@ -28,6 +27,7 @@ from panc_cli.config import (
     ConfigError,
     Experiment,
     WorldCase,
+    change_text,
     changes_from_defaults,
     load_experiment,
 )
@@ -250,8 +250,7 @@ def validate(
             differ = changes_from_defaults(case)
             typer.echo(f"{case.case_id}: {plural(len(differ), 'change')} from the paper")
             for path, (paper, value) in differ.items():
-                was = "no such key" if paper is None else json.dumps(paper)
-                typer.echo(f"  {path}: {json.dumps(value)} (paper: {was})")
+                typer.echo(f"  {change_text(path, paper, value)}")
         return
     if experiment.study is not None:
         _describe_study(experiment)

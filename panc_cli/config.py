@@ -16,7 +16,7 @@ import math
 import re
 import types
 import zlib
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal, NamedTuple, Union, get_args, get_origin
 
@@ -1135,11 +1135,24 @@ def flat(value: Any, prefix: str = "") -> dict[str, Any]:
 def changes_from_defaults(case: Case) -> dict[str, tuple[Any, Any]]:
     """Every parameter of `case` that differs from the paper's value (docs/model.md), by
     key path: (the paper's value, or None where the paper has no such key; the case's)."""
+    return parameter_changes(case.parameters.model_dump(mode="json"))
+
+
+def parameter_changes(parameters: Mapping[str, Any]) -> dict[str, tuple[Any, Any]]:
+    """`changes_from_defaults` of a case's resolved parameters as JSON (a results file's
+    `config_json` keeps them under `parameters`), read as they are, not validated."""
     paper = flat(Parameters().model_dump(mode="json"))
-    own = flat(case.parameters.model_dump(mode="json"))
+    own = flat(dict(parameters))
     return {
         path: (paper.get(path), value) for path, value in own.items() if paper.get(path) != value
     }
+
+
+def change_text(path: str, paper: Any, value: Any) -> str:
+    """One change as `panc validate --changes` prints it: `robot.mass: 29.85 (paper:
+    22.9644)`."""
+    was = "no such key" if paper is None else json.dumps(paper)
+    return f"{path}: {json.dumps(value)} (paper: {was})"
 
 
 def _sweep_points(study: Study) -> list[dict[str, Any]]:

@@ -255,7 +255,10 @@ def test_a_group_without_tnc_says_what_it_omits(tmp_path: Path) -> None:
     html = (tmp_path / "report" / "report.html").read_text()
     assert "Omitted: filtered tracking errors s (61) and P̂_s (65): no TNC case." in html
     assert "P̂_s (65) is omitted: no TNC case in this group" in html
-    assert "Control 1 (CTC) uses the true values and is not drawn" in html
+    assert (
+        "Control 1 (CTC) estimates nothing and is not drawn: its model H̄₀ = diag(22.96, "
+        "0.4732) (85) is the plant&#x27;s m and I." in html
+    )
 
 
 def test_envelope_keeps_every_extreme_and_both_ends() -> None:

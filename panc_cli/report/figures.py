@@ -797,12 +797,33 @@ def _plan_inertia(roles: _GroupRoles) -> list[PlannedFigure]:
         return []
     what = (
         f"Estimates Ĥ11, Ĥ22 of the inertia matrix (62) by {_control_names(roles.estimators)}, "
-        "with the true m and I (82) dashed. Control 1 (CTC) uses the true values and is not "
-        "drawn."
-    )
+        f"with the true m and I (82) dashed. {ctc_model(roles.group.cases)}"
+    ).rstrip()
     draw = partial(_draw_inertia, roles.group, roles.estimators)
     title = "Inertia estimates Ĥ"
     return [_planned_figure(roles.group, "inertia", title, what, draw, roles.estimators)]
+
+
+def ctc_model(cases: Sequence[CaseData]) -> str:
+    """What Control 1 (CTC) takes for H, from the configuration of the CTC cases among
+    `cases`: its own model H̄₀ (85), `controllers.ctc.H_bar`, against the plant's H̄ =
+    diag(m, I) (82), `robot.mass` and `robot.inertia`; "" without a CTC case."""
+    said = []
+    for case in cases:
+        if case.attrs.get("torque") != "ctc":
+            continue
+        m0, I0 = (float(x) for x in case.config["parameters"]["controllers"]["ctc"]["H_bar"])
+        mass, inertia = true_inertia(case)
+        model = f"its model H̄₀ = diag({m0:.4g}, {I0:.4g}) (85)"
+        if (m0, I0) == (mass, inertia):
+            sentence = f"{model} is the plant's m and I"
+        else:
+            sentence = f"{model} is not the plant's m = {mass:.4g} kg, I = {inertia:.4g} kg m²"
+        if sentence not in said:
+            said.append(sentence)
+    if not said:
+        return ""
+    return f"Control 1 (CTC) estimates nothing and is not drawn: {'; '.join(said)}."
 
 
 def _omitted(roles: _GroupRoles) -> list[str]:
@@ -811,7 +832,8 @@ def _omitted(roles: _GroupRoles) -> list[str]:
     if roles.tnc is None:
         notes.append("filtered tracking errors s (61) and P̂_s (65): no TNC case")
     if not roles.estimators:
-        notes.append("inertia estimates Ĥ: no NNC or TNC case (CTC uses the true values)")
+        ctc = ctc_model(roles.group.cases).removesuffix(".")
+        notes.append(f"inertia estimates Ĥ: no NNC or TNC case ({ctc})")
     return notes
 
 

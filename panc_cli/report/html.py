@@ -28,6 +28,7 @@ from panc_cli.report.tables import (
     claim_detail_rows,
     claims_detail_elsewhere,
     claims_matrix,
+    context_summary,
     metric_tables,
     number,
     provenance_rows,
@@ -69,6 +70,7 @@ table.claims{width:100%}tbody.claim tr.head>*{border-top:2px solid #bbb;border-b
 tbody.claim td{border-bottom:none}table.checks{margin:.3rem 0 .6rem;font-size:.78rem}
 table.checks td{border-bottom:1px solid #eee}
 .note{color:#555;font-size:.85rem}
+.context{color:#8a5a00}
 dl.prov{display:grid;grid-template-columns:max-content 1fr;gap:.1rem 1rem;font-size:.85rem}
 dl.prov dt{font-weight:600}dl.prov dd{margin:0;overflow-wrap:anywhere}
 pre{background:#f6f6f6;padding:.6rem;overflow-x:auto;font-size:.8rem}
@@ -120,6 +122,8 @@ def _claims_html(report: Report) -> str:
             for c in claim.checks
         )
         detail = f"<div>Test: {escape(claim.test)}</div>"
+        if claim.context:
+            detail = f'<div class="context">Read with: {escape(claim.context)}</div>' + detail
         if checks:
             detail += (
                 '<table class="checks"><thead><tr><th>check</th><th class=n>measured</th>'
@@ -136,10 +140,12 @@ def _claims_html(report: Report) -> str:
         )
     counts = {o: sum(c.outcome == o for c in report.claims) for o in _OUTCOME_CLASS}
     summary = ", ".join(f"{n} {o}" for o, n in counts.items())
+    said = context_summary(report.claims)
     return (
         f"<p>{summary}. <i>Asserted</i> claims hold under the model's defaults; "
         "<i>reported</i> ones are shown as they come out.</p>"
-        '<div class="scroll"><table class="claims"><thead><tr><th>id</th><th>paper</th>'
+        + (f'<p class="context">{escape(said)}</p>' if said else "")
+        + '<div class="scroll"><table class="claims"><thead><tr><th>id</th><th>paper</th>'
         "<th>kind</th><th>outcome</th></tr></thead>" + "".join(bodies) + "</table></div>"
     )
 

@@ -37,6 +37,7 @@ from panc_cli.report.tables import (
     claim_detail_rows,
     claims_detail_elsewhere,
     claims_matrix,
+    context_summary,
     metric_tables,
     number,
     provenance_rows,
@@ -55,7 +56,7 @@ from panc_cli.report.worlds import (
 
 CAPTION_WIDTH = 150  # characters of a figure caption per line
 CAPTION_LINE = 0.17  # in, the height of one line of a caption
-GOOD, BAD, BEST = "#17692c", "#b42318", "#e3f1e3"
+GOOD, BAD, BEST, CONTEXT = "#17692c", "#b42318", "#e3f1e3", "#8a5a00"
 GROUP_FILL = "#f0f0f0"
 OUTCOME_COLOUR = {REPRODUCED: GOOD, NOT_REPRODUCED: BAD, NOT_APPLICABLE: GREY}
 CASE_COLUMN = 2.2  # in, the case column of a metrics table
@@ -97,6 +98,8 @@ def _title_page(pages: TextPages, report: Report) -> None:
             for c in report.claims
         ],
     )  # fmt: skip
+    if said := context_summary(report.claims):
+        pages.paragraph(said, colour=CONTEXT)
 
 
 def _outcome(outcome: str) -> Cell:
@@ -120,6 +123,9 @@ def _claims(pages: TextPages, report: Report) -> None:
     for claim in report.claims:
         head = (Cell(claim.id, bold=True), Cell(claim.kind), Cell(claim.paper, bold=True))
         rows.append(Row((*head, Cell(""), Cell(""), _outcome(claim.outcome)), rule=True))
+        if claim.context:
+            said = Cell(f"Read with: {claim.context}", colour=CONTEXT)
+            rows.append(Row((Cell(""), Cell(""), said)))
         rows.append(Row((Cell(""), Cell(""), Cell(f"Test: {claim.test}", colour=GREY))))
         for check in claim.checks:
             verdict = Cell("✓ holds", colour=GOOD) if check.holds else Cell("✗ fails", colour=BAD)

@@ -15,8 +15,9 @@ from fnmatch import fnmatchcase
 from pathlib import Path
 from typing import Any
 
-from panc_cli.api import Run
+from panc_cli.api import Run, run_name, run_selection, run_sets
 from panc_cli.claims import ClaimResult
+from panc_cli.config import change_text, parameter_changes
 from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, CaseData, true_inertia
 from panc_cli.report.figures import Group, control_name, group_cases
 from panc_cli.report.worlds import Study, load_study
@@ -35,7 +36,7 @@ PROVENANCE = (
     ("h5py", "h5py_version"),
     ("platform", "platform"),
     ("git commit", "git_commit"),
-    ("experiment sha256", "experiment_sha256"),
+    ("experiment file sha256", "experiment_sha256"),
 )
 
 # The metrics of docs/results.md in tables narrow enough for a page; others go in the last.
@@ -78,7 +79,7 @@ RANK: dict[str, Callable[[CaseData, float], float]] = {
     "H_hat_final_1": lambda case, value: abs(value - true_inertia(case)[0]),
     "H_hat_final_2": lambda case, value: abs(value - true_inertia(case)[1]),
 }
-# CTC is given the true inertia, so its "estimate" is not ranked.
+# CTC estimates nothing: its "estimate" is its fixed model H̄₀ (85), not ranked.
 UNRANKED = {("H_hat_final_1", "ctc"), ("H_hat_final_2", "ctc")}
 
 
@@ -262,8 +263,51 @@ def claim_detail_rows(study: Study) -> list[tuple[str, ...]]:
     return rows
 
 
+def context_summary(claims: Sequence[ClaimResult]) -> str:
+    """The sentence over the claims that have a context (docs/claims.md, "Read with its
+    context"), the same in the HTML and the PDF; "" when none has."""
+    ids = [claim.id for claim in claims if claim.context]
+    if not ids:
+        return ""
+    return (
+        f"Read {', '.join(ids)} with their context, beside each outcome: the run is "
+        "shorter than the paper's, or a claim's tail starts inside the transient "
+        "(docs/claims.md)."
+    )
+
+
 def provenance_rows(report: Report) -> list[tuple[str, str]]:
-    return [(label, str(report.attrs.get(key, "")) or "(unknown)") for label, key in PROVENANCE]
+    """(label, text) of what made the run: its attributes (PROVENANCE), the resolved
+    experiment's sha256 where the file records it, its `--only` and each `--set`, then
+    the values not at the paper's (`change_rows`)."""
+    rows = [(label, str(report.attrs.get(key, "")) or "(unknown)") for label, key in PROVENANCE]
+    rows.insert(2, ("run name", run_name(report.attrs) or "(unknown)"))
+    if "experiment_resolved_sha256" in report.attrs:
+        resolved = str(report.attrs["experiment_resolved_sha256"])
+        rows.append(("resolved experiment sha256 (after every --set)", resolved))
+    selection = " ".join(run_selection(report.attrs))
+    rows.append(("--only", selection or "none: every case of the experiment"))
+    rows += [("--set", change) for change in run_sets(report.attrs)] or [("--set", "none")]
+    return rows + change_rows(report)
+
+
+def change_rows(report: Report) -> list[tuple[str, str]]:
+    """The values that differ from the paper's, as `panc validate --changes` prints them,
+    computed from each case's stored parameters (`config_json`): a row per set of cases
+    with the same changes, `(values not at the paper's: <cases>, <changes>)`."""
+    by_changes: dict[tuple[str, ...], list[str]] = {}
+    for case in report.cases:
+        parameters = case.config.get("parameters")
+        if not isinstance(parameters, dict):
+            continue
+        changes = parameter_changes(parameters)
+        said = tuple(change_text(path, *pair) for path, pair in changes.items())
+        by_changes.setdefault(said, []).append(case.case_id)
+    rows = []
+    for said, case_ids in by_changes.items():
+        which = "every case" if len(case_ids) == len(report.cases) else ", ".join(case_ids)
+        rows.append((f"values not at the paper's ({which})", "; ".join(said) or "none"))
+    return rows
 
 
 def case_rows(report: Report) -> list[tuple[str, str, str, str, str]]:
