@@ -388,7 +388,7 @@ def _read_run(run: str, results_dir: Path) -> Run:
     only = [f"--only {' '.join(chosen.selection)}"] if chosen.selection else []
     said = ", ".join([*only, *(f"--set {change}" for change in chosen.sets)])
     if len(line) + 2 + len(said) > RUN_LINE:
-        counted = [plural(len(chosen.sets), "--set")] if chosen.sets else []
+        counted = [plural(len(chosen.sets), "--set change")] if chosen.sets else []
         said = ", ".join([*only, *counted]) + " (panc query runs)"
     line += f", {said}" if said else ""
     stderr.print(line, markup=False)
