@@ -154,7 +154,11 @@ def test_the_paper_values_say_ctc_has_the_plants_model(variants: Path) -> None:
     assert captions and all(
         "its model H̄₀ = diag(22.96, 0.4732) (85) is the plant's m and I." in c for c in captions
     )
-    assert ("values not at the paper's (every case)", "none") in provenance_rows(report)
+    changes = (
+        "values not at the paper's (every case)",
+        "simulation.duration: 3.0 (paper: 125.66370614359172)",
+    )
+    assert changes in provenance_rows(report)
 
 
 def test_claims_of_a_short_run_are_read_with_their_context(variants: Path) -> None:
