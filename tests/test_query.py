@@ -63,10 +63,14 @@ def test_runs_lists_the_run_with_its_attributes(short_run: Path) -> None:
     assert rows == [
         {
             "run_id": attrs["run_id"],
-            "created_utc": attrs["created_utc"],
+            "name": "short",
             "status": "complete",
             "cases": count,
             "ok": count,
+            "selection": "",
+            "set": "",
+            "latest": "latest latest:short",
+            "created_utc": attrs["created_utc"],
             "path": str(short_run),
         }
     ]
@@ -335,7 +339,8 @@ def test_csv_on_a_pipe_has_no_colour(short_run: Path) -> None:
         "query", "metrics", str(short_run), "--format", "csv", "-m", "rms_e_pos", timeout=120
     )
     assert done.returncode == 0
-    assert "\x1b" not in done.stdout and done.stderr == ""
+    run_id = short_run.name.removesuffix(".h5")
+    assert "\x1b" not in done.stdout and done.stderr == f"run {run_id} (the file given)\n"
     assert done.stdout.splitlines()[0] == "case_id,scenario,knc,torque,status,rms_e_pos"
     table = panc_process("query", "cases", str(short_run), timeout=120)
     assert table.returncode == 0 and "\x1b" not in table.stdout
