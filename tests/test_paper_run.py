@@ -38,6 +38,8 @@ def test_paper_claims(paper_run: Path) -> None:
         assert case.attrs["steps_completed"] == 125664 and len(case.time) == 12568
     claims = {claim.id: claim for claim in evaluate_claims(cases)}
     assert set(claims) == set(ASSERTED) | set(REPORTED)
+    # a run of the paper's length whose tails start after e_pos settled: no context
+    assert {claim.context for claim in claims.values()} == {""}
     print()
     for case_id, value in tails.items():
         H_hat = cases[case_id].signals["H_hat"][-1]
