@@ -387,7 +387,7 @@ def _read_run(run: str, results_dir: Path) -> Run:
     line = f"run {chosen.id} ({form})" + ("" if status == "complete" else f", {status}")
     only = [f"--only {' '.join(chosen.selection)}"] if chosen.selection else []
     said = ", ".join([*only, *(f"--set {change}" for change in chosen.sets)])
-    if len(line) + 2 + len(said) > RUN_LINE:
+    if said and len(line) + 2 + len(said) > RUN_LINE:
         counted = [plural(len(chosen.sets), "--set change")] if chosen.sets else []
         said = ", ".join([*only, *counted]) + " (panc query runs)"
     line += f", {said}" if said else ""

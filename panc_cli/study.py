@@ -164,6 +164,8 @@ def claim_worlds(table: Mapping[str, np.ndarray]) -> list[World]:
     written by a runner that kept them: KeyError otherwise)."""
     lists = {name: values.tolist() for name, values in table.items()}
     quantities = {name: lists[f"{CLAIM_PREFIX}{name}"] for name in QUANTITIES}
+    timed = "steps_completed" in lists and "dt" in lists
+    absent = [math.nan] * len(lists["case_id"])
     worlds: dict[str, World] = {}
     for index, case_id in enumerate(lists["case_id"]):
         case = lists["case"][index]
@@ -178,8 +180,9 @@ def claim_worlds(table: Mapping[str, np.ndarray]) -> list[World]:
             lists["torque"][index],
             {name: values[index] for name, values in quantities.items()},
             tuple(json.loads(lists[OPTIONS_ATTRIBUTE][index])),
-            # the last step's time, and the metric the claims' context reads
-            lists["steps_completed"][index] * lists["dt"][index],
-            lists.get("settling_time_e_pos", [math.nan] * len(lists["case_id"]))[index],
+            # the last step's time, and the metric the claims' context reads (NaN where
+            # the table has none)
+            lists["steps_completed"][index] * lists["dt"][index] if timed else math.nan,
+            lists.get("settling_time_e_pos", absent)[index],
         )
     return list(worlds.values())
