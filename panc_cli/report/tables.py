@@ -269,8 +269,9 @@ def context_summary(claims: Sequence[ClaimResult]) -> str:
     ids = [claim.id for claim in claims if claim.context]
     if not ids:
         return ""
+    which = "every claim" if len(ids) == len(claims) else ", ".join(ids)
     return (
-        f"Read {', '.join(ids)} with their context, beside each outcome: the run is "
+        f"Read {which} with its context, beside each outcome: the run is "
         "shorter than the paper's, or a claim's tail starts inside the transient "
         "(docs/claims.md)."
     )
