@@ -15,8 +15,9 @@ import pytest
 from conftest import panc_process, run_main, short_text
 
 from panc_cli.claims import PAPER_T, ClaimCase, context
+from panc_cli.report.figures import plan_figures
 from panc_cli.report.pdf import text_pages
-from panc_cli.report.tables import load_report
+from panc_cli.report.tables import load_report, provenance_rows
 
 HEAVY = "robot.mass=29.85372"
 
@@ -147,9 +148,6 @@ def test_the_report_of_a_heavier_plant_says_what_made_it(variants: Path, tmp_pat
 
 def test_the_paper_values_say_ctc_has_the_plants_model(variants: Path) -> None:
     report = load_report(next((variants / "results").glob("*-short.h5")))
-    from panc_cli.report.figures import plan_figures
-    from panc_cli.report.tables import provenance_rows
-
     captions = [f.caption for f in plan_figures(report.groups).figures if "inertia" in f.id]
     assert captions and all(
         "its model H̄₀ = diag(22.96, 0.4732) (85) is the plant's m and I." in c for c in captions
@@ -189,9 +187,9 @@ def test_the_context_rule() -> None:
     assert context(("a", "b"), {"a": case(full, 85.25), "b": case(full, math.nan)}) == ""
     late = context(("a", "b"), {"a": case(full, 101.0), "b": case(full, 8.0)})
     assert late == (
-        "the 25 s tail starts at t = 100.6 s, before e_pos settles (within 0.02 m) in "
-        "C(a), at 101 s"
-    ).replace("in C(a), at", "in 1 of its 2 cases, the last C(a) at")
+        "the 25 s tail starts at t = 100.6 s, before e_pos settles (within 0.02 m) in 1 of "
+        "its 2 cases, the last C(a) at 101 s"
+    )
     assert context(("a",), {"a": case(full, 101.0)}, tail=False) == ""
     short = context(("a",), {"a": case(30.0, 8.32)})
     assert short == (
