@@ -492,7 +492,7 @@ class Run:
     def world_claims_frame(self) -> pandas.DataFrame:
         """`world_claims` as a pandas DataFrame, one row per world and claim: `world`,
         `point`, `sample`, `claim`, `kind`, `outcome`, its check of least margin (`check`,
-        `measured`, `op`, `threshold`, `margin`, docs/claims.md) and `note`.
+        `measured`, `op`, `threshold`, `margin`, docs/claims.md), `note` and `context`.
 
         Needs pandas (`pip install pandas`).
         """
@@ -514,6 +514,7 @@ class Run:
                     "threshold": check.threshold if check else np.nan,
                     "margin": check.margin if check else np.nan,
                     "note": result.note,
+                    "context": result.context,
                 }
             )
         return pd.DataFrame(rows)

@@ -239,7 +239,7 @@ def test_panc_claims_prints_each_point_in_80_columns_and_as_data(study_run: Path
     assert done.returncode == 0, done.stderr
     header, *body = done.stdout.splitlines()
     assert header.startswith("point,id,kind,reproduced,worlds,not_applicable,share,wilson_low")
-    assert header.endswith(",note,controllers.tnc.Ks")  # the point's swept values last
+    assert header.endswith(",note,context,controllers.tnc.Ks")  # the swept values last
     assert len(body) == 26
     assert [line.endswith(',"[20.0, 12.0]"') for line in (body[0], body[-1])] == [True, False]
     assert body[-1].endswith(',"[30.0, 12.0]"')
