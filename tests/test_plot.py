@@ -98,7 +98,9 @@ def test_an_unwritable_path_is_one_line_without_a_traceback(
         "--out", str(folder / "e_c.png"),
     )  # fmt: skip
     assert done.returncode == 2
-    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+    read, *said = done.stderr.strip().splitlines()  # the run it read, then the error
+    assert read == f"run {short_run.name.removesuffix('.h5')} (the file given)"
+    assert len(said) == 1, done.stderr
     assert "cannot be used as a folder" in done.stderr and "Traceback" not in done.stderr
     assert done.stdout == "" and folder.read_text() == ""
 
