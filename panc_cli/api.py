@@ -234,6 +234,26 @@ def _world_columns(attrs: Mapping[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in study.row(attrs, {}).items() if k not in attrs}
 
 
+def run_name(attrs: Mapping[str, Any]) -> str:
+    """A run's name from its root attributes: `run_name`, or else `experiment_name`."""
+    return str(attrs.get("run_name") or attrs.get("experiment_name", ""))
+
+
+def run_selection(attrs: Mapping[str, Any]) -> list[str]:
+    """A run's `--only` globs from its root attribute `selection` ([]: every case)."""
+    return str(attrs.get("selection", "")).split()
+
+
+def run_sets(attrs: Mapping[str, Any]) -> list[str]:
+    """A run's `--set PATH=VALUE` changes from its root attribute `set` (a JSON list); []
+    for none, or an attribute that is not such a list."""
+    try:
+        found = json.loads(str(attrs.get("set", "[]")))
+    except json.JSONDecodeError:
+        return []
+    return [str(item) for item in found] if isinstance(found, list) else []
+
+
 class Run:
     """One results file: its root attributes and its finished cases.
 
@@ -256,6 +276,22 @@ class Run:
                     for case_id in results.case_ids()
                 }
         self.id: str = str(self.attrs.get("run_id", self.path.name))
+
+    @property
+    def name(self) -> str:
+        """The run's name (`panc run --name`; by default the experiment's), as `latest:NAME`
+        matches it."""
+        return run_name(self.attrs)
+
+    @property
+    def selection(self) -> list[str]:
+        """The `--only` globs the run was made with; [] for every case of its experiment."""
+        return run_selection(self.attrs)
+
+    @property
+    def sets(self) -> list[str]:
+        """The `--set PATH=VALUE` changes the run was made with, in order."""
+        return run_sets(self.attrs)
 
     def _from_table(
         self, columns: dict[str, np.ndarray], attrs: dict[str, Any]
@@ -456,7 +492,7 @@ class Run:
     def world_claims_frame(self) -> pandas.DataFrame:
         """`world_claims` as a pandas DataFrame, one row per world and claim: `world`,
         `point`, `sample`, `claim`, `kind`, `outcome`, its check of least margin (`check`,
-        `measured`, `op`, `threshold`, `margin`, docs/claims.md) and `note`.
+        `measured`, `op`, `threshold`, `margin`, docs/claims.md), `note` and `context`.
 
         Needs pandas (`pip install pandas`).
         """
@@ -478,6 +514,7 @@ class Run:
                     "threshold": check.threshold if check else np.nan,
                     "margin": check.margin if check else np.nan,
                     "note": result.note,
+                    "context": result.context,
                 }
             )
         return pd.DataFrame(rows)
@@ -539,6 +576,20 @@ class Store:
     def run(self, run: str | Path) -> Run:
         """A run by results file path, run id, or `latest`."""
         return Run(resolve_run(str(run), self.results_dir))
+
+    def latest_forms(self, runs: Sequence[Run]) -> dict[Path, list[str]]:
+        """The RUN forms `latest` and `latest:NAME` (NAME each name of `runs`) by the path
+        each resolves to (`store.resolve_run`, the one rule); a form naming no run is
+        left out."""
+        forms = ["latest", *dict.fromkeys(f"latest:{run.name}" for run in runs if run.name)]
+        found: dict[Path, list[str]] = {}
+        for form in forms:
+            try:
+                path = resolve_run(form, self.results_dir)
+            except ResultsError:
+                continue
+            found.setdefault(path, []).append(form)
+        return found
 
 
 def open_store(results_dir: str | Path = "results") -> Store:

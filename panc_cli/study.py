@@ -171,6 +171,8 @@ def claim_worlds(table: Mapping[str, np.ndarray]) -> list[World]:
     named = {name: f"{CLAIM_PREFIX}{name}" for name in QUANTITIES}
     quantities = {name: lists[column] for name, column in named.items() if column in lists}
     unrecorded = frozenset(QUANTITIES) - set(quantities)
+    timed = "steps_completed" in lists and "dt" in lists
+    absent = [math.nan] * len(lists["case_id"])
     worlds: dict[str, World] = {}
     for index, case_id in enumerate(lists["case_id"]):
         case = lists["case"][index]
@@ -186,5 +188,9 @@ def claim_worlds(table: Mapping[str, np.ndarray]) -> list[World]:
             {name: values[index] for name, values in quantities.items()},
             tuple(json.loads(lists[OPTIONS_ATTRIBUTE][index])),
             unrecorded,
+            # the last step's time, and the metric the claims' context reads (NaN where
+            # the table has none)
+            lists["steps_completed"][index] * lists["dt"][index] if timed else math.nan,
+            lists.get("settling_time_e_pos", absent)[index],
         )
     return list(worlds.values())

@@ -17,7 +17,9 @@ def _case_ids(
 ) -> tuple[list[str], str]:
     assert run_main(["query", "cases", *args, "--format", "json"], monkeypatch) == 0
     said = capsys.readouterr()
-    return [row["case_id"] for row in json.loads(said.out)], " ".join(said.err.split())
+    run_line, *rest = said.err.splitlines()  # the run read, then what the selection says
+    assert run_line.startswith("run ")
+    return [row["case_id"] for row in json.loads(said.out)], " ".join(" ".join(rest).split())
 
 
 def test_two_globs_on_one_key_must_both_hold(
