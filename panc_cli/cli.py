@@ -33,6 +33,7 @@ from panc_cli.config import (
 )
 from panc_cli.executors import ClusterRefused, DaskExecutor, LocalExecutor, WorkerError
 from panc_cli.machine import available_cores
+from panc_cli.outputs import OutputError, atomic_output
 from panc_cli.signals import BY_NAME
 from panc_cli.store import ResultsError, make_folder
 from panc_cli.vocabulary import closest_first, did_you_mean, plural
@@ -557,19 +558,17 @@ def export_command(
         if out.suffix == ".csv":
             names, values = chosen.columns()
             text = query.to_csv(query.Table(names, values.tolist(), title=chosen.id))
+            data = text.encode()
         else:
-            dataset = chosen.to_xarray()
             import h5netcdf  # noqa: F401 - the engine to_netcdf needs, optional like xarray
+
+            # In memory: HDF5 writing to a full disk would fail again as it is closed.
+            data = bytes(chosen.to_xarray().to_netcdf(engine="h5netcdf"))
     except ImportError as missing:
         raise Refused(f"--out {out}: {missing}; pip install xarray h5netcdf") from None
     make_folder(out.parent)
-    try:
-        if out.suffix == ".csv":
-            out.write_text(text)
-        else:
-            dataset.to_netcdf(out, engine="h5netcdf")
-    except OSError as error:
-        raise Refused(f"--out {out}: cannot write it ({error.strerror or error})") from None
+    with atomic_output(out) as temporary:
+        temporary.write_bytes(data)
     typer.echo(str(out))
 
 
@@ -749,10 +748,8 @@ def plot_command(
         raise Refused(f"--out {path}: name a .png or a .svg file")
     data = render_signal(chosen, cases, signal, path.suffix, world)  # before anything is written
     make_folder(path.parent)
-    try:
-        path.write_bytes(data)
-    except OSError as error:
-        raise Refused(f"--out {path}: cannot write it ({error.strerror or error})") from None
+    with atomic_output(path) as temporary:
+        temporary.write_bytes(data)
     typer.echo(str(path))
 
 
@@ -767,6 +764,9 @@ def main() -> None:
     except WorkerError as error:  # the cluster's environment, not the input: exit 3
         stderr.print(f"panc: {error}", markup=False)
         sys.exit(EXIT_INTERNAL)
+    except OutputError as error:  # a full disk, a file-size limit: not written, exit 1
+        stderr.print(str(error), markup=False)
+        sys.exit(EXIT_NOT_OK)
     except typer.Exit as done:
         sys.exit(done.exit_code)
     except (typer.Abort, KeyboardInterrupt):

@@ -14,6 +14,7 @@ from contextlib import ExitStack
 from pathlib import Path
 
 from panc_cli.machine import available_cores
+from panc_cli.outputs import atomic_output
 from panc_cli.report.figures import Plan, drawing, plan_figures
 from panc_cli.report.html import figure_svg, write_html
 from panc_cli.report.tables import Report, load_report
@@ -53,8 +54,9 @@ def render_report(
     figure is drawn in each format (total: figures x formats). jobs: processes to draw
     on (default every core; 1 draws each figure once for both formats, in this
     process). world: of a study, the world to report (default its first). Returns the
-    paths written, in the order of FORMATS. Raises ResultsError
-    when the file is not a readable results file, or no case matches.
+    paths written, in the order of FORMATS. Each file is complete under its name or
+    not there (`outputs.atomic_output`). Raises ResultsError when the file is not a
+    readable results file, or no case matches; OutputError when a file cannot be written.
     """
     unknown = sorted(set(formats) - set(FORMATS))
     if unknown:
@@ -75,11 +77,14 @@ def render_report(
     svgs: dict[str, str] = {}
     drawn = 0
     with ExitStack() as stack:
+        # Each file under a temporary name, both renamed only when both are complete.
+        html_out = stack.enter_context(atomic_output(html_path)) if "html" in formats else None
+        pdf_out = stack.enter_context(atomic_output(pdf_path)) if "pdf" in formats else None
         # The PDF within the style too: its fonts are embedded as the style says when it
         # closes, in the type its pages were drawn with.
         stack.enter_context(drawing())
         futures = stack.enter_context(svg_futures(plan, workers)) if workers else []
-        pdf = stack.enter_context(PdfReport(pdf_path, report)) if "pdf" in formats else None
+        pdf = stack.enter_context(PdfReport(pdf_out, report)) if pdf_out is not None else None
         for planned in plan.figures if pdf is not None or html_here else ():
             if progress is not None:
                 progress(drawn + sum(f.done() for f in futures), total)
@@ -95,11 +100,9 @@ def render_report(
             svgs[fig_id] = svg
             if progress is not None:  # the futures done, counted as in the loop above
                 progress(drawn + sum(f.done() for f in futures), total)
+        if html_out is not None:
+            write_html(report, plan, svgs, html_out)
     if progress is not None:
         progress(total, total)
-    written = []
-    if "html" in formats:
-        written.append(write_html(report, plan, svgs, html_path))
-    if pdf is not None:
-        written.append(pdf_path)
-    return written
+    written = [html_path] if "html" in formats else []
+    return written + ([pdf_path] if "pdf" in formats else [])

@@ -12,7 +12,10 @@ import the caller's main module again, which a script without an
 
 from __future__ import annotations
 
+import ctypes
+import os
 import signal
+import sys
 from collections.abc import Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
@@ -22,12 +25,20 @@ from panc_cli.report.figures import Plan, drawing
 from panc_cli.report.html import figure_svg
 
 FORK = "fork" in get_all_start_methods()
+_PR_SET_PDEATHSIG = 1  # prctl(2), linux/prctl.h
 _PLAN: dict[str, Plan] = {}  # "plan": the plan being drawn, which the workers inherit
 
 
-def _ignore_interrupts() -> None:
-    """A worker's initializer: Ctrl-C is for the parent to handle."""
+def _worker_start(parent: int) -> None:
+    """A worker's initializer: Ctrl-C is for the parent to handle, and the worker ends
+    when the parent does (`parent`: its pid), on Linux by PR_SET_PDEATHSIG; otherwise a
+    parent killed outright would leave it blocked on its queue forever."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform == "linux":
+        libc = ctypes.CDLL(None)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:  # the parent died before the line above took effect
+        os._exit(1)
 
 
 def svg(index: int) -> tuple[str, str]:
@@ -41,11 +52,15 @@ def svg(index: int) -> tuple[str, str]:
 def svg_futures(plan: Plan, workers: int) -> Iterator[list[Future[tuple[str, str]]]]:
     """The SVGs of every figure of `plan` being drawn by `workers` forked processes.
 
-    Leaving the block before they are done (an error, Ctrl-C) cancels those not started.
+    Leaving the block before they are done (an error, Ctrl-C) cancels those not started;
+    the workers end if this process is killed.
     """
     _PLAN["plan"] = plan
     pool = ProcessPoolExecutor(
-        workers, mp_context=get_context("fork"), initializer=_ignore_interrupts
+        workers,
+        mp_context=get_context("fork"),
+        initializer=_worker_start,
+        initargs=(os.getpid(),),
     )
     try:
         yield [pool.submit(svg, index) for index in range(len(plan.figures))]
