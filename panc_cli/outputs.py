@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 import secrets
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 
 
@@ -60,10 +60,9 @@ def atomic_output(path: Path) -> Iterator[Path]:
         if isinstance(error, OSError):
             raise _failed(path, error) from None
         raise
-    try:  # the rename itself made durable; the file is complete whatever this says
+    # The rename itself made durable; the file is complete whatever this says.
+    with suppress(OSError):
         _sync(path.parent)
-    except OSError:
-        pass
 
 
 def _failed(path: Path, error: OSError) -> OutputError:
