@@ -33,6 +33,10 @@ from panc_cli.vocabulary import closest_first
 
 SCHEMA = "panc-results/1"
 PARTIAL = ".partial"
+# A run id (docs/results.md), `<start time>-<run name>`: one file name, never a path, since
+# reports and plots are written under it; `<run id>.h5.partial` fits a name of 255 bytes.
+RUN_ID_LENGTH = 240
+RUN_ID = re.compile(rf"(\d{{8}}T\d{{6}}Z)-[A-Za-z0-9_.-]{{1,{RUN_ID_LENGTH - 17}}}")
 # Component axes shared by several signals: one dimension scale each per case group.
 COMPONENT_AXES = {
     ("x", "y", "theta"): "pose",
@@ -166,8 +170,13 @@ def reserve_run_id(
     `O_EXCL` makes two runs started at once in one directory take different ids.
     `content(run_id)` is written at once, so a kill leaves the file empty or whole.
     """
-    make_folder(results_dir)
     base = f"{now.strftime('%Y%m%dT%H%M%SZ')}-{name}"
+    if not RUN_ID.fullmatch(f"{base}-9999"):  # the id with the longest suffix it may take
+        raise ResultsError(
+            f"run name {name[:60]}...: too long for a run id ({RUN_ID_LENGTH} characters at "
+            "most, its start time and a `-N` suffix included); give a shorter --name"
+        )
+    make_folder(results_dir)
     for n in range(1, 10_000):
         run_id = base if n == 1 else f"{base}-{n}"
         final = results_dir / f"{run_id}.h5"
@@ -471,6 +480,15 @@ class ResultsFile:
                 f"{self.path}: results schema {schema!r} is not one this panc reads "
                 f"({SCHEMA!r}); use the panc version that wrote it"
             )
+        run_id = str(_text(self.file.attrs.get("run_id", "")))
+        if not RUN_ID.fullmatch(run_id):
+            self.file.close()
+            shown = repr(run_id[:60]) + ("..." if len(run_id) > 60 else "")
+            raise ResultsError(
+                f"{self.path}: refused: its run id {shown} is not <YYYYmmddTHHMMSSZ>-<name> "
+                f"(name: letters, digits, _ . -; {RUN_ID_LENGTH} characters in all), and "
+                "reports and plots are named by it"
+            )
 
     def __enter__(self) -> ResultsFile:
         return self
@@ -576,13 +594,10 @@ class ResultsFile:
         return group
 
 
-RUN_ID = re.compile(r"^(\d{8}T\d{6}Z)-.+$")
-
-
 def _latest(folder: Path, name: str | None) -> Path:
     """The newest complete run of `folder`: named `name`, or else the newest of every case
     of its experiment (then the newest of any)."""
-    runs = [path for path in list_runs(folder) if RUN_ID.match(run_id_of(path))]
+    runs = [path for path in list_runs(folder) if RUN_ID.fullmatch(run_id_of(path))]
     if not runs:
         raise ResultsError(f"{folder}: no runs yet; run `panc run experiments.yaml` first")
     described = []
@@ -624,7 +639,7 @@ def list_runs(results_dir: str | Path, partial: bool = False) -> list[Path]:
     files = [path for pattern in patterns for path in folder.glob(pattern)]
 
     def order(path: Path) -> tuple[bool, str, float]:
-        match = RUN_ID.match(run_id_of(path))
+        match = RUN_ID.fullmatch(run_id_of(path))
         return (match is not None, match.group(1) if match else "", path.stat().st_mtime)
 
     return sorted(files, key=order)
