@@ -10,6 +10,7 @@ Lines are thinned for drawing only (`envelope`, `thin`); the stored data never c
 
 from __future__ import annotations
 
+import re
 from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -49,6 +50,7 @@ LEGEND_ROW = 0.22
 LEGEND_COLUMNS = 5
 ZOOM_AFTER = 0.02  # the torques' second row leaves out this fraction of the run
 SECTION = {"nominal": "4.1", "disturbed": "4.2"}
+_NOT_IN_ID = re.compile(r"[^A-Za-z0-9_.-]")
 D_V_LABEL = r"$d_v$ (80)"
 STYLE = {
     "font.size": 9.0,
@@ -189,6 +191,12 @@ class Plan:
     omitted: dict[str, list[str]]  # group id -> what its figures leave out, and why
 
 
+def safe_id(text: str) -> str:
+    """`text` with every character but letters, digits, `_`, `.` and `-` written `_`: a
+    name from a results file made fit for an HTML id, a link, an SVG reference, a file."""
+    return _NOT_IN_ID.sub("_", text)
+
+
 def _by_torque(cases: Sequence[CaseData]) -> tuple[CaseData, ...]:
     """The cases in the order of TORQUES: CTC, NNC, TNC."""
     return tuple(sorted(cases, key=lambda c: TORQUES.index(c.attrs["torque"])))
@@ -221,7 +229,7 @@ def group_cases(cases: Sequence[CaseData]) -> list[Group]:
     groups = [_paper_group(key, grid[key]) for key in GROUP_ORDER if key in grid]
     taken = {g.id for g in groups}
     for case in own:
-        group_id = case.case_id
+        group_id = safe_id(case.case_id)
         while group_id in taken:
             group_id += "-case"
         taken.add(group_id)
@@ -671,7 +679,7 @@ def _planned_figure(
     drawn: Sequence[CaseData] | None = None,
     fig_id: str = "",
 ) -> PlannedFigure:
-    """A figure of `kind`, id `fig_id` or `fig-<kind>-<group>`.
+    """A figure of `kind`, id `fig_id` or `fig-<kind>-<group>` (made safe: `safe_id`).
 
     Its caption is `what`, then the paper's figure of it, then what the cases drawn
     (`drawn`, default all the group's) that did not end ok did.
@@ -679,7 +687,8 @@ def _planned_figure(
     drawn = group.cases if drawn is None else drawn
     notes = (what, _paper_ref(group, kind), _status_note(drawn, ranged=kind != "xy"))
     caption = " ".join(part for part in notes if part)
-    return PlannedFigure(fig_id or f"fig-{kind}-{group.id}", group.id, title, caption, draw)
+    fig_id = safe_id(fig_id or f"fig-{kind}-{group.id}")
+    return PlannedFigure(fig_id, group.id, title, caption, draw)
 
 
 def _plan_xy(roles: _GroupRoles) -> PlannedFigure:

@@ -339,10 +339,11 @@ def _metrics_html(report: Report) -> str:
 
 def _figure_html(planned: PlannedFigure, svg: str) -> str:
     """A `<figure>` of its inline SVG and its caption (which the SVG is labelled by)."""
+    fig_id = escape(planned.id)  # safe already (`figures.safe_id`), escaped as all text is
     return (
-        f'<figure id="{planned.id}">{svg}'
-        f'<figcaption id="{planned.id}-caption"><b>{escape(planned.title)}</b> '
-        f"({planned.id}). {escape(planned.caption)}</figcaption></figure>"
+        f'<figure id="{fig_id}">{svg}'
+        f'<figcaption id="{fig_id}-caption"><b>{escape(planned.title)}</b> '
+        f"({fig_id}). {escape(planned.caption)}</figcaption></figure>"
     )
 
 

@@ -8,28 +8,26 @@ colours per control, the same thinning for drawing. Nothing here imports the eng
 from __future__ import annotations
 
 import io
-import re
 from collections.abc import Sequence
 from fnmatch import fnmatchcase
 from pathlib import Path
 
 from panc_cli.api import Run, unknown
 from panc_cli.metrics import CaseData
-from panc_cli.report.figures import draw_signal, drawing
+from panc_cli.report.figures import draw_signal, drawing, safe_id
 from panc_cli.signals import BY_NAME
 from panc_cli.store import ResultsError
 
 SUFFIXES = (".png", ".svg")
 PNG_DPI = 150  # a FIG_SIZE figure is then 1200 x 750 pixels
-_UNSAFE = re.compile(r"[^A-Za-z0-9_.-]")
 
 
 def default_path(run_id: str, cases: Sequence[str], signal: str, world: str | None = None) -> Path:
     """`reports/<run_id>-<case>-<signal>.png`, `<run_id>-<world>-...` for a study's world;
     <case>: the --case globs joined by `+`, `*` written `all` and any other character but
     letters, digits, `_`, `.`, `-` as `_`."""
-    names = "+".join(_UNSAFE.sub("_", glob.replace("*", "all")) for glob in cases)
-    of = f"{run_id}-{_UNSAFE.sub('_', world)}" if world else run_id
+    names = "+".join(safe_id(glob.replace("*", "all")) for glob in cases)
+    of = f"{run_id}-{safe_id(world)}" if world else run_id
     return Path("reports") / f"{of}-{names}-{signal}.png"
 
 
