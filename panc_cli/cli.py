@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+import typer.core
 import yaml
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -40,7 +41,19 @@ from panc_cli.vocabulary import closest_first, did_you_mean, plural
 
 EXIT_OK, EXIT_NOT_OK, EXIT_REFUSED, EXIT_INTERNAL = 0, 1, 2, 3
 
+
+class _Commands(typer.core.TyperGroup):
+    """The commands, whose Ctrl-C reaches `main` (typer would make it a silent exit 130)."""
+
+    def invoke(self, ctx: typer.Context) -> object:
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            raise typer.Abort() from None
+
+
 app = typer.Typer(
+    cls=_Commands,
     help="Reproduce and extend the PANC paper: simulate, store, report and query.",
     no_args_is_help=True,
     pretty_exceptions_enable=False,

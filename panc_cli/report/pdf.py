@@ -8,6 +8,7 @@ as tables (`pdftable`). All pages are A4 landscape.
 from __future__ import annotations
 
 import textwrap
+from contextlib import suppress
 from pathlib import Path
 from types import TracebackType
 
@@ -281,11 +282,17 @@ class PdfReport:
         self.report = report
         self.pages = 0
         metadata = {"Title": f"panc report: {report.run_id}", "Creator": f"panc {__version__}"}
-        self._pdf = PdfPages(path, metadata={**metadata, "CreationDate": None})
+        # Opened here, so that a write that failed (a full disk) is not finished again.
+        self._file = path.open("wb")
+        self._pdf = PdfPages(self._file, metadata={**metadata, "CreationDate": None})
 
     def __enter__(self) -> PdfReport:
-        for page in text_pages(self.report):
-            self._save(page)
+        try:
+            for page in text_pages(self.report):
+                self._save(page)
+        except BaseException as error:
+            self.__exit__(type(error), error, error.__traceback__)
+            raise
         return self
 
     def add_figure(self, figure: Figure, planned: PlannedFigure) -> None:
@@ -309,4 +316,11 @@ class PdfReport:
         error: BaseException | None,
         trace: TracebackType | None,
     ) -> None:
-        self._pdf.close()
+        """Finish the PDF; after an error or Ctrl-C, only close its file, whose error
+        (the same full disk) must not hide the first."""
+        if kind is None:
+            with self._file:
+                self._pdf.close()
+        else:
+            with suppress(OSError):
+                self._file.close()
