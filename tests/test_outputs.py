@@ -239,6 +239,11 @@ def test_the_report_workers_end_when_their_parent_is_killed(
     _wait_for(lambda: bool(_children(process.pid)))
     workers = _children(process.pid)
     process.kill()
-    process.communicate(timeout=WAIT)
-    _wait_for(lambda: not any(_alive(pid) for pid in workers))
+    process.wait(timeout=WAIT)  # not its pipes: a worker left alive holds them open
+    try:
+        _wait_for(lambda: not any(_alive(pid) for pid in workers))
+    finally:
+        for pid in filter(_alive, workers):  # left blocked on its queue, if the test fails
+            os.kill(pid, signal.SIGKILL)
+        process.communicate(timeout=WAIT)
     assert not (out / "report.pdf").exists() and not (out / "report.html").exists()
