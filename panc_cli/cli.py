@@ -547,6 +547,12 @@ def query_diff(
         stdout.print(query.to_rich(diff.metrics))
 
 
+def _refuse_a_folder(out: Path) -> None:
+    """Refuse an --out FILE that is a folder: the file would not replace it."""
+    if out.is_dir():
+        raise Refused(f"--out {out}: that is a folder; name a file")
+
+
 @app.command("export")
 def export_command(
     run: RunArg = "latest",
@@ -567,6 +573,7 @@ def export_command(
     chosen = open_store(results_dir).run(run).case(case)
     if out.suffix not in (".csv", ".nc"):
         raise Refused(f"--out {out}: name a .csv or a .nc file")
+    _refuse_a_folder(out)
     try:  # everything is made before the folder and the file, so a refusal writes nothing
         if out.suffix == ".csv":
             names, values = chosen.columns()
@@ -759,6 +766,7 @@ def plot_command(
     path = default_path(chosen.id, cases, signal, world) if out is None else out
     if path.suffix not in SUFFIXES:
         raise Refused(f"--out {path}: name a .png or a .svg file")
+    _refuse_a_folder(path)
     data = render_signal(chosen, cases, signal, path.suffix, world)  # before anything is written
     make_folder(path.parent)
     with atomic_output(path) as temporary:
