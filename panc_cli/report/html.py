@@ -404,7 +404,6 @@ def render_html(report: Report, plan: Plan, svgs: dict[str, str]) -> str:
     return "\n".join(parts)
 
 
-def write_html(report: Report, plan: Plan, svgs: dict[str, str], path: Path) -> Path:
-    """Write the page (`render_html`) to `path`, UTF-8; returns `path`."""
+def write_html(report: Report, plan: Plan, svgs: dict[str, str], path: Path) -> None:
+    """Write the page (`render_html`) to `path`, UTF-8."""
     path.write_text(render_html(report, plan, svgs), encoding="utf-8")
-    return path
