@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+import typer.core
 import yaml
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -34,13 +35,26 @@ from panc_cli.config import (
 )
 from panc_cli.executors import ClusterRefused, DaskExecutor, LocalExecutor, WorkerError
 from panc_cli.machine import available_cores
+from panc_cli.outputs import OutputError, atomic_output
 from panc_cli.signals import BY_NAME
 from panc_cli.store import ResultsError, make_folder
 from panc_cli.vocabulary import closest_first, did_you_mean, plural
 
 EXIT_OK, EXIT_NOT_OK, EXIT_REFUSED, EXIT_INTERNAL = 0, 1, 2, 3
 
+
+class _Commands(typer.core.TyperGroup):
+    """The commands, whose Ctrl-C reaches `main` (typer would make it a silent exit 130)."""
+
+    def invoke(self, ctx: typer.Context) -> object:
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            raise typer.Abort() from None
+
+
 app = typer.Typer(
+    cls=_Commands,
     help="Reproduce and extend the PANC paper: simulate, store, report and query.",
     no_args_is_help=True,
     pretty_exceptions_enable=False,
@@ -571,6 +585,12 @@ def query_diff(
         stdout.print(query.to_rich(diff.metrics))
 
 
+def _refuse_a_folder(out: Path) -> None:
+    """Refuse an --out FILE that is a folder: the file would not replace it."""
+    if out.is_dir():
+        raise Refused(f"--out {out}: that is a folder; name a file")
+
+
 @app.command("export")
 def export_command(
     run: RunArg = "latest",
@@ -591,23 +611,22 @@ def export_command(
     chosen = _read_run(run, results_dir).case(case)
     if out.suffix not in (".csv", ".nc"):
         raise Refused(f"--out {out}: name a .csv or a .nc file")
+    _refuse_a_folder(out)
     try:  # everything is made before the folder and the file, so a refusal writes nothing
         if out.suffix == ".csv":
             names, values = chosen.columns()
             text = query.to_csv(query.Table(names, values.tolist(), title=chosen.id))
+            data = text.encode()
         else:
-            dataset = chosen.to_xarray()
             import h5netcdf  # noqa: F401 - the engine to_netcdf needs, optional like xarray
+
+            # In memory: HDF5 writing to a full disk would fail again as it is closed.
+            data = bytes(chosen.to_xarray().to_netcdf(engine="h5netcdf"))
     except ImportError as missing:
         raise Refused(f"--out {out}: {missing}; pip install xarray h5netcdf") from None
     make_folder(out.parent)
-    try:
-        if out.suffix == ".csv":
-            out.write_text(text)
-        else:
-            dataset.to_netcdf(out, engine="h5netcdf")
-    except OSError as error:
-        raise Refused(f"--out {out}: cannot write it ({error.strerror or error})") from None
+    with atomic_output(out) as temporary:
+        temporary.write_bytes(data)
     typer.echo(str(out))
 
 
@@ -783,12 +802,11 @@ def plot_command(
     path = default_path(chosen.id, cases, signal, world) if out is None else out
     if path.suffix not in SUFFIXES:
         raise Refused(f"--out {path}: name a .png or a .svg file")
+    _refuse_a_folder(path)
     data = render_signal(chosen, cases, signal, path.suffix, world)  # before anything is written
     make_folder(path.parent)
-    try:
-        path.write_bytes(data)
-    except OSError as error:
-        raise Refused(f"--out {path}: cannot write it ({error.strerror or error})") from None
+    with atomic_output(path) as temporary:
+        temporary.write_bytes(data)
     typer.echo(str(path))
 
 
@@ -803,6 +821,9 @@ def main() -> None:
     except WorkerError as error:  # the cluster's environment, not the input: exit 3
         stderr.print(f"panc: {error}", markup=False)
         sys.exit(EXIT_INTERNAL)
+    except OutputError as error:  # a full disk, a file-size limit: not written, exit 1
+        stderr.print(str(error), markup=False)
+        sys.exit(EXIT_NOT_OK)
     except typer.Exit as done:
         sys.exit(done.exit_code)
     except (typer.Abort, KeyboardInterrupt):
