@@ -34,7 +34,7 @@ from panc_cli.config import (
 from panc_cli.executors import ClusterRefused, DaskExecutor, LocalExecutor, WorkerError
 from panc_cli.machine import available_cores
 from panc_cli.signals import BY_NAME
-from panc_cli.store import ResultsError, make_folder
+from panc_cli.store import ResultsError, WriteFault, make_folder, resume_command
 from panc_cli.vocabulary import closest_first, did_you_mean, plural
 
 EXIT_OK, EXIT_NOT_OK, EXIT_REFUSED, EXIT_INTERNAL = 0, 1, 2, 3
@@ -195,18 +195,27 @@ def run(
             run_name=name,
             executor=chosen,
         )
-    except RunInterrupted as stop:
-        again = [f"--only {shlex.quote(glob)}" for glob in only or []]
-        again += [f"--set {shlex.quote(given)}" for given in sets or []]
-        again += [f"--jobs {jobs}"] if jobs is not None else []
-        again += [f"--executor {executor}"] if executor != "local" else []
-        again += [f"--scheduler {shlex.quote(scheduler)}"] if scheduler is not None else []
+    except (RunInterrupted, WriteFault) as stop:
+        options = [f"--jobs {jobs}"] if jobs is not None else []
+        options += [f"--executor {executor}"] if executor != "local" else []
+        options += [f"--scheduler {shlex.quote(scheduler)}"] if scheduler is not None else []
         if scheduler_file is not None:
-            again += [f"--scheduler-file {shlex.quote(str(scheduler_file))}"]
-        command = " ".join(["panc run", shlex.quote(str(experiments)), *again, "--resume"])
-        stderr.print(f"[yellow]interrupted[/]; finished cases are kept in {stop.path}")
-        stderr.print(f"resume with: {command} {shlex.quote(str(stop.path))}", markup=False)
-        raise typer.Exit(130) from None
+            options += [f"--scheduler-file {shlex.quote(str(scheduler_file))}"]
+        command = resume_command(str(experiments), only or (), sets or (), stop.path, options)
+        if isinstance(stop, RunInterrupted):
+            stderr.print(f"[yellow]interrupted[/]; finished cases are kept in {stop.path}")
+            stderr.print(f"resume with: {command}", markup=False)
+            raise typer.Exit(130) from None
+        stderr.print(f"panc run: {stop}", markup=False)
+        if not stop.kept:
+            stderr.print("nothing was written; run it again once that is fixed", markup=False)
+        else:
+            stderr.print(
+                f"its finished cases are kept in {stop.path}; once that is fixed, "
+                f"resume with: {command}",
+                markup=False,
+            )
+        raise typer.Exit(EXIT_NOT_OK) from None
     for case_id, status, message in outcome.not_ok:
         stderr.print(f"[red]{case_id}: {status}[/]: {message}")
     typer.echo(str(outcome.path))

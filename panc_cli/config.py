@@ -591,6 +591,7 @@ class Experiment(Strict_):
     cases: tuple[Case, ...]
     compression: Literal["none", "gzip"] = "none"
     sets: tuple[str, ...] = ()  # the `--set PATH=VALUE` changes applied over the file
+    resolved_json: str = ""  # the document after every --set, canonical JSON (sorted keys)
     study: Study | None = None
     points: tuple[dict[str, Any], ...] = ()  # a study's sweep points: key path -> value
 
@@ -970,6 +971,7 @@ def parse_experiment(text: str, source: str = "<string>", sets: Sequence[str] = 
         cases=tuple(cases),
         compression=top.results.compression,
         sets=tuple(sets),
+        resolved_json=json.dumps(data, sort_keys=True),
         study=top.study,
         points=tuple(points),
     )

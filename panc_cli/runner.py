@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shlex
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
+from contextlib import suppress
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from rich.console import Console
 from rich.progress import (
@@ -30,7 +33,16 @@ from panc_cli.config import Case, Experiment, WorldCase
 from panc_cli.engine.simulate import CaseResult, failed, run_batch, steps_of
 from panc_cli.executors import Executor, LocalExecutor, Recorded
 from panc_cli.metrics import CaseData, compute_metrics
-from panc_cli.store import PARTIAL, ResultsError, RunWriter, resolve_run, utc_now
+from panc_cli.store import (
+    PARTIAL,
+    ResultsError,
+    RunWriter,
+    WriteFault,
+    recorded_resume_command,
+    resolve_run,
+    sha256_hex,
+    utc_now,
+)
 from panc_cli.vocabulary import plural
 
 # Cases per batch: a batch is the unit of work written to disk (and lost to a kill).
@@ -59,29 +71,137 @@ class RunOutcome:
 
 
 def _open_resume(
-    resume: str, results_dir: Path, experiment: Experiment, cases: Sequence[Case]
+    resume: str,
+    results_dir: Path,
+    experiment: Experiment,
+    cases: Sequence[Case],
+    selection: Sequence[str],
 ) -> tuple[RunWriter, dict[str, str]]:
     """The writer of the run to finish, and its finished cases (id -> config hash).
 
-    Refuses a run whose finished cases were made from other parameters than `cases`.
+    Refuses, writing nothing, a run of another experiment name, resolved experiment (the
+    file after every `--set`) or `--only` selection, and one whose finished cases were
+    made from other parameters than `cases`; the message names each difference and the
+    command that resumes the run.
     """
     path = resolve_run(resume, results_dir)
     if not path.name.endswith(PARTIAL):
         raise ResultsError(f"{path}: this run is complete; there is nothing to resume")
     writer = RunWriter(path)
-    wanted = {c.case_id: c.config_sha256() for c in cases}
-    done = writer.finished_cases()
-    changed = [
-        case_id for case_id, sha in done.items() if case_id in wanted and wanted[case_id] != sha
-    ]
-    if changed:
+    try:
+        try:
+            recorded = writer.identity()
+            done = writer.finished_cases()
+        except (OSError, KeyError, RuntimeError, ValueError) as error:
+            raise ResultsError(
+                f"{path}: the results file is damaged and cannot be resumed ({error}); "
+                "start a new run"
+            ) from None
+        problems = _identity_differences(recorded, experiment, selection)
+        wanted = {c.case_id: c.config_sha256() for c in cases}
+        changed = [case_id for case_id, sha in done.items() if wanted.get(case_id, sha) != sha]
+        if changed:
+            problems["cases"] = (
+                f"the experiment changed for finished cases {', '.join(changed)} "
+                "(their parameters differ)"
+            )
+        if problems:
+            if "experiment_path" not in recorded and not {"name", "experiment"} & set(problems):
+                recorded["experiment_path"] = experiment.source  # an older file: the same one
+            raise ResultsError(
+                f"{path}: cannot resume this run with what was asked:\n"
+                + "".join(f"  {problem}\n" for problem in problems.values())
+                + f"resume it with: {recorded_resume_command(recorded, path)}\n"
+                + f"(or, to run {experiment.source} as asked, start a new run: no --resume)"
+            )
+        writer.record_experiment(experiment)
+    except BaseException:
         writer.abandon()
-        raise ResultsError(
-            f"{path}: the experiment changed for finished cases {', '.join(changed)}; "
-            "resume only with the experiment file that started the run, or start a new run"
-        )
-    writer.record_experiment(experiment)
+        raise
     return writer, done
+
+
+def _identity_differences(
+    recorded: dict[str, Any], experiment: Experiment, selection: Sequence[str]
+) -> dict[str, str]:
+    """How a run's file (its root attributes `recorded`) differs from the experiment and
+    `--only` globs of a resume: a line for each of the name, the resolved experiment (in
+    an older file without it: the file's text and its `--set`s) and the selection."""
+    problems = {}
+    name = recorded.get("experiment_name")
+    if name != experiment.name:
+        problems["name"] = (
+            f"experiment name: {json.dumps(name)} in the run, "
+            f"{json.dumps(experiment.name)} in {experiment.source}"
+        )
+    if "experiment_resolved_sha256" in recorded:
+        if recorded["experiment_resolved_sha256"] != sha256_hex(experiment.resolved_json):
+            problems["experiment"] = "resolved experiment (the file after every --set) " + (
+                _document_differences(recorded.get("experiment_resolved"), experiment)
+            )
+    else:
+        sets, asked = recorded.get("set", "[]"), json.dumps(list(experiment.sets))
+        if recorded.get("experiment_sha256") != experiment.sha256():
+            problems["experiment"] = f"experiment file: {experiment.source} is not the run's"
+        if sets != asked:
+            problems["sets"] = f"--set: {sets} in the run, {asked} asked"
+    run_globs = str(recorded.get("selection", "")).split()
+    if sorted(set(run_globs)) != sorted(set(selection)):
+        shown = f"{_globs(run_globs)} in the run, {_globs(selection)} asked"
+        problems["selection"] = f"--only: {shown}"
+    return problems
+
+
+def _globs(globs: Sequence[str]) -> str:
+    return " ".join(shlex.quote(glob) for glob in globs) if globs else "none (every case)"
+
+
+# Differences of two resolved experiments listed by key path, at most this many.
+SHOWN_DIFFERENCES = 6
+
+
+def _document_differences(recorded: Any, experiment: Experiment) -> str:
+    """Where a run's resolved experiment (JSON text from its file, not trusted) and
+    `experiment`'s differ: at which key paths, one a line with both values."""
+    try:
+        run = json.loads(recorded)
+    except (TypeError, ValueError):
+        return "differs (its sha256)"
+    paths = _changed_paths(run, json.loads(experiment.resolved_json), ())
+    if not paths:
+        return "differs (its sha256)"
+    lines = [
+        f"\n    {'.'.join(path) or '(the document)'}: {_value(a)} in the run, {_value(b)} now"
+        for path, a, b in paths[:SHOWN_DIFFERENCES]
+    ]
+    more = len(paths) - SHOWN_DIFFERENCES
+    lines += [f"\n    and {plural(more, 'more key')}"] if more > 0 else []
+    return f"differs at {plural(len(paths), 'key')}:" + "".join(lines)
+
+
+_ABSENT = object()
+
+
+def _changed_paths(run: Any, asked: Any, path: tuple[str, ...]) -> list[tuple]:
+    """(key path, run's value, asked value) wherever two JSON documents differ."""
+    if isinstance(run, dict) and isinstance(asked, dict):
+        keys = sorted(set(run) | set(asked), key=str)
+        return [
+            changed
+            for key in keys
+            for changed in _changed_paths(
+                run.get(key, _ABSENT), asked.get(key, _ABSENT), (*path, str(key))
+            )
+        ]
+    return [] if run == asked else [(path, run, asked)]
+
+
+def _value(value: Any) -> str:
+    """A value of a resolved experiment in a message: JSON, cut at 30 characters."""
+    if value is _ABSENT:
+        return "not set"
+    text = json.dumps(value)
+    return text if len(text) <= 30 else text[:27] + "..."
 
 
 def run_experiment(
@@ -125,7 +245,7 @@ def _run(
     if cases:  # before any file is made: compiling may take a while, and be interrupted
         executor.start(console)
     if resume is not None:
-        writer, done = _open_resume(resume, results_dir, experiment, cases)
+        writer, done = _open_resume(resume, results_dir, experiment, cases, selection)
     else:
         writer = RunWriter.create(results_dir, experiment, utc_now(), selection, run_name)
         done = {}
@@ -143,7 +263,8 @@ def _run(
         writer.close("incomplete")
         raise RunInterrupted(writer.path) from None
     except BaseException:
-        writer.close("incomplete")
+        with suppress(WriteFault):  # the first failure is the one to tell
+            writer.close("incomplete")
         raise
     note = _short_tails(results)
     if note:

@@ -4,12 +4,20 @@ The store knows files, arrays and attributes, not what computed them: it imports
 neither the engine nor the config. A run is written to `<run_id>.h5.partial` and renamed
 to `<run_id>.h5` when it ends. Each case group is flushed as soon as it is written; its
 `status` attribute is written last, so a group without one is unfinished.
+
+Each change (a case, the study table, the closing status) is made under an exclusive
+lock and ends with a flush; readers of a `.partial` hold a shared lock while they read,
+so they only see the file as a flush left it. A failed write puts the file back as the
+last flush left it (`_UndoFile`), and the run ends with a `WriteFault`.
 """
 
 from __future__ import annotations
 
 import datetime as dt
+import errno
+import fcntl
 import functools
+import hashlib
 import importlib.metadata
 import io
 import json
@@ -17,9 +25,11 @@ import math
 import os
 import platform
 import re
+import shlex
+import struct
 import subprocess
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -102,17 +112,92 @@ class ResultsError(Exception):
     """A results file or run that cannot be used; the message says why."""
 
 
+class WriteFault(Exception):
+    """Writing a run's file failed (a full disk, a file-size limit, an I/O error).
+
+    path: the file, which holds what its last flush wrote (its finished cases), unless
+    `kept` is False: it could not be created and is gone; cause: the failed write's error.
+    """
+
+    def __init__(self, path: Path, cause: OSError, kept: bool = True) -> None:
+        self.path, self.cause, self.kept = path, cause, kept
+        name = errno.errorcode.get(cause.errno or 0, "")
+        super().__init__(
+            f"could not write {path}: {cause.strerror or cause}" + (f" ({name})" if name else "")
+        )
+
+
 class RunSource(Protocol):
     """What a results file records of the experiment it was run from."""
 
     name: str  # the experiment's name, part of the run id
+    source: str  # the experiment file's path, as given to `panc run`
     text: str  # the experiment file, verbatim
+    resolved_json: str  # the experiment document after every `--set`, canonical JSON
     compression: str  # "none" or "gzip"
     sets: Sequence[str]  # `--set PATH=VALUE` changes applied over `text`
 
     def sha256(self) -> str:
         """The SHA-256 of `text`, hex."""
         ...
+
+
+def sha256_hex(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def resume_command(
+    experiment: str,
+    selection: Sequence[str],
+    sets: Sequence[str],
+    path: Path | str,
+    options: Sequence[str] = (),
+) -> str:
+    """The `panc run ... --resume PATH` that finishes a run of `experiment` (a path) with
+    these `--only` globs and `--set` changes; `options` (where it runs: `--jobs 2`, ...)
+    come before `--resume`."""
+    words = ["panc run", shlex.quote(experiment)]
+    words += [f"--only {shlex.quote(glob)}" for glob in selection]
+    words += [f"--set {shlex.quote(given)}" for given in sets]
+    return " ".join([*words, *options, "--resume", shlex.quote(str(path))])
+
+
+def recorded_resume_command(attrs: Mapping[str, Any], path: Path) -> str:
+    """The resume command of a run as its file's root attributes record it (the file is
+    not trusted: what is not text is left out)."""
+    experiment = attrs.get("experiment_path")
+    selection = attrs.get("selection")
+    try:
+        sets = json.loads(attrs.get("set", "[]"))
+    except (TypeError, ValueError):
+        sets = []
+    return resume_command(
+        experiment if isinstance(experiment, str) and experiment else "EXPERIMENTS.yaml",
+        selection.split() if isinstance(selection, str) else [],
+        [given for given in sets if isinstance(given, str)] if isinstance(sets, list) else [],
+        path,
+    )
+
+
+# Open-file-description locks (fcntl), on bytes no data reaches: neither HDF5's own flock
+# nor the close of another descriptor of the file releases them.
+_WRITER_BYTE = 1 << 62  # held by the one run that writes the file, from open to close
+_STATE_BYTE = _WRITER_BYTE + 1  # the writer's while it changes the file, readers' while they read
+
+
+def _lock(fd: int, kind: int, byte: int, wait: bool = True) -> bool:
+    """Take the lock `kind` (fcntl.F_RDLCK, F_WRLCK, or F_UNLCK to release it) of one byte
+    of `fd`'s file, waiting for it if `wait`; False if another holds it and not `wait`.
+    A filesystem without locks is written and read without them."""
+    request = struct.pack("hhqqi4x", kind, os.SEEK_SET, byte, 1, 0)
+    try:
+        fcntl.fcntl(fd, fcntl.F_OFD_SETLKW if wait else fcntl.F_OFD_SETLK, request)
+    except OSError as error:
+        if error.errno in (errno.EAGAIN, errno.EACCES):
+            return False
+        if error.errno not in (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS, errno.EINVAL):
+            raise
+    return True
 
 
 def utc_now() -> dt.datetime:
@@ -185,6 +270,9 @@ def reserve_run_id(
             view = memoryview(data)
             while view:
                 view = view[os.write(fd, view) :]
+        except OSError as error:
+            partial.unlink()
+            raise WriteFault(partial, error, kept=False) from None
         finally:
             os.close(fd)
         if final.exists():  # a run of this id was renamed between our check and our create
@@ -220,6 +308,9 @@ def skeleton(
         attrs["status"] = "running"
         attrs["experiment_yaml"] = experiment.text
         attrs["experiment_sha256"] = experiment.sha256()
+        attrs["experiment_resolved"] = experiment.resolved_json
+        attrs["experiment_resolved_sha256"] = sha256_hex(experiment.resolved_json)
+        attrs["experiment_path"] = experiment.source
         attrs["panc_version"] = __version__
         attrs["python_version"] = platform.python_version()
         attrs["numpy_version"] = np.__version__
@@ -233,15 +324,124 @@ def skeleton(
     return buffer.getvalue()
 
 
+class _UndoFile:
+    """The file of a run as HDF5 writes it, through h5py's file-object driver (`seek`,
+    `tell`, `read`, `readinto`, `write`, `truncate`, `flush`), able to go back to its last
+    commit.
+
+    HDF5 updates its metadata in place, so a write that fails halfway through a flush can
+    damage what earlier flushes wrote. Here the bytes that a write overwrites below the
+    committed size are kept first; when a write fails (or an interrupt lands in it), they
+    are put back and what was appended is cut, so the file is again as the last commit
+    left it, and from then on nothing more reaches the disk: HDF5 can let go of the file
+    without writing into it. The failure is kept in `failure`, not raised: an exception
+    that leaves a callback of HDF5's may land where h5py cannot pass it on (an object's
+    deallocation), and leave the interpreter in a broken state.
+    """
+
+    def __init__(self, fd: int) -> None:
+        self.fd = fd
+        self.position = 0
+        self.committed = os.fstat(fd).st_size
+        self.undo: list[tuple[int, bytes]] = []  # (offset, the bytes there at the commit)
+        self.failure: BaseException | None = None  # what stopped a write, if anything did
+        self.restore_failure: OSError | None = None  # when even going back failed
+        self.frozen = False  # writes and truncations are dropped
+
+    def seek(self, offset: int, whence: int = os.SEEK_SET) -> int:
+        if whence == os.SEEK_END:
+            offset += os.fstat(self.fd).st_size
+        elif whence == os.SEEK_CUR:
+            offset += self.position
+        self.position = offset
+        return offset
+
+    def tell(self) -> int:
+        return self.position
+
+    def read(self, size: int) -> bytes:
+        data = bytearray(size)
+        self.readinto(memoryview(data))
+        return bytes(data)
+
+    def readinto(self, buffer: memoryview) -> int:
+        """Read at the position; past the end of the file, zeros (as HDF5's own driver)."""
+        view = memoryview(buffer).cast("B")
+        done = self._guarded(lambda: os.preadv(self.fd, [view], self.position)) or 0
+        view[done:] = bytes(len(view) - done)
+        self.position += len(view)
+        return len(view)
+
+    def write(self, data: bytes | memoryview) -> int:
+        view = memoryview(data).cast("B")
+        if not self.frozen:
+            self._guarded(lambda: self._write(view, self.position))
+        self.position += len(view)
+        return len(view)
+
+    def truncate(self, size: int | None = None) -> int:
+        size = self.position if size is None else size
+        if not self.frozen:
+            self._guarded(lambda: (self._keep(size, self.committed), os.ftruncate(self.fd, size)))
+        return size
+
+    def flush(self) -> None:
+        """Nothing: every write went to the operating system at once."""
+
+    def commit(self) -> None:
+        """Make the file as it is now the state a failure goes back to."""
+        self.committed = os.fstat(self.fd).st_size
+        self.undo.clear()
+
+    def freeze(self) -> None:
+        """Let nothing more reach the disk."""
+        self.frozen = True
+
+    def _guarded(self, step: Callable[[], Any]) -> Any:
+        """`step()`; if it fails, or an interrupt lands in it, go back to the commit, keep
+        why in `failure` and freeze (None is returned then)."""
+        try:
+            return step()
+        except BaseException as error:
+            if self.failure is None:
+                self.failure = error
+            if not self.frozen:
+                self.frozen = True
+                try:
+                    for offset, kept in reversed(self.undo):
+                        self._put(memoryview(kept), offset)
+                    os.ftruncate(self.fd, self.committed)
+                except OSError as again:
+                    self.restore_failure = again
+            return None
+
+    def _write(self, view: memoryview, offset: int) -> None:
+        self._keep(offset, offset + len(view))
+        self._put(view, offset)
+
+    def _put(self, view: memoryview, offset: int) -> None:
+        while view:
+            done = os.pwrite(self.fd, view, offset)
+            view, offset = view[done:], offset + done
+
+    def _keep(self, start: int, end: int) -> None:
+        """Keep the committed bytes of [start, end) before they change."""
+        end = min(end, self.committed)
+        if start < end:
+            self.undo.append((start, os.pread(self.fd, end - start, start)))
+
+
 class RunWriter:
     """Writes one run: root attributes first, then case groups as batches finish.
 
-    Only one process writes a file: HDF5's file lock refuses a second writer.
+    Only one process writes a file: a second writer is refused (a lock held while the
+    file is open). Each change is made under the state lock, which readers of the file
+    share, and ends with a flush (`_change`).
     """
 
     def __init__(self, path: Path) -> None:
         """Open the `.partial` file of a run for writing: a new one (`create`), or one to
-        finish (`panc run --resume`)."""
+        finish (`panc run --resume`). Opening writes nothing."""
         self.path = path
         if path.stat().st_size == 0:
             raise ResultsError(
@@ -249,18 +449,26 @@ class RunWriter:
                 "to resume; delete the file and start a new run"
             )
         try:
-            self.file = h5py.File(path, "a")
-        except BlockingIOError:
+            self._fd = os.open(path, os.O_RDWR)
+        except OSError as error:
+            raise ResultsError(
+                f"{path}: cannot open it for writing ({error.strerror or error})"
+            ) from None
+        if not _lock(self._fd, fcntl.F_WRLCK, _WRITER_BYTE, wait=False):
+            os.close(self._fd)
             raise ResultsError(
                 f"{path}: another panc run is writing this file; wait for it to end"
-            ) from None
+            )
+        try:
+            self._open()
         except OSError as error:
+            os.close(self._fd)
             raise ResultsError(
                 f"{path}: not a panc results file (not readable as HDF5: {error}); "
                 "it cannot be resumed: start a new run"
             ) from None
         if self.file.attrs.get("schema") != SCHEMA or "cases" not in self.file:
-            self.file.close()
+            self._let_go()
             raise ResultsError(
                 f"{path}: not a panc results file (no {SCHEMA!r} schema or `cases` group); "
                 "it cannot be resumed"
@@ -268,6 +476,10 @@ class RunWriter:
         self.run_id = str(self.file.attrs["run_id"])
         # Files written before the choice existed were compressed.
         self.gzip = _text(self.file.attrs.get("compression", "gzip")) == "gzip"
+
+    def _open(self) -> None:
+        self._io = _UndoFile(self._fd)
+        self.file = h5py.File(self._io, "r+")
 
     @classmethod
     def create(
@@ -293,14 +505,57 @@ class RunWriter:
         )
         return cls(partial)
 
+    @contextmanager
+    def _change(self, closing: bool = False) -> Iterator[None]:
+        """Change the file under the exclusive state lock, and flush it (or, `closing`,
+        close it): readers see the file before or after the change, never during it. A
+        failed write leaves the file as the last change left it and raises WriteFault (an
+        interrupt that landed in a write is raised as it came)."""
+        _lock(self._fd, fcntl.F_WRLCK, _STATE_BYTE)
+        try:
+            try:
+                yield
+                if closing:
+                    self.file.close()
+                else:
+                    self.file.flush()
+            except Exception:
+                if self._io.failure is None:
+                    raise
+            failure = self._io.failure
+            if isinstance(failure, OSError):
+                raise WriteFault(self.path, self._io.restore_failure or failure) from None
+            if failure is not None:
+                raise failure
+            self._io.commit()
+        finally:
+            _lock(self._fd, fcntl.F_UNLCK, _STATE_BYTE)
+
     def record_experiment(self, experiment: RunSource) -> None:
-        """Make the file's experiment the one a resume finishes it with (the finished
-        cases it keeps are those whose resolved configs that experiment gives again)."""
-        self.file.attrs["experiment_yaml"] = experiment.text
-        self.file.attrs["experiment_sha256"] = experiment.sha256()
-        self.file.attrs["set"] = json.dumps(list(experiment.sets))
-        self.file.attrs["status"] = "running"
-        self.file.flush()
+        """Make the file's experiment the one a resume finishes it with (the same resolved
+        experiment, which `panc run --resume` checked, perhaps written otherwise)."""
+        with self._change():
+            attrs = self.file.attrs
+            attrs["experiment_yaml"] = experiment.text
+            attrs["experiment_sha256"] = experiment.sha256()
+            attrs["experiment_resolved"] = experiment.resolved_json
+            attrs["experiment_resolved_sha256"] = sha256_hex(experiment.resolved_json)
+            attrs["experiment_path"] = experiment.source
+            attrs["set"] = json.dumps(list(experiment.sets))
+            attrs["status"] = "running"
+
+    def identity(self) -> dict[str, Any]:
+        """The root attributes that say what the run is: its experiment and selection."""
+        keys = (
+            "experiment_name",
+            "experiment_path",
+            "experiment_sha256",
+            "experiment_resolved",
+            "experiment_resolved_sha256",
+            "selection",
+            "set",
+        )
+        return {key: _text(self.file.attrs[key]) for key in keys if key in self.file.attrs}
 
     def finished_cases(self) -> dict[str, str]:
         """case_id -> config_sha256 of every case group that has its status."""
@@ -329,22 +584,18 @@ class RunWriter:
         self, name: str, columns: Mapping[str, np.ndarray], attrs: Mapping[str, Any]
     ) -> None:
         """Write the group `/<name>` (replacing one written before): one 1-D dataset of
-        equal length per column, text as UTF-8 strings, the column order in its attribute
-        `columns`, and `attrs` as further attributes; flush to disk."""
-        if name in self.file:
-            del self.file[name]
-        group = self.file.create_group(name)
-        for column, values in columns.items():
-            text = values.dtype == object
-            group.create_dataset(column, data=values, dtype=STRING if text else values.dtype)
-        group.attrs["columns"] = list(columns)
-        for key, value in attrs.items():
-            group.attrs[key] = value
-        self.file.flush()
-
-    def drop_case(self, case_id: str) -> None:
-        if case_id in self.file["cases"]:
-            del self.file["cases"][case_id]
+        equal length per column, text as UTF-8 strings, `attrs` as its attributes, and the
+        column order in its attribute `columns`, written last; flush to disk."""
+        with self._change():
+            if name in self.file:
+                del self.file[name]
+            group = self.file.create_group(name)
+            for column, values in columns.items():
+                text = values.dtype == object
+                group.create_dataset(column, data=values, dtype=STRING if text else values.dtype)
+            for key, value in attrs.items():
+                group.attrs[key] = value
+            group.attrs["columns"] = list(columns)  # last: the table is whole from here
 
     def write_case(self, case: CaseData, metrics: Mapping[str, float]) -> None:
         """Write one case group: its attributes (`case.attrs`, docs/results.md), signals and
@@ -354,7 +605,12 @@ class RunWriter:
         high-level one (type guessing, existence checks, lookups) costs more than HDF5's own
         work here, for the same file.
         """
-        self.drop_case(case.case_id)
+        with self._change():
+            self._write_case(case, metrics)
+
+    def _write_case(self, case: CaseData, metrics: Mapping[str, float]) -> None:
+        if case.case_id in self.file["cases"]:  # unfinished: a kill left it without status
+            del self.file["cases"][case.case_id]
         case_group = self.file["cases"].create_group(case.case_id)
         group = case_group.id
         for key, value in case.attrs.items():
@@ -399,7 +655,6 @@ class RunWriter:
         for key, value in metrics.items():
             _write_attribute(metrics_group, key, value)
         _write_attribute(group, "status", case.status)  # last: the group is complete from here
-        self.file.flush()
 
     def _layout(self, chunks: tuple[int, ...]) -> h5py.h5p.PropDCID:
         """How a dataset of time rows is stored: in `chunks`, compressed if the run says so;
@@ -408,18 +663,43 @@ class RunWriter:
         return _dataset_properties(chunks, self.gzip) if chunks[0] else _dataset_properties()
 
     def close(self, status: str) -> Path:
-        """Set the run's status; a complete run is renamed from `.partial` to `.h5`."""
-        self.file.attrs["status"] = status
-        self.file.close()
-        if status == "complete" and self.path.name.endswith(PARTIAL):
-            final = self.path.with_name(self.path.name[: -len(PARTIAL)])
-            os.replace(self.path, final)
-            self.path = final
+        """Set the run's status; a complete run is renamed from `.partial` to `.h5`.
+
+        After a failed write the file is opened again, as the last change left it, to
+        record `status`; WriteFault if that fails too (the file keeps that last state)."""
+        try:
+            if self._io.frozen:
+                self._let_go(keep_lock=True)
+                try:
+                    self._open()
+                except OSError as error:
+                    raise WriteFault(self.path, error) from None
+            with self._change(closing=True):
+                self.file.attrs["status"] = status
+            if status == "complete" and self.path.name.endswith(PARTIAL):
+                final = self.path.with_name(self.path.name[: -len(PARTIAL)])
+                try:
+                    os.replace(self.path, final)
+                except OSError as error:
+                    raise WriteFault(self.path, error) from None
+                self.path = final
+        finally:
+            self._let_go()
         return self.path
 
     def abandon(self) -> None:
-        """Close without changing the status (the file stays `.partial`, resumable)."""
-        self.file.close()
+        """Close without writing anything (the file stays as it was, resumable)."""
+        self._let_go()
+
+    def _let_go(self, keep_lock: bool = False) -> None:
+        """Close the HDF5 file without letting it write (it may be in any state after a
+        failed write), and with it the descriptor and its lock, unless `keep_lock`."""
+        self._io.freeze()
+        with suppress(OSError, RuntimeError, ValueError):  # what HDF5 fails to do is moot
+            self.file.close()
+        if not keep_lock and self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
 
 
 def _text(value: Any) -> Any:
@@ -446,27 +726,61 @@ def _open_for_reading(path: Path) -> h5py.File:
         return h5py.File(path, "r", locking=False)
 
 
+def _current(path: Path) -> Path:
+    """The file `path` names now: a `.partial` whose run has ended since is its `.h5`."""
+    if path.name.endswith(PARTIAL) and not path.exists():
+        final = path.with_name(path.name[: -len(PARTIAL)])
+        if final.exists():
+            return final
+    return path
+
+
+def _read_lock(path: Path) -> int | None:
+    """For a `.partial`, a descriptor that holds the shared state lock: its writer's next
+    change waits until this reader lets go, and this reader waits for a change under way
+    (RunWriter._change). None for a complete file, which nothing writes."""
+    if not path.name.endswith(PARTIAL):
+        return None
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return None  # opening the file says what is wrong with it
+    try:
+        _lock(fd, fcntl.F_RDLCK, _STATE_BYTE)
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd
+
+
 class ResultsFile:
-    """Read access to one results file. Use as a context manager or call `close`."""
+    """Read access to one results file. Use as a context manager or call `close`.
+
+    A `.partial` is read as its last flush left it: its writer waits while it is open."""
 
     def __init__(self, path: str | Path) -> None:
-        self.path = Path(path)
+        self.path = _current(Path(path))
         if not self.path.exists():
             raise ResultsError(f"{self.path}: no such results file")
+        self._lock = _read_lock(self.path)
         try:
             self.file = _open_for_reading(self.path)
         except OSError as error:
+            self._unlock()
+            if _current(self.path) != self.path:  # its run ended and renamed it meanwhile
+                self.__init__(self.path)
+                return
             raise ResultsError(
                 f"{self.path}: not a panc results file (not readable as HDF5: {error})"
             ) from None
         schema = _text(self.file.attrs.get("schema"))
         if schema is None or "cases" not in self.file:
-            self.file.close()
+            self.close()
             raise ResultsError(
                 f"{self.path}: not a panc results file (no `schema` attribute or `cases` group)"
             )
         if schema != SCHEMA:
-            self.file.close()
+            self.close()
             raise ResultsError(
                 f"{self.path}: results schema {schema!r} is not one this panc reads "
                 f"({SCHEMA!r}); use the panc version that wrote it"
@@ -480,6 +794,12 @@ class ResultsFile:
 
     def close(self) -> None:
         self.file.close()
+        self._unlock()
+
+    def _unlock(self) -> None:
+        if self._lock is not None:
+            os.close(self._lock)
+            self._lock = None
 
     @contextmanager
     def _intact(self) -> Iterator[None]:
@@ -499,18 +819,34 @@ class ResultsFile:
 
     def table(self, name: str) -> tuple[dict[str, np.ndarray], dict[str, Any]] | None:
         """The columns (text as str) and attributes of the table group `/<name>`
-        (`RunWriter.write_table`), or None if the file has none."""
+        (`RunWriter.write_table`), or None if the file has none.
+
+        A table without its `columns` attribute (written last) is unfinished: in a run
+        that did not complete, ResultsError says so with the command that finishes it."""
         with self._intact():
             if name not in self.file:
                 return None
-            group = self.file[name]
-            attrs = {key: _text(value) for key, value in group.attrs.items()}
-            columns = {}
-            for column in attrs["columns"]:
-                data = group[column]
-                text = h5py.check_string_dtype(data.dtype) is not None
-                columns[column] = data.asstr()[()] if text else data[()]
-            return columns, attrs
+        try:
+            with self._intact():
+                group = self.file[name]
+                attrs = {key: _text(value) for key, value in group.attrs.items()}
+                columns = {}
+                for column in attrs["columns"]:
+                    data = group[column]
+                    text = h5py.check_string_dtype(data.dtype) is not None
+                    columns[column] = data.asstr()[()] if text else data[()]
+                if len({len(values) for values in columns.values()}) > 1:
+                    raise ValueError(f"the columns of /{name} differ in length")
+                return columns, attrs
+        except ResultsError:
+            root = self.attrs
+            if root.get("status") == "complete":
+                raise
+            raise ResultsError(
+                f"{self.path}: this run is incomplete: it was stopped while it wrote its "
+                f"/{name} table (status {root.get('status')}); its finished cases are kept. "
+                f"Finish it with: {recorded_resume_command(root, self.path)}"
+            ) from None
 
     def case_ids(self) -> list[str]:
         """Ids of the finished cases (those whose status is set), in file order."""

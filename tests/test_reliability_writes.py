@@ -1,0 +1,496 @@
+"""Writing a run's file (issue 28, items 1, 2, 4 and 6): what `--resume` accepts, what a
+file records of its experiment, write faults (a file-size limit, a full disk), and
+readers of a `.partial` while it is written or after a kill.
+
+Faults are real: RLIMIT_FSIZE in the `panc run` process, a 2 MB tmpfs when the tests run
+as root. A resumed run is compared with an uninterrupted one dataset by dataset, bit for
+bit (the files' bytes differ: run ids and times do).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import resource
+import shlex
+import shutil
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from conftest import PANC, PAPER, panc_process, short_text, write_run
+from test_reliability_crash import CRASH_YAML, crash_experiment
+
+from panc_cli.config import parse_experiment
+from panc_cli.store import PARTIAL, ResultsFile, RunWriter, utc_now
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def bits(values: np.ndarray) -> np.ndarray:
+    """The raw bytes of an array: equal arrays of NaNs compare equal, -0.0 and 0.0 not."""
+    return np.ascontiguousarray(values).view(np.uint8)
+
+
+def assert_bitwise_equal_runs(got: Path, want: Path) -> None:
+    """Every case group of `want` is in `got` with the same datasets, bit for bit, the
+    same metrics, bit for bit, and the same attributes (the wall time aside)."""
+    with h5py.File(got, "r") as a, h5py.File(want, "r") as b:
+        assert a.attrs["status"] == "complete"
+        assert sorted(a["cases"]) == sorted(b["cases"])
+        for case_id, expected in b["cases"].items():
+            group = a["cases"][case_id]
+            assert sorted(group) == sorted(expected), case_id
+            for name, dataset in expected.items():
+                if name == "metrics":
+                    continue
+                if h5py.check_string_dtype(dataset.dtype) is not None:
+                    assert group[name].asstr()[()].tolist() == dataset.asstr()[()].tolist()
+                    continue
+                assert group[name].dtype == dataset.dtype, (case_id, name)
+                assert np.array_equal(bits(group[name][()]), bits(dataset[()])), (case_id, name)
+            metrics, expected_metrics = group["metrics"].attrs, expected["metrics"].attrs
+            assert sorted(metrics) == sorted(expected_metrics)
+            for key in expected_metrics:
+                assert bits(metrics[key]).tolist() == bits(expected_metrics[key]).tolist(), key
+            for key, value in expected.attrs.items():
+                if key != "wall_time_s":
+                    assert group.attrs[key] == value, (case_id, key)
+        if "study" in b:
+            for column in b["study"].attrs["columns"]:
+                if column != "wall_time_s":
+                    x, y = a["study"][column], b["study"][column]
+                    if h5py.check_string_dtype(y.dtype) is not None:
+                        assert x.asstr()[()].tolist() == y.asstr()[()].tolist(), column
+                    else:
+                        assert np.array_equal(bits(x[()]), bits(y[()])), column
+
+
+def file_digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+# --- item 2: the resolved experiment -------------------------------------------------
+
+
+def test_a_run_records_its_resolved_experiment_beside_the_file(tmp_path: Path) -> None:
+    experiments = tmp_path / "short.yaml"
+    experiments.write_text(short_text(0.2))
+    done = panc_process(
+        "run",
+        str(experiments),
+        "--set",
+        "robot.mass=29.85372",
+        "--only",
+        "nominal-plain-ctc",
+        "--results-dir",
+        str(tmp_path / "results"),
+    )
+    assert done.returncode == 0, done.stderr
+    with ResultsFile(done.stdout.strip().splitlines()[-1]) as run:
+        attrs = run.attrs
+    assert attrs["experiment_yaml"] == short_text(0.2)  # verbatim: 29.85 is not in it
+    assert "29.85372" not in attrs["experiment_yaml"]
+    resolved = json.loads(attrs["experiment_resolved"])
+    assert resolved["robot"]["mass"] == 29.85372
+    assert resolved["simulation"]["duration"] == 0.2
+    assert attrs["experiment_resolved"] == json.dumps(resolved, sort_keys=True)
+    digest = hashlib.sha256(attrs["experiment_resolved"].encode()).hexdigest()
+    assert attrs["experiment_resolved_sha256"] == digest
+    assert attrs["experiment_path"] == str(experiments)
+
+
+# --- item 1: what --resume accepts ---------------------------------------------------
+
+
+def interrupted_run(
+    folder: Path, text: str, source: str, sets: tuple[str, ...] = (), selection: tuple = ()
+) -> Path:
+    """A `.partial` of `text` stopped before its first case, as Ctrl-C leaves one."""
+    experiment = parse_experiment(text, source, sets)
+    writer = RunWriter.create(folder, experiment, utc_now(), selection)
+    return writer.close("incomplete")
+
+
+def test_a_study_is_not_resumed_into_the_paper_runs_file(tmp_path: Path) -> None:
+    """The issue's example: `panc run examples/robustness.yaml --resume <paper>.partial`."""
+    results = tmp_path / "results"
+    partial = interrupted_run(results, PAPER.read_text(), "experiments.yaml")
+    before = file_digest(partial)
+    study = ROOT / "examples" / "robustness.yaml"
+    done = panc_process("run", str(study), "--resume", str(partial), "--results-dir", str(results))
+    assert done.returncode == 2, done.stderr
+    said = one_line(done.stderr)
+    assert "Traceback" not in done.stderr
+    assert f"{partial}: cannot resume this run with what was asked" in said
+    assert f'experiment name: "paper" in the run, "robustness" in {study}' in said
+    assert "resolved experiment (the file after every --set) differs at 11 keys: " in said
+    assert "cases: {} in the run, not set now" in said
+    assert f"resume it with: panc run experiments.yaml --resume {partial}" in said
+    assert file_digest(partial) == before  # refused: not a byte written
+    assert sorted(results.iterdir()) == [partial]
+
+
+def test_resume_refuses_another_selection_or_set_and_names_the_right_command(
+    tmp_path: Path,
+) -> None:
+    experiments = tmp_path / "short.yaml"
+    experiments.write_text(short_text(0.2))
+    results = tmp_path / "results"
+    partial = interrupted_run(
+        results, short_text(0.2), str(experiments), ("robot.mass=29.85372",), ("nominal-*",)
+    )
+    before = file_digest(partial)
+    common = ("--results-dir", str(results), "--resume", str(partial))
+    refused = panc_process("run", str(experiments), "--only", "disturbed-*", *common)
+    assert refused.returncode == 2, refused.stderr
+    said = one_line(refused.stderr)
+    assert "experiment name" not in said
+    assert "differs at 1 key: robot.mass: 29.85372 in the run, 22.9644 now" in said
+    assert "--only: 'nominal-*' in the run, 'disturbed-*' asked" in said
+    command = (
+        f"panc run {experiments} --only 'nominal-*' --set robot.mass=29.85372 --resume {partial}"
+    )
+    assert f"resume it with: {command}" in said
+    assert file_digest(partial) == before
+    # The command it names finishes the run.
+    done = panc_process(*shlex.split(command)[1:], "--results-dir", str(results))
+    assert done.returncode == 0, done.stderr
+    with ResultsFile(done.stdout.strip().splitlines()[-1]) as run:
+        assert run.case_ids() == [c for c in run.case_ids() if c.startswith("nominal-")]
+        assert len(run.case_ids()) == 6
+        assert json.loads(run.attrs["experiment_resolved"])["robot"]["mass"] == 29.85372
+
+
+def test_an_older_file_without_its_resolved_experiment_is_compared_by_what_it_has(
+    tmp_path: Path,
+) -> None:
+    experiments = tmp_path / "crash.yaml"
+    experiments.write_text(CRASH_YAML)
+    results = tmp_path / "results"
+    partial = interrupted_run(results, CRASH_YAML, str(experiments), ("robot.mass=25",))
+    with h5py.File(partial, "a") as file:
+        for key in ("experiment_resolved", "experiment_resolved_sha256", "experiment_path"):
+            del file.attrs[key]
+    before = file_digest(partial)
+    common = ("--results-dir", str(results), "--resume", str(partial))
+    refused = panc_process("run", str(experiments), *common)
+    assert refused.returncode == 2, refused.stderr
+    said = one_line(refused.stderr)
+    assert '--set: ["robot.mass=25"] in the run, [] asked' in said
+    assert f"resume it with: panc run {experiments} --set robot.mass=25 --resume" in said
+    assert file_digest(partial) == before
+    done = panc_process("run", str(experiments), "--set", "robot.mass=25", *common)
+    assert done.returncode == 0, done.stderr
+    with ResultsFile(done.stdout.strip().splitlines()[-1]) as run:
+        assert len(run.case_ids()) == 8
+        assert json.loads(run.attrs["experiment_resolved"])["robot"]["mass"] == 25
+
+
+# --- item 4: write faults ------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def crash_reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The crash experiment (eight cases, four batches) run once, uninterrupted."""
+    return write_run(crash_experiment(), tmp_path_factory.mktemp("reference"))
+
+
+def limited(limit: int) -> Callable[[], None]:
+    """A preexec_fn that limits the size of every file the process writes to `limit`
+    bytes (CPython ignores SIGXFSZ, so writes past it fail with EFBIG)."""
+    return lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+
+def panc_run_limited(limit: int, *args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [*PANC, "run", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+        preexec_fn=limited(limit),
+    )
+
+
+def assert_fault_reported(
+    done: subprocess.CompletedProcess[str], partial: Path, cause: str
+) -> str:
+    """The fault's message: exit 1, one message naming the file and the cause, the
+    resume command; no traceback. Returns the resume command."""
+    assert done.returncode == 1, done.stderr
+    assert "Traceback" not in done.stderr and "Exception ignored" not in done.stderr
+    assert "internal error" not in done.stderr
+    said = one_line(done.stderr)
+    assert f"panc run: could not write {partial}: {cause}" in said
+    assert f"its finished cases are kept in {partial}" in said
+    (command,) = re.findall(r"resume with: (panc run .*? --resume \S+)", said)
+    assert command.endswith(f"--resume {partial}")
+    return command
+
+
+def finished_cases(partial: Path) -> dict[str, dict[str, bytes]]:
+    """What a `panc query cases` shows of a `.partial` (exit 0, never "damaged"), and the
+    raw bytes of every dataset of its finished cases."""
+    listed = panc_process("query", "cases", str(partial))
+    assert listed.returncode == 0, listed.stderr
+    assert "damaged" not in listed.stderr
+    kept = {}
+    with h5py.File(partial, "r") as file:
+        for case_id, group in file["cases"].items():
+            if "status" in group.attrs:
+                assert case_id in listed.stdout
+                kept[case_id] = {
+                    name: bits(data[()]).tobytes()
+                    for name, data in group.items()
+                    if isinstance(data, h5py.Dataset) and data.dtype.kind == "f"
+                }
+    return kept
+
+
+@pytest.mark.parametrize("share", [0.15, 0.5, 0.85, 0.99])
+def test_a_file_size_limit_ends_the_run_cleanly_and_a_resume_gives_the_same_run(
+    tmp_path: Path, crash_reference: Path, share: float
+) -> None:
+    experiments = tmp_path / "crash.yaml"
+    experiments.write_text(CRASH_YAML)
+    results = tmp_path / "results"
+    limit = int(crash_reference.stat().st_size * share)
+    done = panc_run_limited(limit, str(experiments), "--results-dir", str(results))
+    (partial,) = results.glob(f"*{PARTIAL}")
+    command = assert_fault_reported(done, partial, "File too large (EFBIG)")
+    assert command == f"panc run {experiments} --resume {partial}"
+    kept = finished_cases(partial)
+    with ResultsFile(partial) as run:
+        assert run.attrs["status"] == "incomplete"
+    # Under the same limit, a resume fails the same way and keeps every finished case.
+    again = panc_run_limited(limit, *shlex.split(command)[2:])
+    assert_fault_reported(again, partial, "File too large (EFBIG)")
+    kept_again = finished_cases(partial)
+    assert {case: kept_again[case] for case in kept} == kept  # nothing rewritten or cut
+    # The limit lifted, the resume finishes a run equal to the uninterrupted one.
+    resumed = panc_process(*shlex.split(command)[1:])
+    assert resumed.returncode == 0, resumed.stderr
+    final = Path(resumed.stdout.strip().splitlines()[-1])
+    assert final == partial.with_name(partial.name[: -len(PARTIAL)])
+    assert_bitwise_equal_runs(final, crash_reference)
+    print(f"limit {limit} B: {len(kept)} cases kept, then {len(kept_again)}")
+
+
+def test_a_file_size_limit_below_the_new_files_size_leaves_no_file(
+    tmp_path: Path, crash_reference: Path
+) -> None:
+    experiments = tmp_path / "crash.yaml"
+    experiments.write_text(CRASH_YAML)
+    results = tmp_path / "results"
+    done = panc_run_limited(2000, str(experiments), "--results-dir", str(results))
+    assert done.returncode == 1, done.stderr
+    assert "Traceback" not in done.stderr
+    said = one_line(done.stderr)
+    assert "could not write" in said and "File too large (EFBIG)" in said
+    assert "nothing was written; run it again once that is fixed" in said
+    assert list(results.iterdir()) == []
+
+
+@contextmanager
+def tmpfs(folder: Path, size: str) -> Iterator[Path]:
+    """A tmpfs of `size` mounted at `folder` (root only), unmounted at the end."""
+    folder.mkdir()
+    mount = ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)]
+    subprocess.run(mount, check=True)
+    try:
+        yield folder
+    finally:
+        subprocess.run(["umount", "-l", str(folder)], check=False)
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="mounting a tmpfs needs root (CI runs as root)")
+def test_a_full_disk_ends_the_run_cleanly_and_a_resume_gives_the_same_run(tmp_path: Path) -> None:
+    text = short_text(5.0)
+    experiments = tmp_path / "short.yaml"
+    experiments.write_text(text)
+    reference = write_run(parse_experiment(text, str(experiments)), tmp_path / "reference")
+    assert reference.stat().st_size > 2 * 2**20  # more than the disk holds
+    with tmpfs(tmp_path / "disk", "2m") as disk:
+        done = panc_process("run", str(experiments), "--results-dir", str(disk))
+        (partial,) = disk.glob(f"*{PARTIAL}")
+        command = assert_fault_reported(done, partial, "No space left on device (ENOSPC)")
+        kept = finished_cases(partial)
+        assert 0 < len(kept) < 12
+        refused = panc_process(*shlex.split(command)[1:])  # the disk still full
+        assert_fault_reported(refused, partial, "No space left on device (ENOSPC)")
+        assert {case: data for case, data in finished_cases(partial).items() if case in kept} == (
+            kept
+        )
+        subprocess.run(["mount", "-o", "remount,size=16m", str(disk)], check=True)
+        resumed = panc_process(*shlex.split(command)[1:])
+        assert resumed.returncode == 0, resumed.stderr
+        assert_bitwise_equal_runs(Path(resumed.stdout.strip().splitlines()[-1]), reference)
+
+
+# --- item 6: reading a .partial ------------------------------------------------------
+
+# `panc run` of batches of one case each, so that the file changes many times a second.
+ONE_CASE_BATCHES = textwrap.dedent(
+    """
+    import sys
+    import panc_cli.runner as runner
+    from panc_cli.cli import main
+    runner.MAX_BATCH = 1
+    sys.argv = ["panc", "run", *sys.argv[1:]]
+    main()
+    """
+)
+MANY_CASES = CRASH_YAML.replace("name: crash", "name: many") + textwrap.dedent(
+    """\
+    study:
+      samples: 40
+      seed: 1
+      vary:
+        robot.mass: {uniform: {low: 20.0, high: 26.0}}
+    """
+)
+READS = 12  # `panc query cases` while the run writes, at most
+
+
+def test_readers_of_a_partial_being_written_see_finished_cases_never_damage(
+    tmp_path: Path,
+) -> None:
+    experiments = tmp_path / "many.yaml"
+    experiments.write_text(MANY_CASES)
+    results = tmp_path / "results"
+    writer = subprocess.Popen(
+        [sys.executable, "-c", ONE_CASE_BATCHES, str(experiments), "--results-dir", str(results)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    seen: list[int] = []
+    try:
+        deadline = time.monotonic() + 120
+        while not list(results.glob(f"*{PARTIAL}")) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        (partial,) = results.glob(f"*{PARTIAL}")
+        for _ in range(READS):
+            if writer.poll() is not None:
+                break
+            with ResultsFile(partial) as run:  # in this process: the API's reader
+                for case_id in run.case_ids():
+                    run.metrics(case_id)
+                    run.signal(case_id, "e")
+            listed = panc_process("query", "cases", str(partial), "--format", "csv", timeout=120)
+            assert "damaged" not in listed.stderr, listed.stderr
+            assert listed.returncode == 0, listed.stderr
+            seen.append(len(listed.stdout.strip().splitlines()) - 1)
+        # Holding the file open holds its writer: nothing of it changes meanwhile.
+        if writer.poll() is None:
+            with ResultsFile(partial) as run:
+                before = (file_digest(partial), run.case_ids())
+                time.sleep(1.0)
+                assert (file_digest(partial), run.case_ids()) == before
+    finally:
+        _, err = writer.communicate(timeout=600)
+    assert writer.returncode == 0, err
+    print(f"cases seen by each read: {seen}")
+    assert len(seen) >= 2 and seen == sorted(seen)  # read while written, growing
+    assert seen[0] < 8 * 40
+
+
+def test_a_run_killed_while_writing_its_study_table_is_incomplete_not_damaged(
+    tmp_path: Path,
+) -> None:
+    """A `/study` group half made (no `columns`, written last): the readers say the run is
+    incomplete and give the command that finishes it, which does."""
+    experiments = tmp_path / "many.yaml"
+    text = MANY_CASES.replace("samples: 40", "samples: 2")
+    experiments.write_text(text)
+    reference = write_run(parse_experiment(text, str(experiments)), tmp_path / "reference")
+    results = tmp_path / "results"
+    results.mkdir()
+    partial = results / (reference.name + PARTIAL)
+    shutil.copy(reference, partial)
+    with h5py.File(partial, "a") as file:
+        file.attrs["status"] = "running"
+        file.attrs["run_id"] = reference.name.removesuffix(".h5")
+        del file["study"].attrs["columns"]
+        del file["study/claim_options"]
+    for command in (["query", "cases"], ["query", "study"], ["claims"]):
+        done = panc_process(*command, str(partial))
+        said = one_line(done.stderr)
+        assert done.returncode == 2, done.stderr
+        assert "damaged" not in said and "run the experiment again" not in said
+        assert f"{partial}: this run is incomplete: it was stopped while it wrote" in said
+        assert "its /study table (status running); its finished cases are kept" in said
+        assert f"Finish it with: panc run {experiments} --resume {partial}" in said
+    resumed = panc_process("run", str(experiments), "--resume", str(partial))
+    assert resumed.returncode == 0, resumed.stderr
+    assert_bitwise_equal_runs(Path(resumed.stdout.strip().splitlines()[-1]), reference)
+
+
+# `panc run` that kills itself (SIGKILL) in the middle of writing its study table, after
+# its N-th column.
+KILL_IN_TABLE = textwrap.dedent(
+    """
+    import os, signal, sys
+    import h5py
+    from panc_cli import store
+    from panc_cli.cli import main
+    target, made = int(sys.argv[1]), []
+    write_table, create_dataset = store.RunWriter.write_table, h5py.Group.create_dataset
+    def table(self, *args):
+        h5py.Group.create_dataset = column
+        return write_table(self, *args)
+    def column(self, *args, **kwargs):
+        made.append(1)
+        if len(made) == target:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return create_dataset(self, *args, **kwargs)
+    store.RunWriter.write_table = table
+    sys.argv = ["panc", "run", *sys.argv[2:]]
+    main()
+    """
+)
+
+
+@pytest.mark.parametrize("column", [1, 30])
+def test_a_sigkill_inside_the_study_table_leaves_a_readable_resumable_file(
+    tmp_path: Path, column: int
+) -> None:
+    experiments = tmp_path / "many.yaml"
+    text = MANY_CASES.replace("samples: 40", "samples: 2")
+    experiments.write_text(text)
+    reference = write_run(parse_experiment(text, str(experiments)), tmp_path / "reference")
+    results = tmp_path / "results"
+    where = ("--results-dir", str(results))
+    killed = subprocess.run(
+        [sys.executable, "-c", KILL_IN_TABLE, str(column), str(experiments), *where],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert killed.returncode == -signal.SIGKILL, killed.stderr[-2000:]
+    (partial,) = results.glob(f"*{PARTIAL}")
+    listed = panc_process("query", "cases", str(partial))
+    assert "damaged" not in listed.stderr and "Traceback" not in listed.stderr
+    if listed.returncode != 0:  # the table reached the disk in part
+        assert listed.returncode == 2 and "this run is incomplete" in listed.stderr
+    else:
+        assert len(listed.stdout.strip().splitlines()) > 16
+    resumed = panc_process("run", str(experiments), "--resume", str(partial))
+    assert resumed.returncode == 0, resumed.stderr
+    assert_bitwise_equal_runs(Path(resumed.stdout.strip().splitlines()[-1]), reference)
