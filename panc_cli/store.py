@@ -967,7 +967,8 @@ def list_runs(results_dir: str | Path, partial: bool = False) -> list[Path]:
 
 
 def resolve_run(run: str | None, results_dir: str | Path) -> Path:
-    """RUN of the command line: a path, a run id, `latest` (the default) or `latest:NAME`.
+    """RUN of the command line: a path (of a `.partial` renamed since: its `.h5`), a run
+    id, `latest` (the default) or `latest:NAME`.
 
     `latest` is the newest complete run of every case of its experiment (not one made with
     `--only`), or if there is none the newest complete run; `latest:NAME` the newest
@@ -978,7 +979,7 @@ def resolve_run(run: str | None, results_dir: str | Path) -> Path:
         raise ResultsError("latest:: give a run name after the colon, e.g. latest:paper")
     if run is None or run == "latest" or run.startswith("latest:"):
         return _latest(folder, None if run in (None, "latest") else run.split(":", 1)[1])
-    candidate = Path(run)
+    candidate = _current(Path(run))
     if candidate.suffix in (".h5", PARTIAL) or candidate.exists():
         if not candidate.exists():
             raise ResultsError(f"{candidate}: no such results file")

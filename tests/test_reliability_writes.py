@@ -344,13 +344,19 @@ def test_a_full_disk_ends_the_run_cleanly_and_a_resume_gives_the_same_run(tmp_pa
 
 # --- item 6: reading a .partial ------------------------------------------------------
 
-# `panc run` of batches of one case each, so that the file changes many times a second.
+# `panc run` of batches of one case each, each at least 50 ms long: the file changes
+# many times a second for seconds, however fast the machine.
 ONE_CASE_BATCHES = textwrap.dedent(
     """
-    import sys
+    import sys, time
     import panc_cli.runner as runner
     from panc_cli.cli import main
     runner.MAX_BATCH = 1
+    simulate = runner._simulate_batch
+    def paced(*args):
+        time.sleep(0.05)
+        return simulate(*args)
+    runner._simulate_batch = paced
     sys.argv = ["panc", "run", *sys.argv[1:]]
     main()
     """
@@ -358,13 +364,13 @@ ONE_CASE_BATCHES = textwrap.dedent(
 MANY_CASES = CRASH_YAML.replace("name: crash", "name: many") + textwrap.dedent(
     """\
     study:
-      samples: 40
+      samples: 20
       seed: 1
       vary:
         robot.mass: {uniform: {low: 20.0, high: 26.0}}
     """
 )
-READS = 12  # `panc query cases` while the run writes, at most
+READS, API_READS = 12, 30  # `panc query cases` while the run writes, and between them
 
 
 def test_readers_of_a_partial_being_written_see_finished_cases_never_damage(
@@ -385,13 +391,14 @@ def test_readers_of_a_partial_being_written_see_finished_cases_never_damage(
         while not list(results.glob(f"*{PARTIAL}")) and time.monotonic() < deadline:
             time.sleep(0.02)
         (partial,) = results.glob(f"*{PARTIAL}")
-        for _ in range(READS):
+        while len([n for n in seen if n > 0]) < READS and len(seen) < 5 * READS:
             if writer.poll() is not None:
                 break
-            with ResultsFile(partial) as run:  # in this process: the API's reader
-                for case_id in run.case_ids():
-                    run.metrics(case_id)
-                    run.signal(case_id, "e")
+            for _ in range(API_READS):  # in this process: the API's reader
+                with ResultsFile(partial) as run:
+                    for case_id in run.case_ids()[-3:]:
+                        run.metrics(case_id)
+                        run.signal(case_id, "e")
             listed = panc_process("query", "cases", str(partial), "--format", "csv", timeout=120)
             assert "damaged" not in listed.stderr, listed.stderr
             assert listed.returncode == 0, listed.stderr
@@ -406,8 +413,8 @@ def test_readers_of_a_partial_being_written_see_finished_cases_never_damage(
         _, err = writer.communicate(timeout=600)
     assert writer.returncode == 0, err
     print(f"cases seen by each read: {seen}")
-    assert len(seen) >= 2 and seen == sorted(seen)  # read while written, growing
-    assert seen[0] < 8 * 40
+    assert seen == sorted(seen)  # finished cases stay
+    assert len([n for n in seen if 0 < n < 8 * 20]) >= 2  # read while the run wrote
 
 
 def test_a_run_killed_while_writing_its_study_table_is_incomplete_not_damaged(
@@ -416,7 +423,7 @@ def test_a_run_killed_while_writing_its_study_table_is_incomplete_not_damaged(
     """A `/study` group half made (no `columns`, written last): the readers say the run is
     incomplete and give the command that finishes it, which does."""
     experiments = tmp_path / "many.yaml"
-    text = MANY_CASES.replace("samples: 40", "samples: 2")
+    text = MANY_CASES.replace("samples: 20", "samples: 2")
     experiments.write_text(text)
     reference = write_run(parse_experiment(text, str(experiments)), tmp_path / "reference")
     results = tmp_path / "results"
@@ -471,7 +478,7 @@ def test_a_sigkill_inside_the_study_table_leaves_a_readable_resumable_file(
     tmp_path: Path, column: int
 ) -> None:
     experiments = tmp_path / "many.yaml"
-    text = MANY_CASES.replace("samples: 40", "samples: 2")
+    text = MANY_CASES.replace("samples: 20", "samples: 2")
     experiments.write_text(text)
     reference = write_run(parse_experiment(text, str(experiments)), tmp_path / "reference")
     results = tmp_path / "results"
