@@ -211,10 +211,9 @@ def run(
             stderr.print("nothing was written; run it again once that is fixed", markup=False)
         else:
             stderr.print(
-                f"its finished cases are kept in {stop.path}; once that is fixed, "
-                f"resume with: {command}",
-                markup=False,
+                f"its finished cases are kept in {stop.path}; once that is fixed,", markup=False
             )
+            stderr.print(f"resume with: {command}", markup=False)
         raise typer.Exit(EXIT_NOT_OK) from None
     for case_id, status, message in outcome.not_ok:
         stderr.print(f"[red]{case_id}: {status}[/]: {message}")
