@@ -118,7 +118,11 @@ def test_a_run_records_its_resolved_experiment_beside_the_file(tmp_path: Path) -
 
 
 def interrupted_run(
-    folder: Path, text: str, source: str, sets: tuple[str, ...] = (), selection: tuple = ()
+    folder: Path,
+    text: str,
+    source: str,
+    sets: tuple[str, ...] = (),
+    selection: tuple[str, ...] = (),
 ) -> Path:
     """A `.partial` of `text` stopped before its first case, as Ctrl-C leaves one."""
     experiment = parse_experiment(text, source, sets)
