@@ -22,7 +22,7 @@ import yaml
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from panc_cli import __version__, query
+from panc_cli import __version__, interrupts, query
 from panc_cli.api import open_store
 from panc_cli.config import (
     ConfigError,
@@ -32,6 +32,7 @@ from panc_cli.config import (
     load_experiment,
 )
 from panc_cli.executors import ClusterRefused, DaskExecutor, LocalExecutor, WorkerError
+from panc_cli.interrupts import EXIT_INTERRUPTED
 from panc_cli.machine import available_cores
 from panc_cli.signals import BY_NAME
 from panc_cli.store import ResultsError, make_folder
@@ -204,9 +205,14 @@ def run(
         if scheduler_file is not None:
             again += [f"--scheduler-file {shlex.quote(str(scheduler_file))}"]
         command = " ".join(["panc run", shlex.quote(str(experiments)), *again, "--resume"])
-        stderr.print(f"[yellow]interrupted[/]; finished cases are kept in {stop.path}")
+        if stop.cause is None:
+            stderr.print(f"[yellow]interrupted[/]; finished cases are kept in {stop.path}")
+        else:
+            stderr.print(
+                f"panc: {stop.cause}; finished cases are kept in {stop.path}", markup=False
+            )
         stderr.print(f"resume with: {command} {shlex.quote(str(stop.path))}", markup=False)
-        raise typer.Exit(130) from None
+        raise typer.Exit(EXIT_INTERRUPTED if stop.cause is None else EXIT_NOT_OK) from None
     for case_id, status, message in outcome.not_ok:
         stderr.print(f"[red]{case_id}: {status}[/]: {message}")
     typer.echo(str(outcome.path))
@@ -758,9 +764,18 @@ def plot_command(
 
 def main() -> None:
     """Entry point: run the app, mapping library errors to exit codes in one place."""
+    with interrupts.handled():
+        _main()
+
+
+def _main() -> None:
     try:
         # Without standalone mode, typer returns the code of a `typer.Exit` instead of raising.
         code = app(standalone_mode=False)
+        if interrupts.received() is not None and code != EXIT_INTERRUPTED:
+            # The KeyboardInterrupt of a signal can land where Python ignores it (a weakref
+            # callback, a __del__): the command went on, but it was interrupted all the same.
+            raise KeyboardInterrupt
     except (ConfigError, ResultsError, Refused, ClusterRefused) as error:
         stderr.print(str(error), markup=False)
         sys.exit(EXIT_REFUSED)
@@ -769,9 +784,9 @@ def main() -> None:
         sys.exit(EXIT_INTERNAL)
     except typer.Exit as done:
         sys.exit(done.exit_code)
-    except (typer.Abort, KeyboardInterrupt):
+    except (typer.Abort, KeyboardInterrupt):  # Ctrl-C or SIGTERM (interrupts.py)
         stderr.print("aborted")
-        sys.exit(130)
+        sys.exit(EXIT_INTERRUPTED)
     except typer.TyperException as error:  # the command line itself: unknown option, ...
         show = getattr(error, "show", None)
         if show is None:

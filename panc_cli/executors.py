@@ -18,17 +18,20 @@ its errors, and `panc query` must not load numba.
 
 from __future__ import annotations
 
+import ipaddress
 import json
 import logging
 import pickle
+import re
 import signal
 import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
-from panc_cli import __version__
+from panc_cli import __version__, interrupts
 from panc_cli.machine import available_cores
 from panc_cli.vocabulary import plural
 
@@ -46,6 +49,14 @@ Simulate = Callable[[Sequence["Case"], Callable[[int, int], None] | None], list[
 # Seconds to wait for a scheduler to answer, and for its first worker.
 CONNECT_SECONDS = 3.0
 WORKER_WAIT_SECONDS = 30.0
+# Seconds between two looks at the Dask tasks, and so at the stop flag (interrupts.py).
+POLL_SECONDS = 0.05
+# The form of a scheduler's address that panc connects to, as the messages say it.
+ADDRESS_FORM = "tcp://HOST:PORT, e.g. tcp://10.0.0.5:8786"
+ADDRESS = re.compile(r"tcp://(?P<host>\[[0-9A-Fa-f:.]+\]|[^:/\[\]]+):(?P<port>[0-9]{1,5})")
+HOST_NAME = re.compile(
+    r"[A-Za-z0-9_]([A-Za-z0-9_-]*[A-Za-z0-9_])?(\.[A-Za-z0-9_]([A-Za-z0-9_-]*[A-Za-z0-9_])?)*"
+)
 # Dask batches: at least this many per worker thread, so that a worker that finishes
 # early finds work; at most this many cases each, so that the client writes while the
 # workers simulate and has little left to write when they are done.
@@ -55,6 +66,11 @@ BATCHES_PER_THREAD, DASK_BATCH_CASES = 4, 50
 class ClusterRefused(Exception):
     """The cluster cannot be used as asked (exit 2): Dask missing, no scheduler at the
     address or scheduler file, no worker, options that do not go together."""
+
+
+class SchedulerLost(Exception):
+    """The Dask scheduler went away during the run (exit 1): the run cannot finish there;
+    the message names the scheduler."""
 
 
 class WorkerError(Exception):
@@ -121,7 +137,15 @@ class LocalExecutor:
         report: Callable[[int, int, int], None],
     ) -> Iterator[tuple[int, list[Recorded]]]:
         for index, batch in enumerate(batches):
-            yield index, simulate(batch, lambda k, n, index=index: report(index, k, n))
+            interrupts.check()
+
+            def progress(k: int, n: int, index: int = index) -> None:
+                # Called between two kernel calls of the batch: a signal stops it here,
+                # the batch's results dropped, the batches written before it kept.
+                interrupts.check()
+                report(index, k, n)
+
+            yield index, simulate(batch, progress)
 
 
 def prepare_engine(console: Console) -> None:
@@ -157,6 +181,8 @@ class DaskExecutor:
                 "--jobs sets the workers of a cluster on this machine; a scheduler's workers "
                 "bring their own threads (dask worker --nthreads N): leave --jobs out"
             )
+        if scheduler is not None:  # before anything else: a typo is refused at once
+            scheduler_address(scheduler, f"--scheduler {scheduler!r}")
         self.scheduler = scheduler
         self.scheduler_file = scheduler_file
         self.workers = workers
@@ -164,12 +190,21 @@ class DaskExecutor:
         self.cluster: Any = None
         self.threads = 0
         self.futures: dict[Any, int] = {}
+        self.where = ""  # the scheduler, as the messages name it
+        self.lost = False  # whether the scheduler went away
+        self.log_level: int | None = None  # Dask's, restored by close
 
     def __enter__(self) -> DaskExecutor:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, kind: type[BaseException] | None, *exc: object) -> None:
+        try:
+            self.close()
+        except KeyboardInterrupt:
+            if kind is None:
+                raise
+            # A second signal while a stopped run closes the cluster: leave without waiting
+            # (its processes end with this one), and let the stop say how to resume.
 
     def start(self, console: Console) -> None:
         try:
@@ -178,7 +213,11 @@ class DaskExecutor:
             raise ClusterRefused(
                 "--executor dask needs Dask's distributed scheduler: pip install 'panc[dask]'"
             ) from None
-        where = self._connect(distributed, console)
+        # Dask logs its own failures with their tracebacks; panc says them in its words.
+        dask_log = logging.getLogger("distributed")
+        self.log_level = dask_log.level
+        dask_log.setLevel(logging.CRITICAL)
+        where = self.where = self._connect(distributed, console)
         prepare, _ = worker_functions(__version__)
         with console.status(f"loading the engine on the workers of {where}"):
             loaded = self.client.run(prepare, on_error="return")
@@ -219,6 +258,7 @@ class DaskExecutor:
             return f"a LocalCluster ({self.cluster.scheduler_address})"
         if self.scheduler_file is not None:
             address = _address_in(self.scheduler_file)
+            scheduler_address(address, f"--scheduler-file {self.scheduler_file}: its address")
             where = f"{address} (from --scheduler-file {self.scheduler_file})"
         else:
             address = self.scheduler
@@ -264,29 +304,69 @@ class DaskExecutor:
             self.client.submit(on_worker, pickle.dumps((simulate, batch)), pure=False): index
             for index, batch in enumerate(batches)
         }
-        for future in distributed.as_completed(list(self.futures), loop=self.client.loop):
-            index = self.futures.pop(future)
-            try:
-                records = pickle.loads(future.result())
-            except Exception as error:
-                batch = batches[index]
-                raise WorkerError(
-                    f"the batch of {plural(len(batch), 'case')} from {batch[0].case_id} "
-                    f"failed on the Dask cluster: {error}"
+        finished = distributed.as_completed(list(self.futures), loop=self.client.loop)
+        # Polled, not waited on: a signal's flag is read every POLL_SECONDS.
+        while not finished.is_empty():
+            interrupts.check()
+            ready = finished.next_batch(block=False)
+            if not ready:
+                time.sleep(POLL_SECONDS)
+            for future in ready:
+                index = self.futures.pop(future)
+                yield index, self._records(future, batches[index])
+
+    def _records(self, future: Any, batch: Sequence[Case]) -> list[Recorded]:
+        """The records of a finished task; SchedulerLost if the client lost the scheduler
+        (Dask then cancels every task), WorkerError if the task failed."""
+        try:
+            return pickle.loads(future.result())
+        except Exception as error:
+            if getattr(error, "reason", None) == "scheduler-connection-lost":
+                self.lost = True
+                raise SchedulerLost(
+                    f"the Dask scheduler at {self.where} was lost (its connection closed) "
+                    "while the run waited for its batches"
                 ) from None
-            yield index, records
+            raise WorkerError(
+                f"the batch of {plural(len(batch), 'case')} from {batch[0].case_id} "
+                f"failed on the Dask cluster: {error}"
+            ) from None
 
     def close(self) -> None:
-        """Cancel the batches not yet done, leave the scheduler, stop a LocalCluster."""
+        """Cancel the batches not yet done, leave the scheduler, stop a LocalCluster.
+        A lost scheduler is not asked anything: the client only closes."""
         if self.client is not None:
-            if self.futures:
+            if self.futures and not self.lost:
                 self.client.cancel(list(self.futures))
-                self.futures = {}
-            self.client.close()
+            self.futures = {}
+            self.client.close(timeout=CONNECT_SECONDS if self.lost else None)
             self.client = None
         if self.cluster is not None:
             self.cluster.close()
             self.cluster = None
+        if self.log_level is not None:
+            logging.getLogger("distributed").setLevel(self.log_level)
+            self.log_level = None
+
+
+def scheduler_address(address: str, given: str) -> None:
+    """Refuse (ClusterRefused, naming `given`: the option, or the file it came from) an
+    address that is not of ADDRESS_FORM: a host name, an IPv4 address or an [IPv6] one,
+    and a port from 1 to 65535. Checked before connecting: Dask would take seconds to
+    say less."""
+    found = ADDRESS.fullmatch(address)
+    if found is None or not 0 < int(found["port"]) < 2**16 or not _host(found["host"]):
+        raise ClusterRefused(f"{given}: not a Dask scheduler address; give it as {ADDRESS_FORM}")
+
+
+def _host(host: str) -> bool:
+    """Whether `host` (of an address) is a host name, an IPv4 address or an [IPv6] one."""
+    bracketed = host.startswith("[") and host.endswith("]")
+    try:
+        address = ipaddress.ip_address(host[1:-1] if bracketed else host)
+    except ValueError:
+        return not bracketed and HOST_NAME.fullmatch(host) is not None
+    return bracketed == (address.version == 6)
 
 
 def _address_in(scheduler_file: Path) -> str:

@@ -19,7 +19,7 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from panc_cli import study
+from panc_cli import interrupts, study
 from panc_cli.claims import (
     OPTIONS_ATTRIBUTE,
     QUANTITIES_ATTRIBUTE,
@@ -28,7 +28,7 @@ from panc_cli.claims import (
 )
 from panc_cli.config import Case, Experiment, WorldCase
 from panc_cli.engine.simulate import CaseResult, failed, run_batch, steps_of
-from panc_cli.executors import Executor, LocalExecutor, Recorded
+from panc_cli.executors import Executor, LocalExecutor, Recorded, SchedulerLost
 from panc_cli.metrics import CaseData, compute_metrics
 from panc_cli.store import PARTIAL, ResultsError, RunWriter, resolve_run, utc_now
 from panc_cli.vocabulary import plural
@@ -38,11 +38,13 @@ MAX_BATCH = 1024
 
 
 class RunInterrupted(Exception):
-    """Ctrl-C during a run; `path` is the resumable `.partial` file."""
+    """A run stopped before its end; `path` is the resumable `.partial` file, `cause` why:
+    None for a signal (Ctrl-C, SIGTERM), else what made the run impossible to finish."""
 
-    def __init__(self, path: Path) -> None:
-        super().__init__(str(path))
+    def __init__(self, path: Path, cause: str | None = None) -> None:
+        super().__init__(str(path) if cause is None else cause)
         self.path = path
+        self.cause = cause
 
 
 @dataclass
@@ -106,9 +108,13 @@ def run_experiment(
     """
     console = console or Console(stderr=True)
     with executor or LocalExecutor(jobs) as chosen:
-        return _run(
-            experiment, cases, Path(results_dir), resume, console, selection, run_name, chosen
-        )
+        if cases:  # before any file is made: compiling may take a while, and be interrupted
+            chosen.start(console)
+        # From here a signal stops the run at the next `interrupts.check`, keeping its file.
+        with interrupts.polled():
+            return _run(
+                experiment, cases, Path(results_dir), resume, console, selection, run_name, chosen
+            )
 
 
 def _run(
@@ -121,9 +127,7 @@ def _run(
     run_name: str | None,
     executor: Executor,
 ) -> RunOutcome:
-    """run_experiment on an executor that the caller closes."""
-    if cases:  # before any file is made: compiling may take a while, and be interrupted
-        executor.start(console)
+    """run_experiment on a started executor that the caller closes."""
     if resume is not None:
         writer, done = _open_resume(resume, results_dir, experiment, cases)
     else:
@@ -139,9 +143,13 @@ def _run(
         )
         if experiment.study is not None:
             _write_study_table(experiment, cases, writer, rows)
-    except KeyboardInterrupt:
+        interrupts.check()  # the last point where the run can stop resumable
+    except KeyboardInterrupt:  # a signal: interrupts.Interrupted, or a second one
         writer.close("incomplete")
         raise RunInterrupted(writer.path) from None
+    except SchedulerLost as lost:
+        writer.close("incomplete")
+        raise RunInterrupted(writer.path, str(lost)) from None
     except BaseException:
         writer.close("incomplete")
         raise
@@ -231,6 +239,7 @@ def _simulate_and_write(
         started, robot_steps = time.perf_counter(), 0
         for index, records in executor.completed(batches, _simulate_batch, report):
             for result, data, metrics in records:
+                interrupts.check()  # each case is on disk whole, or not at all
                 writer.write_case(data, metrics)
                 if isinstance(result.case, WorldCase):
                     rows[result.case.case_id] = study.row(data.attrs, metrics)

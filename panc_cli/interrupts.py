@@ -1,0 +1,109 @@
+"""Ctrl-C (SIGINT) and SIGTERM: the one place panc handles them.
+
+`handled()`, around every command (cli.main), installs a handler for both that notes the
+signal, and restores the previous handlers after. What the handler does then depends on
+the work in hand:
+
+- By default it raises KeyboardInterrupt at once in the main thread: a command whose
+  work does not poll (report, plot, export, query, ...) ends there, with exit 130 and
+  `aborted`; its outputs are written under a temporary name, so none is left half made.
+- Inside `polled()` (a run, once its results file exists) it only notes the signal.
+  The run's loops call `check()` where stopping keeps the file consistent (between two
+  chunks of a batch's kernel calls, between batches, between cases written; Dask's
+  loop while it waits), which raises `Interrupted`. A KeyboardInterrupt raised by the
+  handler could land anywhere, even inside a callback whose exceptions Python ignores
+  (a weakref's, a `__del__`), and the run would go on; the flag cannot be lost.
+  A second signal raises KeyboardInterrupt at once, for a stop that will not wait.
+
+The handler itself only sets and reads module state: it runs between two bytecodes of
+the main thread, whatever that thread holds. While a batch is in the compiled kernel, the
+main thread runs no bytecode; the handler runs when the kernel's call returns, at most
+`engine.simulate.CHUNK_SECONDS` later.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from types import FrameType
+
+# The signals handled, and the exit code of a command they stopped.
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+EXIT_INTERRUPTED = 130
+
+
+class Interrupted(KeyboardInterrupt):
+    """A signal stopped the work at a point where stopping is consistent (`check`).
+
+    A KeyboardInterrupt, so that what handles Ctrl-C handles it, and `except Exception`
+    (a batch's failure as a value) lets it through."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+class _State:
+    """The signals received since `handled()` began, and whether the work polls."""
+
+    def __init__(self) -> None:
+        self.received: list[int] = []
+        self.polled = False
+        self.owner = os.getpid()
+
+
+_state = _State()
+
+
+def _handle(signum: int, _frame: FrameType | None) -> None:
+    if os.getpid() != _state.owner:  # a forked child (report workers): the default action
+        signal.signal(signum, signal.SIG_DFL)
+        os.kill(os.getpid(), signum)
+        return
+    _state.received.append(signum)
+    if not _state.polled or len(_state.received) > 1:
+        raise KeyboardInterrupt
+
+
+@contextmanager
+def handled() -> Iterator[None]:
+    """SIGINT and SIGTERM handled as this module says while the block runs, with a fresh
+    state; the previous handlers after. Outside the main thread (where Python allows no
+    handler) the block runs with the handlers as they are."""
+    global _state
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    _state = _State()
+    previous = {signum: signal.signal(signum, _handle) for signum in SIGNALS}
+    try:
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+@contextmanager
+def polled() -> Iterator[None]:
+    """While the block runs, a signal only sets the flag that `check` reads; a signal that
+    came before the block stops it at once (it may have been swallowed where it landed)."""
+    check()
+    was, _state.polled = _state.polled, True
+    try:
+        yield
+    finally:
+        _state.polled = was
+
+
+def check() -> None:
+    """Raise `Interrupted` if a signal came since `handled()` began; else nothing."""
+    if _state.received:
+        raise Interrupted(_state.received[0])
+
+
+def received() -> int | None:
+    """The first signal received since `handled()` began, or None."""
+    return _state.received[0] if _state.received else None
