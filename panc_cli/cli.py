@@ -7,7 +7,9 @@ Exit codes: 0 done, 1 a case did not end ok, 2 input refused, 3 internal error,
 
 from __future__ import annotations
 
+import atexit
 import fnmatch
+import gc
 import json
 import re
 import shlex
@@ -764,6 +766,10 @@ def plot_command(
 
 def main() -> None:
     """Entry point: run the app, mapping library errors to exit codes in one place."""
+    # Python's last collection at exit walks numba's compiled objects for seconds (a run,
+    # or its stop on Ctrl-C, would end that much later); an atexit hook runs before it,
+    # and the operating system frees what it leaves at once.
+    atexit.register(gc.freeze)
     with interrupts.handled():
         _main()
 

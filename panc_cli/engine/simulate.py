@@ -32,8 +32,10 @@ __all__ = [
 Progress = Callable[[int, int], None]
 # A kernel call's target wall time, s: the progress bar moves, and Ctrl-C is seen, this often.
 CHUNK_SECONDS = 0.1
-# Robot-steps a second assumed for the first call; each call's time corrects the next.
-FIRST_GUESS_RATE = 1e6
+# Robot-steps a second assumed for a batch's first call; each call's time corrects the
+# next (up to 4 times longer). Low: a Ctrl-C waits for the call in progress, and a loaded
+# machine's cores run 0.1 to 0.5 M robot-steps/s.
+FIRST_GUESS_RATE = 1e5
 # The recording of one batch is held in memory until its cases are written; bytes at
 # most. A study's peak memory is about this plus the process (benchmarks/study.py).
 RECORDING_BYTES = 256 * 2**20
