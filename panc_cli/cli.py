@@ -778,7 +778,7 @@ def _main() -> None:
     try:
         # Without standalone mode, typer returns the code of a `typer.Exit` instead of raising.
         code = app(standalone_mode=False)
-        if interrupts.received() is not None and code != EXIT_INTERRUPTED:
+        if interrupts.received() and code != EXIT_INTERRUPTED:
             # The KeyboardInterrupt of a signal can land where Python ignores it (a weakref
             # callback, a __del__): the command went on, but it was interrupted all the same.
             raise KeyboardInterrupt

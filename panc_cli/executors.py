@@ -190,21 +190,33 @@ class DaskExecutor:
         self.cluster: Any = None
         self.threads = 0
         self.futures: dict[Any, int] = {}
+        self.console: Console | None = None
         self.where = ""  # the scheduler, as the messages name it
         self.lost = False  # whether the scheduler went away
-        self.log_level: int | None = None  # Dask's, restored by close
+        self.log_levels: dict[str, int] = {}  # of Dask's loggers, restored by close
 
     def __enter__(self) -> DaskExecutor:
         return self
 
     def __exit__(self, kind: type[BaseException] | None, *exc: object) -> None:
+        stopped = kind is not None
+        if stopped and interrupts.received() > 1:  # a second signal while the run stopped
+            self._leave()
+            return
+        if stopped and interrupts.received() and self.cluster is not None and self.console:
+            self.console.print("stopping the Dask cluster on this machine (Ctrl-C again: at once)")
         try:
             self.close()
         except KeyboardInterrupt:
-            if kind is None:
+            if not stopped:
                 raise
-            # A second signal while a stopped run closes the cluster: leave without waiting
-            # (its processes end with this one), and let the stop say how to resume.
+            self._leave()
+
+    def _leave(self) -> None:
+        """Leave a stopped run's cluster without waiting, at exit too: a LocalCluster's
+        processes end with this one, a scheduler forgets the tasks of a client gone."""
+        if self.cluster is not None:
+            self.cluster.shutdown_on_close = False
 
     def start(self, console: Console) -> None:
         try:
@@ -213,10 +225,8 @@ class DaskExecutor:
             raise ClusterRefused(
                 "--executor dask needs Dask's distributed scheduler: pip install 'panc[dask]'"
             ) from None
-        # Dask logs its own failures with their tracebacks; panc says them in its words.
-        dask_log = logging.getLogger("distributed")
-        self.log_level = dask_log.level
-        dask_log.setLevel(logging.CRITICAL)
+        self.console = console
+        self.log_levels = _quiet_dask()
         where = self.where = self._connect(distributed, console)
         prepare, _ = worker_functions(__version__)
         with console.status(f"loading the engine on the workers of {where}"):
@@ -344,9 +354,9 @@ class DaskExecutor:
         if self.cluster is not None:
             self.cluster.close()
             self.cluster = None
-        if self.log_level is not None:
-            logging.getLogger("distributed").setLevel(self.log_level)
-            self.log_level = None
+        for name, level in self.log_levels.items():
+            logging.getLogger(name).setLevel(level)
+        self.log_levels = {}
 
 
 def scheduler_address(address: str, given: str) -> None:
@@ -386,6 +396,21 @@ def _address_in(scheduler_file: Path) -> str:
     if not isinstance(address, str):
         raise ClusterRefused(f"--scheduler-file {scheduler_file}: its address is not text")
     return address
+
+
+def _quiet_dask() -> dict[str, int]:
+    """Silence the loggers of Dask's distributed in this process; their levels before.
+
+    Dask logs its failures with their tracebacks (a lost scheduler, each attempt to reach
+    it again); panc says them once, in its words (SchedulerLost, WorkerError)."""
+    names = ["distributed"]
+    names += [
+        name for name in logging.Logger.manager.loggerDict if name.startswith("distributed.")
+    ]
+    levels = {name: logging.getLogger(name).level for name in names}
+    for name in names:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    return levels
 
 
 @contextmanager

@@ -9,11 +9,13 @@ the work in hand:
   `aborted`; its outputs are written under a temporary name, so none is left half made.
 - Inside `polled()` (a run, once its results file exists) it only notes the signal.
   The run's loops call `check()` where stopping keeps the file consistent (between two
-  chunks of a batch's kernel calls, between batches, between cases written; Dask's
-  loop while it waits), which raises `Interrupted`. A KeyboardInterrupt raised by the
-  handler could land anywhere, even inside a callback whose exceptions Python ignores
-  (a weakref's, a `__del__`), and the run would go on; the flag cannot be lost.
-  A second signal raises KeyboardInterrupt at once, for a stop that will not wait.
+  kernel calls of a batch, between batches, between cases written; Dask's loop while it
+  waits), which raises `Interrupted`. A KeyboardInterrupt raised by the handler could
+  land anywhere, even inside a callback whose exceptions Python ignores (a weakref's, a
+  `__del__`), and the run would go on; the flag cannot be lost. A second signal before
+  a `check()` has seen the first raises KeyboardInterrupt, for a run that does not come
+  to a check; once the stop is under way (closing the file), signals are only counted,
+  and what waits after it (a Dask cluster's shutdown) gives up on a second one.
 
 The handler itself only sets and reads module state: it runs between two bytecodes of
 the main thread, whatever that thread holds. While a batch is in the compiled kernel, the
@@ -52,6 +54,7 @@ class _State:
     def __init__(self) -> None:
         self.received: list[int] = []
         self.polled = False
+        self.stopping = False  # a check() has raised: the stop is under way
         self.owner = os.getpid()
 
 
@@ -64,7 +67,7 @@ def _handle(signum: int, _frame: FrameType | None) -> None:
         os.kill(os.getpid(), signum)
         return
     _state.received.append(signum)
-    if not _state.polled or len(_state.received) > 1:
+    if not _state.polled or (len(_state.received) > 1 and not _state.stopping):
         raise KeyboardInterrupt
 
 
@@ -101,9 +104,10 @@ def polled() -> Iterator[None]:
 def check() -> None:
     """Raise `Interrupted` if a signal came since `handled()` began; else nothing."""
     if _state.received:
+        _state.stopping = True
         raise Interrupted(_state.received[0])
 
 
-def received() -> int | None:
-    """The first signal received since `handled()` began, or None."""
-    return _state.received[0] if _state.received else None
+def received() -> int:
+    """How many signals came since `handled()` began."""
+    return len(_state.received)
