@@ -1,4 +1,5 @@
-"""Crash safety: SIGKILL at many moments, `--resume`, Ctrl-C (issue: reliability 4, 5, 8).
+"""Crash safety: SIGKILL at many moments, `--resume`, Ctrl-C and SIGTERM (issue: reliability
+4, 5, 8; issue 28, 9b).
 
 The experiment here has eight one-second cases in four batches of two (their
 `record_every` differ), so a run flushes eight times and a kill can land between any two.
@@ -265,6 +266,16 @@ def test_resume_refuses_when_the_experiment_changed(tmp_path: Path) -> None:
 
 
 def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(tmp_path: Path) -> None:
+    stop_a_long_run(tmp_path, signal.SIGINT)
+
+
+def test_sigterm_stops_a_run_as_ctrl_c_does(tmp_path: Path) -> None:
+    stop_a_long_run(tmp_path, signal.SIGTERM)
+
+
+def stop_a_long_run(tmp_path: Path, signum: int) -> None:
+    """`signum` to a real `panc run` once a batch is on disk: it stops within a second,
+    exit 130, its finished cases kept, and the printed command resumes it."""
     # 300 times the crash experiment's length, so that the interrupt lands mid-run even
     # with the compiled engine on every core.
     long_yaml = CRASH_YAML.replace("duration: 1.0", "duration: 300.0")
@@ -289,13 +300,13 @@ def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(tmp_path: Pa
     while time.monotonic() < deadline and partial.stat().st_size < 9_000_000:
         time.sleep(0.02)
     assert partial.stat().st_size >= 9_000_000, "no batch was written within the deadline"
-    process.send_signal(signal.SIGINT)
+    process.send_signal(signum)
     sent = time.monotonic()
     _, err = process.communicate(timeout=30)
     stopped_after = time.monotonic() - sent
     assert process.returncode == 130, err
     assert stopped_after < 1.0  # seconds
-    assert "Traceback" not in err
+    assert "Traceback" not in err and "interrupted; finished cases are kept in" in err
     command = f"panc run {experiments} --resume {partial}"
     assert command in err.replace("\n", "")
     with ResultsFile(partial) as got:
@@ -305,6 +316,57 @@ def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(tmp_path: Pa
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().splitlines()[-1] == str(partial)[: -len(PARTIAL)]
     assert_same_run(Path(done.stdout.strip().splitlines()[-1]), reference)
+
+
+# `panc run` whose second case written drops the last reference to an object with a
+# weakref callback, and the callback gets a real SIGINT: where Python's own handler put
+# the KeyboardInterrupt, it was ignored ("Exception ignored in: ...") and the run went on
+# to finish with exit 0.
+SIGNAL_IN_A_CALLBACK = textwrap.dedent(
+    """
+    import signal, sys, weakref
+    import panc_cli.store as store
+    from panc_cli.cli import main
+
+    write_case, written = store.RunWriter.write_case, []
+    class Dropped:
+        pass
+    def write_and_drop(self, *args, **kwargs):
+        write_case(self, *args, **kwargs)
+        written.append(1)
+        if len(written) == 2:
+            dropped = Dropped()
+            ref = weakref.ref(dropped, lambda _: signal.raise_signal(signal.SIGINT))
+            del dropped  # the callback runs here, and the handler inside it
+    store.RunWriter.write_case = write_and_drop
+    sys.argv = ["panc", "run", *sys.argv[1:]]
+    main()
+    """
+)
+
+
+def test_a_signal_inside_a_weakref_callback_still_stops_the_run(
+    tmp_path: Path, reference: Path
+) -> None:
+    experiments = tmp_path / "crash.yaml"
+    experiments.write_text(CRASH_YAML)
+    results_dir = tmp_path / "results"
+    done = subprocess.run(
+        [sys.executable, "-c", SIGNAL_IN_A_CALLBACK, str(experiments), "--results-dir",
+         str(results_dir)],
+        capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    assert done.returncode == 130, done.stderr
+    assert "Traceback" not in done.stderr and "Exception ignored" not in done.stderr
+    (partial,) = results_dir.glob("*" + PARTIAL)
+    command = f"panc run {experiments} --resume {partial}"
+    assert command in done.stderr.replace("\n", "")
+    with ResultsFile(partial) as kept:
+        assert kept.attrs["status"] == "incomplete"
+        assert len(kept.case_ids()) == 2  # stopped at the check after the second case
+    resumed = panc_process(*command.split()[1:], timeout=120)
+    assert resumed.returncode == 0, resumed.stderr
+    assert_same_run(Path(resumed.stdout.strip().splitlines()[-1]), reference)
 
 
 def test_the_same_experiment_twice_gives_bitwise_equal_signals(
