@@ -778,9 +778,9 @@ def _main() -> None:
     try:
         # Without standalone mode, typer returns the code of a `typer.Exit` instead of raising.
         code = app(standalone_mode=False)
-        if interrupts.received() and code != EXIT_INTERRUPTED:
-            # The KeyboardInterrupt of a signal can land where Python ignores it (a weakref
-            # callback, a __del__): the command went on, but it was interrupted all the same.
+        # typer ends a KeyboardInterrupt with exit 130 and no word; and a signal's can land
+        # where Python ignores it (a weakref callback, a __del__), the command going on.
+        if interrupts.received() and not interrupts.stopped():
             raise KeyboardInterrupt
     except (ConfigError, ResultsError, Refused, ClusterRefused) as error:
         stderr.print(str(error), markup=False)

@@ -6,19 +6,17 @@ the work in hand:
 
 - By default it raises KeyboardInterrupt at once in the main thread: a command whose
   work does not poll (report, plot, export, query, ...) ends there, with exit 130 and
-  `aborted`; its outputs are written under a temporary name, so none is left half made.
-- Inside `polled()` (a run, once its results file exists) it only notes the signal.
+  `aborted`, as does a run before its file exists (while the engine loads).
+- Inside `polled()` (a run, once its results file exists) it only counts the signal.
   The run's loops call `check()` where stopping keeps the file consistent (between two
   kernel calls of a batch, between batches, between cases written; Dask's loop while it
   waits), which raises `Interrupted`. A KeyboardInterrupt raised by the handler could
   land anywhere, even inside a callback whose exceptions Python ignores (a weakref's, a
-  `__del__`), and the run would go on; the flag cannot be lost. A second signal before
-  a `check()` has seen the first raises KeyboardInterrupt, for a run that does not come
-  to a check; once the stop is under way (closing the file), signals are only counted,
-  and what waits after it (a Dask cluster's shutdown) gives up on a second one.
+  `__del__`), and the run would go on; the count cannot be lost. What waits after the
+  stop (a Dask cluster's shutdown) gives up on a second signal.
 
-The handler itself only sets and reads module state: it runs between two bytecodes of
-the main thread, whatever that thread holds. While a batch is in the compiled kernel, the
+The handler only counts, or raises: it runs between two bytecodes of the main thread,
+whatever that thread holds. While a batch is in the compiled kernel, the
 main thread runs no bytecode; the handler runs when the kernel's call returns, at most
 `engine.simulate.CHUNK_SECONDS` later.
 """
@@ -27,10 +25,12 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
+from typing import Any
 
 # The signals handled, and the exit code of a command they stopped.
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -54,7 +54,7 @@ class _State:
     def __init__(self) -> None:
         self.received: list[int] = []
         self.polled = False
-        self.stopping = False  # a check() has raised: the stop is under way
+        self.stopped = False  # a check() raised Interrupted
         self.owner = os.getpid()
 
 
@@ -67,7 +67,7 @@ def _handle(signum: int, _frame: FrameType | None) -> None:
         os.kill(os.getpid(), signum)
         return
     _state.received.append(signum)
-    if not _state.polled or (len(_state.received) > 1 and not _state.stopping):
+    if not _state.polled:
         raise KeyboardInterrupt
 
 
@@ -82,9 +82,19 @@ def handled() -> Iterator[None]:
         return
     _state = _State()
     previous = {signum: signal.signal(signum, _handle) for signum in SIGNALS}
+    hook = sys.unraisablehook
+
+    def unraisable(what: Any) -> None:
+        # A KeyboardInterrupt of `_handle` that Python ignored: counted all the same (the
+        # command ends with exit 130), so not shown as an error.
+        if not issubclass(what.exc_type, KeyboardInterrupt):
+            hook(what)
+
+    sys.unraisablehook = unraisable
     try:
         yield
     finally:
+        sys.unraisablehook = hook
         for signum, handler in previous.items():
             signal.signal(signum, handler)
 
@@ -104,10 +114,16 @@ def polled() -> Iterator[None]:
 def check() -> None:
     """Raise `Interrupted` if a signal came since `handled()` began; else nothing."""
     if _state.received:
-        _state.stopping = True
+        _state.stopped = True
         raise Interrupted(_state.received[0])
 
 
 def received() -> int:
     """How many signals came since `handled()` began."""
     return len(_state.received)
+
+
+def stopped() -> bool:
+    """Whether a `check()` stopped the work since `handled()` began (a run, which says
+    how to resume it)."""
+    return _state.stopped

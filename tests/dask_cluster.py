@@ -34,11 +34,12 @@ def free_port() -> int:
 
 
 class Cluster:
-    """A scheduler at `address` and the workers `add_worker` starts; `client` watches them."""
+    """A scheduler at `address` (on `port`, default a free one) and the workers
+    `add_worker` starts; `client` watches them."""
 
-    def __init__(self, folder: Path) -> None:
+    def __init__(self, folder: Path, port: int | None = None) -> None:
         self.folder = folder
-        self.port = free_port()
+        self.port = free_port() if port is None else port
         self.address = f"tcp://127.0.0.1:{self.port}"
         self.processes: list[subprocess.Popen[bytes]] = []
         self.scheduler = self._start(
@@ -75,6 +76,12 @@ class Cluster:
     def worker_pids(self) -> dict[str, int]:
         """Each worker's address and the id of the process that computes its tasks."""
         return self.client.run(os.getpid)
+
+    def lose_scheduler(self) -> None:
+        """SIGKILL the scheduler (this client leaves it first, so as not to wait for it)."""
+        self.client.close()
+        self.scheduler.kill()
+        self.scheduler.wait(timeout=STOP_SECONDS)
 
     def close(self) -> None:
         """Stop every process, the workers first; SIGKILL what does not end in time."""

@@ -7,11 +7,14 @@ wait is bounded. Files are compared with the local executor's, signals bitwise.
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
 import signal
 import subprocess
+import sys
+import threading
 import time
 from pathlib import Path
 
@@ -243,6 +246,18 @@ def test_the_client_killed_its_partial_file_resumes_with_either_executor(
 def test_ctrl_c_with_a_local_cluster_keeps_the_finished_batches_and_resumes(
     tmp_path: Path, many: tuple[Path, Path]
 ) -> None:
+    stop_a_local_cluster_run(tmp_path, many, signal.SIGINT)
+
+
+def test_sigterm_with_a_local_cluster_keeps_the_finished_batches_and_resumes(
+    tmp_path: Path, many: tuple[Path, Path]
+) -> None:
+    stop_a_local_cluster_run(tmp_path, many, signal.SIGTERM)
+
+
+def stop_a_local_cluster_run(tmp_path: Path, many: tuple[Path, Path], signum: int) -> None:
+    """`signum` to a real `panc run` on a LocalCluster once a case is on disk: exit 130,
+    its finished batches kept, and the printed command resumes it."""
     experiments, reference = many
     results_dir = tmp_path / "results"
     process = subprocess.Popen(
@@ -254,7 +269,7 @@ def test_ctrl_c_with_a_local_cluster_keeps_the_finished_batches_and_resumes(
     # is being written may fail.
     wait_for(lambda: written_bytes(results_dir) > 320_000, 60, "a finished case")
     partial = the_file(results_dir, "*" + PARTIAL)
-    process.send_signal(signal.SIGINT)
+    process.send_signal(signum)
     sent = time.monotonic()
     _, err = process.communicate(timeout=60)
     assert process.returncode == 130, err
@@ -266,6 +281,127 @@ def test_ctrl_c_with_a_local_cluster_keeps_the_finished_batches_and_resumes(
         assert kept.attrs["status"] == "incomplete"
         assert len(kept.case_ids()) < MANY_CASES + 1
     done = panc_process(*command.split()[1:], timeout=RUN_SECONDS)
+    assert done.returncode == 0, done.stderr
+    assert_same_run(Path(done.stdout.strip().splitlines()[-1]), reference)
+
+
+def children(pid: int) -> set[int]:
+    """The processes that `pid` started, and theirs, from /proc."""
+    found: set[int] = set()
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        for child in (task / "children").read_text().split():
+            found |= {int(child), *children(int(child))}
+    return found
+
+
+def running(pid: int) -> bool:
+    """Whether process `pid` is there and not a zombie (one nothing has reaped yet)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+
+
+def test_a_second_ctrl_c_leaves_the_local_cluster_without_waiting(
+    tmp_path: Path, many: tuple[Path, Path]
+) -> None:
+    experiments, _ = many
+    results_dir = tmp_path / "results"
+    process = subprocess.Popen(
+        [*PANC, "run", str(experiments), "--executor", "dask", "--results-dir",
+         str(results_dir)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    said: list[str] = []
+    reader = threading.Thread(target=lambda: said.extend(process.stderr or []))
+    reader.start()
+    wait_for(lambda: written_bytes(results_dir) > 320_000, 60, "a finished case")
+    partial = the_file(results_dir, "*" + PARTIAL)
+    cluster = children(process.pid)  # the LocalCluster's worker processes among them
+    process.send_signal(signal.SIGINT)
+    wait_for(lambda: any("stopping the Dask cluster" in line for line in said), 60, "a stop")
+    process.send_signal(signal.SIGINT)
+    assert process.wait(timeout=60) == 130
+    reader.join(timeout=60)
+    err = "".join(said)
+    assert "Traceback" not in err and "aborted" not in err
+    assert f"--executor dask --resume {partial}" in err.replace("\n", "")
+    with ResultsFile(partial) as kept:
+        assert kept.attrs["status"] == "incomplete"
+    wait_for(lambda: not any(running(pid) for pid in cluster), 30, "the workers to end")
+
+
+@pytest.mark.parametrize(
+    "address",
+    ["not a url", "tcp://127.0.0.1", "127.0.0.1:8786", "tcp://a host:8786"],
+)
+def test_a_malformed_scheduler_address_is_refused_before_connecting(
+    tmp_path: Path, address: str
+) -> None:
+    (tmp_path / "short.yaml").write_text(short_text(0.1))
+    scheduler_file = tmp_path / "scheduler.json"
+    scheduler_file.write_text(json.dumps({"type": "Scheduler", "address": address}))
+    for where, option in (
+        (["--scheduler", address], f"--scheduler {address!r}"),
+        (["--scheduler-file", str(scheduler_file)], f"--scheduler-file {scheduler_file}"),
+    ):
+        done = subprocess.run(
+            [sys.executable, "-c", NO_DASK_IMPORTED, "run", str(tmp_path / "short.yaml"),
+             "--executor", "dask", *where, "--results-dir", str(tmp_path / "results")],
+            capture_output=True, text=True, timeout=60, check=False,
+        )  # fmt: skip
+        assert done.returncode == 2, done.stderr
+        assert done.stderr.startswith(option), done.stderr
+        assert "not a Dask scheduler address; give it as tcp://HOST:PORT" in done.stderr
+        assert "Traceback" not in done.stderr and "Exception ignored" not in done.stderr
+        if where[0] == "--scheduler":  # refused before the experiment or Dask are loaded
+            assert done.stdout.strip() == "distributed imported: False"
+        assert not (tmp_path / "results").exists()  # nothing written
+
+
+# `panc ARGS`, then whether it imported Dask's distributed (to reach a scheduler).
+NO_DASK_IMPORTED = """
+import sys
+from panc_cli.cli import main
+sys.argv = ["panc", *sys.argv[1:]]
+try:
+    main()
+finally:
+    print("distributed imported:", "distributed" in sys.modules)
+"""
+
+
+def test_a_scheduler_lost_mid_run_keeps_the_finished_batches_and_resumes(
+    tmp_path: Path, many: tuple[Path, Path]
+) -> None:
+    experiments, reference = many
+    results_dir = tmp_path / "results"
+    with Cluster(tmp_path) as cluster:
+        cluster.add_worker()
+        process = subprocess.Popen(
+            [*PANC, "run", str(experiments), "--executor", "dask", "--scheduler",
+             cluster.address, "--results-dir", str(results_dir)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        wait_for(lambda: finished_in(results_dir) > 0, 60, "a finished batch")
+        cluster.lose_scheduler()
+        _, err = process.communicate(timeout=RUN_SECONDS)
+    assert process.returncode == 1, err
+    assert "Traceback" not in err and "ERROR" not in err, err
+    partial = the_file(results_dir, "*" + PARTIAL)
+    lost = f"panc: the Dask scheduler at {cluster.address} was lost"
+    assert err.count(lost) == 1 and f"finished cases are kept in {partial}" in err
+    command = f"panc run {experiments} --executor dask --scheduler {cluster.address} --resume"
+    assert f"{command} {partial}" in err.replace("\n", "")
+    with ResultsFile(partial) as kept, ResultsFile(reference) as want:
+        assert kept.attrs["status"] == "incomplete"
+        assert 0 < len(kept.case_ids()) < MANY_CASES + 1
+        for case_id in kept.case_ids():
+            assert_same_case(kept, want, case_id)
+    (tmp_path / "again").mkdir()
+    with Cluster(tmp_path / "again", port=cluster.port) as again:  # the scheduler back
+        again.add_worker()
+        done = panc_process(*command.split()[1:], str(partial), timeout=RUN_SECONDS)
     assert done.returncode == 0, done.stderr
     assert_same_run(Path(done.stdout.strip().splitlines()[-1]), reference)
 
@@ -354,6 +490,19 @@ def test_options_that_do_not_go_together_are_refused(tmp_path: Path) -> None:
         assert said in done.stderr and "Traceback" not in done.stderr
     with pytest.raises(ClusterRefused):
         DaskExecutor("tcp://a:1", Path("f"))
+
+
+def test_a_scheduler_address_is_tcp_host_port() -> None:
+    for address in ("tcp://10.0.0.5:8786", "tcp://node-1.cluster:1", "tcp://[::1]:65535"):
+        assert DaskExecutor(address).scheduler == address
+    for address in (
+        "", "tls://10.0.0.5:8786", "tcp://10.0.0.5:0", "tcp://10.0.0.5:65536",
+        "tcp://10.0.0.5:port", "tcp://:8786", "tcp://[::1:8786", "tcp://::1:8786",
+        "tcp://[10.0.0.5]:8786", "tcp://-node:8786", "tcp://user@node:8786",
+        "tcp://node:8786/path", "tcp://node:8786 ",
+    ):  # fmt: skip
+        with pytest.raises(ClusterRefused, match=r"give it as tcp://HOST:PORT"):
+            DaskExecutor(address)
 
 
 def test_dask_batches_give_every_worker_thread_work() -> None:
