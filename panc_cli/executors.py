@@ -262,7 +262,9 @@ class DaskExecutor:
                     dashboard_address=None,
                     # No dashboard; the scheduler's HTTP server on loopback, on a free port.
                     scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-                    silence_logs=logging.ERROR,
+                    # A worker's errors reach panc through its tasks; logged, they are
+                    # noise (tracebacks of a heartbeat when a stopped run closes).
+                    silence_logs=logging.CRITICAL,
                 )
             self.client = distributed.Client(self.cluster)
             return f"a LocalCluster ({self.cluster.scheduler_address})"
