@@ -27,7 +27,7 @@ import signal
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -348,10 +348,14 @@ class DaskExecutor:
         """Cancel the batches not yet done, leave the scheduler, stop a LocalCluster.
         A lost scheduler is not asked anything: the client only closes."""
         if self.client is not None:
-            if self.futures and not self.lost:
-                self.client.cancel(list(self.futures))
+            if self.lost:
+                with suppress(TimeoutError):  # it tries to reach the scheduler again
+                    self.client.close(timeout=CONNECT_SECONDS)
+            else:
+                if self.futures:
+                    self.client.cancel(list(self.futures))
+                self.client.close()
             self.futures = {}
-            self.client.close(timeout=CONNECT_SECONDS if self.lost else None)
             self.client = None
         if self.cluster is not None:
             self.cluster.close()

@@ -143,8 +143,8 @@ def _run(
         )
         if experiment.study is not None:
             _write_study_table(experiment, cases, writer, rows)
-        interrupts.check()  # the last point where the run can stop resumable
-    except KeyboardInterrupt:  # a signal: interrupts.Interrupted, or a second one
+        interrupts.check()  # a signal until here leaves the run resumable, not complete
+    except KeyboardInterrupt:  # interrupts.Interrupted; Python's own, in a library's use
         writer.close("incomplete")
         raise RunInterrupted(writer.path) from None
     except SchedulerLost as lost:
