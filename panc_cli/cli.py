@@ -7,7 +7,9 @@ Exit codes: 0 done, 1 a case did not end ok, 2 input refused, 3 internal error,
 
 from __future__ import annotations
 
+import atexit
 import fnmatch
+import gc
 import re
 import shlex
 import sys
@@ -22,7 +24,7 @@ import yaml
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from panc_cli import __version__, query
+from panc_cli import __version__, interrupts, query
 from panc_cli.api import Run, open_store
 from panc_cli.config import (
     ROW_BYTES,
@@ -34,6 +36,7 @@ from panc_cli.config import (
     load_experiment,
 )
 from panc_cli.executors import ClusterRefused, DaskExecutor, LocalExecutor, WorkerError
+from panc_cli.interrupts import EXIT_INTERRUPTED
 from panc_cli.machine import available_cores
 from panc_cli.outputs import OutputError, atomic_output
 from panc_cli.signals import BY_NAME
@@ -217,10 +220,16 @@ def run(
         if scheduler_file is not None:
             options += [f"--scheduler-file {shlex.quote(str(scheduler_file))}"]
         command = resume_command(str(experiments), only or (), sets or (), stop.path, options)
-        if isinstance(stop, RunInterrupted):
+        if isinstance(stop, RunInterrupted) and stop.cause is None:
             stderr.print(f"[yellow]interrupted[/]; finished cases are kept in {stop.path}")
             stderr.print(f"resume with: {command}", markup=False)
-            raise typer.Exit(130) from None
+            raise typer.Exit(EXIT_INTERRUPTED) from None
+        if isinstance(stop, RunInterrupted):  # the run could not go on (a lost scheduler)
+            stderr.print(
+                f"panc: {stop.cause}; finished cases are kept in {stop.path}", markup=False
+            )
+            stderr.print(f"resume with: {command}", markup=False)
+            raise typer.Exit(EXIT_NOT_OK) from None
         stderr.print(f"panc run: {stop}", markup=False)
         if not stop.kept:
             stderr.print("nothing was written; run it again once that is fixed", markup=False)
@@ -820,9 +829,22 @@ def plot_command(
 
 def main() -> None:
     """Entry point: run the app, mapping library errors to exit codes in one place."""
+    # Python's last collection at exit walks numba's compiled objects for seconds (a run,
+    # or its stop on Ctrl-C, would end that much later); an atexit hook runs before it,
+    # and the operating system frees what it leaves at once.
+    atexit.register(gc.freeze)
+    with interrupts.handled():
+        _main()
+
+
+def _main() -> None:
     try:
         # Without standalone mode, typer returns the code of a `typer.Exit` instead of raising.
         code = app(standalone_mode=False)
+        # typer ends a KeyboardInterrupt with exit 130 and no word; and a signal's can land
+        # where Python ignores it (a weakref callback, a __del__), the command going on.
+        if interrupts.received() and not interrupts.stopped():
+            raise KeyboardInterrupt
     except (ConfigError, ResultsError, Refused, ClusterRefused) as error:
         stderr.print(str(error), markup=False)
         sys.exit(EXIT_REFUSED)
@@ -834,9 +856,9 @@ def main() -> None:
         sys.exit(EXIT_NOT_OK)
     except typer.Exit as done:
         sys.exit(done.exit_code)
-    except (typer.Abort, KeyboardInterrupt):
+    except (typer.Abort, KeyboardInterrupt):  # Ctrl-C or SIGTERM (interrupts.py)
         stderr.print("aborted")
-        sys.exit(130)
+        sys.exit(EXIT_INTERRUPTED)
     except typer.TyperException as error:  # the command line itself: unknown option, ...
         show = getattr(error, "show", None)
         if show is None:
