@@ -191,6 +191,17 @@ class Plan:
     omitted: dict[str, list[str]]  # group id -> what its figures leave out, and why
 
 
+def plain(text: str) -> str:
+    """`text` drawn by matplotlib as it is, never parsed as mathtext: each `$` as `\\$`.
+
+    For every string read from a results file (case ids, labels, statuses, names, drawn
+    values) wherever a figure draws it, and for whole titles, which carry such strings;
+    panc's own labels (SYMBOL, D_V_LABEL) stay mathtext. A `$` parsed would be an error
+    (exit 3) or a string silently set as math.
+    """
+    return text.replace("$", r"\$")
+
+
 def safe_id(text: str) -> str:
     """`text` with every character but letters, digits, `_`, `.` and `-` written `_`: a
     name from a results file made fit for an HTML id, a link, an SVG reference, a file."""
@@ -314,14 +325,14 @@ def _new_figure(title: str, rows: int, cols: int) -> tuple[Figure, np.ndarray]:
         return figure, axes
     shape = shapes[(rows, cols)]
     _empty(shape)
-    shape.title.set_text(title)
+    shape.title.set_text(plain(title))
     return shape.figure, shape.axes
 
 
 def figure_title(figure: Figure, title: str) -> Text:
-    """The figure's title, TITLE_Y in below its top edge."""
+    """The figure's title, TITLE_Y in below its top edge, as plain text (`plain`)."""
     below_top = offset_copy(figure.transFigure, fig=figure, y=-TITLE_Y, units="inches")
-    return figure.suptitle(title, x=0.5, y=1.0, va="top", transform=below_top)
+    return figure.suptitle(plain(title), x=0.5, y=1.0, va="top", transform=below_top)
 
 
 def figure_legend(figure: Figure, handles: dict[str, Artist]) -> None:
@@ -432,7 +443,7 @@ def _draw_cases(ax: Axes, cases: Sequence[CaseData], name: str, k: int) -> None:
     """
     for case in cases:
         values = case.signals[name][:, k]
-        _series(ax, case, values, label=control_name(case), **_control_style(case))
+        _series(ax, case, values, label=plain(control_name(case)), **_control_style(case))
     ok = [c.signals[name][:, k] for c in cases if c.status == "ok"]
     if ok and len(ok) < len(cases):
         _set_range(ax, np.concatenate(ok))
@@ -453,7 +464,7 @@ def draw_signal(title: str, cases: Sequence[CaseData], name: str) -> Figure:
             "linestyle": OVERLAY_STYLES[of_control[torque] % len(OVERLAY_STYLES)],
         }
         of_control[torque] += 1
-        label = case.case_id if case.status == "ok" else f"{case.case_id}, {case.status}"
+        label = plain(case.case_id if case.status == "ok" else f"{case.case_id}, {case.status}")
         for k, ax in enumerate(axes[:, 0]):
             _series(ax, case, case.signals[name][:, k], label=label, **style)
     ok = [c.signals[name] for c in cases if c.status == "ok"]
@@ -502,7 +513,7 @@ def _distinct(cases: Sequence[CaseData], name: str, label: str) -> list[SharedSi
     found: list[SharedSignal] = []
     for case in sorted(cases, key=lambda c: -len(c.time)):
         if not any(_same_samples(shared.case, case, name) for shared in found):
-            label_here = label if not found else f"{label}, {control_name(case)}"
+            label_here = label if not found else f"{label}, {plain(control_name(case))}"
             found.append(SharedSignal(label_here, case, case.signals[name]))
     return found
 
@@ -520,7 +531,7 @@ def _draw_xy(group: Group) -> Figure:
         q = case.signals["q"]
         path = thin(q)
         style = _control_style(case)
-        ax.plot(path[:, 0], path[:, 1], label=control_name(case), **style)
+        ax.plot(path[:, 0], path[:, 1], label=plain(control_name(case)), **style)
         ax.plot(*q[0, :2], marker="o", color=style["color"], linestyle="none")
     ax.set_xlabel(axis_label("q", 0))
     ax.set_ylabel(axis_label("q", 1))

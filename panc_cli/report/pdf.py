@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 
 from panc_cli import __version__
 from panc_cli.claims import NOT_APPLICABLE, NOT_REPRODUCED, REPRODUCED
-from panc_cli.report.figures import PlannedFigure, place
+from panc_cli.report.figures import PlannedFigure, place, plain
 from panc_cli.report.pdftable import (
     GREY,
     INK,
@@ -308,7 +308,8 @@ class PdfReport:
         figure.set_size_inches(*PAGE)
         height = CAPTION_LINE * len(lines) + 0.45
         place(figure, caption=height)
-        figure.text(0.04, (height - 0.1) / PAGE[1], "\n".join(lines), size=9, va="top")
+        text = plain("\n".join(lines))  # the caption names cases: text from the file
+        figure.text(0.04, (height - 0.1) / PAGE[1], text, size=9, va="top")
         self._save(figure)
 
     def _save(self, figure: Figure) -> None:

@@ -32,6 +32,7 @@ from panc_cli.report.figures import (
     figure_legend,
     figure_title,
     place,
+    plain,
 )
 from panc_cli.vocabulary import CONTROL_LABEL, knc_variant
 
@@ -306,7 +307,7 @@ def _draw_spread(study: Study, metric: str, words: str) -> Figure:
             ax.vlines(x, quantiles[:, 0], quantiles[:, 4], color=colour, linewidth=0.8)
             ax.vlines(x, quantiles[:, 1], quantiles[:, 3], color=colour, linewidth=3.0)
             ax.plot(x, quantiles[:, 2], "_", color="black", markersize=5, markeredgewidth=1.2)
-        ax.set_title(title, fontsize=8, pad=3)
+        ax.set_title(plain(title), fontsize=8, pad=3)
         ax.set_xticks(range(points), [f"p{p}" for p in range(points)])
         ax.set_xlim(-0.6, points - 0.4)
         if log:
@@ -330,7 +331,7 @@ def _draw_scatter(study: Study) -> Figure:
         if values.dtype.kind in "Ob":
             text = [_short(value) for value in values.tolist()]
             categories, values = np.unique(np.array(text, dtype=object), return_inverse=True)
-            ax.set_xticks(range(len(categories)), categories.tolist())
+            ax.set_xticks(range(len(categories)), [plain(c) for c in categories.tolist()])
             ax.set_xlim(-0.5, len(categories) - 0.5)
         for torque in torques:
             rows = (study.table["torque"] == torque) & np.isfinite(tail)
@@ -339,7 +340,7 @@ def _draw_scatter(study: Study) -> Figure:
         positive = tail[np.isfinite(tail) & (tail > 0)]
         if len(positive) and positive.max() > LOG_RANGE * positive.min():
             ax.set_yscale("log")
-        ax.set_xlabel(column)
+        ax.set_xlabel(plain(column))
         ax.set_ylabel(f"{TAIL} (m)")
     figure_title(figure, f"Tail position error against the drawn parameters: {study.run_id}")
     _legend(figure, torques)
@@ -369,9 +370,9 @@ def _draw_heat_map(study: Study) -> Figure:
     norm = LogNorm(finite.min(), finite.max()) if len(finite) else None
     for ax, case, grid in zip(axes, study.cases, grids):
         image = ax.imshow(grid, norm=norm, cmap="viridis", aspect="auto", origin="lower")
-        ax.set_title(case, fontsize=8)
-        ax.set_xticks(range(len(cols_of)), cols_of, fontsize=7)
-        ax.set_yticks(range(len(rows_of)), rows_of, fontsize=7)
+        ax.set_title(plain(case), fontsize=8)
+        ax.set_xticks(range(len(cols_of)), [plain(c) for c in cols_of], fontsize=7)
+        ax.set_yticks(range(len(rows_of)), [plain(r) for r in rows_of], fontsize=7)
         ax.grid(False)
     figure_title(figure, f"Median {TAIL} (m): {first} (rows) × {second} (columns)")
     _lay_out(figure, 0.7)

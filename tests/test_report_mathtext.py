@@ -1,0 +1,88 @@
+"""A results file's strings are plain text in every figure: a `$` in a case name, label,
+message or run name is drawn as a `$` by `panc plot` and `panc report`, never parsed as
+matplotlib mathtext (an error, exit 3, or a string silently set as math), while panc's
+own labels stay mathtext. Through the real command, on a crafted copy of a short run.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import h5py
+import pytest
+from conftest import panc_process
+
+CASE = r"a$\bogus{$b"  # an unmatched `$`: a mathtext parse error, if parsed
+LABEL = "cost $5 and $6"  # paired: set as math "5 and ", if parsed
+MESSAGE = r"at $\frac{1}{0}$ s"
+NAME = r"exp$\alpha${x}"
+RUN_ID = "20260101T120000Z-mathtext"
+
+
+def craft(source: Path, path: Path) -> Path:
+    """A copy of `source` whose case nominal-plain-ctc is renamed CASE, with LABEL and
+    MESSAGE, and whose experiment and run names are NAME."""
+    shutil.copy(source, path)
+    with h5py.File(path, "a") as file:
+        file.attrs["run_id"] = RUN_ID
+        file.attrs["experiment_name"] = NAME
+        file.attrs["run_name"] = NAME
+        cases = file["cases"]
+        cases.move("nominal-plain-ctc", CASE)
+        group = cases[CASE]
+        group.attrs["case_id"] = CASE
+        group.attrs["label"] = LABEL
+        group.attrs["message"] = MESSAGE
+    return path
+
+
+@pytest.fixture(scope="module")
+def crafted(short_run: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The crafted results file, in a folder of its own."""
+    folder = tmp_path_factory.mktemp("mathtext")
+    return craft(short_run, folder / "crafted.h5")
+
+
+def _svg_texts(svg: str) -> str:
+    """The text of an SVG's plain <text> elements (matplotlib's, with svg.fonttype none:
+    mathtext is a <text> of <tspan>s, glyph by glyph)."""
+    return "\n".join(re.findall(r"<text\b[^>]*>([^<]*)</text>", svg))
+
+
+def _uncommented(svg: str) -> str:
+    """An SVG without its comments, where matplotlib writes each text's source."""
+    return re.sub(r"<!--.*?-->", "", svg, flags=re.DOTALL)
+
+
+def test_plot_draws_a_case_name_with_dollars_as_it_is(crafted: Path) -> None:
+    out = crafted.parent / "plot.svg"
+    done = panc_process("plot", str(crafted), "--case", CASE, "--signal", "e_c", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    svg = out.read_text()
+    assert CASE in _svg_texts(svg)  # the legend names the case, `$` and all
+    assert "$e_{c" not in _uncommented(svg)  # the axis labels are still mathtext
+
+
+def test_report_draws_every_string_of_the_file_as_it_is(crafted: Path) -> None:
+    out = crafted.parent / "report"
+    done = panc_process("report", str(crafted), "--out", str(out), "--format", "html,pdf")
+    assert done.returncode == 0, done.stderr
+    html = (out / "report.html").read_text()
+    figures = re.findall(r"<svg\b.*?</svg>", html, flags=re.DOTALL)
+    drawn = "\n".join(_svg_texts(svg) for svg in figures)
+    assert f"Trajectory tracking: {CASE}: {LABEL}" in drawn  # the title of its figure
+    assert "Control 1 (CTC)" in drawn
+    drawn_all = "\n".join(_uncommented(svg) for svg in figures)
+    assert r"$\hat H" not in drawn_all and "$e_x$" not in drawn_all  # panc's own labels: math
+    pdf = subprocess.run(
+        ["pdftotext", "-layout", str(out / "report.pdf"), "-"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    for text in (CASE, LABEL, MESSAGE, NAME, f"Trajectory tracking: {CASE}: {LABEL}"):
+        assert text in pdf, text
+    assert r"$\hat H" not in pdf and "$e_x$" not in pdf
