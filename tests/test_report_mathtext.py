@@ -6,6 +6,7 @@ own labels stay mathtext. Through the real command, on a crafted copy of a short
 
 from __future__ import annotations
 
+import json
 import re
 import shutil
 import subprocess
@@ -13,13 +14,19 @@ from pathlib import Path
 
 import h5py
 import pytest
-from conftest import panc_process
+from conftest import panc_process, write_run
+from test_study import SMALL
+
+from panc_cli.config import parse_experiment
 
 CASE = r"a$\bogus{$b"  # an unmatched `$`: a mathtext parse error, if parsed
 LABEL = "cost $5 and $6"  # paired: set as math "5 and ", if parsed
 MESSAGE = r"at $\frac{1}{0}$ s"
 NAME = r"exp$\alpha${x}"
 RUN_ID = "20260101T120000Z-mathtext"
+# Of a study's table: a scenario, a drawn parameter's column and its values, as text.
+SCENARIO = r"dis$\t{ur$bed"
+DRAWN = r"robot.mass$\x{$"
 
 
 def craft(source: Path, path: Path) -> Path:
@@ -86,3 +93,42 @@ def test_report_draws_every_string_of_the_file_as_it_is(crafted: Path) -> None:
     for text in (CASE, LABEL, MESSAGE, NAME, f"Trajectory tracking: {CASE}: {LABEL}"):
         assert text in pdf, text
     assert r"$\hat H" not in pdf and "$e_x$" not in pdf
+
+
+def craft_study(source: Path, path: Path) -> list[str]:
+    """A copy of the study run `source` whose table's scenario is SCENARIO and whose drawn
+    robot.mass is the column DRAWN of text values `$<mass>$`; those values."""
+    shutil.copy(source, path)
+    with h5py.File(path, "a") as file:
+        table = file["study"]
+        rows = len(table["scenario"])
+        del table["scenario"]
+        table.create_dataset("scenario", data=[SCENARIO] * rows, dtype=h5py.string_dtype())
+        values = [f"${mass:.3g}$" for mass in table["robot.mass"][:]]
+        del table["robot.mass"]
+        table.create_dataset(DRAWN, data=values, dtype=h5py.string_dtype())
+        table.attrs["columns"] = [
+            DRAWN if c == "robot.mass" else c for c in table.attrs["columns"]
+        ]
+        definition = json.loads(table.attrs["definition"])
+        definition["vary"] = {
+            DRAWN if path == "robot.mass" else path: law
+            for path, law in definition["vary"].items()
+        }
+        table.attrs["definition"] = json.dumps(definition)
+    return values
+
+
+def test_a_studys_figures_draw_its_table_as_it_is(tmp_path: Path) -> None:
+    source = write_run(parse_experiment(SMALL, "small.yaml"), tmp_path / "small")
+    values = craft_study(source, tmp_path / "crafted.h5")
+    out = tmp_path / "report"
+    done = panc_process("report", str(tmp_path / "crafted.h5"), "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    html = (out / "report.html").read_text()
+    drawn = "\n".join(_svg_texts(svg) for svg in re.findall(r"<svg\b.*?</svg>", html, re.DOTALL))
+    pdf = subprocess.run(
+        ["pdftotext", str(out / "report.pdf"), "-"], capture_output=True, text=True, check=True
+    ).stdout
+    for text in (f"{SCENARIO}, KNC neural", DRAWN, *values):  # axes titles, label, ticks
+        assert text in drawn and text in pdf, text
