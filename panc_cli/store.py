@@ -192,10 +192,14 @@ _STATE_BYTE = _WRITER_BYTE + 1  # the writer's while it changes the file, reader
 def _lock(fd: int, kind: int, byte: int, wait: bool = True) -> bool:
     """Take the lock `kind` (fcntl.F_RDLCK, F_WRLCK, or F_UNLCK to release it) of one byte
     of `fd`'s file, waiting for it if `wait`; False if another holds it and not `wait`.
-    A filesystem without locks is written and read without them."""
+    A filesystem without locks, or a system without open-file-description locks (they
+    are Linux's), is written and read without them."""
+    command = getattr(fcntl, "F_OFD_SETLKW" if wait else "F_OFD_SETLK", None)
+    if command is None:
+        return True
     request = struct.pack("hhqqi4x", kind, os.SEEK_SET, byte, 1, 0)
     try:
-        fcntl.fcntl(fd, fcntl.F_OFD_SETLKW if wait else fcntl.F_OFD_SETLK, request)
+        fcntl.fcntl(fd, command, request)
     except OSError as error:
         if error.errno in (errno.EAGAIN, errno.EACCES):
             return False

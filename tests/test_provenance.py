@@ -137,13 +137,18 @@ def test_the_report_of_a_heavier_plant_says_what_made_it(variants: Path, tmp_pat
     pdf = pdf_text(results)
     for said in ("robot.mass=29.85372", "robot.mass: 29.85372 (paper: 22.9644)", "heavy30"):
         assert said in pdf
-    # no resolved sha256 in this file: none shown; one recorded: beside the file's
-    assert "resolved experiment sha256" not in text
-    crafted = tmp_path / "crafted.h5"
-    shutil.copy(results, crafted)
-    with h5py.File(crafted, "a") as file:
-        file.attrs["experiment_resolved_sha256"] = "ab" * 32
-    assert f"resolved experiment sha256 (after every --set) {'ab' * 32}" in pdf_text(crafted)
+    # the resolved sha256 that the file records, beside the file's; an older file
+    # (written before it was recorded) shows none
+    with h5py.File(results, "r") as file:
+        resolved = file.attrs["experiment_resolved_sha256"]
+        assert resolved != file.attrs["experiment_sha256"]  # the --set changed the file
+    assert f"resolved experiment sha256 (after every --set) {resolved}" in text
+    assert f"resolved experiment sha256 (after every --set) {resolved}" in pdf
+    older = tmp_path / "older.h5"
+    shutil.copy(results, older)
+    with h5py.File(older, "a") as file:
+        del file.attrs["experiment_resolved_sha256"]
+    assert "resolved experiment sha256" not in pdf_text(older)
 
 
 def test_the_paper_values_say_ctc_has_the_plants_model(variants: Path) -> None:

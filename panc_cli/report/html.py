@@ -71,7 +71,7 @@ tbody.claim td{border-bottom:none}table.checks{margin:.3rem 0 .6rem;font-size:.7
 table.checks td{border-bottom:1px solid #eee}
 .note{color:#555;font-size:.85rem}
 .context{color:#8a5a00}
-dl.prov{display:grid;grid-template-columns:max-content 1fr;gap:.1rem 1rem;font-size:.85rem}
+dl.prov{display:grid;grid-template-columns:fit-content(40%) 1fr;gap:.1rem 1rem;font-size:.85rem}
 dl.prov dt{font-weight:600}dl.prov dd{margin:0;overflow-wrap:anywhere}
 pre{background:#f6f6f6;padding:.6rem;overflow-x:auto;font-size:.8rem}
 nav ul{columns:2 16rem;font-size:.9rem}
