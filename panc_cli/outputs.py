@@ -17,6 +17,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from pathlib import Path
 
+from panc_cli import interrupts
+
 
 class OutputError(Exception):
     """An output could not be written (exit 1): the message names the file and the cause."""
@@ -43,8 +45,9 @@ def atomic_output(path: Path) -> Iterator[Path]:
 
     The temporary file is created (empty, with the permissions a new file gets) in the
     folder of `path`, which must exist; the block's writer opens and closes it. Any
-    exception from the block, or an OSError while syncing or renaming, removes it; an
-    OSError becomes an `OutputError` naming `path` and the cause.
+    exception from the block, a signal received meanwhile (interrupts.py), or an OSError
+    while syncing or renaming, removes it; an OSError becomes an `OutputError` naming
+    `path` and the cause.
     """
     temporary = temporary_name(path)
     try:
@@ -54,6 +57,9 @@ def atomic_output(path: Path) -> Iterator[Path]:
     try:
         yield temporary
         _sync(temporary)
+        # A signal whose KeyboardInterrupt was swallowed where it landed (a weakref's
+        # callback, a worker pool's wait) still keeps the older file.
+        interrupts.check()
         os.replace(temporary, path)
     except BaseException as error:
         temporary.unlink(missing_ok=True)

@@ -6,6 +6,7 @@ command. An older complete file under the name is left byte for byte as it was.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import resource
 import shutil
@@ -29,6 +30,12 @@ def _contents(folder: Path) -> dict[str, bytes]:
         for path in sorted(folder.rglob("*"))
         if path.is_file()
     }
+
+
+def _digests(files: dict[str, bytes]) -> dict[str, str]:
+    """The sha256 of each file of `_contents`: what the tests compare, since pytest would
+    take minutes to explain a difference of the bytes themselves."""
+    return {name: hashlib.sha256(data).hexdigest() for name, data in files.items()}
 
 
 def _limited(limit: int) -> Callable[[], None]:
@@ -103,7 +110,7 @@ def test_a_file_size_limit_leaves_the_older_file_as_it_was(
     done = _panc(*_commands(short_run, tmp_path)[name], _out(name, tmp_path), limit=limit)
     _assert_failed_cleanly(done, tmp_path / name, "File too large")
     assert "unchanged" in done.stderr
-    assert _contents(tmp_path) == {name: written[name]}
+    assert _digests(_contents(tmp_path)) == _digests({name: written[name]})
 
 
 @pytest.mark.parametrize("name", ["report.pdf", "e_c.png", "case.nc"])
@@ -143,7 +150,7 @@ def test_a_full_disk_leaves_the_older_file_as_it_was(
     done = _panc(*_commands(short_run, small_tmpfs)[name], _out(name, small_tmpfs))
     _assert_failed_cleanly(done, small_tmpfs / name, "No space left on device")
     filler.unlink()
-    assert _contents(small_tmpfs) == {name: written[name]}
+    assert _digests(_contents(small_tmpfs)) == _digests({name: written[name]})
 
 
 def _started_report(results: Path, out: Path) -> subprocess.Popen[str]:
@@ -181,21 +188,21 @@ def older_report(short_run: Path, tmp_path: Path, written: dict[str, bytes]) -> 
 def test_ctrl_c_during_a_report_exits_130_and_leaves_the_older_files(
     short_run: Path, older_report: Path, written: dict[str, bytes]
 ) -> None:
-    before = _contents(older_report)
+    before = _digests(_contents(older_report))
     process = _started_report(short_run, older_report)
     process.send_signal(signal.SIGINT)
     out, err = process.communicate(timeout=WAIT)
     assert process.returncode == 130, err
     assert err.strip().splitlines()[-1] == "aborted" and "Traceback" not in err
     assert out == ""
-    assert _contents(older_report) == before  # no temporary file is left either
+    assert _digests(_contents(older_report)) == before  # no temporary file is left either
 
 
 def test_sigterm_during_a_report_leaves_no_file_under_its_final_name(
     short_run: Path, older_report: Path, tmp_path: Path
 ) -> None:
     """In a new folder, no report; in one with an older report, that report as it was."""
-    before = _contents(older_report)
+    before = _digests(_contents(older_report))
     fresh = tmp_path / "fresh"
     fresh.mkdir()
     for out in (older_report, fresh):
@@ -204,7 +211,8 @@ def test_sigterm_during_a_report_leaves_no_file_under_its_final_name(
         process.communicate(timeout=WAIT)
         assert process.returncode != 0
     assert not (fresh / "report.pdf").exists() and not (fresh / "report.html").exists()
-    kept = {name: data for name, data in _contents(older_report).items() if name in before}
+    now = _digests(_contents(older_report))
+    kept = {name: digest for name, digest in now.items() if name in before}
     assert kept == before
 
 
