@@ -371,6 +371,20 @@ finally:
 """
 
 
+def _run_until_a_batch_is_written(
+    experiments: Path, address: str, results_dir: Path
+) -> subprocess.Popen[str]:
+    """`panc run` of `experiments` on the scheduler at `address`, its output captured as
+    text, once its first batch is in `results_dir`."""
+    process = subprocess.Popen(
+        [*PANC, "run", str(experiments), "--executor", "dask", "--scheduler", address,
+         "--results-dir", str(results_dir)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    wait_for(lambda: finished_in(results_dir) > 0, 60, "a finished batch")
+    return process
+
+
 def test_a_scheduler_lost_mid_run_keeps_the_finished_batches_and_resumes(
     tmp_path: Path, many: tuple[Path, Path]
 ) -> None:
@@ -378,12 +392,7 @@ def test_a_scheduler_lost_mid_run_keeps_the_finished_batches_and_resumes(
     results_dir = tmp_path / "results"
     with Cluster(tmp_path) as cluster:
         cluster.add_worker()
-        process = subprocess.Popen(
-            [*PANC, "run", str(experiments), "--executor", "dask", "--scheduler",
-             cluster.address, "--results-dir", str(results_dir)],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        )  # fmt: skip
-        wait_for(lambda: finished_in(results_dir) > 0, 60, "a finished batch")
+        process = _run_until_a_batch_is_written(experiments, cluster.address, results_dir)
         cluster.lose_scheduler()
         _, err = process.communicate(timeout=RUN_SECONDS)
     assert process.returncode == 1, err
@@ -458,12 +467,7 @@ def test_a_worker_with_another_version_joining_late_stops_the_run_at_exit_3(
     results_dir = tmp_path / "results"
     with Cluster(tmp_path) as cluster:
         cluster.add_worker()
-        process = subprocess.Popen(
-            [*PANC, "run", str(experiments), "--executor", "dask", "--scheduler",
-             cluster.address, "--results-dir", str(results_dir)],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        )  # fmt: skip
-        wait_for(lambda: finished_in(results_dir) > 0, 60, "a finished batch")
+        process = _run_until_a_batch_is_written(experiments, cluster.address, results_dir)
         cluster.add_worker(OTHER_VERSION)
         _, err = process.communicate(timeout=RUN_SECONDS)
     assert process.returncode == 3, err
