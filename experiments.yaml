@@ -30,7 +30,7 @@ disturbance:                 # the `disturbed` scenario only
     amplitude: [0.1, 0.1]    # m/s, rad/s
     frequency: [0.01, 0.01]  # rad/s
   f_s: [1.5, 1.5]            # N, Coulomb friction (81)
-  sensors_see_disturbance: true  # the sensors measure v + d_v (model.md)
+  sensors_see_disturbance: true  # the sensors measure v + d_v (docs/model.md)
 
 controllers:
   knc:                       # (52), (56)
@@ -44,7 +44,7 @@ controllers:
       width: 1.224744871391589  # sqrt(1.5), the Gaussian's standard deviation
       range: [-1.0, 1.0]
       layout: diagonal
-    on_singular: stop        # or floor (model.md)
+    on_singular: stop        # or floor (docs/model.md)
   ctc:                       # (85), (86)
     Kr: [5.0, 5.0]           # 1/s
     H_bar: [22.9644, 0.4732]  # kg, kg m^2: CTC's own model of diag(m, I), kept when robot changes
@@ -82,7 +82,7 @@ grid:                        # 2 x 2 x 3 = the paper's twelve cases
 overrides: {}
 
 # Extra named cases beside the grid, e.g. a circle, started as the paper starts the
-# figure eight: q(0) = q_r(0) + (0.2, -0.3, pi/3 - atan2(0.05, 0.1)) (model.md)
+# figure eight: q(0) = q_r(0) + (0.2, -0.3, pi/3 - atan2(0.05, 0.1)) (docs/model.md)
 #   circle-tnc: {scenario: disturbed, knc: neural, torque: tnc,
 #                trajectory: {kind: circle, radius: 1.0, angular_rate: 0.1},
 #                robot: {q0: {relative: [0.2, -0.3, 0.5836]}}}

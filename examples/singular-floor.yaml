@@ -1,6 +1,6 @@
 # The start of singular-stop.yaml: 0.35 m ahead of the reference, so k2 x~ + k3 crosses
 # zero within 0.3 s. With on_singular: floor, B0sigma^-1 divides by
-# sign(k2 x~ + k3) max(|k2 x~ + k3|, 1e-3) on the singular steps (model.md) and the cases
+# sign(k2 x~ + k3) max(|k2 x~ + k3|, 1e-3) on the singular steps (docs/model.md) and the cases
 # go on to the end, `ok`.
 name: singular-floor
 description: the same start, KNC divides by a floored k2 x~ + k3 and goes on
