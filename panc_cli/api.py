@@ -36,6 +36,7 @@ from panc_cli.metrics import METRIC_NAMES, CaseData
 from panc_cli.signals import BY_NAME, column_name, equation
 from panc_cli.store import COMPONENT_AXES, ResultsError, ResultsFile, list_runs, resolve_run
 from panc_cli.vocabulary import closest_first, knc_variant
+from panc_cli.world import parse_world, split_world_case_id
 
 if TYPE_CHECKING:
     import pandas
@@ -227,11 +228,20 @@ class Case:
 
 
 def _world_columns(attrs: Mapping[str, Any]) -> dict[str, Any]:
-    """A study case's world as its `/study` row names it (`point`, `robot.mass`, ...);
-    nothing for a case of no study."""
+    """A study case's world as its `/study` row names it, as read (`world` its id,
+    `point`, `robot.mass`, ...); nothing for a case of no study."""
     if "study_case" not in attrs:
         return {}
-    return {k: v for k, v in study.row(attrs, {}).items() if k not in attrs}
+    found = {k: v for k, v in study.row(attrs, {}).items() if k not in attrs}
+    return {**found, "world": _world_of(str(attrs.get("case_id")))}
+
+
+def _world_of(case_id: str) -> str:
+    """The world id of a study case's id read from a file (`ResultsError` if it has none)."""
+    try:
+        return split_world_case_id(case_id)[1]
+    except ValueError as error:
+        raise ResultsError(f"the results file is damaged: {error}") from None
 
 
 def run_name(attrs: Mapping[str, Any]) -> str:
@@ -265,7 +275,8 @@ class Run:
         self.path = Path(path)
         with ResultsFile(self.path) as results:
             self.attrs: dict[str, Any] = results.attrs
-            self._table = results.table("study")
+            table = results.table("study")
+            self._table = None if table is None else self._as_read(*table)
             if self._table is not None:
                 self._cases = self._from_table(*self._table)
             else:
@@ -292,6 +303,17 @@ class Run:
     def sets(self) -> list[str]:
         """The `--set PATH=VALUE` changes the run was made with, in order."""
         return run_sets(self.attrs)
+
+    def _as_read(
+        self, columns: dict[str, np.ndarray], attrs: dict[str, Any]
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """The `/study` table with its `world` column as world ids (`study.as_read`)."""
+        try:
+            return study.as_read(columns), attrs
+        except (KeyError, ValueError) as error:
+            raise ResultsError(
+                f"{self.path}: the study table is damaged ({error}); run the experiment again"
+            ) from None
 
     def _from_table(
         self, columns: dict[str, np.ndarray], attrs: dict[str, Any]
@@ -324,7 +346,7 @@ class Run:
         if not self.is_study:
             raise QueryError(f"run {self.id} is not a study (its experiment has no `study`)")
         rows = [study.row(case.attrs, case.metrics) for case in self._cases.values()]
-        return study.columns(rows)[0]
+        return self._as_read(study.columns(rows)[0], {})[0]
 
     def study_definition(self) -> dict[str, Any]:
         """The study section the run was made from (as validated, JSON), and its `points`:
@@ -345,8 +367,9 @@ class Run:
 
     def study_dataset(self) -> xarray.Dataset:
         """The study table as an xarray Dataset over the dimensions `point`, `sample` and
-        `case` (the experiment's case ids): one variable per other column, NaN (or "")
-        where the run has no such case.
+        `case` (the experiment's case ids), with the coordinate `world` over (point,
+        sample), each world's id (`p0.s017`, "" for a world the run does not have): one
+        variable per other column, NaN (or "") where the run has no such case.
 
         Needs xarray (`pip install xarray`).
         """
@@ -360,9 +383,11 @@ class Run:
             np.array([names.index(name) for name in table["case"].tolist()]),
         )
         shape = (len(points), len(samples), len(names))
+        world = np.full(shape[:2], "", dtype=object)
+        world[at[:2]] = table["world"]
         variables = {}
         for column, values in table.items():
-            if column in ("point", "sample", "case"):
+            if column in ("point", "sample", "case", "world"):
                 continue
             if values.dtype == object:
                 grid = np.full(shape, "", dtype=object)
@@ -372,7 +397,12 @@ class Run:
                 grid = np.full(shape, np.nan)
             grid[at] = values
             variables[column] = (("point", "sample", "case"), grid)
-        coords = {"point": points, "sample": samples, "case": names}
+        coords = {
+            "point": points,
+            "sample": samples,
+            "case": names,
+            "world": (("point", "sample"), world),
+        }
         return xr.Dataset(variables, coords=coords, attrs={"run_id": self.id})
 
     def __repr__(self) -> str:
@@ -433,31 +463,38 @@ class Run:
     def worlds(self) -> list[str]:
         """The worlds of a study run, as its case ids end (`p0.s000`), in table order; []
         for a run of no study."""
-        found: dict[str, None] = {}
-        for case in self._cases.values():
-            base = case.summary.get("case")
-            if base is not None and "world" in case.summary:
-                found[case.id[len(base) + 1 :]] = None
-        return list(found)
+        found = (case.summary.get("world") for case in self._cases.values())
+        return list(dict.fromkeys(world for world in found if isinstance(world, str)))
 
     def world_records(self, world: str | None = None) -> tuple[str, dict[str, CaseData]]:
-        """One world of a study (`p0.s000`; None: its first) and its cases with their
-        signals loaded, by the experiment's case ids (`disturbed-neural-tnc`): a world's
-        cases are what the claims and the paper's figures read."""
+        """One world of a study (`p0.s000`, or padded otherwise: `p0.s0`; None: its
+        first) and its cases with their signals loaded, by the experiment's case ids
+        (`disturbed-neural-tnc`): a world's cases are what the claims and the paper's
+        figures read. `QueryError` for a run of no study, text that is not a world id and
+        a world the run does not have."""
         worlds = self.worlds()
         if not worlds:
             raise QueryError(f"run {self.id} is not a study: it has no worlds")
         world = worlds[0] if world is None else world
         if world not in worlds:
-            raise unknown("world", world, worlds, f"run {self.id}")
+            try:
+                numbers = parse_world(world)
+            except ValueError as error:
+                raise QueryError(
+                    f"{error}; run {self.id} has the worlds {worlds[0]} ... {worlds[-1]}"
+                ) from None
+            # the same point and sample padded otherwise (`p1.s2` for `p1.s002`)
+            same = [known for known in worlds if parse_world(known) == numbers]
+            if not same:
+                raise unknown("world", world, worlds, f"run {self.id}")
+            world = same[0]
         records = {}
         with ResultsFile(self.path) as results:
             for case in self._cases.values():
-                base = case.summary.get("case")
-                if base is not None and case.id == f"{base}.{world}":
+                if case.summary.get("world") == world:
                     record = results.case_data(case.id)
-                    record.case_id = base
-                    records[base] = record
+                    record.case_id = case.summary["case"]
+                    records[record.case_id] = record
         return world, records
 
     def claims(

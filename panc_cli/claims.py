@@ -13,6 +13,7 @@ table only (`evaluate_worlds`, `summarize`).
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import operator
@@ -22,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from panc_cli.keypaths import flat
 from panc_cli.metrics import (
     SETTLING_BAND,
     TAIL_WINDOW,
@@ -157,36 +159,42 @@ def claim_quantities(
 
 
 # The readings of docs/model.md (options, and values the paper does not give) whose
-# non-default value changes what a claim measures.
-DEFAULT_OPTIONS = {
-    ("disturbance", "sensors_see_disturbance"): True,
-    ("controllers", "knc", "on_singular"): "stop",
-    ("controllers", "knc", "law"): "lyapunov",
-    ("controllers", "knc", "network", "layout"): "diagonal",
-    ("controllers", "tnc", "inertia_network", "layout"): "diagonal",
-    ("controllers", "tnc", "robust_network", "layout"): "diagonal",
-    ("simulation", "integrator"): "euler",
-    ("trajectory", "kind"): "figure_eight",
-    ("trajectory", "theta_r"): "formula",
-    ("robot", "v0"): [0.0, 0.0],
-    ("controllers", "nnc", "H_hat0"): [0.0, 0.0],
-    ("controllers", "tnc", "H_hat0"): [0.0, 0.0],
-}
+# non-default value changes what a claim measures; their defaults are the schema's.
+OPTION_PATHS = (
+    "disturbance.sensors_see_disturbance",
+    "controllers.knc.on_singular",
+    "controllers.knc.law",
+    "controllers.knc.network.layout",
+    "controllers.tnc.inertia_network.layout",
+    "controllers.tnc.robust_network.layout",
+    "simulation.integrator",
+    "trajectory.kind",
+    "trajectory.theta_r",
+    "robot.v0",
+    "controllers.nnc.H_hat0",
+    "controllers.tnc.H_hat0",
+)
 
 
-_OPTION_PATHS = tuple(".".join(path) for path in DEFAULT_OPTIONS)
+@functools.cache
+def option_defaults() -> dict[str, Any]:
+    """The default of each of OPTION_PATHS, read from the schema (`config.Parameters`)."""
+    # Imported here: opening results (`import panc_cli`) does not load the schema.
+    from panc_cli.config import Parameters
+
+    defaults = flat(Parameters().model_dump(mode="json"))
+    return {path: defaults[path] for path in OPTION_PATHS}
 
 
 def claim_options(parameters: Mapping[str, Any]) -> list[str]:
-    """The options of `DEFAULT_OPTIONS` the case sets otherwise, as `path = value`."""
-    found = []
-    for path, default in DEFAULT_OPTIONS.items():
-        value: Any = parameters
-        for part in path:
-            value = value.get(part, default) if isinstance(value, dict) else default
-        if value != default:
-            found.append(f"{'.'.join(path)} = {value}")
-    return found
+    """The options of OPTION_PATHS that the case's parameters (JSON) set otherwise than
+    the schema's default, as `path = value`."""
+    own = flat(parameters)
+    return [
+        f"{path} = {own[path]}"
+        for path, default in option_defaults().items()
+        if own.get(path, default) != default
+    ]
 
 
 @dataclass(frozen=True)
@@ -577,7 +585,7 @@ def evaluate(cases: Mapping[str, ClaimCase]) -> list[ClaimResult]:
             result.context = context(claim.needs, cases, claim.tail)
             options = [
                 f"{option} in C({i})"
-                for path in _OPTION_PATHS
+                for path in OPTION_PATHS
                 for i in claim.needs
                 for option in cases[i].options
                 if option.startswith(f"{path} = ")

@@ -37,6 +37,7 @@ from pydantic import (
     model_validator,
 )
 
+from panc_cli.keypaths import flat
 from panc_cli.metrics import TAIL_WINDOW
 from panc_cli.signals import SIGNALS
 from panc_cli.vocabulary import (
@@ -52,6 +53,7 @@ from panc_cli.vocabulary import (
     paper_id,
     plural,
 )
+from panc_cli.world import world_case_id, world_id
 
 Real = Annotated[float, Strict(), Field(allow_inf_nan=False)]
 Positive = Annotated[float, Strict(), Field(gt=0, allow_inf_nan=False)]
@@ -1306,21 +1308,6 @@ def _resolve(
     )
 
 
-# Keys whose value takes one of several forms: compared whole, not key by key.
-WHOLE_VALUES = ("robot.q0",)
-
-
-def flat(value: Any, prefix: str = "") -> dict[str, Any]:
-    """A nested mapping (a model's JSON dump) as {dotted key path: leaf value}; lists, and
-    the keys of WHOLE_VALUES, stay leaves."""
-    if not isinstance(value, dict) or prefix in WHOLE_VALUES:
-        return {prefix: value}
-    out: dict[str, Any] = {}
-    for key, item in value.items():
-        out.update(flat(item, f"{prefix}.{key}" if prefix else str(key)))
-    return out
-
-
 def changes_from_defaults(case: Case) -> dict[str, tuple[Any, Any]]:
     """Every parameter of `case` that differs from the paper's value (docs/model.md), by
     key path: (the paper's value, or None where the paper has no such key; the case's)."""
@@ -1379,12 +1366,6 @@ def world_rng(seed: int, indices: tuple[int, ...], sample: int, path: str) -> np
     leave every other draw as it was, whatever runs it and in what order."""
     key = (*indices, sample, zlib.crc32(path.encode()))
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=key))
-
-
-def world_id(point: int, sample: int, study: Study) -> str:
-    """`p<point>.s<sample>`, zero-padded so that ids sort as the worlds do."""
-    p_width, s_width = len(str(study.points - 1)), len(str(study.samples - 1))
-    return f"p{point:0{p_width}d}.s{sample:0{s_width}d}"
 
 
 def _at(dump: dict[str, Any], parts: Sequence[str]) -> Any:
@@ -1524,7 +1505,7 @@ def _study_cases(
                 path: draw.draw(world_rng(study.seed, indices, sample, path), sizes.get(path))
                 for path, draw in study.vary.items()
             }
-            world = world_id(point, sample, study)
+            world = world_id(point, sample, study.points, study.samples)
             for dump, group in distinct:
                 for path, value in drawn.items():
                     dump = _with(dump, split[path], value)
@@ -1542,7 +1523,7 @@ def _study_cases(
                     )
                     out.append(
                         WorldCase.model_construct(
-                            case_id=f"{case.case_id}.{world}",
+                            case_id=world_case_id(case.case_id, world),
                             scenario=case.scenario,
                             knc_neural=case.knc_neural,
                             torque=case.torque,

@@ -36,6 +36,7 @@ from rich.text import Text
 from panc_cli import study
 from panc_cli.api import Case, QueryError, Run, SignalData, attribute_text, unknown
 from panc_cli.claims import NOT_REPRODUCED, REPRODUCED, ClaimResult, ClaimSummary
+from panc_cli.keypaths import flat
 
 FORMATS = ("table", "csv", "json")
 DATA_FORMATS = ("csv", "json")
@@ -63,7 +64,7 @@ def check_format(fmt: str, allowed: Sequence[str] = FORMATS) -> str:
     return fmt
 
 
-# `--where KEY=GLOB`, or a comparison of numbers: `robot.mass>25`, `sample<10`, `world==3`.
+# `--where KEY=GLOB`, or a comparison of numbers: `robot.mass>25`, `sample<10`, `point==3`.
 WHERE = re.compile(r"^\s*([^<>=!\s]+)\s*(<=|>=|==|!=|<|>|=)\s*(.*)$")
 COMPARE = {
     "<": lambda a, b: a < b,
@@ -291,15 +292,13 @@ def study_summary_table(run: Run, cases: Sequence[Case], metrics: Sequence[str])
     )
     columns = {
         key: np.array([case.value(key) for case in cases], dtype=object)
-        for key in ("case_id", "case", "point", "world")
+        for key in ("case", "point", "world")
     }
     for metric in metrics:
         values = np.array([case.metrics.get(metric, math.nan) for case in cases], dtype=float)
         for here in study.quantile_summary({**columns, metric: values}, metric):
-            worst = here["worst_case_id"]
-            world = worst[len(here["case"]) + 1 :] if worst else None
             table.rows.append(
-                [metric, *(here[c] for c in STUDY_COLUMNS[1:]), here["worst"], world]
+                [metric, *(here[c] for c in STUDY_COLUMNS[1:]), here["worst"], here["worst_world"]]
             )
     if run.attrs.get("status") == "complete":
         points = run.study_definition()["points"]
@@ -495,21 +494,12 @@ def study_claims_rich(
     return StudyClaimsView(list(summaries), list(points))
 
 
-def flatten_config(config: dict[str, Any]) -> dict[str, Any]:
-    """A resolved case config as {dotted path: value}: `controllers.tnc.Ks` for the
-    parameters (lists are values), and the case's own keys (`label`, ...) by name."""
-    flat: dict[str, Any] = {}
-
-    def walk(prefix: str, value: Any) -> None:
-        if isinstance(value, dict):
-            for key, item in value.items():
-                walk(f"{prefix}.{key}" if prefix else key, item)
-        else:
-            flat[prefix] = value
-
-    walk("", config.get("parameters", {}))
-    flat.update({key: value for key, value in config.items() if key != "parameters"})
-    return flat
+def _config_paths(case: Case) -> dict[str, Any]:
+    """A case's resolved config by key path: its parameters (`controllers.tnc.Ks`, a list
+    and `robot.q0` compared whole), then its own keys (`label`, ...) by name."""
+    config = case.config
+    own = {key: value for key, value in config.items() if key != "parameters"}
+    return {**flat(config.get("parameters", {})), **own}
 
 
 def _same(a: Any, b: Any) -> bool:
@@ -557,7 +547,7 @@ def diff_runs(
     names = select_metrics(run_a, metric_globs)
     unchanged = 0
     for case_id in both:
-        a, b = flatten_config(cases_a[case_id].config), flatten_config(cases_b[case_id].config)
+        a, b = _config_paths(cases_a[case_id]), _config_paths(cases_b[case_id])
         for key in [*a, *(k for k in b if k not in a)]:
             if not _same(a.get(key), b.get(key)):
                 parameters.rows.append([case_id, key, a.get(key), b.get(key)])

@@ -21,7 +21,9 @@ from panc_cli.claims import (
     ClaimCase,
     World,
 )
+from panc_cli.keypaths import flat
 from panc_cli.metrics import METRIC_NAMES
+from panc_cli.world import split_world_case_id
 
 # The case attributes (docs/results.md) a row keeps, under their column names.
 ROW_ATTRIBUTES = {
@@ -48,28 +50,15 @@ CLAIM_PREFIX = "claim_"
 QUANTITY_COLUMNS = frozenset(f"{CLAIM_PREFIX}{name}" for name in QUANTITIES)
 
 
-def value_columns(values: Mapping[str, Any]) -> dict[str, Any]:
-    """Swept and drawn values by key path as scalar columns: a list gives one column a
-    component, `robot.q0[2]`; a mapping one a key, `robot.q0.relative[0]`."""
-    out: dict[str, Any] = {}
-    for path, value in values.items():
-        if isinstance(value, Mapping):
-            out.update(value_columns({f"{path}.{k}": v for k, v in value.items()}))
-        elif isinstance(value, list):
-            for index, item in enumerate(value):
-                out.update(value_columns({f"{path}[{index}]": item}))
-        else:
-            out[path] = value
-    return out
-
-
 def row(attrs: Mapping[str, Any], metrics: Mapping[str, float]) -> dict[str, Any]:
-    """One case's row: its identity and world, then its swept and drawn values (from
+    """One case's row as the file keeps it: its identity and world (`world` the index
+    point × samples + sample, `as_read` gives its id), then its swept and drawn values (from
     `study_values`, JSON), then every metric, then its claim quantities (`claim_<name>`,
     every one of claims.QUANTITIES, None where the case has none) and options
     (`claim_options`, JSON) when its group keeps them."""
     out = {column: attrs[key] for key, column in ROW_ATTRIBUTES.items() if key in attrs}
-    out.update(value_columns(json.loads(attrs.get("study_values", "{}"))))
+    # the values by key path as scalar columns: `robot.q0[2]`, `robot.q0.relative[0]`
+    out.update(flat(json.loads(attrs.get("study_values", "{}")), components=True))
     known = [name for name in METRIC_NAMES if name in metrics]  # a group's are alphabetical
     ordered = known + sorted(set(metrics) - set(known))
     out.update({f"metric:{name}": metrics[name] for name in ordered})
@@ -78,6 +67,15 @@ def row(attrs: Mapping[str, Any], metrics: Mapping[str, float]) -> dict[str, Any
         out.update({f"{CLAIM_PREFIX}{name}": quantities.get(name) for name in QUANTITIES})
         out[OPTIONS_ATTRIBUTE] = attrs[OPTIONS_ATTRIBUTE]
     return out
+
+
+def as_read(table: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """A study table as readers give it: the file's `world` column (the index
+    point × samples + sample) replaced by each row's world id (`p0.s017`, read from its
+    case id), the same in every frame, dataset and command. ValueError for a case id
+    that is not a world case's."""
+    ids = [split_world_case_id(case_id)[1] for case_id in table["case_id"].tolist()]
+    return {**table, "world": np.array(ids, dtype=object)}
 
 
 def columns(rows: Sequence[Mapping[str, Any]]) -> tuple[dict[str, np.ndarray], list[str]]:
@@ -145,8 +143,7 @@ def quantile_summary(
                 q05=float(np.quantile(kept, 0.05)),
                 q95=float(np.quantile(kept, 0.95)),
                 worst=float(kept.max()),
-                worst_world=int(table["world"][worst]),
-                worst_case_id=str(table["case_id"][worst]),
+                worst_world=str(table["world"][worst]),
             )
         else:
             here.update(
@@ -155,17 +152,16 @@ def quantile_summary(
                 q95=math.nan,
                 worst=math.nan,
                 worst_world=None,
-                worst_case_id=None,
             )
         out.append(here)
     return out
 
 
 def claim_worlds(table: Mapping[str, np.ndarray]) -> list[World]:
-    """The worlds of a study's table, in its order, each with its cases as the claims read
-    them: status and kind from their columns, the claim quantities from the `claim_<name>`
-    columns (NaN where a case has none; absent, `ClaimCase.unrecorded`, for a quantity a
-    table written before it was added has no column of) and the options from
+    """The worlds of a study's table (`as_read`), in its order, each with its cases as the
+    claims read them: status and kind from their columns, the claim quantities from the
+    `claim_<name>` columns (NaN where a case has none; absent, `ClaimCase.unrecorded`, for
+    a quantity a table written before it was added has no column of) and the options from
     `claim_options` (a table written by a runner that kept them: KeyError otherwise)."""
     lists = {name: values.tolist() for name, values in table.items()}
     named = {name: f"{CLAIM_PREFIX}{name}" for name in QUANTITIES}
@@ -174,9 +170,8 @@ def claim_worlds(table: Mapping[str, np.ndarray]) -> list[World]:
     timed = "steps_completed" in lists and "dt" in lists
     absent = [math.nan] * len(lists["case_id"])
     worlds: dict[str, World] = {}
-    for index, case_id in enumerate(lists["case_id"]):
+    for index, world_id in enumerate(lists["world"]):
         case = lists["case"][index]
-        world_id = case_id[len(case) + 1 :]
         if world_id not in worlds:
             point, sample = lists["point"][index], lists["sample"][index]
             worlds[world_id] = World(world_id, point, sample, {})

@@ -19,9 +19,10 @@ from test_reliability_crash import assert_same_case
 
 from panc_cli import open_store
 from panc_cli.config import STUDY_STORE, ConfigError, WorldCase, parse_experiment
+from panc_cli.keypaths import flat
 from panc_cli.signals import SIGNALS
 from panc_cli.store import PARTIAL, ResultsFile
-from panc_cli.study import columns, value_columns
+from panc_cli.study import columns
 
 # The issue's example, on the paper's twelve cases.
 ISSUE_STUDY = """\
@@ -528,8 +529,8 @@ def test_a_value_swept_over_two_forms_keeps_both_in_the_table() -> None:
     """`robot.v0` swept over [[0.1, 0.0], reference]: numbers in robot.v0[0] and [1]
     (NaN where the point says reference), the text in robot.v0 ("" where it is numbers)."""
     rows = [
-        {"case_id": "a", **value_columns({"robot.v0": [0.1, 0.0]})},
-        {"case_id": "b", **value_columns({"robot.v0": "reference"})},
+        {"case_id": "a", **flat({"robot.v0": [0.1, 0.0]}, components=True)},
+        {"case_id": "b", **flat({"robot.v0": "reference"}, components=True)},
     ]
     table, _ = columns(rows)
     np.testing.assert_array_equal(table["robot.v0[0]"], [0.1, np.nan])

@@ -17,6 +17,7 @@ from panc_cli.metrics import CaseData
 from panc_cli.report.figures import draw_signal, drawing, safe_id
 from panc_cli.signals import BY_NAME
 from panc_cli.store import ResultsError
+from panc_cli.world import world_case_id
 
 SUFFIXES = (".png", ".svg")
 PNG_DPI = 150  # a FIG_SIZE figure is then 1200 x 750 pixels
@@ -70,7 +71,7 @@ def _cases(run: Run, globs: Sequence[str], signal: str, world: str | None) -> li
     for case_id in _matching(list(records), globs, f"{run.id}, world {picked}"):
         record = records[case_id]
         if signal not in record.signals:  # the case's own words: not kept, or not TNC
-            run.case(f"{case_id}.{picked}").signal(signal)
+            run.case(world_case_id(case_id, picked)).signal(signal)
         values = {signal: record.signals[signal]}
         found.append(CaseData(case_id, record.status, record.time, values, {}, record.attrs))
     return found

@@ -23,6 +23,7 @@ from panc_cli.report.figures import Group, control_name, group_cases
 from panc_cli.report.worlds import Study, load_study
 from panc_cli.signals import BY_NAME, SIGNALS
 from panc_cli.store import ResultsError
+from panc_cli.world import world_case_id
 
 PROVENANCE = (
     ("run id", "run_id"),
@@ -151,7 +152,7 @@ def load_report(
         world, records = run.world_records(world)
         figures_note = _signals_not_kept(world, records)
         attrs = {**run.attrs, "study_world": world, "worlds": len(run.worlds())}
-        metrics = {base: run.case(f"{base}.{world}").metrics for base in records}
+        metrics = {base: run.case(world_case_id(base, world)).metrics for base in records}
     else:
         records, attrs = run.records(), run.attrs
         metrics = {case.id: case.metrics for case in run.cases()}
@@ -193,7 +194,8 @@ def rerun_command(world: str) -> str:
     """The command that runs world `world` of a study again alone, with every signal (the
     same draws: docs/studies.md)."""
     every = ", ".join(s.name for s in SIGNALS)
-    return f"panc run EXPERIMENTS.yaml --only '*.{world}' --set 'study.store=[{every}]'"
+    only = world_case_id("*", world)
+    return f"panc run EXPERIMENTS.yaml --only '{only}' --set 'study.store=[{every}]'"
 
 
 def number(value: float) -> str:

@@ -77,10 +77,8 @@ class Study:
 
     @property
     def worlds(self) -> np.ndarray:
-        """(rows,) the world id of each row, as the case ids end (`p0.s017`)."""
-        return np.array(
-            [i[len(c) + 1 :] for i, c in zip(self.table["case_id"], self.table["case"])]
-        )
+        """(rows,) the world id of each row (`p0.s017`)."""
+        return self.table["world"]
 
     def rows(self, case: str, point: int) -> np.ndarray:
         """(rows,) bool: the rows of `case` at sweep point `point`."""
