@@ -337,10 +337,11 @@ class Run:
         )
 
     def study_table(self) -> dict[str, np.ndarray]:
-        """The study's table as columns of one value per case: `case_id`, `case`, `world`,
-        `point`, `sample`, `status`, ..., a column per swept or drawn scalar (`robot.q0[2]`)
-        and one per metric. A run still being written has no `/study` group yet: its rows
-        are made from its finished case groups. `QueryError` for a run of no study."""
+        """The study's table as columns of one value per case: `case_id`, `case`, `world`
+        (its id, `p0.s017`), `point`, `sample`, `status`, ..., a column per swept or drawn
+        scalar (`robot.q0[2]`) and one per metric. A run still being written has no
+        `/study` group yet: its rows are made from its finished case groups. `QueryError`
+        for a run of no study."""
         if self._table is not None:
             return self._table[0]
         if not self.is_study:
