@@ -111,7 +111,7 @@ class Case:
         self.metrics = metrics
         if summary is None:
             assert attrs is not None  # a case is made from its attributes or its row
-            summary = {**attrs, **_world_columns(attrs)}
+            summary = {**attrs, **_world_columns(attrs, run.path)}
         self.summary = summary
         self._signal_names: list[str] | None = None
 
@@ -227,21 +227,19 @@ class Case:
         return xr.Dataset(variables, coords=coords, attrs={"run_id": self.run.id, **attrs})
 
 
-def _world_columns(attrs: Mapping[str, Any]) -> dict[str, Any]:
+def _world_columns(attrs: Mapping[str, Any], path: Path) -> dict[str, Any]:
     """A study case's world as its `/study` row names it, as read (`world` its id,
-    `point`, `robot.mass`, ...); nothing for a case of no study."""
+    `point`, `robot.mass`, ...); nothing for a case of no study. `ResultsError` for a
+    case of the file at `path` whose id has no world."""
     if "study_case" not in attrs:
         return {}
     found = {k: v for k, v in study.row(attrs, {}).items() if k not in attrs}
-    return {**found, "world": _world_of(str(attrs.get("case_id")))}
-
-
-def _world_of(case_id: str) -> str:
-    """The world id of a study case's id read from a file (`ResultsError` if it has none)."""
     try:
-        return split_world_case_id(case_id)[1]
+        return {**found, "world": split_world_case_id(str(attrs.get("case_id")))[1]}
     except ValueError as error:
-        raise ResultsError(f"the results file is damaged: {error}") from None
+        raise ResultsError(
+            f"{path}: the results file is damaged ({error}); run the experiment again"
+        ) from None
 
 
 def run_name(attrs: Mapping[str, Any]) -> str:

@@ -4,8 +4,10 @@ every frame, dataset and command of a study run (docs/studies.md)."""
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
 from conftest import panc_process, short_text
@@ -133,3 +135,18 @@ def test_every_command_gives_the_world_as_its_id(study_run: Path) -> None:
     assert refused.returncode == 2
     assert "'1.7' is not a world id: a world is p<point>.s<sample>" in refused.stderr
     assert "p0.s00 ... p1.s10" in refused.stderr and "Traceback" not in refused.stderr
+
+
+def test_a_study_table_whose_case_id_has_no_world_is_refused_as_damaged(
+    study_run: Path, tmp_path: Path
+) -> None:
+    crafted = tmp_path / study_run.name
+    shutil.copy(study_run, crafted)
+    with h5py.File(crafted, "r+") as file:
+        ids = file["study/case_id"].asstr()[()].tolist()
+        ids[3] = "nominal-plain-ctc"
+        del file["study/case_id"]
+        file["study"].create_dataset("case_id", data=ids, dtype=h5py.string_dtype())
+    done = panc_process("query", "metrics", str(crafted))
+    assert done.returncode == 2, done.stderr
+    assert "the study table is damaged" in done.stderr and "Traceback" not in done.stderr
