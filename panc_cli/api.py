@@ -33,7 +33,7 @@ from panc_cli.claims import (
     summarize,
 )
 from panc_cli.metrics import METRIC_NAMES, CaseData
-from panc_cli.signals import BY_NAME, column_name, equation
+from panc_cli.signals import BY_NAME, column_name, equation, owner, records
 from panc_cli.store import COMPONENT_AXES, ResultsError, ResultsFile, list_runs, resolve_run
 from panc_cli.vocabulary import closest_first, knc_variant
 
@@ -166,19 +166,17 @@ class Case:
                 time, values, components = results.signal(self.id, name)
             except KeyError:
                 names = results.signal_names(self.id)
-                if (
-                    name in BY_NAME
-                    and "case" in self.summary
-                    and (self.summary.get("torque") == "tnc" or not BY_NAME[name].tnc_only)
-                ):
+                torque = self.summary.get("torque")
+                if name in BY_NAME and "case" in self.summary and records(torque, name):
                     raise QueryError(
                         f"signal {name!r} was not kept for case {self.id}: a study keeps the "
                         f"signals of its `store`, here: {', '.join(names) or 'none'}"
                     ) from None
-                if name in BY_NAME and BY_NAME[name].tnc_only:
+                only = owner(name)
+                if only is not None:
                     raise QueryError(
-                        f"signal {name!r} is recorded in TNC cases only, and case {self.id} "
-                        f"uses {self.summary.get('torque')}; its signals are: {', '.join(names)}"
+                        f"signal {name!r} is recorded in {only.upper()} cases only, and "
+                        f"case {self.id} uses {torque}; its signals are: {', '.join(names)}"
                     ) from None
                 raise unknown("signal", name, names, f"case {self.id}") from None
         signal = BY_NAME[name]

@@ -31,7 +31,8 @@ from panc_cli.metrics import (
     tail_mask,
     total_variation,
 )
-from panc_cli.vocabulary import KNC_VARIANTS, TORQUES, is_paper_case, paper_id
+from panc_cli.status import Status
+from panc_cli.vocabulary import KNC_VARIANTS, PAPER_TORQUES, is_paper_case, paper_id
 
 REPRODUCED = "reproduced"
 NOT_REPRODUCED = "not reproduced"
@@ -273,7 +274,7 @@ def _inertia_error(case: ClaimCase, k: int) -> float:
     return abs(_q(case, f"final_H_hat_{k + 1}") - true) / true
 
 
-NOMINAL = tuple(paper_id("nominal", neural, t) for neural in (False, True) for t in TORQUES)
+NOMINAL = tuple(paper_id("nominal", neural, t) for neural in (False, True) for t in PAPER_TORQUES)
 
 
 def _p1(c: Mapping[str, ClaimCase]) -> list[Check]:
@@ -288,7 +289,7 @@ def _p1(c: Mapping[str, ClaimCase]) -> list[Check]:
 
 def _p2(c: Mapping[str, ClaimCase]) -> list[Check]:
     checks = []
-    for t in ("ctc", "nnc", "tnc"):
+    for t in PAPER_TORQUES:
         i = f"nominal-neural-{t}"
         for k in (0, 1):
             value = abs(_q(c[i], f"mean_P_hat_v_{k + 1}"))
@@ -350,7 +351,7 @@ def _p6(c: Mapping[str, ClaimCase]) -> list[Check]:
             "<=",
             0.005,
         )
-        for t in ("ctc", "nnc", "tnc")
+        for t in PAPER_TORQUES
     ]
 
 
@@ -499,7 +500,7 @@ def _unfit(case_id: str, case: ClaimCase | None) -> str | None:
     case under a paper id (a custom case may take any free id)."""
     if case is None:
         return "missing"
-    if case.status != "ok":
+    if case.status != Status.OK:
         return case.status
     if not is_paper_case(case_id, case.scenario, case.knc_neural, case.torque):
         return "not the paper's case of that name"

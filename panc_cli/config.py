@@ -37,14 +37,14 @@ from pydantic import (
     model_validator,
 )
 
+from panc_cli.laws import LAW, LAWS
 from panc_cli.metrics import TAIL_WINDOW
 from panc_cli.signals import SIGNALS
 from panc_cli.vocabulary import (
-    CONTROL_LABEL,
     KNC_VARIANTS,
     PAPER_ID,
+    PAPER_TORQUES,
     SCENARIOS,
-    TORQUES,
     KncVariant,
     Scenario,
     Torque,
@@ -367,6 +367,14 @@ class Controllers(Strict_):
     tnc: TNC = TNC()
 
 
+# Each torque law's parameters are the model of its field: controllers.<name>.
+if tuple(Controllers.model_fields) != ("knc", *(law.name for law in LAWS)):
+    raise RuntimeError(
+        "config.Controllers needs knc, then one field per torque law of panc_cli.laws "
+        "named as the law, in its order, whose model holds the law's parameters"
+    )
+
+
 class Metrics(Strict_):
     tail_window: Positive = Field(
         TAIL_WINDOW, description="the metrics' `tail`: the last this many seconds, s"
@@ -390,7 +398,7 @@ PARAMETER_SECTIONS = tuple(Parameters.model_fields)
 class Grid(Strict_):
     scenario: list[Scenario] = list(SCENARIOS)
     knc: list[KncVariant] = list(KNC_VARIANTS)
-    torque: list[Torque] = list(TORQUES)
+    torque: list[Torque] = list(PAPER_TORQUES)
 
     @field_validator("scenario", "knc", "torque")
     @classmethod
@@ -1295,7 +1303,7 @@ def _resolve(
             reporter.pydantic([item], Parameters, merged, prefix)
         return None
     neural = kind.knc == "neural"
-    label = f"{CONTROL_LABEL[kind.torque]}, KNC {'with' if neural else 'without'} neural term"
+    label = f"{LAW[kind.torque].label}, KNC {'with' if neural else 'without'} neural term"
     return Case(
         case_id=case_id,
         scenario=kind.scenario,

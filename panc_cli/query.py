@@ -36,6 +36,7 @@ from rich.text import Text
 from panc_cli import study
 from panc_cli.api import Case, QueryError, Run, SignalData, attribute_text, unknown
 from panc_cli.claims import NOT_REPRODUCED, REPRODUCED, ClaimResult, ClaimSummary
+from panc_cli.status import Status
 
 FORMATS = ("table", "csv", "json")
 DATA_FORMATS = ("csv", "json")
@@ -200,7 +201,7 @@ def runs_table(runs: Sequence[Run], latest: Mapping[Path, Sequence[str]] | None 
                 run.name,
                 run.attrs.get("status"),
                 len(statuses),
-                statuses.count("ok"),
+                statuses.count(Status.OK),
                 " ".join(run.selection),
                 "; ".join(run.sets),
                 " ".join((latest or {}).get(run.path, ())),

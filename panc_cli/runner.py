@@ -33,6 +33,7 @@ from panc_cli.config import Case, Experiment, WorldCase
 from panc_cli.engine.simulate import CaseResult, failed, run_batch, steps_of
 from panc_cli.executors import Executor, LocalExecutor, Recorded, SchedulerLost
 from panc_cli.metrics import CaseData, compute_metrics
+from panc_cli.status import Status
 from panc_cli.store import (
     PARTIAL,
     ResultsError,
@@ -278,8 +279,8 @@ def _run(
     if note:
         console.print(note, markup=False)
     not_ok = [(case_id, *writer.case_status(case_id)) for case_id in kept]
-    not_ok = [item for item in not_ok if item[1] != "ok"]
-    not_ok += [(r.case.case_id, r.status, r.message) for r in results if r.status != "ok"]
+    not_ok = [item for item in not_ok if item[1] != Status.OK]
+    not_ok += [(r.case.case_id, r.status, r.message) for r in results if r.status != Status.OK]
     path = writer.close("complete")
     return RunOutcome(path, results, not_ok)
 
@@ -397,7 +398,7 @@ def _short_tails(results: Sequence[CaseResult]) -> str:
     short = [
         r.case.parameters.metrics.tail_window
         for r in results
-        if r.status == "ok" and r.time[-1] - r.time[0] < r.case.parameters.metrics.tail_window
+        if r.status == Status.OK and r.time[-1] - r.time[0] < r.case.parameters.metrics.tail_window
     ]
     if not short:
         return ""

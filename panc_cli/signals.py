@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from panc_cli.laws import LAW, LAWS
+
 
 @dataclass(frozen=True)
 class Signal:
@@ -12,7 +14,6 @@ class Signal:
     components: tuple[str, ...]
     units: tuple[str, ...]
     equation: str
-    tnc_only: bool = False
 
 
 _POSE = ("x", "y", "theta")
@@ -42,21 +43,37 @@ SIGNALS: tuple[Signal, ...] = (
     Signal("P_hat_v", "KNC neural output", _CHANNEL, _VEL_UNITS, "(52)"),
     Signal("d_v", "kinematic disturbance", _VEL, _VEL_UNITS, "(80)"),
     Signal("tau_p", "friction disturbance", _CHANNEL, _TORQUE_UNITS, "(81)"),
-    Signal("s", "filtered tracking error", _CHANNEL, _VEL_UNITS, "(61)", tnc_only=True),
-    Signal("P_hat_s", "TNC robust-term output", _CHANNEL, _TORQUE_UNITS, "(65)", tnc_only=True),
+    Signal("s", "filtered tracking error", _CHANNEL, _VEL_UNITS, "(61)"),
+    Signal("P_hat_s", "TNC robust-term output", _CHANNEL, _TORQUE_UNITS, "(65)"),
 )
 BY_NAME = {signal.name: signal for signal in SIGNALS}
+# A law's own signals are recorded by its cases only; every case records the others.
+_OWNED = {name for law in LAWS for name in law.own_signals}
+if _OWNED - set(BY_NAME):
+    raise RuntimeError(f"panc_cli.laws names unknown signals: {sorted(_OWNED - set(BY_NAME))}")
 
-# The torque and the inertia estimate come from the case's own torque law.
-_BY_TORQUE = {
-    "tau": {"ctc": "(85)", "nnc": "(88)", "tnc": "(62)"},
-    "H_hat": {"ctc": "(85)", "nnc": "(89)", "tnc": "(62)"},
-}
+
+def owner(name: str) -> str | None:
+    """The name of the one torque law whose cases alone record signal `name`, or None."""
+    return next((law.name for law in LAWS if name in law.own_signals), None)
+
+
+def records(torque: str, name: str) -> bool:
+    """Whether a case of torque law `torque` records signal `name` (a study may still
+    not keep it)."""
+    return name not in _OWNED or owner(name) == torque
+
+
+def recorded(torque: str) -> tuple[Signal, ...]:
+    """The signals a case of torque law `torque` records, in SIGNALS' order."""
+    return tuple(signal for signal in SIGNALS if records(torque, signal.name))
 
 
 def equation(name: str, torque: str) -> str:
-    """The paper's equation number of a signal in a case of torque law `torque`."""
-    return _BY_TORQUE.get(name, {}).get(torque, BY_NAME[name].equation)
+    """The paper's equation number of a signal in a case of torque law `torque`: the
+    torque and the inertia estimate come from the law's own equations."""
+    law = LAW[torque]
+    return {"tau": law.tau_equation, "H_hat": law.H_hat_equation}.get(name, BY_NAME[name].equation)
 
 
 def column_name(name: str, component: str, unit: str) -> str:

@@ -1,7 +1,8 @@
 """The words every layer shares: the paper's case kinds, their ids and labels.
 
-A case is a scenario x a KNC variant x a torque law (docs/results.md). The experiment
-file and case ids say `plain` or `neural`; the results file stores the bool `knc_neural`.
+A case is a scenario x a KNC variant x a torque law (docs/results.md; the laws are
+declared in panc_cli.laws). The experiment file and case ids say `plain` or `neural`;
+the results file stores the bool `knc_neural`.
 """
 
 from __future__ import annotations
@@ -11,13 +12,15 @@ import re
 from collections.abc import Iterable, Sequence
 from typing import Literal, get_args
 
+from panc_cli.laws import LAWS, PAPER_LAWS
+
 Scenario = Literal["nominal", "disturbed"]
 KncVariant = Literal["plain", "neural"]
-Torque = Literal["ctc", "nnc", "tnc"]
 SCENARIOS: tuple[str, ...] = get_args(Scenario)
 KNC_VARIANTS: tuple[str, ...] = get_args(KncVariant)
-TORQUES: tuple[str, ...] = get_args(Torque)
-CONTROL_LABEL = {"ctc": "Control 1", "nnc": "Control 2", "tnc": "Control 3"}
+TORQUES: tuple[str, ...] = tuple(law.name for law in LAWS)
+PAPER_TORQUES: tuple[str, ...] = tuple(law.name for law in PAPER_LAWS)
+Torque = Literal[TORQUES]  # type: ignore[valid-type]  # the declared laws' names
 PAPER_ID = re.compile(
     rf"^({'|'.join(SCENARIOS)})-({'|'.join(KNC_VARIANTS)})-({'|'.join(TORQUES)})$"
 )

@@ -10,7 +10,7 @@ from conftest import panc_process, run_main, write_run
 
 from panc_cli.api import Run
 from panc_cli.config import parse_experiment
-from panc_cli.report.figures import COLOUR
+from panc_cli.laws import LAW
 from panc_cli.report.plot import default_path, matching_cases
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -41,7 +41,7 @@ def test_several_cases_overlay_in_the_reports_colours(short_run: Path, tmp_path:
         assert f">{case_id}<" in svg
     assert ">nominal-plain-tnc<" in svg
     strokes = set(re.findall(r"stroke: (#[0-9a-f]{6})", svg))
-    assert {COLOUR[t].lower() for t in ("ctc", "nnc", "tnc")} <= strokes
+    assert {LAW[t].colour.lower() for t in ("ctc", "nnc", "tnc")} <= strokes
     # the two TNC cases differ by their line style: one of them is dashed
     assert "stroke-dasharray" in svg
 

@@ -9,7 +9,8 @@ same, bit for bit, whatever the batch, the thread count or the chunking of the s
 The laws and the kernel share this one file on purpose: numba keys a cached kernel to the
 source file that defines it, and does not notice a change in a function it calls from
 another file. Everything the compiled code reads (laws, layouts, constants) is here, but
-for the recorded signals' order, which comes from `panc_cli.signals`.
+for the recorded signals' order and the torque laws' codes, written out here too and
+checked against `panc_cli.signals` and `panc_cli.laws` at import.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
+from panc_cli import laws
 from panc_cli.signals import SIGNALS
 
 # Every compiled function: cached on disk, and IEEE arithmetic (a division by zero gives an
@@ -31,10 +33,14 @@ SINGULAR_TOLERANCE = 1e-9
 # With on_singular = floor, B0sigma^-1 divides by at least this instead.
 SINGULAR_FLOOR = 1e-3
 
-# A robot's status. RUNNING until it ends; the other three are its result.
+# A robot's status. RUNNING until it ends; the other three are its result
+# (panc_cli.status words them, through engine/simulate.py).
 RUNNING, OK, DIVERGED, SINGULAR = 0, 1, 2, 3
+# The option value of each torque law's branch in `_robot`: panc_cli.laws' codes.
 CTC, NNC, TNC = 0, 1, 2
-TORQUE_CODES = {"ctc": CTC, "nnc": NNC, "tnc": TNC}
+BRANCHES = (laws.CTC, CTC), (laws.NNC, NNC), (laws.TNC, TNC)
+if {law for law, _ in BRANCHES} != set(laws.LAWS) or any(law.code != c for law, c in BRANCHES):
+    raise RuntimeError("kernel: every torque law of panc_cli.laws needs a branch of its code")
 
 
 def _columns(names_widths: tuple[tuple[str, int], ...]) -> dict[str, int]:

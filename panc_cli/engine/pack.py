@@ -15,6 +15,7 @@ import numpy as np
 
 from panc_cli.config import Case, Circle, FigureEight, Line, Network, Parameters, RelativeStart
 from panc_cli.engine import kernel
+from panc_cli.laws import LAW
 
 
 def steps_of(case: Case) -> int:
@@ -155,7 +156,7 @@ def _options(case: Case) -> list[int]:
     """One row of kernel.OPTIONS for `case`, in its order."""
     p = case.parameters
     values = {
-        "torque": kernel.TORQUE_CODES[case.torque],
+        "torque": LAW[case.torque].code,
         "neural": case.knc_neural,
         "floor": p.controllers.knc.on_singular == "floor",
         "disturbed": case.scenario == "disturbed",

@@ -17,7 +17,8 @@ import numpy as np
 from panc_cli.config import ROW_BYTES, Case
 from panc_cli.engine import kernel
 from panc_cli.engine.pack import Packed, batch_key, pack, record_steps, steps_of
-from panc_cli.signals import SIGNALS
+from panc_cli.signals import recorded
+from panc_cli.status import Status
 
 __all__ = [
     "CaseResult",
@@ -39,7 +40,8 @@ FIRST_GUESS_RATE = 1e5
 # The recording of one batch is held in memory until its cases are written; bytes at
 # most. A study's peak memory is about this plus the process (benchmarks/study.py).
 RECORDING_BYTES = 256 * 2**20
-STATUS = {kernel.OK: "ok", kernel.DIVERGED: "diverged", kernel.SINGULAR: "singular"}
+# The kernel's result codes as statuses: the one place that maps them.
+STATUS = {kernel.OK: Status.OK, kernel.DIVERGED: Status.DIVERGED, kernel.SINGULAR: Status.SINGULAR}
 
 
 @dataclass
@@ -52,7 +54,7 @@ class CaseResult:
     """
 
     case: Case
-    status: str
+    status: Status
     message: str
     steps_completed: int
     time: np.ndarray
@@ -82,8 +84,8 @@ def plan_batches(
 
 def failed(cases: Sequence[Case], error: Exception) -> list[CaseResult]:
     """The results of a batch that raised `error`: every case `failed`, with no signals."""
-    message = f"the batch of {len(cases)} cases failed: {type(error).__name__}: {error}"
-    return [CaseResult(case, "failed", message, 0, np.zeros(0), {}) for case in cases]
+    message = Status.FAILED.message(cases=len(cases), error=f"{type(error).__name__}: {error}")
+    return [CaseResult(case, Status.FAILED, message, 0, np.zeros(0), {}) for case in cases]
 
 
 class _Arrays:
@@ -174,14 +176,14 @@ def _result(case: Case, arrays: _Arrays, row: int, wall_time_s: float) -> CaseRe
     # Views of the batch's recording, not copies: a batch is held in memory once.
     signals = {
         s.name: recording[:, kernel.R[s.name] : kernel.R[s.name] + len(s.components)]
-        for s in SIGNALS
-        if not s.tnc_only or case.torque == "tnc"
+        for s in recorded(case.torque)
     }
-    step = int(arrays.info[row, 0]) if code != kernel.OK else arrays.packed.n
+    status = STATUS[code]
+    step = int(arrays.info[row, 0]) if status != Status.OK else arrays.packed.n
     return CaseResult(
         case=case,
-        status=STATUS[code],
-        message=_message(case, code, arrays.info[row]),
+        status=status,
+        message=_message(case, status, arrays.info[row]),
         steps_completed=step,
         time=recording[:, kernel.R_T].copy(),
         signals=signals,
@@ -189,25 +191,22 @@ def _result(case: Case, arrays: _Arrays, row: int, wall_time_s: float) -> CaseRe
     )
 
 
-def _message(case: Case, code: int, info: np.ndarray) -> str:
-    """What a robot's status code and details say, in words; '' for ok."""
+def _message(case: Case, status: Status, info: np.ndarray) -> str:
+    """What a robot's status and details say, in words (its form); '' for ok."""
     dt = case.parameters.simulation.dt
     k = int(info[0])
-    if code == kernel.SINGULAR:
+    if status == Status.SINGULAR:
         D, D_previous = info[1], info[2]
         before = f" (was {D_previous:.3g} a step before)" if k else ""
-        return (
-            f"B0sigma singular at t = {k * dt:.3f} s: k2 x~ + k3 = {D:.3g}{before}; "
-            "set controllers.knc.on_singular: floor to go on"
-        )
-    if code == kernel.DIVERGED:
+        return status.message(t=k * dt, D=D, before=before)
+    if status == Status.DIVERGED:
         speed, mask = info[1], int(info[3])
         names = [name for j, name in enumerate(kernel.STATES) if mask >> j & 1]
         bound = case.parameters.simulation.divergence_bound
-        what = (
+        cause = (
             f"{', '.join(names)} not finite"
             if names
             else f"|v| = {speed:.3g} exceeds the bound {bound:g}"
         )
-        return f"diverged at t = {(k + 1) * dt:.3f} s: {what}"
-    return ""
+        return status.message(t=(k + 1) * dt, cause=cause)
+    return status.message()

@@ -27,13 +27,14 @@ from matplotlib.figure import Figure
 from matplotlib.text import Text
 from matplotlib.transforms import offset_copy
 
+from panc_cli.laws import CTC, LAW
 from panc_cli.metrics import CaseData, true_inertia
 from panc_cli.report.textcache import shared_text
-from panc_cli.signals import BY_NAME
-from panc_cli.vocabulary import CONTROL_LABEL, TORQUES, is_paper_case, knc_variant
+from panc_cli.signals import BY_NAME, records
+from panc_cli.status import Status
+from panc_cli.vocabulary import TORQUES, is_paper_case, knc_variant
 
 # One colour per control, everywhere (Okabe-Ito, distinguishable with colour blindness).
-COLOUR = {"ctc": "#0072B2", "nnc": "#D55E00", "tnc": "#009E73"}
 # References dashed black, over the controls' lines so that they stay visible.
 REFERENCE = {"color": "black", "linestyle": "--", "linewidth": 1.0, "zorder": 2.5}
 LINE_WIDTH = 1.1
@@ -279,9 +280,8 @@ def thin(values: np.ndarray, points: int = XY_POINTS) -> np.ndarray:
 
 def control_name(case: CaseData) -> str:
     """'Control 1 (CTC)', with the status when the case did not end ok."""
-    torque = case.attrs["torque"]
-    name = f"{CONTROL_LABEL[torque]} ({torque.upper()})"
-    return name if case.status == "ok" else f"{name}, {case.status}"
+    name = LAW[case.attrs["torque"]].title
+    return name if case.status == Status.OK else f"{name}, {case.status}"
 
 
 def _units(text: str) -> str:
@@ -404,8 +404,8 @@ def _series(ax: Axes, case: CaseData, values: np.ndarray, **style: object) -> No
 
 def _control_style(case: CaseData) -> dict[str, object]:
     """The line style of a case's own signals: its control's colour, dotted if not ok."""
-    style: dict[str, object] = {"color": COLOUR[case.attrs["torque"]], "linewidth": LINE_WIDTH}
-    if case.status != "ok":
+    style: dict[str, object] = {"color": LAW[case.attrs["torque"]].colour, "linewidth": LINE_WIDTH}
+    if case.status != Status.OK:
         style["linestyle"] = ":"
     return style
 
@@ -444,7 +444,7 @@ def _draw_cases(ax: Axes, cases: Sequence[CaseData], name: str, k: int) -> None:
     for case in cases:
         values = case.signals[name][:, k]
         _series(ax, case, values, label=plain(control_name(case)), **_control_style(case))
-    ok = [c.signals[name][:, k] for c in cases if c.status == "ok"]
+    ok = [c.signals[name][:, k] for c in cases if c.status == Status.OK]
     if ok and len(ok) < len(cases):
         _set_range(ax, np.concatenate(ok))
 
@@ -452,7 +452,7 @@ def _draw_cases(ax: Axes, cases: Sequence[CaseData], name: str, k: int) -> None:
 def draw_signal(title: str, cases: Sequence[CaseData], name: str) -> Figure:
     """Signal `name` (N, components) of each case against time, a row per component.
 
-    Each case in its control's colour (COLOUR); cases of the same control are told apart
+    Each case in its control's colour (its law's); cases of the same control are told apart
     by the line style (OVERLAY_STYLES) and the legend, which names each case.
     """
     figure, axes = _new_figure(title, cases[0].signals[name].shape[1], 1)
@@ -464,10 +464,12 @@ def draw_signal(title: str, cases: Sequence[CaseData], name: str) -> Figure:
             "linestyle": OVERLAY_STYLES[of_control[torque] % len(OVERLAY_STYLES)],
         }
         of_control[torque] += 1
-        label = plain(case.case_id if case.status == "ok" else f"{case.case_id}, {case.status}")
+        label = plain(
+            case.case_id if case.status == Status.OK else f"{case.case_id}, {case.status}"
+        )
         for k, ax in enumerate(axes[:, 0]):
             _series(ax, case, case.signals[name][:, k], label=label, **style)
-    ok = [c.signals[name] for c in cases if c.status == "ok"]
+    ok = [c.signals[name] for c in cases if c.status == Status.OK]
     for k, ax in enumerate(axes[:, 0]):
         ax.set_ylabel(axis_label(name, k))
         if ok and len(ok) < len(cases):
@@ -480,7 +482,7 @@ def _reference_style(case: CaseData, label: str) -> dict[str, object]:
     """A reference dashed: black, or in the control's colour when it is that case's own."""
     if label == "reference":
         return dict(REFERENCE)
-    return {**REFERENCE, "color": COLOUR[case.attrs["torque"]]}
+    return {**REFERENCE, "color": LAW[case.attrs["torque"]].colour}
 
 
 def _same_samples(a: CaseData, b: CaseData, name: str) -> bool:
@@ -568,7 +570,7 @@ def _draw_rows(
 def _draw_torques(group: Group) -> Figure:
     """Torques over the whole run, and again without the start, whose peak hides the rest."""
     figure = _draw_rows(f"Control torques: {group.title}", group.cases, ["tau", "tau"])
-    shown = [c for c in group.cases if c.status == "ok"] or list(group.cases)
+    shown = [c for c in group.cases if c.status == Status.OK] or list(group.cases)
     start = min(float(c.time[0]) for c in shown)
     after = start + ZOOM_AFTER * (max(float(c.time[-1]) for c in shown) - start)
     for k, ax in enumerate(figure.axes[2:]):
@@ -599,7 +601,9 @@ def _draw_disturbances(group: Group, tnc: CaseData | None) -> Figure:
         ax = axes[0, k]
         ax.set_ylabel(axis_label("d_v", k))
         for shared in d_v:
-            colour = "black" if shared.label == D_V_LABEL else COLOUR[shared.case.attrs["torque"]]
+            colour = (
+                "black" if shared.label == D_V_LABEL else LAW[shared.case.attrs["torque"]].colour
+            )
             style = {"color": colour, "linewidth": LINE_WIDTH}
             _series(ax, shared.case, shared.values[:, k], label=shared.label, **style)
         axes[1, k].set_ylabel(axis_label("tau_p", k))
@@ -647,9 +651,9 @@ def _status_note(cases: Sequence[CaseData], ranged: bool = True) -> str:
     notes = [
         f"C({c.case_id}) ended {c.status} at t = {c.time[-1]:.3g} s (dotted)."
         for c in cases
-        if c.status != "ok" and len(c.time)
+        if c.status != Status.OK and len(c.time)
     ]
-    if notes and ranged and any(c.status == "ok" for c in cases):
+    if notes and ranged and any(c.status == Status.OK for c in cases):
         notes.append("The y ranges follow the cases that ended ok.")
     return " ".join(notes)
 
@@ -671,8 +675,8 @@ class _GroupRoles:
     @classmethod
     def of(cls, group: Group) -> _GroupRoles:
         """The roles of `group`'s cases."""
-        tnc = next((c for c in group.cases if c.attrs["torque"] == "tnc"), None)
-        estimators = tuple(c for c in group.cases if c.attrs["torque"] != "ctc")
+        tnc = next((c for c in group.cases if records(c.attrs["torque"], "P_hat_s")), None)
+        estimators = tuple(c for c in group.cases if LAW[c.attrs["torque"]].estimates_inertia)
         return cls(group, tnc, estimators, _control_names(group.cases))
 
     @property
@@ -830,9 +834,9 @@ def ctc_model(cases: Sequence[CaseData]) -> str:
     diag(m, I) (82), `robot.mass` and `robot.inertia`; "" without a CTC case."""
     said = []
     for case in cases:
-        if case.attrs.get("torque") != "ctc":
+        if case.attrs.get("torque") != CTC.name:
             continue
-        m0, I0 = (float(x) for x in case.config["parameters"]["controllers"]["ctc"]["H_bar"])
+        m0, I0 = (float(x) for x in case.config["parameters"]["controllers"][CTC.name]["H_bar"])
         mass, inertia = true_inertia(case)
         model = f"its model H̄₀ = diag({m0:.4g}, {I0:.4g}) (85)"
         if (m0, I0) == (mass, inertia):

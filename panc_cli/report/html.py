@@ -45,6 +45,7 @@ from panc_cli.report.worlds import (
     share_rows,
     worst_worlds,
 )
+from panc_cli.status import Status
 from panc_cli.vocabulary import plural
 
 CSS = """
@@ -161,7 +162,7 @@ def _metric_table_html(table: MetricTable) -> str:
     for title, rows in table.sections:
         body.append(f'<tr class="group"><th colspan="{width}">{escape(title)}</th></tr>')
         for row in rows:
-            status = "" if row.status == "ok" else " bad"
+            status = "" if row.status == Status.OK else " bad"
             cells = "".join(_cell(cell.text, "n best" if cell.best else "n") for cell in row.cells)
             body.append(
                 f'<tr><td class="{status.strip()}" title="{escape(row.case_id)}">'
@@ -179,7 +180,7 @@ def _cases_table(report: Report) -> str:
     """Every case: its label, status, message and the time it was simulated to."""
     rows = "".join(
         f"<tr><td>{escape(i)}</td><td>{escape(label)}</td>"
-        f'<td class="{"" if status == "ok" else "bad"}">{escape(status)}</td>'
+        f'<td class="{"" if status == Status.OK else "bad"}">{escape(status)}</td>'
         f"<td>{escape(message)}</td><td class=n>{escape(end)}</td></tr>"
         for i, label, status, message, end in case_rows(report)
     )

@@ -54,6 +54,7 @@ from panc_cli.report.worlds import (
     share_rows,
     worst_worlds,
 )
+from panc_cli.status import Status
 
 CAPTION_WIDTH = 150  # characters of a figure caption per line
 CAPTION_LINE = 0.17  # in, the height of one line of a caption
@@ -168,7 +169,7 @@ def _metrics(pages: TextPages, report: Report) -> None:
         for title, members in table.sections:
             rows.append(Row((Cell(title, bold=True),), fill=GROUP_FILL))
             for row in members:
-                colour = INK if row.status == "ok" else BAD
+                colour = INK if row.status == Status.OK else BAD
                 cells = (
                     Cell(c.text, bold=c.best, fill=BEST if c.best else None) for c in row.cells
                 )
@@ -185,7 +186,7 @@ def _cases(pages: TextPages, report: Report) -> None:
         Column("message", TEXT_WIDTH - 7.9), Column("simulated to", 1.2, right=True),
     )  # fmt: skip
     rows = [
-        Row((Cell(i), Cell(label), Cell(status, colour=GOOD if status == "ok" else BAD),
+        Row((Cell(i), Cell(label), Cell(status, colour=GOOD if status == Status.OK else BAD),
              Cell(message), Cell(end)))
         for i, label, status, message, end in case_rows(report)
     ]  # fmt: skip

@@ -18,10 +18,12 @@ from typing import Any
 from panc_cli.api import Run, run_name, run_selection, run_sets
 from panc_cli.claims import ClaimResult
 from panc_cli.config import change_text, parameter_changes
+from panc_cli.laws import LAW
 from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, CaseData, true_inertia
 from panc_cli.report.figures import Group, control_name, group_cases
 from panc_cli.report.worlds import Study, load_study
-from panc_cli.signals import BY_NAME, SIGNALS
+from panc_cli.signals import SIGNALS, recorded
+from panc_cli.status import Status
 from panc_cli.store import ResultsError
 
 PROVENANCE = (
@@ -79,8 +81,9 @@ RANK: dict[str, Callable[[CaseData, float], float]] = {
     "H_hat_final_1": lambda case, value: abs(value - true_inertia(case)[0]),
     "H_hat_final_2": lambda case, value: abs(value - true_inertia(case)[1]),
 }
-# CTC estimates nothing: its "estimate" is its fixed model H̄₀ (85), not ranked.
-UNRANKED = {("H_hat_final_1", "ctc"), ("H_hat_final_2", "ctc")}
+# The metrics of an inertia estimate: ranked only for the laws that estimate H (CTC's
+# "estimate" is its fixed model H̄₀ (85)).
+ESTIMATES = {"H_hat_final_1", "H_hat_final_2"}
 
 
 @dataclass(frozen=True)
@@ -127,11 +130,11 @@ class Report:
         return str(self.attrs.get("run_id") or self.path.stem)
 
     def not_ok(self) -> list[CaseData]:
-        return [c for c in self.cases if c.status != "ok"]
+        return [c for c in self.cases if c.status != Status.OK]
 
     def cases_in_order(self) -> list[CaseData]:
         """Cases that did not end ok first, then the others, each in file order."""
-        return self.not_ok() + [c for c in self.cases if c.status == "ok"]
+        return self.not_ok() + [c for c in self.cases if c.status == Status.OK]
 
 
 def load_report(
@@ -177,8 +180,7 @@ def _signals_not_kept(world: str, records: Mapping[str, CaseData]) -> str:
     signal they draw, and the command that runs the world again with them; "" if none."""
     for case_id, record in records.items():
         torque = record.attrs.get("torque")
-        absent = [s.name for s in SIGNALS if s.name not in record.signals]
-        absent = [n for n in absent if torque == "tnc" or not BY_NAME[n].tnc_only]
+        absent = [s.name for s in recorded(torque) if s.name not in record.signals]
         if absent:
             return (
                 f"The figures of world {world} are not drawn: its case {case_id} did not "
@@ -362,7 +364,8 @@ def _metric_rows(
         ranked = {}
         for case in cases:
             value = report.metrics[case.case_id].get(name, math.nan)
-            if case.status != "ok" or (name, case.attrs["torque"]) in UNRANKED:
+            law = LAW[case.attrs["torque"]]
+            if case.status != Status.OK or (name in ESTIMATES and not law.estimates_inertia):
                 continue
             if math.isfinite(value):
                 ranked[case.case_id] = RANK.get(name, lambda _, v: v)(case, value)

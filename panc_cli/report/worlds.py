@@ -24,9 +24,9 @@ from matplotlib.lines import Line2D
 
 from panc_cli.api import QueryError, Run
 from panc_cli.claims import ClaimSummary
+from panc_cli.laws import LAW, LAWS
 from panc_cli.metrics import METRIC_UNITS
 from panc_cli.report.figures import (
-    COLOUR,
     FIG_SIZE,
     PlannedFigure,
     figure_legend,
@@ -34,7 +34,8 @@ from panc_cli.report.figures import (
     place,
     plain,
 )
-from panc_cli.vocabulary import CONTROL_LABEL, knc_variant
+from panc_cli.status import Status
+from panc_cli.vocabulary import knc_variant
 
 GROUP = "study.worlds"  # the group of the study's figures (no case id has a dot)
 TAIL = "rms_e_pos_tail"  # the tail position error, m
@@ -179,7 +180,7 @@ def share_rows(study: Study) -> list[tuple[str, str, str, str, str]]:
         for case in study.cases:
             rows_here = study.rows(case, point)
             count = int(rows_here.sum())
-            ok = rows_here & (status == "ok")
+            ok = rows_here & (status == Status.OK)
             within = ok & (tail <= WITHIN)
             rows.append(
                 (
@@ -220,7 +221,7 @@ def worst_worlds(
     for world in dict.fromkeys(worlds.tolist()):
         rows = np.flatnonzero(worlds == world)
         worst = rows[np.argmax(tail[rows])]
-        not_ok = int(np.sum(study.table["status"][rows] != "ok"))
+        not_ok = int(np.sum(study.table["status"][rows] != Status.OK))
         found.append((not_ok, float(tail[worst]), world, worst))
     found.sort(key=lambda f: (-f[0], -f[1]))
     picked = []
@@ -266,10 +267,7 @@ def _legend(figure: Figure, torques: Sequence[str]) -> None:
     """One legend of the controls' colours, under the title."""
     figure_legend(
         figure,
-        {
-            f"{CONTROL_LABEL[t]} ({t.upper()})": Line2D([], [], color=COLOUR[t], linewidth=3)
-            for t in torques
-        },
+        {LAW[t].title: Line2D([], [], color=LAW[t].colour, linewidth=3) for t in torques},
     )
 
 
@@ -303,7 +301,7 @@ def _draw_spread(study: Study, metric: str, words: str) -> Figure:
             if not q:
                 continue
             quantiles = np.array(q)
-            colour = COLOUR[torque]
+            colour = LAW[torque].colour
             ax.vlines(x, quantiles[:, 0], quantiles[:, 4], color=colour, linewidth=0.8)
             ax.vlines(x, quantiles[:, 1], quantiles[:, 3], color=colour, linewidth=3.0)
             ax.plot(x, quantiles[:, 2], "_", color="black", markersize=5, markeredgewidth=1.2)
@@ -325,7 +323,7 @@ def _draw_scatter(study: Study) -> Figure:
     columns = study.drawn[:SCATTER_AXES]
     figure, axes = _figure(len(columns))
     tail = study.table[TAIL]
-    torques = [t for t in COLOUR if np.any(study.table["torque"] == t)]
+    torques = [law.name for law in LAWS if np.any(study.table["torque"] == law.name)]
     for ax, column in zip(axes, columns):
         values = study.table[column]
         if values.dtype.kind in "Ob":
@@ -336,7 +334,9 @@ def _draw_scatter(study: Study) -> Figure:
         for torque in torques:
             rows = (study.table["torque"] == torque) & np.isfinite(tail)
             x, y = values[rows], tail[rows]
-            ax.scatter(x, y, s=3, color=COLOUR[torque], alpha=0.5, linewidths=0, rasterized=True)
+            ax.scatter(
+                x, y, s=3, color=LAW[torque].colour, alpha=0.5, linewidths=0, rasterized=True
+            )
         positive = tail[np.isfinite(tail) & (tail > 0)]
         if len(positive) and positive.max() > LOG_RANGE * positive.min():
             ax.set_yscale("log")
