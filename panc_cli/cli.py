@@ -40,6 +40,7 @@ from panc_cli.interrupts import EXIT_INTERRUPTED
 from panc_cli.machine import available_cores
 from panc_cli.outputs import OutputError, atomic_output
 from panc_cli.signals import BY_NAME
+from panc_cli.status import RunStatus
 from panc_cli.store import ResultsError, WriteFault, make_folder, resume_command
 from panc_cli.vocabulary import closest_first, did_you_mean, plural
 
@@ -421,7 +422,7 @@ def _read_run(run: str, results_dir: Path) -> Run:
     else:
         form = "the file given"
     status = chosen.attrs.get("status")
-    line = f"run {chosen.id} ({form})" + ("" if status == "complete" else f", {status}")
+    line = f"run {chosen.id} ({form})" + ("" if status == RunStatus.COMPLETE else f", {status}")
     only = [f"--only {' '.join(chosen.selection)}"] if chosen.selection else []
     said = ", ".join([*only, *(f"--set {change}" for change in chosen.sets)])
     if said and len(line) + 2 + len(said) > RUN_LINE:
@@ -679,7 +680,7 @@ def claims_command(
             markup=False,
         )
         summaries = chosen.claims()
-        complete = chosen.attrs.get("status") == "complete"
+        complete = chosen.attrs.get("status") == RunStatus.COMPLETE
         points = chosen.study_definition()["points"] if complete else []
         if fmt == "json":
             typer.echo(query.to_json(query.study_claims_records(summaries, points)), nl=False)

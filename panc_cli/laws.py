@@ -13,7 +13,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-_EQUATION = re.compile(r"^\(\d+\)$")
+_EQUATION = re.compile(r"^(\(\d+\))?$")  # empty for a law the paper does not number
 _COLOUR = re.compile(r"^#[0-9A-F]{6}$")
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
@@ -26,7 +26,7 @@ class TorqueLaw:
     label: the paper's name of the control, `Control 3`;
     colour: its lines' colour in the report's figures, `#RRGGBB`;
     tau_equation, H_hat_equation: the paper's equations of its torque and of the inertia
-    it uses, `(62)`;
+    it uses, `(62)`, or '' for a law that is not the paper's;
     estimates_inertia: whether its H_hat is an estimate that learns, so that the report
     ranks how close it ends to the plant's H (a fixed model is not ranked);
     own_signals: the signals that only cases of this law record (panc_cli.signals);
@@ -48,8 +48,8 @@ class TorqueLaw:
             for facet, value, form, pattern in (
                 ("name", self.name, "a lower-case word", _NAME),
                 ("colour", self.colour, "#RRGGBB", _COLOUR),
-                ("tau_equation", self.tau_equation, "an equation number (n)", _EQUATION),
-                ("H_hat_equation", self.H_hat_equation, "an equation number (n)", _EQUATION),
+                ("tau_equation", self.tau_equation, "(n) or empty", _EQUATION),
+                ("H_hat_equation", self.H_hat_equation, "(n) or empty", _EQUATION),
             )
             if not isinstance(value, str) or not pattern.match(value)
         ]

@@ -36,7 +36,7 @@ from rich.text import Text
 from panc_cli import study
 from panc_cli.api import Case, QueryError, Run, SignalData, attribute_text, unknown
 from panc_cli.claims import NOT_REPRODUCED, REPRODUCED, ClaimResult, ClaimSummary
-from panc_cli.status import Status
+from panc_cli.status import RunStatus, Status
 
 FORMATS = ("table", "csv", "json")
 DATA_FORMATS = ("csv", "json")
@@ -302,7 +302,7 @@ def study_summary_table(run: Run, cases: Sequence[Case], metrics: Sequence[str])
             table.rows.append(
                 [metric, *(here[c] for c in STUDY_COLUMNS[1:]), here["worst"], world]
             )
-    if run.attrs.get("status") == "complete":
+    if run.attrs.get("status") == RunStatus.COMPLETE:
         points = run.study_definition()["points"]
         table.note = "; ".join(
             f"point {index}: " + ", ".join(f"{path} = {json.dumps(v)}" for path, v in p.items())

@@ -33,7 +33,7 @@ from panc_cli.config import Case, Experiment, WorldCase
 from panc_cli.engine.simulate import CaseResult, failed, run_batch, steps_of
 from panc_cli.executors import Executor, LocalExecutor, Recorded, SchedulerLost
 from panc_cli.metrics import CaseData, compute_metrics
-from panc_cli.status import Status
+from panc_cli.status import RunStatus, Status
 from panc_cli.store import (
     PARTIAL,
     ResultsError,
@@ -266,14 +266,14 @@ def _run(
             _write_study_table(experiment, cases, writer, rows)
         interrupts.check()  # a signal until here leaves the run resumable, not complete
     except KeyboardInterrupt:  # interrupts.Interrupted; Python's own, in a library's use
-        writer.close("incomplete")
+        writer.close(RunStatus.INCOMPLETE)
         raise RunInterrupted(writer.path) from None
     except SchedulerLost as lost:
-        writer.close("incomplete")
+        writer.close(RunStatus.INCOMPLETE)
         raise RunInterrupted(writer.path, str(lost)) from None
     except BaseException:
         with suppress(WriteFault):  # the first failure is the one to tell
-            writer.close("incomplete")
+            writer.close(RunStatus.INCOMPLETE)
         raise
     note = _short_tails(results)
     if note:
@@ -281,7 +281,7 @@ def _run(
     not_ok = [(case_id, *writer.case_status(case_id)) for case_id in kept]
     not_ok = [item for item in not_ok if item[1] != Status.OK]
     not_ok += [(r.case.case_id, r.status, r.message) for r in results if r.status != Status.OK]
-    path = writer.close("complete")
+    path = writer.close(RunStatus.COMPLETE)
     return RunOutcome(path, results, not_ok)
 
 

@@ -37,3 +37,14 @@ class Status(str, Enum):
     def message(self, **details: Any) -> str:
         """The message of a case that ended so: the form filled with `details`."""
         return self.form.format(**details)
+
+
+class RunStatus(str, Enum):
+    """A run's status, its results file's root `status` (docs/results.md, run statuses)."""
+
+    RUNNING = "running"  # writing, or killed while it wrote
+    COMPLETE = "complete"  # every case written; the file is `.h5`
+    INCOMPLETE = "incomplete"  # interrupted and closed; it stays `.partial`
+
+    def __str__(self) -> str:
+        return self.value

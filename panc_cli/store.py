@@ -39,6 +39,7 @@ import numpy as np
 from panc_cli import __version__
 from panc_cli.metrics import CaseData
 from panc_cli.signals import BY_NAME, SIGNALS, equation
+from panc_cli.status import RunStatus
 from panc_cli.vocabulary import closest, closest_first
 
 SCHEMA = "panc-results/1"
@@ -318,7 +319,7 @@ def skeleton(
         attrs["run_name"] = run_name
         attrs["selection"] = " ".join(selection)
         attrs["created_utc"] = created.isoformat().replace("+00:00", "Z")
-        attrs["status"] = "running"
+        attrs["status"] = RunStatus.RUNNING.value
         attrs["experiment_yaml"] = experiment.text
         attrs["experiment_sha256"] = experiment.sha256()
         attrs["experiment_resolved"] = experiment.resolved_json
@@ -555,7 +556,7 @@ class RunWriter:
             attrs["experiment_resolved_sha256"] = sha256_hex(experiment.resolved_json)
             attrs["experiment_path"] = experiment.source
             attrs["set"] = json.dumps(list(experiment.sets))
-            attrs["status"] = "running"
+            attrs["status"] = RunStatus.RUNNING.value
 
     def identity(self) -> dict[str, Any]:
         """The root attributes that say what the run is: its experiment and selection."""
@@ -675,11 +676,13 @@ class RunWriter:
         dataset."""
         return _dataset_properties(chunks, self.gzip) if chunks[0] else _dataset_properties()
 
-    def close(self, status: str) -> Path:
-        """Set the run's status; a complete run is renamed from `.partial` to `.h5`.
+    def close(self, status: RunStatus | str) -> Path:
+        """Set the run's status (a RunStatus or its word); a complete run is renamed from
+        `.partial` to `.h5`.
 
         After a failed write the file is opened again, as the last change left it, to
         record `status`; WriteFault if that fails too (the file keeps that last state)."""
+        status = RunStatus(status)
         try:
             if self._io.frozen:
                 self._let_go(keep_lock=True)
@@ -688,8 +691,8 @@ class RunWriter:
                 except OSError as error:
                     raise WriteFault(self.path, error) from None
             with self._change(closing=True):
-                self.file.attrs["status"] = status
-            if status == "complete" and self.path.name.endswith(PARTIAL):
+                self.file.attrs["status"] = status.value
+            if status == RunStatus.COMPLETE and self.path.name.endswith(PARTIAL):
                 final = self.path.with_name(self.path.name[: -len(PARTIAL)])
                 try:
                     os.replace(self.path, final)
@@ -862,7 +865,7 @@ class ResultsFile:
                 return columns, attrs
         except ResultsError:
             root = self.attrs
-            if root.get("status") == "complete":
+            if root.get("status") == RunStatus.COMPLETE:
                 raise
             raise ResultsError(
                 f"{self.path}: this run is incomplete: it was stopped while it wrote its "

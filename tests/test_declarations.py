@@ -25,7 +25,7 @@ from panc_cli.laws import LAW, LAWS, PAPER_LAWS, TNC, TorqueLaw
 from panc_cli.report.figures import control_name, draw_signal
 from panc_cli.report.tables import ESTIMATES, load_report, metric_tables
 from panc_cli.signals import SIGNALS, equation, recorded, records
-from panc_cli.status import Status
+from panc_cli.status import RunStatus, Status
 from panc_cli.vocabulary import PAPER_ID, TORQUES
 
 TORQUE_LIST = ", ".join(law.name for law in LAWS)
@@ -162,6 +162,9 @@ def test_every_status_is_a_stored_word_with_its_message_form() -> None:
     assert set(simulate.STATUS) == {kernel.OK, kernel.DIVERGED, kernel.SINGULAR}
     assert set(simulate.STATUS.values()) | {Status.FAILED} == set(Status)
     assert Status.OK.message() == ""
+    for run_status in RunStatus:
+        assert RunStatus(run_status.value) is run_status == str(run_status)
+        assert f"| `{run_status.value}` |" in contract
     case = parse_experiment("name: x\ngrid: {torque: [ctc]}\n").cases[0]
     (failed,) = simulate.failed([case], ValueError("no"))
     assert failed.status is Status.FAILED
@@ -172,6 +175,7 @@ def test_every_status_reaches_the_file_the_report_and_the_queries(run: Path) -> 
     ends = {**{law_case(law): Status.OK for law in LAWS}, **ENDS}
     with h5py.File(run, "r") as file:
         stored = {i: file["cases"][i].attrs["status"] for i in ends}
+        assert file.attrs["status"] == RunStatus.COMPLETE
     assert stored == ends
     report = load_report(run)
     assert {c.case_id for c in report.not_ok()} == set(ENDS)
