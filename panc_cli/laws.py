@@ -24,7 +24,8 @@ class TorqueLaw:
 
     name: the word in experiment files, case ids and results files, `tnc`;
     label: the paper's name of the control, `Control 3`;
-    colour: its lines' colour in the report's figures, `#RRGGBB`;
+    colour: its lines' colour in every figure, `#RRGGBB` (the paper's are Okabe-Ito's,
+    told apart with colour blindness);
     tau_equation, H_hat_equation: the paper's equations of its torque and of the inertia
     it uses, `(62)`, or '' for a law that is not the paper's;
     estimates_inertia: whether its H_hat is an estimate that learns, so that the report

@@ -34,7 +34,6 @@ from panc_cli.signals import BY_NAME, records
 from panc_cli.status import Status
 from panc_cli.vocabulary import TORQUES, is_paper_case, knc_variant
 
-# One colour per control, everywhere (Okabe-Ito, distinguishable with colour blindness).
 # References dashed black, over the controls' lines so that they stay visible.
 REFERENCE = {"color": "black", "linestyle": "--", "linewidth": 1.0, "zorder": 2.5}
 LINE_WIDTH = 1.1
