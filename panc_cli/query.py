@@ -37,6 +37,7 @@ from panc_cli import study
 from panc_cli.api import Case, QueryError, Run, SignalData, attribute_text, unknown
 from panc_cli.claims import NOT_REPRODUCED, REPRODUCED, ClaimResult, ClaimSummary
 from panc_cli.keypaths import flat
+from panc_cli.status import RunStatus, Status
 
 FORMATS = ("table", "csv", "json")
 DATA_FORMATS = ("csv", "json")
@@ -201,7 +202,7 @@ def runs_table(runs: Sequence[Run], latest: Mapping[Path, Sequence[str]] | None 
                 run.name,
                 run.attrs.get("status"),
                 len(statuses),
-                statuses.count("ok"),
+                statuses.count(Status.OK),
                 " ".join(run.selection),
                 "; ".join(run.sets),
                 " ".join((latest or {}).get(run.path, ())),
@@ -300,7 +301,7 @@ def study_summary_table(run: Run, cases: Sequence[Case], metrics: Sequence[str])
             table.rows.append(
                 [metric, *(here[c] for c in STUDY_COLUMNS[1:]), here["worst"], here["worst_world"]]
             )
-    if run.attrs.get("status") == "complete":
+    if run.attrs.get("status") == RunStatus.COMPLETE:
         points = run.study_definition()["points"]
         table.note = "; ".join(
             f"point {index}: " + ", ".join(f"{path} = {json.dumps(v)}" for path, v in p.items())
