@@ -31,6 +31,7 @@ from panc_cli.metrics import (
     tail_mask,
     total_variation,
 )
+from panc_cli.number import number
 from panc_cli.vocabulary import KNC_VARIANTS, TORQUES, is_paper_case, paper_id
 
 REPRODUCED = "reproduced"
@@ -536,7 +537,7 @@ def context(needs: Sequence[str], cases: Mapping[str, ClaimCase], tail: bool = T
     said = []
     t_end = max(case.t_end for _, case in read)
     if t_end < PAPER_T - SHORT_BY:
-        said.append(f"a run of {t_end:.4g} s, shorter than the paper's T = 40π s")
+        said.append(f"a run of {number(t_end)} s, shorter than the paper's T = 40π s")
     late = [(case.settled, i) for i, case in read if case.settled > case.t_end - TAIL_WINDOW]
     late = late if tail else []
     if late:
@@ -545,12 +546,12 @@ def context(needs: Sequence[str], cases: Mapping[str, ClaimCase], tail: bool = T
         n = len(read)
         count = f"all {n} of its cases" if len(late) == n else f"{len(late)} of its {n} cases"
         where = (
-            f"C({last}), at {settled:.4g} s"
+            f"C({last}), at {number(settled)} s"
             if n == 1
-            else f"{count}, the last C({last}) at {settled:.4g} s"
+            else f"{count}, the last C({last}) at {number(settled)} s"
         )
         said.append(
-            f"the {TAIL_WINDOW:g} s tail starts at t = {max(start, 0.0):.4g} s, before "
+            f"the {TAIL_WINDOW:g} s tail starts at t = {number(max(start, 0.0))} s, before "
             f"e_pos settles (within {SETTLING_BAND:g} m) in {where}"
         )
     return "; ".join(said)

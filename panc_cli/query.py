@@ -36,6 +36,7 @@ from rich.text import Text
 from panc_cli import study
 from panc_cli.api import Case, QueryError, Run, SignalData, attribute_text, unknown
 from panc_cli.claims import NOT_REPRODUCED, REPRODUCED, ClaimResult, ClaimSummary
+from panc_cli.number import number
 
 FORMATS = ("table", "csv", "json")
 DATA_FORMATS = ("csv", "json")
@@ -632,31 +633,12 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
-def _number(value: float) -> str:
-    """`value` to 4 significant digits, for people: fixed from 0.001 up to 1e5 (0.005,
-    -0.06388, 2507, 12350), scientific outside with a short exponent (2.604e-4, -1.062e-5,
-    3.2e7); integers whole; nan, inf and -inf as such."""
-    if isinstance(value, numbers.Integral):
-        return str(value)
-    value = float(value)
-    if not math.isfinite(value):
-        return repr(value)
-    if value == 0:
-        return "0"
-    mantissa, exponent = f"{value:.3e}".split("e")
-    power = int(exponent)
-    if not -3 <= power <= 4:
-        return f"{mantissa.rstrip('0').rstrip('.')}e{power}"
-    fixed = f"{float(mantissa) * 10.0**power:.{max(0, 3 - power)}f}"
-    return fixed.rstrip("0").rstrip(".") if "." in fixed else fixed
-
-
 def _human(value: Any) -> str:
     """`value` for people; csv and json carry every digit."""
     if value is None:
         return "-"
     if _is_number(value):
-        return _number(value)
+        return number(value)
     if isinstance(value, (list, dict)):
         return json.dumps(value)
     return attribute_text(value)

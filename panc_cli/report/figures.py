@@ -28,6 +28,7 @@ from matplotlib.text import Text
 from matplotlib.transforms import offset_copy
 
 from panc_cli.metrics import CaseData, true_inertia
+from panc_cli.number import number
 from panc_cli.report.textcache import shared_text
 from panc_cli.signals import BY_NAME
 from panc_cli.vocabulary import CONTROL_LABEL, TORQUES, is_paper_case, knc_variant
@@ -834,11 +835,12 @@ def ctc_model(cases: Sequence[CaseData]) -> str:
             continue
         m0, I0 = (float(x) for x in case.config["parameters"]["controllers"]["ctc"]["H_bar"])
         mass, inertia = true_inertia(case)
-        model = f"its model H̄₀ = diag({m0:.4g}, {I0:.4g}) (85)"
+        model = f"its model H̄₀ = diag({number(m0)}, {number(I0)}) (85)"
         if (m0, I0) == (mass, inertia):
             sentence = f"{model} is the plant's m and I"
         else:
-            sentence = f"{model} is not the plant's m = {mass:.4g} kg, I = {inertia:.4g} kg m²"
+            plant = f"m = {number(mass)} kg, I = {number(inertia)} kg m²"
+            sentence = f"{model} is not the plant's {plant}"
         if sentence not in said:
             said.append(sentence)
     if not said:

@@ -16,6 +16,7 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from panc_cli.claims import NOT_APPLICABLE, NOT_REPRODUCED, REPRODUCED
+from panc_cli.number import number
 from panc_cli.report.figures import Group, Plan, PlannedFigure
 from panc_cli.report.tables import (
     CLAIM_DETAIL_HEAD,
@@ -30,7 +31,6 @@ from panc_cli.report.tables import (
     claims_matrix,
     context_summary,
     metric_tables,
-    number,
     provenance_rows,
     rerun_command,
 )

@@ -17,6 +17,7 @@ from matplotlib.figure import Figure
 
 from panc_cli import __version__
 from panc_cli.claims import NOT_APPLICABLE, NOT_REPRODUCED, REPRODUCED
+from panc_cli.number import number
 from panc_cli.report.figures import PlannedFigure, place, plain
 from panc_cli.report.pdftable import (
     GREY,
@@ -40,7 +41,6 @@ from panc_cli.report.tables import (
     claims_matrix,
     context_summary,
     metric_tables,
-    number,
     provenance_rows,
     rerun_command,
 )

@@ -19,6 +19,7 @@ from panc_cli.api import Run, run_name, run_selection, run_sets
 from panc_cli.claims import ClaimResult
 from panc_cli.config import change_text, parameter_changes
 from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, CaseData, true_inertia
+from panc_cli.number import number
 from panc_cli.report.figures import Group, control_name, group_cases
 from panc_cli.report.worlds import Study, load_study
 from panc_cli.signals import BY_NAME, SIGNALS
@@ -196,13 +197,6 @@ def rerun_command(world: str) -> str:
     return f"panc run EXPERIMENTS.yaml --only '*.{world}' --set 'study.store=[{every}]'"
 
 
-def number(value: float) -> str:
-    """A metric or a measured number as text: four significant digits, '–' for NaN."""
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "–"
-    return f"{value:.4g}"
-
-
 CLAIM_DETAIL_POINTS = 4  # at most this many sweep points get a row per claim and point
 
 
@@ -319,7 +313,7 @@ def case_rows(report: Report) -> list[tuple[str, str, str, str, str]]:
             str(c.attrs.get("label", "")),
             c.status,
             str(c.attrs.get("message", "")),
-            f"{c.time[-1]:.4g} s" if len(c.time) else "–",
+            f"{number(c.time[-1])} s" if len(c.time) else "–",
         )
         for c in report.cases_in_order()
     ]
