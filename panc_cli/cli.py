@@ -9,19 +9,22 @@ from __future__ import annotations
 
 import atexit
 import fnmatch
+import functools
 import gc
 import re
 import shlex
 import sys
 import textwrap
 import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 import typer.core
 import yaml
-from rich.console import Console
+from rich.console import Console, RenderableType
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from panc_cli import __version__, interrupts, query
@@ -397,13 +400,45 @@ Metrics = Annotated[
 ]
 
 
-def _emit(table: query.Table, fmt: str) -> None:
-    """A table on stdout: csv and json as plain text, `table` through rich."""
-    rendered = query.render(table, fmt)
-    if isinstance(rendered, str):
-        typer.echo(rendered, nl=False)
+@dataclass(frozen=True)
+class Output:
+    """What a reading command prints on stdout: `table` as csv, as json (its records) and
+    drawn for the terminal, unless `records` (for json) or `shown` (what the terminal
+    draws, in order) say otherwise."""
+
+    table: query.Table
+    records: Any = None
+    shown: Sequence[RenderableType] = ()
+
+
+def output_options(
+    formats: Sequence[str] = query.FORMATS,
+) -> Callable[[Callable[..., Output]], Callable[..., None]]:
+    """A reading command, whose `fmt` (its `--format`) is refused unless one of `formats`
+    before anything is read, and whose `Output` `_output` prints in that format."""
+
+    def decorate(command: Callable[..., Output]) -> Callable[..., None]:
+        @functools.wraps(command)
+        def checked(**options: Any) -> None:
+            fmt = query.check_format(options["fmt"], formats)
+            _output(command(**options), fmt)
+
+        return checked
+
+    return decorate
+
+
+def _output(output: Output, fmt: str) -> None:
+    """`output` on stdout in `fmt`: csv and json as plain text, `table` through rich."""
+    if fmt == "json":
+        records = output.table if output.records is None else output.records
+        typer.echo(query.to_json(records), nl=False)
+    elif fmt == "csv":
+        typer.echo(query.to_csv(output.table), nl=False)
     else:
-        Console().print(rendered)
+        stdout = Console()
+        for shown in output.shown or (query.to_rich(output.table),):
+            stdout.print(shown, markup=False)
 
 
 RUN_LINE = 80  # columns: the line naming the run read says its changes if they fit
@@ -440,39 +475,40 @@ def _none_match(where: list[str] | None, cases: list) -> None:
 
 
 @query_app.command("runs")
-def query_runs(results_dir: ResultsDir = Path("results"), fmt: Format = "table") -> None:
+@output_options()
+def query_runs(results_dir: ResultsDir = Path("results"), fmt: Format = "table") -> Output:
     """The runs in the store (oldest first): id, name, status, cases, --only, --set,
     which run `latest` and each `latest:NAME` read, time and path.
 
     Example: panc query runs --format csv
     """
-    query.check_format(fmt)
     store = open_store(results_dir)
     runs, refused = store.scan()
     for error in refused:
         stderr.print(f"skipped: {error}", markup=False)
-    _emit(query.runs_table(runs, store.latest_forms(runs)), fmt)
+    return Output(query.runs_table(runs, store.latest_forms(runs)))
 
 
 @query_app.command("cases")
+@output_options()
 def query_cases(
     run: RunArg = "latest",
     where: Where = None,
     results_dir: ResultsDir = Path("results"),
     fmt: Format = "table",
-) -> None:
+) -> Output:
     """The cases of a run with their status.
 
     Example: panc query cases latest --where 'status=*' --format json
     """
-    query.check_format(fmt)
     chosen = _read_run(run, results_dir)
     cases = query.select_cases(chosen, where or [])
     _none_match(where, cases)
-    _emit(query.cases_table(chosen, cases, brief=fmt == "table"), fmt)
+    return Output(query.cases_table(chosen, cases, brief=fmt == "table"))
 
 
 @query_app.command("metrics")
+@output_options()
 def query_metrics(
     run: RunArg = "latest",
     where: Where = None,
@@ -485,43 +521,43 @@ def query_metrics(
     metric: Metrics = None,
     results_dir: ResultsDir = Path("results"),
     fmt: Format = "table",
-) -> None:
+) -> Output:
     """The metrics table, one row per case.
 
     Example: panc query metrics --where torque=tnc --where 'scenario=dist*'
     --sort=-rms_e_pos_tail -m 'rms_*' --format csv
     """
-    query.check_format(fmt)
     chosen = _read_run(run, results_dir)
     metrics = query.select_metrics(chosen, metric or [])
     cases = query.select_cases(chosen, where or [])
     cases = query.sort_cases(cases, sort, chosen.metric_names())
     _none_match(where, cases)
-    _emit(query.metrics_table(chosen, cases, metrics, brief=fmt == "table", sort=sort), fmt)
+    return Output(query.metrics_table(chosen, cases, metrics, brief=fmt == "table", sort=sort))
 
 
 @query_app.command("study")
+@output_options()
 def query_study(
     run: RunArg = "latest",
     metric: Metrics = None,
     where: Where = None,
     results_dir: ResultsDir = Path("results"),
     fmt: Format = "table",
-) -> None:
+) -> Output:
     """A study's metrics over its worlds, per sweep point and case: median, 5 % and 95 %
     quantiles, and the largest value with its world (default metric rms_e_pos_tail).
 
     Example: panc query study latest -m rms_e_pos_tail --where 'robot.mass>25'
     """
-    query.check_format(fmt)
     chosen = _read_run(run, results_dir)
     metrics = query.select_metrics(chosen, metric or ["rms_e_pos_tail"])
     cases = query.select_cases(chosen, where or [])
     _none_match(where, cases)
-    _emit(query.study_summary_table(chosen, cases, metrics), fmt)
+    return Output(query.study_summary_table(chosen, cases, metrics))
 
 
 @query_app.command("signal")
+@output_options(query.DATA_FORMATS)
 def query_signal(
     run: RunArg = "latest",
     case: Annotated[str, typer.Option("--case", metavar="ID", help="The case id.")] = ...,
@@ -539,21 +575,21 @@ def query_signal(
     ] = None,
     results_dir: ResultsDir = Path("results"),
     fmt: Annotated[str, typer.Option("--format", metavar="FORMAT", help="csv or json.")] = "csv",
-) -> None:
+) -> Output:
     """One signal of one case: columns of time and its components.
 
     The csv header gives the units in the names (time_s, e_c_v_m/s, e_c_omega_rad/s).
 
     Example: panc query signal --case disturbed-neural-tnc --signal e_c --from 100 --to 101
     """
-    query.check_format(fmt, query.DATA_FORMATS)
     if start is not None and stop is not None and start > stop:
         raise Refused(f"--from {start:g} --to {stop:g}: the window ends before it starts")
     data = _read_run(run, results_dir).case(case).signal(signal)
-    _emit(query.signal_table(data.between(start, stop), every), fmt)
+    return Output(query.signal_table(data.between(start, stop), every))
 
 
 @query_app.command("diff")
+@output_options()
 def query_diff(
     run_a: Annotated[
         str,
@@ -574,12 +610,11 @@ def query_diff(
     metric: Metrics = None,
     results_dir: ResultsDir = Path("results"),
     fmt: Format = "table",
-) -> None:
+) -> Output:
     """Two runs side by side: the parameters that differ, and each metric's change b - a.
 
     Example: panc query diff 20260101T000000Z-paper latest --where torque=tnc -m 'rms_*'
     """
-    query.check_format(fmt)
     diff = query.diff_runs(
         _read_run(run_a, results_dir),
         _read_run(run_b, results_dir),
@@ -591,15 +626,9 @@ def query_diff(
         if only:
             stderr.print(f"only in run {side}: {', '.join(only)}", markup=False)
     stderr.print(f"{diff.unchanged_metrics} metric values are the same in both runs")
-    if fmt == "json":
-        typer.echo(query.to_json(query.diff_record(diff)), nl=False)
-    elif fmt == "csv":
-        typer.echo(query.to_csv(query.diff_table(diff)), nl=False)
-    else:
-        stdout = Console()
-        stdout.print(f"a = {diff.run_a}\nb = {diff.run_b}", markup=False)
-        stdout.print(query.to_rich(diff.parameters))
-        stdout.print(query.to_rich(diff.metrics))
+    runs = f"a = {diff.run_a}\nb = {diff.run_b}"
+    shown = (runs, query.to_rich(diff.parameters), query.to_rich(diff.metrics))
+    return Output(query.diff_table(diff), query.diff_record(diff), shown)
 
 
 def _refuse_a_folder(out: Path) -> None:
@@ -648,6 +677,7 @@ def export_command(
 
 
 @app.command("claims")
+@output_options()
 def claims_command(
     run: RunArg = "latest",
     world: Annotated[
@@ -660,7 +690,7 @@ def claims_command(
     ] = None,
     results_dir: ResultsDir = Path("results"),
     fmt: Format = "table",
-) -> None:
+) -> Output:
     """The paper-claims table (docs/claims.md): each claim's outcome and numbers.
 
     A study: per sweep point, how many worlds reproduce each claim (k / N,
@@ -669,7 +699,6 @@ def claims_command(
 
     Example: panc claims latest --format json
     """
-    query.check_format(fmt)
     chosen = _read_run(run, results_dir)
     if chosen.is_study and world is None:
         count = len(chosen.worlds())
@@ -681,13 +710,11 @@ def claims_command(
         summaries = chosen.claims()
         complete = chosen.attrs.get("status") == "complete"
         points = chosen.study_definition()["points"] if complete else []
-        if fmt == "json":
-            typer.echo(query.to_json(query.study_claims_records(summaries, points)), nl=False)
-        elif fmt == "csv":
-            typer.echo(query.to_csv(query.study_claims_table(summaries, points)), nl=False)
-        else:
-            Console().print(query.study_claims_rich(summaries, points))
-        return
+        return Output(
+            query.study_claims_table(summaries, points),
+            query.study_claims_records(summaries, points),
+            (query.study_claims_rich(summaries, points),),
+        )
     if world is not None:
         picked, records = chosen.world_records(world)
         count = len(chosen.worlds())
@@ -699,12 +726,9 @@ def claims_command(
         results = chosen.claims(records)
     else:
         results = chosen.claims()
-    if fmt == "json":
-        typer.echo(query.to_json(query.claims_records(results)), nl=False)
-    elif fmt == "csv":
-        typer.echo(query.to_csv(query.claims_table(results)), nl=False)
-    else:
-        Console().print(query.claims_rich(results))
+    return Output(
+        query.claims_table(results), query.claims_records(results), (query.claims_rich(results),)
+    )
 
 
 @app.command("report")

@@ -1059,12 +1059,3 @@ class StudyClaimsView:
             "(docs/claims.md)"
         )
         yield from _lines(console, options, Text(legend), 0)
-
-
-def render(table: Table, fmt: str) -> str | FittedTable:
-    """`table` as csv or json text, or as a rich table (`fmt` = table)."""
-    if fmt == "csv":
-        return to_csv(table)
-    if fmt == "json":
-        return to_json(table)
-    return to_rich(table)
