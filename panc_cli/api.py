@@ -32,7 +32,8 @@ from panc_cli.claims import (
     evaluate_worlds,
     summarize,
 )
-from panc_cli.metrics import METRIC_NAMES, CaseData
+from panc_cli.metrics import METRIC_NAMES
+from panc_cli.record import CaseData
 from panc_cli.signals import BY_NAME, column_name, equation
 from panc_cli.store import COMPONENT_AXES, ResultsError, ResultsFile, list_runs, resolve_run
 from panc_cli.vocabulary import closest_first, knc_variant

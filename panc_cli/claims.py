@@ -25,13 +25,13 @@ import numpy as np
 from panc_cli.metrics import (
     SETTLING_BAND,
     TAIL_WINDOW,
-    CaseData,
     e_pos,
     settling_time,
     tail_mask,
     total_variation,
 )
 from panc_cli.number import number
+from panc_cli.record import CaseData
 from panc_cli.vocabulary import KNC_VARIANTS, TORQUES, is_paper_case, paper_id
 
 REPRODUCED = "reproduced"

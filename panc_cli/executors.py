@@ -40,7 +40,7 @@ if TYPE_CHECKING:
 
     from panc_cli.config import Case
     from panc_cli.engine.simulate import CaseResult
-    from panc_cli.metrics import CaseData
+    from panc_cli.record import CaseData
 
 # A case's result, and what the results file keeps of it (runner.record).
 Recorded = tuple["CaseResult", "CaseData", dict[str, float]]

@@ -32,7 +32,8 @@ from panc_cli.claims import (
 from panc_cli.config import Case, Experiment, WorldCase
 from panc_cli.engine.simulate import CaseResult, failed, run_batch, steps_of
 from panc_cli.executors import Executor, LocalExecutor, Recorded, SchedulerLost
-from panc_cli.metrics import CaseData, compute_metrics
+from panc_cli.metrics import compute_metrics
+from panc_cli.record import CaseData
 from panc_cli.store import (
     PARTIAL,
     ResultsError,

@@ -37,7 +37,7 @@ import h5py
 import numpy as np
 
 from panc_cli import __version__
-from panc_cli.metrics import CaseData
+from panc_cli.record import CaseData
 from panc_cli.signals import BY_NAME, SIGNALS, equation
 from panc_cli.vocabulary import closest, closest_first
 

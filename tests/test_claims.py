@@ -11,7 +11,7 @@ from conftest import short_text
 
 from panc_cli.claims import NOT_APPLICABLE, evaluate_claims
 from panc_cli.config import parse_experiment
-from panc_cli.metrics import CaseData
+from panc_cli.record import CaseData
 from panc_cli.signals import SIGNALS
 
 

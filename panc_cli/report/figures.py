@@ -27,8 +27,9 @@ from matplotlib.figure import Figure
 from matplotlib.text import Text
 from matplotlib.transforms import offset_copy
 
-from panc_cli.metrics import CaseData, true_inertia
+from panc_cli.metrics import true_inertia
 from panc_cli.number import number
+from panc_cli.record import CaseData
 from panc_cli.report.textcache import shared_text
 from panc_cli.signals import BY_NAME
 from panc_cli.vocabulary import CONTROL_LABEL, TORQUES, is_paper_case, knc_variant

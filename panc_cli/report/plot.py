@@ -13,7 +13,7 @@ from fnmatch import fnmatchcase
 from pathlib import Path
 
 from panc_cli.api import Run, unknown
-from panc_cli.metrics import CaseData
+from panc_cli.record import CaseData
 from panc_cli.report.figures import draw_signal, drawing, safe_id
 from panc_cli.signals import BY_NAME
 from panc_cli.store import ResultsError

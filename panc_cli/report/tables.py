@@ -18,8 +18,9 @@ from typing import Any
 from panc_cli.api import Run, run_name, run_selection, run_sets
 from panc_cli.claims import ClaimResult
 from panc_cli.config import change_text, parameter_changes
-from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, CaseData, true_inertia
+from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, true_inertia
 from panc_cli.number import number
+from panc_cli.record import CaseData
 from panc_cli.report.figures import Group, control_name, group_cases
 from panc_cli.report.worlds import Study, load_study
 from panc_cli.signals import BY_NAME, SIGNALS
