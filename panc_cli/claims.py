@@ -25,10 +25,10 @@ import numpy as np
 from panc_cli.metrics import (
     SETTLING_BAND,
     TAIL_WINDOW,
+    compute_metrics,
     e_pos,
     settling_time,
-    tail_mask,
-    total_variation,
+    tail_mean,
 )
 from panc_cli.number import number
 from panc_cli.record import CaseData
@@ -117,24 +117,38 @@ QUANTITIES_ATTRIBUTE = "claim_quantities"
 OPTIONS_ATTRIBUTE = "claim_options"
 
 
+# The claim quantities that are metrics (docs/results.md) of the whole run: claim
+# quantity -> metric. The claims' tail means are over their own 25 s tail, which the
+# metrics' `tail_window` may not be, so they are computed here by the metrics' formula.
+FROM_METRICS = {
+    "final_H_hat_1": "H_hat_final_1",
+    "final_H_hat_2": "H_hat_final_2",
+    "tv_tau_1": "tv_tau_1",
+    "tv_tau_2": "tv_tau_2",
+}
+
+
 def claim_quantities(
-    time: np.ndarray, signals: Mapping[str, np.ndarray], parameters: Mapping[str, Any]
+    time: np.ndarray,
+    signals: Mapping[str, np.ndarray],
+    parameters: Mapping[str, Any],
+    metrics: Mapping[str, float],
 ) -> dict[str, float]:
-    """Every claim quantity of one case (`QUANTITIES`, in that order) that its signals
-    allow: those of a signal it lacks are left out; all but the parameters' for a case
-    with no recorded sample.
+    """Every claim quantity of one case (`QUANTITIES`, in that order) that its signals and
+    metrics allow: those of a signal it lacks are left out; all but the parameters' for a
+    case with no recorded sample.
 
     time: (N,) s; signals[name]: (N, components); parameters: the resolved case's
-    `parameters` (JSON dict). A diverged case's quantities may be inf or NaN, silently.
+    `parameters` (JSON dict); metrics: its metrics (`compute_metrics`), read for
+    `FROM_METRICS`. A diverged case's quantities may be inf or NaN, silently.
     """
     robot, f_s = parameters["robot"], parameters["disturbance"]["f_s"]
     out: dict[str, float] = {}
     if len(time):
-        tail = tail_mask(time)
         with np.errstate(over="ignore", invalid="ignore"):
             if "e" in signals:
-                out["mean_e_pos"] = float(np.mean(e_pos(signals)[tail]))
-                out["mean_abs_e_theta"] = float(np.mean(np.abs(signals["e"][tail, 2])))
+                out["mean_e_pos"] = tail_mean(time, e_pos(signals))
+                out["mean_abs_e_theta"] = tail_mean(time, np.abs(signals["e"][:, 2]))
             for name, key, absolute in (
                 ("e_c", "mean_e_c", False),
                 ("sigma", "mean_abs_sigma", True),
@@ -142,16 +156,12 @@ def claim_quantities(
                 ("P_hat_s", "mean_P_hat_s", False),
             ):
                 if name in signals:
-                    values = signals[name][tail]
                     for k in (0, 1):
-                        column = np.abs(values[:, k]) if absolute else values[:, k]
-                        out[f"{key}_{k + 1}"] = float(np.mean(column))
-            if "H_hat" in signals:
-                for k in (0, 1):
-                    out[f"final_H_hat_{k + 1}"] = float(signals["H_hat"][-1, k])
-            if "tau" in signals:
-                per_second = total_variation(time, signals["tau"])
-                out.update(tv_tau_1=float(per_second[0]), tv_tau_2=float(per_second[1]))
+                        column = signals[name][:, k]
+                        out[f"{key}_{k + 1}"] = tail_mean(
+                            time, np.abs(column) if absolute else column
+                        )
+        out.update({q: metrics[m] for q, m in FROM_METRICS.items() if m in metrics})
     out.update(mass=float(robot["mass"]), inertia=float(robot["inertia"]))
     out.update(f_s_1=float(f_s[0]), f_s_2=float(f_s[1]))
     return {name: out[name] for name in QUANTITIES if name in out}
@@ -215,7 +225,8 @@ def claim_case(case: CaseData) -> ClaimCase:
     computed now too, if its signals allow."""
     c = case.config
     parameters = c.get("parameters", {})
-    quantities = claim_quantities(case.time, case.signals, parameters)
+    metrics = case.metrics or compute_metrics(case.time, case.signals)
+    quantities = claim_quantities(case.time, case.signals, parameters, metrics)
     if QUANTITIES_ATTRIBUTE in case.attrs:
         quantities.update(json.loads(case.attrs[QUANTITIES_ATTRIBUTE]))
         options = json.loads(case.attrs.get(OPTIONS_ATTRIBUTE, "[]"))

@@ -14,7 +14,9 @@ class CaseData:
     """One case's record, as the results file keeps it and metrics, claims and the report
     read it: its attributes (docs/results.md), status and recorded signals.
 
-    time: (N,) s; signals[name]: (N, components); config: the resolved case (JSON dict).
+    time: (N,) s; signals[name]: (N, components); config: the resolved case (JSON dict);
+    metrics: its metrics as the results file keeps them (docs/results.md), {} for a record
+    made in memory, whose readers compute them from its signals.
     The engine's `CaseResult` is a case as simulated (with the config object it ran); the
     runner turns it into this record.
     """
@@ -25,3 +27,4 @@ class CaseData:
     signals: Mapping[str, np.ndarray]
     config: dict[str, Any] = field(default_factory=dict)
     attrs: dict[str, Any] = field(default_factory=dict)
+    metrics: Mapping[str, float] = field(default_factory=dict)

@@ -434,10 +434,11 @@ def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:
     }
     signals = result.signals
     config = json.loads(config_json)
+    metrics = compute_metrics(result.time, signals, case.parameters.metrics.tail_window)
     if isinstance(case, WorldCase):
         world = case.world
         parameters = config["parameters"]
-        quantities = claim_quantities(result.time, signals, parameters)
+        quantities = claim_quantities(result.time, signals, parameters, metrics)
         attrs.update(
             study_case=world.case,
             study_world=world.index,
@@ -448,9 +449,8 @@ def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:
         attrs[QUANTITIES_ATTRIBUTE] = json.dumps(quantities)
         attrs[OPTIONS_ATTRIBUTE] = json.dumps(claim_options(parameters))
         signals = {name: values for name, values in signals.items() if name in world.store}
-    data = CaseData(case.case_id, result.status, result.time, signals, config, attrs)
-    tail_window = case.parameters.metrics.tail_window
-    return data, compute_metrics(result.time, result.signals, tail_window)
+    data = CaseData(case.case_id, result.status, result.time, signals, config, attrs, metrics)
+    return data, metrics
 
 
 def _simulate_batch(

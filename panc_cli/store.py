@@ -918,6 +918,7 @@ class ResultsFile:
                 signals={name: group[name][()] for name in names},
                 config=json.loads(attrs["config_json"]),
                 attrs=attrs,
+                metrics=self.metrics(case_id),
             )
 
     def cases(self) -> Iterator[CaseData]:
