@@ -43,7 +43,7 @@ from panc_cli.interrupts import EXIT_INTERRUPTED
 from panc_cli.machine import available_cores
 from panc_cli.outputs import OutputError, atomic_output
 from panc_cli.signals import BY_NAME
-from panc_cli.store import ResultsError, WriteFault, make_folder, resume_command
+from panc_cli.store import ResultsError, WriteFault, make_folder, resume_command, run_form
 from panc_cli.vocabulary import closest_first, did_you_mean, plural
 
 EXIT_OK, EXIT_NOT_OK, EXIT_REFUSED, EXIT_INTERNAL = 0, 1, 2, 3
@@ -449,12 +449,7 @@ def _read_run(run: str, results_dir: Path) -> Run:
     `latest:NAME`, a file or an id), its status if not complete and its `--only` and
     `--set`: `run 20261217T101500Z-heavy30 (latest:heavy30), --set robot.mass=29.85`."""
     chosen = open_store(results_dir).run(run)
-    if run == "latest" or run.startswith("latest:"):
-        form = run
-    elif run == chosen.id:
-        form = "its id"
-    else:
-        form = "the file given"
+    form = {"path": "the file given", "id": "its id"}.get(run_form(run), run)
     status = chosen.attrs.get("status")
     line = f"run {chosen.id} ({form})" + ("" if status == "complete" else f", {status}")
     only = [f"--only {' '.join(chosen.selection)}"] if chosen.selection else []

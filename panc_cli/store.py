@@ -1011,9 +1011,20 @@ def list_runs(results_dir: str | Path, partial: bool = False) -> list[Path]:
     return sorted(files, key=order)
 
 
+def run_form(run: str | None) -> str:
+    """Which form of RUN `run` is: `latest` (None too), `latest:NAME`, `path` (it ends in
+    `.h5` or `.partial`, or names a file) or `id` (`resolve_run`)."""
+    if run is None or run == "latest":
+        return "latest"
+    if run.startswith("latest:"):
+        return "latest:NAME"
+    candidate = _current(Path(run))
+    return "path" if candidate.suffix in (".h5", PARTIAL) or candidate.exists() else "id"
+
+
 def resolve_run(run: str | None, results_dir: str | Path) -> Path:
-    """RUN of the command line: a path (of a `.partial` renamed since: its `.h5`), a run
-    id, `latest` (the default) or `latest:NAME`.
+    """RUN of the command line (`run_form`): a path (of a `.partial` renamed since: its
+    `.h5`), a run id, `latest` (the default) or `latest:NAME`.
 
     `latest` is the newest complete run of every case of its experiment (not one made with
     `--only`), or if there is none the newest complete run; `latest:NAME` the newest
@@ -1022,10 +1033,13 @@ def resolve_run(run: str | None, results_dir: str | Path) -> Path:
     folder = Path(results_dir)
     if run == "latest:":
         raise ResultsError("latest:: give a run name after the colon, e.g. latest:paper")
-    if run is None or run == "latest" or run.startswith("latest:"):
-        return _latest(folder, None if run in (None, "latest") else run.split(":", 1)[1])
-    candidate = _current(Path(run))
-    if candidate.suffix in (".h5", PARTIAL) or candidate.exists():
+    run, form = run or "latest", run_form(run)
+    if form == "latest":
+        return _latest(folder, None)
+    if form == "latest:NAME":
+        return _latest(folder, run.split(":", 1)[1])
+    if form == "path":
+        candidate = _current(Path(run))
         if not candidate.exists():
             raise ResultsError(f"{candidate}: no such results file")
         return candidate

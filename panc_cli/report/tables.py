@@ -15,7 +15,7 @@ from fnmatch import fnmatchcase
 from pathlib import Path
 from typing import Any
 
-from panc_cli.api import Run, run_name, run_selection, run_sets
+from panc_cli.api import Run, open_store, run_name, run_selection, run_sets
 from panc_cli.claims import ClaimResult
 from panc_cli.config import change_text, parameter_changes
 from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, true_inertia
@@ -139,7 +139,7 @@ class Report:
 def load_report(
     results_path: str | Path | Run, cases: Sequence[str] = (), world: str | None = None
 ) -> Report:
-    """Read a results file (as `api.Run` reads it, or its run already opened) into a
+    """Read a results file (as `Store.run` reads it, or its run already opened) into a
     Report; evaluate the claims.
 
     cases: globs of the case ids to keep (default every case). world: of a study, the
@@ -147,7 +147,10 @@ def load_report(
     Raises ResultsError for a file that is not a results file or whose data is damaged,
     or when no case matches.
     """
-    run = results_path if isinstance(results_path, Run) else Run(results_path)
+    if isinstance(results_path, Run):
+        run = results_path
+    else:  # a path, resolved as every RUN is (a `.partial` finished since: its `.h5`)
+        run = open_store(Path(results_path).parent).run(results_path)
     figures_note = ""
     if run.is_study or world is not None:
         world, records = run.world_records(world)
