@@ -5,7 +5,8 @@ A claim is reproduced when every check holds, not applicable when a case it need
 missing or did not end `ok`.
 
 The checks read a case through its claim quantities (`claim_quantities`): a few named
-scalars, tail means and final values, computed by one function from the case's signals.
+scalars, tail means and final values, computed by one function from the case's signals
+and read from its metrics (`FROM_METRICS`).
 A study's runner computes them while every signal is still there and keeps them in the
 case group and in the `/study` table, so that the claims of thousands of worlds read the
 table only (`evaluate_worlds`, `summarize`).
