@@ -45,7 +45,7 @@ def case_ids(short_run: Path) -> list[str]:
 
 
 def panc(*args: str | Path, columns: int) -> list[str]:
-    """`panc ARGS` in-process at `columns` columns (as `_emit` lays tables out for the
+    """`panc ARGS` in-process at `columns` columns (as `_output` lays tables out for the
     terminal's width); its stdout lines (the command must succeed)."""
     result = runner.invoke(cli.app, [str(a) for a in args], env={"COLUMNS": str(columns)})
     assert result.exit_code == 0, (result.stdout, result.stderr, result.exception)
