@@ -589,7 +589,7 @@ class RunWriter:
         group = self.file["cases"][case_id]
         metrics = group["metrics"].attrs if "metrics" in group else {}
         return (
-            {key: _text(value) for key, value in group.attrs.items()},
+            _attributes(group),
             {key: float(value) for key, value in metrics.items()},
         )
 
@@ -715,6 +715,12 @@ class RunWriter:
             self._fd = -1
 
 
+def _attributes(node: h5py.HLObject) -> dict[str, Any]:
+    """The attributes of a file, group or dataset as Python values (text as str), the
+    one way every reader here reads them."""
+    return {key: _text(value) for key, value in node.attrs.items()}
+
+
 def _text(value: Any) -> Any:
     if isinstance(value, bytes):
         return value.decode()
@@ -837,7 +843,7 @@ class ResultsFile:
     @property
     def attrs(self) -> dict[str, Any]:
         with self._intact():
-            return {key: _text(value) for key, value in self.file.attrs.items()}
+            return _attributes(self.file)
 
     def table(self, name: str) -> tuple[dict[str, np.ndarray], dict[str, Any]] | None:
         """The columns (text as str) and attributes of the table group `/<name>`
@@ -851,7 +857,7 @@ class ResultsFile:
         try:
             with self._intact():
                 group = self.file[name]
-                attrs = {key: _text(value) for key, value in group.attrs.items()}
+                attrs = _attributes(group)
                 columns = {}
                 for column in attrs["columns"]:
                     data = group[column]
@@ -879,7 +885,7 @@ class ResultsFile:
     def case_attrs(self, case_id: str) -> dict[str, Any]:
         group = self._group(case_id)
         with self._intact():
-            return {key: _text(v) for key, v in group.attrs.items()}
+            return _attributes(group)
 
     def signal_names(self, case_id: str) -> list[str]:
         group = self._group(case_id)
