@@ -7,31 +7,13 @@ last one); integrals use the trapezoidal rule on the recorded time axis.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
+from panc_cli.record import CaseData
+
 TAIL_WINDOW = 25.0  # s, the default `tail` of docs/results.md and docs/claims.md
 SETTLING_BAND = 0.02  # m, the position error band of settling_time_e_pos
-
-
-@dataclass
-class CaseData:
-    """One case's record, as the results file keeps it and metrics, claims and the report
-    read it: its attributes (docs/results.md), status and recorded signals.
-
-    time: (N,) s; signals[name]: (N, components); config: the resolved case (JSON dict).
-    The engine's `CaseResult` is a case as simulated (with the config object it ran); the
-    runner turns it into this record.
-    """
-
-    case_id: str
-    status: str
-    time: np.ndarray
-    signals: Mapping[str, np.ndarray]
-    config: dict[str, Any] = field(default_factory=dict)
-    attrs: dict[str, Any] = field(default_factory=dict)
 
 
 def true_inertia(case: CaseData) -> tuple[float, float]:
@@ -50,6 +32,11 @@ def tail_mask(time: np.ndarray, window: float = TAIL_WINDOW) -> np.ndarray:
     """(N,) True for the samples of the last `window` seconds: every sample of a run
     shorter than the window (the `tail_duration` metric then says how long it was)."""
     return time >= time[-1] - window if len(time) else np.zeros(0, dtype=bool)
+
+
+def tail_mean(time: np.ndarray, x: np.ndarray, window: float = TAIL_WINDOW) -> float:
+    """The mean of `x` (N,) over the last `window` seconds (`tail_mask`); NaN for no sample."""
+    return _mean(x[tail_mask(time, window)])
 
 
 def _trapezoid(y: np.ndarray, t: np.ndarray) -> float:
@@ -118,8 +105,8 @@ def _metrics(
         "iae_e_pos": _trapezoid(pos, time),
         "ise_e_pos": _trapezoid(pos * pos, time),
         "itae_e_pos": _trapezoid(time * pos, time),
-        "mean_e_c_tail_1": _mean(e_c[tail, 0]),
-        "mean_e_c_tail_2": _mean(e_c[tail, 1]),
+        "mean_e_c_tail_1": tail_mean(time, e_c[:, 0], tail_window),
+        "mean_e_c_tail_2": tail_mean(time, e_c[:, 1], tail_window),
         "max_abs_tau_1": float(np.max(np.abs(tau[:, 0]))),
         "max_abs_tau_2": float(np.max(np.abs(tau[:, 1]))),
         "effort": _trapezoid(np.sum(tau * tau, axis=1), time),

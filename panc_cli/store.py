@@ -37,7 +37,7 @@ import h5py
 import numpy as np
 
 from panc_cli import __version__
-from panc_cli.metrics import CaseData
+from panc_cli.record import CaseData
 from panc_cli.signals import BY_NAME, SIGNALS, equation
 from panc_cli.status import RunStatus
 from panc_cli.vocabulary import closest, closest_first
@@ -590,7 +590,7 @@ class RunWriter:
         group = self.file["cases"][case_id]
         metrics = group["metrics"].attrs if "metrics" in group else {}
         return (
-            {key: _text(value) for key, value in group.attrs.items()},
+            _attributes(group),
             {key: float(value) for key, value in metrics.items()},
         )
 
@@ -718,6 +718,12 @@ class RunWriter:
             self._fd = -1
 
 
+def _attributes(node: h5py.HLObject) -> dict[str, Any]:
+    """The attributes of a file, group or dataset as Python values (text as str), the
+    one way every reader here reads them."""
+    return {key: _text(value) for key, value in node.attrs.items()}
+
+
 def _text(value: Any) -> Any:
     if isinstance(value, bytes):
         return value.decode()
@@ -840,7 +846,7 @@ class ResultsFile:
     @property
     def attrs(self) -> dict[str, Any]:
         with self._intact():
-            return {key: _text(value) for key, value in self.file.attrs.items()}
+            return _attributes(self.file)
 
     def table(self, name: str) -> tuple[dict[str, np.ndarray], dict[str, Any]] | None:
         """The columns (text as str) and attributes of the table group `/<name>`
@@ -854,7 +860,7 @@ class ResultsFile:
         try:
             with self._intact():
                 group = self.file[name]
-                attrs = {key: _text(value) for key, value in group.attrs.items()}
+                attrs = _attributes(group)
                 columns = {}
                 for column in attrs["columns"]:
                     data = group[column]
@@ -882,7 +888,7 @@ class ResultsFile:
     def case_attrs(self, case_id: str) -> dict[str, Any]:
         group = self._group(case_id)
         with self._intact():
-            return {key: _text(v) for key, v in group.attrs.items()}
+            return _attributes(group)
 
     def signal_names(self, case_id: str) -> list[str]:
         group = self._group(case_id)
@@ -921,6 +927,7 @@ class ResultsFile:
                 signals={name: group[name][()] for name in names},
                 config=json.loads(attrs["config_json"]),
                 attrs=attrs,
+                metrics=self.metrics(case_id),
             )
 
     def cases(self) -> Iterator[CaseData]:
@@ -1013,9 +1020,20 @@ def list_runs(results_dir: str | Path, partial: bool = False) -> list[Path]:
     return sorted(files, key=order)
 
 
+def run_form(run: str | None) -> str:
+    """Which form of RUN `run` is: `latest` (None too), `latest:NAME`, `path` (it ends in
+    `.h5` or `.partial`, or names a file) or `id` (`resolve_run`)."""
+    if run is None or run == "latest":
+        return "latest"
+    if run.startswith("latest:"):
+        return "latest:NAME"
+    candidate = _current(Path(run))
+    return "path" if candidate.suffix in (".h5", PARTIAL) or candidate.exists() else "id"
+
+
 def resolve_run(run: str | None, results_dir: str | Path) -> Path:
-    """RUN of the command line: a path (of a `.partial` renamed since: its `.h5`), a run
-    id, `latest` (the default) or `latest:NAME`.
+    """RUN of the command line (`run_form`): a path (of a `.partial` renamed since: its
+    `.h5`), a run id, `latest` (the default) or `latest:NAME`.
 
     `latest` is the newest complete run of every case of its experiment (not one made with
     `--only`), or if there is none the newest complete run; `latest:NAME` the newest
@@ -1024,10 +1042,13 @@ def resolve_run(run: str | None, results_dir: str | Path) -> Path:
     folder = Path(results_dir)
     if run == "latest:":
         raise ResultsError("latest:: give a run name after the colon, e.g. latest:paper")
-    if run is None or run == "latest" or run.startswith("latest:"):
-        return _latest(folder, None if run in (None, "latest") else run.split(":", 1)[1])
-    candidate = _current(Path(run))
-    if candidate.suffix in (".h5", PARTIAL) or candidate.exists():
+    run, form = run or "latest", run_form(run)
+    if form == "latest":
+        return _latest(folder, None)
+    if form == "latest:NAME":
+        return _latest(folder, run.split(":", 1)[1])
+    if form == "path":
+        candidate = _current(Path(run))
         if not candidate.exists():
             raise ResultsError(f"{candidate}: no such results file")
         return candidate

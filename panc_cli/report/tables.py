@@ -15,11 +15,13 @@ from fnmatch import fnmatchcase
 from pathlib import Path
 from typing import Any
 
-from panc_cli.api import Run, run_name, run_selection, run_sets
+from panc_cli.api import Run, open_store, run_name, run_selection, run_sets
 from panc_cli.claims import ClaimResult
 from panc_cli.config import change_text, parameter_changes
 from panc_cli.laws import LAW
-from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, CaseData, true_inertia
+from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, true_inertia
+from panc_cli.number import number
+from panc_cli.record import CaseData
 from panc_cli.report.figures import Group, control_name, group_cases
 from panc_cli.report.worlds import Study, load_study
 from panc_cli.signals import SIGNALS, recorded
@@ -141,7 +143,7 @@ class Report:
 def load_report(
     results_path: str | Path | Run, cases: Sequence[str] = (), world: str | None = None
 ) -> Report:
-    """Read a results file (as `api.Run` reads it, or its run already opened) into a
+    """Read a results file (as `Store.run` reads it, or its run already opened) into a
     Report; evaluate the claims.
 
     cases: globs of the case ids to keep (default every case). world: of a study, the
@@ -149,7 +151,10 @@ def load_report(
     Raises ResultsError for a file that is not a results file or whose data is damaged,
     or when no case matches.
     """
-    run = results_path if isinstance(results_path, Run) else Run(results_path)
+    if isinstance(results_path, Run):
+        run = results_path
+    else:  # a path, resolved as every RUN is (a `.partial` finished since: its `.h5`)
+        run = open_store(Path(results_path).parent).run(results_path)
     figures_note = ""
     if run.is_study or world is not None:
         world, records = run.world_records(world)
@@ -198,13 +203,6 @@ def rerun_command(world: str) -> str:
     every = ", ".join(s.name for s in SIGNALS)
     only = world_case_id("*", world)
     return f"panc run EXPERIMENTS.yaml --only '{only}' --set 'study.store=[{every}]'"
-
-
-def number(value: float) -> str:
-    """A metric or a measured number as text: four significant digits, '–' for NaN."""
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "–"
-    return f"{value:.4g}"
 
 
 CLAIM_DETAIL_POINTS = 4  # at most this many sweep points get a row per claim and point
@@ -323,7 +321,7 @@ def case_rows(report: Report) -> list[tuple[str, str, str, str, str]]:
             str(c.attrs.get("label", "")),
             c.status,
             str(c.attrs.get("message", "")),
-            f"{c.time[-1]:.4g} s" if len(c.time) else "–",
+            f"{number(c.time[-1])} s" if len(c.time) else "–",
         )
         for c in report.cases_in_order()
     ]
