@@ -1,0 +1,227 @@
+"""docs/extending.md walked: every file, symbol and test it names exists, and its toy
+torque law's snippets are a valid declaration, model, law and test of the code as it is.
+
+A rename or a move that the page does not follow fails here, not a reader.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import importlib
+import math
+import re
+import textwrap
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+import yaml
+from conftest import ROOT
+from pydantic import BaseModel
+
+from panc_cli import config
+from panc_cli.engine import kernel
+from panc_cli.laws import LAW, LAWS, TorqueLaw
+
+PAGE = ROOT / "docs" / "extending.md"
+FENCE = re.compile(r"^( *)```(\w*)\n(.*?)^\1```", re.S | re.M)  # indented in a list item
+SPAN = re.compile(r"`([^`\n]+)`")
+PATH = re.compile(r"^(?:panc_cli|tests|docs|benchmarks|examples)/[\w./-]+$|^[\w-]+\.(?:md|yaml)$")
+DOTTED = re.compile(r"^panc_cli(?:\.\w+)+$")
+QUALIFIED = re.compile(r"^([\w/.-]+\.py)::(\w+(?:\.\w+)*)$")
+# `NAME` of `path.py`, `NAME` in `path.py`: a symbol named beside its file.
+BESIDE = re.compile(r"`(\w+)`(?:,? (?:of|in|there|beside)(?: \w+){0,3})? `([\w/]+\.py)`")
+
+
+def _sections(text: str) -> dict[str, str]:
+    """The page's `## ` sections by title."""
+    parts = re.split(r"^## (.+)$", text, flags=re.M)
+    return dict(zip(parts[1::2], parts[2::2]))
+
+
+def _prose(text: str) -> str:
+    """`text` without its fenced code blocks."""
+    return FENCE.sub("", text)
+
+
+def _resolve(module_path: str, name: str) -> bool:
+    """Whether `name` (dotted: `Class.attribute`) is defined by the file `module_path`."""
+    if module_path.startswith("panc_cli/"):
+        module = module_path.removesuffix(".py").removesuffix("/__init__").replace("/", ".")
+        target: object = importlib.import_module(module)
+        for part in name.split("."):
+            if not hasattr(target, part):
+                return False
+            target = getattr(target, part)
+        return True
+    tree = ast.parse((ROOT / module_path).read_text())
+    defined = set()
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            defined.add(node.name)
+        elif isinstance(node, ast.Assign):
+            defined |= {t.id for t in node.targets if isinstance(t, ast.Name)}
+        elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            defined.add(node.target.id)
+    return name.split(".")[0] in defined
+
+
+def _dotted(name: str) -> bool:
+    """Whether `panc_cli.x.y` is a module, or an attribute of the longest module prefix."""
+    parts = name.split(".")
+    for cut in range(len(parts), 0, -1):
+        try:
+            target: object = importlib.import_module(".".join(parts[:cut]))
+        except ModuleNotFoundError:
+            continue
+        for part in parts[cut:]:
+            if not hasattr(target, part):
+                return False
+            target = getattr(target, part)
+        return True
+    return False
+
+
+def broken_references(text: str) -> list[str]:
+    """Every file, module, symbol or test that `text` (markdown) names and that does not
+    exist, as `reference: why`."""
+    prose = _prose(text)
+    broken = []
+    for span in SPAN.findall(prose):
+        qualified = QUALIFIED.match(span)
+        if qualified:
+            path, name = qualified.groups()
+            if not (ROOT / path).is_file():
+                broken.append(f"{span}: no file {path}")
+            elif not _resolve(path, name):
+                broken.append(f"{span}: {path} defines no {name}")
+        elif PATH.match(span) and not (ROOT / span).exists():
+            broken.append(f"{span}: no such file")
+        elif DOTTED.match(span) and not _dotted(span):
+            broken.append(f"{span}: no such module or attribute")
+    for name, path in BESIDE.findall(re.sub(r"\s+", " ", prose)):
+        if (ROOT / path).is_file() and not _resolve(path, name):
+            broken.append(f"`{name}` in `{path}`: not defined there")
+    return broken
+
+
+def test_every_file_symbol_and_test_the_page_names_exists() -> None:
+    text = PAGE.read_text()
+    assert len(SPAN.findall(_prose(text))) > 100, "the page names next to nothing"
+    assert broken_references(text) == []
+
+
+@pytest.mark.parametrize(
+    ("reference", "why"),
+    [
+        ("`panc_cli/lawz.py`", "no such file"),
+        ("`tests/test_declarations.py::test_no_such_test`", "defines no test_no_such_test"),
+        ("`panc_cli/laws.py::TorqueLow`", "defines no TorqueLow"),
+        ("`panc_cli.laws.LAWZ`", "no such module or attribute"),
+        ("`SIGNALZ` in `panc_cli/signals.py`", "not defined there"),
+    ],
+)
+def test_a_misspelt_reference_is_found(reference: str, why: str) -> None:
+    """The walk can fail: each kind of reference, misspelt, is reported."""
+    (found,) = broken_references(f"Edit {reference} first.")
+    assert found.endswith(why)
+
+
+def _blocks(section: str, language: str) -> list[str]:
+    return [textwrap.dedent(code) for _, lang, code in FENCE.findall(section) if lang == language]
+
+
+def _torque_section() -> str:
+    return _sections(PAGE.read_text())["A torque law"]
+
+
+def _block_with(words: str, language: str = "python") -> str:
+    (block,) = [code for code in _blocks(_torque_section(), language) if words in code]
+    return block
+
+
+def _toy_law() -> TorqueLaw:
+    """The page's TorqueLaw, built by the real class (which checks every facet)."""
+    call = ast.parse(_block_with("TorqueLaw(")).body[0].value
+    assert isinstance(call, ast.Call) and call.func.id == "TorqueLaw"
+    return TorqueLaw(**{k.arg: ast.literal_eval(k.value) for k in call.keywords})
+
+
+def test_the_toy_law_is_a_declaration_with_every_facet_and_none_taken() -> None:
+    call = ast.parse(_block_with("TorqueLaw(")).body[0].value
+    facets = [field.name for field in dataclasses.fields(TorqueLaw)]
+    assert [keyword.arg for keyword in call.keywords] == facets
+    law = _toy_law()
+    assert law.name not in LAW
+    assert law.code == len(LAWS) == max(other.code for other in LAWS) + 1
+    assert law.colour not in {other.colour for other in LAWS}
+    assert law.label not in {other.label for other in LAWS}
+
+
+def test_the_toy_laws_model_is_strict_and_its_rows_fit_the_kernel() -> None:
+    """The page's config model, defined among config's types, refuses a misspelt key; its
+    pack row names a kernel parameter not yet taken, of its pairs' width."""
+    namespace = dict(vars(config))
+    exec(_block_with("(Strict_)"), namespace)
+    law = _toy_law()
+    (model,) = [
+        value
+        for name, value in namespace.items()
+        if isinstance(value, type) and issubclass(value, BaseModel) and name == law.name.upper()
+    ]
+    fields = model.model_fields
+    defaults = model()
+    with pytest.raises(ValueError, match="Extra inputs"):
+        model(**{f"{next(iter(fields))}x": 1.0})
+    field_line = _block_with(f"{law.name}: {model.__name__} = {model.__name__}()")
+    assert field_line.strip() == f"{law.name}: {model.__name__} = {model.__name__}()"
+    assert not set(fields) & {name for name, _ in kernel.PARAMETERS}
+    rows = re.findall(r'`\("(\w+)", (\d+)\)`', _torque_section())
+    assert rows and {name for name, _ in rows} == set(fields)
+    for name, width in rows:
+        assert len(getattr(defaults, name)) == int(width)
+    pack_line = _block_with(f'"{rows[0][0]}": p.controllers.{law.name}')
+    assert pack_line.strip() == f'"{rows[0][0]}": p.controllers.{law.name}.{rows[0][0]},'
+
+
+def test_the_toy_laws_function_passes_the_pages_hand_worked_test() -> None:
+    """The page's kernel function, run as Python (numba's `@law` aside), passes the test
+    the page writes for it; its branch calls it with the row's columns."""
+    law = _toy_law()
+    namespace: dict[str, object] = {"law": lambda f: f, "math": math}
+    exec(_block_with("@law"), namespace)
+    function = namespace[law.name]
+    tests: dict[str, object] = {
+        "kernel": SimpleNamespace(**{law.name: function}),
+        "pytest": pytest,
+    }
+    exec(_block_with("def test_"), tests)
+    (test,) = [value for name, value in tests.items() if name.startswith("test_")]
+    test()
+    branch = _block_with(f"elif torque == {law.name.upper()}:")
+    assert f"{law.name}(e_c1, " in branch and f"{law.name}(e_c2, " in branch
+    assert "tau1, tau2 = " in branch and "H_hat1 = H_hat2 = " in branch
+    local = set(kernel._robot.py_func.__code__.co_varnames)
+    assert {"tau1", "tau2", "H_hat1", "H_hat2", "e_c1", "e_c2", "torque", "p"} <= local
+
+
+def test_the_toy_laws_experiment_names_the_law_and_its_parameters() -> None:
+    law = _toy_law()
+    (text,) = _blocks(_torque_section(), "yaml")
+    (case,) = yaml.safe_load(text)["cases"].values()
+    assert case["torque"] == law.name
+    assert set(case) - {"controllers"} <= set(config.ExtraCase.model_fields)
+    namespace = dict(vars(config))
+    exec(_block_with("(Strict_)"), namespace)
+    namespace[law.name.upper()](**case["controllers"][law.name])
+
+
+def test_the_walked_count_is_the_files_the_page_names() -> None:
+    """The count quoted under "Walked" is the number of files it lists in panc_cli/ and
+    tests/."""
+    walked = _torque_section().split("**Walked.**")[1]
+    listed = set(re.findall(r"`((?:panc_cli|tests)/[\w/]+\.py)`", walked))
+    (count,) = re.findall(r"\*\*(\d+) files\*\*", walked)
+    assert int(count) == len(listed)
+    assert "Adding it took " + count + " files" in _torque_section()
