@@ -12,7 +12,6 @@ import importlib
 import math
 import re
 import textwrap
-from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
