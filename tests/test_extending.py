@@ -216,11 +216,13 @@ def test_the_toy_laws_experiment_names_the_law_and_its_parameters() -> None:
     namespace[law.name.upper()](**case["controllers"][law.name])
 
 
-def test_the_walked_count_is_the_files_the_page_names() -> None:
+@pytest.mark.parametrize("section", ["A torque law", "A metric"])
+def test_the_walked_count_is_the_files_the_page_names(section: str) -> None:
     """The count quoted under "Walked" is the number of files it lists in panc_cli/ and
     tests/."""
-    walked = _torque_section().split("**Walked.**")[1]
+    text = _sections(PAGE.read_text())[section]
+    walked = text.split("**Walked.**")[1]
     listed = set(re.findall(r"`((?:panc_cli|tests)/[\w/]+\.py)`", walked))
     (count,) = re.findall(r"\*\*(\d+) files\*\*", walked)
     assert int(count) == len(listed)
-    assert "Adding it took " + count + " files" in _torque_section()
+    assert all(said == count for said in re.findall(r"took (\d+) files", text))
