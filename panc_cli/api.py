@@ -22,7 +22,6 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
-from panc_cli import study
 from panc_cli.claims import (
     QUANTITIES,
     ClaimResult,
@@ -35,8 +34,9 @@ from panc_cli.claims import (
 from panc_cli.metrics import METRIC_NAMES, CaseData
 from panc_cli.signals import BY_NAME, column_name, equation, owner, records
 from panc_cli.store import COMPONENT_AXES, ResultsError, ResultsFile, list_runs, resolve_run
+from panc_cli.study import table as study
+from panc_cli.study.world import parse_world, split_world_case_id
 from panc_cli.vocabulary import closest_first, knc_variant
-from panc_cli.world import parse_world, split_world_case_id
 
 if TYPE_CHECKING:
     import pandas

@@ -30,7 +30,6 @@ from panc_cli.config import (
     ROW_BYTES,
     ConfigError,
     Experiment,
-    WorldCase,
     change_text,
     changes_from_defaults,
     load_experiment,
@@ -42,6 +41,7 @@ from panc_cli.outputs import OutputError, atomic_output
 from panc_cli.signals import BY_NAME
 from panc_cli.status import RunStatus
 from panc_cli.store import ResultsError, WriteFault, make_folder, resume_command
+from panc_cli.study.expand import WorldCase
 from panc_cli.vocabulary import closest_first, did_you_mean, plural
 
 EXIT_OK, EXIT_NOT_OK, EXIT_REFUSED, EXIT_INTERNAL = 0, 1, 2, 3

@@ -4,7 +4,7 @@ A torque law (docs/model.md) turns the KNC's velocity command into the wheels' t
 Its declaration says what the other layers need to know of it: the experiment file's
 word, the report's label and colour, the paper's equations, whether it estimates the
 inertia, the signals that only it records and the kernel's code for it. Its parameters
-are the config model `controllers.<name>` (config.py checks at import that one exists
+are the config model `controllers.<name>` (config/schema.py checks at import that one exists
 per law) and its arithmetic is its branch of `engine/kernel.py` (which checks the codes).
 """
 

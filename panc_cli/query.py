@@ -33,11 +33,11 @@ from rich.segment import Segment
 from rich.table import Table as RichTable
 from rich.text import Text
 
-from panc_cli import study
 from panc_cli.api import Case, QueryError, Run, SignalData, attribute_text, unknown
 from panc_cli.claims import NOT_REPRODUCED, REPRODUCED, ClaimResult, ClaimSummary
 from panc_cli.keypaths import flat
 from panc_cli.status import RunStatus, Status
+from panc_cli.study import table as study
 
 FORMATS = ("table", "csv", "json")
 DATA_FORMATS = ("csv", "json")

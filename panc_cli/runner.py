@@ -22,14 +22,14 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from panc_cli import interrupts, study
+from panc_cli import interrupts
 from panc_cli.claims import (
     OPTIONS_ATTRIBUTE,
     QUANTITIES_ATTRIBUTE,
     claim_options,
     claim_quantities,
 )
-from panc_cli.config import Case, Experiment, WorldCase
+from panc_cli.config import Case, Experiment
 from panc_cli.engine.simulate import CaseResult, failed, run_batch, steps_of
 from panc_cli.executors import Executor, LocalExecutor, Recorded, SchedulerLost
 from panc_cli.metrics import CaseData, compute_metrics
@@ -44,6 +44,8 @@ from panc_cli.store import (
     sha256_hex,
     utc_now,
 )
+from panc_cli.study import table as study
+from panc_cli.study.expand import WorldCase
 from panc_cli.vocabulary import plural
 
 # Cases per batch: a batch is the unit of work written to disk (and lost to a kill).

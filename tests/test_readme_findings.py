@@ -14,8 +14,9 @@ from conftest import ROOT, panc_process
 
 import panc_cli as panc
 from panc_cli.claims import REPRODUCED
-from panc_cli.config import WorldCase, load_experiment
+from panc_cli.config import load_experiment
 from panc_cli.metrics import tail_mask
+from panc_cli.study.expand import WorldCase
 
 EXAMPLES = ROOT / "examples"
 TRUE_H = [22.9644, 0.4732]  # kg, kg m^2: the plant's mass and inertia, the "true" Ĥ(0)

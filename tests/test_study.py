@@ -18,11 +18,13 @@ from conftest import PANC, panc_process, write_run
 from test_reliability_crash import assert_same_case
 
 from panc_cli import open_store
-from panc_cli.config import STUDY_STORE, ConfigError, WorldCase, parse_experiment
+from panc_cli.config import ConfigError, parse_experiment
 from panc_cli.keypaths import flat
 from panc_cli.signals import SIGNALS
 from panc_cli.store import PARTIAL, ResultsFile
-from panc_cli.study import columns
+from panc_cli.study.expand import WorldCase
+from panc_cli.study.spec import STUDY_STORE
+from panc_cli.study.table import columns
 
 # The issue's example, on the paper's twelve cases.
 ISSUE_STUDY = """\

@@ -1,4 +1,4 @@
-"""The world id (panc_cli/world.py): made and read in one place, and the same text in
+"""The world id (panc_cli/study/world.py): made and read in one place, and the same text in
 every frame, dataset and command of a study run (docs/studies.md)."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from panc_cli import open_store
-from panc_cli.world import parse_world, split_world_case_id, world_case_id, world_id
+from panc_cli.study.world import parse_world, split_world_case_id, world_case_id, world_id
 
 # The paper's twelve cases over 1 s in 2 sweep points x 11 samples: sample ids padded
 # to two digits (s00 ... s10).

@@ -17,7 +17,7 @@ from panc_cli.metrics import CaseData
 from panc_cli.report.figures import draw_signal, drawing, safe_id
 from panc_cli.signals import BY_NAME
 from panc_cli.store import ResultsError
-from panc_cli.world import world_case_id
+from panc_cli.study.world import world_case_id
 
 SUFFIXES = (".png", ".svg")
 PNG_DPI = 150  # a FIG_SIZE figure is then 1200 x 750 pixels

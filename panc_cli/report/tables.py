@@ -25,7 +25,7 @@ from panc_cli.report.worlds import Study, load_study
 from panc_cli.signals import SIGNALS, recorded
 from panc_cli.status import Status
 from panc_cli.store import ResultsError
-from panc_cli.world import world_case_id
+from panc_cli.study.world import world_case_id
 
 PROVENANCE = (
     ("run id", "run_id"),

@@ -23,7 +23,7 @@ from panc_cli.claims import (
 )
 from panc_cli.keypaths import flat
 from panc_cli.metrics import METRIC_NAMES
-from panc_cli.world import split_world_case_id
+from panc_cli.study.world import split_world_case_id
 
 # The case attributes (docs/results.md) a row keeps, under their column names.
 ROW_ATTRIBUTES = {
