@@ -42,7 +42,8 @@ from panc_cli.config.schema import (
 from panc_cli.keypaths import flat
 from panc_cli.laws import LAW
 
-# A module: a study's expansion reads this package's schema and positions in turn.
+# The module, not its names: it imports this package's schema and positions in turn, so
+# either package may be imported first.
 from panc_cli.study import expand as worlds
 from panc_cli.study.spec import Study
 from panc_cli.vocabulary import PAPER_ID, did_you_mean, paper_id
