@@ -11,6 +11,7 @@ import dataclasses
 import importlib
 import math
 import re
+import sys
 import textwrap
 from types import SimpleNamespace
 
@@ -19,11 +20,13 @@ import yaml
 from conftest import ROOT
 from pydantic import BaseModel
 
-from panc_cli import config
+from panc_cli.config import Controllers
 from panc_cli.engine import kernel
 from panc_cli.laws import LAW, LAWS, TorqueLaw
 
 PAGE = ROOT / "docs" / "extending.md"
+# The module that declares the torque laws' parameter models, wherever it moves.
+SCHEMA = sys.modules[Controllers.__module__]
 FENCE = re.compile(r"^( *)```(\w*)\n(.*?)^\1```", re.S | re.M)  # indented in a list item
 SPAN = re.compile(r"`([^`\n]+)`")
 PATH = re.compile(r"^(?:panc_cli|tests|docs|benchmarks|examples)/[\w./-]+$|^[\w-]+\.(?:md|yaml)$")
@@ -161,7 +164,7 @@ def test_the_toy_law_is_a_declaration_with_every_facet_and_none_taken() -> None:
 def test_the_toy_laws_model_is_strict_and_its_rows_fit_the_kernel() -> None:
     """The page's config model, defined among config's types, refuses a misspelt key; its
     pack row names a kernel parameter not yet taken, of its pairs' width."""
-    namespace = dict(vars(config))
+    namespace = dict(vars(SCHEMA))
     exec(_block_with("(Strict_)"), namespace)
     law = _toy_law()
     (model,) = [
@@ -210,8 +213,8 @@ def test_the_toy_laws_experiment_names_the_law_and_its_parameters() -> None:
     (text,) = _blocks(_torque_section(), "yaml")
     (case,) = yaml.safe_load(text)["cases"].values()
     assert case["torque"] == law.name
-    assert set(case) - {"controllers"} <= set(config.ExtraCase.model_fields)
-    namespace = dict(vars(config))
+    assert set(case) - {"controllers"} <= set(SCHEMA.ExtraCase.model_fields)
+    namespace = dict(vars(SCHEMA))
     exec(_block_with("(Strict_)"), namespace)
     namespace[law.name.upper()](**case["controllers"][law.name])
 
