@@ -1,5 +1,6 @@
-"""docs/extending.md walked: every file, symbol and test it names exists, and its toy
-torque law's snippets are a valid declaration, model, law and test of the code as it is.
+"""docs/extending.md walked: every file, symbol and test it names exists, its toy torque
+law's snippets are a valid declaration, model, law and test, and, placed where its steps
+say in a copy of the package, they run the page's experiment.
 
 A rename or a move that the page does not follow fails here, not a reader.
 """
@@ -10,9 +11,12 @@ import ast
 import dataclasses
 import importlib
 import math
+import os
 import re
+import shutil
+import subprocess
 import sys
-import textwrap
+from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
@@ -131,7 +135,13 @@ def test_a_misspelt_reference_is_found(reference: str, why: str) -> None:
 
 
 def _blocks(section: str, language: str) -> list[str]:
-    return [textwrap.dedent(code) for _, lang, code in FENCE.findall(section) if lang == language]
+    """The section's code blocks in `language`, as the file would hold them: without the
+    list item's indent, with their own."""
+    return [
+        re.sub(rf"^{indent}", "", code, flags=re.M)
+        for indent, lang, code in FENCE.findall(section)
+        if lang == language
+    ]
 
 
 def _torque_section() -> str:
@@ -179,7 +189,7 @@ def test_the_toy_laws_model_is_strict_and_its_rows_fit_the_kernel() -> None:
     field_line = _block_with(f"{law.name}: {model.__name__} = {model.__name__}()")
     assert field_line.strip() == f"{law.name}: {model.__name__} = {model.__name__}()"
     assert not set(fields) & {name for name, _ in kernel.PARAMETERS}
-    rows = re.findall(r'`\("(\w+)", (\d+)\)`', _torque_section())
+    rows = re.findall(r'^    \("(\w+)", (\d+)\),$', _block_with('", '), flags=re.M)
     assert rows and {name for name, _ in rows} == set(fields)
     for name, width in rows:
         assert len(getattr(defaults, name)) == int(width)
@@ -217,6 +227,92 @@ def test_the_toy_laws_experiment_names_the_law_and_its_parameters() -> None:
     namespace = dict(vars(SCHEMA))
     exec(_block_with("(Strict_)"), namespace)
     namespace[law.name.upper()](**case["controllers"][law.name])
+
+
+# Where each of the page's torque-law snippets goes, as its steps say: (module, a word of
+# the snippet, how, the line or text of the module it goes by).
+PLACES = (
+    ("panc_cli.laws", "TorqueLaw(", "replaces", "LAWS: tuple[TorqueLaw, ...] = "),
+    (Controllers.__module__, "(Strict_)", "before", "class Controllers("),
+    (Controllers.__module__, "= PD()", "after", "    tnc: TNC = TNC()\n"),
+    ("panc_cli.engine.kernel", "@law", "before", "@law\ndef _robot("),
+    ("panc_cli.engine.kernel", "BRANCHES = ", "replaces", "BRANCHES = "),
+    ("panc_cli.engine.kernel", "elif torque ==", "before", "        else:\n"),
+    ("panc_cli.engine.kernel", '("', "before", ")\nP = _columns(PARAMETERS)"),
+    ("panc_cli.engine.kernel", "P_KD", "after", "P = _columns(PARAMETERS)\n"),
+    ("panc_cli.engine.pack", "p.controllers.", "after", "    values = {\n"),
+)
+# Run by the copy of the package, numba's compiler off (the kernel runs as Python): the
+# page's experiment, its toy law's case simulated, its torques the law's.
+RUN = """
+import sys
+import numpy as np
+import panc_cli
+from panc_cli.config import parse_experiment
+from panc_cli.engine.simulate import run_batch
+from panc_cli.laws import LAW
+
+assert panc_cli.__file__.startswith(sys.argv[1]), panc_cli.__file__
+law = LAW[sys.argv[2]]
+(case,) = parse_experiment(sys.argv[3], "toy.yaml").cases
+(result,) = run_batch([case])
+assert result.status == "ok", result.message
+assert case.label.startswith(law.label) and law.title == f"{law.label} ({law.name.upper()})"
+K = np.array(getattr(case.parameters.controllers, law.name).Kd)
+np.testing.assert_array_equal(result.signals["tau"], K * result.signals["e_c"])
+np.testing.assert_array_equal(result.signals["H_hat"], 0.0)
+assert len(result.time) == case.parameters.simulation.steps // 10 + 1
+print("ran", case.case_id, len(result.time), "rows")
+"""
+
+
+def _placed(text: str, snippet: str, how: str, anchor: str, after: str = "") -> str:
+    """`text` with `snippet` placed by `anchor`, the first line that starts with it (after
+    `after`)."""
+    start = text.index(after) if after else 0
+    found = re.compile(rf"^{re.escape(anchor)}", re.M).search(text, start)
+    assert found, f"the page's snippet goes by {anchor!r}, which is no longer there"
+    at = found.start()
+    if how == "before":
+        return text[:at] + snippet + text[at:]
+    if how == "after":
+        return text[: at + len(anchor)] + snippet + text[at + len(anchor) :]
+    end = text.index("\n", at) + 1
+    return text[:at] + snippet + text[end:]
+
+
+def test_the_toy_law_followed_step_by_step_runs_in_a_copy_of_the_package(
+    tmp_path: Path,
+) -> None:
+    """Every snippet of the torque-law section placed where its step says, in a copy of
+    panc_cli: the copy imports (each layer's check of the laws passes), expands the
+    page's experiment and simulates its case with the page's law."""
+    package = Path(importlib.import_module("panc_cli").__file__).parent
+    copy = tmp_path / "panc_cli"
+    shutil.copytree(package, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    blocks = _blocks(_torque_section(), "python")
+    used = []
+    for module, word, how, anchor in PLACES:
+        (snippet,) = [block for block in blocks if word in block and block not in used]
+        used.append(snippet)
+        path = copy / Path(importlib.import_module(module).__file__).relative_to(package)
+        after = "def _parameters(" if module.endswith("pack") else ""
+        after = "elif torque == NNC:" if word == "elif torque ==" else after
+        path.write_text(_placed(path.read_text(), snippet, how, anchor, after))
+    assert [b for b in blocks if b not in used] == [_block_with("def test_")]
+    (experiment,) = _blocks(_torque_section(), "yaml")
+    text = f"name: toy\nsimulation: {{duration: 0.05}}\n{experiment}"
+    done = subprocess.run(
+        [sys.executable, "-c", RUN, str(copy), _toy_law().name, text],
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": str(tmp_path), "NUMBA_DISABLE_JIT": "1"},
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith("ran ")
 
 
 @pytest.mark.parametrize("section", ["A torque law", "A metric"])
