@@ -230,17 +230,17 @@ def test_the_toy_laws_experiment_names_the_law_and_its_parameters() -> None:
 
 
 # Where each of the page's torque-law snippets goes, as its steps say: (module, a word of
-# the snippet, how, the line or text of the module it goes by).
+# the snippet, how, the start of the line it goes by, and the text that line follows).
 PLACES = (
-    ("panc_cli.laws", "TorqueLaw(", "replaces", "LAWS: tuple[TorqueLaw, ...] = "),
-    (Controllers.__module__, "(Strict_)", "before", "class Controllers("),
-    (Controllers.__module__, "= PD()", "after", "    tnc: TNC = TNC()\n"),
-    ("panc_cli.engine.kernel", "@law", "before", "@law\ndef _robot("),
-    ("panc_cli.engine.kernel", "BRANCHES = ", "replaces", "BRANCHES = "),
-    ("panc_cli.engine.kernel", "elif torque ==", "before", "        else:\n"),
-    ("panc_cli.engine.kernel", '("', "before", ")\nP = _columns(PARAMETERS)"),
-    ("panc_cli.engine.kernel", "P_KD", "after", "P = _columns(PARAMETERS)\n"),
-    ("panc_cli.engine.pack", "p.controllers.", "after", "    values = {\n"),
+    ("panc_cli.laws", "TorqueLaw(", "replaces", "LAWS: tuple[TorqueLaw, ...] = ", ""),
+    (Controllers.__module__, "(Strict_)", "before", "class Controllers(", ""),
+    (Controllers.__module__, "= PD()", "after", "    tnc: TNC = TNC()\n", ""),
+    ("panc_cli.engine.kernel", "@law", "before", "@law\ndef _robot(", ""),
+    ("panc_cli.engine.kernel", "BRANCHES = ", "replaces", "BRANCHES = ", ""),
+    ("panc_cli.engine.kernel", "elif torque ==", "before", "        else:", "== NNC:"),
+    ("panc_cli.engine.kernel", '("', "before", ")\nP = _columns(PARAMETERS)", ""),
+    ("panc_cli.engine.kernel", "P_KD", "after", "P = _columns(PARAMETERS)\n", ""),
+    ("panc_cli.engine.pack", "p.controllers.", "after", "    values = {\n", "_parameters("),
 )
 # Run by the copy of the package, numba's compiler off (the kernel runs as Python): the
 # page's experiment, its toy law's case simulated, its torques the law's.
@@ -292,12 +292,10 @@ def test_the_toy_law_followed_step_by_step_runs_in_a_copy_of_the_package(
     shutil.copytree(package, copy, ignore=shutil.ignore_patterns("__pycache__"))
     blocks = _blocks(_torque_section(), "python")
     used = []
-    for module, word, how, anchor in PLACES:
+    for module, word, how, anchor, after in PLACES:
         (snippet,) = [block for block in blocks if word in block and block not in used]
         used.append(snippet)
         path = copy / Path(importlib.import_module(module).__file__).relative_to(package)
-        after = "def _parameters(" if module.endswith("pack") else ""
-        after = "elif torque == NNC:" if word == "elif torque ==" else after
         path.write_text(_placed(path.read_text(), snippet, how, anchor, after))
     assert [b for b in blocks if b not in used] == [_block_with("def test_")]
     (experiment,) = _blocks(_torque_section(), "yaml")
