@@ -118,6 +118,26 @@ def test_every_file_symbol_and_test_the_page_names_exists() -> None:
     assert broken_references(text) == []
 
 
+SECTIONS = (
+    "A torque law",
+    "A trajectory kind",
+    "A signal",
+    "A metric",
+    "A claim",
+    "A report figure",
+)
+
+
+@pytest.mark.parametrize("title", SECTIONS)
+def test_every_step_names_its_file_and_every_section_its_tests(title: str) -> None:
+    section = _prose(_sections(PAGE.read_text())[title])
+    steps = re.split(r"^\d+\. ", section, flags=re.M)[1:]
+    assert len(steps) >= 3
+    for step in steps:
+        assert re.search(r"`(?:panc_cli|tests|docs)/[\w/]+\.(?:py|md)`", step), step[:60]
+    assert re.search(r"`tests/\w+\.py::test_\w+`", section)
+
+
 @pytest.mark.parametrize(
     ("reference", "why"),
     [
