@@ -2,7 +2,7 @@
 with exit 130 and `aborted`, wherever the signal's handler runs.
 
 Each test runs the real command in a process of its own that sends itself a real signal
-at a chosen moment of its work (`SIGNAL_AT`): while its table is made (`query.to_csv`),
+at a chosen moment of its work (`SIGNAL_AT`): while its table is made (`formats.to_csv`),
 there or inside a weakref callback, where Python ignores a KeyboardInterrupt. `panc run`
 is tested by test_reliability_crash.py (local) and test_dask.py.
 """
@@ -17,11 +17,11 @@ import pytest
 
 SIGNAL_AT = """
 import signal, sys, weakref
-import panc_cli.query as query
+import panc_cli.query.formats as formats
 from panc_cli.cli import main
 
 where, signum = sys.argv[1], signal.Signals[sys.argv[2]]
-to_csv = query.to_csv
+to_csv = formats.to_csv
 class Dropped:
     pass
 def signalled(*args, **kwargs):
@@ -32,7 +32,7 @@ def signalled(*args, **kwargs):
     else:
         signal.raise_signal(signum)
     return to_csv(*args, **kwargs)
-query.to_csv = signalled
+formats.to_csv = signalled
 sys.argv = ["panc", *sys.argv[3:]]
 main()
 """

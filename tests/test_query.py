@@ -14,8 +14,8 @@ import pytest
 from conftest import panc_process
 from typer.testing import CliRunner
 
-from panc_cli import cli
 from panc_cli.claims import evaluate_claims
+from panc_cli.cli.app import app
 from panc_cli.metrics import METRIC_NAMES
 from panc_cli.store import ResultsError, ResultsFile
 
@@ -27,7 +27,7 @@ def panc(*args: str | Path, columns: int = 80) -> str:
 
     `columns` is the terminal width rich lays tables out for.
     """
-    result = runner.invoke(cli.app, [str(a) for a in args], env={"COLUMNS": str(columns)})
+    result = runner.invoke(app, [str(a) for a in args], env={"COLUMNS": str(columns)})
     assert result.exit_code == 0, (result.stdout, result.stderr, result.exception)
     return result.stdout
 
@@ -38,7 +38,7 @@ def refused(*args: str | Path) -> str:
     In-process the app raises the library's error, which `main()` turns into exit 2
     (the real-process tests below check that mapping).
     """
-    result = runner.invoke(cli.app, [str(a) for a in args])
+    result = runner.invoke(app, [str(a) for a in args])
     assert isinstance(result.exception, ResultsError), (result.exit_code, result.exception)
     assert result.stdout == ""
     return str(result.exception)
@@ -329,7 +329,7 @@ def test_foreign_results_files_exit_2(tmp_path: Path) -> None:
     assert expected["future.h5"] in " ".join(done.stderr.split())
     assert "Traceback" not in done.stderr
     # `query runs` lists what it can read and says which files it skipped.
-    listing = runner.invoke(cli.app, ["query", "runs", "--results-dir", str(tmp_path)])
+    listing = runner.invoke(app, ["query", "runs", "--results-dir", str(tmp_path)])
     assert listing.exit_code == 0
     assert listing.stderr.count("skipped:") == 3
 

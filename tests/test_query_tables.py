@@ -18,9 +18,13 @@ from conftest import PANC
 from rich.console import Console
 from typer.testing import CliRunner
 
-from panc_cli import cli, query
 from panc_cli.api import open_store
+from panc_cli.cli.app import app
 from panc_cli.metrics import METRIC_NAMES
+from panc_cli.query.formats import Table
+from panc_cli.query.layout import to_rich
+from panc_cli.query.select import select_cases, select_metrics, sort_cases
+from panc_cli.query.tables import metrics_table
 from panc_cli.store import ResultsFile
 
 runner = CliRunner()
@@ -47,7 +51,7 @@ def case_ids(short_run: Path) -> list[str]:
 def panc(*args: str | Path, columns: int) -> list[str]:
     """`panc ARGS` in-process at `columns` columns (as `_output` lays tables out for the
     terminal's width); its stdout lines (the command must succeed)."""
-    result = runner.invoke(cli.app, [str(a) for a in args], env={"COLUMNS": str(columns)})
+    result = runner.invoke(app, [str(a) for a in args], env={"COLUMNS": str(columns)})
     assert result.exit_code == 0, (result.stdout, result.stderr, result.exception)
     return result.stdout.splitlines()
 
@@ -185,12 +189,12 @@ def test_every_metric_goes_on_in_further_tables_never_cut(
 
 
 def test_csv_and_json_keep_every_metric(short_run: Path) -> None:
-    text = runner.invoke(cli.app, ["query", "metrics", str(short_run), "--format", "csv"]).stdout
+    text = runner.invoke(app, ["query", "metrics", str(short_run), "--format", "csv"]).stdout
     rows = list(csv.DictReader(io.StringIO(text)))
     assert list(rows[0]) == ["case_id", "scenario", "knc", "torque", "status", *METRIC_NAMES]
     assert "more metrics" not in text and len(rows) == 12
     records = json.loads(
-        runner.invoke(cli.app, ["query", "metrics", str(short_run), "--format", "json"]).stdout
+        runner.invoke(app, ["query", "metrics", str(short_run), "--format", "json"]).stdout
     )
     assert list(records[0]) == list(rows[0])
 
@@ -221,7 +225,7 @@ def test_cases_and_runs_keep_ids_and_numbers_whole(
 def test_diff_keeps_ids_and_numbers_whole(short_run: Path, ks_run: Path, width: int) -> None:
     diff = json.loads(
         runner.invoke(
-            cli.app, ["query", "diff", str(short_run), str(ks_run), "--format", "json"]
+            app, ["query", "diff", str(short_run), str(ks_run), "--format", "json"]
         ).stdout
     )
     lines = panc("query", "diff", short_run, ks_run, columns=width)
@@ -243,9 +247,7 @@ def test_diff_keeps_ids_and_numbers_whole(short_run: Path, ks_run: Path, width: 
 
 @pytest.mark.parametrize("width", WIDTHS)
 def test_claims_one_block_per_claim_with_whole_numbers(short_run: Path, width: int) -> None:
-    claims = json.loads(
-        runner.invoke(cli.app, ["claims", str(short_run), "--format", "json"]).stdout
-    )
+    claims = json.loads(runner.invoke(app, ["claims", str(short_run), "--format", "json"]).stdout)
     lines = panc("claims", short_run, columns=width)
     assert_fits(lines, width)
     starts = [line.split()[0] for line in lines if line and not line.startswith(" ")]
@@ -274,15 +276,15 @@ def test_claims_in_a_real_80_column_terminal(short_run: Path) -> None:
 
 
 def test_a_cell_too_wide_for_the_terminal_ends_in_an_ellipsis() -> None:
-    table = query.Table(["id", "value"], [["a-rather-long-identifier", 0.000123456789]])
+    table = Table(["id", "value"], [["a-rather-long-identifier", 0.000123456789]])
     for width in (12, 20):
-        lines = drawn(query.to_rich(table), width)
+        lines = drawn(to_rich(table), width)
         assert_fits(lines, width)
         (_, [[ident, value]]), *_ = tables(lines, rows=1)
         assert ident.endswith("…") and "a-rather-long-identifier".startswith(ident[:-1])
         assert_whole_number(value, 0.000123456789)
         assert (value == "1.235e-4") == (width == 20)  # the widest column gave way first
-    lines = drawn(query.to_rich(table), 40)
+    lines = drawn(to_rich(table), 40)
     assert tables(lines, rows=1)[0][1] == [["a-rather-long-identifier", "1.235e-4"]]
 
 
@@ -304,23 +306,23 @@ def test_a_cell_too_wide_for_the_terminal_ends_in_an_ellipsis() -> None:
     ],
 )
 def test_numbers_for_people_have_4_significant_digits(value: float, shown: str) -> None:
-    lines = drawn(query.to_rich(query.Table(["x"], [[value]])), 80)
+    lines = drawn(to_rich(Table(["x"], [[value]])), 80)
     assert tables(lines, rows=1)[0][1] == [[shown]]
 
 
 def test_a_metric_sorted_by_joins_the_default_metrics(short_run: Path) -> None:
     run = open_store(short_run.parent).run(str(short_run))
-    every = query.select_metrics(run)
+    every = select_metrics(run)
     assert list(every) == list(METRIC_NAMES)
-    cases = query.sort_cases(query.select_cases(run), "-effort", every)
-    assert query.metrics_table(run, cases, every, brief=True, sort="-effort").columns == [
+    cases = sort_cases(select_cases(run), "-effort", every)
+    assert metrics_table(run, cases, every, brief=True, sort="-effort").columns == [
         "case_id",
         "status",
         *DEFAULT,
     ]
-    table = query.metrics_table(run, cases, every, brief=True, sort="-settling_time_e_pos")
+    table = metrics_table(run, cases, every, brief=True, sort="-settling_time_e_pos")
     assert table.columns == ["case_id", "status", *DEFAULT, "settling_time_e_pos"]
     assert table.note.startswith("13 more metrics") and "settling_time_e_pos" not in table.note
     # a glob that matches every metric is a choice: the table shows them all
-    chosen = query.select_metrics(run, ["*"])
-    assert query.metrics_table(run, cases, chosen, brief=True).columns[2:] == list(METRIC_NAMES)
+    chosen = select_metrics(run, ["*"])
+    assert metrics_table(run, cases, chosen, brief=True).columns[2:] == list(METRIC_NAMES)

@@ -15,7 +15,8 @@ import pytest
 from conftest import PAPER, panc_process, short_text
 from typer.testing import CliRunner
 
-from panc_cli.cli import Refused, app, main
+from panc_cli.cli import main
+from panc_cli.cli.app import Refused, app
 from panc_cli.config import ConfigError
 from panc_cli.store import ResultsError
 
@@ -115,9 +116,10 @@ def test_exit_code_of_the_real_command(name: str, folder: Path) -> None:
 INTERNAL = """
 import sys
 import panc_cli.cli as cli
+import panc_cli.cli.experiments as experiments
 def broken(*args, **kwargs):
     raise ZeroDivisionError("a bug")
-cli.load_experiment = broken
+experiments.load_experiment = broken
 sys.argv = ["panc", *sys.argv[1:]]
 cli.main()
 """

@@ -17,8 +17,8 @@ import pytest
 from conftest import short_text, write_run
 from typer.testing import CliRunner
 
-from panc_cli import cli
 from panc_cli.claims import NOT_APPLICABLE, evaluate_claims
+from panc_cli.cli.app import app
 from panc_cli.config import parse_experiment
 from panc_cli.report import render_report
 from panc_cli.report.figures import (
@@ -281,7 +281,7 @@ def test_envelope_keeps_every_extreme_and_both_ends() -> None:
 
 def test_cli_writes_both_files_path_last(custom_run: Path, tmp_path: Path) -> None:
     result = CliRunner().invoke(
-        cli.app,
+        app,
         [
             "report",
             custom_run.stem,

@@ -11,7 +11,8 @@ from rich.console import Console
 from typer.testing import CliRunner
 
 import panc_cli.runner as runner
-from panc_cli.cli import app, main
+from panc_cli.cli import main
+from panc_cli.cli.app import app
 from panc_cli.config import ConfigError, parse_experiment
 from panc_cli.report import render_report
 from panc_cli.store import ResultsFile, RunWriter

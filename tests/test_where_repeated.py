@@ -9,7 +9,7 @@ import pytest
 from conftest import run_main
 
 import panc_cli as panc
-from panc_cli.query import select_cases
+from panc_cli.query.select import select_cases
 
 
 def _case_ids(

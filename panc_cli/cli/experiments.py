@@ -1,0 +1,293 @@
+"""The commands on an experiment file: `panc run` and `panc validate` (docs/cli.md)."""
+
+from __future__ import annotations
+
+import fnmatch
+import re
+import shlex
+import textwrap
+from pathlib import Path
+from typing import Annotated
+
+import typer
+import yaml
+
+from panc_cli.cli.app import EXIT_NOT_OK, Refused, ResultsDir, app, stderr
+from panc_cli.config import (
+    ROW_BYTES,
+    Experiment,
+    WorldCase,
+    change_text,
+    changes_from_defaults,
+    load_experiment,
+)
+from panc_cli.executors import DaskExecutor, LocalExecutor
+from panc_cli.interrupts import EXIT_INTERRUPTED
+from panc_cli.machine import available_cores
+from panc_cli.signals import BY_NAME
+from panc_cli.store import WriteFault, resume_command
+from panc_cli.vocabulary import did_you_mean, plural
+
+Sets = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set",
+        metavar="PATH=VALUE",
+        help="Set a key of the file, a YAML value at a dotted path, e.g. "
+        "controllers.tnc.Ks=[25,12] (repeatable); recorded with the run.",
+    ),
+]
+
+
+@app.command()
+def run(
+    experiments: Annotated[
+        Path, typer.Argument(metavar="EXPERIMENTS.yaml", help="The experiment file (YAML).")
+    ],
+    results_dir: ResultsDir = Path("results"),
+    only: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--only",
+            metavar="GLOB",
+            help="Run only the cases whose id matches this glob (repeatable).",
+        ),
+    ] = None,
+    resume: Annotated[
+        str | None,
+        typer.Option(
+            "--resume", metavar="RUN", help="Finish an interrupted run (a path or run id)."
+        ),
+    ] = None,
+    jobs: Annotated[
+        int | None,
+        typer.Option(
+            "--jobs", min=1, metavar="N", help="Threads to simulate on (default: every core)."
+        ),
+    ] = None,
+    sets: Sets = None,
+    name: Annotated[
+        str | None,
+        typer.Option(
+            "--name",
+            metavar="NAME",
+            help="The run's name in its id (default: the experiment's; with --only, "
+            "followed by -only-<globs>).",
+        ),
+    ] = None,
+    executor: Annotated[
+        str,
+        typer.Option(
+            "--executor",
+            metavar="local|dask",
+            help="Where the batches run: local (this process's threads) or dask (a Dask "
+            "cluster: --scheduler, --scheduler-file, or else one started on this machine).",
+        ),
+    ] = "local",
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler",
+            metavar="ADDRESS",
+            help="With --executor dask: the scheduler's address, e.g. tcp://10.0.0.5:8786.",
+        ),
+    ] = None,
+    scheduler_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--scheduler-file",
+            metavar="PATH",
+            help="With --executor dask: the file that dask scheduler --scheduler-file wrote.",
+        ),
+    ] = None,
+) -> None:
+    """Validate, expand and simulate every case; write results/<run_id>.h5.
+
+    Example: panc run experiments.yaml --only 'disturbed-*'
+
+    On a Dask cluster:
+    panc run experiments.yaml --executor dask --scheduler tcp://host:8786
+    """
+    # Imported here: the engine loads numba, which only this command needs.
+    from panc_cli.runner import RunInterrupted, run_experiment
+
+    if name is not None and not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
+        raise Refused(f"--name {name}: use only letters, digits, _, . and -")
+    if executor not in ("local", "dask"):
+        raise Refused(f"--executor {executor}: choose local or dask")
+    if executor == "local" and (scheduler is not None or scheduler_file is not None):
+        given = "--scheduler" if scheduler is not None else "--scheduler-file"
+        raise Refused(f"{given} needs --executor dask")
+    chosen = (
+        LocalExecutor(jobs)
+        if executor == "local"
+        else DaskExecutor(scheduler, scheduler_file, workers=jobs)
+    )
+    experiment = load_experiment(experiments, sets or ())
+    cases = list(experiment.cases)
+    if only:
+        cases = [c for c in cases if any(fnmatch.fnmatchcase(c.case_id, g) for g in only)]
+        if not cases:
+            ids = ", ".join(c.case_id for c in experiment.cases)
+            raise Refused(f"--only {' '.join(only)}: no case matches; the cases are: {ids}")
+    try:
+        outcome = run_experiment(
+            experiment,
+            cases,
+            results_dir,
+            resume=resume,
+            console=stderr,
+            jobs=jobs,
+            selection=only or (),
+            run_name=name,
+            executor=chosen,
+        )
+    except (RunInterrupted, WriteFault) as stop:
+        options = [f"--jobs {jobs}"] if jobs is not None else []
+        options += [f"--executor {executor}"] if executor != "local" else []
+        options += [f"--scheduler {shlex.quote(scheduler)}"] if scheduler is not None else []
+        if scheduler_file is not None:
+            options += [f"--scheduler-file {shlex.quote(str(scheduler_file))}"]
+        command = resume_command(str(experiments), only or (), sets or (), stop.path, options)
+        if isinstance(stop, RunInterrupted) and stop.cause is None:
+            stderr.print(f"[yellow]interrupted[/]; finished cases are kept in {stop.path}")
+            stderr.print(f"resume with: {command}", markup=False)
+            raise typer.Exit(EXIT_INTERRUPTED) from None
+        if isinstance(stop, RunInterrupted):  # the run could not go on (a lost scheduler)
+            stderr.print(
+                f"panc: {stop.cause}; finished cases are kept in {stop.path}", markup=False
+            )
+            stderr.print(f"resume with: {command}", markup=False)
+            raise typer.Exit(EXIT_NOT_OK) from None
+        stderr.print(f"panc run: {stop}", markup=False)
+        if not stop.kept:
+            stderr.print("nothing was written; run it again once that is fixed", markup=False)
+        else:
+            stderr.print(
+                f"its finished cases are kept in {stop.path}; once that is fixed,", markup=False
+            )
+            stderr.print(f"resume with: {command}", markup=False)
+        raise typer.Exit(EXIT_NOT_OK) from None
+    for case_id, status, message in outcome.not_ok:
+        stderr.print(f"[red]{case_id}: {status}[/]: {message}")
+    typer.echo(str(outcome.path))
+    if outcome.not_ok:
+        raise typer.Exit(EXIT_NOT_OK)
+
+
+@app.command()
+def validate(
+    experiments: Annotated[
+        Path, typer.Argument(metavar="EXPERIMENTS.yaml", help="The experiment file (YAML).")
+    ],
+    show: Annotated[
+        str | None,
+        typer.Option("--show", metavar="CASE", help="Print this case's resolved parameters."),
+    ] = None,
+    changes: Annotated[
+        bool,
+        typer.Option("--changes", help="Print, per case, every value not at the paper's."),
+    ] = False,
+    sets: Sets = None,
+) -> None:
+    """Validate the experiment file and print its expanded cases; run nothing.
+
+    Example: panc validate experiments.yaml --changes
+    """
+    experiment = load_experiment(experiments, sets or ())
+    by_id = {case.case_id: case for case in experiment.cases}
+    if show is not None:
+        if show not in by_id:
+            hint = did_you_mean(show, list(by_id), cutoff=0.5)
+            hint = hint + " " if hint else ""
+            raise Refused(f"--show {show}: no such case; {hint}cases: {', '.join(by_id)}")
+        case = by_id[show]
+        typer.echo(f"# {case.case_id}: {case.label}")
+        resolved = case.parameters.model_dump(mode="json")
+        typer.echo(yaml.safe_dump(resolved, sort_keys=False, default_flow_style=None), nl=False)
+        return
+    if changes:
+        for case in experiment.cases:
+            differ = changes_from_defaults(case)
+            typer.echo(f"{case.case_id}: {plural(len(differ), 'change')} from the paper")
+            for path, (paper, value) in differ.items():
+                typer.echo(f"  {change_text(path, paper, value)}")
+        return
+    if experiment.study is not None:
+        _describe_study(experiment)
+        return
+    typer.echo(f"{experiment.source}: {plural(len(experiment.cases), 'case')}")
+    for case in experiment.cases:
+        simulation = case.parameters.simulation
+        typer.echo(
+            f"{case.case_id}\t{case.label}\tdt={simulation.dt:g} s\t"
+            f"T={simulation.duration:g} s\tsha256={case.config_sha256()[:12]}"
+        )
+
+
+# For `panc validate`'s estimate of a study: robot-steps a second on one core for the
+# costliest case (TNC with the KNC neural term), as the benchmark measured it (README),
+# and the bytes a case group takes beside its signals (attributes, scales, metrics).
+ESTIMATE_RATE = 0.25e6
+CASE_OVERHEAD_BYTES = 30_000
+
+
+def _describe_study(experiment: Experiment) -> None:
+    """A study's size before it runs: worlds, cases, robot-steps, an estimate of the time
+    on this machine's cores and of the results file's size, and the file's cases."""
+    assert experiment.study is not None
+    study = experiment.study
+    cases = experiment.cases
+    worlds = len({case.world.index for case in cases if isinstance(case, WorldCase)})
+    first = [c for c in cases if isinstance(c, WorldCase) and c.world.index == 0]
+    steps = sum(case.parameters.simulation.steps for case in cases)
+    stored = sum(
+        case.parameters.simulation.rows
+        * (1 + sum(len(BY_NAME[name].components) for name in case.world.store))
+        * 8
+        + CASE_OVERHEAD_BYTES
+        for case in cases
+        if isinstance(case, WorldCase)
+    )
+    rows = max(case.parameters.simulation.rows for case in cases)
+    cores = available_cores()
+    seconds = steps / (ESTIMATE_RATE * cores)
+    _echo_wrapped(
+        f"{experiment.source}: a study of {plural(worlds, 'world')} "
+        f"({plural(study.points, 'sweep point')} x {plural(study.samples, 'sample')}), "
+        f"{plural(len(first), 'case')} in each: {plural(len(cases), 'run')}"
+    )
+    for path, values in study.sweep.items():
+        typer.echo(f"  swept: {path}: {plural(len(values), 'value')}")
+    for path, draw in study.vary.items():
+        law = next(name for name, value in draw if value is not None)
+        typer.echo(f"  drawn: {path}: {law}")
+    typer.echo(f"  seed {study.seed}; signals kept: {', '.join(first[0].world.store) or 'none'}")
+    _echo_wrapped(
+        f"  {steps:,} robot-steps: about {_duration(seconds)} on {plural(cores, 'core')} "
+        f"(at {ESTIMATE_RATE / 1e6:g} M robot-steps/s a core); results about "
+        f"{stored / 1e9:.2g} GB"
+    )
+    _echo_wrapped(
+        f"  memory: up to {rows:,} recorded rows a case ({rows * ROW_BYTES / 1e6:.3g} MB "
+        "while its batch runs)"
+    )
+    for case in first:
+        simulation = case.parameters.simulation
+        typer.echo(
+            f"{case.world.case}\t{case.label}\tdt={simulation.dt:g} s\tT={simulation.duration:g} s"
+        )
+
+
+def _echo_wrapped(text: str) -> None:
+    """A line of prose on stdout, wrapped to 79 columns, later lines indented."""
+    typer.echo(textwrap.fill(text, 79, subsequent_indent="  ", break_on_hyphens=False))
+
+
+def _duration(seconds: float) -> str:
+    """A time to wait, in the unit that reads best: `40 s`, `12 min`, `3.5 h`."""
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"

@@ -1,0 +1,468 @@
+"""The commands that read a run: query, claims, export, report and plot (docs/cli.md)."""
+
+from __future__ import annotations
+
+import shlex
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from panc_cli.api import Run, open_store
+from panc_cli.cli.app import Refused, ResultsDir, app, stderr
+from panc_cli.cli.output import Output, output_options
+from panc_cli.outputs import atomic_output
+from panc_cli.query import formats
+from panc_cli.query.diff import diff_record, diff_runs, diff_table
+from panc_cli.query.layout import claims_rich, study_claims_rich, to_rich
+from panc_cli.query.select import select_cases, select_metrics, sort_cases
+from panc_cli.query.tables import (
+    cases_table,
+    claims_records,
+    claims_table,
+    metrics_table,
+    runs_table,
+    signal_table,
+    study_claims_records,
+    study_claims_table,
+    study_summary_table,
+)
+from panc_cli.status import RunStatus
+from panc_cli.store import make_folder, run_form
+from panc_cli.vocabulary import closest_first, plural
+
+query_app = typer.Typer(
+    help="Ask the results store questions: runs, cases, metrics, signals, and diffs of runs.",
+    no_args_is_help=True,
+)
+app.add_typer(query_app, name="query")
+
+RunArg = Annotated[
+    str,
+    typer.Argument(
+        metavar="RUN",
+        help="A results file's path, a run id, `latest` (the newest complete run of a whole "
+        "experiment) or `latest:NAME` (the newest of that name).",
+    ),
+]
+Where = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--where",
+        metavar="KEY=GLOB",
+        help="KEY=GLOB on case attributes (torque=tnc, 'scenario=dist*', knc=neural), or "
+        "KEY<op>NUMBER with < <= > >= == != on a number ('robot.mass>25', 'sample<10', "
+        "'rms_e_pos_tail<0.05'); repeatable, every one must hold.",
+    ),
+]
+Format = Annotated[str, typer.Option("--format", metavar="FORMAT", help="table, csv or json.")]
+Metrics = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--metric", "-m", metavar="GLOB", help="Only the metrics matching this glob (repeatable)."
+    ),
+]
+
+
+RUN_LINE = 80  # columns: the line naming the run read says its changes if they fit
+
+
+def _read_run(run: str, results_dir: Path) -> Run:
+    """The run that RUN names, named on stderr with the form that chose it (`latest`,
+    `latest:NAME`, a file or an id), its status if not complete and its `--only` and
+    `--set`: `run 20261217T101500Z-heavy30 (latest:heavy30), --set robot.mass=29.85`."""
+    chosen = open_store(results_dir).run(run)
+    form = {"path": "the file given", "id": "its id"}.get(run_form(run), run)
+    status = chosen.attrs.get("status")
+    line = f"run {chosen.id} ({form})" + ("" if status == RunStatus.COMPLETE else f", {status}")
+    only = [f"--only {' '.join(chosen.selection)}"] if chosen.selection else []
+    said = ", ".join([*only, *(f"--set {change}" for change in chosen.sets)])
+    if said and len(line) + 2 + len(said) > RUN_LINE:
+        counted = [plural(len(chosen.sets), "--set change")] if chosen.sets else []
+        said = ", ".join([*only, *counted]) + " (panc query runs)"
+    line += f", {said}" if said else ""
+    stderr.print(line, markup=False)
+    return chosen
+
+
+def _none_match(where: list[str] | None, cases: list) -> None:
+    if where and not cases:
+        given = " ".join(f"--where {shlex.quote(item)}" for item in where)
+        every = " (every one must hold)" if len(where) > 1 else ""
+        stderr.print(f"no case matches {given}{every}", markup=False)
+
+
+@query_app.command("runs")
+@output_options()
+def query_runs(results_dir: ResultsDir = Path("results"), fmt: Format = "table") -> Output:
+    """The runs in the store (oldest first): id, name, status, cases, --only, --set,
+    which run `latest` and each `latest:NAME` read, time and path.
+
+    Example: panc query runs --format csv
+    """
+    store = open_store(results_dir)
+    runs, refused = store.scan()
+    for error in refused:
+        stderr.print(f"skipped: {error}", markup=False)
+    return Output(runs_table(runs, store.latest_forms(runs)))
+
+
+@query_app.command("cases")
+@output_options()
+def query_cases(
+    run: RunArg = "latest",
+    where: Where = None,
+    results_dir: ResultsDir = Path("results"),
+    fmt: Format = "table",
+) -> Output:
+    """The cases of a run with their status.
+
+    Example: panc query cases latest --where 'status=*' --format json
+    """
+    chosen = _read_run(run, results_dir)
+    cases = select_cases(chosen, where or [])
+    _none_match(where, cases)
+    return Output(cases_table(chosen, cases, brief=fmt == "table"))
+
+
+@query_app.command("metrics")
+@output_options()
+def query_metrics(
+    run: RunArg = "latest",
+    where: Where = None,
+    sort: Annotated[
+        str | None,
+        typer.Option(
+            "--sort", metavar="METRIC", help="Sort by METRIC ascending, or by -METRIC descending."
+        ),
+    ] = None,
+    metric: Metrics = None,
+    results_dir: ResultsDir = Path("results"),
+    fmt: Format = "table",
+) -> Output:
+    """The metrics table, one row per case.
+
+    Example: panc query metrics --where torque=tnc --where 'scenario=dist*'
+    --sort=-rms_e_pos_tail -m 'rms_*' --format csv
+    """
+    chosen = _read_run(run, results_dir)
+    metrics = select_metrics(chosen, metric or [])
+    cases = select_cases(chosen, where or [])
+    cases = sort_cases(cases, sort, chosen.metric_names())
+    _none_match(where, cases)
+    return Output(metrics_table(chosen, cases, metrics, brief=fmt == "table", sort=sort))
+
+
+@query_app.command("study")
+@output_options()
+def query_study(
+    run: RunArg = "latest",
+    metric: Metrics = None,
+    where: Where = None,
+    results_dir: ResultsDir = Path("results"),
+    fmt: Format = "table",
+) -> Output:
+    """A study's metrics over its worlds, per sweep point and case: median, 5 % and 95 %
+    quantiles, and the largest value with its world (default metric rms_e_pos_tail).
+
+    Example: panc query study latest -m rms_e_pos_tail --where 'robot.mass>25'
+    """
+    chosen = _read_run(run, results_dir)
+    metrics = select_metrics(chosen, metric or ["rms_e_pos_tail"])
+    cases = select_cases(chosen, where or [])
+    _none_match(where, cases)
+    return Output(study_summary_table(chosen, cases, metrics))
+
+
+@query_app.command("signal")
+@output_options(formats.DATA_FORMATS)
+def query_signal(
+    run: RunArg = "latest",
+    case: Annotated[str, typer.Option("--case", metavar="ID", help="The case id.")] = ...,
+    signal: Annotated[
+        str, typer.Option("--signal", metavar="NAME", help="The signal name (docs/results.md).")
+    ] = ...,
+    every: Annotated[
+        int, typer.Option("--every", metavar="N", help="Every N-th recorded sample.")
+    ] = 1,
+    start: Annotated[
+        float | None, typer.Option("--from", metavar="T", help="From this time on, s.")
+    ] = None,
+    stop: Annotated[
+        float | None, typer.Option("--to", metavar="T", help="Up to this time, s.")
+    ] = None,
+    results_dir: ResultsDir = Path("results"),
+    fmt: Annotated[str, typer.Option("--format", metavar="FORMAT", help="csv or json.")] = "csv",
+) -> Output:
+    """One signal of one case: columns of time and its components.
+
+    The csv header gives the units in the names (time_s, e_c_v_m/s, e_c_omega_rad/s).
+
+    Example: panc query signal --case disturbed-neural-tnc --signal e_c --from 100 --to 101
+    """
+    if start is not None and stop is not None and start > stop:
+        raise Refused(f"--from {start:g} --to {stop:g}: the window ends before it starts")
+    data = _read_run(run, results_dir).case(case).signal(signal)
+    return Output(signal_table(data.between(start, stop), every))
+
+
+@query_app.command("diff")
+@output_options()
+def query_diff(
+    run_a: Annotated[
+        str,
+        typer.Argument(
+            metavar="RUN_A", help="The first run: a path, a run id, `latest` or `latest:NAME`."
+        ),
+    ],
+    run_b: Annotated[
+        str,
+        typer.Argument(
+            metavar="RUN_B", help="The second run: a path, a run id, `latest` or `latest:NAME`."
+        ),
+    ],
+    where: Where = None,
+    everything: Annotated[
+        bool, typer.Option("--all", help="Also list the metrics that did not change.")
+    ] = False,
+    metric: Metrics = None,
+    results_dir: ResultsDir = Path("results"),
+    fmt: Format = "table",
+) -> Output:
+    """Two runs side by side: the parameters that differ, and each metric's change b - a.
+
+    Example: panc query diff 20260101T000000Z-paper latest --where torque=tnc -m 'rms_*'
+    """
+    diff = diff_runs(
+        _read_run(run_a, results_dir),
+        _read_run(run_b, results_dir),
+        where or [],
+        everything,
+        metric or [],
+    )
+    for side, only in (("a", diff.only_a), ("b", diff.only_b)):
+        if only:
+            stderr.print(f"only in run {side}: {', '.join(only)}", markup=False)
+    stderr.print(f"{diff.unchanged_metrics} metric values are the same in both runs")
+    runs = f"a = {diff.run_a}\nb = {diff.run_b}"
+    shown = (runs, to_rich(diff.parameters), to_rich(diff.metrics))
+    return Output(diff_table(diff), diff_record(diff), shown)
+
+
+def _refuse_a_folder(out: Path) -> None:
+    """Refuse an --out FILE that is a folder: the file would not replace it."""
+    if out.is_dir():
+        raise Refused(f"--out {out}: that is a folder; name a file")
+
+
+@app.command("export")
+def export_command(
+    run: RunArg = "latest",
+    case: Annotated[str, typer.Option("--case", metavar="ID", help="The case id.")] = ...,
+    out: Annotated[
+        Path,
+        typer.Option("--out", metavar="FILE", help="The file to write: FILE.csv or FILE.nc."),
+    ] = ...,
+    results_dir: ResultsDir = Path("results"),
+) -> None:
+    """Every signal of one case into one file, csv or NetCDF.
+
+    FILE.csv: a column per component, units in the names (time_s, q_x_m, ...).
+    FILE.nc: NetCDF-4 with named dimensions (needs xarray and h5netcdf).
+
+    Example: panc export latest --case disturbed-neural-tnc --out dnt.csv
+    """
+    chosen = _read_run(run, results_dir).case(case)
+    if out.suffix not in (".csv", ".nc"):
+        raise Refused(f"--out {out}: name a .csv or a .nc file")
+    _refuse_a_folder(out)
+    try:  # everything is made before the folder and the file, so a refusal writes nothing
+        if out.suffix == ".csv":
+            names, values = chosen.columns()
+            text = formats.to_csv(formats.Table(names, values.tolist(), title=chosen.id))
+            data = text.encode()
+        else:
+            import h5netcdf  # noqa: F401 - the engine to_netcdf needs, optional like xarray
+
+            # In memory: HDF5 writing to a full disk would fail again as it is closed.
+            data = bytes(chosen.to_xarray().to_netcdf(engine="h5netcdf"))
+    except ImportError as missing:
+        raise Refused(f"--out {out}: {missing}; pip install xarray h5netcdf") from None
+    make_folder(out.parent)
+    with atomic_output(out) as temporary:
+        temporary.write_bytes(data)
+    typer.echo(str(out))
+
+
+@app.command("claims")
+@output_options()
+def claims_command(
+    run: RunArg = "latest",
+    world: Annotated[
+        str | None,
+        typer.Option(
+            "--world",
+            metavar="WORLD",
+            help="For a study, the one world whose claims to test (p0.s000; default: all).",
+        ),
+    ] = None,
+    results_dir: ResultsDir = Path("results"),
+    fmt: Format = "table",
+) -> Output:
+    """The paper-claims table (docs/claims.md): each claim's outcome and numbers.
+
+    A study: per sweep point, how many worlds reproduce each claim (k / N,
+    95 % Wilson interval) and the worst world's numbers, from the study's
+    table; --world gives one world's claims table.
+
+    Example: panc claims latest --format json
+    """
+    chosen = _read_run(run, results_dir)
+    if chosen.is_study and world is None:
+        count = len(chosen.worlds())
+        stderr.print(
+            f"a study of {plural(count, 'world')}: each claim over its worlds "
+            "(--world WORLD: one world's checks)",
+            markup=False,
+        )
+        summaries = chosen.claims()
+        complete = chosen.attrs.get("status") == RunStatus.COMPLETE
+        points = chosen.study_definition()["points"] if complete else []
+        return Output(
+            study_claims_table(summaries, points),
+            study_claims_records(summaries, points),
+            (study_claims_rich(summaries, points),),
+        )
+    if world is not None:
+        picked, records = chosen.world_records(world)
+        count = len(chosen.worlds())
+        stderr.print(
+            f"a study of {plural(count, 'world')}: the claims of world {picked} "
+            "(--world chooses one)",
+            markup=False,
+        )
+        results = chosen.claims(records)
+    else:
+        results = chosen.claims()
+    return Output(claims_table(results), claims_records(results), (claims_rich(results),))
+
+
+@app.command("report")
+def report_command(
+    run: RunArg = "latest",
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out", metavar="DIR", help="The folder to write into (default: reports/<run_id>)."
+        ),
+    ] = None,
+    formats: Annotated[
+        str,
+        typer.Option(
+            "--format", metavar="FORMATS", help="What to write, comma-separated: html, pdf."
+        ),
+    ] = "html,pdf",
+    cases: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--case", metavar="GLOB", help="Report only the cases matching this glob (repeatable)."
+        ),
+    ] = None,
+    jobs: Annotated[
+        int | None,
+        typer.Option(
+            "--jobs", min=1, metavar="N", help="Processes to draw on (default: every core)."
+        ),
+    ] = None,
+    world: Annotated[
+        str | None,
+        typer.Option(
+            "--world",
+            metavar="WORLD",
+            help="For a study, the world to report (p0.s000; default its first).",
+        ),
+    ] = None,
+    results_dir: ResultsDir = Path("results"),
+) -> None:
+    """Render a run's figures, metrics and claims as report.html (self-contained) and report.pdf.
+
+    Example: panc report --case 'disturbed-*' --out reports/disturbed
+    """
+    # Imported here: matplotlib is slow to import and only this command needs it.
+    from panc_cli.report import FORMATS, render_report
+
+    chosen = [name.strip() for name in formats.split(",") if name.strip()]
+    for name in chosen or [""]:
+        if name not in FORMATS:
+            valid = closest_first(name, FORMATS)
+            raise Refused(
+                f"--format {formats}: unknown format {name!r}; the formats are "
+                f"{', '.join(valid)} (comma-separated, e.g. --format html,pdf)"
+            )
+    read = _read_run(run, results_dir)
+    columns = (TextColumn("figures"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+    with Progress(*columns, console=stderr, transient=True) as bar:
+        task = bar.add_task("figures", total=None)
+
+        def drawn(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        paths = render_report(read, out, chosen, cases or (), drawn, jobs, world)
+    for path in paths:
+        typer.echo(str(path))
+
+
+@app.command("plot")
+def plot_command(
+    run: RunArg = "latest",
+    cases: Annotated[
+        list[str],
+        typer.Option(
+            "--case",
+            metavar="ID",
+            help="A case id or glob (repeatable); several cases are overlaid.",
+        ),
+    ] = ...,
+    signal: Annotated[
+        str, typer.Option("--signal", metavar="NAME", help="The signal name (docs/results.md).")
+    ] = ...,
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out",
+            metavar="FILE",
+            help="FILE.png or FILE.svg (default: reports/<run_id>-<case>-<signal>.png).",
+        ),
+    ] = None,
+    world: Annotated[
+        str | None,
+        typer.Option(
+            "--world",
+            metavar="WORLD",
+            help="For a study, the world (p0.s000) whose cases --case names by the "
+            "experiment's ids.",
+        ),
+    ] = None,
+    results_dir: ResultsDir = Path("results"),
+) -> None:
+    """One signal of one or more cases against time, as a PNG or an SVG file.
+
+    Each case is drawn in its control's colour, as in the report; cases of
+    the same control in different line styles.
+
+    Example: panc plot --case 'disturbed-neural-*' --signal e_c --out e_c.svg
+    """
+    # Imported here: matplotlib is slow to import and only plot and report need it.
+    from panc_cli.report.plot import SUFFIXES, default_path, render_signal
+
+    chosen = _read_run(run, results_dir)
+    path = default_path(chosen.id, cases, signal, world) if out is None else out
+    if path.suffix not in SUFFIXES:
+        raise Refused(f"--out {path}: name a .png or a .svg file")
+    _refuse_a_folder(path)
+    data = render_signal(chosen, cases, signal, path.suffix, world)  # before anything is written
+    make_folder(path.parent)
+    with atomic_output(path) as temporary:
+        temporary.write_bytes(data)
+    typer.echo(str(path))
