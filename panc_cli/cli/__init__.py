@@ -26,10 +26,10 @@ from panc_cli.cli.app import (
     EXIT_OK,
     EXIT_REFUSED,
     Refused,
-    app,
     debugging,
     stderr,
 )
+from panc_cli.cli.app import app as typer_app  # `panc_cli.cli.app` stays the module
 from panc_cli.config import ConfigError
 from panc_cli.executors import ClusterRefused, WorkerError
 from panc_cli.interrupts import EXIT_INTERRUPTED
@@ -50,7 +50,7 @@ def main() -> None:
 def _main() -> None:
     try:
         # Without standalone mode, typer returns the code of a `typer.Exit` instead of raising.
-        code = app(standalone_mode=False)
+        code = typer_app(standalone_mode=False)
         # typer ends a KeyboardInterrupt with exit 130 and no word; and a signal's can land
         # where Python ignores it (a weakref callback, a __del__), the command going on.
         if interrupts.received() and not interrupts.stopped():
