@@ -22,7 +22,8 @@ from panc_cli.config import Controllers, parse_experiment
 from panc_cli.engine import kernel, simulate
 from panc_cli.engine.pack import pack
 from panc_cli.laws import LAW, LAWS, PAPER_LAWS, TNC, TorqueLaw
-from panc_cli.report.figures import control_name, draw_signal
+from panc_cli.report.groups import control_name
+from panc_cli.report.mpl import draw_signal
 from panc_cli.report.tables import ESTIMATES, load_report, metric_tables
 from panc_cli.signals import SIGNALS, equation, recorded, records
 from panc_cli.status import RunStatus, Status

@@ -21,15 +21,9 @@ from panc_cli import cli
 from panc_cli.claims import NOT_APPLICABLE, evaluate_claims
 from panc_cli.config import parse_experiment
 from panc_cli.report import render_report
-from panc_cli.report.figures import (
-    DRAW_BUCKETS,
-    FIG_SIZE,
-    STYLE,
-    drawing,
-    envelope,
-    plan_figures,
-)
+from panc_cli.report.figures import plan_figures
 from panc_cli.report.html import figure_svg
+from panc_cli.report.mpl import DRAW_BUCKETS, FIG_SIZE, STYLE, drawing, envelope
 from panc_cli.report.pdf import text_pages
 from panc_cli.report.pdftable import PAGE
 from panc_cli.report.tables import load_report, number

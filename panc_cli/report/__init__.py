@@ -16,8 +16,9 @@ from pathlib import Path
 from panc_cli.api import Run
 from panc_cli.machine import available_cores
 from panc_cli.outputs import atomic_output
-from panc_cli.report.figures import Plan, drawing, plan_figures
+from panc_cli.report.figures import Plan, plan_figures
 from panc_cli.report.html import figure_svg, write_html
+from panc_cli.report.mpl import drawing
 from panc_cli.report.tables import Report, load_report
 from panc_cli.report.workers import FORK, svg_futures
 from panc_cli.report.worlds import plan_study_figures

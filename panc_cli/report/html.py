@@ -17,7 +17,8 @@ from matplotlib.figure import Figure
 
 from panc_cli.claims import NOT_APPLICABLE, NOT_REPRODUCED, REPRODUCED
 from panc_cli.number import number
-from panc_cli.report.figures import Group, Plan, PlannedFigure
+from panc_cli.report.figures import Plan, PlannedFigure
+from panc_cli.report.groups import Group
 from panc_cli.report.tables import (
     CLAIM_DETAIL_HEAD,
     CLAIMS_HEADING,
@@ -346,7 +347,7 @@ def _metrics_html(report: Report) -> str:
 
 def _figure_html(planned: PlannedFigure, svg: str) -> str:
     """A `<figure>` of its inline SVG and its caption (which the SVG is labelled by)."""
-    fig_id = escape(planned.id)  # safe already (`figures.safe_id`), escaped as all text is
+    fig_id = escape(planned.id)  # safe already (`groups.safe_id`), escaped as all text is
     return (
         f'<figure id="{fig_id}">{svg}'
         f'<figcaption id="{fig_id}-caption"><b>{escape(planned.title)}</b> '

@@ -18,7 +18,8 @@ from matplotlib.figure import Figure
 from panc_cli import __version__
 from panc_cli.claims import NOT_APPLICABLE, NOT_REPRODUCED, REPRODUCED
 from panc_cli.number import number
-from panc_cli.report.figures import PlannedFigure, place, plain
+from panc_cli.report.figures import PlannedFigure
+from panc_cli.report.mpl import place, plain
 from panc_cli.report.pdftable import (
     GREY,
     INK,

@@ -1,7 +1,7 @@
 """`panc plot`: one signal of one or more cases of a run against time, as PNG or SVG.
 
 Reads the signal of each case through `panc_cli.api` (one dataset a case, nothing
-else) and draws it with the report's figure code (`figures.draw_signal`): the same
+else) and draws it with the report's figure code (`mpl.draw_signal`): the same
 colours per control, the same thinning for drawing. Nothing here imports the engine.
 """
 
@@ -14,7 +14,8 @@ from pathlib import Path
 
 from panc_cli.api import Run, unknown
 from panc_cli.record import CaseData
-from panc_cli.report.figures import draw_signal, drawing, safe_id
+from panc_cli.report.groups import safe_id
+from panc_cli.report.mpl import draw_signal, drawing
 from panc_cli.signals import BY_NAME
 from panc_cli.store import ResultsError
 from panc_cli.world import world_case_id

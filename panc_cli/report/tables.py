@@ -22,7 +22,7 @@ from panc_cli.laws import LAW
 from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, true_inertia
 from panc_cli.number import number
 from panc_cli.record import CaseData
-from panc_cli.report.figures import Group, control_name, group_cases
+from panc_cli.report.groups import Group, control_name, group_cases
 from panc_cli.report.worlds import Study, load_study
 from panc_cli.signals import SIGNALS, recorded
 from panc_cli.status import Status

@@ -6,7 +6,7 @@ labels and parsed again the mathtext labels that the one before had. Within
 `shared_text()`, one cache per kind of renderer (per output type for mathtext) serves
 every figure. A text's size and parse depend on the text, its font and the dpi, all in
 the caches' keys, and on rcParams, which the caches do not outlive the block to see
-change (`figures.drawing` sets STYLE): the figures are the same, byte for byte. The
+change (`mpl.drawing` sets STYLE): the figures are the same, byte for byte. The
 caches are matplotlib's own private functions: where they are not as expected (another
 matplotlib), they are left alone and the figures are drawn as they would be.
 """

@@ -21,8 +21,9 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from multiprocessing import get_all_start_methods, get_context
 
-from panc_cli.report.figures import Plan, drawing
+from panc_cli.report.figures import Plan
 from panc_cli.report.html import figure_svg
+from panc_cli.report.mpl import drawing
 
 FORK = "fork" in get_all_start_methods()
 _PR_SET_PDEATHSIG = 1  # prctl(2), linux/prctl.h

@@ -26,14 +26,8 @@ from panc_cli.api import QueryError, Run
 from panc_cli.claims import ClaimSummary
 from panc_cli.laws import LAW, LAWS
 from panc_cli.metrics import METRIC_UNITS
-from panc_cli.report.figures import (
-    FIG_SIZE,
-    PlannedFigure,
-    figure_legend,
-    figure_title,
-    place,
-    plain,
-)
+from panc_cli.report.figures import PlannedFigure
+from panc_cli.report.mpl import FIG_SIZE, figure_legend, figure_title, place, plain
 from panc_cli.status import Status
 from panc_cli.vocabulary import knc_variant
 
