@@ -1,5 +1,7 @@
-"""The machine panc runs on: its processors, for `panc run`'s threads, `panc report`'s
-processes and `panc validate`'s estimate."""
+"""The machine panc runs on: the processors it may use.
+
+They size `panc run`'s threads, `panc report`'s processes and `panc validate`'s estimate.
+"""
 
 from __future__ import annotations
 

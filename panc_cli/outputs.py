@@ -1,5 +1,4 @@
-"""Files that commands write for a user to keep (reports, plots, exports): complete
-under their final name, or absent.
+"""Files a user keeps (reports, plots, exports): complete under their final name, or absent.
 
 Each is written to a temporary name beside its final one, flushed to disk and renamed
 over it when complete (`os.replace`, atomic within a folder). Interrupted (Ctrl-C,

@@ -1,4 +1,4 @@
-"""The claims as claims.py tests them equal the table of docs/claims.md, parsed.
+"""The claims as panc_cli.claims tests them equal the table of docs/claims.md, parsed.
 
 Every claim's checks, in order, against the table's clauses: the case each check is
 about, its operator and its threshold. Changing a threshold (P3's 0.05 to 0.5, say) in

@@ -173,7 +173,7 @@ def test_report_of_the_paper_run(paper_run: Path, paper_report: tuple[Path, Path
     assert "not-ok" not in page.order
     assert page.order[:2] == ["claims", "metrics"]
     # Control 1 fails under disturbance without the neural term (P3) and the neural term
-    # rescues it (P5): the page must say so, as claims.py does.
+    # rescues it (P5): the page must say so, as panc_cli.claims does.
     assert page.outcomes["P3"] == page.outcomes["P5"] == "reproduced"
 
 
