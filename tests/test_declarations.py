@@ -133,7 +133,9 @@ def test_claims_read_every_law(run: Path) -> None:
     for law in LAWS:
         record = stored[law_case(law)]
         parameters = record.config["parameters"]
-        quantities = claims.claim_quantities(record.time, record.signals, parameters)
+        quantities = claims.claim_quantities(
+            record.time, record.signals, parameters, record.metrics
+        )
         assert ("mean_P_hat_s_1" in quantities) == records(law.name, "P_hat_s")
     paper = {law.name for law in PAPER_LAWS}
     for case_id in claims.NOMINAL:

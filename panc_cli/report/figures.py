@@ -64,10 +64,10 @@ PAPER_FIGURE: dict[str, dict[tuple[str, bool], str]] = {
 
 @dataclass
 class PlannedFigure:
-    """A figure to draw: `draw()` returns a matplotlib Figure of size FIG_SIZE.
+    """A figure to draw: `draw()` returns a matplotlib Figure of size `mpl.FIG_SIZE`.
 
-    Within `drawing()`, the figure is good until the next `draw()` of any PlannedFigure,
-    which may empty it and draw on it again (`_new_figure`).
+    Within `mpl.drawing()`, the figure is good until the next `draw()` of any
+    PlannedFigure, which may empty it and draw on it again (`mpl._new_figure`).
     """
 
     id: str
