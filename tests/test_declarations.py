@@ -22,7 +22,8 @@ from panc_cli.config import Controllers, parse_experiment
 from panc_cli.engine import kernel, simulate
 from panc_cli.engine.pack import pack
 from panc_cli.laws import LAW, LAWS, PAPER_LAWS, TNC, TorqueLaw
-from panc_cli.report.figures import control_name, draw_signal
+from panc_cli.report.groups import control_name
+from panc_cli.report.mpl import draw_signal
 from panc_cli.report.tables import ESTIMATES, load_report, metric_tables
 from panc_cli.signals import SIGNALS, equation, recorded, records
 from panc_cli.status import RunStatus, Status
@@ -132,7 +133,9 @@ def test_claims_read_every_law(run: Path) -> None:
     for law in LAWS:
         record = stored[law_case(law)]
         parameters = record.config["parameters"]
-        quantities = claims.claim_quantities(record.time, record.signals, parameters)
+        quantities = claims.claim_quantities(
+            record.time, record.signals, parameters, record.metrics
+        )
         assert ("mean_P_hat_s_1" in quantities) == records(law.name, "P_hat_s")
     paper = {law.name for law in PAPER_LAWS}
     for case_id in claims.NOMINAL:
