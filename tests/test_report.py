@@ -21,15 +21,9 @@ from panc_cli.claims import NOT_APPLICABLE, evaluate_claims
 from panc_cli.cli.app import app
 from panc_cli.config import parse_experiment
 from panc_cli.report import render_report
-from panc_cli.report.figures import (
-    DRAW_BUCKETS,
-    FIG_SIZE,
-    STYLE,
-    drawing,
-    envelope,
-    plan_figures,
-)
+from panc_cli.report.figures import plan_figures
 from panc_cli.report.html import figure_svg
+from panc_cli.report.mpl import DRAW_BUCKETS, FIG_SIZE, STYLE, drawing, envelope
 from panc_cli.report.pdf import text_pages
 from panc_cli.report.pdftable import PAGE
 from panc_cli.report.tables import load_report, number
@@ -179,7 +173,7 @@ def test_report_of_the_paper_run(paper_run: Path, paper_report: tuple[Path, Path
     assert "not-ok" not in page.order
     assert page.order[:2] == ["claims", "metrics"]
     # Control 1 fails under disturbance without the neural term (P3) and the neural term
-    # rescues it (P5): the page must say so, as claims.py does.
+    # rescues it (P5): the page must say so, as panc_cli.claims does.
     assert page.outcomes["P3"] == page.outcomes["P5"] == "reproduced"
 
 
