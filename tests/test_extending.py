@@ -173,6 +173,11 @@ def _block_with(words: str, language: str = "python") -> str:
     return block
 
 
+def _rows() -> list[tuple[str, str]]:
+    """The page's kernel parameter rows, `("Kd", 2)`: (name, width)."""
+    return re.findall(r'`\("(\w+)", (\d+)\)`', _prose(_torque_section()))
+
+
 def _toy_law() -> TorqueLaw:
     """The page's TorqueLaw, built by the real class (which checks every facet)."""
     call = ast.parse(_block_with("TorqueLaw(")).body[0].value
@@ -209,7 +214,7 @@ def test_the_toy_laws_model_is_strict_and_its_rows_fit_the_kernel() -> None:
     field_line = _block_with(f"{law.name}: {model.__name__} = {model.__name__}()")
     assert field_line.strip() == f"{law.name}: {model.__name__} = {model.__name__}()"
     assert not set(fields) & {name for name, _ in kernel.PARAMETERS}
-    rows = re.findall(r'^    \("(\w+)", (\d+)\),$', _block_with('", '), flags=re.M)
+    rows = _rows()
     assert rows and {name for name, _ in rows} == set(fields)
     for name, width in rows:
         assert len(getattr(defaults, name)) == int(width)
@@ -258,7 +263,6 @@ PLACES = (
     ("panc_cli.engine.kernel", "@law", "before", "@law\ndef _robot(", ""),
     ("panc_cli.engine.kernel", "BRANCHES = ", "replaces", "BRANCHES = ", ""),
     ("panc_cli.engine.kernel", "elif torque ==", "before", "        else:", "== NNC:"),
-    ("panc_cli.engine.kernel", '("', "before", ")\nP = _columns(PARAMETERS)", ""),
     ("panc_cli.engine.kernel", "P_KD", "after", "P = _columns(PARAMETERS)\n", ""),
     ("panc_cli.engine.pack", "p.controllers.", "after", "    values = {\n", "_parameters("),
 )
@@ -318,6 +322,11 @@ def test_the_toy_law_followed_step_by_step_runs_in_a_copy_of_the_package(
         path = copy / Path(importlib.import_module(module).__file__).relative_to(package)
         path.write_text(_placed(path.read_text(), snippet, how, anchor, after))
     assert [b for b in blocks if b not in used] == [_block_with("def test_")]
+    kernel_file = copy / Path(kernel.__file__).relative_to(package)
+    for name, width in _rows():  # each a row at the end of PARAMETERS
+        row = f'    ("{name}", {width}),\n'
+        text = _placed(kernel_file.read_text(), row, "before", ")\nP = _columns(PARAMETERS)")
+        kernel_file.write_text(text)
     (experiment,) = _blocks(_torque_section(), "yaml")
     text = f"name: toy\nsimulation: {{duration: 0.05}}\n{experiment}"
     done = subprocess.run(
