@@ -11,6 +11,16 @@ from panc_cli.store import ResultsFile
 
 ASSERTED = ("P1", "P2", "P3", "P4", "P5", "P6", "P7", "P8")
 REPORTED = ("R1", "R2", "R3", "R4", "R5")
+# What the full-length run gives R1-R5 (docs/claims.md: "On the paper's experiment R1-R4
+# are not reproduced and R5 is"), and which of each claim's checks hold, in its order:
+# a change of model or defaults that flips one must be seen, not pass unnoticed.
+REPORTED_OUTCOMES = {
+    "R1": (NOT_REPRODUCED, [False, False]),
+    "R2": (NOT_REPRODUCED, [False, True, False, True]),
+    "R3": (NOT_REPRODUCED, [True, False]),
+    "R4": (NOT_REPRODUCED, [False, True]),
+    "R5": (REPRODUCED, [True, True]),
+}
 
 
 def show(claim: ClaimResult) -> str:
@@ -25,7 +35,8 @@ def show(claim: ClaimResult) -> str:
 
 @pytest.mark.slow
 def test_paper_claims(paper_run: Path) -> None:
-    """P1-P8 hold on the full-length run; R1-R5 are printed with their numbers."""
+    """P1-P8 hold on the full-length run; R1-R5 come out as pinned, and are printed with
+    their numbers."""
     with ResultsFile(paper_run) as run:
         assert run.attrs["status"] == "complete"
         ids = run.case_ids()
@@ -53,4 +64,6 @@ def test_paper_claims(paper_run: Path) -> None:
         assert claims[claim_id].outcome == REPRODUCED, show(claims[claim_id])
     for claim_id in REPORTED:
         assert claims[claim_id].kind == "reported"
-        assert claims[claim_id].outcome in (REPRODUCED, NOT_REPRODUCED), show(claims[claim_id])
+        outcome, holds = REPORTED_OUTCOMES[claim_id]
+        assert claims[claim_id].outcome == outcome, show(claims[claim_id])
+        assert [check.holds for check in claims[claim_id].checks] == holds, show(claims[claim_id])
