@@ -15,16 +15,18 @@ import subprocess
 import sys
 import textwrap
 import time
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
-import h5py
+import numba
 import numpy as np
 import pytest
 from conftest import PANC, panc_process, short_text, write_run
 from rich.console import Console
 
-from panc_cli.config import Experiment, parse_experiment
+from panc_cli.config import Case, Experiment, parse_experiment
 from panc_cli.engine.simulate import run_batch
+from panc_cli.executors import LocalExecutor, Recorded, Simulate
 from panc_cli.runner import record, run_experiment
 from panc_cli.store import PARTIAL, ResultsError, ResultsFile, RunWriter, utc_now
 
@@ -375,56 +377,82 @@ def test_the_same_experiment_twice_gives_bitwise_equal_signals(
     assert_same_run(write_run(crash_experiment(), tmp_path), reference)
 
 
-def test_each_batch_is_on_disk_before_the_next_starts(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    import panc_cli.runner as runner
+class Watching(LocalExecutor):
+    """The local executor, in batches of three cases, that opens the run's `.partial`
+    read-only before each batch starts and once the last is written, and keeps what is
+    on disk each time (`seen`), with the threads numba had in each batch (`threads`)."""
 
-    events: list[str] = []
-    run_batch_ = runner.run_batch
-    flush = h5py.File.flush
+    def __init__(self, results_dir: Path, jobs: int) -> None:
+        super().__init__(jobs)
+        self.results_dir = results_dir
+        self.seen: list[tuple[str, dict[str, str]]] = []
+        self.threads: list[int] = []
+        self.batches: list[list[str]] = []
 
-    def batch(cases: list, progress: object = None) -> list:
-        events.append(f"batch of {len(cases)}")
-        return run_batch_(cases, progress)
+    def plan(self, cases: Sequence[Case], max_batch: int) -> list[list[Case]]:
+        return super().plan(cases, 3)
 
-    def flushed(self: h5py.File) -> None:
-        events.append("flush")
-        flush(self)
+    def look(self) -> None:
+        (partial,) = self.results_dir.glob("*" + PARTIAL)
+        with ResultsFile(partial) as on_disk:
+            statuses = {c: on_disk.case_attrs(c)["status"] for c in on_disk.case_ids()}
+            self.seen.append((on_disk.attrs["status"], statuses))
 
-    monkeypatch.setattr(runner, "MAX_BATCH", 3)
-    monkeypatch.setattr(runner, "run_batch", batch)
-    monkeypatch.setattr(h5py.File, "flush", flushed)
+    def completed(
+        self,
+        batches: Sequence[Sequence[Case]],
+        simulate: Simulate,
+        report: Callable[[int, int, int], None],
+    ) -> Iterator[tuple[int, list[Recorded]]]:
+        def counted(
+            batch: Sequence[Case], progress: Callable[[int, int], None] | None
+        ) -> list[Recorded]:
+            self.threads.append(numba.get_num_threads())
+            return simulate(batch, progress)
+
+        self.batches = [[c.case_id for c in batch] for batch in batches]
+        self.look()  # the skeleton alone
+        for index, records in super().completed(batches, counted, report):
+            yield index, records  # the runner writes the batch before asking for the next
+            self.look()
+
+
+def watched_run(results_dir: Path, jobs: int) -> tuple[Path, Watching]:
+    """The 12 paper cases over 0.2 s, in four batches of three, watched between batches."""
     experiment = parse_experiment(short_text(0.2), "short.yaml")
-    quiet = Console(stderr=True, quiet=True)
-    runner.run_experiment(experiment, experiment.cases, tmp_path, console=quiet, jobs=1)
-    assert events == ["batch of 3", "flush", "flush", "flush"] * 4
-
-
-def test_batches_on_two_threads_are_each_on_disk_as_they_finish(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    import panc_cli.runner as runner
-
-    events: list[str] = []
-    run_batch_ = runner.run_batch
-    flush = h5py.File.flush
-
-    def batch(cases: list, progress: object = None) -> list:
-        events.append(f"batch of {len(cases)}")
-        return run_batch_(cases, progress)
-
-    def flushed(self: h5py.File) -> None:
-        events.append("flush")
-        flush(self)
-
-    monkeypatch.setattr(runner, "MAX_BATCH", 3)
-    monkeypatch.setattr(runner, "run_batch", batch)
-    monkeypatch.setattr(h5py.File, "flush", flushed)
-    experiment = parse_experiment(short_text(0.2), "short.yaml")
-    quiet = Console(stderr=True, quiet=True)
-    path = runner.run_experiment(
-        experiment, experiment.cases, tmp_path, console=quiet, jobs=2
+    watching = Watching(results_dir, jobs)
+    path = run_experiment(
+        experiment, experiment.cases, results_dir, console=QUIET, executor=watching
     ).path
-    assert events == ["batch of 3", "flush", "flush", "flush"] * 4
-    assert_same_run(path, write_run(experiment, tmp_path / "alone"))
+    return path, watching
+
+
+def assert_batch_by_batch(path: Path, watching: Watching) -> None:
+    """Before each batch, the file held exactly the batches before it, each case with its
+    status; the run was `running` until it closed."""
+    with ResultsFile(path) as done:
+        assert done.attrs["status"] == "complete"
+        final = {c: done.case_attrs(c)["status"] for c in done.case_ids()}
+    assert len(final) == 12 and set(final.values()) == {"ok"}
+    assert [len(batch) for batch in watching.batches] == [3, 3, 3, 3]
+    written = [c for batch in watching.batches for c in batch]
+    expected = [("running", {c: final[c] for c in written[: 3 * k]}) for k in range(5)]
+    assert watching.seen == expected
+
+
+def test_each_batch_is_on_disk_before_the_next_starts(tmp_path: Path) -> None:
+    path, watching = watched_run(tmp_path, jobs=1)
+    assert_batch_by_batch(path, watching)
+    assert watching.threads == [1] * 4
+
+
+def test_batches_on_two_threads_are_each_on_disk_as_they_finish(tmp_path: Path) -> None:
+    """A real two-thread run (numba's pool has two threads or more, and each batch runs
+    on two), written batch by batch, bit for bit the run on one thread."""
+    assert numba.config.NUMBA_NUM_THREADS >= 2, "this machine has one core: no second thread"
+    path, watching = watched_run(tmp_path / "two", jobs=2)
+    assert_batch_by_batch(path, watching)
+    assert watching.threads == [2] * 4
+    one, alone = watched_run(tmp_path / "one", jobs=1)
+    assert alone.threads == [1] * 4
+    assert_same_run(path, one)
