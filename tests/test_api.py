@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 import panc_cli as panc
-from panc_cli.claims import evaluate_claims
 from panc_cli.metrics import METRIC_NAMES
 from panc_cli.store import ResultsFile
 
@@ -143,13 +142,76 @@ def test_metrics_frame_equals_the_metrics(run: panc.Run) -> None:
     assert frame.groupby("torque")["effort"].count().to_dict() == {"ctc": 4, "nnc": 4, "tnc": 4}
 
 
-def test_claims_equal_evaluate_claims(short_run: Path, run: panc.Run) -> None:
-    with ResultsFile(short_run) as results:
-        expected = evaluate_claims({c.case_id: c for c in results.cases()})
+# docs/claims.md, "The claims": each claim's kind and number of checks, in order; and what
+# the 3 s run gives each (its outcome and which checks hold), all read with their context.
+CLAIM_CHECKS = {
+    "P1": ("asserted", 12), "P2": ("asserted", 10), "P3": ("asserted", 4),
+    "P4": ("asserted", 2), "P5": ("asserted", 1), "P6": ("asserted", 3),
+    "P7": ("asserted", 1), "P8": ("asserted", 4), "R1": ("reported", 2),
+    "R2": ("reported", 4), "R3": ("reported", 2), "R4": ("reported", 2),
+    "R5": ("reported", 2),
+}  # fmt: skip
+SHORT_RUN_HOLDS = {
+    "P2": [False] * 7 + [True, False, True],
+    "P3": [True, True, False, False],
+    "R2": [False, True, False, True],
+    "R4": [False, True],
+}
+NOMINAL = [f"nominal-{knc}-{law}" for knc in ("plain", "neural") for law in ("ctc", "nnc", "tnc")]
+
+
+def test_claims_equal_what_docs_claims_md_defines(run: panc.Run) -> None:
+    """Run.claims() against the definitions of docs/claims.md, worked here from the
+    signals with numpy: the tail means of P1, the final H_hat of R1-R4, the total
+    variation of R5."""
     got = run.claims()
-    assert [(c.id, c.outcome) for c in got] == [(c.id, c.outcome) for c in expected]
-    assert len(got) == 13
-    assert [check.measured for check in got[0].checks] == [c.measured for c in expected[0].checks]
+    assert [(c.id, c.kind, len(c.checks)) for c in got] == [
+        (claim_id, kind, checks) for claim_id, (kind, checks) in CLAIM_CHECKS.items()
+    ]
+    reproduced = {"R3", "R5"}  # over 3 s; the others fail every check but those listed
+    for claim in got:
+        holds = SHORT_RUN_HOLDS.get(claim.id, [claim.id in reproduced] * len(claim.checks))
+        assert [check.holds for check in claim.checks] == holds, claim.id
+        assert claim.outcome == ("reproduced" if all(holds) else "not reproduced")
+        assert claim.context == "a run of 3 s, shorter than the paper's T = 40π s"
+    claims = {c.id: c for c in got}
+
+    def tail(case_id: str, name: str) -> np.ndarray:
+        signal = run.case(case_id).signal(name)
+        return signal.values[signal.time >= signal.time[-1] - 25.0]  # the 25 s tail
+
+    p1 = []
+    for case_id in NOMINAL:
+        e = tail(case_id, "e")
+        e_theta = np.angle(np.exp(1j * e[:, 2]))  # wrapped to (-pi, pi]
+        p1 += [np.mean(np.hypot(e[:, 0], e[:, 1])), np.mean(np.abs(e_theta))]
+    measured = [check.measured for check in claims["P1"].checks]
+    np.testing.assert_allclose(measured, p1, rtol=1e-12)  # one mean, summed in another order
+
+    def relative(case_id: str) -> list[float]:
+        H_hat = run.case(case_id).signal("H_hat").values[-1]
+        robot = run.case(case_id).config["parameters"]["robot"]
+        return [abs(H_hat[0] - robot["mass"]) / robot["mass"],
+                abs(H_hat[1] - robot["inertia"]) / robot["inertia"]]  # fmt: skip
+
+    for claim_id, case_ids in (
+        ("R1", ["nominal-plain-nnc"]),
+        ("R2", ["nominal-plain-tnc", "nominal-neural-tnc"]),
+        ("R3", ["disturbed-plain-nnc"]),
+        ("R4", ["disturbed-plain-tnc"]),
+    ):
+        want = [error for case_id in case_ids for error in relative(case_id)]
+        measured = [check.measured for check in claims[claim_id].checks]
+        np.testing.assert_allclose(measured, want, rtol=1e-12)
+
+    def variation(case_id: str) -> float:
+        tau = run.case(case_id).signal("tau")
+        span = tau.time[-1] - tau.time[0]
+        return float(np.sum(np.abs(np.diff(tau.values, axis=0))) / span)
+
+    nnc = variation("disturbed-plain-nnc")
+    want = [nnc / variation("disturbed-plain-ctc"), nnc / variation("disturbed-plain-tnc")]
+    np.testing.assert_allclose([c.measured for c in claims["R5"].checks], want, rtol=1e-12)
 
 
 def test_optional_libraries_say_how_to_install_them(
