@@ -3,8 +3,9 @@
 
 The experiment here has eight one-second cases in four batches of two (their
 `record_every` differ), so a run flushes eight times and a kill can land between any two.
-Two families of kill points: wall-clock delays on a real `panc run` subprocess, and
-deterministic kills inside the writer (at the N-th HDF5 call of a case being written).
+Two families of kill points: points observed in the file of a real `panc run` subprocess
+(held open while the kill is sent), and deterministic kills inside the writer (at the
+N-th HDF5 call of a case being written).
 """
 
 from __future__ import annotations
@@ -105,13 +106,35 @@ def resume(partial: Path, results_dir: Path) -> Path:
     return outcome.path
 
 
-# Seconds after `panc run` starts (imports take about 0.35 s, each batch about 0.2 s).
-KILL_DELAYS = (0.05, 0.4, 0.7, 1.0, 1.3, 1.6, 2.0)
+# Where a SIGKILL lands in a real `panc run`: before it made any file, or once the file
+# holds at least N finished cases (four batches of two). The test holds the `.partial`
+# open to read it, and the writer's next change waits for it (ResultsFile): the kill is
+# sent while the file is as read, so the case count read is where the kill landed.
+KILL_POINTS = {
+    "before any file": None,
+    "first batch written": 2,
+    "half the cases written": 4,
+    "all but the last batch": 6,
+    "every case written, not closed": CASES,
+}
 
 
-@pytest.mark.parametrize("delay", KILL_DELAYS)
-def test_sigkill_at_a_wall_clock_moment_then_resume(
-    tmp_path: Path, reference: Path, delay: float
+def finished_now(results_dir: Path) -> tuple[ResultsFile | None, int]:
+    """The run's `.partial` held open, and its finished cases; (None, 0) if there is no
+    readable file yet."""
+    partials = list(results_dir.glob("*" + PARTIAL)) if results_dir.exists() else []
+    if not partials or partials[0].stat().st_size == 0:
+        return None, 0
+    try:
+        held = ResultsFile(partials[0])
+    except ResultsError:  # reserved, its skeleton not yet written
+        return None, 0
+    return held, len(held.case_ids())
+
+
+@pytest.mark.parametrize("point", KILL_POINTS)
+def test_sigkill_at_an_observed_point_then_resume(
+    tmp_path: Path, reference: Path, point: str
 ) -> None:
     experiments = tmp_path / "crash.yaml"
     experiments.write_text(CRASH_YAML)
@@ -121,21 +144,32 @@ def test_sigkill_at_a_wall_clock_moment_then_resume(
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
-    time.sleep(delay)
+    wanted = KILL_POINTS[point]
+    held, finished = None, 0
+    deadline = time.monotonic() + 180  # generous: only a hung run reaches it
+    while wanted is not None and process.poll() is None and time.monotonic() < deadline:
+        held, finished = finished_now(results_dir)
+        if held is not None and finished >= wanted:
+            break
+        if held is not None:
+            held.close()
+        time.sleep(0.005)
     process.send_signal(signal.SIGKILL)
     code = process.wait(timeout=60)
-    if code == 0:  # finished before the kill: nothing to resume, and nothing lost
-        assert_same_run(next(results_dir.glob("*.h5")), reference)
+    if held is not None:
+        held.close()
+    assert code == -signal.SIGKILL, f"the run ended ({code}) before {point}"
+    if wanted is None:  # killed during its imports: nothing on disk, nothing blocks a run
+        assert not results_dir.exists() or not list(results_dir.iterdir())
+        assert_same_run(write_run(crash_experiment(), results_dir), reference)
         return
-    assert code == -signal.SIGKILL
-    complete = list(results_dir.glob("*.h5")) if results_dir.exists() else []
-    if complete:  # killed after the rename, while the run was closing
-        assert_same_run(complete[0], reference)
-        return
-    partial, finished = survivors(results_dir, reference) if results_dir.exists() else (None, [])
-    print(f"kill after {delay} s: {len(finished)} finished cases kept")
-    if partial is not None:
-        assert_same_run(resume(partial, results_dir), reference)
+    assert held is not None, f"no file within the deadline for {point}"
+    # the kill landed at `point`: `finished` cases on disk, the run not closed
+    assert wanted <= finished <= CASES and (finished < CASES or wanted == CASES)
+    partial, kept = survivors(results_dir, reference)
+    assert partial is not None and len(kept) == finished, (point, finished, kept)
+    print(f"kill at {point}: {finished} finished cases kept")
+    assert_same_run(resume(partial, results_dir), reference)
 
 
 # Kill inside the writer, at the N-th call of an HDF5 write (datasets, attributes,
