@@ -301,23 +301,33 @@ def test_resume_refuses_when_the_experiment_changed(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["changed.yaml", partial.name])
 
 
-def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(tmp_path: Path) -> None:
-    stop_a_long_run(tmp_path, signal.SIGINT)
+# Batches of 100 s cases (seconds each, however fast the machine): a signal sent as the
+# second batch starts lands in its middle, where only the checks inside a batch stop it
+# within a second.
+LONG_YAML = CRASH_YAML.replace("duration: 1.0", "duration: 100.0")
 
 
-def test_sigterm_stops_a_run_as_ctrl_c_does(tmp_path: Path) -> None:
-    stop_a_long_run(tmp_path, signal.SIGTERM)
+@pytest.fixture(scope="module")
+def long_reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The crash experiment with 100 s cases, run once, uninterrupted."""
+    return write_run(parse_experiment(LONG_YAML, "long.yaml"), tmp_path_factory.mktemp("long"))
 
 
-def stop_a_long_run(tmp_path: Path, signum: int) -> None:
-    """`signum` to a real `panc run` once a batch is on disk: it stops within a second,
-    exit 130, its finished cases kept, and the printed command resumes it."""
-    # 300 times the crash experiment's length, so that the interrupt lands mid-run even
-    # with the compiled engine on every core.
-    long_yaml = CRASH_YAML.replace("duration: 1.0", "duration: 300.0")
-    reference = write_run(parse_experiment(long_yaml, "long.yaml"), tmp_path / "reference")
+def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(
+    tmp_path: Path, long_reference: Path
+) -> None:
+    stop_a_long_run(tmp_path, long_reference, signal.SIGINT)
+
+
+def test_sigterm_stops_a_run_as_ctrl_c_does(tmp_path: Path, long_reference: Path) -> None:
+    stop_a_long_run(tmp_path, long_reference, signal.SIGTERM)
+
+
+def stop_a_long_run(tmp_path: Path, reference: Path, signum: int) -> None:
+    """`signum` to a real `panc run` once its first batch is on disk: it stops within a
+    second, exit 130, its finished cases kept, and the printed command resumes it."""
     experiments = tmp_path / "crash.yaml"
-    experiments.write_text(long_yaml)
+    experiments.write_text(LONG_YAML)
     results_dir = tmp_path / "results"
     process = subprocess.Popen(
         [*PANC, "run", str(experiments), "--results-dir", str(results_dir)],
@@ -327,27 +337,29 @@ def stop_a_long_run(tmp_path: Path, signum: int) -> None:
     )
     # Generous: on a loaded machine loading the compiled engine alone takes seconds.
     deadline = time.monotonic() + 180
-    while not list(results_dir.glob("*.partial")) and time.monotonic() < deadline:
-        time.sleep(0.02)
-    (partial,) = results_dir.glob("*.partial")
-    # Once a case's signals (about 9.6 MB) are on disk, however busy the machine: three
-    # batches at least are still to run. Its size tells, where reading a file that is
-    # being written may fail.
-    while time.monotonic() < deadline and partial.stat().st_size < 9_000_000:
-        time.sleep(0.02)
-    assert partial.stat().st_size >= 9_000_000, "no batch was written within the deadline"
+    held, finished = finished_now(results_dir)
+    while finished < 2 and process.poll() is None and time.monotonic() < deadline:
+        if held is not None:
+            held.close()
+        time.sleep(0.005)
+        held, finished = finished_now(results_dir)
+    assert held is not None and finished == 2, "the first batch was not written in time"
+    # Sent while the file is held open, so that the run is in its second batch (the
+    # next write waits for this reader), and the file let go at once.
     process.send_signal(signum)
     sent = time.monotonic()
+    held.close()
     _, err = process.communicate(timeout=30)
     stopped_after = time.monotonic() - sent
     assert process.returncode == 130, err
     assert stopped_after < 1.0  # seconds
     assert "Traceback" not in err and "interrupted; finished cases are kept in" in err
+    (partial,) = results_dir.glob("*" + PARTIAL)
     command = f"panc run {experiments} --resume {partial}"
     assert command in err.replace("\n", "")
     with ResultsFile(partial) as got:
         assert got.attrs["status"] == "incomplete"
-        assert len(got.case_ids()) < CASES
+        assert len(got.case_ids()) == 2  # the second batch's results dropped
     done = panc_process(*command.split()[1:])
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().splitlines()[-1] == str(partial)[: -len(PARTIAL)]
