@@ -1,11 +1,16 @@
 """Shared fixtures: results files, and the reports of two of them, made once per test
-session."""
+session, however many pytest-xdist workers run it (`shared_once`)."""
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
+import json
+import os
+import shutil
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -52,18 +57,41 @@ def panc_process(
     )
 
 
+def shared_once(
+    tmp_path_factory: pytest.TempPathFactory, name: str, make: Callable[[Path], list[Path]]
+) -> list[Path]:
+    """What `make` writes into a new folder `name`, made once for the whole test session:
+    under pytest-xdist the workers share their session's temporary folder, and the first
+    to ask makes it while the others wait on a lock (fcntl) and then read it."""
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        root = root.parent  # the folder of every worker of this session
+    made = root / f"{name}.json"  # written last: the folder is whole from then on
+    with open(root / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not made.exists():
+            folder = root / name
+            shutil.rmtree(folder, ignore_errors=True)  # a worker's attempt that failed
+            folder.mkdir()
+            made.write_text(json.dumps([str(path) for path in make(folder)]))
+    return [Path(path) for path in json.loads(made.read_text())]
+
+
 @pytest.fixture(scope="session")
 def paper_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The full-length paper suite (experiments.yaml, T = 40 pi s), run once."""
-    return write_run(load_experiment(PAPER), tmp_path_factory.mktemp("paper"))
+    (path,) = shared_once(
+        tmp_path_factory, "paper", lambda folder: [write_run(load_experiment(PAPER), folder)]
+    )
+    return path
 
 
 @pytest.fixture(scope="session")
 def short_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The twelve paper cases over 3 s, run once."""
-    return write_run(
-        parse_experiment(short_text(), "short.yaml"), tmp_path_factory.mktemp("short")
-    )
+    experiment = parse_experiment(short_text(), "short.yaml")
+    (path,) = shared_once(tmp_path_factory, "short", lambda f: [write_run(experiment, f)])
+    return path
 
 
 @pytest.fixture(scope="session")
@@ -72,7 +100,9 @@ def ks_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     gain = "overrides: {disturbed-neural-tnc: {controllers: {tnc: {Ks: [25.0, 12.0]}}}}"
     text = short_text().replace("overrides: {}", gain)
     assert gain in text
-    return write_run(parse_experiment(text, "short-ks.yaml"), tmp_path_factory.mktemp("ks"))
+    experiment = parse_experiment(text, "short-ks.yaml")
+    (path,) = shared_once(tmp_path_factory, "ks", lambda f: [write_run(experiment, f)])
+    return path
 
 
 def _rendered_once(results: Path, out: Path) -> tuple[Path, Path]:
@@ -88,10 +118,16 @@ def _rendered_once(results: Path, out: Path) -> tuple[Path, Path]:
 @pytest.fixture(scope="session")
 def paper_report(paper_run: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """The paper run's report.html and report.pdf, rendered once; tests only read them."""
-    return _rendered_once(paper_run, tmp_path_factory.mktemp("paper-report"))
+    html, pdf = shared_once(
+        tmp_path_factory, "paper-report", lambda folder: list(_rendered_once(paper_run, folder))
+    )
+    return html, pdf
 
 
 @pytest.fixture(scope="session")
 def short_report(short_run: Path, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """The short run's report.html and report.pdf, rendered once; tests only read them."""
-    return _rendered_once(short_run, tmp_path_factory.mktemp("short-report"))
+    html, pdf = shared_once(
+        tmp_path_factory, "short-report", lambda folder: list(_rendered_once(short_run, folder))
+    )
+    return html, pdf
