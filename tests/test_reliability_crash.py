@@ -10,7 +10,6 @@ N-th HDF5 call of a case being written).
 
 from __future__ import annotations
 
-import json
 import signal
 import subprocess
 import sys
@@ -25,7 +24,7 @@ import pytest
 from conftest import PANC, panc_process, short_text, write_run
 from rich.console import Console
 
-from panc_cli.config import Case, Experiment, parse_experiment
+from panc_cli.config import Case, Experiment, load_experiment, parse_experiment
 from panc_cli.engine.simulate import run_batch
 from panc_cli.executors import LocalExecutor, Recorded, Simulate
 from panc_cli.runner import record, run_experiment
@@ -172,46 +171,72 @@ def test_sigkill_at_an_observed_point_then_resume(
     assert_same_run(resume(partial, results_dir), reference)
 
 
-# Kill inside the writer, at the N-th call of an HDF5 write (datasets, attributes,
-# flushes; `attrs[key] = value` goes through `create`), counted over the whole run.
-# A first run without a kill lists the calls.
-KILL_SCRIPT = textwrap.dedent(
+# Kill inside the writer, at a byte of the file: the file-size limit (RLIMIT_FSIZE) of a
+# real `panc run` with the system's default action for SIGXFSZ (CPython ignores it), so
+# that the write that would pass the limit kills the process, the file cut at the limit.
+# The bytes where each case ends on disk come from an uninterrupted run watched between
+# cases (`case_ends`); every run of this test writes the same bytes, its experiment
+# named `crash.yaml` in its working folder.
+LIMITED_SCRIPT = textwrap.dedent(
     """
-    import json, os, signal, sys
-    import h5py
+    import resource, signal, sys
     from panc_cli.cli import main
+    from panc_cli.engine.simulate import compile_engine
 
-    import panc_cli.store as store
-
-    target, calls = int(sys.argv[1]), []
-    def counted(original, kind, name_at):
-        def call(*args, **kwargs):
-            calls.append(f"{kind}:{args[name_at] if len(args) > name_at else ''}")
-            if len(calls) == target:
-                os.kill(os.getpid(), signal.SIGKILL)
-            return original(*args, **kwargs)
-        return call
-    # The skeleton's attributes go through h5py; a case group's through the store's own
-    # writers (owner, name, ...).
-    h5py.AttributeManager.create = counted(h5py.AttributeManager.create, "attr", 1)
-    store._write_attribute = counted(store._write_attribute, "attr", 1)
-    store._write_dataset = counted(store._write_dataset, "dataset", 1)
-    h5py.File.flush = counted(h5py.File.flush, "flush", 1)
+    compile_engine()  # loaded from numba's cache before the limit, which would stop it
+    signal.signal(signal.SIGXFSZ, signal.SIG_DFL)
+    limit = int(sys.argv[1])
+    resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
     sys.argv = ["panc", "run", *sys.argv[2:]]
-    try:
-        main()
-    finally:
-        print(json.dumps(calls), file=sys.stderr)
+    main()
     """
 )
 
 
-def run_kill_script(folder: Path, target: int) -> subprocess.CompletedProcess[str]:
-    folder.mkdir(parents=True)
+class Sized(LocalExecutor):
+    """The local executor, one case a batch, that keeps the size of the run's `.partial`
+    before each case is simulated and once the last is written (`sizes`, bytes)."""
+
+    def __init__(self, results_dir: Path) -> None:
+        super().__init__(1)
+        self.results_dir = results_dir
+        self.sizes: list[int] = []
+
+    def plan(self, cases: Sequence[Case], max_batch: int) -> list[list[Case]]:
+        return super().plan(cases, 1)
+
+    def completed(
+        self,
+        batches: Sequence[Sequence[Case]],
+        simulate: Simulate,
+        report: Callable[[int, int, int], None],
+    ) -> Iterator[tuple[int, list[Recorded]]]:
+        (partial,) = self.results_dir.glob("*" + PARTIAL)
+        self.sizes.append(partial.stat().st_size)
+        for done in super().completed(batches, simulate, report):
+            yield done  # the runner writes the case before asking for the next
+            self.sizes.append(partial.stat().st_size)
+
+
+def case_ends(folder: Path, monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """The size of the file when it holds its skeleton alone, then each case more: the
+    uninterrupted run of the crash experiment, as `panc run crash.yaml` in `folder`."""
+    folder.mkdir()
     (folder / "crash.yaml").write_text(CRASH_YAML)
-    command = [sys.executable, "-c", KILL_SCRIPT, str(target), str(folder / "crash.yaml")]
+    monkeypatch.chdir(folder)
+    sized = Sized(Path("results"))
+    experiment = load_experiment("crash.yaml")
+    run_experiment(experiment, experiment.cases, Path("results"), console=QUIET, executor=sized)
+    monkeypatch.undo()
+    return sized.sizes
+
+
+def run_limited(folder: Path, limit: int) -> subprocess.CompletedProcess[str]:
+    folder.mkdir()
+    (folder / "crash.yaml").write_text(CRASH_YAML)
     return subprocess.run(
-        [*command, "--results-dir", str(folder / "results")],
+        [sys.executable, "-c", LIMITED_SCRIPT, str(limit), "crash.yaml"],
+        cwd=folder,
         capture_output=True,
         text=True,
         timeout=120,
@@ -219,60 +244,43 @@ def run_kill_script(folder: Path, target: int) -> subprocess.CompletedProcess[st
     )
 
 
-def kill_points(calls: list[str]) -> dict[str, int]:
-    """Named 1-based call numbers: in the skeleton, inside the third case, at the end."""
-    flushes = [i + 1 for i, c in enumerate(calls) if c == "flush:"]
-    statuses = [i + 1 for i, c in enumerate(calls) if c == "attr:status"]
-    # statuses: the skeleton's `running`, one per case, the closing one; a flush per case
-    assert len(flushes) == CASES and len(statuses) == CASES + 2
-    third_start = flushes[1] + 1
+def limits(ends: list[int]) -> dict[str, tuple[int, int | None]]:
+    """Named file-size limits, each with the finished cases a kill there must keep (None:
+    the file reserved, nothing written)."""
+    third_start, third_end = ends[2], ends[3]
     return {
-        "skeleton, first attribute": 1,
-        "skeleton, last attribute": calls.index("attr:git_commit") + 1,
-        "first case, first attribute": calls.index("attr:case_id") + 1,
-        "third case, first attribute": third_start,
-        "third case, first signal": calls.index("dataset:q", third_start) + 1,
-        "third case, middle": (third_start + statuses[3]) // 2,
-        "third case, its status": statuses[3],
-        "third case, its flush": flushes[2],
-        "fourth case, first attribute": flushes[2] + 1,
-        "last case, its flush": flushes[-1],
-        "closing status": statuses[-1],
+        "the file reserved, its skeleton not written": (0, None),
+        "skeleton whole, first case's first byte": (ends[0], 0),
+        "third case, its first byte": (third_start + 1, 2),
+        "third case, middle": ((third_start + third_end) // 2, 2),
+        "third case, its last byte": (third_end - 1, 2),
+        "third case whole, fourth's first byte": (third_end, 3),
+        "last case, its last byte": (ends[CASES] - 1, CASES - 1),
     }
 
 
-# What a kill at each point must keep: None for no file at all (the skeleton is built in
-# memory and written at once), else the cases whose group was flushed with its status.
-MUST_KEEP = {
-    "skeleton, first attribute": None,
-    "skeleton, last attribute": None,
-    "first case, first attribute": 0,
-    "third case, first attribute": 2,
-    "third case, first signal": 2,
-    "third case, middle": 2,
-    "third case, its status": 2,
-    "third case, its flush": 2,
-    "fourth case, first attribute": 3,
-    "last case, its flush": CASES - 1,
-    "closing status": CASES,
-}
-
-
-def test_sigkill_inside_the_writer_then_resume(tmp_path: Path, reference: Path) -> None:
-    counted = run_kill_script(tmp_path / "count", 0)
-    assert counted.returncode == 0, counted.stderr[-2000:]
-    points = kill_points(json.loads(counted.stderr.strip().splitlines()[-1]))
+def test_sigkill_inside_the_writer_then_resume(
+    tmp_path: Path, reference: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    ends = case_ends(tmp_path / "sizes", monkeypatch)
+    assert len(ends) == CASES + 1 and ends == sorted(set(ends))  # each case adds bytes
     kept: dict[str, int | None] = {}
-    for name, target in points.items():
-        folder = tmp_path / f"kill-{target}"
-        done = run_kill_script(folder, target)
-        assert done.returncode == -signal.SIGKILL, (name, done.stderr[-2000:])
+    for index, (name, (limit, _)) in enumerate(limits(ends).items()):
+        folder = tmp_path / f"kill-{index}"
+        done = run_limited(folder, limit)
+        assert done.returncode == -signal.SIGXFSZ, (name, done.returncode, done.stderr[-2000:])
+        (partial,) = (folder / "results").glob("*" + PARTIAL)
+        assert partial.stat().st_size <= limit, name  # the kill landed at the limit
         partial, finished = survivors(folder / "results", reference)
         kept[name] = None if partial is None else len(finished)
         if partial is not None:
             assert_same_run(resume(partial, folder / "results"), reference)
     print(f"kill point -> finished cases kept: {kept}")
-    assert kept == MUST_KEEP
+    assert kept == {name: keeps for name, (_, keeps) in limits(ends).items()}
+    # At the size of every case whole the run closes in place: nothing passes the limit.
+    done = run_limited(tmp_path / "kill-none", ends[CASES])
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert_same_run(next((tmp_path / "kill-none" / "results").glob("*.h5")), reference)
 
 
 def test_resume_refuses_when_the_experiment_changed(tmp_path: Path) -> None:
