@@ -496,12 +496,14 @@ def test_a_sigkill_inside_the_study_table_leaves_a_readable_resumable_file(
     )
     assert killed.returncode == -signal.SIGKILL, killed.stderr[-2000:]
     (partial,) = results.glob(f"*{PARTIAL}")
+    # The kill landed inside the table's change, before its flush: the file is as the
+    # last case left it, no table on disk, every case listed.
+    with h5py.File(partial, "r") as file:
+        assert "study" not in file
     listed = panc_process("query", "cases", str(partial))
     assert "damaged" not in listed.stderr and "Traceback" not in listed.stderr
-    if listed.returncode != 0:  # the table reached the disk in part
-        assert listed.returncode == 2 and "this run is incomplete" in listed.stderr
-    else:
-        assert len(listed.stdout.strip().splitlines()) > 16
+    assert listed.returncode == 0 and "(the file given), running" in listed.stderr
+    assert len(listed.stdout.strip().splitlines()) > 16
     resumed = panc_process("run", str(experiments), "--resume", str(partial))
     assert resumed.returncode == 0, resumed.stderr
     assert_bitwise_equal_runs(Path(resumed.stdout.strip().splitlines()[-1]), reference)
