@@ -3,28 +3,30 @@
 
 The experiment here has eight one-second cases in four batches of two (their
 `record_every` differ), so a run flushes eight times and a kill can land between any two.
-Two families of kill points: wall-clock delays on a real `panc run` subprocess, and
-deterministic kills inside the writer (at the N-th HDF5 call of a case being written).
+Two families of kill points: points observed in the file of a real `panc run` subprocess
+(held open while the kill is sent), and deterministic kills inside the writer (at the
+N-th HDF5 call of a case being written).
 """
 
 from __future__ import annotations
 
-import json
 import signal
 import subprocess
 import sys
 import textwrap
 import time
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
-import h5py
+import numba
 import numpy as np
 import pytest
 from conftest import PANC, panc_process, short_text, write_run
 from rich.console import Console
 
-from panc_cli.config import Experiment, parse_experiment
+from panc_cli.config import Case, Experiment, load_experiment, parse_experiment
 from panc_cli.engine.simulate import run_batch
+from panc_cli.executors import LocalExecutor, Recorded, Simulate
 from panc_cli.runner import record, run_experiment
 from panc_cli.store import PARTIAL, ResultsError, ResultsFile, RunWriter, utc_now
 
@@ -103,13 +105,35 @@ def resume(partial: Path, results_dir: Path) -> Path:
     return outcome.path
 
 
-# Seconds after `panc run` starts (imports take about 0.35 s, each batch about 0.2 s).
-KILL_DELAYS = (0.05, 0.4, 0.7, 1.0, 1.3, 1.6, 2.0)
+# Where a SIGKILL lands in a real `panc run`: before it made any file, or once the file
+# holds at least N finished cases (four batches of two). The test holds the `.partial`
+# open to read it, and the writer's next change waits for it (ResultsFile): the kill is
+# sent while the file is as read, so the case count read is where the kill landed.
+KILL_POINTS = {
+    "before any file": None,
+    "first batch written": 2,
+    "half the cases written": 4,
+    "all but the last batch": 6,
+    "every case written, not closed": CASES,
+}
 
 
-@pytest.mark.parametrize("delay", KILL_DELAYS)
-def test_sigkill_at_a_wall_clock_moment_then_resume(
-    tmp_path: Path, reference: Path, delay: float
+def finished_now(results_dir: Path) -> tuple[ResultsFile | None, int]:
+    """The run's `.partial` held open, and its finished cases; (None, 0) if there is no
+    readable file yet."""
+    partials = list(results_dir.glob("*" + PARTIAL)) if results_dir.exists() else []
+    if not partials or partials[0].stat().st_size == 0:
+        return None, 0
+    try:
+        held = ResultsFile(partials[0])
+    except ResultsError:  # reserved, its skeleton not yet written
+        return None, 0
+    return held, len(held.case_ids())
+
+
+@pytest.mark.parametrize("point", KILL_POINTS)
+def test_sigkill_at_an_observed_point_then_resume(
+    tmp_path: Path, reference: Path, point: str
 ) -> None:
     experiments = tmp_path / "crash.yaml"
     experiments.write_text(CRASH_YAML)
@@ -119,63 +143,100 @@ def test_sigkill_at_a_wall_clock_moment_then_resume(
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
-    time.sleep(delay)
+    wanted = KILL_POINTS[point]
+    held, finished = None, 0
+    deadline = time.monotonic() + 180  # generous: only a hung run reaches it
+    while wanted is not None and process.poll() is None and time.monotonic() < deadline:
+        held, finished = finished_now(results_dir)
+        if held is not None and finished >= wanted:
+            break
+        if held is not None:
+            held.close()
+        time.sleep(0.005)
     process.send_signal(signal.SIGKILL)
     code = process.wait(timeout=60)
-    if code == 0:  # finished before the kill: nothing to resume, and nothing lost
-        assert_same_run(next(results_dir.glob("*.h5")), reference)
+    if held is not None:
+        held.close()
+    assert code == -signal.SIGKILL, f"the run ended ({code}) before {point}"
+    if wanted is None:  # killed during its imports: nothing on disk, nothing blocks a run
+        assert not results_dir.exists() or not list(results_dir.iterdir())
+        assert_same_run(write_run(crash_experiment(), results_dir), reference)
         return
-    assert code == -signal.SIGKILL
-    complete = list(results_dir.glob("*.h5")) if results_dir.exists() else []
-    if complete:  # killed after the rename, while the run was closing
-        assert_same_run(complete[0], reference)
-        return
-    partial, finished = survivors(results_dir, reference) if results_dir.exists() else (None, [])
-    print(f"kill after {delay} s: {len(finished)} finished cases kept")
-    if partial is not None:
-        assert_same_run(resume(partial, results_dir), reference)
+    assert held is not None, f"no file within the deadline for {point}"
+    # the kill landed at `point`: `finished` cases on disk, the run not closed
+    assert wanted <= finished <= CASES and (finished < CASES or wanted == CASES)
+    partial, kept = survivors(results_dir, reference)
+    assert partial is not None and len(kept) == finished, (point, finished, kept)
+    print(f"kill at {point}: {finished} finished cases kept")
+    assert_same_run(resume(partial, results_dir), reference)
 
 
-# Kill inside the writer, at the N-th call of an HDF5 write (datasets, attributes,
-# flushes; `attrs[key] = value` goes through `create`), counted over the whole run.
-# A first run without a kill lists the calls.
-KILL_SCRIPT = textwrap.dedent(
+# Kill inside the writer, at a byte of the file: the file-size limit (RLIMIT_FSIZE) of a
+# real `panc run` with the system's default action for SIGXFSZ (CPython ignores it), so
+# that the write that would pass the limit kills the process, the file cut at the limit.
+# The bytes where each case ends on disk come from an uninterrupted run watched between
+# cases (`case_ends`); every run of this test writes the same bytes, its experiment
+# named `crash.yaml` in its working folder.
+LIMITED_SCRIPT = textwrap.dedent(
     """
-    import json, os, signal, sys
-    import h5py
+    import resource, signal, sys
     from panc_cli.cli import main
+    from panc_cli.engine.simulate import compile_engine
 
-    import panc_cli.store as store
-
-    target, calls = int(sys.argv[1]), []
-    def counted(original, kind, name_at):
-        def call(*args, **kwargs):
-            calls.append(f"{kind}:{args[name_at] if len(args) > name_at else ''}")
-            if len(calls) == target:
-                os.kill(os.getpid(), signal.SIGKILL)
-            return original(*args, **kwargs)
-        return call
-    # The skeleton's attributes go through h5py; a case group's through the store's own
-    # writers (owner, name, ...).
-    h5py.AttributeManager.create = counted(h5py.AttributeManager.create, "attr", 1)
-    store._write_attribute = counted(store._write_attribute, "attr", 1)
-    store._write_dataset = counted(store._write_dataset, "dataset", 1)
-    h5py.File.flush = counted(h5py.File.flush, "flush", 1)
+    compile_engine()  # loaded from numba's cache before the limit, which would stop it
+    signal.signal(signal.SIGXFSZ, signal.SIG_DFL)
+    limit = int(sys.argv[1])
+    resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
     sys.argv = ["panc", "run", *sys.argv[2:]]
-    try:
-        main()
-    finally:
-        print(json.dumps(calls), file=sys.stderr)
+    main()
     """
 )
 
 
-def run_kill_script(folder: Path, target: int) -> subprocess.CompletedProcess[str]:
-    folder.mkdir(parents=True)
+class Sized(LocalExecutor):
+    """The local executor, one case a batch, that keeps the size of the run's `.partial`
+    before each case is simulated and once the last is written (`sizes`, bytes)."""
+
+    def __init__(self, results_dir: Path) -> None:
+        super().__init__(1)
+        self.results_dir = results_dir
+        self.sizes: list[int] = []
+
+    def plan(self, cases: Sequence[Case], max_batch: int) -> list[list[Case]]:
+        return super().plan(cases, 1)
+
+    def completed(
+        self,
+        batches: Sequence[Sequence[Case]],
+        simulate: Simulate,
+        report: Callable[[int, int, int], None],
+    ) -> Iterator[tuple[int, list[Recorded]]]:
+        (partial,) = self.results_dir.glob("*" + PARTIAL)
+        self.sizes.append(partial.stat().st_size)
+        for done in super().completed(batches, simulate, report):
+            yield done  # the runner writes the case before asking for the next
+            self.sizes.append(partial.stat().st_size)
+
+
+def case_ends(folder: Path, monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """The size of the file when it holds its skeleton alone, then each case more: the
+    uninterrupted run of the crash experiment, as `panc run crash.yaml` in `folder`."""
+    folder.mkdir()
     (folder / "crash.yaml").write_text(CRASH_YAML)
-    command = [sys.executable, "-c", KILL_SCRIPT, str(target), str(folder / "crash.yaml")]
+    monkeypatch.chdir(folder)
+    sized = Sized(Path("results"))
+    experiment = load_experiment("crash.yaml")
+    run_experiment(experiment, experiment.cases, Path("results"), console=QUIET, executor=sized)
+    monkeypatch.undo()
+    return sized.sizes
+
+
+def run_limited(folder: Path, limit: int) -> subprocess.CompletedProcess[str]:
+    folder.mkdir()
+    (folder / "crash.yaml").write_text(CRASH_YAML)
     return subprocess.run(
-        [*command, "--results-dir", str(folder / "results")],
+        [sys.executable, "-c", LIMITED_SCRIPT, str(limit), "crash.yaml"],
+        cwd=folder,
         capture_output=True,
         text=True,
         timeout=120,
@@ -183,60 +244,43 @@ def run_kill_script(folder: Path, target: int) -> subprocess.CompletedProcess[st
     )
 
 
-def kill_points(calls: list[str]) -> dict[str, int]:
-    """Named 1-based call numbers: in the skeleton, inside the third case, at the end."""
-    flushes = [i + 1 for i, c in enumerate(calls) if c == "flush:"]
-    statuses = [i + 1 for i, c in enumerate(calls) if c == "attr:status"]
-    # statuses: the skeleton's `running`, one per case, the closing one; a flush per case
-    assert len(flushes) == CASES and len(statuses) == CASES + 2
-    third_start = flushes[1] + 1
+def limits(ends: list[int]) -> dict[str, tuple[int, int | None]]:
+    """Named file-size limits, each with the finished cases a kill there must keep (None:
+    the file reserved, nothing written)."""
+    third_start, third_end = ends[2], ends[3]
     return {
-        "skeleton, first attribute": 1,
-        "skeleton, last attribute": calls.index("attr:git_commit") + 1,
-        "first case, first attribute": calls.index("attr:case_id") + 1,
-        "third case, first attribute": third_start,
-        "third case, first signal": calls.index("dataset:q", third_start) + 1,
-        "third case, middle": (third_start + statuses[3]) // 2,
-        "third case, its status": statuses[3],
-        "third case, its flush": flushes[2],
-        "fourth case, first attribute": flushes[2] + 1,
-        "last case, its flush": flushes[-1],
-        "closing status": statuses[-1],
+        "the file reserved, its skeleton not written": (0, None),
+        "skeleton whole, first case's first byte": (ends[0], 0),
+        "third case, its first byte": (third_start + 1, 2),
+        "third case, middle": ((third_start + third_end) // 2, 2),
+        "third case, its last byte": (third_end - 1, 2),
+        "third case whole, fourth's first byte": (third_end, 3),
+        "last case, its last byte": (ends[CASES] - 1, CASES - 1),
     }
 
 
-# What a kill at each point must keep: None for no file at all (the skeleton is built in
-# memory and written at once), else the cases whose group was flushed with its status.
-MUST_KEEP = {
-    "skeleton, first attribute": None,
-    "skeleton, last attribute": None,
-    "first case, first attribute": 0,
-    "third case, first attribute": 2,
-    "third case, first signal": 2,
-    "third case, middle": 2,
-    "third case, its status": 2,
-    "third case, its flush": 2,
-    "fourth case, first attribute": 3,
-    "last case, its flush": CASES - 1,
-    "closing status": CASES,
-}
-
-
-def test_sigkill_inside_the_writer_then_resume(tmp_path: Path, reference: Path) -> None:
-    counted = run_kill_script(tmp_path / "count", 0)
-    assert counted.returncode == 0, counted.stderr[-2000:]
-    points = kill_points(json.loads(counted.stderr.strip().splitlines()[-1]))
+def test_sigkill_inside_the_writer_then_resume(
+    tmp_path: Path, reference: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    ends = case_ends(tmp_path / "sizes", monkeypatch)
+    assert len(ends) == CASES + 1 and ends == sorted(set(ends))  # each case adds bytes
     kept: dict[str, int | None] = {}
-    for name, target in points.items():
-        folder = tmp_path / f"kill-{target}"
-        done = run_kill_script(folder, target)
-        assert done.returncode == -signal.SIGKILL, (name, done.stderr[-2000:])
+    for index, (name, (limit, _)) in enumerate(limits(ends).items()):
+        folder = tmp_path / f"kill-{index}"
+        done = run_limited(folder, limit)
+        assert done.returncode == -signal.SIGXFSZ, (name, done.returncode, done.stderr[-2000:])
+        (partial,) = (folder / "results").glob("*" + PARTIAL)
+        assert partial.stat().st_size <= limit, name  # the kill landed at the limit
         partial, finished = survivors(folder / "results", reference)
         kept[name] = None if partial is None else len(finished)
         if partial is not None:
             assert_same_run(resume(partial, folder / "results"), reference)
     print(f"kill point -> finished cases kept: {kept}")
-    assert kept == MUST_KEEP
+    assert kept == {name: keeps for name, (_, keeps) in limits(ends).items()}
+    # At the size of every case whole the run closes in place: nothing passes the limit.
+    done = run_limited(tmp_path / "kill-none", ends[CASES])
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert_same_run(next((tmp_path / "kill-none" / "results").glob("*.h5")), reference)
 
 
 def test_resume_refuses_when_the_experiment_changed(tmp_path: Path) -> None:
@@ -265,23 +309,33 @@ def test_resume_refuses_when_the_experiment_changed(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["changed.yaml", partial.name])
 
 
-def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(tmp_path: Path) -> None:
-    stop_a_long_run(tmp_path, signal.SIGINT)
+# Batches of 100 s cases (seconds each, however fast the machine): a signal sent as the
+# second batch starts lands in its middle, where only the checks inside a batch stop it
+# within a second.
+LONG_YAML = CRASH_YAML.replace("duration: 1.0", "duration: 100.0")
 
 
-def test_sigterm_stops_a_run_as_ctrl_c_does(tmp_path: Path) -> None:
-    stop_a_long_run(tmp_path, signal.SIGTERM)
+@pytest.fixture(scope="module")
+def long_reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The crash experiment with 100 s cases, run once, uninterrupted."""
+    return write_run(parse_experiment(LONG_YAML, "long.yaml"), tmp_path_factory.mktemp("long"))
 
 
-def stop_a_long_run(tmp_path: Path, signum: int) -> None:
-    """`signum` to a real `panc run` once a batch is on disk: it stops within a second,
-    exit 130, its finished cases kept, and the printed command resumes it."""
-    # 300 times the crash experiment's length, so that the interrupt lands mid-run even
-    # with the compiled engine on every core.
-    long_yaml = CRASH_YAML.replace("duration: 1.0", "duration: 300.0")
-    reference = write_run(parse_experiment(long_yaml, "long.yaml"), tmp_path / "reference")
+def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(
+    tmp_path: Path, long_reference: Path
+) -> None:
+    stop_a_long_run(tmp_path, long_reference, signal.SIGINT)
+
+
+def test_sigterm_stops_a_run_as_ctrl_c_does(tmp_path: Path, long_reference: Path) -> None:
+    stop_a_long_run(tmp_path, long_reference, signal.SIGTERM)
+
+
+def stop_a_long_run(tmp_path: Path, reference: Path, signum: int) -> None:
+    """`signum` to a real `panc run` once its first batch is on disk: it stops within a
+    second, exit 130, its finished cases kept, and the printed command resumes it."""
     experiments = tmp_path / "crash.yaml"
-    experiments.write_text(long_yaml)
+    experiments.write_text(LONG_YAML)
     results_dir = tmp_path / "results"
     process = subprocess.Popen(
         [*PANC, "run", str(experiments), "--results-dir", str(results_dir)],
@@ -291,27 +345,29 @@ def stop_a_long_run(tmp_path: Path, signum: int) -> None:
     )
     # Generous: on a loaded machine loading the compiled engine alone takes seconds.
     deadline = time.monotonic() + 180
-    while not list(results_dir.glob("*.partial")) and time.monotonic() < deadline:
-        time.sleep(0.02)
-    (partial,) = results_dir.glob("*.partial")
-    # Once a case's signals (about 9.6 MB) are on disk, however busy the machine: three
-    # batches at least are still to run. Its size tells, where reading a file that is
-    # being written may fail.
-    while time.monotonic() < deadline and partial.stat().st_size < 9_000_000:
-        time.sleep(0.02)
-    assert partial.stat().st_size >= 9_000_000, "no batch was written within the deadline"
+    held, finished = finished_now(results_dir)
+    while finished < 2 and process.poll() is None and time.monotonic() < deadline:
+        if held is not None:
+            held.close()
+        time.sleep(0.005)
+        held, finished = finished_now(results_dir)
+    assert held is not None and finished == 2, "the first batch was not written in time"
+    # Sent while the file is held open, so that the run is in its second batch (the
+    # next write waits for this reader), and the file let go at once.
     process.send_signal(signum)
     sent = time.monotonic()
+    held.close()
     _, err = process.communicate(timeout=30)
     stopped_after = time.monotonic() - sent
     assert process.returncode == 130, err
     assert stopped_after < 1.0  # seconds
     assert "Traceback" not in err and "interrupted; finished cases are kept in" in err
+    (partial,) = results_dir.glob("*" + PARTIAL)
     command = f"panc run {experiments} --resume {partial}"
     assert command in err.replace("\n", "")
     with ResultsFile(partial) as got:
         assert got.attrs["status"] == "incomplete"
-        assert len(got.case_ids()) < CASES
+        assert len(got.case_ids()) == 2  # the second batch's results dropped
     done = panc_process(*command.split()[1:])
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().splitlines()[-1] == str(partial)[: -len(PARTIAL)]
@@ -375,56 +431,82 @@ def test_the_same_experiment_twice_gives_bitwise_equal_signals(
     assert_same_run(write_run(crash_experiment(), tmp_path), reference)
 
 
-def test_each_batch_is_on_disk_before_the_next_starts(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    import panc_cli.runner as runner
+class Watching(LocalExecutor):
+    """The local executor, in batches of three cases, that opens the run's `.partial`
+    read-only before each batch starts and once the last is written, and keeps what is
+    on disk each time (`seen`), with the threads numba had in each batch (`threads`)."""
 
-    events: list[str] = []
-    run_batch_ = runner.run_batch
-    flush = h5py.File.flush
+    def __init__(self, results_dir: Path, jobs: int) -> None:
+        super().__init__(jobs)
+        self.results_dir = results_dir
+        self.seen: list[tuple[str, dict[str, str]]] = []
+        self.threads: list[int] = []
+        self.batches: list[list[str]] = []
 
-    def batch(cases: list, progress: object = None) -> list:
-        events.append(f"batch of {len(cases)}")
-        return run_batch_(cases, progress)
+    def plan(self, cases: Sequence[Case], max_batch: int) -> list[list[Case]]:
+        return super().plan(cases, 3)
 
-    def flushed(self: h5py.File) -> None:
-        events.append("flush")
-        flush(self)
+    def look(self) -> None:
+        (partial,) = self.results_dir.glob("*" + PARTIAL)
+        with ResultsFile(partial) as on_disk:
+            statuses = {c: on_disk.case_attrs(c)["status"] for c in on_disk.case_ids()}
+            self.seen.append((on_disk.attrs["status"], statuses))
 
-    monkeypatch.setattr(runner, "MAX_BATCH", 3)
-    monkeypatch.setattr(runner, "run_batch", batch)
-    monkeypatch.setattr(h5py.File, "flush", flushed)
+    def completed(
+        self,
+        batches: Sequence[Sequence[Case]],
+        simulate: Simulate,
+        report: Callable[[int, int, int], None],
+    ) -> Iterator[tuple[int, list[Recorded]]]:
+        def counted(
+            batch: Sequence[Case], progress: Callable[[int, int], None] | None
+        ) -> list[Recorded]:
+            self.threads.append(numba.get_num_threads())
+            return simulate(batch, progress)
+
+        self.batches = [[c.case_id for c in batch] for batch in batches]
+        self.look()  # the skeleton alone
+        for index, records in super().completed(batches, counted, report):
+            yield index, records  # the runner writes the batch before asking for the next
+            self.look()
+
+
+def watched_run(results_dir: Path, jobs: int) -> tuple[Path, Watching]:
+    """The 12 paper cases over 0.2 s, in four batches of three, watched between batches."""
     experiment = parse_experiment(short_text(0.2), "short.yaml")
-    quiet = Console(stderr=True, quiet=True)
-    runner.run_experiment(experiment, experiment.cases, tmp_path, console=quiet, jobs=1)
-    assert events == ["batch of 3", "flush", "flush", "flush"] * 4
-
-
-def test_batches_on_two_threads_are_each_on_disk_as_they_finish(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    import panc_cli.runner as runner
-
-    events: list[str] = []
-    run_batch_ = runner.run_batch
-    flush = h5py.File.flush
-
-    def batch(cases: list, progress: object = None) -> list:
-        events.append(f"batch of {len(cases)}")
-        return run_batch_(cases, progress)
-
-    def flushed(self: h5py.File) -> None:
-        events.append("flush")
-        flush(self)
-
-    monkeypatch.setattr(runner, "MAX_BATCH", 3)
-    monkeypatch.setattr(runner, "run_batch", batch)
-    monkeypatch.setattr(h5py.File, "flush", flushed)
-    experiment = parse_experiment(short_text(0.2), "short.yaml")
-    quiet = Console(stderr=True, quiet=True)
-    path = runner.run_experiment(
-        experiment, experiment.cases, tmp_path, console=quiet, jobs=2
+    watching = Watching(results_dir, jobs)
+    path = run_experiment(
+        experiment, experiment.cases, results_dir, console=QUIET, executor=watching
     ).path
-    assert events == ["batch of 3", "flush", "flush", "flush"] * 4
-    assert_same_run(path, write_run(experiment, tmp_path / "alone"))
+    return path, watching
+
+
+def assert_batch_by_batch(path: Path, watching: Watching) -> None:
+    """Before each batch, the file held exactly the batches before it, each case with its
+    status; the run was `running` until it closed."""
+    with ResultsFile(path) as done:
+        assert done.attrs["status"] == "complete"
+        final = {c: done.case_attrs(c)["status"] for c in done.case_ids()}
+    assert len(final) == 12 and set(final.values()) == {"ok"}
+    assert [len(batch) for batch in watching.batches] == [3, 3, 3, 3]
+    written = [c for batch in watching.batches for c in batch]
+    expected = [("running", {c: final[c] for c in written[: 3 * k]}) for k in range(5)]
+    assert watching.seen == expected
+
+
+def test_each_batch_is_on_disk_before_the_next_starts(tmp_path: Path) -> None:
+    path, watching = watched_run(tmp_path, jobs=1)
+    assert_batch_by_batch(path, watching)
+    assert watching.threads == [1] * 4
+
+
+def test_batches_on_two_threads_are_each_on_disk_as_they_finish(tmp_path: Path) -> None:
+    """A real two-thread run (numba's pool has two threads or more, and each batch runs
+    on two), written batch by batch, bit for bit the run on one thread."""
+    assert numba.config.NUMBA_NUM_THREADS >= 2, "this machine has one core: no second thread"
+    path, watching = watched_run(tmp_path / "two", jobs=2)
+    assert_batch_by_batch(path, watching)
+    assert watching.threads == [2] * 4
+    one, alone = watched_run(tmp_path / "one", jobs=1)
+    assert alone.threads == [1] * 4
+    assert_same_run(path, one)
