@@ -145,7 +145,7 @@ KILL_SCRIPT = textwrap.dedent(
     import h5py
     from panc_cli.cli import main
 
-    import panc_cli.store as store
+    import panc_cli.store.writer as store
 
     target, calls = int(sys.argv[1]), []
     def counted(original, kind, name_at):

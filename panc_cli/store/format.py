@@ -1,0 +1,84 @@
+"""The results file's format (docs/results.md): its names, its errors, and how its files
+and attributes are opened and read."""
+
+from __future__ import annotations
+
+import errno
+import re
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+SCHEMA = "panc-results/1"
+PARTIAL = ".partial"
+# A run id (docs/results.md), `<start time>-<run name>`: one file name, never a path, since
+# reports and plots are written under it; `<run id>.h5.partial` fits a name of 255 bytes.
+RUN_ID_LENGTH = 240
+RUN_ID = re.compile(rf"(\d{{8}}T\d{{6}}Z)-[A-Za-z0-9_.-]{{1,{RUN_ID_LENGTH - 17}}}")
+# Component axes shared by several signals: one dimension scale each per case group.
+COMPONENT_AXES = {
+    ("x", "y", "theta"): "pose",
+    ("v", "omega"): "velocity",
+    ("1", "2"): "channel",
+    ("11", "22"): "diagonal",
+}
+
+
+class ResultsError(Exception):
+    """A results file or run that cannot be used; the message says why."""
+
+
+class WriteFault(Exception):
+    """Writing a run's file failed (a full disk, a file-size limit, an I/O error).
+
+    path: the file, which holds what its last flush wrote (its finished cases), unless
+    `kept` is False: it could not be created and is gone; cause: the failed write's error.
+    """
+
+    def __init__(self, path: Path, cause: OSError, kept: bool = True) -> None:
+        self.path, self.cause, self.kept = path, cause, kept
+        name = errno.errorcode.get(cause.errno or 0, "")
+        super().__init__(
+            f"could not write {path}: {cause.strerror or cause}" + (f" ({name})" if name else "")
+        )
+
+
+def _attributes(node: h5py.HLObject) -> dict[str, Any]:
+    """The attributes of a file, group or dataset as Python values (text as str), the
+    one way every reader here reads them."""
+    return {key: _text(value) for key, value in node.attrs.items()}
+
+
+def _text(value: Any) -> Any:
+    if isinstance(value, bytes):
+        return value.decode()
+    if isinstance(value, np.ndarray) and value.dtype.kind in "OS":
+        return [_text(v) for v in value.tolist()]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _open_for_reading(path: Path) -> h5py.File:
+    """Open with HDF5's default file locking, as h5py and xarray do elsewhere in the same
+    process; a file that a run holds for writing is opened without a lock instead (only
+    its finished case groups, whose status is set, are read)."""
+    try:
+        return h5py.File(path, "r")
+    except BlockingIOError:
+        return h5py.File(path, "r", locking=False)
+    except OSError as error:
+        if "lock" not in str(error).lower():
+            raise
+        return h5py.File(path, "r", locking=False)
+
+
+def _current(path: Path) -> Path:
+    """The file `path` names now: a `.partial` whose run has ended since is its `.h5`."""
+    if path.name.endswith(PARTIAL) and not path.exists():
+        final = path.with_name(path.name[: -len(PARTIAL)])
+        if final.exists():
+            return final
+    return path
