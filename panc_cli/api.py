@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import fnmatch
 import json
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -90,47 +90,73 @@ class SignalData(NamedTuple):
         ]
 
 
-class Case:
-    """One case of a run: its attributes and metrics, and its signals on demand.
+class CaseAttrs(Mapping[str, Any]):
+    """A case's attributes (docs/results.md), the one way to read them: each value comes
+    from the cheapest source that holds it.
 
-    A case of a study run is made from its row of the `/study` table: `summary` and
-    `metrics` come from the row, and `attrs`, every attribute of its group, is read from
-    the file the first time it is asked for.
+    `known` is what the run read when it was opened: a study case's row of the `/study`
+    table (its columns but the metrics: `case_id`, `case`, `world` its id, `point`,
+    `sample`, `torque`, `status`, `robot.mass`, ...), or else every attribute of the case's
+    group, with, for a case of a study, the same world columns. A key `known` lacks (a
+    study case's `config_json`) is read from the case's group, which is read once, when
+    first needed, and kept; iterating reads it too. `--where`, `Run.cases` and
+    `Run.filter_keys` match `known` only, so that they never open a case group.
     """
 
     def __init__(
-        self,
-        run: Run,
-        case_id: str,
-        attrs: dict[str, Any] | None,
-        metrics: dict[str, float],
-        summary: dict[str, Any] | None = None,
+        self, path: Path, case_id: str, known: dict[str, Any], group: dict[str, Any] | None
+    ) -> None:
+        self.known = known
+        self._path, self._case_id, self._group = path, case_id, group
+
+    def _read(self) -> dict[str, Any]:
+        """Every attribute of the case's group, read from the file the first time."""
+        if self._group is None:
+            with ResultsFile(self._path) as results:
+                self._group = results.case_attrs(self._case_id)
+        return self._group
+
+    def __getitem__(self, key: str) -> Any:
+        if key in self.known:
+            return self.known[key]
+        return self._read()[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(dict.fromkeys([*self._read(), *self.known]))
+
+    def __len__(self) -> int:
+        return len(dict.fromkeys([*self._read(), *self.known]))
+
+    def __repr__(self) -> str:
+        return repr(dict(self))
+
+
+class Case:
+    """One case of a run: its attributes (`attrs`, `CaseAttrs`) and metrics, and its
+    signals on demand.
+
+    A case of a study run is made from its row of the `/study` table: its metrics and the
+    attributes the row holds come from the row; any other attribute is read from its group
+    when asked for.
+    """
+
+    def __init__(
+        self, run: Run, case_id: str, attrs: CaseAttrs, metrics: dict[str, float]
     ) -> None:
         self.run = run
         self.id = case_id
-        self._attrs = attrs
+        self.attrs = attrs
         self.metrics = metrics
-        if summary is None:
-            assert attrs is not None  # a case is made from its attributes or its row
-            summary = {**attrs, **_world_columns(attrs, run.path)}
-        self.summary = summary
         self._signal_names: list[str] | None = None
 
     def __repr__(self) -> str:
-        return f"<panc case {self.id} of {self.run.id}: {self.summary.get('status')}>"
-
-    @property
-    def attrs(self) -> dict[str, Any]:
-        """Every attribute of the case's group (docs/results.md)."""
-        if self._attrs is None:
-            with ResultsFile(self.run.path) as results:
-                self._attrs = results.case_attrs(self.id)
-        return self._attrs
+        return f"<panc case {self.id} of {self.run.id}: {self.attrs.get('status')}>"
 
     def value(self, key: str) -> Any:
-        """An attribute, a column of its study row (`robot.mass`, `sample`) or a metric;
-        None if the case has none of that name."""
-        return self.summary.get(key, self.metrics.get(key))
+        """An attribute the run read when it was opened (`CaseAttrs.known`: a column of its
+        study row, `robot.mass`, `sample`) or a metric; None if the case has none of that
+        name."""
+        return self.attrs.known.get(key, self.metrics.get(key))
 
     @property
     def config(self) -> dict[str, Any]:
@@ -140,7 +166,7 @@ class Case:
     @property
     def knc(self) -> str:
         """`plain` or `neural`: the experiment file's name for the `knc_neural` attribute."""
-        return knc_variant(bool(self.summary.get("knc_neural")))
+        return knc_variant(bool(self.attrs.get("knc_neural")))
 
     @property
     def filter_attrs(self) -> dict[str, str]:
@@ -150,7 +176,7 @@ class Case:
         metrics), plus `knc` (`plain` or `neural`), the experiment file's name for
         `knc_neural`.
         """
-        found = {key: attribute_text(value) for key, value in self.summary.items()}
+        found = {key: attribute_text(value) for key, value in self.attrs.known.items()}
         found["knc"] = self.knc
         return found
 
@@ -168,8 +194,8 @@ class Case:
                 time, values, components = results.signal(self.id, name)
             except KeyError:
                 names = results.signal_names(self.id)
-                torque = self.summary.get("torque")
-                if name in BY_NAME and "case" in self.summary and records(torque, name):
+                torque = self.attrs.get("torque")
+                if name in BY_NAME and "case" in self.attrs and records(torque, name):
                     raise QueryError(
                         f"signal {name!r} was not kept for case {self.id}: a study keeps the "
                         f"signals of its `store`, here: {', '.join(names) or 'none'}"
@@ -210,7 +236,7 @@ class Case:
                 {
                     "long_name": BY_NAME[name].long_name,
                     "units": list(BY_NAME[name].units),
-                    "equation": equation(name, self.summary["torque"]),
+                    "equation": equation(name, self.attrs["torque"]),
                 },
             )
             for name, values in data.signals.items()
@@ -277,12 +303,12 @@ class Run:
             if self._table is not None:
                 self._cases = self._from_table(*self._table)
             else:
-                self._cases = {
-                    case_id: Case(
-                        self, case_id, results.case_attrs(case_id), results.metrics(case_id)
-                    )
-                    for case_id in results.case_ids()
-                }
+                self._cases = {}
+                for case_id in results.case_ids():
+                    group = results.case_attrs(case_id)
+                    known = {**group, **_world_columns(group, self.path)}
+                    attrs = CaseAttrs(self.path, case_id, known, group)
+                    self._cases[case_id] = Case(self, case_id, attrs, results.metrics(case_id))
         self.id: str = str(self.attrs.get("run_id", self.path.name))
 
     @property
@@ -321,16 +347,16 @@ class Run:
         as_lists = {name: values.tolist() for name, values in columns.items()}
         cases = {}
         for index, case_id in enumerate(as_lists["case_id"]):
-            summary = {name: as_lists[name][index] for name in described}
+            row = {name: as_lists[name][index] for name in described}
             values = {name: float(as_lists[name][index]) for name in metrics}
-            cases[case_id] = Case(self, case_id, None, values, summary)
+            cases[case_id] = Case(self, case_id, CaseAttrs(self.path, case_id, row, None), values)
         return cases
 
     @property
     def is_study(self) -> bool:
         """Whether the run is a study: its cases run in worlds (docs/studies.md)."""
         return self._table is not None or any(
-            "case" in case.summary and "world" in case.summary for case in self._cases.values()
+            "case" in case.attrs and "world" in case.attrs for case in self._cases.values()
         )
 
     def study_table(self) -> dict[str, np.ndarray]:
@@ -420,7 +446,7 @@ class Run:
         """The attribute names that `cases(**globs)` and `--where` accept."""
         keys: dict[str, None] = {}
         for case in self._cases.values():
-            keys.update(dict.fromkeys(case.summary))  # the keys of filter_attrs, but knc
+            keys.update(dict.fromkeys(case.attrs.known))  # the keys of filter_attrs, but knc
         return [*keys, "knc"] if keys else []
 
     def cases(self, **globs: Any) -> list[Case]:
@@ -461,7 +487,7 @@ class Run:
     def worlds(self) -> list[str]:
         """The worlds of a study run, as its case ids end (`p0.s000`), in table order; []
         for a run of no study."""
-        found = (case.summary.get("world") for case in self._cases.values())
+        found = (case.attrs.get("world") for case in self._cases.values())
         return list(dict.fromkeys(world for world in found if isinstance(world, str)))
 
     def world_records(self, world: str | None = None) -> tuple[str, dict[str, CaseData]]:
@@ -489,9 +515,9 @@ class Run:
         records = {}
         with ResultsFile(self.path) as results:
             for case in self._cases.values():
-                if case.summary.get("world") == world:
+                if case.attrs.get("world") == world:
                     record = results.case_data(case.id)
-                    record.case_id = case.summary["case"]
+                    record.case_id = case.attrs["case"]
                     records[record.case_id] = record
         return world, records
 
@@ -568,11 +594,11 @@ class Run:
         rows = [
             {
                 "case_id": case.id,
-                "scenario": case.summary.get("scenario"),
+                "scenario": case.attrs.get("scenario"),
                 "knc": case.knc,
-                "torque": case.summary.get("torque"),
-                "label": case.summary.get("label"),
-                "status": case.summary.get("status"),
+                "torque": case.attrs.get("torque"),
+                "label": case.attrs.get("label"),
+                "status": case.attrs.get("status"),
                 **{name: case.metrics.get(name, float("nan")) for name in names},
             }
             for case in chosen

@@ -196,7 +196,7 @@ def runs_table(runs: Sequence[Run], latest: Mapping[Path, Sequence[str]] | None 
     columns = ["run_id", "name", "status", "cases", "ok", "selection", "set", "latest"]
     table = Table([*columns, "created_utc", "path"], title="runs")
     for run in runs:
-        statuses = [case.summary.get("status") for case in run.cases()]
+        statuses = [case.attrs.get("status") for case in run.cases()]
         table.rows.append(
             [
                 run.id,
@@ -274,7 +274,7 @@ def metrics_table(
 
 def _with_knc(case: Case) -> dict[str, Any]:
     """The case's attributes and its `knc` (`plain` or `neural`)."""
-    return {**case.summary, "knc": case.knc}
+    return {**case.attrs.known, "knc": case.knc}
 
 
 STUDY_COLUMNS = ["metric", "point", "case", "worlds", "missing", "median", "q05", "q95"]

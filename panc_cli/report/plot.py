@@ -63,7 +63,7 @@ def _cases(run: Run, globs: Sequence[str], signal: str, world: str | None) -> li
             data = case.signal(signal)
             status = str(case.attrs.get("status", ""))
             found.append(
-                CaseData(case_id, status, data.time, {signal: data.values}, {}, case.attrs)
+                CaseData(case_id, status, data.time, {signal: data.values}, {}, dict(case.attrs))
             )
         return found
     picked, records = run.world_records(world)
