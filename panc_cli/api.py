@@ -99,8 +99,8 @@ class CaseAttrs(Mapping[str, Any]):
     `sample`, `torque`, `status`, `robot.mass`, ...), or else every attribute of the case's
     group, with, for a case of a study, the same world columns. A key `known` lacks (a
     study case's `config_json`) is read from the case's group, which is read once, when
-    first needed, and kept; iterating reads it too. `--where`, `Run.cases` and
-    `Run.filter_keys` match `known` only, so that they never open a case group.
+    first needed, and kept (`group()`); iterating reads it too. `--where`, `Run.cases`
+    and `Run.filter_keys` match `known` only, so that they never open a case group.
     """
 
     def __init__(
@@ -109,8 +109,9 @@ class CaseAttrs(Mapping[str, Any]):
         self.known = known
         self._path, self._case_id, self._group = path, case_id, group
 
-    def _read(self) -> dict[str, Any]:
-        """Every attribute of the case's group, read from the file the first time."""
+    def group(self) -> dict[str, Any]:
+        """Every attribute of the case's group as the file has it (no world columns), read
+        from the file the first time."""
         if self._group is None:
             with ResultsFile(self._path) as results:
                 self._group = results.case_attrs(self._case_id)
@@ -119,13 +120,13 @@ class CaseAttrs(Mapping[str, Any]):
     def __getitem__(self, key: str) -> Any:
         if key in self.known:
             return self.known[key]
-        return self._read()[key]
+        return self.group()[key]
 
     def __iter__(self) -> Iterator[str]:
-        return iter(dict.fromkeys([*self._read(), *self.known]))
+        return iter(dict.fromkeys([*self.group(), *self.known]))
 
     def __len__(self) -> int:
-        return len(dict.fromkeys([*self._read(), *self.known]))
+        return len(dict.fromkeys([*self.group(), *self.known]))
 
     def __repr__(self) -> str:
         return repr(dict(self))
@@ -224,7 +225,8 @@ class Case:
     def to_xarray(self) -> xarray.Dataset:
         """Every signal as an `xarray.Dataset` over `time` and named component axes.
 
-        Needs xarray (`pip install xarray`); the case's attributes are the dataset's.
+        Needs xarray (`pip install xarray`); its group's attributes
+        (`CaseAttrs.group`) are the dataset's.
         """
         xr = _optional("xarray", "Case.to_xarray")
         with ResultsFile(self.run.path) as results:
@@ -247,7 +249,8 @@ class Case:
         coords["time"] = ("time", data.time, {"long_name": "time", "units": "s"})
         # netCDF has no boolean attributes: text keeps the dataset writable by to_netcdf.
         attrs = {
-            key: attribute_text(v) if isinstance(v, bool) else v for key, v in self.attrs.items()
+            key: attribute_text(v) if isinstance(v, bool) else v
+            for key, v in self.attrs.group().items()
         }
         return xr.Dataset(variables, coords=coords, attrs={"run_id": self.run.id, **attrs})
 
