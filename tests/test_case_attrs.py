@@ -13,7 +13,7 @@ from typing import Any
 import h5py
 import numpy as np
 import pytest
-from conftest import panc_process, short_text
+from conftest import panc_process, run_main, short_text
 
 import panc_cli as panc
 
@@ -101,7 +101,10 @@ def test_a_study_runs_case_attributes_are_its_groups_and_its_row(study_run: Path
     run = panc.open_store(study_run.parent).run(str(study_run))
     case = run.cases()[0]
     with h5py.File(study_run, "r") as file:
-        assert case.attrs["config_json"] == file["cases"][case.id].attrs["config_json"]
+        group = file["cases"][case.id].attrs
+        assert case.attrs["config_json"] == group["config_json"]
+        # an exported case carries its group's attributes alone
+        assert set(case.to_xarray().attrs) == {"run_id", *group}
 
 
 @pytest.fixture(scope="module")
@@ -115,13 +118,16 @@ def without_groups(study_run: Path, tmp_path_factory: pytest.TempPathFactory) ->
     return copy
 
 
-def _query(*args: str) -> list[dict[str, Any]]:
-    done = panc_process("query", *args, "--format", "json")
-    assert done.returncode == 0, done.stderr
-    return json.loads(done.stdout)
+def test_where_of_a_study_reads_no_case_group(
+    study_run: Path,
+    without_groups: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    def _query(*args: str) -> list[dict[str, Any]]:
+        assert run_main(["query", *args, "--format", "json"], monkeypatch) == 0
+        return json.loads(capsys.readouterr().out)
 
-
-def test_where_of_a_study_reads_no_case_group(study_run: Path, without_groups: Path) -> None:
     wheres = (["--where", "robot.mass>22.9"], ["--where", "torque=tnc", "--where", "point==1"])
     for where in wheres:
         for command in ("metrics", "cases"):

@@ -1,5 +1,4 @@
-"""The results file's format (docs/results.md): its names, its errors, and how its files
-and attributes are opened and read."""
+"""The results file's format (docs/results.md): its names, its errors, and how it is read."""
 
 from __future__ import annotations
 

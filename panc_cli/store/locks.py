@@ -1,5 +1,4 @@
-"""The state locks of a results file: one writer at a time, and readers that see the
-file only as a flush left it."""
+"""The locks of a results file: one writer at a time; readers see it as a flush left it."""
 
 from __future__ import annotations
 

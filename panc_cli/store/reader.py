@@ -1,5 +1,4 @@
-"""Reading a results file back (`ResultsFile`): a run's attributes, its tables, cases and
-signals."""
+"""Reading a results file back (`ResultsFile`): its attributes, tables, cases and signals."""
 
 from __future__ import annotations
 

@@ -1,5 +1,4 @@
-"""Run ids and folders of runs: reserving an id, listing runs, `latest`, resolving RUN,
-and the command that resumes a run."""
+"""Run ids and folders of runs: reserving an id, listing, `latest`, RUN resolved, resuming."""
 
 from __future__ import annotations
 

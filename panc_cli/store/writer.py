@@ -1,5 +1,4 @@
-"""Writing a run safely: a new file's bytes, the file under HDF5 that can go back to its
-last flush (`_UndoFile`), and `RunWriter`."""
+"""Writing a run's file safely: its first bytes, `_UndoFile` under HDF5, and `RunWriter`."""
 
 from __future__ import annotations
 
