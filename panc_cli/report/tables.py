@@ -27,7 +27,7 @@ from panc_cli.report.worlds import Study, load_study
 from panc_cli.signals import SIGNALS, recorded
 from panc_cli.status import Status
 from panc_cli.store import ResultsError
-from panc_cli.study.world import world_case_id
+from panc_cli.study.world import point_id, world_case_id
 
 PROVENANCE = (
     ("run id", "run_id"),
@@ -219,7 +219,7 @@ def claims_matrix(study: Study) -> tuple[tuple[str, ...], list[tuple[str, ...]]]
     cells: dict[int, dict[str, str]] = {}
     for s in study.claims:
         cells.setdefault(s.point, {})[s.id] = f"{s.reproduced}/{s.worlds}" if s.worlds else "n/a"
-    return ("point", *ids), [(f"p{p}", *(row[i] for i in ids)) for p, row in cells.items()]
+    return ("point", *ids), [(point_id(p), *(row[i] for i in ids)) for p, row in cells.items()]
 
 
 # The words of the claims over the worlds, the same in the HTML and the PDF.
@@ -259,7 +259,7 @@ def claim_detail_rows(study: Study) -> list[tuple[str, ...]]:
         )
         interval = f"[{number(s.low)}, {number(s.high)}]" if s.worlds else "–"
         rows.append(
-            (f"p{s.point}", s.id, f"{s.reproduced} / {s.worlds}", interval,
+            (point_id(s.point), s.id, f"{s.reproduced} / {s.worlds}", interval,
              str(s.not_applicable), worst)
         )  # fmt: skip
     return rows

@@ -29,6 +29,7 @@ from panc_cli.metrics import METRIC_UNITS
 from panc_cli.report.figures import PlannedFigure
 from panc_cli.report.mpl import FIG_SIZE, figure_legend, figure_title, place, plain
 from panc_cli.status import Status
+from panc_cli.study.world import point_id
 from panc_cli.vocabulary import knc_variant
 
 GROUP = "study.worlds"  # the group of the study's figures (no case id has a dot)
@@ -143,7 +144,7 @@ def point_label(study: Study, point: int) -> str:
     said = "; ".join(
         f"{path} = {value_labels(sweep[path])[sweep[path].index(v)]}" for path, v in values.items()
     )
-    return f"p{point}: {said}" if said else f"p{point}"
+    return f"{point_id(point)}: {said}" if said else point_id(point)
 
 
 def definition_rows(study: Study) -> list[tuple[str, str, str]]:
@@ -176,7 +177,7 @@ def share_rows(study: Study) -> list[tuple[str, str, str, str, str]]:
             within = ok & (tail <= WITHIN)
             rows.append(
                 (
-                    f"p{point}",
+                    point_id(point),
                     case,
                     str(count),
                     _share(ok.sum(), count),
@@ -298,7 +299,7 @@ def _draw_spread(study: Study, metric: str, words: str) -> Figure:
             ax.vlines(x, quantiles[:, 1], quantiles[:, 3], color=colour, linewidth=3.0)
             ax.plot(x, quantiles[:, 2], "_", color="black", markersize=5, markeredgewidth=1.2)
         ax.set_title(plain(title), fontsize=8, pad=3)
-        ax.set_xticks(range(points), [f"p{p}" for p in range(points)])
+        ax.set_xticks(range(points), [point_id(p) for p in range(points)])
         ax.set_xlim(-0.6, points - 0.4)
         if log:
             ax.set_yscale("log")

@@ -23,6 +23,11 @@ def world_id(point: int, sample: int, points: int, samples: int) -> str:
     return f"p{point:0{p_width}d}.s{sample:0{s_width}d}"
 
 
+def point_id(point: int) -> str:
+    """A sweep point as the report and its figures label it, unpadded: `p1`."""
+    return f"p{point}"
+
+
 def parse_world(text: str) -> tuple[int, int]:
     """The sweep point and sample of a world id (`p1.s017` -> (1, 17)); ValueError,
     saying the form, for text that is not one."""
