@@ -33,6 +33,7 @@ from panc_cli.config import Case, Experiment
 from panc_cli.engine.simulate import CaseResult, failed, run_batch, steps_of
 from panc_cli.executors import Executor, LocalExecutor, Recorded, SchedulerLost
 from panc_cli.metrics import compute_metrics
+from panc_cli.number import number
 from panc_cli.record import CaseData
 from panc_cli.status import RunStatus, Status
 from panc_cli.store import (
@@ -391,9 +392,11 @@ def _summary(results: Sequence[CaseResult]) -> str:
     reached = max(r.steps_completed for r in results) * dt
     if len(results) == 1:
         (result,) = results
-        return f"{result.status} at t = {result.steps_completed * dt:.4g} s"
+        return f"{result.status} at t = {number(result.steps_completed * dt)} s"
     counts = Counter(r.status for r in results)
-    return f"t = {reached:.4g} s, " + ", ".join(f"{n:,} {status}" for status, n in counts.items())
+    return f"t = {number(reached)} s, " + ", ".join(
+        f"{n:,} {status}" for status, n in counts.items()
+    )
 
 
 def _short_tails(results: Sequence[CaseResult]) -> str:
