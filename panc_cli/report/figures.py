@@ -13,7 +13,7 @@ from functools import partial
 
 from matplotlib.figure import Figure
 
-from panc_cli.laws import CTC, LAW
+from panc_cli.laws import CTC, LAW, LAWS, TorqueLaw
 from panc_cli.metrics import true_inertia
 from panc_cli.number import number
 from panc_cli.record import CaseData
@@ -239,7 +239,7 @@ def _plan_disturbances(roles: _GroupRoles) -> PlannedFigure:
             "term against its friction τ_p, dashed"
         )
     else:
-        robust = "; P̂_s (65) is omitted: no TNC case in this group"
+        robust = f"; P̂_s (65) is omitted: no {_laws_that(_records_P_hat_s)} case in this group"
     what = (
         "Top: the kinematic disturbance d_v (80); middle: the Coulomb friction τ_p (81) of "
         f"{roles.controls}{robust}. Both disturbances are zero in the nominal scenario."
@@ -300,14 +300,29 @@ def ctc_model(cases: Sequence[CaseData]) -> str:
     return f"Control 1 (CTC) estimates nothing and is not drawn: {'; '.join(said)}."
 
 
+def _records_P_hat_s(law: TorqueLaw) -> bool:
+    """Whether cases of `law` record s and P_hat_s (61), (65)."""
+    return records(law.name, "P_hat_s")
+
+
+def _laws_that(has: Callable[[TorqueLaw], bool]) -> str:
+    """The declared laws with a facet, as a caption names them: `NNC or TNC`."""
+    return " or ".join(law.name.upper() for law in LAWS if has(law))
+
+
 def _omitted(roles: _GroupRoles) -> list[str]:
     """What the group's figures leave out, and why."""
     notes = []
     if roles.tnc is None:
-        notes.append("filtered tracking errors s (61) and P̂_s (65): no TNC case")
+        notes.append(
+            f"filtered tracking errors s (61) and P̂_s (65): no {_laws_that(_records_P_hat_s)} case"
+        )
     if not roles.estimators:
         ctc = ctc_model(roles.group.cases).removesuffix(".")
-        notes.append(f"inertia estimates Ĥ: no NNC or TNC case ({ctc})")
+        said = f" ({ctc})" if ctc else ""
+        notes.append(
+            f"inertia estimates Ĥ: no {_laws_that(lambda law: law.estimates_inertia)} case{said}"
+        )
     return notes
 
 
