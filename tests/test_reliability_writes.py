@@ -377,6 +377,15 @@ MANY_CASES = CRASH_YAML.replace("name: crash", "name: many") + textwrap.dedent(
 READS, API_READS = 12, 30  # `panc query cases` while the run writes, and between them
 
 
+def digest_of_partial(partial: Path) -> str:
+    """`file_digest` of `partial`, or of its `.h5` if its run has renamed it (an atomic
+    rename, after which the `.partial` never comes back)."""
+    try:
+        return file_digest(partial)
+    except FileNotFoundError:
+        return file_digest(partial.with_name(partial.name[: -len(PARTIAL)]))
+
+
 def test_readers_of_a_partial_being_written_see_finished_cases_never_damage(
     tmp_path: Path,
 ) -> None:
@@ -407,12 +416,13 @@ def test_readers_of_a_partial_being_written_see_finished_cases_never_damage(
             assert "damaged" not in listed.stderr, listed.stderr
             assert listed.returncode == 0, listed.stderr
             seen.append(len(listed.stdout.strip().splitlines()) - 1)
-        # Holding the file open holds its writer: nothing of it changes meanwhile.
+        # Holding the file open holds its writer: nothing of it changes meanwhile. Its
+        # rename to `.h5` at the end does not wait for the reader, and keeps the bytes.
         if writer.poll() is None:
             with ResultsFile(partial) as run:
-                before = (file_digest(partial), run.case_ids())
+                before = (digest_of_partial(partial), run.case_ids())
                 time.sleep(1.0)
-                assert (file_digest(partial), run.case_ids()) == before
+                assert (digest_of_partial(partial), run.case_ids()) == before
     finally:
         _, err = writer.communicate(timeout=600)
     assert writer.returncode == 0, err
