@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import shlex
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -63,6 +63,11 @@ Metrics = Annotated[
         "--metric", "-m", metavar="GLOB", help="Only the metrics matching this glob (repeatable)."
     ),
 ]
+
+
+def world_option(help: str) -> Any:
+    """The `--world WORLD` option of a reading command, its help saying what it picks."""
+    return Annotated[str | None, typer.Option("--world", metavar="WORLD", help=help)]
 
 
 RUN_LINE = 80  # columns: the line naming the run read says its changes if they fit
@@ -299,14 +304,9 @@ def export_command(
 @output_options()
 def claims_command(
     run: RunArg = "latest",
-    world: Annotated[
-        str | None,
-        typer.Option(
-            "--world",
-            metavar="WORLD",
-            help="For a study, the one world whose claims to test (p0.s000; default: all).",
-        ),
-    ] = None,
+    world: world_option(
+        "For a study, the one world whose claims to test (p0.s000; default: all)."
+    ) = None,
     results_dir: ResultsDir = Path("results"),
     fmt: Format = "table",
 ) -> Output:
@@ -375,14 +375,7 @@ def report_command(
             "--jobs", min=1, metavar="N", help="Processes to draw on (default: every core)."
         ),
     ] = None,
-    world: Annotated[
-        str | None,
-        typer.Option(
-            "--world",
-            metavar="WORLD",
-            help="For a study, the world to report (p0.s000; default its first).",
-        ),
-    ] = None,
+    world: world_option("For a study, the world to report (p0.s000; default its first).") = None,
     results_dir: ResultsDir = Path("results"),
 ) -> None:
     """Render a run's figures, metrics and claims as report.html (self-contained) and report.pdf.
@@ -435,15 +428,9 @@ def plot_command(
             help="FILE.png or FILE.svg (default: reports/<run_id>-<case>-<signal>.png).",
         ),
     ] = None,
-    world: Annotated[
-        str | None,
-        typer.Option(
-            "--world",
-            metavar="WORLD",
-            help="For a study, the world (p0.s000) whose cases --case names by the "
-            "experiment's ids.",
-        ),
-    ] = None,
+    world: world_option(
+        "For a study, the world (p0.s000) whose cases --case names by the experiment's ids."
+    ) = None,
     results_dir: ResultsDir = Path("results"),
 ) -> None:
     """One signal of one or more cases against time, as a PNG or an SVG file.
