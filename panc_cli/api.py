@@ -64,7 +64,7 @@ def attribute_text(value: Any) -> str:
 
 class SignalData(NamedTuple):
     """One recorded signal of a case: time (N,) s, values (N, components), with its names
-    and units. One signal, where `metrics.CaseData` is a whole case's record and the
+    and units. One signal, where `record.CaseData` is a whole case's record and the
     engine's `CaseResult` is a case as simulated, with the config it ran."""
 
     time: np.ndarray

@@ -34,9 +34,9 @@ def tail_mask(time: np.ndarray, window: float = TAIL_WINDOW) -> np.ndarray:
     return time >= time[-1] - window if len(time) else np.zeros(0, dtype=bool)
 
 
-def tail_mean(time: np.ndarray, x: np.ndarray, window: float = TAIL_WINDOW) -> float:
-    """The mean of `x` (N,) over the last `window` seconds (`tail_mask`); NaN for no sample."""
-    return _mean(x[tail_mask(time, window)])
+def tail_mean(x: np.ndarray, tail: np.ndarray) -> float:
+    """The mean of `x` (N,) over the samples of `tail` (N,), a `tail_mask`; NaN for none."""
+    return _mean(x[tail])
 
 
 def _trapezoid(y: np.ndarray, t: np.ndarray) -> float:
@@ -105,8 +105,8 @@ def _metrics(
         "iae_e_pos": _trapezoid(pos, time),
         "ise_e_pos": _trapezoid(pos * pos, time),
         "itae_e_pos": _trapezoid(time * pos, time),
-        "mean_e_c_tail_1": tail_mean(time, e_c[:, 0], tail_window),
-        "mean_e_c_tail_2": tail_mean(time, e_c[:, 1], tail_window),
+        "mean_e_c_tail_1": tail_mean(e_c[:, 0], tail),
+        "mean_e_c_tail_2": tail_mean(e_c[:, 1], tail),
         "max_abs_tau_1": float(np.max(np.abs(tau[:, 0]))),
         "max_abs_tau_2": float(np.max(np.abs(tau[:, 1]))),
         "effort": _trapezoid(np.sum(tau * tau, axis=1), time),

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from panc_cli.keypaths import flat
-from panc_cli.metrics import compute_metrics, e_pos, settling_time, tail_mean
+from panc_cli.metrics import compute_metrics, e_pos, settling_time, tail_mask, tail_mean
 from panc_cli.record import CaseData
 
 # The claim quantities: name -> (unit, the signal it is computed from, or None for a
@@ -79,10 +79,11 @@ def claim_quantities(
     robot, f_s = parameters["robot"], parameters["disturbance"]["f_s"]
     out: dict[str, float] = {}
     if len(time):
+        tail = tail_mask(time)
         with np.errstate(over="ignore", invalid="ignore"):
             if "e" in signals:
-                out["mean_e_pos"] = tail_mean(time, e_pos(signals))
-                out["mean_abs_e_theta"] = tail_mean(time, np.abs(signals["e"][:, 2]))
+                out["mean_e_pos"] = tail_mean(e_pos(signals), tail)
+                out["mean_abs_e_theta"] = tail_mean(np.abs(signals["e"][:, 2]), tail)
             for name, key, absolute in (
                 ("e_c", "mean_e_c", False),
                 ("sigma", "mean_abs_sigma", True),
@@ -93,7 +94,7 @@ def claim_quantities(
                     for k in (0, 1):
                         column = signals[name][:, k]
                         out[f"{key}_{k + 1}"] = tail_mean(
-                            time, np.abs(column) if absolute else column
+                            np.abs(column) if absolute else column, tail
                         )
         out.update({q: metrics[m] for q, m in FROM_METRICS.items() if m in metrics})
     out.update(mass=float(robot["mass"]), inertia=float(robot["inertia"]))

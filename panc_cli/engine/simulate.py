@@ -50,7 +50,7 @@ class CaseResult:
 
     `signals[name]` is (N, components), a view of its batch's recording; `time` is (N,),
     s. The runner turns it into the record that the results file keeps
-    (`metrics.CaseData`).
+    (`record.CaseData`).
     """
 
     case: Case

@@ -124,7 +124,7 @@ class _GroupRoles:
     @classmethod
     def of(cls, group: Group) -> _GroupRoles:
         """The roles of `group`'s cases."""
-        tnc = next((c for c in group.cases if records(c.attrs["torque"], "P_hat_s")), None)
+        tnc = next((c for c in group.cases if _records_P_hat_s(LAW[c.attrs["torque"]])), None)
         estimators = tuple(c for c in group.cases if LAW[c.attrs["torque"]].estimates_inertia)
         return cls(group, tnc, estimators, _control_names(group.cases))
 
@@ -287,7 +287,7 @@ def ctc_model(cases: Sequence[CaseData]) -> str:
             continue
         m0, I0 = (float(x) for x in case.config["parameters"]["controllers"][CTC.name]["H_bar"])
         mass, inertia = true_inertia(case)
-        model = f"its model H̄₀ = diag({number(m0)}, {number(I0)}) (85)"
+        model = f"its model H̄₀ = diag({number(m0)}, {number(I0)}) {CTC.H_hat_equation}"
         if (m0, I0) == (mass, inertia):
             sentence = f"{model} is the plant's m and I"
         else:
@@ -297,7 +297,7 @@ def ctc_model(cases: Sequence[CaseData]) -> str:
             said.append(sentence)
     if not said:
         return ""
-    return f"Control 1 (CTC) estimates nothing and is not drawn: {'; '.join(said)}."
+    return f"{CTC.title} estimates nothing and is not drawn: {'; '.join(said)}."
 
 
 def _records_P_hat_s(law: TorqueLaw) -> bool:

@@ -462,7 +462,8 @@ def draw_disturbances(group: Group, tnc: CaseData | None) -> Figure:
             ax = axes[2, k]
             ax.set_ylabel(axis_label("P_hat_s", k))
             friction = tnc.signals["tau_p"][:, k]
-            _series(ax, tnc, friction, label=r"$\tau_p$ of Control 3 (81)", **REFERENCE)
+            label = rf"$\tau_p$ of {LAW[tnc.attrs['torque']].label} (81)"
+            _series(ax, tnc, friction, label=label, **REFERENCE)
             _draw_cases(ax, [tnc], "P_hat_s", k)
     _finish(figure, axes)
     return figure
