@@ -26,11 +26,28 @@ docs/extending.md says where a new torque law, trajectory, signal, metric, claim
 figure goes.
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
 __version__ = "0.2.0"
 
-# After __version__: the store, imported here, reads it from this package.
-from panc_cli.api import Case, QueryError, Run, SignalData, Store, open_store
-from panc_cli.store import ResultsError
+# The API is imported when a name of it is first used (PEP 562): `panc --version` and
+# `--help`, which import this package, then load neither numpy nor h5py.
+_API = {
+    "Case": "panc_cli.api",
+    "QueryError": "panc_cli.api",
+    "ResultsError": "panc_cli.errors",
+    "Run": "panc_cli.api",
+    "SignalData": "panc_cli.api",
+    "Store": "panc_cli.api",
+    "open_store": "panc_cli.api",
+}
+
+if TYPE_CHECKING:
+    from panc_cli.api import Case, QueryError, Run, SignalData, Store, open_store
+    from panc_cli.errors import ResultsError
 
 __all__ = [
     "Case",
@@ -42,3 +59,16 @@ __all__ = [
     "__version__",
     "open_store",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """A name of the API, imported from its module the first time it is asked for."""
+    if name not in _API:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(_API[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

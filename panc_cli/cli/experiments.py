@@ -7,26 +7,21 @@ import re
 import shlex
 import textwrap
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
-import yaml
 
 from panc_cli.cli.app import EXIT_NOT_OK, Refused, ResultsDir, app, stderr
-from panc_cli.config import (
-    ROW_BYTES,
-    Experiment,
-    change_text,
-    changes_from_defaults,
-    load_experiment,
-)
 from panc_cli.executors import DaskExecutor, LocalExecutor
 from panc_cli.interrupts import EXIT_INTERRUPTED
 from panc_cli.machine import available_cores
 from panc_cli.signals import BY_NAME
-from panc_cli.store import WriteFault, resume_command
-from panc_cli.study.expand import WorldCase
 from panc_cli.vocabulary import did_you_mean, plural
+
+# The config (pydantic), the store (h5py) and the engine (numba) are imported in the
+# commands that use them: `panc --help` and `--version` load none of them.
+if TYPE_CHECKING:
+    from panc_cli.config import Experiment
 
 Sets = Annotated[
     list[str] | None,
@@ -108,8 +103,9 @@ def run(
     On a Dask cluster:
     panc run experiments.yaml --executor dask --scheduler tcp://host:8786
     """
-    # Imported here: the engine loads numba, which only this command needs.
+    from panc_cli.config import load_experiment
     from panc_cli.runner import RunInterrupted, run_experiment
+    from panc_cli.store import WriteFault, resume_command
 
     if name is not None and not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
         raise Refused(f"--name {name}: use only letters, digits, _, . and -")
@@ -194,6 +190,10 @@ def validate(
 
     Example: panc validate experiments.yaml --changes
     """
+    import yaml
+
+    from panc_cli.config import change_text, changes_from_defaults, load_experiment
+
     experiment = load_experiment(experiments, sets or ())
     by_id = {case.case_id: case for case in experiment.cases}
     if show is not None:
@@ -235,6 +235,9 @@ CASE_OVERHEAD_BYTES = 30_000
 def _describe_study(experiment: Experiment) -> None:
     """A study's size before it runs: worlds, cases, robot-steps, an estimate of the time
     on this machine's cores and of the results file's size, and the file's cases."""
+    from panc_cli.config import ROW_BYTES
+    from panc_cli.study.expand import WorldCase
+
     assert experiment.study is not None
     study = experiment.study
     cases = experiment.cases

@@ -13,7 +13,7 @@ from typing import Any
 import typer
 from rich.console import Console, RenderableType
 
-from panc_cli.query import formats, layout
+from panc_cli.query import formats
 
 
 @dataclass(frozen=True)
@@ -52,6 +52,8 @@ def _output(output: Output, fmt: str) -> None:
     elif fmt == "csv":
         typer.echo(formats.to_csv(output.table), nl=False)
     else:
+        from panc_cli.query import layout  # rich's tables and the claims: a table's only
+
         stdout = Console()
         for shown in output.shown or (layout.to_rich(output.table),):
             stdout.print(shown, markup=False)

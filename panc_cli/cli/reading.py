@@ -4,33 +4,21 @@ from __future__ import annotations
 
 import shlex
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from panc_cli.api import Run, open_store
 from panc_cli.cli.app import Refused, ResultsDir, app, stderr
 from panc_cli.cli.output import Output, output_options
 from panc_cli.outputs import atomic_output
 from panc_cli.query import formats
-from panc_cli.query.diff import diff_record, diff_runs, diff_table
-from panc_cli.query.layout import claims_rich, study_claims_rich, to_rich
-from panc_cli.query.select import select_cases, select_metrics, sort_cases
-from panc_cli.query.tables import (
-    cases_table,
-    claims_records,
-    claims_table,
-    metrics_table,
-    runs_table,
-    signal_table,
-    study_claims_records,
-    study_claims_table,
-    study_summary_table,
-)
 from panc_cli.status import RunStatus
-from panc_cli.store import make_folder, run_form
 from panc_cli.vocabulary import closest_first, plural
+
+# The API and the store (numpy, h5py), the tables and the report (matplotlib) are
+# imported in the commands that use them: `panc --help` and `--version` load none of them.
+if TYPE_CHECKING:
+    from panc_cli.api import Run
 
 query_app = typer.Typer(
     help="Ask the results store questions: runs, cases, metrics, signals, and diffs of runs.",
@@ -77,6 +65,9 @@ def _read_run(run: str, results_dir: Path) -> Run:
     """The run that RUN names, named on stderr with the form that chose it (`latest`,
     `latest:NAME`, a file or an id), its status if not complete and its `--only` and
     `--set`: `run 20261217T101500Z-heavy30 (latest:heavy30), --set robot.mass=29.85`."""
+    from panc_cli.api import open_store
+    from panc_cli.store import run_form
+
     chosen = open_store(results_dir).run(run)
     form = {"path": "the file given", "id": "its id"}.get(run_form(run), run)
     status = chosen.attrs.get("status")
@@ -106,6 +97,9 @@ def query_runs(results_dir: ResultsDir = Path("results"), fmt: Format = "table")
 
     Example: panc query runs --format csv
     """
+    from panc_cli.api import open_store
+    from panc_cli.query.tables import runs_table
+
     store = open_store(results_dir)
     runs, refused = store.scan()
     for error in refused:
@@ -125,6 +119,9 @@ def query_cases(
 
     Example: panc query cases latest --where 'status=*' --format json
     """
+    from panc_cli.query.select import select_cases
+    from panc_cli.query.tables import cases_table
+
     chosen = _read_run(run, results_dir)
     cases = select_cases(chosen, where or [])
     _none_match(where, cases)
@@ -151,6 +148,9 @@ def query_metrics(
     Example: panc query metrics --where torque=tnc --where 'scenario=dist*'
     --sort=-rms_e_pos_tail -m 'rms_*' --format csv
     """
+    from panc_cli.query.select import select_cases, select_metrics, sort_cases
+    from panc_cli.query.tables import metrics_table
+
     chosen = _read_run(run, results_dir)
     metrics = select_metrics(chosen, metric or [])
     cases = select_cases(chosen, where or [])
@@ -173,6 +173,9 @@ def query_study(
 
     Example: panc query study latest -m rms_e_pos_tail --where 'robot.mass>25'
     """
+    from panc_cli.query.select import select_cases, select_metrics
+    from panc_cli.query.tables import study_summary_table
+
     chosen = _read_run(run, results_dir)
     metrics = select_metrics(chosen, metric or ["rms_e_pos_tail"])
     cases = select_cases(chosen, where or [])
@@ -206,6 +209,8 @@ def query_signal(
 
     Example: panc query signal --case disturbed-neural-tnc --signal e_c --from 100 --to 101
     """
+    from panc_cli.query.tables import signal_table
+
     if start is not None and stop is not None and start > stop:
         raise Refused(f"--from {start:g} --to {stop:g}: the window ends before it starts")
     data = _read_run(run, results_dir).case(case).signal(signal)
@@ -239,6 +244,9 @@ def query_diff(
 
     Example: panc query diff 20260101T000000Z-paper latest --where torque=tnc -m 'rms_*'
     """
+    from panc_cli.query.diff import diff_record, diff_runs, diff_table
+    from panc_cli.query.layout import to_rich
+
     diff = diff_runs(
         _read_run(run_a, results_dir),
         _read_run(run_b, results_dir),
@@ -278,6 +286,8 @@ def export_command(
 
     Example: panc export latest --case disturbed-neural-tnc --out dnt.csv
     """
+    from panc_cli.store import make_folder
+
     chosen = _read_run(run, results_dir).case(case)
     if out.suffix not in (".csv", ".nc"):
         raise Refused(f"--out {out}: name a .csv or a .nc file")
@@ -318,6 +328,14 @@ def claims_command(
 
     Example: panc claims latest --format json
     """
+    from panc_cli.query.layout import claims_rich, study_claims_rich
+    from panc_cli.query.tables import (
+        claims_records,
+        claims_table,
+        study_claims_records,
+        study_claims_table,
+    )
+
     chosen = _read_run(run, results_dir)
     if chosen.is_study and world is None:
         count = len(chosen.worlds())
@@ -382,7 +400,14 @@ def report_command(
 
     Example: panc report --case 'disturbed-*' --out reports/disturbed
     """
-    # Imported here: matplotlib is slow to import and only this command needs it.
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+    )
+
     from panc_cli.report import FORMATS, render_report
 
     chosen = [name.strip() for name in formats.split(",") if name.strip()]
@@ -440,8 +465,8 @@ def plot_command(
 
     Example: panc plot --case 'disturbed-neural-*' --signal e_c --out e_c.svg
     """
-    # Imported here: matplotlib is slow to import and only plot and report need it.
     from panc_cli.report.plot import SUFFIXES, default_path, render_signal
+    from panc_cli.store import make_folder
 
     chosen = _read_run(run, results_dir)
     path = default_path(chosen.id, cases, signal, world) if out is None else out

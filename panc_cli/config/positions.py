@@ -15,22 +15,8 @@ from typing import Annotated, Any, Union, get_args, get_origin
 import yaml
 from pydantic import BaseModel, Tag
 
+from panc_cli.errors import ConfigError
 from panc_cli.vocabulary import did_you_mean
-
-
-class ConfigError(Exception):
-    """The experiment file was refused. `problems` holds one line per problem."""
-
-    def __init__(self, source: str, problems: list[str]) -> None:
-        self.source = source
-        self.problems = problems
-        super().__init__(f"{source}: " + "; ".join(problems))
-
-    def __str__(self) -> str:
-        count = len(self.problems)
-        head = f"{self.source}: {count} problem{'s' if count > 1 else ''}"
-        return "\n".join([head, *(f"  {p}" for p in self.problems)])
-
 
 Path_ = tuple[str | int, ...]
 # `Union[A, B]` and `A | B` have different origins.

@@ -17,8 +17,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from panc_cli.api import attribute_text, unknown
 from panc_cli.number import number
+
+# The API (numpy, h5py) is imported where a value is turned into text: the command line
+# reads FORMATS to declare its options before anything is read (`panc --help`).
 
 FORMATS = ("table", "csv", "json")
 DATA_FORMATS = ("csv", "json")
@@ -41,6 +43,8 @@ class Table:
 def check_format(fmt: str, allowed: Sequence[str] = FORMATS) -> str:
     """`fmt` if it is one of `allowed`, else a `QueryError` naming them closest first."""
     if fmt not in allowed:
+        from panc_cli.api import unknown
+
         raise unknown("format", fmt, allowed)
     return fmt
 
@@ -63,6 +67,8 @@ def _csv_value(value: Any) -> str:
         return repr(value)  # the shortest text that reads back to the same float
     if isinstance(value, (list, dict)):
         return json.dumps(value)
+    from panc_cli.api import attribute_text
+
     return attribute_text(value)
 
 
@@ -79,6 +85,8 @@ def human(value: Any) -> str:
         return number(value)
     if isinstance(value, (list, dict)):
         return json.dumps(value)
+    from panc_cli.api import attribute_text
+
     return attribute_text(value)
 
 

@@ -17,10 +17,10 @@ last flush left it (`_UndoFile`), and the run ends with a `WriteFault`.
     reader.py   ResultsFile: a results file read back
 """
 
+from panc_cli.errors import ResultsError
 from panc_cli.store.format import (
     COMPONENT_AXES,
     PARTIAL,
-    ResultsError,
     WriteFault,
 )
 from panc_cli.store.reader import ResultsFile

@@ -25,10 +25,6 @@ COMPONENT_AXES = {
 }
 
 
-class ResultsError(Exception):
-    """A results file or run that cannot be used; the message says why."""
-
-
 class WriteFault(Exception):
     """Writing a run's file failed (a full disk, a file-size limit, an I/O error).
 

@@ -12,6 +12,7 @@ from typing import Any
 import h5py
 import numpy as np
 
+from panc_cli.errors import ResultsError
 from panc_cli.record import CaseData
 from panc_cli.signals import SIGNALS
 from panc_cli.status import RunStatus
@@ -19,7 +20,6 @@ from panc_cli.store.format import (
     RUN_ID,
     RUN_ID_LENGTH,
     SCHEMA,
-    ResultsError,
     _attributes,
     _current,
     _open_for_reading,

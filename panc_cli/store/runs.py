@@ -11,11 +11,11 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from panc_cli.errors import ResultsError
 from panc_cli.store.format import (
     PARTIAL,
     RUN_ID,
     RUN_ID_LENGTH,
-    ResultsError,
     WriteFault,
     _current,
     _open_for_reading,

@@ -22,6 +22,7 @@ import h5py
 import numpy as np
 
 from panc_cli import __version__
+from panc_cli.errors import ResultsError
 from panc_cli.record import CaseData
 from panc_cli.signals import BY_NAME, equation
 from panc_cli.status import RunStatus
@@ -29,7 +30,6 @@ from panc_cli.store.format import (
     COMPONENT_AXES,
     PARTIAL,
     SCHEMA,
-    ResultsError,
     WriteFault,
     _attributes,
     _text,
