@@ -11,6 +11,8 @@ The house, in the order data flows (each layer imports only the ones before it):
 
     laws, status, signals, vocabulary   the words: torque laws, case statuses, recorded
                                         signals, case kinds (each declared once)
+    errors                              the errors the command line turns into exit
+                                        codes, declared where they cost nothing to import
     config/  study/                     the experiment file: schema, positions and errors,
                                         expansion and --set; a study's draws and worlds
     runner, executors                   cases in batches, here or on a Dask cluster

@@ -1,7 +1,9 @@
-"""The refusals that reach the command line from below it, declared here, where importing
-them loads nothing: `panc --version` and `--help` import `cli/__init__`, which catches them.
+"""The library's errors that `cli.main` turns into exit codes, declared here, where
+importing them loads nothing: `panc --version` and `--help` import the module that
+catches them, and so stay clear of pydantic, numpy and h5py.
 
-`ConfigError` is re-exported by `panc_cli.config`, `ResultsError` by `panc_cli.store`.
+`ConfigError` is re-exported by `panc_cli.config`, `ResultsError` by `panc_cli.store`,
+`ClusterRefused` and `WorkerError` by `panc_cli.executors`.
 """
 
 from __future__ import annotations
@@ -23,3 +25,13 @@ class ConfigError(Exception):
 
 class ResultsError(Exception):
     """A results file or run that cannot be used; the message says why."""
+
+
+class ClusterRefused(Exception):
+    """The cluster cannot be used as asked (exit 2): Dask missing, no scheduler at the
+    address or scheduler file, no worker, options that do not go together."""
+
+
+class WorkerError(Exception):
+    """A worker could not simulate a batch (exit 3): no panc or another version, or an
+    error on the worker; the message names the worker where Dask tells which."""

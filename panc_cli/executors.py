@@ -12,8 +12,9 @@ function runs:
   The client stays the one writer of the results file; the workers send back their
   batches' recorded signals, statuses and metrics.
 
-This module imports neither the engine nor Dask at import time: the command line imports
-its errors, and `panc query` must not load numba.
+This module imports neither the engine nor Dask at import time: `panc query` must not
+load numba. Its errors that the command line catches (`ClusterRefused`, `WorkerError`)
+are declared in panc_cli/errors.py.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 from panc_cli import __version__, interrupts
+from panc_cli.errors import ClusterRefused, WorkerError
 from panc_cli.machine import available_cores
 from panc_cli.vocabulary import plural
 
@@ -63,19 +65,9 @@ HOST_NAME = re.compile(
 BATCHES_PER_THREAD, DASK_BATCH_CASES = 4, 50
 
 
-class ClusterRefused(Exception):
-    """The cluster cannot be used as asked (exit 2): Dask missing, no scheduler at the
-    address or scheduler file, no worker, options that do not go together."""
-
-
 class SchedulerLost(Exception):
     """The Dask scheduler went away during the run (exit 1): the run cannot finish there;
     the message names the scheduler."""
-
-
-class WorkerError(Exception):
-    """A worker could not simulate a batch (exit 3): no panc or another version, or an
-    error on the worker; the message names the worker where Dask tells which."""
 
 
 class Executor(Protocol):

@@ -30,8 +30,7 @@ from panc_cli.cli.app import (
     stderr,
 )
 from panc_cli.cli.app import app as typer_app  # `panc_cli.cli.app` stays the module
-from panc_cli.errors import ConfigError, ResultsError
-from panc_cli.executors import ClusterRefused, WorkerError
+from panc_cli.errors import ClusterRefused, ConfigError, ResultsError, WorkerError
 from panc_cli.interrupts import EXIT_INTERRUPTED
 from panc_cli.outputs import OutputError
 

@@ -12,7 +12,6 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from panc_cli.cli.app import EXIT_NOT_OK, Refused, ResultsDir, app, stderr
-from panc_cli.executors import DaskExecutor, LocalExecutor
 from panc_cli.interrupts import EXIT_INTERRUPTED
 from panc_cli.machine import available_cores
 from panc_cli.signals import BY_NAME
@@ -104,8 +103,7 @@ def run(
     panc run experiments.yaml --executor dask --scheduler tcp://host:8786
     """
     from panc_cli.config import load_experiment
-    from panc_cli.runner import RunInterrupted, run_experiment
-    from panc_cli.store import WriteFault, resume_command
+    from panc_cli.executors import DaskExecutor, LocalExecutor
 
     if name is not None and not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
         raise Refused(f"--name {name}: use only letters, digits, _, . and -")
@@ -126,6 +124,10 @@ def run(
         if not cases:
             ids = ", ".join(c.case_id for c in experiment.cases)
             raise Refused(f"--only {' '.join(only)}: no case matches; the cases are: {ids}")
+    # After the checks: a refused file or option is told without loading numba.
+    from panc_cli.runner import RunInterrupted, run_experiment
+    from panc_cli.store import WriteFault, resume_command
+
     try:
         outcome = run_experiment(
             experiment,
