@@ -6,6 +6,7 @@ import fnmatch
 import re
 import shlex
 import textwrap
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -21,6 +22,15 @@ from panc_cli.vocabulary import did_you_mean, plural
 # commands that use them: `panc --help` and `--version` load none of them.
 if TYPE_CHECKING:
     from panc_cli.config import Experiment
+
+
+def load_experiment(path: Path, sets: Sequence[str]) -> Experiment:
+    """`config.load_experiment`: the experiment file read, validated and expanded, the
+    config imported on the first call (the one name both commands read it through)."""
+    from panc_cli import config
+
+    return config.load_experiment(path, sets)
+
 
 Sets = Annotated[
     list[str] | None,
@@ -102,7 +112,6 @@ def run(
     On a Dask cluster:
     panc run experiments.yaml --executor dask --scheduler tcp://host:8786
     """
-    from panc_cli.config import load_experiment
     from panc_cli.executors import DaskExecutor, LocalExecutor
 
     if name is not None and not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
@@ -194,7 +203,7 @@ def validate(
     """
     import yaml
 
-    from panc_cli.config import change_text, changes_from_defaults, load_experiment
+    from panc_cli.config import change_text, changes_from_defaults
 
     experiment = load_experiment(experiments, sets or ())
     by_id = {case.case_id: case for case in experiment.cases}
