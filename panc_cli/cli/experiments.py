@@ -25,8 +25,8 @@ if TYPE_CHECKING:
 
 
 def load_experiment(path: Path, sets: Sequence[str]) -> Experiment:
-    """`config.load_experiment`: the experiment file read, validated and expanded, the
-    config imported on the first call (the one name both commands read it through)."""
+    """The experiment file read, validated and expanded (`config.load_experiment`), the
+    config and pydantic imported on the first call; run and validate both read it here."""
     from panc_cli import config
 
     return config.load_experiment(path, sets)

@@ -52,7 +52,7 @@ def _output(output: Output, fmt: str) -> None:
     elif fmt == "csv":
         typer.echo(formats.to_csv(output.table), nl=False)
     else:
-        from panc_cli.query import layout  # rich's tables and the claims: a table's only
+        from panc_cli.query import layout  # here: it loads the claims (numpy), --help must not
 
         stdout = Console()
         for shown in output.shown or (layout.to_rich(output.table),):
