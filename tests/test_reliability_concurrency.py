@@ -14,8 +14,9 @@ import threading
 import time
 from pathlib import Path
 
+import pytest
 from conftest import PANC, panc_process, short_text
-from test_reliability_crash import CRASH_YAML, assert_same_case
+from test_reliability_crash import CRASH_YAML, assert_same_case, finished_now, panc_here
 
 from panc_cli.config import parse_experiment
 from panc_cli.store import PARTIAL, ResultsFile, RunWriter, reserve_run_id, utc_now
@@ -94,15 +95,19 @@ def test_a_partial_has_one_writer(tmp_path: Path) -> None:
     assert "Traceback" not in done.stderr
 
 
-def test_readers_read_finished_files_while_a_run_writes(tmp_path: Path, short_run: Path) -> None:
+def test_readers_read_finished_files_while_a_run_writes(
+    tmp_path: Path,
+    short_run: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    here = {"monkeypatch": monkeypatch, "capsys": capsys}
     results = tmp_path / "results"
     results.mkdir()
     finished = results / short_run.name
     finished.write_bytes(short_run.read_bytes())
     experiments = tmp_path / "long.yaml"
-    # Long enough that the run is still writing when the readers are done.
-    long_text = short_text(600.0).replace("record_every: 10 ", "record_every: 100 ")
-    experiments.write_text(long_text.replace("name: short", "name: long"))
+    experiments.write_text(short_text().replace("name: short", "name: long"))
     writer = subprocess.Popen(
         [*PANC, "run", str(experiments), "--results-dir", str(results)],
         stdout=subprocess.PIPE,
@@ -110,13 +115,18 @@ def test_readers_read_finished_files_while_a_run_writes(tmp_path: Path, short_ru
         text=True,
     )
     try:
-        deadline = time.monotonic() + 30
-        while not list(results.glob("*" + PARTIAL)) and time.monotonic() < deadline:
-            time.sleep(0.02)
-        assert writer.poll() is None and list(results.glob("*" + PARTIAL))
-        # Paused, the run holds its file open for writing however long the readers take
-        # on a busy machine.
+        deadline = time.monotonic() + 180  # generous: only a hung run reaches it
+        held, _ = finished_now(results)
+        while held is None and writer.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.005)
+            held, _ = finished_now(results)
+        assert held is not None, "the run's file was not made in time"
+        # Its skeleton held open, the run waits to write its first case (ResultsFile),
+        # however short the run: it is still writing when paused. Paused, it holds its
+        # file open for writing however long the readers take on a busy machine.
+        assert writer.poll() is None
         writer.send_signal(signal.SIGSTOP)
+        held.close()
         with ResultsFile(short_run) as want:
             for _ in range(3):
                 with ResultsFile(finished) as got:
@@ -124,18 +134,18 @@ def test_readers_read_finished_files_while_a_run_writes(tmp_path: Path, short_ru
                     for case_id in want.case_ids():
                         assert_same_case(got, want, case_id)
         # `latest` is the newest finished run, never the one being written
-        cases = panc_process("query", "cases", "--results-dir", str(results))
+        # The readers in this process: another process than the writer, as a user's.
+        cases = panc_here("query", "cases", "--results-dir", str(results), **here)
         assert cases.returncode == 0, cases.stderr
         assert f"cases of {finished.name[:-3]}" in cases.stdout
         ids = re.findall(r"(?:nominal|disturbed)-(?:plain|neural)-[a-z]{3}", cases.stdout)
         assert len(set(ids)) == 12
-        metrics = panc_process("query", "metrics", str(finished), "--format", "csv")
+        metrics = panc_here("query", "metrics", str(finished), "--format", "csv", **here)
         assert metrics.returncode == 0, metrics.stderr
         assert len(metrics.stdout.strip().splitlines()) == 13  # a header and twelve cases
         assert writer.poll() is None  # the run was writing all along
-        report = panc_process(
-            "report", str(finished), "--format", "html", "--out", str(tmp_path / "r")
-        )
+        out = ("--format", "html", "--out", str(tmp_path / "r"))
+        report = panc_here("report", str(finished), *out, **here)
         assert report.returncode == 0, report.stderr
         assert (tmp_path / "r" / "report.html").stat().st_size > 10_000
     finally:

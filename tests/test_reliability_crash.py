@@ -21,7 +21,7 @@ from pathlib import Path
 import numba
 import numpy as np
 import pytest
-from conftest import PANC, panc_process, short_text, write_run
+from conftest import PANC, run_main, shared_once, short_text, write_run
 from rich.console import Console
 
 from panc_cli.config import Case, Experiment, load_experiment, parse_experiment
@@ -50,10 +50,30 @@ def crash_experiment() -> Experiment:
     return parse_experiment(CRASH_YAML, "crash.yaml")
 
 
+def crash_reference_once(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The crash experiment run once for the session, uninterrupted."""
+    (path,) = shared_once(
+        tmp_path_factory, "crash-reference", lambda f: [write_run(crash_experiment(), f)]
+    )
+    return path
+
+
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The crash experiment run once, uninterrupted."""
-    return write_run(crash_experiment(), tmp_path_factory.mktemp("reference"))
+    return crash_reference_once(tmp_path_factory)
+
+
+def panc_here(
+    *args: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> subprocess.CompletedProcess[str]:
+    """`panc ARGS` through `main()` in this process (`run_main`), its output captured as
+    `panc_process` gives it: for what a command says and its exit code, where no fault
+    of the process itself is under test."""
+    capsys.readouterr()  # what came before is not this command's
+    code = run_main(list(args), monkeypatch)
+    out, err = capsys.readouterr()
+    return subprocess.CompletedProcess(["panc", *args], code, out, err)
 
 
 def assert_same_case(got: ResultsFile, want: ResultsFile, case_id: str) -> None:
@@ -283,7 +303,9 @@ def test_sigkill_inside_the_writer_then_resume(
     assert_same_run(next((tmp_path / "kill-none" / "results").glob("*.h5")), reference)
 
 
-def test_resume_refuses_when_the_experiment_changed(tmp_path: Path) -> None:
+def test_resume_refuses_when_the_experiment_changed(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     experiment = crash_experiment()
     writer = RunWriter.create(tmp_path, experiment, utc_now())
     writer.write_case(*record(run_batch([experiment.cases[0]])[0]))
@@ -302,17 +324,28 @@ def test_resume_refuses_when_the_experiment_changed(tmp_path: Path) -> None:
             resume=str(partial),
             console=QUIET,
         )
-    cli = panc_process("run", str(tmp_path / "changed.yaml"), "--resume", str(partial))
+    cli = panc_here(
+        "run",
+        str(tmp_path / "changed.yaml"),
+        "--resume",
+        str(partial),
+        monkeypatch=monkeypatch,
+        capsys=capsys,
+    )
     assert cli.returncode == 2, cli.stderr
     assert "experiment changed" in cli.stderr and "Traceback" not in cli.stderr
     assert partial.read_bytes() == before  # refused: the file is untouched
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["changed.yaml", partial.name])
 
 
-# Batches of 100 s cases (seconds each, however fast the machine): a signal sent as the
-# second batch starts lands in its middle, where only the checks inside a batch stop it
-# within a second.
-LONG_YAML = CRASH_YAML.replace("duration: 1.0", "duration: 100.0")
+# The first two batches of 100 s cases (seconds each, however fast the machine): a signal
+# sent as the second batch starts lands in its middle, where only the checks inside a
+# batch stop it within a second. The last two, after the stop, stay 1 s long.
+LONG_YAML = (
+    CRASH_YAML.replace("duration: 1.0", "duration: 100.0")
+    .replace("record_every: 12}", "record_every: 12, duration: 1.0}")
+    .replace("record_every: 13}", "record_every: 13, duration: 1.0}")
+)
 
 
 @pytest.fixture(scope="module")
@@ -322,18 +355,33 @@ def long_reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(
-    tmp_path: Path, long_reference: Path
+    tmp_path: Path,
+    long_reference: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
 ) -> None:
-    stop_a_long_run(tmp_path, long_reference, signal.SIGINT)
+    stop_a_long_run(tmp_path, long_reference, signal.SIGINT, monkeypatch, capsys)
 
 
-def test_sigterm_stops_a_run_as_ctrl_c_does(tmp_path: Path, long_reference: Path) -> None:
-    stop_a_long_run(tmp_path, long_reference, signal.SIGTERM)
+def test_sigterm_stops_a_run_as_ctrl_c_does(
+    tmp_path: Path,
+    long_reference: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    stop_a_long_run(tmp_path, long_reference, signal.SIGTERM, monkeypatch, capsys)
 
 
-def stop_a_long_run(tmp_path: Path, reference: Path, signum: int) -> None:
+def stop_a_long_run(
+    tmp_path: Path,
+    reference: Path,
+    signum: int,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
     """`signum` to a real `panc run` once its first batch is on disk: it stops within a
-    second, exit 130, its finished cases kept, and the printed command resumes it."""
+    second, exit 130, its finished cases kept, and the printed command (through `main()`
+    here: the stop was the real process's) resumes it."""
     experiments = tmp_path / "crash.yaml"
     experiments.write_text(LONG_YAML)
     results_dir = tmp_path / "results"
@@ -368,7 +416,7 @@ def stop_a_long_run(tmp_path: Path, reference: Path, signum: int) -> None:
     with ResultsFile(partial) as got:
         assert got.attrs["status"] == "incomplete"
         assert len(got.case_ids()) == 2  # the second batch's results dropped
-    done = panc_process(*command.split()[1:])
+    done = panc_here(*command.split()[1:], monkeypatch=monkeypatch, capsys=capsys)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().splitlines()[-1] == str(partial)[: -len(PARTIAL)]
     assert_same_run(Path(done.stdout.strip().splitlines()[-1]), reference)
@@ -402,7 +450,10 @@ SIGNAL_IN_A_CALLBACK = textwrap.dedent(
 
 
 def test_a_signal_inside_a_weakref_callback_still_stops_the_run(
-    tmp_path: Path, reference: Path
+    tmp_path: Path,
+    reference: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
 ) -> None:
     experiments = tmp_path / "crash.yaml"
     experiments.write_text(CRASH_YAML)
@@ -420,7 +471,7 @@ def test_a_signal_inside_a_weakref_callback_still_stops_the_run(
     with ResultsFile(partial) as kept:
         assert kept.attrs["status"] == "incomplete"
         assert len(kept.case_ids()) == 2  # stopped at the check after the second case
-    resumed = panc_process(*command.split()[1:], timeout=120)
+    resumed = panc_here(*command.split()[1:], monkeypatch=monkeypatch, capsys=capsys)
     assert resumed.returncode == 0, resumed.stderr
     assert_same_run(Path(resumed.stdout.strip().splitlines()[-1]), reference)
 
