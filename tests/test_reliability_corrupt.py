@@ -121,7 +121,12 @@ def test_the_real_command_refuses_a_damaged_file(name: str, damaged: dict[str, P
     assert DAMAGE[name][1] in " ".join(done.stderr.split()) and "Traceback" not in done.stderr
 
 
-def test_a_half_written_case_is_not_a_finished_one(short_run: Path, tmp_path: Path) -> None:
+def test_a_half_written_case_is_not_a_finished_one(
+    short_run: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
     """A case group without `status` (killed while writing) is left out, not misread."""
     path = tmp_path / "half.h5"
     path.write_bytes(short_run.read_bytes())
@@ -132,13 +137,16 @@ def test_a_half_written_case_is_not_a_finished_one(short_run: Path, tmp_path: Pa
     with ResultsFile(path) as results:
         ids = results.case_ids()
     assert len(ids) == 10 and "nominal-plain-ctc" not in ids and "nominal-plain-nnc" not in ids
-    done = panc_process("query", "metrics", str(path), "--format", "csv")
-    assert done.returncode == 0, done.stderr
-    assert len(done.stdout.strip().splitlines()) == 11  # header and the ten finished cases
+    assert run_main(["query", "metrics", str(path), "--format", "csv"], monkeypatch) == 0
+    out, err = capsys.readouterr()
+    assert len(out.strip().splitlines()) == 11, err  # header and the ten finished cases
 
 
 def test_damaged_signal_data_is_refused_not_an_internal_error(
-    short_run: Path, tmp_path: Path
+    short_run: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
 ) -> None:
     """Flipped bytes inside compressed chunks: a file that opens but cannot be read."""
     path = tmp_path / "flipped.h5"
@@ -150,6 +158,6 @@ def test_damaged_signal_data_is_refused_not_an_internal_error(
         ["query", "metrics"],
         ["query", "signal", "--case", "nominal-plain-ctc", "--signal", "q"],
     ):
-        done = panc_process(*command, str(path))
-        assert done.returncode == 2, done.stderr
-        assert str(path) in done.stderr and "internal error" not in done.stderr
+        assert run_main([*command, str(path)], monkeypatch) == 2
+        err = capsys.readouterr().err
+        assert str(path) in err and "internal error" not in err, err

@@ -7,12 +7,11 @@ to exit 2; the other two ways see the code itself.
 
 from __future__ import annotations
 
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from conftest import PAPER, panc_process, short_text
+from conftest import PAPER, panc_process, run_main, short_text
 from typer.testing import CliRunner
 
 from panc_cli.cli import main
@@ -113,31 +112,25 @@ def test_exit_code_of_the_real_command(name: str, folder: Path) -> None:
         assert done.stdout == ""
 
 
-INTERNAL = """
-import sys
-import panc_cli.cli as cli
-import panc_cli.cli.experiments as experiments
-def broken(*args, **kwargs):
-    raise ZeroDivisionError("a bug")
-experiments.load_experiment = broken
-sys.argv = ["panc", *sys.argv[1:]]
-cli.main()
-"""
-
-
 @pytest.mark.parametrize("debug", [False, True])
-def test_an_internal_error_is_exit_3_with_one_line(folder: Path, debug: bool) -> None:
+def test_an_internal_error_is_exit_3_with_one_line(
+    folder: Path,
+    debug: bool,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    import panc_cli.cli.experiments as experiments
+
+    def broken(*args: object, **kwargs: object) -> None:
+        raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr(experiments, "load_experiment", broken)
+    monkeypatch.chdir(folder)
     args = ["--debug", "validate", "short.yaml"] if debug else ["validate", "short.yaml"]
-    done = subprocess.run(
-        [sys.executable, "-c", INTERNAL, *args],
-        cwd=folder,
-        capture_output=True,
-        text=True,
-        check=False,
-    )
-    assert done.returncode == 3
-    assert "panc: internal error: ZeroDivisionError: a bug" in " ".join(done.stderr.split())
-    assert ("Traceback" in done.stderr) == debug
+    assert run_main(args, monkeypatch) == 3
+    err = capsys.readouterr().err
+    assert "panc: internal error: ZeroDivisionError: a bug" in " ".join(err.split())
+    assert ("Traceback" in err) == debug
 
 
 def test_interrupted_is_exit_130_through_every_way(
