@@ -1,19 +1,45 @@
-"""The command line as a new user meets it, through the real command in its own process."""
+"""The command line as a new user meets it: `panc --version` in its own process, the rest
+through the console entry point in this process (`run_main`), which is the command's own
+parsing, output and error handling without a second interpreter's start."""
 
 from __future__ import annotations
 
 import csv
 import io
 import re
+from collections.abc import Callable
 from pathlib import Path
+from typing import NamedTuple
 
 import h5py
 import numpy as np
 import pytest
 import yaml
-from conftest import panc_process, short_text
+from conftest import panc_process, run_main, short_text
 
 import panc_cli
+
+
+class Done(NamedTuple):
+    """What a command gave: its exit code and its output, as a process's would be named."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+@pytest.fixture
+def panc(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> Callable[..., Done]:
+    """`panc(*ARGS)`: `panc ARGS` through the console entry point; its code and output."""
+
+    def command(*args: str) -> Done:
+        code = run_main([str(arg) for arg in args], monkeypatch)
+        out, err = capsys.readouterr()
+        return Done(code, out, err)
+
+    return command
 
 
 def test_version() -> None:
@@ -22,14 +48,16 @@ def test_version() -> None:
     assert done.stdout.strip() == f"panc {panc_cli.__version__}"
 
 
-def test_shell_completion_is_offered() -> None:
-    done = panc_process("--help")
+def test_shell_completion_is_offered(panc: Callable[..., Done]) -> None:
+    done = panc("--help")
     assert done.returncode == 0
     assert "--install-completion" in done.stdout and "--show-completion" in done.stdout
 
 
-def test_a_signal_between_two_times_with_units_in_the_header(short_run: Path) -> None:
-    done = panc_process(
+def test_a_signal_between_two_times_with_units_in_the_header(
+    short_run: Path, panc: Callable[..., Done]
+) -> None:
+    done = panc(
         "query", "signal", str(short_run), "--case", "disturbed-neural-tnc", "--signal",
         "H_hat", "--from", "1.0", "--to", "1.05", "--format", "csv",
     )  # fmt: skip
@@ -40,11 +68,11 @@ def test_a_signal_between_two_times_with_units_in_the_header(short_run: Path) ->
     assert times == pytest.approx([1.0, 1.01, 1.02, 1.03, 1.04, 1.05])
 
 
-def test_export_a_whole_case_to_csv_and_netcdf(short_run: Path, tmp_path: Path) -> None:
+def test_export_a_whole_case_to_csv_and_netcdf(
+    short_run: Path, tmp_path: Path, panc: Callable[..., Done]
+) -> None:
     out = tmp_path / "new-folder" / "case.csv"
-    done = panc_process(
-        "export", str(short_run), "--case", "disturbed-neural-tnc", "--out", str(out)
-    )
+    done = panc("export", str(short_run), "--case", "disturbed-neural-tnc", "--out", str(out))
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == str(out)
     header, *rows = list(csv.reader(out.open()))
@@ -60,23 +88,25 @@ def test_export_a_whole_case_to_csv_and_netcdf(short_run: Path, tmp_path: Path) 
     import xarray as xr
 
     nc = tmp_path / "case.nc"
-    done = panc_process("export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(nc))
+    done = panc("export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(nc))
     assert done.returncode == 0, done.stderr
     with xr.open_dataset(nc, engine="h5netcdf") as dataset:
         assert dataset["q"].dims == ("time", "pose")
         assert dataset.attrs["case_id"] == "nominal-plain-ctc"
 
-    refused = panc_process("export", str(short_run), "--case", "x", "--out", str(nc))
+    refused = panc("export", str(short_run), "--case", "x", "--out", str(nc))
     assert refused.returncode == 2 and "no case 'x'" in refused.stderr
-    refused = panc_process(
+    refused = panc(
         "export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(tmp_path / "a.txt")
     )
     assert refused.returncode == 2 and "name a .csv or a .nc file" in refused.stderr
     assert "Traceback" not in refused.stderr
 
 
-def test_report_of_a_subset_of_cases(short_run: Path, tmp_path: Path) -> None:
-    done = panc_process(
+def test_report_of_a_subset_of_cases(
+    short_run: Path, tmp_path: Path, panc: Callable[..., Done]
+) -> None:
+    done = panc(
         "report", str(short_run), "--case", "nominal-*-ctc", "--format", "html",
         "--out", str(tmp_path),
     )  # fmt: skip
@@ -86,26 +116,30 @@ def test_report_of_a_subset_of_cases(short_run: Path, tmp_path: Path) -> None:
     assert figures and all("-nominal-" in figure for figure in figures), figures
     assert "fig-ec-nominal-plain-ctc" in figures and "fig-ec-nominal-neural-ctc" in figures
     assert not any(figure.endswith(("-nnc", "-tnc")) for figure in figures)
-    refused = panc_process("report", str(short_run), "--case", "nope-*", "--out", str(tmp_path))
+    refused = panc("report", str(short_run), "--case", "nope-*", "--out", str(tmp_path))
     assert refused.returncode == 2
     assert "no case of" in refused.stderr and "nominal-plain-ctc" in refused.stderr
 
 
-def test_progress_says_where_an_early_stop_left_a_case(tmp_path: Path) -> None:
+def test_progress_says_where_an_early_stop_left_a_case(
+    tmp_path: Path, panc: Callable[..., Done]
+) -> None:
     """A case that stops singular shows its status and time, not the run's full length."""
     example = Path(__file__).resolve().parent.parent / "examples" / "singular-stop.yaml"
     text = example.read_text().replace("knc: [plain, neural]", "knc: [plain]")
     (tmp_path / "one.yaml").write_text(text)
-    done = panc_process("run", str(tmp_path / "one.yaml"), "--results-dir", str(tmp_path))
+    done = panc("run", str(tmp_path / "one.yaml"), "--results-dir", str(tmp_path))
     assert done.returncode == 1
     err = " ".join(done.stderr.split())
     assert "singular at t = 0.166 s" in err
     assert ": 1 case" in err and "1 cases" not in err
 
 
-def test_a_run_shorter_than_its_tail_window_says_so(tmp_path: Path) -> None:
+def test_a_run_shorter_than_its_tail_window_says_so(
+    tmp_path: Path, panc: Callable[..., Done]
+) -> None:
     (tmp_path / "short.yaml").write_text(short_text(2.0))
-    done = panc_process("run", str(tmp_path / "short.yaml"), "--results-dir", str(tmp_path))
+    done = panc("run", str(tmp_path / "short.yaml"), "--results-dir", str(tmp_path))
     assert done.returncode == 0, done.stderr
     err = " ".join(done.stderr.split())
     assert "12 cases ran for less than the tail window (25 s)" in err
@@ -115,7 +149,7 @@ def test_a_run_shorter_than_its_tail_window_says_so(tmp_path: Path) -> None:
 
 
 def test_a_run_of_some_cases_says_so_and_latest_stays_the_whole_run(
-    short_run: Path, tmp_path: Path
+    short_run: Path, tmp_path: Path, panc: Callable[..., Done]
 ) -> None:
     """--only names its selection in the run id and the file; `latest` is then still the
     newest run of every case, `latest:NAME` picks by name, and --name sets the name."""
@@ -124,70 +158,68 @@ def test_a_run_of_some_cases_says_so_and_latest_stays_the_whole_run(
     whole = results / short_run.name
     whole.write_bytes(short_run.read_bytes())
     (tmp_path / "e.yaml").write_text(short_text(0.5))
-    done = panc_process(
-        "run", str(tmp_path / "e.yaml"), "--results-dir", str(results), "--only", "*-tnc"
-    )
+    done = panc("run", str(tmp_path / "e.yaml"), "--results-dir", str(results), "--only", "*-tnc")
     assert done.returncode == 0, done.stderr
     subset = Path(done.stdout.strip().splitlines()[-1])
     assert subset.name.endswith("-short-only-tnc.h5")
     with h5py.File(subset, "r", locking=False) as file:
         assert file.attrs["selection"] == "*-tnc" and file.attrs["run_name"] == "short-only-tnc"
-    cases = panc_process("query", "cases", "--results-dir", str(results), "--format", "csv")
+    cases = panc("query", "cases", "--results-dir", str(results), "--format", "csv")
     assert cases.returncode == 0 and len(cases.stdout.strip().splitlines()) == 13
-    claims = panc_process("claims", "--results-dir", str(results), "--format", "json")
+    claims = panc("claims", "--results-dir", str(results), "--format", "json")
     assert '"not applicable"' not in claims.stdout.split('"P1"')[1].split("}")[0]
-    named = panc_process(
+    named = panc(
         "query", "cases", "latest:short-only-tnc", "--results-dir", str(results), "--format",
         "csv",
     )  # fmt: skip
     assert named.returncode == 0 and len(named.stdout.strip().splitlines()) == 5
-    done = panc_process(
+    done = panc(
         "run", str(tmp_path / "e.yaml"), "--results-dir", str(results), "--only",
         "nominal-plain-ctc", "--name", "ks-25",
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().endswith("-ks-25.h5")
-    refused = panc_process("query", "cases", "latest:nope", "--results-dir", str(results))
+    refused = panc("query", "cases", "latest:nope", "--results-dir", str(results))
     assert refused.returncode == 2 and "names: " in refused.stderr
-    refused = panc_process("run", str(tmp_path / "e.yaml"), "--name", "a b")
+    refused = panc("run", str(tmp_path / "e.yaml"), "--name", "a b")
     assert refused.returncode == 2 and "--name a b" in refused.stderr
 
 
-def test_validate_shows_a_case_and_what_an_edit_changed(tmp_path: Path) -> None:
+def test_validate_shows_a_case_and_what_an_edit_changed(
+    tmp_path: Path, panc: Callable[..., Done]
+) -> None:
     edited = short_text(5.0).replace(
         "overrides: {}",
         "overrides: {disturbed-neural-tnc: {controllers: {tnc: {Ks: [25.0, 12.0]}}}}",
     )
     (tmp_path / "ks.yaml").write_text(edited)
-    done = panc_process("validate", str(tmp_path / "ks.yaml"), "--changes")
+    done = panc("validate", str(tmp_path / "ks.yaml"), "--changes")
     assert done.returncode == 0, done.stderr
     blocks = done.stdout.split("\n")
     assert "disturbed-neural-tnc: 2 changes from the paper" in blocks
     assert "  controllers.tnc.Ks: [25.0, 12.0] (paper: [20.0, 12.0])" in blocks
     assert "nominal-plain-ctc: 1 change from the paper" in blocks
     assert "  simulation.duration: 5.0 (paper: 125.66370614359172)" in blocks
-    shown = panc_process("validate", str(tmp_path / "ks.yaml"), "--show", "disturbed-neural-tnc")
+    shown = panc("validate", str(tmp_path / "ks.yaml"), "--show", "disturbed-neural-tnc")
     assert shown.returncode == 0, shown.stderr
     resolved = yaml.safe_load(shown.stdout)
     assert resolved["controllers"]["tnc"]["Ks"] == [25.0, 12.0]
     assert resolved["simulation"]["duration"] == 5.0 and resolved["robot"]["mass"] == 22.9644
-    refused = panc_process("validate", str(tmp_path / "ks.yaml"), "--show", "disturbed-neural-tnk")
+    refused = panc("validate", str(tmp_path / "ks.yaml"), "--show", "disturbed-neural-tnk")
     assert refused.returncode == 2
     assert 'did you mean "disturbed-neural-tnc"?' in " ".join(refused.stderr.split())
 
 
 def test_export_refuses_what_it_cannot_write_and_writes_nothing(
-    short_run: Path, tmp_path: Path
+    short_run: Path, tmp_path: Path, panc: Callable[..., Done]
 ) -> None:
     (tmp_path / "taken.csv").mkdir()
     (tmp_path / "a-file").write_text("")
     for out in (tmp_path / "taken.csv", tmp_path / "a-file" / "x.csv"):
-        refused = panc_process(
-            "export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(out)
-        )
+        refused = panc("export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(out))
         assert refused.returncode == 2, refused.stderr
         assert str(out.parent) in refused.stderr and "Traceback" not in refused.stderr
-    window = panc_process(
+    window = panc(
         "query", "signal", str(short_run), "--case", "nominal-plain-ctc", "--signal", "q",
         "--from", "2", "--to", "1",
     )  # fmt: skip
@@ -195,9 +227,11 @@ def test_export_refuses_what_it_cannot_write_and_writes_nothing(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file", "taken.csv"]
 
 
-def test_validate_changes_shows_a_relative_start_whole(tmp_path: Path) -> None:
+def test_validate_changes_shows_a_relative_start_whole(
+    tmp_path: Path, panc: Callable[..., Done]
+) -> None:
     (tmp_path / "e.yaml").write_text(short_text(1.0))
-    done = panc_process(
+    done = panc(
         "validate", str(tmp_path / "e.yaml"), "--changes", "--set",
         "robot.q0={relative: [0.2, -0.3, 0.5836]}",
     )  # fmt: skip
