@@ -1,45 +1,21 @@
 """The command line as a new user meets it: `panc --version` in its own process, the rest
-through the console entry point in this process (`run_main`), which is the command's own
-parsing, output and error handling without a second interpreter's start."""
+through the console entry point in this process (tests/entry.py)."""
 
 from __future__ import annotations
 
 import csv
 import io
 import re
-from collections.abc import Callable
 from pathlib import Path
-from typing import NamedTuple
 
 import h5py
 import numpy as np
 import pytest
 import yaml
-from conftest import panc_process, run_main, short_text
+from conftest import panc_process, short_text
+from entry import Panc, panc_fixture  # noqa: F401 (the fixture panc)
 
 import panc_cli
-
-
-class Done(NamedTuple):
-    """What a command gave: its exit code and its output, as a process's would be named."""
-
-    returncode: int
-    stdout: str
-    stderr: str
-
-
-@pytest.fixture
-def panc(
-    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> Callable[..., Done]:
-    """`panc(*ARGS)`: `panc ARGS` through the console entry point; its code and output."""
-
-    def command(*args: str) -> Done:
-        code = run_main([str(arg) for arg in args], monkeypatch)
-        out, err = capsys.readouterr()
-        return Done(code, out, err)
-
-    return command
 
 
 def test_version() -> None:
@@ -48,15 +24,13 @@ def test_version() -> None:
     assert done.stdout.strip() == f"panc {panc_cli.__version__}"
 
 
-def test_shell_completion_is_offered(panc: Callable[..., Done]) -> None:
+def test_shell_completion_is_offered(panc: Panc) -> None:
     done = panc("--help")
     assert done.returncode == 0
     assert "--install-completion" in done.stdout and "--show-completion" in done.stdout
 
 
-def test_a_signal_between_two_times_with_units_in_the_header(
-    short_run: Path, panc: Callable[..., Done]
-) -> None:
+def test_a_signal_between_two_times_with_units_in_the_header(short_run: Path, panc: Panc) -> None:
     done = panc(
         "query", "signal", str(short_run), "--case", "disturbed-neural-tnc", "--signal",
         "H_hat", "--from", "1.0", "--to", "1.05", "--format", "csv",
@@ -69,7 +43,7 @@ def test_a_signal_between_two_times_with_units_in_the_header(
 
 
 def test_export_a_whole_case_to_csv_and_netcdf(
-    short_run: Path, tmp_path: Path, panc: Callable[..., Done]
+    short_run: Path, tmp_path: Path, panc: Panc
 ) -> None:
     out = tmp_path / "new-folder" / "case.csv"
     done = panc("export", str(short_run), "--case", "disturbed-neural-tnc", "--out", str(out))
@@ -103,9 +77,7 @@ def test_export_a_whole_case_to_csv_and_netcdf(
     assert "Traceback" not in refused.stderr
 
 
-def test_report_of_a_subset_of_cases(
-    short_run: Path, tmp_path: Path, panc: Callable[..., Done]
-) -> None:
+def test_report_of_a_subset_of_cases(short_run: Path, tmp_path: Path, panc: Panc) -> None:
     done = panc(
         "report", str(short_run), "--case", "nominal-*-ctc", "--format", "html",
         "--out", str(tmp_path),
@@ -121,9 +93,7 @@ def test_report_of_a_subset_of_cases(
     assert "no case of" in refused.stderr and "nominal-plain-ctc" in refused.stderr
 
 
-def test_progress_says_where_an_early_stop_left_a_case(
-    tmp_path: Path, panc: Callable[..., Done]
-) -> None:
+def test_progress_says_where_an_early_stop_left_a_case(tmp_path: Path, panc: Panc) -> None:
     """A case that stops singular shows its status and time, not the run's full length."""
     example = Path(__file__).resolve().parent.parent / "examples" / "singular-stop.yaml"
     text = example.read_text().replace("knc: [plain, neural]", "knc: [plain]")
@@ -135,9 +105,7 @@ def test_progress_says_where_an_early_stop_left_a_case(
     assert ": 1 case" in err and "1 cases" not in err
 
 
-def test_a_run_shorter_than_its_tail_window_says_so(
-    tmp_path: Path, panc: Callable[..., Done]
-) -> None:
+def test_a_run_shorter_than_its_tail_window_says_so(tmp_path: Path, panc: Panc) -> None:
     (tmp_path / "short.yaml").write_text(short_text(2.0))
     done = panc("run", str(tmp_path / "short.yaml"), "--results-dir", str(tmp_path))
     assert done.returncode == 0, done.stderr
@@ -149,7 +117,7 @@ def test_a_run_shorter_than_its_tail_window_says_so(
 
 
 def test_a_run_of_some_cases_says_so_and_latest_stays_the_whole_run(
-    short_run: Path, tmp_path: Path, panc: Callable[..., Done]
+    short_run: Path, tmp_path: Path, panc: Panc
 ) -> None:
     """--only names its selection in the run id and the file; `latest` is then still the
     newest run of every case, `latest:NAME` picks by name, and --name sets the name."""
@@ -185,9 +153,7 @@ def test_a_run_of_some_cases_says_so_and_latest_stays_the_whole_run(
     assert refused.returncode == 2 and "--name a b" in refused.stderr
 
 
-def test_validate_shows_a_case_and_what_an_edit_changed(
-    tmp_path: Path, panc: Callable[..., Done]
-) -> None:
+def test_validate_shows_a_case_and_what_an_edit_changed(tmp_path: Path, panc: Panc) -> None:
     edited = short_text(5.0).replace(
         "overrides: {}",
         "overrides: {disturbed-neural-tnc: {controllers: {tnc: {Ks: [25.0, 12.0]}}}}",
@@ -211,7 +177,7 @@ def test_validate_shows_a_case_and_what_an_edit_changed(
 
 
 def test_export_refuses_what_it_cannot_write_and_writes_nothing(
-    short_run: Path, tmp_path: Path, panc: Callable[..., Done]
+    short_run: Path, tmp_path: Path, panc: Panc
 ) -> None:
     (tmp_path / "taken.csv").mkdir()
     (tmp_path / "a-file").write_text("")
@@ -227,9 +193,7 @@ def test_export_refuses_what_it_cannot_write_and_writes_nothing(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file", "taken.csv"]
 
 
-def test_validate_changes_shows_a_relative_start_whole(
-    tmp_path: Path, panc: Callable[..., Done]
-) -> None:
+def test_validate_changes_shows_a_relative_start_whole(tmp_path: Path, panc: Panc) -> None:
     (tmp_path / "e.yaml").write_text(short_text(1.0))
     done = panc(
         "validate", str(tmp_path / "e.yaml"), "--changes", "--set",

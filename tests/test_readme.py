@@ -14,8 +14,10 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
-from conftest import PAPER, ROOT
+import pytest
+from conftest import PAPER, ROOT, run_main
 
 FENCE = re.compile(r"^```(sh|python)\n(.*?)^```", re.MULTILINE | re.DOTALL)
 
@@ -29,31 +31,61 @@ def test_the_readme_has_snippets_of_both_kinds() -> None:
     assert {language for language, _ in snippets()} == {"sh", "python"}
 
 
-def test_every_readme_snippet_runs_in_order(tmp_path: Path, paper_run: Path) -> None:
-    shutil.copy(PAPER, tmp_path / "experiments.yaml")
-    shutil.copytree(ROOT / "examples", tmp_path / "examples")
-    (tmp_path / "results").mkdir()
-    shutil.copy(paper_run, tmp_path / "results" / paper_run.name)
+class Ran(NamedTuple):
+    """One README snippet as it ran in the reader's folder."""
+
+    index: int  # from 0, in the README's order
+    language: str  # "sh" or "python"
+    code: str
+    done: subprocess.CompletedProcess[str]
+
+
+@pytest.fixture(scope="module")
+def reader(tmp_path_factory: pytest.TempPathFactory, paper_run: Path) -> tuple[Path, list[Ran]]:
+    """The reader's folder after the README's snippets ran there in order, up to the first
+    that failed, and each snippet's outcome: made once for this file's tests (the short
+    study of the README is one of them)."""
+    folder = tmp_path_factory.mktemp("reader")
+    shutil.copy(PAPER, folder / "experiments.yaml")
+    shutil.copytree(ROOT / "examples", folder / "examples")
+    (folder / "results").mkdir()
+    shutil.copy(paper_run, folder / "results" / paper_run.name)
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    ran = []
     for index, (language, code) in enumerate(snippets()):
         if language == "sh":
             command = ["bash", "-c", "set -euo pipefail\n" + code]
         else:
             command = [sys.executable, "-c", code]
         done = subprocess.run(
-            command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600
+            command, cwd=folder, env=env, capture_output=True, text=True, timeout=600
         )
+        ran.append(Ran(index, language, code, done))
+        if done.returncode != 0:
+            break
+    return folder, ran
+
+
+def test_every_readme_snippet_runs_in_order(reader: tuple[Path, list[Ran]]) -> None:
+    _, ran = reader
+    for index, language, code, done in ran:
         assert done.returncode == 0, (
             f"README snippet {index + 1} ({language}) failed:\n{code}\n"
             f"stdout:\n{done.stdout[-2000:]}\nstderr:\n{done.stderr[-2000:]}"
         )
         assert "Traceback" not in done.stderr, (index, done.stderr)
+    assert len(ran) == len(snippets())
 
 
-def test_the_short_study_and_the_claims_context_rule_agree(tmp_path: Path) -> None:
+def test_the_short_study_and_the_claims_context_rule_agree(
+    reader: tuple[Path, list[Ran]],
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
     """The README's short study runs for less than the paper's T, so its claims are read
     with their context (docs/claims.md): the note the README quotes is the one `panc
-    claims` prints, and P1, P2 and P5-P8 come out 0 / 4 as it says."""
+    claims` prints, and P1, P2 and P5-P8 come out 0 / 4 as it says. The study is the one
+    the README's own command wrote into the reader's folder."""
     from panc_cli.claims import PAPER_T
 
     readme = " ".join((ROOT / "README.md").read_text().split())
@@ -70,24 +102,15 @@ def test_the_short_study_and_the_claims_context_rule_agree(tmp_path: Path) -> No
     assert quoted is not None
     assert f"a run of {duration:g} s, shorter than the paper's T = 40π s" in quoted[1]
     assert f"P1, P2 and P5–P8 come out 0 / {samples}" in readme
-    shutil.copytree(ROOT / "examples", tmp_path / "examples")
-    args = command.split()[1:]
-    env = {**os.environ, "COLUMNS": "200"}
-    panc = [str(Path(sys.executable).parent / "panc")]
-    done = subprocess.run(
-        [*panc, *args], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600
-    )
-    assert done.returncode == 0, done.stderr
-    table = subprocess.run(
-        [*panc, "claims", "--results-dir", "studies"], cwd=tmp_path, env=env,
-        capture_output=True, text=True, timeout=600,
-    )  # fmt: skip
-    assert quoted[1] in " ".join(table.stdout.split())
-    rows = subprocess.run(
-        [*panc, "claims", "--results-dir", "studies", "--format", "json"], cwd=tmp_path,
-        env=env, capture_output=True, text=True, timeout=600,
-    )  # fmt: skip
-    claims = {row["id"]: row for row in json.loads(rows.stdout)}
+    folder, ran = reader
+    (study,) = [snippet for snippet in ran if command in snippet.code.splitlines()]
+    assert study.done.returncode == 0, study.done.stderr
+    monkeypatch.chdir(folder)
+    monkeypatch.setenv("COLUMNS", "200")
+    assert run_main(["claims", "--results-dir", "studies"], monkeypatch) == 0
+    assert quoted[1] in " ".join(capsys.readouterr().out.split())
+    assert run_main(["claims", "--results-dir", "studies", "--format", "json"], monkeypatch) == 0
+    claims = {row["id"]: row for row in json.loads(capsys.readouterr().out)}
     for claim in ("P1", "P2", "P5", "P6", "P7", "P8"):
         assert (claims[claim]["reproduced"], claims[claim]["worlds"]) == (0, samples)
     assert all(row["context"] for row in claims.values())
