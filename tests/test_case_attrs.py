@@ -13,7 +13,8 @@ from typing import Any
 import h5py
 import numpy as np
 import pytest
-from conftest import panc_process, run_main, short_text
+from conftest import run_main, short_text
+from entry import panc_here
 
 import panc_cli as panc
 
@@ -37,7 +38,7 @@ def _run(text: str, folder: Path) -> Path:
     folder.mkdir()
     experiment = folder / "experiment.yaml"
     experiment.write_text(text)
-    done = panc_process("run", str(experiment), "--results-dir", str(folder))
+    done = panc_here("run", str(experiment), "--results-dir", str(folder))
     assert done.returncode == 0, done.stderr
     (path,) = folder.glob("*.h5")
     return path

@@ -6,16 +6,15 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import shutil
-import subprocess
 from dataclasses import replace
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
-from conftest import PANC, panc_process, short_text, write_run
+from conftest import short_text, write_run
+from entry import panc_here
 from scipy.stats import binomtest
 from test_claims import paper_cases
 
@@ -194,7 +193,7 @@ def test_the_table_alone_gives_the_claims_of_every_signal(
 def test_one_world_reads_its_kept_quantities_not_only_its_kept_signals(study_run: Path) -> None:
     run = open_store(study_run.parent).run(str(study_run))
     world = next(w for w in run.worlds() if w.startswith("p1."))
-    done = panc_process("claims", str(study_run), "--world", world, "--format", "json")
+    done = panc_here("claims", str(study_run), "--world", world, "--format", "json")
     assert done.returncode == 0, done.stderr
     shown = {claim["id"]: claim for claim in json.loads(done.stdout)}
     from_table = [item.result for item in run.world_claims() if item.world == world]
@@ -205,13 +204,11 @@ def test_one_world_reads_its_kept_quantities_not_only_its_kept_signals(study_run
         ]
 
 
-def test_panc_claims_prints_each_point_in_80_columns_and_as_data(study_run: Path) -> None:
-    shown = subprocess.run(
-        [*PANC, "claims", str(study_run)],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "COLUMNS": "80"},
-    )
+def test_panc_claims_prints_each_point_in_80_columns_and_as_data(
+    study_run: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("COLUMNS", "80")
+    shown = panc_here("claims", str(study_run))
     assert shown.returncode == 0, shown.stderr
     assert "a study of 6 worlds: each claim over its worlds" in shown.stderr
     lines = shown.stdout.splitlines()
@@ -220,7 +217,7 @@ def test_panc_claims_prints_each_point_in_80_columns_and_as_data(study_run: Path
     assert "point 1: controllers.tnc.Ks = [30.0, 12.0]" in said
     assert "id kind k / N 95 % interval n/a" in said
     summaries = open_store(study_run.parent).run(str(study_run)).claims()
-    done = panc_process("claims", str(study_run), "--format", "json")
+    done = panc_here("claims", str(study_run), "--format", "json")
     assert done.returncode == 0, done.stderr
     rows = json.loads(done.stdout)
     assert len(rows) == len(summaries) == 2 * 13
@@ -235,7 +232,7 @@ def test_panc_claims_prints_each_point_in_80_columns_and_as_data(study_run: Path
         if s.worst_check is not None:
             assert row["worst"]["world"] == s.worst_world
             assert row["wilson_95"] == [s.low, s.high]
-    done = panc_process("claims", str(study_run), "--format", "csv")
+    done = panc_here("claims", str(study_run), "--format", "csv")
     assert done.returncode == 0, done.stderr
     header, *body = done.stdout.splitlines()
     assert header.startswith("point,id,kind,reproduced,worlds,not_applicable,share,wilson_low")
@@ -275,7 +272,7 @@ def test_a_table_without_claim_quantities_is_refused_but_one_world_still_works(
         table.attrs["columns"] = kept
         for group in file["cases"].values():
             del group.attrs[QUANTITIES_ATTRIBUTE], group.attrs["claim_options"]
-    refused = panc_process("claims", str(old))
+    refused = panc_here("claims", str(old))
     assert refused.returncode == 2, refused.stderr
     assert "has no claim quantities" in refused.stderr and "--world" in refused.stderr
     table = open_store(study_run.parent).run(str(study_run)).study_table()
@@ -284,7 +281,7 @@ def test_a_table_without_claim_quantities_is_refused_but_one_world_still_works(
         for case_id, bound in zip(table["case_id"], table["simulation.divergence_bound"])
         if bound == 1000.0
     )
-    done = panc_process("claims", str(old), "--world", ok, "--format", "json")
+    done = panc_here("claims", str(old), "--world", ok, "--format", "json")
     assert done.returncode == 0, done.stderr
     shown = {claim["id"]: claim for claim in json.loads(done.stdout)}
     assert shown["P7"]["note"] == "needs the signal P_hat_v, which the run did not keep"

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import yaml
 from conftest import panc_process, short_text
-from entry import Panc, panc_fixture  # noqa: F401 (the fixture panc)
+from entry import panc_here
 
 import panc_cli
 
@@ -24,14 +24,14 @@ def test_version() -> None:
     assert done.stdout.strip() == f"panc {panc_cli.__version__}"
 
 
-def test_shell_completion_is_offered(panc: Panc) -> None:
-    done = panc("--help")
+def test_shell_completion_is_offered() -> None:
+    done = panc_here("--help")
     assert done.returncode == 0
     assert "--install-completion" in done.stdout and "--show-completion" in done.stdout
 
 
-def test_a_signal_between_two_times_with_units_in_the_header(short_run: Path, panc: Panc) -> None:
-    done = panc(
+def test_a_signal_between_two_times_with_units_in_the_header(short_run: Path) -> None:
+    done = panc_here(
         "query", "signal", str(short_run), "--case", "disturbed-neural-tnc", "--signal",
         "H_hat", "--from", "1.0", "--to", "1.05", "--format", "csv",
     )  # fmt: skip
@@ -42,11 +42,9 @@ def test_a_signal_between_two_times_with_units_in_the_header(short_run: Path, pa
     assert times == pytest.approx([1.0, 1.01, 1.02, 1.03, 1.04, 1.05])
 
 
-def test_export_a_whole_case_to_csv_and_netcdf(
-    short_run: Path, tmp_path: Path, panc: Panc
-) -> None:
+def test_export_a_whole_case_to_csv_and_netcdf(short_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "new-folder" / "case.csv"
-    done = panc("export", str(short_run), "--case", "disturbed-neural-tnc", "--out", str(out))
+    done = panc_here("export", str(short_run), "--case", "disturbed-neural-tnc", "--out", str(out))
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == str(out)
     header, *rows = list(csv.reader(out.open()))
@@ -62,23 +60,23 @@ def test_export_a_whole_case_to_csv_and_netcdf(
     import xarray as xr
 
     nc = tmp_path / "case.nc"
-    done = panc("export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(nc))
+    done = panc_here("export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(nc))
     assert done.returncode == 0, done.stderr
     with xr.open_dataset(nc, engine="h5netcdf") as dataset:
         assert dataset["q"].dims == ("time", "pose")
         assert dataset.attrs["case_id"] == "nominal-plain-ctc"
 
-    refused = panc("export", str(short_run), "--case", "x", "--out", str(nc))
+    refused = panc_here("export", str(short_run), "--case", "x", "--out", str(nc))
     assert refused.returncode == 2 and "no case 'x'" in refused.stderr
-    refused = panc(
+    refused = panc_here(
         "export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(tmp_path / "a.txt")
     )
     assert refused.returncode == 2 and "name a .csv or a .nc file" in refused.stderr
     assert "Traceback" not in refused.stderr
 
 
-def test_report_of_a_subset_of_cases(short_run: Path, tmp_path: Path, panc: Panc) -> None:
-    done = panc(
+def test_report_of_a_subset_of_cases(short_run: Path, tmp_path: Path) -> None:
+    done = panc_here(
         "report", str(short_run), "--case", "nominal-*-ctc", "--format", "html",
         "--out", str(tmp_path),
     )  # fmt: skip
@@ -88,26 +86,26 @@ def test_report_of_a_subset_of_cases(short_run: Path, tmp_path: Path, panc: Panc
     assert figures and all("-nominal-" in figure for figure in figures), figures
     assert "fig-ec-nominal-plain-ctc" in figures and "fig-ec-nominal-neural-ctc" in figures
     assert not any(figure.endswith(("-nnc", "-tnc")) for figure in figures)
-    refused = panc("report", str(short_run), "--case", "nope-*", "--out", str(tmp_path))
+    refused = panc_here("report", str(short_run), "--case", "nope-*", "--out", str(tmp_path))
     assert refused.returncode == 2
     assert "no case of" in refused.stderr and "nominal-plain-ctc" in refused.stderr
 
 
-def test_progress_says_where_an_early_stop_left_a_case(tmp_path: Path, panc: Panc) -> None:
+def test_progress_says_where_an_early_stop_left_a_case(tmp_path: Path) -> None:
     """A case that stops singular shows its status and time, not the run's full length."""
     example = Path(__file__).resolve().parent.parent / "examples" / "singular-stop.yaml"
     text = example.read_text().replace("knc: [plain, neural]", "knc: [plain]")
     (tmp_path / "one.yaml").write_text(text)
-    done = panc("run", str(tmp_path / "one.yaml"), "--results-dir", str(tmp_path))
+    done = panc_here("run", str(tmp_path / "one.yaml"), "--results-dir", str(tmp_path))
     assert done.returncode == 1
     err = " ".join(done.stderr.split())
     assert "singular at t = 0.166 s" in err
     assert ": 1 case" in err and "1 cases" not in err
 
 
-def test_a_run_shorter_than_its_tail_window_says_so(tmp_path: Path, panc: Panc) -> None:
+def test_a_run_shorter_than_its_tail_window_says_so(tmp_path: Path) -> None:
     (tmp_path / "short.yaml").write_text(short_text(2.0))
-    done = panc("run", str(tmp_path / "short.yaml"), "--results-dir", str(tmp_path))
+    done = panc_here("run", str(tmp_path / "short.yaml"), "--results-dir", str(tmp_path))
     assert done.returncode == 0, done.stderr
     err = " ".join(done.stderr.split())
     assert "12 cases ran for less than the tail window (25 s)" in err
@@ -117,7 +115,7 @@ def test_a_run_shorter_than_its_tail_window_says_so(tmp_path: Path, panc: Panc) 
 
 
 def test_a_run_of_some_cases_says_so_and_latest_stays_the_whole_run(
-    short_run: Path, tmp_path: Path, panc: Panc
+    short_run: Path, tmp_path: Path
 ) -> None:
     """--only names its selection in the run id and the file; `latest` is then still the
     newest run of every case, `latest:NAME` picks by name, and --name sets the name."""
@@ -126,66 +124,70 @@ def test_a_run_of_some_cases_says_so_and_latest_stays_the_whole_run(
     whole = results / short_run.name
     whole.write_bytes(short_run.read_bytes())
     (tmp_path / "e.yaml").write_text(short_text(0.5))
-    done = panc("run", str(tmp_path / "e.yaml"), "--results-dir", str(results), "--only", "*-tnc")
+    done = panc_here(
+        "run", str(tmp_path / "e.yaml"), "--results-dir", str(results), "--only", "*-tnc"
+    )
     assert done.returncode == 0, done.stderr
     subset = Path(done.stdout.strip().splitlines()[-1])
     assert subset.name.endswith("-short-only-tnc.h5")
     with h5py.File(subset, "r", locking=False) as file:
         assert file.attrs["selection"] == "*-tnc" and file.attrs["run_name"] == "short-only-tnc"
-    cases = panc("query", "cases", "--results-dir", str(results), "--format", "csv")
+    cases = panc_here("query", "cases", "--results-dir", str(results), "--format", "csv")
     assert cases.returncode == 0 and len(cases.stdout.strip().splitlines()) == 13
-    claims = panc("claims", "--results-dir", str(results), "--format", "json")
+    claims = panc_here("claims", "--results-dir", str(results), "--format", "json")
     assert '"not applicable"' not in claims.stdout.split('"P1"')[1].split("}")[0]
-    named = panc(
+    named = panc_here(
         "query", "cases", "latest:short-only-tnc", "--results-dir", str(results), "--format",
         "csv",
     )  # fmt: skip
     assert named.returncode == 0 and len(named.stdout.strip().splitlines()) == 5
-    done = panc(
+    done = panc_here(
         "run", str(tmp_path / "e.yaml"), "--results-dir", str(results), "--only",
         "nominal-plain-ctc", "--name", "ks-25",
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().endswith("-ks-25.h5")
-    refused = panc("query", "cases", "latest:nope", "--results-dir", str(results))
+    refused = panc_here("query", "cases", "latest:nope", "--results-dir", str(results))
     assert refused.returncode == 2 and "names: " in refused.stderr
-    refused = panc("run", str(tmp_path / "e.yaml"), "--name", "a b")
+    refused = panc_here("run", str(tmp_path / "e.yaml"), "--name", "a b")
     assert refused.returncode == 2 and "--name a b" in refused.stderr
 
 
-def test_validate_shows_a_case_and_what_an_edit_changed(tmp_path: Path, panc: Panc) -> None:
+def test_validate_shows_a_case_and_what_an_edit_changed(tmp_path: Path) -> None:
     edited = short_text(5.0).replace(
         "overrides: {}",
         "overrides: {disturbed-neural-tnc: {controllers: {tnc: {Ks: [25.0, 12.0]}}}}",
     )
     (tmp_path / "ks.yaml").write_text(edited)
-    done = panc("validate", str(tmp_path / "ks.yaml"), "--changes")
+    done = panc_here("validate", str(tmp_path / "ks.yaml"), "--changes")
     assert done.returncode == 0, done.stderr
     blocks = done.stdout.split("\n")
     assert "disturbed-neural-tnc: 2 changes from the paper" in blocks
     assert "  controllers.tnc.Ks: [25.0, 12.0] (paper: [20.0, 12.0])" in blocks
     assert "nominal-plain-ctc: 1 change from the paper" in blocks
     assert "  simulation.duration: 5.0 (paper: 125.66370614359172)" in blocks
-    shown = panc("validate", str(tmp_path / "ks.yaml"), "--show", "disturbed-neural-tnc")
+    shown = panc_here("validate", str(tmp_path / "ks.yaml"), "--show", "disturbed-neural-tnc")
     assert shown.returncode == 0, shown.stderr
     resolved = yaml.safe_load(shown.stdout)
     assert resolved["controllers"]["tnc"]["Ks"] == [25.0, 12.0]
     assert resolved["simulation"]["duration"] == 5.0 and resolved["robot"]["mass"] == 22.9644
-    refused = panc("validate", str(tmp_path / "ks.yaml"), "--show", "disturbed-neural-tnk")
+    refused = panc_here("validate", str(tmp_path / "ks.yaml"), "--show", "disturbed-neural-tnk")
     assert refused.returncode == 2
     assert 'did you mean "disturbed-neural-tnc"?' in " ".join(refused.stderr.split())
 
 
 def test_export_refuses_what_it_cannot_write_and_writes_nothing(
-    short_run: Path, tmp_path: Path, panc: Panc
+    short_run: Path, tmp_path: Path
 ) -> None:
     (tmp_path / "taken.csv").mkdir()
     (tmp_path / "a-file").write_text("")
     for out in (tmp_path / "taken.csv", tmp_path / "a-file" / "x.csv"):
-        refused = panc("export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(out))
+        refused = panc_here(
+            "export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(out)
+        )
         assert refused.returncode == 2, refused.stderr
         assert str(out.parent) in refused.stderr and "Traceback" not in refused.stderr
-    window = panc(
+    window = panc_here(
         "query", "signal", str(short_run), "--case", "nominal-plain-ctc", "--signal", "q",
         "--from", "2", "--to", "1",
     )  # fmt: skip
@@ -193,9 +195,9 @@ def test_export_refuses_what_it_cannot_write_and_writes_nothing(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file", "taken.csv"]
 
 
-def test_validate_changes_shows_a_relative_start_whole(tmp_path: Path, panc: Panc) -> None:
+def test_validate_changes_shows_a_relative_start_whole(tmp_path: Path) -> None:
     (tmp_path / "e.yaml").write_text(short_text(1.0))
-    done = panc(
+    done = panc_here(
         "validate", str(tmp_path / "e.yaml"), "--changes", "--set",
         "robot.q0={relative: [0.2, -0.3, 0.5836]}",
     )  # fmt: skip

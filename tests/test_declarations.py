@@ -12,7 +12,8 @@ from pathlib import Path
 
 import h5py
 import pytest
-from conftest import ROOT, panc_process, short_text, write_run
+from conftest import ROOT, short_text, write_run
+from entry import panc_here
 from matplotlib.colors import to_hex
 from pydantic import BaseModel
 
@@ -95,7 +96,7 @@ def test_every_law_records_its_own_signals_with_its_equations(run: Path, tmp_pat
         for name in law.own_signals:
             other = next(o for o in LAWS if name not in o.own_signals)
             args = ("plot", str(run), "--case", law_case(other), "--signal", name)
-            done = panc_process(*args, cwd=tmp_path)
+            done = panc_here(*args, cwd=tmp_path)
             assert f"recorded in {law.name.upper()} cases only" in done.stderr
 
 
@@ -147,7 +148,7 @@ def test_queries_select_every_law(run: Path) -> None:
     with h5py.File(run, "r") as file:
         torques = {i: file["cases"][i].attrs["torque"] for i in file["cases"]}
     for law in LAWS:
-        done = panc_process(
+        done = panc_here(
             "query", "metrics", str(run), "--where", f"torque={law.name}", "--format", "json"
         )
         assert done.returncode == 0, done.stderr
@@ -185,7 +186,7 @@ def test_every_status_reaches_the_file_the_report_and_the_queries(run: Path) -> 
     for case in report.cases:
         suffix = "" if ends[case.case_id] is Status.OK else f", {ends[case.case_id]}"
         assert control_name(case).endswith(f"){suffix}")
-    done = panc_process("query", "cases", str(run), "--format", "json")
+    done = panc_here("query", "cases", str(run), "--format", "json")
     rows = {row["case_id"]: row for row in json.loads(done.stdout)}
     assert {i: rows[i]["status"] for i in ends} == ends
     assert rows["stops-singular"]["message"].startswith("B0sigma singular at t = 0.3")

@@ -7,7 +7,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from conftest import panc_process, short_text
+from conftest import short_text
+from entry import panc_here
 
 from panc_cli.claims import OPTION_PATHS, claim_options, option_defaults
 from panc_cli.config import Parameters, parse_experiment
@@ -66,11 +67,11 @@ def test_diff_compares_a_start_given_in_two_forms_whole(tmp_path: Path) -> None:
     assert relative != short_text(0.01)
     (tmp_path / "b.yaml").write_text(relative)
     for name in ("a", "b"):
-        done = panc_process(
+        done = panc_here(
             "run", f"{name}.yaml", "--only", "nominal-plain-ctc", "--name", name, cwd=tmp_path
         )
         assert done.returncode == 0, done.stderr
-    done = panc_process("query", "diff", "latest:a", "latest:b", "--format", "json", cwd=tmp_path)
+    done = panc_here("query", "diff", "latest:a", "latest:b", "--format", "json", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["parameters"] == [
         {

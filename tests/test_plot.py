@@ -6,7 +6,8 @@ import re
 from pathlib import Path
 
 import pytest
-from conftest import panc_process, run_main, write_run
+from conftest import run_main, write_run
+from entry import panc_here
 
 from panc_cli.api import Run
 from panc_cli.config import parse_experiment
@@ -30,7 +31,7 @@ def test_one_case_as_png_at_the_default_path(
 
 def test_several_cases_overlay_in_the_reports_colours(short_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "tau.svg"
-    done = panc_process(
+    done = panc_here(
         "plot", str(short_run), "--case", "disturbed-neural-*", "--case", "nominal-plain-tnc",
         "--signal", "tau", "--out", str(out),
     )  # fmt: skip
@@ -93,7 +94,7 @@ def test_an_unwritable_path_is_one_line_without_a_traceback(
 ) -> None:
     folder = tmp_path / "file"
     folder.write_text("")  # a file where the output's folder would be
-    done = panc_process(
+    done = panc_here(
         "plot", str(short_run), "--case", "disturbed-neural-tnc", "--signal", "e_c",
         "--out", str(folder / "e_c.png"),
     )  # fmt: skip
@@ -120,7 +121,7 @@ study:
 def test_a_study_world_is_chosen_as_the_report_chooses_it(tmp_path: Path) -> None:
     results = write_run(parse_experiment(STUDY, "tiny.yaml"), tmp_path / "results")
     out = tmp_path / "tau.svg"
-    done = panc_process(
+    done = panc_here(
         "plot", str(results), "--world", "p0.s1", "--case", "disturbed-*", "--signal", "tau",
         "--out", str(out),
     )  # fmt: skip
@@ -133,12 +134,10 @@ def test_a_study_world_is_chosen_as_the_report_chooses_it(tmp_path: Path) -> Non
     assert default_path("RUN", ["disturbed-*"], "tau", "p0.s1") == Path(
         "reports/RUN-p0.s1-disturbed-all-tau.png"
     )
-    unknown = panc_process(
-        "plot", str(results), "--world", "p0.s9", "--case", "x", "--signal", "e"
-    )
+    unknown = panc_here("plot", str(results), "--world", "p0.s9", "--case", "x", "--signal", "e")
     assert unknown.returncode == 2 and "no world 'p0.s9'" in unknown.stderr
     assert "p0.s0" in unknown.stderr
-    not_kept = panc_process(
+    not_kept = panc_here(
         "plot", str(results), "--world", "p0.s0", "--case", "disturbed-neural-tnc", "--signal", "v"
     )
     assert not_kept.returncode == 2
@@ -146,7 +145,7 @@ def test_a_study_world_is_chosen_as_the_report_chooses_it(tmp_path: Path) -> Non
 
 
 def test_world_is_refused_for_a_run_of_no_study(short_run: Path) -> None:
-    done = panc_process(
+    done = panc_here(
         "plot", str(short_run), "--world", "p0.s0", "--case", "nominal-plain-tnc", "--signal", "e"
     )
     assert done.returncode == 2 and "is not a study" in done.stderr

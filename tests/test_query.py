@@ -12,6 +12,7 @@ import h5py
 import numpy as np
 import pytest
 from conftest import panc_process
+from entry import panc_here
 from typer.testing import CliRunner
 
 from panc_cli.claims import evaluate_claims
@@ -324,7 +325,7 @@ def test_foreign_results_files_exit_2(tmp_path: Path) -> None:
     for name, says in expected.items():
         message = refused("query", "cases", tmp_path / name)
         assert says in message, name
-    done = panc_process("claims", str(tmp_path / "future.h5"), timeout=120)
+    done = panc_here("claims", str(tmp_path / "future.h5"))
     assert done.returncode == 2
     assert expected["future.h5"] in " ".join(done.stderr.split())
     assert "Traceback" not in done.stderr

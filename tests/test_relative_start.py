@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PAPER, panc_process
+from conftest import PAPER
+from entry import panc_here
 from oracle import reference, start
 from test_engine import assert_equals_oracle, cases_of, paper_with
 
@@ -220,7 +221,7 @@ def test_panc_run_refuses_a_bad_start_with_exit_2_and_no_traceback(
 ) -> None:
     new, path, words = BAD[name]
     (tmp_path / SOURCE).write_text(TEXT.replace(ABSOLUTE_Q0, new))
-    done = panc_process("run", SOURCE, "--results-dir", "results", cwd=tmp_path)
+    done = panc_here("run", SOURCE, "--results-dir", "results", cwd=tmp_path)
     assert done.returncode == 2, done.stderr
     assert done.stdout == "" and "Traceback" not in done.stderr
     stderr = " ".join(done.stderr.split())

@@ -6,7 +6,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from conftest import panc_process, run_main
+from conftest import run_main
+from entry import panc_here
 
 # Every command that reads runs, with the arguments it needs besides --results-dir.
 READERS = (
@@ -45,7 +46,7 @@ def test_the_advice_for_no_runs_writes_a_run_where_it_looked(tmp_path: Path) -> 
         (tmp_path / "empty", f"{tmp_path / 'empty'}: no runs yet;"),
         (Path("/no/such/dir"), "/no/such/dir: no such folder, so no runs yet;"),
     ):
-        done = panc_process("claims", "--results-dir", str(folder), cwd=tmp_path)
+        done = panc_here("claims", "--results-dir", str(folder), cwd=tmp_path)
         message = " ".join(done.stderr.split())
         assert done.returncode == 2, done.stderr
         assert message.startswith(first), message
@@ -53,7 +54,7 @@ def test_the_advice_for_no_runs_writes_a_run_where_it_looked(tmp_path: Path) -> 
             f"write one there with `panc run experiments.yaml --results-dir {folder}`"
         ), message
         assert "did you mean" not in message  # nothing beside either is close
-    done = panc_process("query", "runs", "--results-dir", "resluts", cwd=tmp_path)
+    done = panc_here("query", "runs", "--results-dir", "resluts", cwd=tmp_path)
     assert done.returncode == 2 and done.stdout == ""
     assert "resluts: no such folder" in done.stderr and "Traceback" not in done.stderr
 
@@ -61,10 +62,10 @@ def test_the_advice_for_no_runs_writes_a_run_where_it_looked(tmp_path: Path) -> 
 def test_a_file_given_as_the_folder_is_refused_and_a_path_needs_no_folder(
     short_run: Path, tmp_path: Path
 ) -> None:
-    done = panc_process("query", "runs", "--results-dir", str(short_run))
+    done = panc_here("query", "runs", "--results-dir", str(short_run))
     assert done.returncode == 2
     assert f"{short_run}: not a folder" in " ".join(done.stderr.split())
     # a run named by its path is read whatever --results-dir says, as before
-    done = panc_process("query", "cases", str(short_run), "--results-dir", str(tmp_path / "no"))
+    done = panc_here("query", "cases", str(short_run), "--results-dir", str(tmp_path / "no"))
     assert done.returncode == 0, done.stderr
     assert "nominal-plain-ctc" in done.stdout

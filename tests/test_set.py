@@ -8,6 +8,7 @@ from pathlib import Path
 import h5py
 import pytest
 from conftest import panc_process, short_text
+from entry import panc_here
 
 from panc_cli.config import ConfigError, parse_experiment
 
@@ -51,7 +52,7 @@ def test_a_bad_set_is_refused_naming_it(given: str, message: str) -> None:
 def test_a_run_records_its_sets_and_a_refused_one_writes_nothing(tmp_path: Path) -> None:
     (tmp_path / "e.yaml").write_text(short_text(0.2))
     results = tmp_path / "results"
-    done = panc_process(
+    done = panc_here(
         "run", str(tmp_path / "e.yaml"), "--results-dir", str(results), "--only",
         "nominal-plain-ctc", "--set", "controllers.ctc.Kr=[6, 5]",
     )  # fmt: skip
@@ -61,12 +62,12 @@ def test_a_run_records_its_sets_and_a_refused_one_writes_nothing(tmp_path: Path)
         config = json.loads(file["cases/nominal-plain-ctc"].attrs["config_json"])
         assert config["parameters"]["controllers"]["ctc"]["Kr"] == [6.0, 5.0]
     before = sorted(results.iterdir())
-    refused = panc_process(
+    refused = panc_here(
         "run", str(tmp_path / "e.yaml"), "--results-dir", str(results), "--set", "robot.mass=0"
     )
     assert refused.returncode == 2 and "--set robot.mass=0: robot.mass" in refused.stderr
     assert "Traceback" not in refused.stderr and sorted(results.iterdir()) == before
-    shown = panc_process("validate", str(tmp_path / "e.yaml"), "--set", "robot.mass=25.0",
+    shown = panc_here("validate", str(tmp_path / "e.yaml"), "--set", "robot.mass=25.0",
                          "--changes")  # fmt: skip
     assert shown.returncode == 0 and "  robot.mass: 25.0 (paper: 22.9644)" in shown.stdout
 
@@ -82,7 +83,7 @@ def test_a_resume_records_the_sets_it_finished_the_run_with(tmp_path: Path) -> N
     (first,) = run_batch([experiment.cases[0]])  # nominal-plain-ctc: k_P does not touch it
     writer.write_case(*record(first))
     writer.close("incomplete")
-    done = panc_process(
+    done = panc_here(
         "run", str(tmp_path / "e.yaml"), "--results-dir", str(tmp_path), "--set", sets[0],
         "--resume", str(writer.path),
     )  # fmt: skip

@@ -14,7 +14,7 @@ import h5py
 import numpy as np
 import pytest
 from conftest import write_run
-from entry import Panc, panc_fixture  # noqa: F401 (the fixture panc)
+from entry import panc_here
 from test_reliability_crash import assert_same_case
 
 from panc_cli import open_store
@@ -196,13 +196,13 @@ NO_MASS = {
 @pytest.mark.parametrize("command", ["validate", "run"])
 @pytest.mark.parametrize("normal", list(NO_MASS))
 def test_a_truncated_normal_without_probability_is_refused(
-    normal: str, command: str, tmp_path: Path, panc: Panc
+    normal: str, command: str, tmp_path: Path
 ) -> None:
     experiments = tmp_path / "study.yaml"
     experiments.write_text(SMALL.replace("std: 2.3, truncated: [20.0, 26.0]", normal))
     results = tmp_path / "results"
     args = ["--results-dir", str(results)] if command == "run" else []
-    refused = panc(command, str(experiments), *args)
+    refused = panc_here(command, str(experiments), *args)
     assert refused.returncode == 2, refused.stderr
     assert (
         f'study.yaml:11:18: study.vary."robot.mass".normal: truncated: [low, high] '
@@ -220,11 +220,11 @@ def test_a_far_but_representable_tail_is_drawn() -> None:
     assert all(61.0 <= mass <= 62.0 for mass in masses)
 
 
-def test_a_refusal_in_the_file_names_its_line(tmp_path: Path, panc: Panc) -> None:
+def test_a_refusal_in_the_file_names_its_line(tmp_path: Path) -> None:
     text = SMALL.replace("std: 2.3, truncated: [20.0, 26.0]", "std: -2.3")
     experiments = tmp_path / "study.yaml"
     experiments.write_text(text)
-    refused = panc("run", str(experiments), "--results-dir", str(tmp_path / "results"))
+    refused = panc_here("run", str(experiments), "--results-dir", str(tmp_path / "results"))
     assert refused.returncode == 2
     assert 'study.yaml:11:18: study.vary."robot.mass".normal: std is negative' in refused.stderr
     assert "Traceback" not in refused.stderr
@@ -236,7 +236,7 @@ def small_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return write_run(parse_experiment(SMALL, "small.yaml"), tmp_path_factory.mktemp("small"))
 
 
-def test_a_study_run_stores_its_signals_worlds_and_table(small_run: Path, panc: Panc) -> None:
+def test_a_study_run_stores_its_signals_worlds_and_table(small_run: Path) -> None:
     experiment = parse_experiment(SMALL, "small.yaml")
     with h5py.File(small_run) as file:
         groups = file["cases"]
@@ -252,7 +252,7 @@ def test_a_study_run_stores_its_signals_worlds_and_table(small_run: Path, panc: 
         assert attrs["study_world"] == 5
         case = next(c for c in experiment.cases if c.case_id == "disturbed-neural-tnc.p1.s2")
         assert json.loads(attrs["study_values"]) == case.world.values
-    absent = panc(
+    absent = panc_here(
         "query", "signal", str(small_run), "--case", "disturbed-neural-tnc.p1.s2", "--signal", "s"
     )
     assert absent.returncode == 2
@@ -290,9 +290,9 @@ def test_the_metrics_of_a_study_come_from_its_table_and_match_its_groups(
     ]
 
 
-def test_where_compares_numbers(small_run: Path, panc: Panc) -> None:
+def test_where_compares_numbers(small_run: Path) -> None:
     def ids(*where: str) -> list[str]:
-        done = panc(
+        done = panc_here(
             "query",
             "metrics",
             str(small_run),
@@ -314,16 +314,16 @@ def test_where_compares_numbers(small_run: Path, panc: Panc) -> None:
     assert ids("torque=tnc", "robot.q0[2]>=0.5") == [c for c in ids("torque=tnc")]
     tail = {c.id: c.metrics["rms_e_pos_tail"] for c in run.cases()}
     assert ids("rms_e_pos_tail<0.1") == [k for k, v in tail.items() if v < 0.1]
-    refused = panc("query", "metrics", str(small_run), "--where", "robot.mas>1")
+    refused = panc_here("query", "metrics", str(small_run), "--where", "robot.mas>1")
     assert refused.returncode == 2 and "robot.mass" in refused.stderr
-    refused = panc("query", "metrics", str(small_run), "--where", "sample<one")
+    refused = panc_here("query", "metrics", str(small_run), "--where", "sample<one")
     assert refused.returncode == 2 and "compares numbers" in refused.stderr
 
 
 def test_query_study_gives_quantiles_per_point_and_case(
-    small_run: Path, panc: Panc, monkeypatch: pytest.MonkeyPatch
+    small_run: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    done = panc("query", "study", str(small_run), "-m", "effort", "--format", "json")
+    done = panc_here("query", "study", str(small_run), "-m", "effort", "--format", "json")
     assert done.returncode == 0, done.stderr
     rows = json.loads(done.stdout)
     assert [(r["point"], r["case"]) for r in rows] == [
@@ -343,13 +343,13 @@ def test_query_study_gives_quantiles_per_point_and_case(
         assert row["worst"] == effort.max()
         assert f"{row['case']}.{row['worst_world']}" == chosen[int(np.argmax(effort))].id
     monkeypatch.setenv("COLUMNS", "80")
-    shown = panc("query", "study", str(small_run))
+    shown = panc_here("query", "study", str(small_run))
     assert shown.returncode == 0, shown.stderr
     assert "rms_e_pos_tail" in shown.stdout and "point 1: controllers.tnc.Ks = [30.0, 12.0]" in (
         " ".join(shown.stdout.split())
     )
     assert max(len(line) for line in shown.stdout.splitlines()) <= 80
-    unknown = panc("query", "study", str(small_run), "-m", "nope")
+    unknown = panc_here("query", "study", str(small_run), "-m", "nope")
     assert unknown.returncode == 2 and "rms_e_pos_tail" in unknown.stderr
 
 
@@ -367,8 +367,8 @@ def test_the_api_gives_the_study_as_a_frame_and_a_dataset(small_run: Path) -> No
     np.testing.assert_array_equal(mass.isel(case=0), mass.isel(case=1))
 
 
-def test_the_claims_of_a_study_are_those_of_one_world(small_run: Path, panc: Panc) -> None:
-    done = panc("claims", str(small_run), "--world", "p1.s2", "--format", "json")
+def test_the_claims_of_a_study_are_those_of_one_world(small_run: Path) -> None:
+    done = panc_here("claims", str(small_run), "--world", "p1.s2", "--format", "json")
     assert done.returncode == 0, done.stderr
     assert "a study of 6 worlds: the claims of world p1.s2" in done.stderr
     p7 = next(claim for claim in json.loads(done.stdout) if claim["id"] == "P7")
@@ -381,17 +381,17 @@ def test_the_claims_of_a_study_are_those_of_one_world(small_run: Path, panc: Pan
         e = results.signal("disturbed-neural-tnc.p1.s2", "e")[1]
     np.testing.assert_array_equal(records["disturbed-neural-tnc"].signals["e"], e)
     assert run.world_records()[0] == "p0.s0"
-    refused = panc("claims", str(small_run), "--world", "p9.s0")
+    refused = panc_here("claims", str(small_run), "--world", "p9.s0")
     assert refused.returncode == 2 and "p0.s0" in refused.stderr
 
 
 def test_the_report_of_a_study_that_kept_few_signals_shows_every_world_and_no_figure(
-    small_run: Path, tmp_path: Path, panc: Panc
+    small_run: Path, tmp_path: Path
 ) -> None:
     """The study's own section reads its table; the paper figures of its world need every
     signal, which the default store does not keep: the report says so, and how to rerun
     that world with them."""
-    done = panc("report", str(small_run), "--format", "html", "--out", str(tmp_path))
+    done = panc_here("report", str(small_run), "--format", "html", "--out", str(tmp_path))
     assert done.returncode == 0, done.stderr
     html = (tmp_path / "report.html").read_text()
     said = " ".join(html.split())
@@ -403,7 +403,7 @@ def test_the_report_of_a_study_that_kept_few_signals_shows_every_world_and_no_fi
     )
     assert 'id="study"' in html and "fig-study-rms-e-pos-tail" in html
     assert "fig-xy-" not in html  # no figure of the world
-    refused = panc("report", str(small_run), "--world", "p5.s0")
+    refused = panc_here("report", str(small_run), "--world", "p5.s0")
     assert refused.returncode == 2 and "p1.s2" in refused.stderr
 
 
@@ -467,9 +467,7 @@ KILL_SCRIPT = textwrap.dedent(
 
 
 @pytest.mark.parametrize("target", [11, 0])
-def test_a_killed_study_resumes_to_the_uninterrupted_results(
-    tmp_path: Path, target: int, panc: Panc
-) -> None:
+def test_a_killed_study_resumes_to_the_uninterrupted_results(tmp_path: Path, target: int) -> None:
     experiments = tmp_path / "killed.yaml"
     experiments.write_text(STUDY_TO_KILL)
     reference = write_run(parse_experiment(STUDY_TO_KILL, str(experiments)), tmp_path / "ref")
@@ -494,7 +492,7 @@ def test_a_killed_study_resumes_to_the_uninterrupted_results(
         assert "study" not in file  # the table is written as the run completes
     with ResultsFile(partial) as file:
         assert len(file.case_ids()) == (target - 1 if target else 32)
-    resumed = panc(
+    resumed = panc_here(
         "run", str(experiments), "--results-dir", str(results_dir), "--resume", str(partial)
     )
     assert resumed.returncode == 0, resumed.stderr
@@ -511,11 +509,11 @@ def test_a_killed_study_resumes_to_the_uninterrupted_results(
                 np.testing.assert_array_equal(table_got[column], values, err_msg=column)
 
 
-def test_validate_tells_a_studys_size_before_it_runs(tmp_path: Path, panc: Panc) -> None:
+def test_validate_tells_a_studys_size_before_it_runs(tmp_path: Path) -> None:
     experiments = tmp_path / "study.yaml"
     text = Path(__file__).parent.parent.joinpath("experiments.yaml").read_text() + ISSUE_STUDY
     experiments.write_text(text)
-    done = panc("validate", str(experiments))
+    done = panc_here("validate", str(experiments))
     assert done.returncode == 0, done.stderr
     said = " ".join(done.stdout.split())
     assert "a study of 400 worlds (4 sweep points x 100 samples), 12 cases in each: 4,800" in said

@@ -10,7 +10,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import panc_process, short_text
+from conftest import short_text
+from entry import panc_here
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -84,7 +85,7 @@ def study_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The study run through the real command."""
     folder = tmp_path_factory.mktemp("worlds")
     (folder / "study.yaml").write_text(short_text(1.0) + STUDY)
-    done = panc_process("run", "study.yaml", "--results-dir", "results", cwd=folder)
+    done = panc_here("run", "study.yaml", "--results-dir", "results", cwd=folder)
     assert done.returncode == 0, done.stderr
     (path,) = (folder / "results").glob("*.h5")
     return path
@@ -114,24 +115,24 @@ def test_every_frame_and_dataset_gives_the_world_as_its_id(study_run: Path) -> N
 
 
 def test_every_command_gives_the_world_as_its_id(study_run: Path) -> None:
-    done = panc_process("query", "study", str(study_run), "--format", "json")
+    done = panc_here("query", "study", str(study_run), "--format", "json")
     assert done.returncode == 0, done.stderr
     assert {row["worst_world"] for row in json.loads(done.stdout)} <= set(WORLDS)
-    done = panc_process("claims", str(study_run), "--format", "json")
+    done = panc_here("claims", str(study_run), "--format", "json")
     assert done.returncode == 0, done.stderr
     worst = {row["worst"]["world"] for row in json.loads(done.stdout) if row["worst"]}
     assert worst and worst <= set(WORLDS)
-    done = panc_process(
+    done = panc_here(
         "query", "metrics", str(study_run), "--where", "world=p1.s07", "--format", "json"
     )
     assert done.returncode == 0, done.stderr
     chosen = [split_world_case_id(row["case_id"])[1] for row in json.loads(done.stdout)]
     assert chosen == ["p1.s07"] * 12
     # a world padded otherwise is the same world; text that is not a world id is refused
-    done = panc_process("claims", str(study_run), "--world", "p1.s7", "--format", "json")
+    done = panc_here("claims", str(study_run), "--world", "p1.s7", "--format", "json")
     assert done.returncode == 0, done.stderr
     assert "the claims of world p1.s07" in done.stderr
-    refused = panc_process("claims", str(study_run), "--world", "1.7")
+    refused = panc_here("claims", str(study_run), "--world", "1.7")
     assert refused.returncode == 2
     assert "'1.7' is not a world id: a world is p<point>.s<sample>" in refused.stderr
     assert "p0.s00 ... p1.s10" in refused.stderr and "Traceback" not in refused.stderr
@@ -147,6 +148,6 @@ def test_a_study_table_whose_case_id_has_no_world_is_refused_as_damaged(
         ids[3] = "nominal-plain-ctc"
         del file["study/case_id"]
         file["study"].create_dataset("case_id", data=ids, dtype=h5py.string_dtype())
-    done = panc_process("query", "metrics", str(crafted))
+    done = panc_here("query", "metrics", str(crafted))
     assert done.returncode == 2, done.stderr
     assert "the study table is damaged" in done.stderr and "Traceback" not in done.stderr
