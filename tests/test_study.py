@@ -466,11 +466,23 @@ KILL_SCRIPT = textwrap.dedent(
 )
 
 
-@pytest.mark.parametrize("target", [11, 0])
-def test_a_killed_study_resumes_to_the_uninterrupted_results(tmp_path: Path, target: int) -> None:
-    experiments = tmp_path / "killed.yaml"
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """STUDY_TO_KILL's experiment file and its run without a kill, made once for both
+    kills: each kill runs the same file and is compared with the same reference."""
+    folder = tmp_path_factory.mktemp("killed")
+    experiments = folder / "killed.yaml"
     experiments.write_text(STUDY_TO_KILL)
-    reference = write_run(parse_experiment(STUDY_TO_KILL, str(experiments)), tmp_path / "ref")
+    return experiments, write_run(
+        parse_experiment(STUDY_TO_KILL, str(experiments)), folder / "ref"
+    )
+
+
+@pytest.mark.parametrize("target", [11, 0])
+def test_a_killed_study_resumes_to_the_uninterrupted_results(
+    tmp_path: Path, target: int, uninterrupted: tuple[Path, Path]
+) -> None:
+    experiments, reference = uninterrupted
     results_dir = tmp_path / "results"
     killed = subprocess.run(
         [
