@@ -82,7 +82,7 @@ def test_a_case_id_without_a_world_is_refused(case_id: str) -> None:
 
 @pytest.fixture(scope="module")
 def study_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The study run through the real command."""
+    """The study run through the command's entry point (`panc run`)."""
     folder = tmp_path_factory.mktemp("worlds")
     (folder / "study.yaml").write_text(short_text(1.0) + STUDY)
     done = panc_here("run", "study.yaml", "--results-dir", "results", cwd=folder)
