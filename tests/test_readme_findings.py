@@ -10,8 +10,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import pytest
-from conftest import ROOT
-from entry import panc_here
+from conftest import ROOT, panc_process
 
 import panc_cli as panc
 from panc_cli.claims import REPRODUCED
@@ -38,7 +37,7 @@ def run_worlds(
     ids = [case.case_id for case in experiment.cases if wanted(case)]  # type: ignore[arg-type]
     only = [arg for case_id in ids for arg in ("--only", case_id)]
     sets_given = [arg for given in sets for arg in ("--set", given)]
-    done = panc_here("run", str(EXAMPLES / example), *only, *sets_given, "--results-dir", out)
+    done = panc_process("run", str(EXAMPLES / example), *only, *sets_given, "--results-dir", out)
     assert done.returncode == 0, done.stderr
     run = panc.open_store(out).run(done.stdout.splitlines()[-1])
     assert sorted(run.case_ids()) == sorted(ids)
