@@ -1,4 +1,5 @@
-"""The command line as a new user meets it, through the real command in its own process."""
+"""The command line as a new user meets it: `panc --version` in its own process, the rest
+through the console entry point in this process (tests/entry.py)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 import yaml
 from conftest import panc_process, short_text
+from entry import panc_here
 
 import panc_cli
 
@@ -23,13 +25,13 @@ def test_version() -> None:
 
 
 def test_shell_completion_is_offered() -> None:
-    done = panc_process("--help")
+    done = panc_here("--help")
     assert done.returncode == 0
     assert "--install-completion" in done.stdout and "--show-completion" in done.stdout
 
 
 def test_a_signal_between_two_times_with_units_in_the_header(short_run: Path) -> None:
-    done = panc_process(
+    done = panc_here(
         "query", "signal", str(short_run), "--case", "disturbed-neural-tnc", "--signal",
         "H_hat", "--from", "1.0", "--to", "1.05", "--format", "csv",
     )  # fmt: skip
@@ -42,9 +44,7 @@ def test_a_signal_between_two_times_with_units_in_the_header(short_run: Path) ->
 
 def test_export_a_whole_case_to_csv_and_netcdf(short_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "new-folder" / "case.csv"
-    done = panc_process(
-        "export", str(short_run), "--case", "disturbed-neural-tnc", "--out", str(out)
-    )
+    done = panc_here("export", str(short_run), "--case", "disturbed-neural-tnc", "--out", str(out))
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == str(out)
     header, *rows = list(csv.reader(out.open()))
@@ -60,15 +60,15 @@ def test_export_a_whole_case_to_csv_and_netcdf(short_run: Path, tmp_path: Path) 
     import xarray as xr
 
     nc = tmp_path / "case.nc"
-    done = panc_process("export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(nc))
+    done = panc_here("export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(nc))
     assert done.returncode == 0, done.stderr
     with xr.open_dataset(nc, engine="h5netcdf") as dataset:
         assert dataset["q"].dims == ("time", "pose")
         assert dataset.attrs["case_id"] == "nominal-plain-ctc"
 
-    refused = panc_process("export", str(short_run), "--case", "x", "--out", str(nc))
+    refused = panc_here("export", str(short_run), "--case", "x", "--out", str(nc))
     assert refused.returncode == 2 and "no case 'x'" in refused.stderr
-    refused = panc_process(
+    refused = panc_here(
         "export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(tmp_path / "a.txt")
     )
     assert refused.returncode == 2 and "name a .csv or a .nc file" in refused.stderr
@@ -76,7 +76,7 @@ def test_export_a_whole_case_to_csv_and_netcdf(short_run: Path, tmp_path: Path) 
 
 
 def test_report_of_a_subset_of_cases(short_run: Path, tmp_path: Path) -> None:
-    done = panc_process(
+    done = panc_here(
         "report", str(short_run), "--case", "nominal-*-ctc", "--format", "html",
         "--out", str(tmp_path),
     )  # fmt: skip
@@ -86,7 +86,7 @@ def test_report_of_a_subset_of_cases(short_run: Path, tmp_path: Path) -> None:
     assert figures and all("-nominal-" in figure for figure in figures), figures
     assert "fig-ec-nominal-plain-ctc" in figures and "fig-ec-nominal-neural-ctc" in figures
     assert not any(figure.endswith(("-nnc", "-tnc")) for figure in figures)
-    refused = panc_process("report", str(short_run), "--case", "nope-*", "--out", str(tmp_path))
+    refused = panc_here("report", str(short_run), "--case", "nope-*", "--out", str(tmp_path))
     assert refused.returncode == 2
     assert "no case of" in refused.stderr and "nominal-plain-ctc" in refused.stderr
 
@@ -96,7 +96,7 @@ def test_progress_says_where_an_early_stop_left_a_case(tmp_path: Path) -> None:
     example = Path(__file__).resolve().parent.parent / "examples" / "singular-stop.yaml"
     text = example.read_text().replace("knc: [plain, neural]", "knc: [plain]")
     (tmp_path / "one.yaml").write_text(text)
-    done = panc_process("run", str(tmp_path / "one.yaml"), "--results-dir", str(tmp_path))
+    done = panc_here("run", str(tmp_path / "one.yaml"), "--results-dir", str(tmp_path))
     assert done.returncode == 1
     err = " ".join(done.stderr.split())
     assert "singular at t = 0.166 s" in err
@@ -105,7 +105,7 @@ def test_progress_says_where_an_early_stop_left_a_case(tmp_path: Path) -> None:
 
 def test_a_run_shorter_than_its_tail_window_says_so(tmp_path: Path) -> None:
     (tmp_path / "short.yaml").write_text(short_text(2.0))
-    done = panc_process("run", str(tmp_path / "short.yaml"), "--results-dir", str(tmp_path))
+    done = panc_here("run", str(tmp_path / "short.yaml"), "--results-dir", str(tmp_path))
     assert done.returncode == 0, done.stderr
     err = " ".join(done.stderr.split())
     assert "12 cases ran for less than the tail window (25 s)" in err
@@ -124,7 +124,7 @@ def test_a_run_of_some_cases_says_so_and_latest_stays_the_whole_run(
     whole = results / short_run.name
     whole.write_bytes(short_run.read_bytes())
     (tmp_path / "e.yaml").write_text(short_text(0.5))
-    done = panc_process(
+    done = panc_here(
         "run", str(tmp_path / "e.yaml"), "--results-dir", str(results), "--only", "*-tnc"
     )
     assert done.returncode == 0, done.stderr
@@ -132,24 +132,24 @@ def test_a_run_of_some_cases_says_so_and_latest_stays_the_whole_run(
     assert subset.name.endswith("-short-only-tnc.h5")
     with h5py.File(subset, "r", locking=False) as file:
         assert file.attrs["selection"] == "*-tnc" and file.attrs["run_name"] == "short-only-tnc"
-    cases = panc_process("query", "cases", "--results-dir", str(results), "--format", "csv")
+    cases = panc_here("query", "cases", "--results-dir", str(results), "--format", "csv")
     assert cases.returncode == 0 and len(cases.stdout.strip().splitlines()) == 13
-    claims = panc_process("claims", "--results-dir", str(results), "--format", "json")
+    claims = panc_here("claims", "--results-dir", str(results), "--format", "json")
     assert '"not applicable"' not in claims.stdout.split('"P1"')[1].split("}")[0]
-    named = panc_process(
+    named = panc_here(
         "query", "cases", "latest:short-only-tnc", "--results-dir", str(results), "--format",
         "csv",
     )  # fmt: skip
     assert named.returncode == 0 and len(named.stdout.strip().splitlines()) == 5
-    done = panc_process(
+    done = panc_here(
         "run", str(tmp_path / "e.yaml"), "--results-dir", str(results), "--only",
         "nominal-plain-ctc", "--name", "ks-25",
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().endswith("-ks-25.h5")
-    refused = panc_process("query", "cases", "latest:nope", "--results-dir", str(results))
+    refused = panc_here("query", "cases", "latest:nope", "--results-dir", str(results))
     assert refused.returncode == 2 and "names: " in refused.stderr
-    refused = panc_process("run", str(tmp_path / "e.yaml"), "--name", "a b")
+    refused = panc_here("run", str(tmp_path / "e.yaml"), "--name", "a b")
     assert refused.returncode == 2 and "--name a b" in refused.stderr
 
 
@@ -159,19 +159,19 @@ def test_validate_shows_a_case_and_what_an_edit_changed(tmp_path: Path) -> None:
         "overrides: {disturbed-neural-tnc: {controllers: {tnc: {Ks: [25.0, 12.0]}}}}",
     )
     (tmp_path / "ks.yaml").write_text(edited)
-    done = panc_process("validate", str(tmp_path / "ks.yaml"), "--changes")
+    done = panc_here("validate", str(tmp_path / "ks.yaml"), "--changes")
     assert done.returncode == 0, done.stderr
     blocks = done.stdout.split("\n")
     assert "disturbed-neural-tnc: 2 changes from the paper" in blocks
     assert "  controllers.tnc.Ks: [25.0, 12.0] (paper: [20.0, 12.0])" in blocks
     assert "nominal-plain-ctc: 1 change from the paper" in blocks
     assert "  simulation.duration: 5.0 (paper: 125.66370614359172)" in blocks
-    shown = panc_process("validate", str(tmp_path / "ks.yaml"), "--show", "disturbed-neural-tnc")
+    shown = panc_here("validate", str(tmp_path / "ks.yaml"), "--show", "disturbed-neural-tnc")
     assert shown.returncode == 0, shown.stderr
     resolved = yaml.safe_load(shown.stdout)
     assert resolved["controllers"]["tnc"]["Ks"] == [25.0, 12.0]
     assert resolved["simulation"]["duration"] == 5.0 and resolved["robot"]["mass"] == 22.9644
-    refused = panc_process("validate", str(tmp_path / "ks.yaml"), "--show", "disturbed-neural-tnk")
+    refused = panc_here("validate", str(tmp_path / "ks.yaml"), "--show", "disturbed-neural-tnk")
     assert refused.returncode == 2
     assert 'did you mean "disturbed-neural-tnc"?' in " ".join(refused.stderr.split())
 
@@ -182,12 +182,12 @@ def test_export_refuses_what_it_cannot_write_and_writes_nothing(
     (tmp_path / "taken.csv").mkdir()
     (tmp_path / "a-file").write_text("")
     for out in (tmp_path / "taken.csv", tmp_path / "a-file" / "x.csv"):
-        refused = panc_process(
+        refused = panc_here(
             "export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(out)
         )
         assert refused.returncode == 2, refused.stderr
         assert str(out.parent) in refused.stderr and "Traceback" not in refused.stderr
-    window = panc_process(
+    window = panc_here(
         "query", "signal", str(short_run), "--case", "nominal-plain-ctc", "--signal", "q",
         "--from", "2", "--to", "1",
     )  # fmt: skip
@@ -197,7 +197,7 @@ def test_export_refuses_what_it_cannot_write_and_writes_nothing(
 
 def test_validate_changes_shows_a_relative_start_whole(tmp_path: Path) -> None:
     (tmp_path / "e.yaml").write_text(short_text(1.0))
-    done = panc_process(
+    done = panc_here(
         "validate", str(tmp_path / "e.yaml"), "--changes", "--set",
         "robot.q0={relative: [0.2, -0.3, 0.5836]}",
     )  # fmt: skip
