@@ -16,12 +16,13 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PANC, PAPER, ROOT, panc_process, short_text, write_run
-from dask_cluster import OTHER_VERSION, WITHOUT_PANC, Cluster, free_port
+from conftest import PANC, PAPER, ROOT, panc_process, run_main, short_text, write_run
+from dask_cluster import OTHER_VERSION, START_SECONDS, WITHOUT_PANC, Cluster, free_port
 from rich.console import Console
 from test_reliability_crash import assert_same_case, assert_same_run
 from test_study import SMALL
@@ -34,9 +35,10 @@ from panc_cli.store import PARTIAL, ResultsFile
 QUIET = Console(stderr=True, quiet=True)
 # Seconds a `panc run` of this module may take before the test fails instead of hanging.
 RUN_SECONDS = 180
-# Extra cases of 100 s, three kinds in turn, each its own start: on one thread a batch of a
-# few takes about a second, so that a kill lands inside one.
-MANY_CASES, MANY_DURATION = 40, 100.0
+# Extra cases of 40 s, three kinds in turn, each its own start: on one thread a batch of a
+# few takes about a second, so that a kill lands inside one. A row every 40 steps: 1000 rows,
+# so that a case's signals are about 320 kB on disk (`written_bytes`).
+MANY_CASES, MANY_DURATION, MANY_RECORD_EVERY = 40, 40.0, 40
 KINDS = (
     ("nominal", "plain", "ctc"),
     ("disturbed", "neural", "tnc"),
@@ -48,7 +50,7 @@ def many_text() -> str:
     """An experiment of one grid case and MANY_CASES extra cases."""
     lines = [
         "name: many",
-        f"simulation: {{duration: {MANY_DURATION}, record_every: 100}}",
+        f"simulation: {{duration: {MANY_DURATION}, record_every: {MANY_RECORD_EVERY}}}",
         "grid: {scenario: [disturbed], knc: [neural], torque: [tnc]}",
         "cases:",
     ]
@@ -78,6 +80,16 @@ def short(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     (folder / "short.yaml").write_text(short_text(2.0))
     reference = write_run(parse_experiment(short_text(2.0), "short.yaml"), folder / "local")
     return folder / "short.yaml", reference
+
+
+@pytest.fixture(scope="module")
+def two_workers(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Cluster]:
+    """A scheduler and two workers of one thread, for the tests that leave it whole: a
+    worker killed comes back, started again by its nanny. Each test waits for both."""
+    with Cluster(tmp_path_factory.mktemp("cluster")) as cluster:
+        cluster.add_worker()
+        cluster.add_worker()
+        yield cluster
 
 
 def the_file(results_dir: Path, pattern: str = "*.h5") -> Path:
@@ -187,25 +199,24 @@ def test_the_readme_commands_run_on_loopback(tmp_path: Path, short: tuple[Path, 
 
 
 def test_a_worker_killed_during_a_batch_its_batch_runs_again_elsewhere(
-    tmp_path: Path, many: tuple[Path, Path]
+    tmp_path: Path, many: tuple[Path, Path], two_workers: Cluster
 ) -> None:
     experiments, reference = many
     results_dir = tmp_path / "results"
-    with Cluster(tmp_path) as cluster:
-        cluster.add_worker()
-        cluster.add_worker()
-        process = subprocess.Popen(
-            [*PANC, "run", str(experiments), "--executor", "dask", "--scheduler",
-             cluster.address, "--results-dir", str(results_dir)],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        )  # fmt: skip
-        victim, pid = sorted(cluster.worker_pids().items())[0]
-        wait_for(lambda: finished_in(results_dir) > 0, 60, "a finished batch")
-        # A batch takes about a second; the kill follows the look at once.
-        wait_for(lambda: cluster.client.processing([victim])[victim], 60, "a batch on it")
-        os.kill(pid, signal.SIGKILL)
-        kept = finished_in(results_dir)
-        out, err = process.communicate(timeout=RUN_SECONDS)
+    cluster = two_workers
+    cluster.client.wait_for_workers(2, timeout=START_SECONDS)
+    process = subprocess.Popen(
+        [*PANC, "run", str(experiments), "--executor", "dask", "--scheduler",
+         cluster.address, "--results-dir", str(results_dir)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    victim, pid = sorted(cluster.worker_pids().items())[0]
+    wait_for(lambda: finished_in(results_dir) > 0, 60, "a finished batch")
+    # A batch takes about a second; the kill follows the look at once.
+    wait_for(lambda: cluster.client.processing([victim])[victim], 60, "a batch on it")
+    os.kill(pid, signal.SIGKILL)
+    kept = finished_in(results_dir)
+    out, err = process.communicate(timeout=RUN_SECONDS)
     assert process.returncode == 0, err
     print(f"worker killed with {kept} of {MANY_CASES + 1} cases written")
     assert kept < MANY_CASES + 1
@@ -213,34 +224,34 @@ def test_a_worker_killed_during_a_batch_its_batch_runs_again_elsewhere(
 
 
 def test_the_client_killed_its_partial_file_resumes_with_either_executor(
-    tmp_path: Path, many: tuple[Path, Path]
+    tmp_path: Path, many: tuple[Path, Path], two_workers: Cluster
 ) -> None:
     experiments, reference = many
     results_dir = tmp_path / "results"
-    with Cluster(tmp_path) as cluster:
-        cluster.add_worker(threads=2)
-        dask = ["--executor", "dask", "--scheduler", cluster.address]
-        process = subprocess.Popen(
-            [*PANC, "run", str(experiments), *dask, "--results-dir", str(results_dir)],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    cluster = two_workers
+    cluster.client.wait_for_workers(2, timeout=START_SECONDS)
+    dask = ["--executor", "dask", "--scheduler", cluster.address]
+    process = subprocess.Popen(
+        [*PANC, "run", str(experiments), *dask, "--results-dir", str(results_dir)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    wait_for(lambda: finished_in(results_dir) > 0, 60, "a finished batch")
+    partial = the_file(results_dir, "*" + PARTIAL)
+    process.send_signal(signal.SIGKILL)
+    assert process.wait(timeout=30) == -signal.SIGKILL
+    with ResultsFile(partial) as kept:
+        assert kept.attrs["status"] == "running"  # killed: no time to close it
+        assert 0 < len(kept.case_ids()) < MANY_CASES + 1
+    other = tmp_path / "other"
+    other.mkdir()
+    shutil.copy(partial, other / partial.name)
+    for executor, folder in (([], results_dir), (dask, other)):
+        done = panc_process(
+            "run", str(experiments), *executor, "--results-dir", str(folder),
+            "--resume", str(folder / partial.name), timeout=RUN_SECONDS,
         )  # fmt: skip
-        wait_for(lambda: finished_in(results_dir) > 0, 60, "a finished batch")
-        partial = the_file(results_dir, "*" + PARTIAL)
-        process.send_signal(signal.SIGKILL)
-        assert process.wait(timeout=30) == -signal.SIGKILL
-        with ResultsFile(partial) as kept:
-            assert kept.attrs["status"] == "running"  # killed: no time to close it
-            assert 0 < len(kept.case_ids()) < MANY_CASES + 1
-        other = tmp_path / "other"
-        other.mkdir()
-        shutil.copy(partial, other / partial.name)
-        for executor, folder in (([], results_dir), (dask, other)):
-            done = panc_process(
-                "run", str(experiments), *executor, "--results-dir", str(folder),
-                "--resume", str(folder / partial.name), timeout=RUN_SECONDS,
-            )  # fmt: skip
-            assert done.returncode == 0, done.stderr
-            assert_same_run(Path(done.stdout.strip().splitlines()[-1]), reference)
+        assert done.returncode == 0, done.stderr
+        assert_same_run(Path(done.stdout.strip().splitlines()[-1]), reference)
 
 
 def test_ctrl_c_with_a_local_cluster_keeps_the_finished_batches_and_resumes(
@@ -256,13 +267,14 @@ def test_sigterm_with_a_local_cluster_keeps_the_finished_batches_and_resumes(
 
 
 def stop_a_local_cluster_run(tmp_path: Path, many: tuple[Path, Path], signum: int) -> None:
-    """`signum` to a real `panc run` on a LocalCluster once a case is on disk: exit 130,
-    its finished batches kept, and the printed command resumes it."""
+    """`signum` to a real `panc run` on a LocalCluster (of one worker: the stop does not
+    depend on how many) once a case is on disk: exit 130, its finished batches kept, and
+    the printed command resumes it."""
     experiments, reference = many
     results_dir = tmp_path / "results"
     process = subprocess.Popen(
-        [*PANC, "run", str(experiments), "--executor", "dask", "--results-dir",
-         str(results_dir)],
+        [*PANC, "run", str(experiments), "--jobs", "1", "--executor", "dask",
+         "--results-dir", str(results_dir)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     # A case's signals (about 320 kB) on disk: its size tells, where reading a file that
@@ -275,7 +287,7 @@ def stop_a_local_cluster_run(tmp_path: Path, many: tuple[Path, Path], signum: in
     assert process.returncode == 130, err
     assert time.monotonic() - sent < 15  # s: the cluster's shutdown included
     assert "Traceback" not in err
-    command = f"panc run {experiments} --executor dask --resume {partial}"
+    command = f"panc run {experiments} --jobs 1 --executor dask --resume {partial}"
     assert command in err.replace("\n", "")
     with ResultsFile(partial) as kept:
         assert kept.attrs["status"] == "incomplete"
@@ -307,9 +319,9 @@ def test_a_second_ctrl_c_leaves_the_local_cluster_without_waiting(
 ) -> None:
     experiments, _ = many
     results_dir = tmp_path / "results"
-    process = subprocess.Popen(
-        [*PANC, "run", str(experiments), "--executor", "dask", "--results-dir",
-         str(results_dir)],
+    process = subprocess.Popen(  # on a LocalCluster of one worker, as above
+        [*PANC, "run", str(experiments), "--jobs", "1", "--executor", "dask",
+         "--results-dir", str(results_dir)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     said: list[str] = []
@@ -336,39 +348,35 @@ def test_a_second_ctrl_c_leaves_the_local_cluster_without_waiting(
     ["not a url", "tcp://127.0.0.1", "127.0.0.1:8786", "tcp://a host:8786"],
 )
 def test_a_malformed_scheduler_address_is_refused_before_connecting(
-    tmp_path: Path, address: str
+    tmp_path: Path,
+    address: str,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
 ) -> None:
     (tmp_path / "short.yaml").write_text(short_text(0.1))
+    run = ["run", str(tmp_path / "short.yaml"), "--executor", "dask"]
+    results = ["--results-dir", str(tmp_path / "results")]
+    said = "not a Dask scheduler address; give it as tcp://HOST:PORT"
+    # --scheduler: refused before Dask is loaded, here, where importing it fails (the
+    # refusal would then be another one, that Dask is missing).
+    with monkeypatch.context() as no_dask:
+        no_dask.setitem(sys.modules, "distributed", None)
+        code = run_main([*run, "--scheduler", address, *results], monkeypatch)
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.startswith(f"--scheduler {address!r}") and said in err, err
+    assert "Traceback" not in err
+    assert not (tmp_path / "results").exists()  # nothing written
+    # --scheduler-file: Dask loaded first, so a real process, which ends without a word
+    # from Dask's threads at exit.
     scheduler_file = tmp_path / "scheduler.json"
     scheduler_file.write_text(json.dumps({"type": "Scheduler", "address": address}))
-    for where, option in (
-        (["--scheduler", address], f"--scheduler {address!r}"),
-        (["--scheduler-file", str(scheduler_file)], f"--scheduler-file {scheduler_file}"),
-    ):
-        done = subprocess.run(
-            [sys.executable, "-c", NO_DASK_IMPORTED, "run", str(tmp_path / "short.yaml"),
-             "--executor", "dask", *where, "--results-dir", str(tmp_path / "results")],
-            capture_output=True, text=True, timeout=60, check=False,
-        )  # fmt: skip
-        assert done.returncode == 2, done.stderr
-        assert done.stderr.startswith(option), done.stderr
-        assert "not a Dask scheduler address; give it as tcp://HOST:PORT" in done.stderr
-        assert "Traceback" not in done.stderr and "Exception ignored" not in done.stderr
-        if where[0] == "--scheduler":  # refused before the experiment or Dask are loaded
-            assert done.stdout.strip() == "distributed imported: False"
-        assert not (tmp_path / "results").exists()  # nothing written
-
-
-# `panc ARGS`, then whether it imported Dask's distributed (to reach a scheduler).
-NO_DASK_IMPORTED = """
-import sys
-from panc_cli.cli import main
-sys.argv = ["panc", *sys.argv[1:]]
-try:
-    main()
-finally:
-    print("distributed imported:", "distributed" in sys.modules)
-"""
+    done = panc_process(*run, "--scheduler-file", str(scheduler_file), *results, timeout=60)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.startswith(f"--scheduler-file {scheduler_file}"), done.stderr
+    assert said in done.stderr
+    assert "Traceback" not in done.stderr and "Exception ignored" not in done.stderr
+    assert not (tmp_path / "results").exists()  # nothing written
 
 
 def _run_until_a_batch_is_written(
@@ -415,25 +423,33 @@ def test_a_scheduler_lost_mid_run_keeps_the_finished_batches_and_resumes(
     assert_same_run(Path(done.stdout.strip().splitlines()[-1]), reference)
 
 
-def test_no_scheduler_at_the_address_exits_2_within_10_s(tmp_path: Path) -> None:
+def test_no_scheduler_at_the_address_exits_2_within_10_s(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     (tmp_path / "short.yaml").write_text(short_text(0.1))
     address = f"tcp://127.0.0.1:{free_port()}"
     scheduler_file = tmp_path / "scheduler.json"
     scheduler_file.write_text(f'{{"type": "Scheduler", "address": "{address}"}}')
     missing = tmp_path / "missing.json"
-    for where, said in (
-        (["--scheduler", address], f"no Dask scheduler answered at {address} within"),
+    run = ["run", str(tmp_path / "short.yaml"), "--executor", "dask"]
+    results = ["--results-dir", str(tmp_path / "results")]
+    started = time.monotonic()  # a real process for the address, as a user gives it
+    done = panc_process(*run, "--scheduler", address, *results, timeout=60)
+    assert time.monotonic() - started < 10  # s, process start included
+    assert done.returncode == 2, done.stderr
+    said = f"no Dask scheduler answered at {address} within"
+    assert said in done.stderr and "Traceback" not in done.stderr
+    assert not (tmp_path / "results").exists()  # nothing written
+    for where, said in (  # the same command in this process, from a scheduler file
         (["--scheduler-file", str(scheduler_file)], f"{address} (from --scheduler-file "),
         (["--scheduler-file", str(missing)], f"--scheduler-file {missing}: no such file"),
     ):
         started = time.monotonic()
-        done = panc_process(
-            "run", str(tmp_path / "short.yaml"), "--executor", "dask", *where,
-            "--results-dir", str(tmp_path / "results"), timeout=60,
-        )  # fmt: skip
-        assert time.monotonic() - started < 10  # s, process start included
-        assert done.returncode == 2, done.stderr
-        assert said in done.stderr and "Traceback" not in done.stderr
+        code = run_main([*run, *where, *results], monkeypatch)
+        assert time.monotonic() - started < 10  # s
+        err = capsys.readouterr().err
+        assert code == 2, err
+        assert said in err and "Traceback" not in err
         assert not (tmp_path / "results").exists()  # nothing written
 
 
@@ -479,7 +495,9 @@ def test_a_worker_with_another_version_joining_late_stops_the_run_at_exit_3(
             assert_same_case(kept, want, case_id)
 
 
-def test_options_that_do_not_go_together_are_refused(tmp_path: Path) -> None:
+def test_options_that_do_not_go_together_are_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     (tmp_path / "short.yaml").write_text(short_text(0.1))
     for options, said in (
         (["--scheduler", "tcp://127.0.0.1:1"], "--scheduler needs --executor dask"),
@@ -489,9 +507,10 @@ def test_options_that_do_not_go_together_are_refused(tmp_path: Path) -> None:
         (["--executor", "dask", "--scheduler", "tcp://a:1", "--jobs", "2"],
          "leave --jobs out"),
     ):  # fmt: skip
-        done = panc_process("run", str(tmp_path / "short.yaml"), *options, timeout=60)
-        assert done.returncode == 2, (options, done.stderr)
-        assert said in done.stderr and "Traceback" not in done.stderr
+        code = run_main(["run", str(tmp_path / "short.yaml"), *options], monkeypatch)
+        err = capsys.readouterr().err
+        assert code == 2, (options, err)
+        assert said in err and "Traceback" not in err
     with pytest.raises(ClusterRefused):
         DaskExecutor("tcp://a:1", Path("f"))
 
