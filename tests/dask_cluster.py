@@ -60,15 +60,18 @@ class Cluster:
         self.processes.append(process)
         return process
 
-    def add_worker(self, prelude: str = "", threads: int = 1) -> subprocess.Popen[bytes]:
-        """Start a worker of `threads` threads and wait until the scheduler has it."""
+    def add_worker(
+        self, prelude: str = "", threads: int = 1, nanny: bool = False
+    ) -> subprocess.Popen[bytes]:
+        """Start a worker of `threads` threads and wait until the scheduler has it; with
+        `nanny` (not with a `prelude`), a nanny process that starts it again if it dies."""
         count = len(self.client.nthreads())
         arguments = [self.address, "--nthreads", str(threads), "--no-dashboard"]
         if prelude:
             code = WORKER_WITH_PRELUDE.format(prelude=prelude)
             command = [sys.executable, "-c", code, *arguments, "--no-nanny"]
         else:
-            command = [DASK, "worker", *arguments]
+            command = [DASK, "worker", *arguments, "--nanny" if nanny else "--no-nanny"]
         process = self._start(command, f"worker-{len(self.processes)}")
         self.client.wait_for_workers(count + 1, timeout=START_SECONDS)
         return process

@@ -36,8 +36,8 @@ QUIET = Console(stderr=True, quiet=True)
 # Seconds a `panc run` of this module may take before the test fails instead of hanging.
 RUN_SECONDS = 180
 # Extra cases of 40 s, three kinds in turn, each its own start: on one thread a batch of a
-# few takes about a second, so that a kill lands inside one. A row every 40 steps: 1000 rows,
-# so that a case's signals are about 320 kB on disk (`written_bytes`).
+# few takes tenths of a second, so that a kill that follows a look at once lands inside one.
+# A row every 40 steps: 1000 rows, so that a case's signals are about 320 kB on disk.
 MANY_CASES, MANY_DURATION, MANY_RECORD_EVERY = 40, 40.0, 40
 KINDS = (
     ("nominal", "plain", "ctc"),
@@ -87,8 +87,8 @@ def two_workers(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Cluster]:
     """A scheduler and two workers of one thread, for the tests that leave it whole: a
     worker killed comes back, started again by its nanny. Each test waits for both."""
     with Cluster(tmp_path_factory.mktemp("cluster")) as cluster:
-        cluster.add_worker()
-        cluster.add_worker()
+        cluster.add_worker(nanny=True)
+        cluster.add_worker(nanny=True)
         yield cluster
 
 
@@ -212,7 +212,7 @@ def test_a_worker_killed_during_a_batch_its_batch_runs_again_elsewhere(
     )  # fmt: skip
     victim, pid = sorted(cluster.worker_pids().items())[0]
     wait_for(lambda: finished_in(results_dir) > 0, 60, "a finished batch")
-    # A batch takes about a second; the kill follows the look at once.
+    # A batch takes tenths of a second; the kill follows the look at once.
     wait_for(lambda: cluster.client.processing([victim])[victim], 60, "a batch on it")
     os.kill(pid, signal.SIGKILL)
     kept = finished_in(results_dir)
@@ -319,9 +319,9 @@ def test_a_second_ctrl_c_leaves_the_local_cluster_without_waiting(
 ) -> None:
     experiments, _ = many
     results_dir = tmp_path / "results"
-    process = subprocess.Popen(  # on a LocalCluster of one worker, as above
-        [*PANC, "run", str(experiments), "--jobs", "1", "--executor", "dask",
-         "--results-dir", str(results_dir)],
+    process = subprocess.Popen(
+        [*PANC, "run", str(experiments), "--executor", "dask", "--results-dir",
+         str(results_dir)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     said: list[str] = []
@@ -336,7 +336,7 @@ def test_a_second_ctrl_c_leaves_the_local_cluster_without_waiting(
     assert process.wait(timeout=60) == 130
     reader.join(timeout=60)
     err = "".join(said)
-    assert "Traceback" not in err and "aborted" not in err
+    assert "Traceback" not in err and "aborted" not in err, err
     assert f"--executor dask --resume {partial}" in err.replace("\n", "")
     with ResultsFile(partial) as kept:
         assert kept.attrs["status"] == "incomplete"
