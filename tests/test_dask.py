@@ -39,6 +39,8 @@ RUN_SECONDS = 180
 # few takes tenths of a second, so that a kill that follows a look at once lands inside one.
 # A row every 40 steps: 1000 rows, so that a case's signals are about 320 kB on disk.
 MANY_CASES, MANY_DURATION, MANY_RECORD_EVERY = 40, 40.0, 40
+# For a worker that joins a run: cases of 100 s, so that the run outlasts the worker's start.
+LONG_DURATION, LONG_RECORD_EVERY = 100.0, 100
 KINDS = (
     ("nominal", "plain", "ctc"),
     ("disturbed", "neural", "tnc"),
@@ -46,11 +48,11 @@ KINDS = (
 )
 
 
-def many_text() -> str:
-    """An experiment of one grid case and MANY_CASES extra cases."""
+def many_text(duration: float = MANY_DURATION, record_every: int = MANY_RECORD_EVERY) -> str:
+    """An experiment of one grid case and MANY_CASES extra cases of `duration` seconds."""
     lines = [
         "name: many",
-        f"simulation: {{duration: {MANY_DURATION}, record_every: {MANY_RECORD_EVERY}}}",
+        f"simulation: {{duration: {duration}, record_every: {record_every}}}",
         "grid: {scenario: [disturbed], knc: [neural], torque: [tnc]}",
         "cases:",
     ]
@@ -64,13 +66,23 @@ def many_text() -> str:
     return "\n".join(lines) + "\n"
 
 
+def _file_and_reference(folder: Path, text: str) -> tuple[Path, Path]:
+    """`text` as folder/many.yaml, and its run by the local executor."""
+    (folder / "many.yaml").write_text(text)
+    return folder / "many.yaml", write_run(parse_experiment(text, "many.yaml"), folder / "local")
+
+
 @pytest.fixture(scope="module")
 def many(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """The many-case file, and its run by the local executor."""
-    folder = tmp_path_factory.mktemp("many")
-    (folder / "many.yaml").write_text(many_text())
-    reference = write_run(parse_experiment(many_text(), "many.yaml"), folder / "local")
-    return folder / "many.yaml", reference
+    return _file_and_reference(tmp_path_factory.mktemp("many"), many_text())
+
+
+@pytest.fixture(scope="module")
+def many_long(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """The many-case file with cases of LONG_DURATION, and its local run."""
+    text = many_text(LONG_DURATION, LONG_RECORD_EVERY)
+    return _file_and_reference(tmp_path_factory.mktemp("many-long"), text)
 
 
 @pytest.fixture(scope="module")
@@ -477,9 +489,9 @@ def test_a_worker_unfit_for_panc_exits_3_naming_it(
 
 
 def test_a_worker_with_another_version_joining_late_stops_the_run_at_exit_3(
-    tmp_path: Path, many: tuple[Path, Path]
+    tmp_path: Path, many_long: tuple[Path, Path]
 ) -> None:
-    experiments, reference = many
+    experiments, reference = many_long
     results_dir = tmp_path / "results"
     with Cluster(tmp_path) as cluster:
         cluster.add_worker()
