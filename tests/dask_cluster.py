@@ -60,13 +60,11 @@ class Cluster:
         self.processes.append(process)
         return process
 
-    def add_worker(
-        self, prelude: str = "", threads: int = 1, nanny: bool = False
-    ) -> subprocess.Popen[bytes]:
-        """Start a worker of `threads` threads and wait until the scheduler has it; with
-        `nanny` (not with a `prelude`), a nanny process that starts it again if it dies."""
+    def add_worker(self, prelude: str = "", nanny: bool = False) -> subprocess.Popen[bytes]:
+        """Start a worker of one thread and wait until the scheduler has it; with `nanny`
+        (not with a `prelude`), a nanny process that starts it again if it dies."""
         count = len(self.client.nthreads())
-        arguments = [self.address, "--nthreads", str(threads), "--no-dashboard"]
+        arguments = [self.address, "--nthreads", "1", "--no-dashboard"]
         if prelude:
             code = WORKER_WITH_PRELUDE.format(prelude=prelude)
             command = [sys.executable, "-c", code, *arguments, "--no-nanny"]
