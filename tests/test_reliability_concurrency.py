@@ -14,9 +14,9 @@ import threading
 import time
 from pathlib import Path
 
-import pytest
 from conftest import PANC, panc_process, short_text
-from test_reliability_crash import CRASH_YAML, assert_same_case, finished_now, panc_here
+from entry import panc_here
+from test_reliability_crash import CRASH_YAML, assert_same_case, finished_now
 
 from panc_cli.config import parse_experiment
 from panc_cli.store import PARTIAL, ResultsFile, RunWriter, reserve_run_id, utc_now
@@ -98,10 +98,7 @@ def test_a_partial_has_one_writer(tmp_path: Path) -> None:
 def test_readers_read_finished_files_while_a_run_writes(
     tmp_path: Path,
     short_run: Path,
-    monkeypatch: pytest.MonkeyPatch,
-    capsys: pytest.CaptureFixture[str],
 ) -> None:
-    here = {"monkeypatch": monkeypatch, "capsys": capsys}
     results = tmp_path / "results"
     results.mkdir()
     finished = results / short_run.name
@@ -135,17 +132,17 @@ def test_readers_read_finished_files_while_a_run_writes(
                         assert_same_case(got, want, case_id)
         # `latest` is the newest finished run, never the one being written
         # The readers in this process: another process than the writer, as a user's.
-        cases = panc_here("query", "cases", "--results-dir", str(results), **here)
+        cases = panc_here("query", "cases", "--results-dir", str(results))
         assert cases.returncode == 0, cases.stderr
         assert f"cases of {finished.name[:-3]}" in cases.stdout
         ids = re.findall(r"(?:nominal|disturbed)-(?:plain|neural)-[a-z]{3}", cases.stdout)
         assert len(set(ids)) == 12
-        metrics = panc_here("query", "metrics", str(finished), "--format", "csv", **here)
+        metrics = panc_here("query", "metrics", str(finished), "--format", "csv")
         assert metrics.returncode == 0, metrics.stderr
         assert len(metrics.stdout.strip().splitlines()) == 13  # a header and twelve cases
         assert writer.poll() is None  # the run was writing all along
         out = ("--format", "html", "--out", str(tmp_path / "r"))
-        report = panc_here("report", str(finished), *out, **here)
+        report = panc_here("report", str(finished), *out)
         assert report.returncode == 0, report.stderr
         assert (tmp_path / "r" / "report.html").stat().st_size > 10_000
     finally:

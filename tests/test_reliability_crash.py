@@ -21,7 +21,8 @@ from pathlib import Path
 import numba
 import numpy as np
 import pytest
-from conftest import PANC, run_main, shared_once, short_text, write_run
+from conftest import PANC, shared_once, short_text, write_run
+from entry import panc_here
 from rich.console import Console
 
 from panc_cli.config import Case, Experiment, load_experiment, parse_experiment
@@ -62,18 +63,6 @@ def crash_reference_once(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The crash experiment run once, uninterrupted."""
     return crash_reference_once(tmp_path_factory)
-
-
-def panc_here(
-    *args: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> subprocess.CompletedProcess[str]:
-    """`panc ARGS` through `main()` in this process (`run_main`), its output captured as
-    `panc_process` gives it: for what a command says and its exit code, where no fault
-    of the process itself is under test."""
-    capsys.readouterr()  # what came before is not this command's
-    code = run_main(list(args), monkeypatch)
-    out, err = capsys.readouterr()
-    return subprocess.CompletedProcess(["panc", *args], code, out, err)
 
 
 def assert_same_case(got: ResultsFile, want: ResultsFile, case_id: str) -> None:
@@ -303,9 +292,7 @@ def test_sigkill_inside_the_writer_then_resume(
     assert_same_run(next((tmp_path / "kill-none" / "results").glob("*.h5")), reference)
 
 
-def test_resume_refuses_when_the_experiment_changed(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_resume_refuses_when_the_experiment_changed(tmp_path: Path) -> None:
     experiment = crash_experiment()
     writer = RunWriter.create(tmp_path, experiment, utc_now())
     writer.write_case(*record(run_batch([experiment.cases[0]])[0]))
@@ -324,14 +311,7 @@ def test_resume_refuses_when_the_experiment_changed(
             resume=str(partial),
             console=QUIET,
         )
-    cli = panc_here(
-        "run",
-        str(tmp_path / "changed.yaml"),
-        "--resume",
-        str(partial),
-        monkeypatch=monkeypatch,
-        capsys=capsys,
-    )
+    cli = panc_here("run", str(tmp_path / "changed.yaml"), "--resume", str(partial))
     assert cli.returncode == 2, cli.stderr
     assert "experiment changed" in cli.stderr and "Traceback" not in cli.stderr
     assert partial.read_bytes() == before  # refused: the file is untouched
@@ -357,27 +337,21 @@ def long_reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_ctrl_c_stops_within_a_second_and_prints_the_resume_command(
     tmp_path: Path,
     long_reference: Path,
-    monkeypatch: pytest.MonkeyPatch,
-    capsys: pytest.CaptureFixture[str],
 ) -> None:
-    stop_a_long_run(tmp_path, long_reference, signal.SIGINT, monkeypatch, capsys)
+    stop_a_long_run(tmp_path, long_reference, signal.SIGINT)
 
 
 def test_sigterm_stops_a_run_as_ctrl_c_does(
     tmp_path: Path,
     long_reference: Path,
-    monkeypatch: pytest.MonkeyPatch,
-    capsys: pytest.CaptureFixture[str],
 ) -> None:
-    stop_a_long_run(tmp_path, long_reference, signal.SIGTERM, monkeypatch, capsys)
+    stop_a_long_run(tmp_path, long_reference, signal.SIGTERM)
 
 
 def stop_a_long_run(
     tmp_path: Path,
     reference: Path,
     signum: int,
-    monkeypatch: pytest.MonkeyPatch,
-    capsys: pytest.CaptureFixture[str],
 ) -> None:
     """`signum` to a real `panc run` once its first batch is on disk: it stops within a
     second, exit 130, its finished cases kept, and the printed command (through `main()`
@@ -416,7 +390,7 @@ def stop_a_long_run(
     with ResultsFile(partial) as got:
         assert got.attrs["status"] == "incomplete"
         assert len(got.case_ids()) == 2  # the second batch's results dropped
-    done = panc_here(*command.split()[1:], monkeypatch=monkeypatch, capsys=capsys)
+    done = panc_here(*command.split()[1:])
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().splitlines()[-1] == str(partial)[: -len(PARTIAL)]
     assert_same_run(Path(done.stdout.strip().splitlines()[-1]), reference)
@@ -452,8 +426,6 @@ SIGNAL_IN_A_CALLBACK = textwrap.dedent(
 def test_a_signal_inside_a_weakref_callback_still_stops_the_run(
     tmp_path: Path,
     reference: Path,
-    monkeypatch: pytest.MonkeyPatch,
-    capsys: pytest.CaptureFixture[str],
 ) -> None:
     experiments = tmp_path / "crash.yaml"
     experiments.write_text(CRASH_YAML)
@@ -471,7 +443,7 @@ def test_a_signal_inside_a_weakref_callback_still_stops_the_run(
     with ResultsFile(partial) as kept:
         assert kept.attrs["status"] == "incomplete"
         assert len(kept.case_ids()) == 2  # stopped at the check after the second case
-    resumed = panc_here(*command.split()[1:], monkeypatch=monkeypatch, capsys=capsys)
+    resumed = panc_here(*command.split()[1:])
     assert resumed.returncode == 0, resumed.stderr
     assert_same_run(Path(resumed.stdout.strip().splitlines()[-1]), reference)
 

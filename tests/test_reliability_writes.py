@@ -29,7 +29,8 @@ import h5py
 import numpy as np
 import pytest
 from conftest import PANC, PAPER, panc_process, short_text, write_run
-from test_reliability_crash import CRASH_YAML, crash_reference_once, panc_here
+from entry import panc_here
+from test_reliability_crash import CRASH_YAML, crash_reference_once
 
 from panc_cli.config import parse_experiment
 from panc_cli.store import PARTIAL, ResultsFile, RunWriter, utc_now
@@ -87,9 +88,7 @@ def one_line(text: str) -> str:
 # --- item 2: the resolved experiment -------------------------------------------------
 
 
-def test_a_run_records_its_resolved_experiment_beside_the_file(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_a_run_records_its_resolved_experiment_beside_the_file(tmp_path: Path) -> None:
     experiments = tmp_path / "short.yaml"
     experiments.write_text(short_text(0.2))
     done = panc_here(
@@ -101,8 +100,6 @@ def test_a_run_records_its_resolved_experiment_beside_the_file(
         "nominal-plain-ctc",
         "--results-dir",
         str(tmp_path / "results"),
-        monkeypatch=monkeypatch,
-        capsys=capsys,
     )
     assert done.returncode == 0, done.stderr
     with ResultsFile(done.stdout.strip().splitlines()[-1]) as run:
@@ -134,16 +131,14 @@ def interrupted_run(
     return writer.close("incomplete")
 
 
-def test_a_study_is_not_resumed_into_the_paper_runs_file(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_a_study_is_not_resumed_into_the_paper_runs_file(tmp_path: Path) -> None:
     """The issue's example: `panc run examples/robustness.yaml --resume <paper>.partial`."""
     results = tmp_path / "results"
     partial = interrupted_run(results, PAPER.read_text(), "experiments.yaml")
     before = file_digest(partial)
     study = ROOT / "examples" / "robustness.yaml"
     where = ("--resume", str(partial), "--results-dir", str(results))
-    done = panc_here("run", str(study), *where, monkeypatch=monkeypatch, capsys=capsys)
+    done = panc_here("run", str(study), *where)
     assert done.returncode == 2, done.stderr
     said = one_line(done.stderr)
     assert "Traceback" not in done.stderr
@@ -157,9 +152,8 @@ def test_a_study_is_not_resumed_into_the_paper_runs_file(
 
 
 def test_resume_refuses_another_selection_or_set_and_names_the_right_command(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path,
 ) -> None:
-    here = {"monkeypatch": monkeypatch, "capsys": capsys}
     experiments = tmp_path / "short.yaml"
     experiments.write_text(short_text(0.2))
     results = tmp_path / "results"
@@ -168,7 +162,7 @@ def test_resume_refuses_another_selection_or_set_and_names_the_right_command(
     )
     before = file_digest(partial)
     common = ("--results-dir", str(results), "--resume", str(partial))
-    refused = panc_here("run", str(experiments), "--only", "disturbed-*", *common, **here)
+    refused = panc_here("run", str(experiments), "--only", "disturbed-*", *common)
     assert refused.returncode == 2, refused.stderr
     said = one_line(refused.stderr)
     assert "experiment name" not in said
@@ -180,7 +174,7 @@ def test_resume_refuses_another_selection_or_set_and_names_the_right_command(
     assert f"resume it with: {command}" in said
     assert file_digest(partial) == before
     # The command it names finishes the run.
-    done = panc_here(*shlex.split(command)[1:], "--results-dir", str(results), **here)
+    done = panc_here(*shlex.split(command)[1:], "--results-dir", str(results))
     assert done.returncode == 0, done.stderr
     with ResultsFile(done.stdout.strip().splitlines()[-1]) as run:
         assert run.case_ids() == [c for c in run.case_ids() if c.startswith("nominal-")]
@@ -189,9 +183,8 @@ def test_resume_refuses_another_selection_or_set_and_names_the_right_command(
 
 
 def test_an_older_file_without_its_resolved_experiment_is_compared_by_what_it_has(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path,
 ) -> None:
-    here = {"monkeypatch": monkeypatch, "capsys": capsys}
     experiments = tmp_path / "crash.yaml"
     experiments.write_text(CRASH_YAML)
     results = tmp_path / "results"
@@ -201,13 +194,13 @@ def test_an_older_file_without_its_resolved_experiment_is_compared_by_what_it_ha
             del file.attrs[key]
     before = file_digest(partial)
     common = ("--results-dir", str(results), "--resume", str(partial))
-    refused = panc_here("run", str(experiments), *common, **here)
+    refused = panc_here("run", str(experiments), *common)
     assert refused.returncode == 2, refused.stderr
     said = one_line(refused.stderr)
     assert '--set: ["robot.mass=25"] in the run, [] asked' in said
     assert f"resume it with: panc run {experiments} --set robot.mass=25 --resume" in said
     assert file_digest(partial) == before
-    done = panc_here("run", str(experiments), "--set", "robot.mass=25", *common, **here)
+    done = panc_here("run", str(experiments), "--set", "robot.mass=25", *common)
     assert done.returncode == 0, done.stderr
     with ResultsFile(done.stdout.strip().splitlines()[-1]) as run:
         assert len(run.case_ids()) == 8
@@ -256,12 +249,10 @@ def assert_fault_reported(
     return command
 
 
-def finished_cases(
-    partial: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> dict[str, dict[str, bytes]]:
+def finished_cases(partial: Path) -> dict[str, dict[str, bytes]]:
     """What a `panc query cases` shows of a `.partial` (exit 0, never "damaged"), and the
     raw bytes of every dataset of its finished cases."""
-    listed = panc_here("query", "cases", str(partial), monkeypatch=monkeypatch, capsys=capsys)
+    listed = panc_here("query", "cases", str(partial))
     assert listed.returncode == 0, listed.stderr
     assert "damaged" not in listed.stderr
     kept = {}
@@ -282,10 +273,7 @@ def test_a_file_size_limit_ends_the_run_cleanly_and_a_resume_gives_the_same_run(
     tmp_path: Path,
     crash_reference: Path,
     share: float,
-    monkeypatch: pytest.MonkeyPatch,
-    capsys: pytest.CaptureFixture[str],
 ) -> None:
-    here = {"monkeypatch": monkeypatch, "capsys": capsys}
     experiments = tmp_path / "crash.yaml"
     experiments.write_text(CRASH_YAML)
     results = tmp_path / "results"
@@ -294,17 +282,17 @@ def test_a_file_size_limit_ends_the_run_cleanly_and_a_resume_gives_the_same_run(
     (partial,) = results.glob(f"*{PARTIAL}")
     command = assert_fault_reported(done, partial, "File too large (EFBIG)")
     assert command == f"panc run {experiments} --resume {partial}"
-    kept = finished_cases(partial, **here)
+    kept = finished_cases(partial)
     with ResultsFile(partial) as run:
         assert run.attrs["status"] == "incomplete"
     # Under the same limit, a resume fails the same way and keeps every finished case.
     again = panc_run_limited(limit, *shlex.split(command)[2:])
     assert_fault_reported(again, partial, "File too large (EFBIG)")
-    kept_again = finished_cases(partial, **here)
+    kept_again = finished_cases(partial)
     assert {case: kept_again[case] for case in kept} == kept  # nothing rewritten or cut
     # The limit lifted (this process has none), the resume finishes a run equal to the
     # uninterrupted one.
-    resumed = panc_here(*shlex.split(command)[1:], **here)
+    resumed = panc_here(*shlex.split(command)[1:])
     assert resumed.returncode == 0, resumed.stderr
     final = Path(resumed.stdout.strip().splitlines()[-1])
     assert final == partial.with_name(partial.name[: -len(PARTIAL)])
@@ -340,10 +328,7 @@ def tmpfs(folder: Path, size: str) -> Iterator[Path]:
 
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="mounting a tmpfs needs root (CI runs as root)")
-def test_a_full_disk_ends_the_run_cleanly_and_a_resume_gives_the_same_run(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:
-    here = {"monkeypatch": monkeypatch, "capsys": capsys}
+def test_a_full_disk_ends_the_run_cleanly_and_a_resume_gives_the_same_run(tmp_path: Path) -> None:
     text = short_text(5.0)
     experiments = tmp_path / "short.yaml"
     experiments.write_text(text)
@@ -353,14 +338,14 @@ def test_a_full_disk_ends_the_run_cleanly_and_a_resume_gives_the_same_run(
         done = panc_process("run", str(experiments), "--results-dir", str(disk))
         (partial,) = disk.glob(f"*{PARTIAL}")
         command = assert_fault_reported(done, partial, "No space left on device (ENOSPC)")
-        kept = finished_cases(partial, **here)
+        kept = finished_cases(partial)
         assert 0 < len(kept) < 12
         refused = panc_process(*shlex.split(command)[1:])  # the disk still full
         assert_fault_reported(refused, partial, "No space left on device (ENOSPC)")
-        again = finished_cases(partial, **here)
+        again = finished_cases(partial)
         assert {case: data for case, data in again.items() if case in kept} == kept
         subprocess.run(["mount", "-o", "remount,size=16m", str(disk)], check=True)
-        resumed = panc_here(*shlex.split(command)[1:], **here)
+        resumed = panc_here(*shlex.split(command)[1:])
         assert resumed.returncode == 0, resumed.stderr
         assert_bitwise_equal_runs(Path(resumed.stdout.strip().splitlines()[-1]), reference)
 
@@ -406,7 +391,7 @@ def digest_of_partial(partial: Path) -> str:
 
 
 def test_readers_of_a_partial_being_written_see_finished_cases_never_damage(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path,
 ) -> None:
     experiments = tmp_path / "many.yaml"
     experiments.write_text(MANY_CASES)
@@ -433,8 +418,7 @@ def test_readers_of_a_partial_being_written_see_finished_cases_never_damage(
                         run.signal(case_id, "e")
             # `panc query cases` here too: another process than the writer, as a user's
             listed = panc_here(
-                "query", "cases", str(partial), "--format", "csv", monkeypatch=monkeypatch,
-                capsys=capsys,
+                "query", "cases", str(partial), "--format", "csv"
             )  # fmt: skip
             assert "damaged" not in listed.stderr, listed.stderr
             assert listed.returncode == 0, listed.stderr
@@ -470,12 +454,9 @@ def few_reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]
 def test_a_run_killed_while_writing_its_study_table_is_incomplete_not_damaged(
     tmp_path: Path,
     few_reference: tuple[Path, Path],
-    monkeypatch: pytest.MonkeyPatch,
-    capsys: pytest.CaptureFixture[str],
 ) -> None:
     """A `/study` group half made (no `columns`, written last): the readers say the run is
     incomplete and give the command that finishes it, which does."""
-    here = {"monkeypatch": monkeypatch, "capsys": capsys}
     experiments, reference = few_reference
     results = tmp_path / "results"
     results.mkdir()
@@ -487,14 +468,14 @@ def test_a_run_killed_while_writing_its_study_table_is_incomplete_not_damaged(
         del file["study"].attrs["columns"]
         del file["study/claim_options"]
     for command in (["query", "cases"], ["query", "study"], ["claims"]):
-        done = panc_here(*command, str(partial), **here)
+        done = panc_here(*command, str(partial))
         said = one_line(done.stderr)
         assert done.returncode == 2, done.stderr
         assert "damaged" not in said and "run the experiment again" not in said
         assert f"{partial}: this run is incomplete: it was stopped while it wrote" in said
         assert "its /study table (status running); its finished cases are kept" in said
         assert f"Finish it with: panc run {experiments} --resume {partial}" in said
-    resumed = panc_here("run", str(experiments), "--resume", str(partial), **here)
+    resumed = panc_here("run", str(experiments), "--resume", str(partial))
     assert resumed.returncode == 0, resumed.stderr
     assert_bitwise_equal_runs(Path(resumed.stdout.strip().splitlines()[-1]), reference)
 
@@ -529,10 +510,7 @@ def test_a_sigkill_inside_the_study_table_leaves_a_readable_resumable_file(
     tmp_path: Path,
     column: int,
     few_reference: tuple[Path, Path],
-    monkeypatch: pytest.MonkeyPatch,
-    capsys: pytest.CaptureFixture[str],
 ) -> None:
-    here = {"monkeypatch": monkeypatch, "capsys": capsys}
     experiments, reference = few_reference
     results = tmp_path / "results"
     where = ("--results-dir", str(results))
@@ -549,10 +527,10 @@ def test_a_sigkill_inside_the_study_table_leaves_a_readable_resumable_file(
     # last case left it, no table on disk, every case listed.
     with h5py.File(partial, "r") as file:
         assert "study" not in file
-    listed = panc_here("query", "cases", str(partial), **here)
+    listed = panc_here("query", "cases", str(partial))
     assert "damaged" not in listed.stderr and "Traceback" not in listed.stderr
     assert listed.returncode == 0 and "(the file given), running" in listed.stderr
     assert len(listed.stdout.strip().splitlines()) > 16
-    resumed = panc_here("run", str(experiments), "--resume", str(partial), **here)
+    resumed = panc_here("run", str(experiments), "--resume", str(partial))
     assert resumed.returncode == 0, resumed.stderr
     assert_bitwise_equal_runs(Path(resumed.stdout.strip().splitlines()[-1]), reference)
