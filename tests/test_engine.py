@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 import yaml
 from conftest import PAPER
-from oracle import simulate_case
+from oracle import rbf, rbf_centres, simulate_case
 
-from panc_cli.config import Case, load_experiment, parse_experiment
+from panc_cli.config import Case, Network, PostureNetwork, load_experiment, parse_experiment
 from panc_cli.engine import kernel, simulate
+from panc_cli.engine.pack import features
 from panc_cli.engine.simulate import (
     CaseResult,
     plan_batches,
@@ -276,6 +277,45 @@ def test_euler_is_first_order() -> None:
     print(f"Euler: err(dt) = {error[1]:.4e}, err(dt/2) = {error[2]:.4e}, ratio {ratio:.4f}")
     assert 1e-4 < error[1] < 1e-2, "the reference run should be close, not equal"
     assert ratio == pytest.approx(7 / 3, abs=0.05)
+
+
+LAYERS = {
+    "diagonal, 2-D": Network(),
+    "grid, 2-D": Network(layout="grid", range=(-2.0, 2.0)),
+    "diagonal, 3-D": PostureNetwork(width=4.0),
+    "grid, 3-D": PostureNetwork(neurons=27, width=4.0, layout="grid"),
+    "diagonal, L = 1": Network(neurons=1),
+    "grid, 3-D, L = 1": PostureNetwork(neurons=1, layout="grid"),
+    "diagonal, narrow": Network(neurons=400, width=0.05, range=(-3.0, 5.0)),
+    "diagonal, dense": Network(neurons=1000),  # long walks of values near the peak's
+}
+
+
+@pytest.mark.parametrize("name", LAYERS)
+def test_gaussian_layer_equals_11(name: str) -> None:
+    """The kernel's layer (a recurrence on the diagonal, per-axis factors on a grid) equals
+    (11) written out neuron by neuron, as the oracle does, to 1e-12 of the layer's largest
+    value (its scale, at least 1e-300).
+
+    Inputs near the centres, around them, and far outside their range, where the
+    Gaussians underflow: there (11) gives 0 or a value below 1e-300 and so must the layer.
+    """
+    network = LAYERS[name]
+    n = PostureNetwork.inputs if isinstance(network, PostureNetwork) else Network.inputs
+    centres = rbf_centres(network, n)
+    rng = np.random.default_rng(11)
+    underflowed = values = 0
+    worst = 0.0
+    for spread in (0.5, 3.0, 50.0, 1e3):
+        for x in rng.normal(0.0, spread, (300, n)):
+            expected = np.array(rbf(list(x), centres, network.width))  # (11)
+            scale = max(float(np.max(expected)), 1e-300)
+            xi = features(network, x)
+            np.testing.assert_allclose(xi, expected, rtol=0, atol=1e-12 * scale, err_msg=f"{x}")
+            worst = max(worst, float(np.max(np.abs(xi - expected))) / scale)
+            underflowed, values = underflowed + int(np.sum(expected == 0.0)), values + len(xi)
+    assert underflowed > values / 4, "the far inputs must reach the underflow"
+    print(f"{name}: worst difference / the layer's largest value: {worst:.1e}")
 
 
 def test_steps_cover_the_duration() -> None:

@@ -20,7 +20,8 @@ from conftest import PAPER
 
 from panc_cli.config import TNC, Case, Network, Parameters, PostureNetwork, parse_experiment
 from panc_cli.engine import kernel
-from panc_cli.engine.pack import centres, coefficients
+from panc_cli.engine.pack import Layer, coefficients, layer
+from panc_cli.engine.pack import features as layer_features
 from panc_cli.engine.simulate import CaseResult, run_batch
 
 HAND = 1e-6  # relative tolerance of the hand-worked numbers
@@ -91,12 +92,9 @@ def velocity_command(
     )
 
 
-def features(network: Network, dimension: int, x: np.ndarray) -> np.ndarray:
-    """xi (1, L) of a network over `dimension` inputs at x (1, dimension) (11)."""
-    xi = np.zeros(network.neurons)
-    c = np.ascontiguousarray(centres(network, dimension).T)
-    kernel.features(np.ascontiguousarray(x[0]), c, network.width, xi)
-    return xi[None]
+def features(network: Network, x: np.ndarray) -> np.ndarray:
+    """xi (1, L) of a network at x (1, n) (11), by the kernel's layer."""
+    return layer_features(network, x[0])[None]
 
 
 def outputs(W: np.ndarray, xi: np.ndarray) -> np.ndarray:
@@ -111,18 +109,26 @@ def test_reference_at_t0() -> None:
     np.testing.assert_allclose(v_ref, [[0.11180340, 0.0]], rtol=HAND, atol=1e-15)
 
 
+def peaks_at(network: Network, neurons: list[int], centres: list[list[float]]) -> None:
+    """Neuron l of the layer is the one at 1 (its maximum) when x is centre c_l."""
+    for neuron, centre in zip(neurons, centres, strict=True):
+        xi = layer_features(network, np.array(centre, dtype=float))
+        assert xi.shape == (network.neurons,)
+        assert xi[neuron] == pytest.approx(1.0, rel=1e-15) and np.argmax(xi) == neuron, centre
+
+
 def test_rbf_centres() -> None:
     """Diagonal: centre l at -1 + 2 l / 24; grid: p points per axis, first axis slowest."""
-    diagonal = centres(Network(), 2)
-    assert diagonal.shape == (25, 2)
-    np.testing.assert_allclose(diagonal[[0, 6, 12, 24]], [[-1, -1], [-0.5, -0.5], [0, 0], [1, 1]])
-    grid = centres(Network(layout="grid"), 2)
-    assert grid.shape == (25, 2)
-    np.testing.assert_allclose(grid[[0, 1, 5, 24]], [[-1, -1], [-1, -0.5], [-0.5, -1], [1, 1]])
-    cube = centres(PostureNetwork(neurons=27, layout="grid", range=(-2.0, 2.0)), 3)
-    assert cube.shape == (27, 3)
-    np.testing.assert_allclose(
-        cube[[0, 1, 3, 9, 26]], [[-2, -2, -2], [-2, -2, 0], [-2, 0, -2], [0, -2, -2], [2, 2, 2]]
+    assert layer(Network(), 2) == Layer(-1.0, 1 / 12, 25, False)
+    peaks_at(Network(), [0, 6, 12, 24], [[-1, -1], [-0.5, -0.5], [0, 0], [1, 1]])
+    assert layer(Network(layout="grid"), 2) == Layer(-1.0, 0.5, 5, True)
+    peaks_at(Network(layout="grid"), [0, 1, 5, 24], [[-1, -1], [-1, -0.5], [-0.5, -1], [1, 1]])
+    cube = PostureNetwork(neurons=27, layout="grid", range=(-2.0, 2.0))
+    assert layer(cube, 3) == Layer(-2.0, 2.0, 3, True)
+    peaks_at(
+        cube,
+        [0, 1, 3, 9, 26],
+        [[-2, -2, -2], [-2, -2, 0], [-2, 0, -2], [0, -2, -2], [2, 2, 2]],
     )
 
 
@@ -139,12 +145,12 @@ def test_rbf_features() -> None:
                                xi = exp(-6.1210178 / 32) = 0.82589981;
       l = 12, c = 0: 0.04 + 0.09 + 1.0966227 = 1.2266227, xi = exp(-1.2266227 / 32) = 0.96239341.
     """
-    xi = features(Network(), 2, np.array([SIGMA_STAR]))
+    xi = features(Network(), np.array([SIGMA_STAR]))
     assert xi.shape == (1, 25)
     np.testing.assert_allclose(xi[0, [0, 12]], [0.57419973, 0.99137735], rtol=HAND)
     # sigma* < 0: the centre just below the middle (-1/12) is nearer than the one above.
     assert xi[0, 11] > xi[0, 13]
-    xi_H = features(Network(width=4.0), 3, Q0)
+    xi_H = features(Network(width=4.0), Q0)
     np.testing.assert_allclose(xi_H[0, [0, 12]], [0.82589981, 0.96239341], rtol=HAND)
     W = np.zeros((1, 2, 25))
     W[0, 0, 12], W[0, 1, 0] = 2.0, -1.0
@@ -281,8 +287,8 @@ def run_tnc(tnc: TNC, E: np.ndarray, W_H: np.ndarray, W_P: np.ndarray) -> tuple[
         kernel.filtered_error(V_C_DOT[0, k], E_C[0, k], E[0, k], tnc.Lambda[k]) for k in (0, 1)
     ]
     s, v_r_dot = np.array([[law[0] for law in laws]]), np.array([[law[1] for law in laws]])
-    xi_H = features(tnc.inertia_network, 3, Q0)
-    xi_P = features(tnc.robust_network, 2, s)
+    xi_H = features(tnc.inertia_network, Q0)
+    xi_P = features(tnc.robust_network, s)
     H_hat, P_hat_s = outputs(W_H, xi_H), outputs(W_P, xi_P)
     tau = np.array(
         [

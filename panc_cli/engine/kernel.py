@@ -54,7 +54,8 @@ def _columns(names_widths: tuple[tuple[str, int], ...]) -> dict[str, int]:
 
 
 # A robot's parameters: one float64 row, laid out by name. The trajectory is the ten
-# coefficients (p0, c, a, w, phi) of x_r then y_r (see `reference`).
+# coefficients (p0, c, a, w, phi) of x_r then y_r (see `reference`); c_v, c_H, c_P are
+# each network's centre coordinates on an axis, a + i h: (a, h), h = 0 for one point.
 PARAMETERS = (
     ("k1", 1),
     ("k2", 1),
@@ -81,6 +82,9 @@ PARAMETERS = (
     ("d_v_amplitude", 2),
     ("d_v_frequency", 2),
     ("f_s", 2),
+    ("c_v", 2),
+    ("c_H", 2),
+    ("c_P", 2),
 )
 P = _columns(PARAMETERS)
 P_K1, P_K2, P_K3, P_KP = P["k1"], P["k2"], P["k3"], P["Kp"]
@@ -90,14 +94,29 @@ P_LAMBDA, P_KS, P_B_H, P_GAMMA_H, P_K_H = P["Lambda"], P["Ks"], P["b_H"], P["Gam
 P_B_P, P_GAMMA_P, P_K_P, P_H, P_BOUND = P["b_P"], P["Gamma_P"], P["k_P"], P["H"], P["bound"]
 P_TRAJECTORY, P_OFFSET = P["trajectory"], P["d_v_offset"]
 P_AMPLITUDE, P_FREQUENCY, P_F_S = P["d_v_amplitude"], P["d_v_frequency"], P["f_s"]
+P_C_V, P_C_H, P_C_P = P["c_v"], P["c_H"], P["c_P"]
 
 # A robot's discrete options: one int64 row.
 # `integrated`: theta_r is a state from theta_r(0), not (21)'s formula; `as_printed`: the
-# sign of (56) as printed (docs/model.md, readings).
-OPTIONS = ("torque", "neural", "floor", "disturbed", "sensed", "integrated", "as_printed")
-O_TORQUE, O_NEURAL, O_FLOOR, O_DISTURBED, O_SENSED, O_INTEGRATED, O_AS_PRINTED = range(
-    len(OPTIONS)
+# sign of (56) as printed (docs/model.md, readings); p_v, p_H, p_P: each network's centres
+# per axis (L on the diagonal, L = p^n on a grid); grid_v, grid_H, grid_P: 1 for a grid.
+OPTIONS = (
+    "torque",
+    "neural",
+    "floor",
+    "disturbed",
+    "sensed",
+    "integrated",
+    "as_printed",
+    "p_v",
+    "p_H",
+    "p_P",
+    "grid_v",
+    "grid_H",
+    "grid_P",
 )
+O_TORQUE, O_NEURAL, O_FLOOR, O_DISTURBED, O_SENSED, O_INTEGRATED, O_AS_PRINTED = range(7)
+O_P_V, O_P_H, O_P_P, O_GRID_V, O_GRID_H, O_GRID_P = range(7, len(OPTIONS))
 
 # What the Euler step integrates, in this order (the divergence message names them so),
 # then what the backward differences and the singularity test remember of the step before.
@@ -310,22 +329,102 @@ def velocity_command(
 
 
 @law
-def features(x: np.ndarray, c: np.ndarray, b: float, xi: np.ndarray) -> None:
-    """xi_l(x) = exp(-||x - c_l||^2 / (2 b^2)) (11), into xi (L,).
+def walk_ratio(n: int, h: float, b: float) -> float:
+    """g = exp(-n h^2 / b^2): the ratio of two successive ratios xi_(l+1) / xi_l of
+    Gaussians (11) whose centres step by h along the diagonal of n inputs; a constant of
+    the layer."""
+    return math.exp(-n * h * h / (b * b))
 
-    x: (n,) the input; c: (n, L) the centres, component by component (so that the
-    squared distances of all L centres build up side by side); b: the width, the
-    Gaussian's standard deviation.
+
+# Steps of a walk of `gaussian_line` between exact values: a walk's rounding grows as the
+# square of its steps (32: a few hundred ulps at most).
+RESTART = 32
+
+
+@law
+def gaussian(x: np.ndarray, c: float, scale: float) -> tuple[float, float]:
+    """xi = exp(-||x - c 1||^2 scale) (11), scale = 1 / (2 b^2), and d = sum_j (x_j - c)."""
+    squared = d = 0.0
+    for j in range(x.shape[0]):
+        difference = x[j] - c
+        squared += difference * difference
+        d += difference
+    return math.exp(-squared * scale), d  # (11)
+
+
+@law
+def gaussian_line(
+    x: np.ndarray, a: float, h: float, p: int, b: float, g: float, xi: np.ndarray
+) -> None:
+    """xi_l(x) = exp(-||x - c_l||^2 / (2 b^2)) (11) for centres on the diagonal,
+    c_l = (a + l h) 1, l = 0 ... p - 1, into xi[:p]; three `exp` for p up to RESTART.
+
+    x: (n,) the input; g = walk_ratio(n, h, b). The exponent is a quadratic in l, so
+    xi_(l+1) = xi_l r_l with r_(l+1) = r_l g. The walk starts at the centre l* nearest
+    the peak S / n (S = sum_j x_j) and goes both ways: every product then falls, and
+    nothing underflows before the values it stands for do. Every RESTART steps it takes
+    an exact value again.
     """
-    scale = -0.5 / (b * b)
-    n, L = c.shape
-    xi[:] = 0.0
+    n = x.shape[0]
+    S = 0.0
     for j in range(n):
-        for i in range(L):
-            difference = x[j] - c[j, i]
-            xi[i] += difference * difference
-    for i in range(L):
-        xi[i] = math.exp(xi[i] * scale)  # (11)
+        S += x[j]
+    l_star = 0  # also when S is NaN
+    if p > 1:
+        u = (S / n - a) / h
+        if u >= p - 1:
+            l_star = p - 1
+        elif u > 0.0:
+            l_star = int(u + 0.5)
+    scale = 0.5 / (b * b)
+    xi_star, d_star = gaussian(x, a + l_star * h, scale)
+    xi[l_star] = xi_star
+    for step in (1, -1):
+        i, d = l_star, d_star
+        while 0 <= i + step < p:
+            if i != l_star:  # every RESTART steps, an exact value again
+                xi[i], d = gaussian(x, a + i * h, scale)
+            r = math.exp(-h * scale * (n * h - step * 2.0 * d))  # xi_(i+step) / xi_i, by (11)
+            for _ in range(min(RESTART, p - 1 - i if step > 0 else i)):
+                xi[i + step] = xi[i] * r
+                r *= g
+                i += step
+
+
+@law
+def gaussian_layer(
+    x: np.ndarray,
+    a: float,
+    h: float,
+    p: int,
+    grid: bool,
+    b: float,
+    g: float,
+    f: np.ndarray,
+    xi: np.ndarray,
+) -> None:
+    """The layer xi (L,) of (11) at x (n,), its centres' coordinates a + i h, i = 0 ... p - 1,
+    on every axis.
+
+    Diagonal (L = p): `gaussian_line` over all n inputs, g = walk_ratio(n, h, b). Grid
+    (L = p^n, first axis slowest): xi is the product over the axes of one-input factors
+    exp(-(x_j - c_i)^2 / (2 b^2)), each axis a `gaussian_line` of one input into f[j]
+    (f: (n, at least p) scratch), g = walk_ratio(1, h, b).
+    """
+    if not grid:
+        gaussian_line(x, a, h, p, b, g, xi)
+        return
+    n = x.shape[0]
+    for j in range(n):
+        gaussian_line(x[j : j + 1], a, h, p, b, g, f[j])
+    for i in range(p):
+        xi[i] = f[n - 1, i]
+    size = p  # xi[:size] holds the last axes' products; prepend the axes before them
+    for j in range(n - 2, -1, -1):
+        for i in range(p - 1, -1, -1):
+            for rest in range(size):
+                xi[i * size + rest] = f[j, i] * xi[rest]
+        size *= p
 
 
 @law
@@ -402,9 +501,6 @@ def _robot(
     dt: float,
     p: np.ndarray,
     o: np.ndarray,
-    c_v: np.ndarray,
-    c_H: np.ndarray,
-    c_P: np.ndarray,
     X: np.ndarray,
     out: np.ndarray,
     count: int,
@@ -417,18 +513,28 @@ def _robot(
     local that the compiler keeps in registers; split, its parts would trade a dozen
     values each way.
 
-    p, o: its parameter and option rows; c_v (2, L), c_H (3, L_H), c_P (2, L_P): its
-    centres, component by component; X: its state row, advanced in place; out (rows,
+    p, o: its parameter and option rows; X: its state row, advanced in place; out (rows,
     len(RECORDED)): its recording, row `count` being the step's scratch row until it is
     kept; info: its INFO_WIDTH details, written when it stops.
     """
-    L, L_H, L_P = c_v.shape[1], c_H.shape[1], c_P.shape[1]
+    p_v, p_H, p_P = o[O_P_V], o[O_P_H], o[O_P_P]
+    grid_v, grid_H, grid_P = o[O_GRID_V] != 0, o[O_GRID_H] != 0, o[O_GRID_P] != 0
+    L = p_v * p_v if grid_v else p_v
+    L_H = p_H * p_H * p_H if grid_H else p_H
+    L_P = p_P * p_P if grid_P else p_P
     o_q, o_v, o_W_v, o_W_n, o_E, o_W_H, o_W_P, o_theta_r, integrated, _ = state_layout(L, L_H, L_P)
     m = integrated  # the memory of the step before
     W_v = X[o_W_v : o_W_v + 2 * L].reshape((2, L))
     W_H = X[o_W_H : o_W_H + 2 * L_H].reshape((2, L_H))
     W_P = X[o_W_P : o_W_P + 2 * L_P].reshape((2, L_P))
     xi_v, xi_H, xi_P = np.empty(L), np.empty(L_H), np.empty(L_P)
+    f = np.empty((3, max(p_v, p_H, p_P)))  # a grid layer's factors per axis
+    a_v, h_v, b_v = p[P_C_V], p[P_C_V + 1], p[P_B_V]
+    a_H, h_H, b_H = p[P_C_H], p[P_C_H + 1], p[P_B_H]
+    a_P, h_P, b_P = p[P_C_P], p[P_C_P + 1], p[P_B_P]
+    g_v = walk_ratio(1 if grid_v else 2, h_v, b_v)
+    g_H = walk_ratio(1 if grid_H else 3, h_H, b_H)
+    g_P = walk_ratio(1 if grid_P else 2, h_P, b_P)
     x_v, x_P = np.empty(2), np.empty(2)
     torque, neural, floor = o[O_TORQUE], o[O_NEURAL] != 0, o[O_FLOOR] != 0
     disturbed, sensed = o[O_DISTURBED] != 0, o[O_SENSED] != 0
@@ -468,7 +574,7 @@ def _robot(
         P_hat_v1 = P_hat_v2 = 0.0
         if neural:
             x_v[0], x_v[1] = star1, star2
-            features(x_v, c_v, p[P_B_V], xi_v)
+            gaussian_layer(x_v, a_v, h_v, p_v, grid_v, b_v, g_v, f, xi_v)
             P_hat_v1, P_hat_v2 = outputs(W_v, xi_v)  # (52)
         ff1, ff2 = feedforward(y_t, cos_e, sin_e, v_lr, omega_ar, k1_, k2, k3, divisor)
         v_c1 = velocity_command(ff1, P_hat_v1, star1, p[P_KP])
@@ -497,10 +603,10 @@ def _robot(
         else:
             s1, v_r_dot1 = filtered_error(v_c_dot1, e_c1, X[o_E], p[P_LAMBDA])
             s2, v_r_dot2 = filtered_error(v_c_dot2, e_c2, X[o_E + 1], p[P_LAMBDA + 1])
-            features(X[o_q : o_q + 3], c_H, p[P_B_H], xi_H)
+            gaussian_layer(X[o_q : o_q + 3], a_H, h_H, p_H, grid_H, b_H, g_H, f, xi_H)
             H_hat1, H_hat2 = outputs(W_H, xi_H)  # (62)
             x_P[0], x_P[1] = s1, s2
-            features(x_P, c_P, p[P_B_P], xi_P)
+            gaussian_layer(x_P, a_P, h_P, p_P, grid_P, b_P, g_P, f, xi_P)
             P_hat_s1, P_hat_s2 = outputs(W_P, xi_P)  # (65)
             tau1 = tnc(H_hat1, v_r_dot1, s1, p[P_KS], P_hat_s1)
             tau2 = tnc(H_hat2, v_r_dot2, s2, p[P_KS + 1], P_hat_s2)
@@ -590,9 +696,6 @@ def advance(
     dt: float,
     parameters: np.ndarray,
     options: np.ndarray,
-    c_v: np.ndarray,
-    c_H: np.ndarray,
-    c_P: np.ndarray,
     X: np.ndarray,
     out: np.ndarray,
     count: np.ndarray,
@@ -601,11 +704,10 @@ def advance(
 ) -> None:
     """Advance every running robot of a batch through steps k0 ... k1 - 1 of 0 ... n.
 
-    parameters (B, len P), options (B, len OPTIONS), centres c_v (B, 2, L), c_H (B, 3, L_H),
-    c_P (B, 2, L_P), state X (B, width of state_layout); out (B, rows, len(RECORDED)), the
-    recording; count (B,) rows recorded; status (B,) RUNNING until a robot ends; info
-    (B, INFO_WIDTH) the details of a robot that stopped. Every array but the inputs is
-    updated in place; a robot never reads another's rows.
+    parameters (B, len P), options (B, len OPTIONS), state X (B, width of state_layout);
+    out (B, rows, len(RECORDED)), the recording; count (B,) rows recorded; status (B,)
+    RUNNING until a robot ends; info (B, INFO_WIDTH) the details of a robot that stopped.
+    Every array but the inputs is updated in place; a robot never reads another's rows.
     """
     for b in prange(X.shape[0]):
         if status[b] == RUNNING:
@@ -617,9 +719,6 @@ def advance(
                 dt,
                 parameters[b],
                 options[b],
-                c_v[b],
-                c_H[b],
-                c_P[b],
                 X[b],
                 out[b],
                 count[b],

@@ -1,12 +1,12 @@
 """Cases into the kernel's arrays: the one module of the engine that reads the config.
 
-`pack(cases)` lays out each case's parameters, options, RBF centres and initial state as
-one row of the arrays that `kernel.advance` reads (the layouts are the kernel's).
+`pack(cases)` lays out each case's parameters, options (the RBF centres among them) and
+initial state as one row of the arrays that `kernel.advance` reads (the layouts are the
+kernel's).
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -29,25 +29,41 @@ def record_steps(n: int, record_every: int) -> np.ndarray:
     return steps if steps[-1] == n else np.append(steps, n)
 
 
-def centres(network: Network, dimension: int) -> np.ndarray:
-    """The (L, dimension) centres of a network over `dimension` inputs.
+@dataclass(frozen=True)
+class Layer:
+    """Where a network's centres are, as `kernel.gaussian_layer` reads them: each axis has
+    the p coordinates a + i h, i = 0 ... p - 1 (one point: the midpoint, h = 0).
 
-    `diagonal`: centre l has every component low + (high - low) l / (L - 1);
-    `grid`: p = L ** (1/dimension) points per axis, first axis slowest.
+    `diagonal` (grid False): centre l has every component a + l h, L = p; `grid`: every
+    combination of the p coordinates, L = p^n, the first axis slowest.
     """
+
+    a: float
+    h: float
+    p: int
+    grid: bool
+
+
+def layer(network: Network, dimension: int) -> Layer:
+    """The centres of `network` over `dimension` inputs, spread evenly over its range."""
     low, high = network.range
-    if network.layout == "diagonal":
-        line = _spread(low, high, network.neurons)
-        return np.repeat(line[:, None], dimension, axis=1)
-    axis = _spread(low, high, network.points_per_axis(dimension))
-    return np.array(list(itertools.product(axis, repeat=dimension)))
+    grid = network.layout == "grid"
+    p = network.points_per_axis(dimension) if grid else network.neurons
+    if p == 1:
+        return Layer((low + high) / 2, 0.0, 1, grid)
+    return Layer(low, (high - low) / (p - 1), p, grid)
 
 
-def _spread(low: float, high: float, count: int) -> np.ndarray:
-    """`count` points low + (high - low) l / (count - 1); one point: the midpoint."""
-    if count == 1:
-        return np.array([(low + high) / 2])
-    return low + (high - low) * np.arange(count) / (count - 1)
+def features(network: Network, x: np.ndarray) -> np.ndarray:
+    """xi (L,) of `network` at x (n,) (11), by the kernel's own layer."""
+    centres = layer(network, len(x))
+    xi, f = np.empty(network.neurons), np.empty((len(x), centres.p))
+    b = network.width
+    g = kernel.walk_ratio(1 if centres.grid else len(x), centres.h, b)
+    kernel.gaussian_layer(
+        np.asarray(x, dtype=np.float64), centres.a, centres.h, centres.p, centres.grid, b, g, f, xi
+    )
+    return xi
 
 
 def coefficients(parameters: Parameters) -> tuple[float, ...]:
@@ -94,19 +110,14 @@ def initial_velocity(parameters: Parameters) -> tuple[float, float]:
     return v0
 
 
-def initial_inertia_weights(
-    parameters: Parameters, q0: tuple[float, float, float], c_H: np.ndarray
-) -> np.ndarray:
+def initial_inertia_weights(parameters: Parameters, q0: tuple[float, float, float]) -> np.ndarray:
     """TNC's W_H(0) (2, L_H): every weight of subnet k is H_hat0_k / sum_l xi_H,l(q(0)), so
-    that H_hat_kk(0) = W_H,k^T xi_H(q(0)) = H_hat0_k (62); zero when H_hat0_k is.
-
-    c_H (3, L_H): the inertia network's centres, component by component, as packed."""
+    that H_hat_kk(0) = W_H,k^T xi_H(q(0)) = H_hat0_k (62); zero when H_hat0_k is."""
     tnc = parameters.controllers.tnc
     network = tnc.inertia_network
     if not any(tnc.H_hat0):  # the default: no network to evaluate
         return np.zeros((2, network.neurons))
-    xi = np.empty(network.neurons)
-    kernel.features(np.array(q0), c_H, network.width, xi)
+    xi = features(network, np.array(q0))
     total = float(np.sum(xi))
     weights = [h / total if h != 0 else 0.0 for h in tnc.H_hat0]
     return np.repeat(np.array(weights)[:, None], network.neurons, axis=1)
@@ -117,6 +128,7 @@ def _parameters(case: Case) -> list[float]:
     p = case.parameters
     knc, ctc, nnc, tnc = (getattr(p.controllers, name) for name in ("knc", "ctc", "nnc", "tnc"))
     d_v = p.disturbance.d_v
+    c_v, c_H, c_P = _layers(p)
     values = {
         "k1": [knc.k1],
         "k2": [knc.k2],
@@ -143,6 +155,9 @@ def _parameters(case: Case) -> list[float]:
         "d_v_amplitude": d_v.amplitude,
         "d_v_frequency": d_v.frequency,
         "f_s": p.disturbance.f_s,
+        "c_v": (c_v.a, c_v.h),
+        "c_H": (c_H.a, c_H.h),
+        "c_P": (c_P.a, c_P.h),
     }
     row = []
     for name, width in kernel.PARAMETERS:
@@ -155,6 +170,7 @@ def _parameters(case: Case) -> list[float]:
 def _options(case: Case) -> list[int]:
     """One row of kernel.OPTIONS for `case`, in its order."""
     p = case.parameters
+    c_v, c_H, c_P = _layers(p)
     values = {
         "torque": LAW[case.torque].code,
         "neural": case.knc_neural,
@@ -163,8 +179,24 @@ def _options(case: Case) -> list[int]:
         "sensed": p.disturbance.sensors_see_disturbance,
         "integrated": p.trajectory.theta_r == "integrated",
         "as_printed": p.controllers.knc.law == "as_printed",
+        "p_v": c_v.p,
+        "p_H": c_H.p,
+        "p_P": c_P.p,
+        "grid_v": c_v.grid,
+        "grid_H": c_H.grid,
+        "grid_P": c_P.grid,
     }
     return [int(values[name]) for name in kernel.OPTIONS]
+
+
+def _layers(p: Parameters) -> tuple[Layer, Layer, Layer]:
+    """The centres of the KNC, TNC inertia and TNC robust-term networks."""
+    tnc = p.controllers.tnc
+    return (
+        layer(p.controllers.knc.network, 2),
+        layer(tnc.inertia_network, 3),
+        layer(tnc.robust_network, 2),
+    )
 
 
 def batch_key(case: Case) -> tuple[float, int, int, int, int, int]:
@@ -185,17 +217,13 @@ def batch_key(case: Case) -> tuple[float, int, int, int, int, int]:
 class Packed:
     """The kernel's inputs for a batch of B cases of one `batch_key`.
 
-    parameters (B, len P) and options (B, len OPTIONS): one row per case; c_v (B, 2, L),
-    c_H (B, 3, L_H), c_P (B, 2, L_P): the centres of its KNC, TNC inertia and TNC
-    robust-term networks; X0 (B, state width): its initial state; dt (s), n (steps) and
+    parameters (B, len P) and options (B, len OPTIONS): one row per case, its networks'
+    centres among them; X0 (B, state width): its initial state; dt (s), n (steps) and
     record_every shared by the batch.
     """
 
     parameters: np.ndarray
     options: np.ndarray
-    c_v: np.ndarray
-    c_H: np.ndarray
-    c_P: np.ndarray
     X0: np.ndarray
     dt: float
     n: int
@@ -217,7 +245,6 @@ def pack(cases: Sequence[Case]) -> Packed:
     L_H, L_P = tnc.inertia_network.neurons, tnc.robust_network.neurons
     layout = kernel.state_layout(L, L_H, L_P)
     X0 = np.zeros((len(cases), layout[-1]))
-    c_H = _centres([c.parameters.controllers.tnc.inertia_network for c in cases], 3)
     o_q, o_v, _, o_W_n, _, o_W_H, _, o_theta_r = layout[:8]
     for row, case in enumerate(cases):
         p = case.parameters
@@ -225,26 +252,13 @@ def pack(cases: Sequence[Case]) -> Packed:
         X0[row, o_q : o_q + 3] = q0
         X0[row, o_v : o_v + 2] = initial_velocity(p)
         X0[row, o_W_n : o_W_n + 2] = p.controllers.nnc.H_hat0
-        X0[row, o_W_H : o_W_H + 2 * L_H] = initial_inertia_weights(p, q0, c_H[row]).ravel()
+        X0[row, o_W_H : o_W_H + 2 * L_H] = initial_inertia_weights(p, q0).ravel()
         X0[row, o_theta_r] = p.trajectory.theta_r0  # read only when theta_r is integrated
     return Packed(
         parameters=np.array([_parameters(case) for case in cases], dtype=np.float64),
         options=np.array([_options(case) for case in cases], dtype=np.int64),
-        c_v=_centres([c.parameters.controllers.knc.network for c in cases], 2),
-        c_H=c_H,
-        c_P=_centres([c.parameters.controllers.tnc.robust_network for c in cases], 2),
         X0=X0,
         dt=first.simulation.dt,
         n=steps_of(cases[0]),
         record_every=first.simulation.record_every,
     )
-
-
-def _centres(networks: list[Network], dimension: int) -> np.ndarray:
-    """(B, dimension, L): each case's centres component by component, computed once per
-    distinct network."""
-    made: dict[Network, np.ndarray] = {}
-    for network in networks:
-        if network not in made:
-            made[network] = centres(network, dimension)
-    return np.ascontiguousarray(np.stack([made[network].T for network in networks]))
