@@ -14,12 +14,13 @@ from oracle import rbf, rbf_centres, simulate_case
 
 from panc_cli.config import Case, Network, PostureNetwork, load_experiment, parse_experiment
 from panc_cli.engine import kernel, simulate
-from panc_cli.engine.pack import features
+from panc_cli.engine.pack import features, step_work
 from panc_cli.engine.simulate import (
     CaseResult,
     plan_batches,
     record_steps,
     run_batch,
+    schedule,
     steps_of,
 )
 
@@ -136,6 +137,24 @@ def test_a_robot_alone_equals_itself_among_a_thousand() -> None:
             assert_bitwise_equal(one, two)
     finally:
         kernel.set_threads(2)
+
+
+def test_the_threads_share_the_work_out_evenly(twelve: tuple[Case, ...]) -> None:
+    """Each running robot goes to one thread, the costliest first, back and forth: the
+    paper's twelve (work 25 for the four plain ctc and nnc robots, 50 for the four neural
+    ones, 75 and 100 for the plain and the neural tnc pairs) split into two halves of equal
+    work; a stopped robot goes to no thread; with more threads than robots, some have none."""
+    work = np.array([step_work(case) for case in twelve])
+    assert sorted(work) == [25] * 4 + [50] * 4 + [75] * 2 + [100] * 2
+    order, starts = schedule(work, np.ones(12, dtype=bool), 2)
+    assert sorted(order) == list(range(12)) and list(starts) == [0, 6, 12]
+    assert work[order[:6]].sum() == work[order[6:]].sum() == work.sum() / 2
+    running = np.ones(12, dtype=bool)
+    running[[0, 5]] = False
+    order, starts = schedule(work, running, 2)
+    assert sorted(order) == [i for i in range(12) if i not in (0, 5)] and starts[-1] == 10
+    order, starts = schedule(work[:2], np.ones(2, dtype=bool), 3)
+    assert sorted(order) == [0, 1] and list(np.diff(starts)) == [1, 1, 0]
 
 
 MIXED = """

@@ -701,6 +701,8 @@ def advance(
     count: np.ndarray,
     status: np.ndarray,
     info: np.ndarray,
+    order: np.ndarray,
+    starts: np.ndarray,
 ) -> None:
     """Advance every running robot of a batch through steps k0 ... k1 - 1 of 0 ... n.
 
@@ -708,9 +710,15 @@ def advance(
     out (B, rows, len(RECORDED)), the recording; count (B,) rows recorded; status (B,)
     RUNNING until a robot ends; info (B, INFO_WIDTH) the details of a robot that stopped.
     Every array but the inputs is updated in place; a robot never reads another's rows.
+    Thread t steps the robots order[starts[t] : starts[t + 1]] (order, starts: int64), one
+    after another: numba gives each thread one block of a `prange`, so the blocks are
+    the schedule.
     """
-    for b in prange(X.shape[0]):
-        if status[b] == RUNNING:
+    for t in prange(starts.shape[0] - 1):
+        for i in range(starts[t], starts[t + 1]):
+            b = order[i]
+            if status[b] != RUNNING:
+                continue
             status[b], count[b] = _robot(
                 k0,
                 k1,

@@ -199,6 +199,22 @@ def _layers(p: Parameters) -> tuple[Layer, Layer, Layer]:
     )
 
 
+# A robot-step's work in neurons' worth (one neuron: its Gaussian (11), its outputs' terms
+# (12) and its weights' update): the laws outside the networks take about as long as this
+# many (measured on the paper suite's robots, one thread).
+FIXED_WORK = 25
+
+
+def step_work(case: Case) -> int:
+    """How much work a step of `case` is, in neurons' worth: what the threads share out."""
+    p = case.parameters
+    tnc = p.controllers.tnc
+    work = FIXED_WORK + (p.controllers.knc.network.neurons if case.knc_neural else 0)
+    if LAW[case.torque].code == kernel.TNC:
+        work += tnc.inertia_network.neurons + tnc.robust_network.neurons
+    return work
+
+
 def batch_key(case: Case) -> tuple[float, int, int, int, int, int]:
     """Cases with equal keys share array shapes and can advance in one kernel call."""
     p = case.parameters
@@ -218,13 +234,14 @@ class Packed:
     """The kernel's inputs for a batch of B cases of one `batch_key`.
 
     parameters (B, len P) and options (B, len OPTIONS): one row per case, its networks'
-    centres among them; X0 (B, state width): its initial state; dt (s), n (steps) and
-    record_every shared by the batch.
+    centres among them; X0 (B, state width): its initial state; work (B,): a step's
+    `step_work`; dt (s), n (steps) and record_every shared by the batch.
     """
 
     parameters: np.ndarray
     options: np.ndarray
     X0: np.ndarray
+    work: np.ndarray
     dt: float
     n: int
     record_every: int
@@ -258,6 +275,7 @@ def pack(cases: Sequence[Case]) -> Packed:
         parameters=np.array([_parameters(case) for case in cases], dtype=np.float64),
         options=np.array([_options(case) for case in cases], dtype=np.int64),
         X0=X0,
+        work=np.array([step_work(case) for case in cases], dtype=np.int64),
         dt=first.simulation.dt,
         n=steps_of(cases[0]),
         record_every=first.simulation.record_every,

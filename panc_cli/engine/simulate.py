@@ -103,21 +103,42 @@ class _Arrays:
     def advance(self, k0: int, k1: int) -> None:
         """Steps k0 ... k1 - 1 of every running robot."""
         p = self.packed
-        with numba.parallel_chunksize(1):  # robots go to threads one at a time: cost varies
-            kernel.advance(
-                k0,
-                k1,
-                p.n,
-                p.record_every,
-                p.dt,
-                p.parameters,
-                p.options,
-                self.X,
-                self.out,
-                self.count,
-                self.status,
-                self.info,
-            )
+        order, starts = schedule(p.work, self.status == kernel.RUNNING, numba.get_num_threads())
+        kernel.advance(
+            k0,
+            k1,
+            p.n,
+            p.record_every,
+            p.dt,
+            p.parameters,
+            p.options,
+            self.X,
+            self.out,
+            self.count,
+            self.status,
+            self.info,
+            order,
+            starts,
+        )
+
+
+def schedule(work: np.ndarray, running: np.ndarray, threads: int) -> tuple[np.ndarray, np.ndarray]:
+    """Which robots each thread steps, so that the threads finish together: thread t takes
+    order[starts[t] : starts[t + 1]].
+
+    work (B,): each robot's `step_work`; running (B,): bool. The running robots, costliest
+    first, are dealt to the threads back and forth (0, 1, ..., T - 1, T - 1, ..., 0, 0, 1,
+    ...), which evens out the threads' sums of work. Returns order and starts (T + 1,),
+    int64.
+    """
+    robots = np.flatnonzero(running)
+    robots = robots[np.argsort(-work[robots], kind="stable")]
+    lap, seat = np.divmod(np.arange(len(robots)), threads)
+    thread = np.where(lap % 2 == 0, seat, threads - 1 - seat)
+    order = robots[np.argsort(thread, kind="stable")].astype(np.int64)
+    starts = np.zeros(threads + 1, dtype=np.int64)
+    starts[1:] = np.cumsum(np.bincount(thread, minlength=threads))
+    return order, starts
 
 
 def compile_engine() -> float | None:
