@@ -1,6 +1,6 @@
 """Engine benchmark: the paper suite as users run it, the kernel by batch size, the oracle.
 
-Run from the repository root:  python benchmarks/engine.py [--steps N] [--quick]
+Run from the repository root:  python benchmarks/engine.py [--steps N] [--quick] [--against DIR]
 
 Whole-process rows run `python -m panc_cli run FILE` in a process of their own, with a
 copy of the `panc_cli` package in a temporary directory: its numba cache starts empty, so
@@ -12,7 +12,11 @@ Their peak memory is that process's maximum resident set (os.wait4). Rows:
 - in this process, `run_batch` on batches of 1 ... 10,000 copies of the costliest case
   (disturbed, KNC with its neural term, TNC), shortened to N steps, on every thread, and
   the batch of 1000 on one thread;
-- the scalar test oracle (tests/oracle.py) on one such case.
+- the scalar test oracle (tests/oracle.py) on one such case;
+- `panc --version` and `panc --help`, whole process;
+- with `--against DIR` (another checkout, e.g. a worktree of main), in processes of their
+  own, each checkout's kernel on the costliest case alone, 20,000 steps on one thread,
+  and each checkout's paper suite warm: the ratios of this checkout to that one.
 
 Each row but the first run is the best of 3 (of 2 for batches of 1000 and more); a warm
 row's peak memory is the largest of its runs. --quick is a smoke run: N = 200, 50 steps
@@ -60,8 +64,38 @@ BATCH_SIZES = (1, 12, 100, 1000, 10_000)
 MANY_CASES, MANY_DURATION, QUICK_MANY, MANY_RECORD_EVERY = 1000, 10.0, (100, 1.0), 100
 COMPILE_LINE = "compiling the engine, once:"
 # The targets: the largest wall times, s, memory, MiB, and the smallest rate.
-SUITE_WARM_S, FIRST_RUN_S, MANY_CASES_S, SUITE_PEAK_MIB = 2.0, 12.0, 6.0, 300.0
+SUITE_WARM_S, FIRST_RUN_S, MANY_CASES_S, SUITE_PEAK_MIB = 2.0, 10.0, 6.0, 300.0
 KERNEL_1000_RATE = 2.5e6
+VERSION_S, HELP_S = 0.3, 0.5
+# Against another checkout: this checkout's kernel rate at least, its suite's wall at most.
+KERNEL_RATIO, SUITE_RATIO = 1.8, 0.6
+# Steps of the kernel rows against another checkout (--quick: a tenth): long enough that
+# packing the case is a small part of the time.
+AGAINST_STEPS = 20_000
+
+# The child of a kernel row against another checkout: the costliest case, shortened to
+# STEPS steps, alone on one thread with the panc_cli of CHECKOUT; prints the best seconds.
+KERNEL_CHILD = """
+import sys, time
+checkout, paper, steps, repeats = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+sys.path.insert(0, checkout)
+from panc_cli.config import load_experiment
+from panc_cli.engine import kernel
+from panc_cli.engine.simulate import compile_engine, run_batch
+case = next(c for c in load_experiment(paper).cases if c.case_id == sys.argv[5])
+simulation = case.parameters.simulation
+simulation = simulation.model_copy(update={"duration": steps * simulation.dt})
+parameters = case.parameters.model_copy(update={"simulation": simulation})
+case = case.model_copy(update={"parameters": parameters})
+kernel.set_threads(1)
+compile_engine()
+times = []
+for _ in range(repeats):
+    started = time.perf_counter()
+    run_batch([case])
+    times.append(time.perf_counter() - started)
+print(min(times))
+"""
 
 
 @dataclass
@@ -173,6 +207,11 @@ def print_row(row: Row) -> None:
     )
 
 
+def print_process(what: str, process: Process) -> None:
+    """One line of the table for a whole process that steps no robot."""
+    print(f"{what:<44}{process.wall:>9.3f}{'':>28}{process.peak_mib:>9.0f}", flush=True)
+
+
 def judged(what: str, value: str, met: bool | None) -> None:
     """One target's line: what it asks, the value measured, met or not (None: not judged,
     the run measured something else)."""
@@ -210,12 +249,59 @@ def whole_processes(
     return first, warm, mc, written
 
 
+def panc_process(checkout: Path, args: Sequence[str], repeats: int) -> Process:
+    """`python -P -m panc_cli ARGS` with `checkout`'s panc_cli, best of `repeats`."""
+    env = {**os.environ, "PYTHONPATH": str(checkout)}
+    command = [sys.executable, "-P", "-m", "panc_cli", *args]
+    return best_process(repeats, lambda: run_process(command, checkout, env))
+
+
+def kernel_seconds(checkout: Path, steps: int, repeats: int) -> float:
+    """The best wall time of `checkout`'s kernel on COSTLIEST of `steps` steps, one thread."""
+    env = {**os.environ, "PYTHONPATH": str(checkout)}
+    arguments = [str(checkout), str(PAPER), str(steps), str(repeats), COSTLIEST]
+    done = subprocess.run(
+        [sys.executable, "-P", "-c", KERNEL_CHILD, *arguments],
+        env=env,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    return float(done.stdout.split()[-1])
+
+
+def suite_warm(checkout: Path, repeats: int) -> Process:
+    """`panc run experiments.yaml` with a copy of `checkout`'s panc_cli, warm (its cache
+    filled by a first run), best of `repeats`."""
+    with tempfile.TemporaryDirectory(prefix="panc-bench-") as name:
+        tmp = Path(name)
+        shutil.copytree(
+            checkout / "panc_cli", tmp / "panc_cli", ignore=shutil.ignore_patterns("__pycache__")
+        )
+        env = {**os.environ, "PYTHONPATH": str(tmp)}
+        env.pop("NUMBA_CACHE_DIR", None)
+
+        def panc_run() -> Process:
+            results = Path(tempfile.mkdtemp(prefix="results-", dir=tmp))
+            command = [sys.executable, "-m", "panc_cli", "run", str(PAPER)]
+            try:
+                return run_process([*command, "--results-dir", str(results)], tmp, env)
+            finally:
+                shutil.rmtree(results)
+
+        panc_run()
+        return best_process(repeats, panc_run)
+
+
 def main() -> None:
     """Measure every row, print the table, the ratios and the targets."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=None, help="steps a kernel run (2000)")
     parser.add_argument(
         "--quick", action="store_true", help="a smoke run: 200 steps, one repeat of each row"
+    )
+    parser.add_argument(
+        "--against", type=Path, help="another checkout of panc to compare with (e.g. main)"
     )
     args = parser.parse_args()
     steps = args.steps or (200 if args.quick else 2000)
@@ -267,6 +353,32 @@ def main() -> None:
     wall = best_of(repeats, lambda: simulate_case(case))
     oracle = Row("scalar oracle, one case", wall, case_steps(case), 1)
     print_row(oracle)
+    version = panc_process(ROOT, ["--version"], repeats)
+    print_process("panc --version, whole process", version)
+    help_ = panc_process(ROOT, ["--help"], repeats)
+    print_process("panc --help, whole process", help_)
+    against = None
+    if args.against is not None:
+        other = args.against.resolve()
+        against_steps = AGAINST_STEPS // 10 if args.quick else AGAINST_STEPS
+        seconds = {side: kernel_seconds(side, against_steps, repeats) for side in (ROOT, other)}
+        mine, theirs = (
+            Row(f"kernel, costliest, 1 thread, {side.name}", seconds[side], against_steps + 1, 1)
+            for side in (ROOT, other)
+        )
+        print_row(mine)
+        print_row(theirs)
+        other_warm = suite_warm(other, repeats)
+        print_row(
+            Row(
+                f"{suite}, warm, {other.name}",
+                other_warm.wall,
+                suite_steps,
+                len(paper),
+                other_warm.peak_mib,
+            )
+        )
+        against = mine.rate / theirs.rate, warm.wall / other_warm.wall
 
     print("ratios:")
     print(f"  kernel batch of 1 / oracle, steps/s: {kernel_rows[1].rate / oracle.rate:.1f}x")
@@ -305,6 +417,20 @@ def main() -> None:
         f"{warm.peak_mib:.0f} MiB",
         warm.peak_mib <= SUITE_PEAK_MIB,
     )
+    judged(f"panc --version <= {VERSION_S} s", f"{version.wall:.2f} s", version.wall <= VERSION_S)
+    judged(f"panc --help <= {HELP_S} s", f"{help_.wall:.2f} s", help_.wall <= HELP_S)
+    if against is not None:
+        kernel_ratio, suite_ratio = against
+        judged(
+            f"{COSTLIEST}, kernel, 1 thread >= {KERNEL_RATIO} x {args.against}'s rate",
+            f"{kernel_ratio:.2f} x",
+            kernel_ratio >= KERNEL_RATIO,
+        )
+        judged(
+            f"paper suite warm <= {SUITE_RATIO} of {args.against}'s wall time",
+            f"{suite_ratio:.2f}",
+            suite_ratio <= SUITE_RATIO,
+        )
     print(f"load average (1 min) at the end: {os.getloadavg()[0]:.2f}")
 
 
