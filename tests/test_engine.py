@@ -351,7 +351,7 @@ def test_the_paper_suite_equals_the_numpy_engine() -> None:
 
     tests/data/numpy_engine_paper_suite.npz holds that engine's signals of the twelve
     cases (at commit 24ffd95, T = 40 pi s) every 5 s and at the last step. Each signal is
-    equal to 1e-12 of its largest value (at least 1); measured: 2.2e-13.
+    equal to 1e-12 of its largest value (at least 1); measured: 4.4e-13.
     """
     expected = np.load(NUMPY_ENGINE)
     worst = 0.0

@@ -353,17 +353,32 @@ def gaussian(x: np.ndarray, c: float, scale: float) -> tuple[float, float]:
 
 
 @law
+def walk(
+    xi: np.ndarray, i: int, step: int, count: int, xi_i: float, r: float, g: float
+) -> tuple[float, float]:
+    """`count` steps of the recurrence xi_(i+step) = xi_i r, r <- r g, from neuron i of
+    value xi_i; returns the last value and ratio. The value stays in a register: no step
+    waits for its store."""
+    for _ in range(count):
+        i += step
+        xi_i *= r
+        xi[i] = xi_i
+        r *= g
+    return xi_i, r
+
+
+@law
 def gaussian_line(
     x: np.ndarray, a: float, h: float, p: int, b: float, g: float, xi: np.ndarray
 ) -> None:
     """xi_l(x) = exp(-||x - c_l||^2 / (2 b^2)) (11) for centres on the diagonal,
-    c_l = (a + l h) 1, l = 0 ... p - 1, into xi[:p]; three `exp` for p up to RESTART.
+    c_l = (a + l h) 1, l = 0 ... p - 1, into xi[:p]; three `exp` for p up to RESTART + 1.
 
     x: (n,) the input; g = walk_ratio(n, h, b). The exponent is a quadratic in l, so
     xi_(l+1) = xi_l r_l with r_(l+1) = r_l g. The walk starts at the centre l* nearest
-    the peak S / n (S = sum_j x_j) and goes both ways: every product then falls, and
-    nothing underflows before the values it stands for do. Every RESTART steps it takes
-    an exact value again.
+    the peak S / n (S = sum_j x_j) and goes both ways at once: every product then falls,
+    and nothing underflows before the values it stands for do. Every RESTART steps it
+    takes an exact value again.
     """
     n = x.shape[0]
     S = 0.0
@@ -377,18 +392,30 @@ def gaussian_line(
         elif u > 0.0:
             l_star = int(u + 0.5)
     scale = 0.5 / (b * b)
-    xi_star, d_star = gaussian(x, a + l_star * h, scale)
+    xi_star, d = gaussian(x, a + l_star * h, scale)
     xi[l_star] = xi_star
-    for step in (1, -1):
-        i, d = l_star, d_star
+    up, down = min(RESTART, p - 1 - l_star), min(RESTART, l_star)
+    r_up = math.exp(-h * scale * (n * h - 2.0 * d))  # xi_(l*+1) / xi_l*, by (11)
+    r_down = math.exp(-h * scale * (n * h + 2.0 * d))  # xi_(l*-1) / xi_l*, by (11)
+    both = min(up, down)
+    xi_up = xi_down = xi_star
+    for k in range(1, both + 1):  # two chains side by side
+        xi_up *= r_up
+        xi_down *= r_down
+        xi[l_star + k] = xi_up
+        xi[l_star - k] = xi_down
+        r_up *= g
+        r_down *= g
+    walk(xi, l_star + both, 1, up - both, xi_up, r_up, g)
+    walk(xi, l_star - both, -1, down - both, xi_down, r_down, g)
+    for step in (1, -1):  # beyond RESTART steps (L > RESTART + 1): exact, then a walk
+        i = l_star + step * RESTART
         while 0 <= i + step < p:
-            if i != l_star:  # every RESTART steps, an exact value again
-                xi[i], d = gaussian(x, a + i * h, scale)
-            r = math.exp(-h * scale * (n * h - step * 2.0 * d))  # xi_(i+step) / xi_i, by (11)
-            for _ in range(min(RESTART, p - 1 - i if step > 0 else i)):
-                xi[i + step] = xi[i] * r
-                r *= g
-                i += step
+            xi[i], d = gaussian(x, a + i * h, scale)
+            r = math.exp(-h * scale * (n * h - step * 2.0 * d))  # xi_(i+step) / xi_i
+            count = min(RESTART, p - 1 - i if step > 0 else i)
+            walk(xi, i, step, count, xi[i], r, g)
+            i += step * count
 
 
 @law
@@ -514,8 +541,8 @@ def _robot(
     values each way.
 
     p, o: its parameter and option rows; X: its state row, advanced in place; out (rows,
-    len(RECORDED)): its recording, row `count` being the step's scratch row until it is
-    kept; info: its INFO_WIDTH details, written when it stops.
+    len(RECORDED)): its recording, a row written for each recorded step and for the last
+    step of a robot that diverges; info: its INFO_WIDTH details, written when it stops.
     """
     p_v, p_H, p_P = o[O_P_V], o[O_P_H], o[O_P_P]
     grid_v, grid_H, grid_P = o[O_GRID_V] != 0, o[O_GRID_H] != 0, o[O_GRID_P] != 0
@@ -545,7 +572,6 @@ def _robot(
 
     for k in range(k0, k1):
         t = k * dt
-        row = out[count]
         x_r, y_r, theta_r, v_lr, omega_ar = reference(t, p[P_TRAJECTORY : P_TRAJECTORY + 10])
         if integrated_theta_r:
             theta_r = X[o_theta_r]
@@ -614,67 +640,70 @@ def _robot(
         if disturbed:
             tau_p1, tau_p2 = friction(v_m1, p[P_F_S]), friction(v_m2, p[P_F_S + 1])
 
-        row[R_T] = t
-        row[R_Q], row[R_Q + 1], row[R_Q + 2] = x, y, theta
-        row[R_Q_R], row[R_Q_R + 1], row[R_Q_R + 2] = x_r, y_r, theta_r
-        row[R_E], row[R_E + 1], row[R_E + 2] = e_x, e_y, e_theta
-        row[R_Z], row[R_Z + 1], row[R_Z + 2] = x_t, y_t, theta_t
-        row[R_V_REF], row[R_V_REF + 1] = v_lr, omega_ar
-        row[R_SIGMA], row[R_SIGMA + 1] = sigma1, sigma2
-        row[R_SIGMA_DOT], row[R_SIGMA_DOT + 1] = sigma_dot1, sigma_dot2
-        row[R_STAR], row[R_STAR + 1] = star1, star2
-        row[R_STAR_DOT], row[R_STAR_DOT + 1] = star_dot1, star_dot2
-        row[R_V_C], row[R_V_C + 1] = v_c1, v_c2
-        row[R_V], row[R_V + 1] = v_m1, v_m2
-        row[R_E_C], row[R_E_C + 1] = e_c1, e_c2
-        row[R_TAU], row[R_TAU + 1] = tau1, tau2
-        row[R_H_HAT], row[R_H_HAT + 1] = H_hat1, H_hat2
-        row[R_P_V], row[R_P_V + 1] = P_hat_v1, P_hat_v2
-        row[R_D_V], row[R_D_V + 1] = d_v1, d_v2
-        row[R_TAU_P], row[R_TAU_P + 1] = tau_p1, tau_p2
-        row[R_S], row[R_S + 1] = s1, s2
-        row[R_P_S], row[R_P_S + 1] = P_hat_s1, P_hat_s2
         recorded = k % record_every == 0 or k == n
-        if recorded:
+        stopped, speed = False, 0.0  # stopped: diverged in the Euler step, step k kept
+        if k < n:
+            # One explicit Euler step of every state, from step-k values only.
+            X[o_q] = x + dt * (u1 * cos_theta)  # (1)
+            X[o_q + 1] = y + dt * (u1 * sin_theta)  # (1)
+            X[o_q + 2] = theta + dt * u2  # (1)
+            X[o_v] = v1 + dt * acceleration(tau1, tau_p1, H1, d_v_dot1)  # (82), (84)
+            X[o_v + 1] = v2 + dt * acceleration(tau2, tau_p2, H2, d_v_dot2)  # (82), (84)
+            if integrated_theta_r:
+                X[o_theta_r] = theta_r + dt * omega_ar
+            if neural:  # (56), for W-hat: dW_k/dt = +-Gamma xi(sigma*) sigma*_k
+                learn(W_v, 0, xi_v, sign_v * p[P_GAMMA_V] * star1, 0.0, dt)
+                learn(W_v, 1, xi_v, sign_v * p[P_GAMMA_V] * star2, 0.0, dt)
+            if torque == NNC:
+                X[o_W_n] = H_hat1 + dt * W_n_dot1  # (90)
+                X[o_W_n + 1] = H_hat2 + dt * W_n_dot2  # (90)
+            elif torque == TNC:
+                norm_s = math.hypot(s1, s2)
+                k_H, k_P = p[P_K_H], p[P_K_P]
+                gain, leak = tnc_learning(p[P_GAMMA_H], k_H, v_r_dot1, s1, norm_s)
+                learn(W_H, 0, xi_H, gain, leak, dt)  # (70)
+                gain, leak = tnc_learning(p[P_GAMMA_H + 1], k_H, v_r_dot2, s2, norm_s)
+                learn(W_H, 1, xi_H, gain, leak, dt)  # (70)
+                gain, leak = tnc_learning(p[P_GAMMA_P], k_P, 1.0, s1, norm_s)
+                learn(W_P, 0, xi_P, gain, leak, dt)  # (70)
+                gain, leak = tnc_learning(p[P_GAMMA_P + 1], k_P, 1.0, s2, norm_s)
+                learn(W_P, 1, xi_P, gain, leak, dt)  # (70)
+                X[o_E] += dt * e_c1  # (61)
+                X[o_E + 1] += dt * e_c2  # (61)
+            X[m], X[m + 1], X[m + 2], X[m + 3] = v_c1, v_c2, sigma1, sigma2
+            X[m + 4], X[m + 5], X[m + 6] = star1, star2, D
+
+            finite = True  # an and of comparisons, which the compiler may vectorise
+            for i in range(integrated):
+                finite &= abs(X[i]) <= FLOAT_MAX
+            speed = max(abs(X[o_v]), abs(X[o_v + 1]))
+            stopped = not finite or speed > p[P_BOUND]
+        if recorded or stopped:  # only a kept step's row is written
+            row = out[count]
+            row[R_T] = t
+            row[R_Q], row[R_Q + 1], row[R_Q + 2] = x, y, theta
+            row[R_Q_R], row[R_Q_R + 1], row[R_Q_R + 2] = x_r, y_r, theta_r
+            row[R_E], row[R_E + 1], row[R_E + 2] = e_x, e_y, e_theta
+            row[R_Z], row[R_Z + 1], row[R_Z + 2] = x_t, y_t, theta_t
+            row[R_V_REF], row[R_V_REF + 1] = v_lr, omega_ar
+            row[R_SIGMA], row[R_SIGMA + 1] = sigma1, sigma2
+            row[R_SIGMA_DOT], row[R_SIGMA_DOT + 1] = sigma_dot1, sigma_dot2
+            row[R_STAR], row[R_STAR + 1] = star1, star2
+            row[R_STAR_DOT], row[R_STAR_DOT + 1] = star_dot1, star_dot2
+            row[R_V_C], row[R_V_C + 1] = v_c1, v_c2
+            row[R_V], row[R_V + 1] = v_m1, v_m2
+            row[R_E_C], row[R_E_C + 1] = e_c1, e_c2
+            row[R_TAU], row[R_TAU + 1] = tau1, tau2
+            row[R_H_HAT], row[R_H_HAT + 1] = H_hat1, H_hat2
+            row[R_P_V], row[R_P_V + 1] = P_hat_v1, P_hat_v2
+            row[R_D_V], row[R_D_V + 1] = d_v1, d_v2
+            row[R_TAU_P], row[R_TAU_P + 1] = tau_p1, tau_p2
+            row[R_S], row[R_S + 1] = s1, s2
+            row[R_P_S], row[R_P_S + 1] = P_hat_s1, P_hat_s2
             count += 1
         if k == n:
             return OK, count
-
-        # One explicit Euler step of every state, from step-k values only.
-        X[o_q] = x + dt * (u1 * cos_theta)  # (1)
-        X[o_q + 1] = y + dt * (u1 * sin_theta)  # (1)
-        X[o_q + 2] = theta + dt * u2  # (1)
-        X[o_v] = v1 + dt * acceleration(tau1, tau_p1, H1, d_v_dot1)  # (82), (84)
-        X[o_v + 1] = v2 + dt * acceleration(tau2, tau_p2, H2, d_v_dot2)  # (82), (84)
-        if integrated_theta_r:
-            X[o_theta_r] = theta_r + dt * omega_ar
-        if neural:  # (56), for W-hat: dW_k/dt = +-Gamma xi(sigma*) sigma*_k
-            learn(W_v, 0, xi_v, sign_v * p[P_GAMMA_V] * star1, 0.0, dt)
-            learn(W_v, 1, xi_v, sign_v * p[P_GAMMA_V] * star2, 0.0, dt)
-        if torque == NNC:
-            X[o_W_n] = H_hat1 + dt * W_n_dot1  # (90)
-            X[o_W_n + 1] = H_hat2 + dt * W_n_dot2  # (90)
-        elif torque == TNC:
-            norm_s = math.hypot(s1, s2)
-            k_H, k_P = p[P_K_H], p[P_K_P]
-            gain, leak = tnc_learning(p[P_GAMMA_H], k_H, v_r_dot1, s1, norm_s)
-            learn(W_H, 0, xi_H, gain, leak, dt)  # (70)
-            gain, leak = tnc_learning(p[P_GAMMA_H + 1], k_H, v_r_dot2, s2, norm_s)
-            learn(W_H, 1, xi_H, gain, leak, dt)  # (70)
-            gain, leak = tnc_learning(p[P_GAMMA_P], k_P, 1.0, s1, norm_s)
-            learn(W_P, 0, xi_P, gain, leak, dt)  # (70)
-            gain, leak = tnc_learning(p[P_GAMMA_P + 1], k_P, 1.0, s2, norm_s)
-            learn(W_P, 1, xi_P, gain, leak, dt)  # (70)
-            X[o_E] += dt * e_c1  # (61)
-            X[o_E + 1] += dt * e_c2  # (61)
-        X[m], X[m + 1], X[m + 2], X[m + 3] = v_c1, v_c2, sigma1, sigma2
-        X[m + 4], X[m + 5], X[m + 6] = star1, star2, D
-
-        finite = True  # an and of comparisons, which the compiler may vectorise
-        for i in range(integrated):
-            finite &= abs(X[i]) <= FLOAT_MAX
-        speed = max(abs(X[o_v]), abs(X[o_v + 1]))
-        if not finite or speed > p[P_BOUND]:
+        if stopped:
             mask = 0
             starts = (o_q, o_v, o_W_v, o_W_n, o_E, o_W_H, o_W_P, o_theta_r, integrated)
             for j in range(len(STATES)):
@@ -683,7 +712,7 @@ def _robot(
                         mask |= 1 << j
                         break
             info[0], info[1], info[2], info[3] = k, speed, 0.0, mask
-            return DIVERGED, count + (0 if recorded else 1)
+            return DIVERGED, count
     return RUNNING, count
 
 
