@@ -14,9 +14,10 @@ Their peak memory is that process's maximum resident set (os.wait4). Rows:
   the batch of 1000 on one thread;
 - the scalar test oracle (tests/oracle.py) on one such case;
 - `panc --version` and `panc --help`, whole process;
-- with `--against DIR` (another checkout, e.g. a worktree of main), in processes of their
-  own, each checkout's kernel on the costliest case alone, 20,000 steps on one thread,
-  and each checkout's paper suite warm: the ratios of this checkout to that one.
+- with `--against DIR` (another checkout, e.g. a worktree of main), the two checkouts
+  taking turns in processes of their own: each one's kernel on the costliest case alone,
+  20,000 steps on one thread, and each one's paper suite warm; the ratios of this
+  checkout to that one.
 
 Each row but the first run is the best of 3 (of 2 for batches of 1000 and more); a warm
 row's peak memory is the largest of its runs. --quick is a smoke run: N = 200, 50 steps
@@ -31,6 +32,7 @@ absolute times across runs.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import shutil
@@ -219,6 +221,28 @@ def judged(what: str, value: str, met: bool | None) -> None:
     print(f"  {what:<64}{value:>12}  {status}")
 
 
+class Copy:
+    """A copy of a checkout's `panc_cli` in a temporary directory, with an empty numba
+    cache of its own (numba then caches next to the copy's source)."""
+
+    def __init__(self, checkout: Path, tmp: Path) -> None:
+        self.tmp = tmp
+        self.package = tmp / "panc_cli"
+        ignore = shutil.ignore_patterns("__pycache__")
+        shutil.copytree(checkout / "panc_cli", self.package, ignore=ignore)
+        self.env = {**os.environ, "PYTHONPATH": str(tmp)}
+        self.env.pop("NUMBA_CACHE_DIR", None)
+
+    def run(self, experiment: Path) -> Process:
+        """`panc run EXPERIMENT` to a results folder of its own, removed after."""
+        results = Path(tempfile.mkdtemp(prefix="results-", dir=self.tmp))
+        command = [sys.executable, "-m", "panc_cli", "run", str(experiment)]
+        try:
+            return run_process([*command, "--results-dir", str(results)], self.tmp, self.env)
+        finally:
+            shutil.rmtree(results)
+
+
 def whole_processes(
     repeats: int, many_name: str, many_text: str
 ) -> tuple[Process, Process, Process, int]:
@@ -226,26 +250,13 @@ def whole_processes(
     `repeats`), and of the file `many_name` of text `many_text`, warm; and the cache
     indexes the first run wrote."""
     with tempfile.TemporaryDirectory(prefix="panc-bench-") as name:
-        tmp = Path(name)
-        package = tmp / "panc_cli"
-        shutil.copytree(ROOT / "panc_cli", package, ignore=shutil.ignore_patterns("__pycache__"))
-        env = {**os.environ, "PYTHONPATH": str(tmp)}
-        env.pop("NUMBA_CACHE_DIR", None)  # numba then caches next to the copy's source
-        many = tmp / many_name
+        copy = Copy(ROOT, Path(name))
+        many = copy.tmp / many_name
         many.write_text(many_text)
-
-        def panc_run(experiment: Path) -> Process:
-            results = Path(tempfile.mkdtemp(prefix="results-", dir=tmp))
-            command = [sys.executable, "-m", "panc_cli", "run", str(experiment)]
-            try:
-                return run_process([*command, "--results-dir", str(results)], tmp, env)
-            finally:
-                shutil.rmtree(results)
-
-        first = panc_run(PAPER)
-        written = cache_files(package)
-        warm = best_process(repeats, lambda: panc_run(PAPER))
-        mc = best_process(repeats, lambda: panc_run(many))
+        first = copy.run(PAPER)
+        written = cache_files(copy.package)
+        warm = best_process(repeats, lambda: copy.run(PAPER))
+        mc = best_process(repeats, lambda: copy.run(many))
     return first, warm, mc, written
 
 
@@ -256,10 +267,11 @@ def panc_process(checkout: Path, args: Sequence[str], repeats: int) -> Process:
     return best_process(repeats, lambda: run_process(command, checkout, env))
 
 
-def kernel_seconds(checkout: Path, steps: int, repeats: int) -> float:
-    """The best wall time of `checkout`'s kernel on COSTLIEST of `steps` steps, one thread."""
+def kernel_seconds(checkout: Path, steps: int) -> float:
+    """The wall time of `checkout`'s kernel on COSTLIEST of `steps` steps, one thread, in
+    a process of its own (the best of 3 runs there)."""
     env = {**os.environ, "PYTHONPATH": str(checkout)}
-    arguments = [str(checkout), str(PAPER), str(steps), str(repeats), COSTLIEST]
+    arguments = [str(checkout), str(PAPER), str(steps), "3", COSTLIEST]
     done = subprocess.run(
         [sys.executable, "-P", "-c", KERNEL_CHILD, *arguments],
         env=env,
@@ -270,27 +282,30 @@ def kernel_seconds(checkout: Path, steps: int, repeats: int) -> float:
     return float(done.stdout.split()[-1])
 
 
-def suite_warm(checkout: Path, repeats: int) -> Process:
-    """`panc run experiments.yaml` with a copy of `checkout`'s panc_cli, warm (its cache
-    filled by a first run), best of `repeats`."""
+def against(
+    other: Path, repeats: int, steps: int
+) -> tuple[dict[Path, float], dict[Path, Process]]:
+    """This checkout and `other` taking turns, `repeats` times: each one's best kernel
+    time on COSTLIEST (`kernel_seconds`) and its paper suite warm (a copy's cache filled
+    by a first run), best of the turns."""
+    sides = (ROOT, other)
+    seconds: dict[Path, float] = {}
+    for _ in range(repeats):
+        for side in sides:
+            seconds[side] = min(seconds.get(side, math.inf), kernel_seconds(side, steps))
+    warm: dict[Path, list[Process]] = {side: [] for side in sides}
     with tempfile.TemporaryDirectory(prefix="panc-bench-") as name:
-        tmp = Path(name)
-        shutil.copytree(
-            checkout / "panc_cli", tmp / "panc_cli", ignore=shutil.ignore_patterns("__pycache__")
-        )
-        env = {**os.environ, "PYTHONPATH": str(tmp)}
-        env.pop("NUMBA_CACHE_DIR", None)
-
-        def panc_run() -> Process:
-            results = Path(tempfile.mkdtemp(prefix="results-", dir=tmp))
-            command = [sys.executable, "-m", "panc_cli", "run", str(PAPER)]
-            try:
-                return run_process([*command, "--results-dir", str(results)], tmp, env)
-            finally:
-                shutil.rmtree(results)
-
-        panc_run()
-        return best_process(repeats, panc_run)
+        made = {side: Copy(side, Path(name) / str(i)) for i, side in enumerate(sides)}
+        for copy in made.values():
+            copy.run(PAPER)
+        for _ in range(repeats):
+            for side, copy in made.items():
+                warm[side].append(copy.run(PAPER))
+    best = {
+        side: Process(min(r.wall for r in runs), max(r.peak_mib for r in runs), "")
+        for side, runs in warm.items()
+    }
+    return seconds, best
 
 
 def main() -> None:
@@ -332,6 +347,27 @@ def main() -> None:
     many = parse_experiment(many_text).cases
     what = f"panc run {many_name} ({many_count} cases of {many_duration:g} s)"
     print_row(Row(what, mc.wall, case_steps(many[0]), many_count, mc.peak_mib))
+    version = panc_process(ROOT, ["--version"], repeats)
+    print_process("panc --version, whole process", version)
+    help_ = panc_process(ROOT, ["--help"], repeats)
+    print_process("panc --help, whole process", help_)
+    ratios = None
+    if args.against is not None:  # before the large batches: a child's peak memory
+        other = args.against.resolve()  # counts its parent's at the fork
+        against_steps = AGAINST_STEPS // 10 if args.quick else AGAINST_STEPS
+        seconds, warms = against(other, repeats, against_steps)
+        rows = {
+            side: Row(f"kernel, costliest, 1 thread, {side.name}", wall, against_steps + 1, 1)
+            for side, wall in seconds.items()
+        }
+        for side, process in warms.items():
+            print_row(rows[side])
+            what = f"paper suite warm, {side.name}"
+            print_row(Row(what, process.wall, suite_steps, len(paper), process.peak_mib))
+        ratios = (
+            rows[ROOT].rate / rows[other].rate,
+            warms[ROOT].wall / warms[other].wall,
+        )
 
     kernel_rows = {}
     for size in BATCH_SIZES:
@@ -353,33 +389,6 @@ def main() -> None:
     wall = best_of(repeats, lambda: simulate_case(case))
     oracle = Row("scalar oracle, one case", wall, case_steps(case), 1)
     print_row(oracle)
-    version = panc_process(ROOT, ["--version"], repeats)
-    print_process("panc --version, whole process", version)
-    help_ = panc_process(ROOT, ["--help"], repeats)
-    print_process("panc --help, whole process", help_)
-    against = None
-    if args.against is not None:
-        other = args.against.resolve()
-        against_steps = AGAINST_STEPS // 10 if args.quick else AGAINST_STEPS
-        seconds = {side: kernel_seconds(side, against_steps, repeats) for side in (ROOT, other)}
-        mine, theirs = (
-            Row(f"kernel, costliest, 1 thread, {side.name}", seconds[side], against_steps + 1, 1)
-            for side in (ROOT, other)
-        )
-        print_row(mine)
-        print_row(theirs)
-        other_warm = suite_warm(other, repeats)
-        print_row(
-            Row(
-                f"{suite}, warm, {other.name}",
-                other_warm.wall,
-                suite_steps,
-                len(paper),
-                other_warm.peak_mib,
-            )
-        )
-        against = mine.rate / theirs.rate, warm.wall / other_warm.wall
-
     print("ratios:")
     print(f"  kernel batch of 1 / oracle, steps/s: {kernel_rows[1].rate / oracle.rate:.1f}x")
     oracle_suite = sum(case_steps(c) for c in paper) / oracle.robot_rate
@@ -419,8 +428,8 @@ def main() -> None:
     )
     judged(f"panc --version <= {VERSION_S} s", f"{version.wall:.2f} s", version.wall <= VERSION_S)
     judged(f"panc --help <= {HELP_S} s", f"{help_.wall:.2f} s", help_.wall <= HELP_S)
-    if against is not None:
-        kernel_ratio, suite_ratio = against
+    if ratios is not None:
+        kernel_ratio, suite_ratio = ratios
         judged(
             f"{COSTLIEST}, kernel, 1 thread >= {KERNEL_RATIO} x {args.against}'s rate",
             f"{kernel_ratio:.2f} x",
