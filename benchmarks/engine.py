@@ -210,8 +210,9 @@ def print_row(row: Row) -> None:
 
 
 def print_process(what: str, process: Process) -> None:
-    """One line of the table for a whole process that steps no robot."""
-    print(f"{what:<44}{process.wall:>9.3f}{'':>28}{process.peak_mib:>9.0f}", flush=True)
+    """One line of the table for a whole process that steps no robot; no peak memory: a
+    child this small reports its parent's at the fork."""
+    print(f"{what:<44}{process.wall:>9.3f}", flush=True)
 
 
 def judged(what: str, value: str, met: bool | None) -> None:
