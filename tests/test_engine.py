@@ -12,7 +12,14 @@ import yaml
 from conftest import PAPER
 from oracle import rbf, rbf_centres, simulate_case
 
-from panc_cli.config import Case, Network, PostureNetwork, load_experiment, parse_experiment
+from panc_cli.config import (
+    MAX_NEURONS,
+    Case,
+    Network,
+    PostureNetwork,
+    load_experiment,
+    parse_experiment,
+)
 from panc_cli.engine import kernel, simulate
 from panc_cli.engine.pack import features, step_work
 from panc_cli.engine.simulate import (
@@ -307,6 +314,7 @@ LAYERS = {
     "grid, 3-D, L = 1": PostureNetwork(neurons=1, layout="grid"),
     "diagonal, narrow": Network(neurons=400, width=0.05, range=(-3.0, 5.0)),
     "diagonal, dense": Network(neurons=1000),  # long walks of values near the peak's
+    "diagonal, the most": Network(neurons=MAX_NEURONS),  # its walks need their restarts
 }
 
 
@@ -326,7 +334,7 @@ def test_gaussian_layer_equals_11(name: str) -> None:
     underflowed = values = 0
     worst = 0.0
     for spread in (0.5, 3.0, 50.0, 1e3):
-        for x in rng.normal(0.0, spread, (300, n)):
+        for x in rng.normal(0.0, spread, (max(10, min(100, 4000 // network.neurons)), n)):
             expected = np.array(rbf(list(x), centres, network.width))  # (11)
             scale = max(float(np.max(expected)), 1e-300)
             xi = features(network, x)
