@@ -56,7 +56,7 @@ CASE_ID = re.compile(r"[a-z0-9_-]+")  # a whole case id (fullmatch)
 # the run still fits this 24 GiB machine.
 MAX_CASES = 1_000_000  # runs of a study (points x samples x cases): ~3.5 GB expanded
 MAX_STEPS = 1_000_000_000  # steps of a case, duration / dt: 8,000 x the paper's
-MAX_NEURONS = 10_000  # a network's neurons: 400 x the paper's; ~1 MB of state a robot
+MAX_NEURONS = 10_000  # a network's neurons: 400 x the paper's; ~0.5 MB of state a robot
 MAX_ROWS = 10_000_000  # recorded rows of a case, held in memory while it runs
 # A recorded row: the time, then every component of every signal, 8 bytes each.
 ROW_BYTES = 8 * (1 + sum(len(signal.components) for signal in SIGNALS))
