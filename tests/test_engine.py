@@ -10,15 +10,24 @@ import numpy as np
 import pytest
 import yaml
 from conftest import PAPER
-from oracle import simulate_case
+from oracle import rbf, rbf_centres, simulate_case
 
-from panc_cli.config import Case, load_experiment, parse_experiment
+from panc_cli.config import (
+    MAX_NEURONS,
+    Case,
+    Network,
+    PostureNetwork,
+    load_experiment,
+    parse_experiment,
+)
 from panc_cli.engine import kernel, simulate
+from panc_cli.engine.pack import features, step_work
 from panc_cli.engine.simulate import (
     CaseResult,
     plan_batches,
     record_steps,
     run_batch,
+    schedule,
     steps_of,
 )
 
@@ -135,6 +144,24 @@ def test_a_robot_alone_equals_itself_among_a_thousand() -> None:
             assert_bitwise_equal(one, two)
     finally:
         kernel.set_threads(2)
+
+
+def test_the_threads_share_the_work_out_evenly(twelve: tuple[Case, ...]) -> None:
+    """Each running robot goes to one thread, the costliest first, back and forth: the
+    paper's twelve (work 25 for the four plain ctc and nnc robots, 50 for the four neural
+    ones, 75 and 100 for the plain and the neural tnc pairs) split into two halves of equal
+    work; a stopped robot goes to no thread; with more threads than robots, some have none."""
+    work = np.array([step_work(case) for case in twelve])
+    assert sorted(work) == [25] * 4 + [50] * 4 + [75] * 2 + [100] * 2
+    order, starts = schedule(work, np.ones(12, dtype=bool), 2)
+    assert sorted(order) == list(range(12)) and list(starts) == [0, 6, 12]
+    assert work[order[:6]].sum() == work[order[6:]].sum() == work.sum() / 2
+    running = np.ones(12, dtype=bool)
+    running[[0, 5]] = False
+    order, starts = schedule(work, running, 2)
+    assert sorted(order) == [i for i in range(12) if i not in (0, 5)] and starts[-1] == 10
+    order, starts = schedule(work[:2], np.ones(2, dtype=bool), 3)
+    assert sorted(order) == [0, 1] and list(np.diff(starts)) == [1, 1, 0]
 
 
 MIXED = """
@@ -278,6 +305,46 @@ def test_euler_is_first_order() -> None:
     assert ratio == pytest.approx(7 / 3, abs=0.05)
 
 
+LAYERS = {
+    "diagonal, 2-D": Network(),
+    "grid, 2-D": Network(layout="grid", range=(-2.0, 2.0)),
+    "diagonal, 3-D": PostureNetwork(width=4.0),
+    "grid, 3-D": PostureNetwork(neurons=27, width=4.0, layout="grid"),
+    "diagonal, L = 1": Network(neurons=1),
+    "grid, 3-D, L = 1": PostureNetwork(neurons=1, layout="grid"),
+    "diagonal, narrow": Network(neurons=400, width=0.05, range=(-3.0, 5.0)),
+    "diagonal, dense": Network(neurons=1000),  # long walks of values near the peak's
+    "diagonal, the most": Network(neurons=MAX_NEURONS),  # its walks need their restarts
+}
+
+
+@pytest.mark.parametrize("name", LAYERS)
+def test_gaussian_layer_equals_11(name: str) -> None:
+    """The kernel's layer (a recurrence on the diagonal, per-axis factors on a grid) equals
+    (11) written out neuron by neuron, as the oracle does, to 1e-12 of the layer's largest
+    value (its scale, at least 1e-300).
+
+    Inputs near the centres, around them, and far outside their range, where the
+    Gaussians underflow: there (11) gives 0 or a value below 1e-300 and so must the layer.
+    """
+    network = LAYERS[name]
+    n = PostureNetwork.inputs if isinstance(network, PostureNetwork) else Network.inputs
+    centres = rbf_centres(network, n)
+    rng = np.random.default_rng(11)
+    underflowed = values = 0
+    worst = 0.0
+    for spread in (0.5, 3.0, 50.0, 1e3):
+        for x in rng.normal(0.0, spread, (max(10, min(100, 4000 // network.neurons)), n)):
+            expected = np.array(rbf(list(x), centres, network.width))  # (11)
+            scale = max(float(np.max(expected)), 1e-300)
+            xi = features(network, x)
+            np.testing.assert_allclose(xi, expected, rtol=0, atol=1e-12 * scale, err_msg=f"{x}")
+            worst = max(worst, float(np.max(np.abs(xi - expected))) / scale)
+            underflowed, values = underflowed + int(np.sum(expected == 0.0)), values + len(xi)
+    assert underflowed > values / 4, "the far inputs must reach the underflow"
+    print(f"{name}: worst difference / the layer's largest value: {worst:.1e}")
+
+
 def test_steps_cover_the_duration() -> None:
     """n = round(T / dt): the paper's T = 40 pi s gives 125664 steps, recorded to the end."""
     (case, *_) = cases_of(paper_with(40 * math.pi))
@@ -292,7 +359,7 @@ def test_the_paper_suite_equals_the_numpy_engine() -> None:
 
     tests/data/numpy_engine_paper_suite.npz holds that engine's signals of the twelve
     cases (at commit 24ffd95, T = 40 pi s) every 5 s and at the last step. Each signal is
-    equal to 1e-12 of its largest value (at least 1); measured: 2.2e-13.
+    equal to 1e-12 of its largest value (at least 1); measured: 4.4e-13.
     """
     expected = np.load(NUMPY_ENGINE)
     worst = 0.0
