@@ -106,11 +106,15 @@ def ks_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def _rendered_once(results: Path, out: Path) -> tuple[Path, Path]:
-    """report.html and report.pdf of `results`, which rendering only reads."""
+    """report.html and report.pdf of `results`, which rendering only reads.
+
+    On one core (jobs=1): each figure is drawn once for both files, not once in a worker
+    for the page and again for the PDF; the bytes are the same either way (test_report's
+    test_drawn_on_one_core_or_several_the_files_are_the_same)."""
     from panc_cli.report import render_report  # matplotlib: only for the tests that draw
 
     before = hashlib.sha256(results.read_bytes()).hexdigest()
-    html, pdf = render_report(results, out, ["html", "pdf"])
+    html, pdf = render_report(results, out, ["html", "pdf"], jobs=1)
     assert hashlib.sha256(results.read_bytes()).hexdigest() == before
     return html, pdf
 

@@ -226,18 +226,35 @@ def custom_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return write_run(parse_experiment(text, "x.yaml"), tmp_path_factory.mktemp("custom"))
 
 
-def test_a_single_custom_case(custom_run: Path, tmp_path: Path) -> None:
-    results = custom_run
+@pytest.fixture(scope="module")
+def custom_report(
+    custom_run: Path, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[list[Path], list[tuple[int, int]]]:
+    """The report of `custom_run`, both formats, its SVGs drawn by a worker process
+    (jobs=2), and the progress it reported; the tests only read it."""
+    out = tmp_path_factory.mktemp("custom-report")
+    seen: list[tuple[int, int]] = []
+    before = hashlib.sha256(custom_run.read_bytes()).hexdigest()
+    written = render_report(custom_run, out, jobs=2, progress=lambda *d: seen.append(d))
+    assert written == [out / "report.html", out / "report.pdf"]
+    assert hashlib.sha256(custom_run.read_bytes()).hexdigest() == before  # only read
+    return written, seen
+
+
+def test_a_single_custom_case(
+    custom_run: Path, custom_report: tuple[list[Path], list[tuple[int, int]]], tmp_path: Path
+) -> None:
+    results, (written, _) = custom_run, custom_report
     kinds = (*KINDS, "s", "inertia")
     ids = {f"fig-{kind}-my-case" for kind in kinds} | {"fig-ec-my-case-tnc"}
-    page = check_report(results, tmp_path / "a", ids)
-    html = (tmp_path / "a" / "report.html").read_text()
+    page = check_rendered(results, written, ids)
+    html = written[0].read_text()
     assert html.count("not one of the paper&#x27;s twelve") == len(ids)
     assert all(outcome == NOT_APPLICABLE for outcome in page.outcomes.values())
     # the same file gives the same report, byte for byte
-    render_report(results, tmp_path / "b", ["html", "pdf"])
-    for name in ("report.html", "report.pdf"):
-        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+    again = render_report(results, tmp_path / "b", ["html", "pdf"])
+    for first, second in zip(written, again, strict=True):
+        assert first.read_bytes() == second.read_bytes(), first.name
 
 
 def test_a_group_without_tnc_says_what_it_omits(tmp_path: Path) -> None:
@@ -317,16 +334,15 @@ def test_cli_refuses_an_unknown_format(custom_run: Path, tmp_path: Path) -> None
 
 
 def test_drawn_on_one_core_or_several_the_files_are_the_same(
-    custom_run: Path, tmp_path: Path
+    custom_run: Path, custom_report: tuple[list[Path], list[tuple[int, int]]], tmp_path: Path
 ) -> None:
-    """Workers draw the SVGs while this process writes the PDF; on one core (jobs=1)
-    each figure is drawn once for both: the same bytes either way, and the progress
-    counts every figure in each format up to the total, never back."""
-    seen: list[tuple[int, int]] = []
-    render_report(custom_run, tmp_path / "one", jobs=1)
-    render_report(custom_run, tmp_path / "two", jobs=2, progress=lambda *d: seen.append(d))
-    for name in ("report.html", "report.pdf"):
-        assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes()
+    """Workers draw the SVGs while this process writes the PDF (`custom_report`, jobs=2);
+    on one core (jobs=1) each figure is drawn once for both: the same bytes either way,
+    and the progress counts every figure in each format up to the total, never back."""
+    two, seen = custom_report
+    one = render_report(custom_run, tmp_path / "one", jobs=1)
+    for drawn_once, drawn_twice in zip(one, two, strict=True):
+        assert drawn_once.read_bytes() == drawn_twice.read_bytes(), drawn_once.name
     total = 2 * len(plan_figures(load_report(custom_run).groups).figures)
     done = [d for d, _ in seen]
     assert done == sorted(done) and seen[-1] == (total, total)

@@ -74,8 +74,11 @@ def test_plot_draws_a_case_name_with_dollars_as_it_is(crafted: Path) -> None:
 
 
 def test_report_draws_every_string_of_the_file_as_it_is(crafted: Path) -> None:
+    """The report of the crafted case's group (nominal-plain: CTC beside the two laws
+    that estimate Ĥ), where each crafted string is drawn; the other groups hold none."""
     out = crafted.parent / "report"
-    done = panc_process("report", str(crafted), "--out", str(out), "--format", "html,pdf")
+    group = ("--case", CASE, "--case", "nominal-plain-*")
+    done = panc_process("report", str(crafted), *group, "--out", str(out), "--format", "html,pdf")
     assert done.returncode == 0, done.stderr
     html = (out / "report.html").read_text()
     figures = re.findall(r"<svg\b.*?</svg>", html, flags=re.DOTALL)
