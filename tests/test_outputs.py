@@ -17,7 +17,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
-from conftest import PANC
+from conftest import PANC, run_main
 
 CASE = "nominal-plain-ctc"  # the case of the fewest figures
 WAIT = 300.0  # s: the longest a step of a test waits for what it awaits, on a busy machine
@@ -78,11 +78,13 @@ def _out(name: str, folder: Path) -> str:
 
 @pytest.fixture(scope="module")
 def written(short_run: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, bytes]:
-    """Each output of `_commands`, written once without a fault: name -> bytes."""
+    """Each output of `_commands`, written once without a fault: name -> bytes. Through
+    the console entry point in this process: only a command under a fault needs a
+    process of its own."""
     folder = tmp_path_factory.mktemp("written")
-    for name, command in _commands(short_run, folder).items():
-        done = _panc(*command, _out(name, folder))
-        assert done.returncode == 0, done.stderr
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        for name, command in _commands(short_run, folder).items():
+            assert run_main([*command, _out(name, folder)], monkeypatch) == 0, name
     files = _contents(folder)
     assert sorted(files) == sorted(_commands(short_run, folder))
     return files

@@ -291,6 +291,7 @@ def test_envelope_keeps_every_extreme_and_both_ends() -> None:
 
 
 def test_cli_writes_both_files_path_last(custom_run: Path, tmp_path: Path) -> None:
+    """On one core (--jobs 1: each figure drawn once for both files)."""
     result = CliRunner().invoke(
         app,
         [
@@ -300,6 +301,8 @@ def test_cli_writes_both_files_path_last(custom_run: Path, tmp_path: Path) -> No
             str(custom_run.parent),
             "--out",
             str(tmp_path),
+            "--jobs",
+            "1",
         ],
     )
     assert result.exit_code == 0, (result.stdout, result.exception)
