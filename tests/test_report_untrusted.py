@@ -14,7 +14,7 @@ from pathlib import Path
 
 import h5py
 import pytest
-from conftest import panc_process
+from conftest import panc_process, run_main
 from playwright.sync_api import Browser
 from test_browser import browser  # noqa: F401 - the fixture: Debian's Chromium
 
@@ -147,11 +147,17 @@ def test_a_plot_of_a_crafted_file_is_written_where_it_belongs(
 
 
 def _refused_everywhere(
-    short_run: Path, tmp_path: Path, run_id: str, commands: list[tuple[str, ...]]
+    short_run: Path,
+    tmp_path: Path,
+    run_id: str,
+    commands: list[tuple[str, ...]],
+    monkeypatch: pytest.MonkeyPatch,
+    capfd: pytest.CaptureFixture[str],
 ) -> None:
     """Each command on a copy of the short run whose run id is `run_id`: refused (exit 2,
     saying so), and nothing written anywhere under tmp_path, where `../../elsewhere` of the
-    cwd's reports/ would land."""
+    cwd's reports/ would land. Through the console entry point in this process, in that
+    cwd: a refusal needs no process of its own."""
     cwd = tmp_path / "a" / "b"
     cwd.mkdir(parents=True)
     results = cwd / "crafted.h5"
@@ -159,10 +165,12 @@ def _refused_everywhere(
     with h5py.File(results, "a") as file:
         file.attrs["run_id"] = run_id
     before = sorted(tmp_path.rglob("*"))
+    monkeypatch.chdir(cwd)
     for command in commands:
-        done = panc_process(*command, str(results), cwd=cwd)
-        assert done.returncode == 2, (command, done.stderr)
-        assert "refused: its run id" in done.stderr and "Traceback" not in done.stderr
+        code = run_main([*command, str(results)], monkeypatch)
+        err = capfd.readouterr().err
+        assert code == 2, (command, err)
+        assert "refused: its run id" in err and "Traceback" not in err
         assert sorted(tmp_path.rglob("*")) == before, command
 
 
@@ -182,15 +190,22 @@ CASE = ("--case", "nominal-plain-ctc")
     ],
 )
 def test_a_run_id_that_is_not_one_is_refused_by_report_and_plot(
-    short_run: Path, tmp_path: Path, run_id: str
+    short_run: Path,
+    tmp_path: Path,
+    run_id: str,
+    monkeypatch: pytest.MonkeyPatch,
+    capfd: pytest.CaptureFixture[str],
 ) -> None:
     """The commands whose default output is named by the run id."""
     commands = [("report",), ("plot", *CASE, "--signal", "e_c")]
-    _refused_everywhere(short_run, tmp_path, run_id, commands)
+    _refused_everywhere(short_run, tmp_path, run_id, commands, monkeypatch, capfd)
 
 
 def test_a_run_id_that_is_not_one_is_refused_by_every_reader(
-    short_run: Path, tmp_path: Path
+    short_run: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capfd: pytest.CaptureFixture[str],
 ) -> None:
     commands = [
         ("export", *CASE, "--out", "case.csv"),
@@ -198,4 +213,4 @@ def test_a_run_id_that_is_not_one_is_refused_by_every_reader(
         ("query", "metrics"),
         ("query", "signal", *CASE, "--signal", "e_c"),
     ]
-    _refused_everywhere(short_run, tmp_path, "../../elsewhere", commands)
+    _refused_everywhere(short_run, tmp_path, "../../elsewhere", commands, monkeypatch, capfd)
