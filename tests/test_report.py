@@ -145,9 +145,11 @@ def assert_claims_match(page: Page, results: Path) -> None:
 
 
 def check_report(results: Path, out: Path, figure_ids: set[str]) -> Page:
-    """Render both formats; check ids, self-containment, claims and the PDF's pages."""
+    """Render both formats, on one core (each figure drawn once for both: the same bytes
+    as by workers, test_drawn_on_one_core_or_several_the_files_are_the_same); check ids,
+    self-containment, claims and the PDF's pages."""
     before = hashlib.sha256(results.read_bytes()).hexdigest()
-    written = render_report(results, out, ["html", "pdf"])
+    written = render_report(results, out, ["html", "pdf"], jobs=1)
     assert written == [out / "report.html", out / "report.pdf"]
     assert hashlib.sha256(results.read_bytes()).hexdigest() == before  # only read
     return check_rendered(results, written, figure_ids)
