@@ -10,7 +10,7 @@ import os
 import shutil
 import subprocess
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import pytest
@@ -46,6 +46,23 @@ def run_main(args: list[str], monkeypatch: pytest.MonkeyPatch) -> int:
     with pytest.raises(SystemExit) as exit_:
         main()
     return exit_.value.code
+
+
+def panc_here(
+    args: Sequence[str],
+    monkeypatch: pytest.MonkeyPatch,
+    capfd: pytest.CaptureFixture[str],
+    cwd: Path | None = None,
+) -> subprocess.CompletedProcess[str]:
+    """`panc ARGS` through the console entry point in this process (in `cwd`), its exit
+    code and output as `panc_process` gives them: for a command that needs no process
+    of its own (no signal, limit or fault to suffer)."""
+    if cwd is not None:
+        monkeypatch.chdir(cwd)
+    capfd.readouterr()  # what was written before
+    code = run_main(list(args), monkeypatch)
+    out, err = capfd.readouterr()
+    return subprocess.CompletedProcess(["panc", *args], code, out, err)
 
 
 def panc_process(

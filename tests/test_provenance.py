@@ -12,7 +12,7 @@ from pathlib import Path
 
 import h5py
 import pytest
-from conftest import panc_process, run_main, short_text
+from conftest import panc_here, panc_process, run_main, short_text
 
 from panc_cli.claims import PAPER_T, ClaimCase, context
 from panc_cli.report.figures import plan_figures
@@ -43,8 +43,10 @@ def run_ids(folder: Path) -> list[str]:
     return sorted(path.name.removesuffix(".h5") for path in (folder / "results").glob("*.h5"))
 
 
-def test_query_runs_shows_name_selection_sets_and_what_latest_reads(variants: Path) -> None:
-    done = panc_process("query", "runs", "--format", "json", cwd=variants, timeout=120)
+def test_query_runs_shows_name_selection_sets_and_what_latest_reads(
+    variants: Path, monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture[str]
+) -> None:
+    done = panc_here(["query", "runs", "--format", "json"], monkeypatch, capfd, cwd=variants)
     assert done.returncode == 0, done.stderr
     rows = {row["name"]: row for row in json.loads(done.stdout)}
     assert set(rows) == {"short", "heavy30", "short-only-disturbed"}
@@ -101,9 +103,11 @@ def test_every_reading_command_names_the_run_it_read(
     assert f"run {short} (latest:short)" in capfd.readouterr().err.splitlines()
 
 
-def test_a_long_line_counts_the_changes_instead(variants: Path) -> None:
+def test_a_long_line_counts_the_changes_instead(
+    variants: Path, monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture[str]
+) -> None:
     only = next(i for i in run_ids(variants) if "-only-" in i)
-    done = panc_process("query", "cases", only, cwd=variants, timeout=120)
+    done = panc_here(["query", "cases", only], monkeypatch, capfd, cwd=variants)
     assert done.returncode == 0
     line = done.stderr.splitlines()[0]
     assert line == f"run {only} (its id), --only disturbed-*"
@@ -164,20 +168,22 @@ def test_the_paper_values_say_ctc_has_the_plants_model(variants: Path) -> None:
     assert changes in provenance_rows(report)
 
 
-def test_claims_of_a_short_run_are_read_with_their_context(variants: Path) -> None:
-    done = panc_process("claims", "latest:short", "--format", "json", cwd=variants, timeout=120)
+def test_claims_of_a_short_run_are_read_with_their_context(
+    variants: Path, monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture[str]
+) -> None:
+    done = panc_here(["claims", "latest:short", "--format", "json"], monkeypatch, capfd, variants)
     assert done.returncode == 0, done.stderr
     claims = json.loads(done.stdout)
     evaluated = [c for c in claims if c["outcome"] != "not applicable"]
     assert evaluated
     for claim in evaluated:
         assert claim["context"].startswith("a run of 3 s, shorter than the paper's T = 40π s")
-    table = panc_process("claims", "latest:short", cwd=variants, timeout=120)
+    table = panc_here(["claims", "latest:short"], monkeypatch, capfd, variants)
     said = " ".join(table.stdout.split())
     assert said.count("read with: a run of 3 s, shorter than the paper's T = 40π s") == len(
         evaluated
     )
-    rows = panc_process("claims", "latest:short", "--format", "csv", cwd=variants, timeout=120)
+    rows = panc_here(["claims", "latest:short", "--format", "csv"], monkeypatch, capfd, variants)
     assert rows.stdout.splitlines()[0].endswith(",note,context")
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import h5py
 import pytest
-from conftest import panc_process, run_main
+from conftest import panc_here, panc_process
 from playwright.sync_api import Browser
 from test_browser import browser  # noqa: F401 - the fixture: Debian's Chromium
 
@@ -165,12 +165,10 @@ def _refused_everywhere(
     with h5py.File(results, "a") as file:
         file.attrs["run_id"] = run_id
     before = sorted(tmp_path.rglob("*"))
-    monkeypatch.chdir(cwd)
     for command in commands:
-        code = run_main([*command, str(results)], monkeypatch)
-        err = capfd.readouterr().err
-        assert code == 2, (command, err)
-        assert "refused: its run id" in err and "Traceback" not in err
+        done = panc_here([*command, str(results)], monkeypatch, capfd, cwd=cwd)
+        assert done.returncode == 2, (command, done.stderr)
+        assert "refused: its run id" in done.stderr and "Traceback" not in done.stderr
         assert sorted(tmp_path.rglob("*")) == before, command
 
 
