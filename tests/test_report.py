@@ -5,8 +5,6 @@ from __future__ import annotations
 import hashlib
 import io
 import re
-import subprocess
-import sys
 from collections.abc import Sequence
 from html.parser import HTMLParser
 from pathlib import Path
@@ -14,7 +12,7 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 import pytest
-from conftest import short_text, write_run
+from conftest import panc_here, short_text, write_run
 from typer.testing import CliRunner
 
 from panc_cli.claims import NOT_APPLICABLE, evaluate_claims
@@ -325,12 +323,14 @@ def test_a_damaged_file_is_refused(custom_run: Path, tmp_path: Path) -> None:
     assert not (tmp_path / "report").exists()
 
 
-def test_cli_refuses_an_unknown_format(custom_run: Path, tmp_path: Path) -> None:
-    done = subprocess.run(
-        [sys.executable, "-m", "panc_cli", "report", str(custom_run), "--format", "html,pfd",
-         "--out", str(tmp_path)],
-        capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+def test_cli_refuses_an_unknown_format(
+    custom_run: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capfd: pytest.CaptureFixture[str],
+) -> None:
+    command = ["report", str(custom_run), "--format", "html,pfd", "--out", str(tmp_path)]
+    done = panc_here(command, monkeypatch, capfd)
     assert done.returncode == 2
     message = " ".join(done.stderr.split())
     assert "unknown format 'pfd'; the formats are pdf, html" in message
