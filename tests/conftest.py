@@ -10,7 +10,7 @@ import os
 import shutil
 import subprocess
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import pytest
@@ -46,6 +46,23 @@ def run_main(args: list[str], monkeypatch: pytest.MonkeyPatch) -> int:
     with pytest.raises(SystemExit) as exit_:
         main()
     return exit_.value.code
+
+
+def panc_here(
+    args: Sequence[str],
+    monkeypatch: pytest.MonkeyPatch,
+    capfd: pytest.CaptureFixture[str],
+    cwd: Path | None = None,
+) -> subprocess.CompletedProcess[str]:
+    """`panc ARGS` through the console entry point in this process (in `cwd`), its exit
+    code and output as `panc_process` gives them: for a command that needs no process
+    of its own (no signal, limit or fault to suffer)."""
+    if cwd is not None:
+        monkeypatch.chdir(cwd)
+    capfd.readouterr()  # what was written before
+    code = run_main(list(args), monkeypatch)
+    out, err = capfd.readouterr()
+    return subprocess.CompletedProcess(["panc", *args], code, out, err)
 
 
 def panc_process(
@@ -106,11 +123,15 @@ def ks_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def _rendered_once(results: Path, out: Path) -> tuple[Path, Path]:
-    """report.html and report.pdf of `results`, which rendering only reads."""
+    """report.html and report.pdf of `results`, which rendering only reads.
+
+    On one core (jobs=1): each figure is drawn once for both files, not once in a worker
+    for the page and again for the PDF; the bytes are the same either way (test_report's
+    test_drawn_on_one_core_or_several_the_files_are_the_same)."""
     from panc_cli.report import render_report  # matplotlib: only for the tests that draw
 
     before = hashlib.sha256(results.read_bytes()).hexdigest()
-    html, pdf = render_report(results, out, ["html", "pdf"])
+    html, pdf = render_report(results, out, ["html", "pdf"], jobs=1)
     assert hashlib.sha256(results.read_bytes()).hexdigest() == before
     return html, pdf
 

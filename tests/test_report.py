@@ -5,8 +5,6 @@ from __future__ import annotations
 import hashlib
 import io
 import re
-import subprocess
-import sys
 from collections.abc import Sequence
 from html.parser import HTMLParser
 from pathlib import Path
@@ -14,7 +12,7 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 import pytest
-from conftest import short_text, write_run
+from conftest import panc_here, short_text, write_run
 from typer.testing import CliRunner
 
 from panc_cli.claims import NOT_APPLICABLE, evaluate_claims
@@ -145,9 +143,11 @@ def assert_claims_match(page: Page, results: Path) -> None:
 
 
 def check_report(results: Path, out: Path, figure_ids: set[str]) -> Page:
-    """Render both formats; check ids, self-containment, claims and the PDF's pages."""
+    """Render both formats, on one core (each figure drawn once for both: the same bytes
+    as by workers, test_drawn_on_one_core_or_several_the_files_are_the_same); check ids,
+    self-containment, claims and the PDF's pages."""
     before = hashlib.sha256(results.read_bytes()).hexdigest()
-    written = render_report(results, out, ["html", "pdf"])
+    written = render_report(results, out, ["html", "pdf"], jobs=1)
     assert written == [out / "report.html", out / "report.pdf"]
     assert hashlib.sha256(results.read_bytes()).hexdigest() == before  # only read
     return check_rendered(results, written, figure_ids)
@@ -226,18 +226,35 @@ def custom_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return write_run(parse_experiment(text, "x.yaml"), tmp_path_factory.mktemp("custom"))
 
 
-def test_a_single_custom_case(custom_run: Path, tmp_path: Path) -> None:
-    results = custom_run
+@pytest.fixture(scope="module")
+def custom_report(
+    custom_run: Path, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[list[Path], list[tuple[int, int]]]:
+    """The report of `custom_run`, both formats, its SVGs drawn by a worker process
+    (jobs=2), and the progress it reported; the tests only read it."""
+    out = tmp_path_factory.mktemp("custom-report")
+    seen: list[tuple[int, int]] = []
+    before = hashlib.sha256(custom_run.read_bytes()).hexdigest()
+    written = render_report(custom_run, out, jobs=2, progress=lambda *d: seen.append(d))
+    assert written == [out / "report.html", out / "report.pdf"]
+    assert hashlib.sha256(custom_run.read_bytes()).hexdigest() == before  # only read
+    return written, seen
+
+
+def test_a_single_custom_case(
+    custom_run: Path, custom_report: tuple[list[Path], list[tuple[int, int]]], tmp_path: Path
+) -> None:
+    results, (written, _) = custom_run, custom_report
     kinds = (*KINDS, "s", "inertia")
     ids = {f"fig-{kind}-my-case" for kind in kinds} | {"fig-ec-my-case-tnc"}
-    page = check_report(results, tmp_path / "a", ids)
-    html = (tmp_path / "a" / "report.html").read_text()
+    page = check_rendered(results, written, ids)
+    html = written[0].read_text()
     assert html.count("not one of the paper&#x27;s twelve") == len(ids)
     assert all(outcome == NOT_APPLICABLE for outcome in page.outcomes.values())
     # the same file gives the same report, byte for byte
-    render_report(results, tmp_path / "b", ["html", "pdf"])
-    for name in ("report.html", "report.pdf"):
-        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+    again = render_report(results, tmp_path / "b", ["html", "pdf"])
+    for first, second in zip(written, again, strict=True):
+        assert first.read_bytes() == second.read_bytes(), first.name
 
 
 def test_a_group_without_tnc_says_what_it_omits(tmp_path: Path) -> None:
@@ -274,6 +291,7 @@ def test_envelope_keeps_every_extreme_and_both_ends() -> None:
 
 
 def test_cli_writes_both_files_path_last(custom_run: Path, tmp_path: Path) -> None:
+    """On one core (--jobs 1: each figure drawn once for both files)."""
     result = CliRunner().invoke(
         app,
         [
@@ -283,6 +301,8 @@ def test_cli_writes_both_files_path_last(custom_run: Path, tmp_path: Path) -> No
             str(custom_run.parent),
             "--out",
             str(tmp_path),
+            "--jobs",
+            "1",
         ],
     )
     assert result.exit_code == 0, (result.stdout, result.exception)
@@ -303,12 +323,14 @@ def test_a_damaged_file_is_refused(custom_run: Path, tmp_path: Path) -> None:
     assert not (tmp_path / "report").exists()
 
 
-def test_cli_refuses_an_unknown_format(custom_run: Path, tmp_path: Path) -> None:
-    done = subprocess.run(
-        [sys.executable, "-m", "panc_cli", "report", str(custom_run), "--format", "html,pfd",
-         "--out", str(tmp_path)],
-        capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
+def test_cli_refuses_an_unknown_format(
+    custom_run: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capfd: pytest.CaptureFixture[str],
+) -> None:
+    command = ["report", str(custom_run), "--format", "html,pfd", "--out", str(tmp_path)]
+    done = panc_here(command, monkeypatch, capfd)
     assert done.returncode == 2
     message = " ".join(done.stderr.split())
     assert "unknown format 'pfd'; the formats are pdf, html" in message
@@ -317,16 +339,15 @@ def test_cli_refuses_an_unknown_format(custom_run: Path, tmp_path: Path) -> None
 
 
 def test_drawn_on_one_core_or_several_the_files_are_the_same(
-    custom_run: Path, tmp_path: Path
+    custom_run: Path, custom_report: tuple[list[Path], list[tuple[int, int]]], tmp_path: Path
 ) -> None:
-    """Workers draw the SVGs while this process writes the PDF; on one core (jobs=1)
-    each figure is drawn once for both: the same bytes either way, and the progress
-    counts every figure in each format up to the total, never back."""
-    seen: list[tuple[int, int]] = []
-    render_report(custom_run, tmp_path / "one", jobs=1)
-    render_report(custom_run, tmp_path / "two", jobs=2, progress=lambda *d: seen.append(d))
-    for name in ("report.html", "report.pdf"):
-        assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes()
+    """Workers draw the SVGs while this process writes the PDF (`custom_report`, jobs=2);
+    on one core (jobs=1) each figure is drawn once for both: the same bytes either way,
+    and the progress counts every figure in each format up to the total, never back."""
+    two, seen = custom_report
+    one = render_report(custom_run, tmp_path / "one", jobs=1)
+    for drawn_once, drawn_twice in zip(one, two, strict=True):
+        assert drawn_once.read_bytes() == drawn_twice.read_bytes(), drawn_once.name
     total = 2 * len(plan_figures(load_report(custom_run).groups).figures)
     done = [d for d, _ in seen]
     assert done == sorted(done) and seen[-1] == (total, total)
