@@ -3,14 +3,16 @@ session, however many pytest-xdist workers run it (`shared_once`)."""
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import hashlib
+import io
 import json
 import os
 import shutil
 import subprocess
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -48,21 +50,20 @@ def run_main(args: list[str], monkeypatch: pytest.MonkeyPatch) -> int:
     return exit_.value.code
 
 
-def panc_here(
-    args: Sequence[str],
-    monkeypatch: pytest.MonkeyPatch,
-    capfd: pytest.CaptureFixture[str],
-    cwd: Path | None = None,
-) -> subprocess.CompletedProcess[str]:
-    """`panc ARGS` through the console entry point in this process (in `cwd`), its exit
-    code and output as `panc_process` gives them: for a command that needs no process
-    of its own (no signal, limit or fault to suffer)."""
-    if cwd is not None:
-        monkeypatch.chdir(cwd)
-    capfd.readouterr()  # what was written before
-    code = run_main(list(args), monkeypatch)
-    out, err = capfd.readouterr()
-    return subprocess.CompletedProcess(["panc", *args], code, out, err)
+def panc_here(*args: str | Path, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    """`panc ARGS` through the console entry point in this process (in `cwd` if given), its
+    exit code and output as `panc_process` gives them (stdout and stderr not terminals,
+    as in a process whose output is piped): for a command that needs no process of its
+    own (no signal, limit or fault to suffer), without the start of a second interpreter."""
+    out, err = io.StringIO(), io.StringIO()
+    with pytest.MonkeyPatch.context() as local:
+        if cwd is not None:
+            local.chdir(cwd)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = run_main([str(arg) for arg in args], local)
+    return subprocess.CompletedProcess(
+        ["panc", *map(str, args)], code, out.getvalue(), err.getvalue()
+    )
 
 
 def panc_process(

@@ -13,8 +13,7 @@ from typing import Any
 import h5py
 import numpy as np
 import pytest
-from conftest import run_main, short_text
-from entry import panc_here
+from conftest import panc_here, run_main, short_text
 
 import panc_cli as panc
 

@@ -13,8 +13,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import short_text, write_run
-from entry import panc_here
+from conftest import panc_here, short_text, write_run
 from scipy.stats import binomtest
 from test_claims import paper_cases
 

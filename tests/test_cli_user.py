@@ -12,8 +12,7 @@ import h5py
 import numpy as np
 import pytest
 import yaml
-from conftest import panc_process, short_text
-from entry import panc_here
+from conftest import panc_here, panc_process, short_text
 
 import panc_cli
 

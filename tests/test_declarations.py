@@ -12,8 +12,7 @@ from pathlib import Path
 
 import h5py
 import pytest
-from conftest import ROOT, short_text, write_run
-from entry import panc_here
+from conftest import ROOT, panc_here, short_text, write_run
 from matplotlib.colors import to_hex
 from pydantic import BaseModel
 

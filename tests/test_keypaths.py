@@ -7,8 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from conftest import short_text
-from entry import panc_here
+from conftest import panc_here, short_text
 
 from panc_cli.claims import OPTION_PATHS, claim_options, option_defaults
 from panc_cli.config import Parameters, parse_experiment

@@ -6,8 +6,7 @@ import re
 from pathlib import Path
 
 import pytest
-from conftest import run_main, write_run
-from entry import panc_here
+from conftest import panc_here, run_main, write_run
 
 from panc_cli.api import Run
 from panc_cli.config import parse_experiment

@@ -44,9 +44,9 @@ def run_ids(folder: Path) -> list[str]:
 
 
 def test_query_runs_shows_name_selection_sets_and_what_latest_reads(
-    variants: Path, monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture[str]
+    variants: Path,
 ) -> None:
-    done = panc_here(["query", "runs", "--format", "json"], monkeypatch, capfd, cwd=variants)
+    done = panc_here("query", "runs", "--format", "json", cwd=variants)
     assert done.returncode == 0, done.stderr
     rows = {row["name"]: row for row in json.loads(done.stdout)}
     assert set(rows) == {"short", "heavy30", "short-only-disturbed"}
@@ -104,10 +104,10 @@ def test_every_reading_command_names_the_run_it_read(
 
 
 def test_a_long_line_counts_the_changes_instead(
-    variants: Path, monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture[str]
+    variants: Path,
 ) -> None:
     only = next(i for i in run_ids(variants) if "-only-" in i)
-    done = panc_here(["query", "cases", only], monkeypatch, capfd, cwd=variants)
+    done = panc_here("query", "cases", only, cwd=variants)
     assert done.returncode == 0
     line = done.stderr.splitlines()[0]
     assert line == f"run {only} (its id), --only disturbed-*"
@@ -131,7 +131,7 @@ def test_the_report_of_a_heavier_plant_says_what_made_it(variants: Path, tmp_pat
     assert "--only none: every case of the experiment" in text
     assert "values not at the paper's (every case) robot.mass: 29.85372 (paper: 22.9644)" in text
     assert "run name heavy30" in text
-    assert "uses the true values" not in text
+    assert "is the plant's m and I" not in text  # the sentence of a model that matches
     ctc = (
         "Control 1 (CTC) estimates nothing and is not drawn: its model H̄₀ = diag(22.96, "
         "0.4732) (85) is not the plant's m = 29.85 kg, I = 0.4732 kg m²."
@@ -169,21 +169,21 @@ def test_the_paper_values_say_ctc_has_the_plants_model(variants: Path) -> None:
 
 
 def test_claims_of_a_short_run_are_read_with_their_context(
-    variants: Path, monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture[str]
+    variants: Path,
 ) -> None:
-    done = panc_here(["claims", "latest:short", "--format", "json"], monkeypatch, capfd, variants)
+    done = panc_here("claims", "latest:short", "--format", "json", cwd=variants)
     assert done.returncode == 0, done.stderr
     claims = json.loads(done.stdout)
     evaluated = [c for c in claims if c["outcome"] != "not applicable"]
     assert evaluated
     for claim in evaluated:
         assert claim["context"].startswith("a run of 3 s, shorter than the paper's T = 40π s")
-    table = panc_here(["claims", "latest:short"], monkeypatch, capfd, variants)
+    table = panc_here("claims", "latest:short", cwd=variants)
     said = " ".join(table.stdout.split())
     assert said.count("read with: a run of 3 s, shorter than the paper's T = 40π s") == len(
         evaluated
     )
-    rows = panc_here(["claims", "latest:short", "--format", "csv"], monkeypatch, capfd, variants)
+    rows = panc_here("claims", "latest:short", "--format", "csv", cwd=variants)
     assert rows.stdout.splitlines()[0].endswith(",note,context")
 
 

@@ -11,8 +11,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import panc_process
-from entry import panc_here
+from conftest import panc_here, panc_process
 from typer.testing import CliRunner
 
 from panc_cli.claims import evaluate_claims

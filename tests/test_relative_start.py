@@ -15,8 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PAPER
-from entry import panc_here
+from conftest import PAPER, panc_here
 from oracle import reference, start
 from test_engine import assert_equals_oracle, cases_of, paper_with
 

@@ -14,8 +14,7 @@ import threading
 import time
 from pathlib import Path
 
-from conftest import PANC, panc_process, short_text
-from entry import panc_here
+from conftest import PANC, panc_here, panc_process, short_text
 from test_reliability_crash import CRASH_YAML, assert_same_case, finished_now
 
 from panc_cli.config import parse_experiment

@@ -21,8 +21,7 @@ from pathlib import Path
 import numba
 import numpy as np
 import pytest
-from conftest import PANC, shared_once, short_text, write_run
-from entry import panc_here
+from conftest import PANC, panc_here, shared_once, short_text, write_run
 from rich.console import Console
 
 from panc_cli.config import Case, Experiment, load_experiment, parse_experiment

@@ -28,8 +28,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import PANC, PAPER, panc_process, short_text, write_run
-from entry import panc_here
+from conftest import PANC, PAPER, panc_here, panc_process, short_text, write_run
 from test_reliability_crash import CRASH_YAML, crash_reference_once
 
 from panc_cli.config import parse_experiment

@@ -326,11 +326,9 @@ def test_a_damaged_file_is_refused(custom_run: Path, tmp_path: Path) -> None:
 def test_cli_refuses_an_unknown_format(
     custom_run: Path,
     tmp_path: Path,
-    monkeypatch: pytest.MonkeyPatch,
-    capfd: pytest.CaptureFixture[str],
 ) -> None:
     command = ["report", str(custom_run), "--format", "html,pfd", "--out", str(tmp_path)]
-    done = panc_here(command, monkeypatch, capfd)
+    done = panc_here(*command)
     assert done.returncode == 2
     message = " ".join(done.stderr.split())
     assert "unknown format 'pfd'; the formats are pdf, html" in message

@@ -151,8 +151,6 @@ def _refused_everywhere(
     tmp_path: Path,
     run_id: str,
     commands: list[tuple[str, ...]],
-    monkeypatch: pytest.MonkeyPatch,
-    capfd: pytest.CaptureFixture[str],
 ) -> None:
     """Each command on a copy of the short run whose run id is `run_id`: refused (exit 2,
     saying so), and nothing written anywhere under tmp_path, where `../../elsewhere` of the
@@ -166,7 +164,7 @@ def _refused_everywhere(
         file.attrs["run_id"] = run_id
     before = sorted(tmp_path.rglob("*"))
     for command in commands:
-        done = panc_here([*command, str(results)], monkeypatch, capfd, cwd=cwd)
+        done = panc_here(*command, str(results), cwd=cwd)
         assert done.returncode == 2, (command, done.stderr)
         assert "refused: its run id" in done.stderr and "Traceback" not in done.stderr
         assert sorted(tmp_path.rglob("*")) == before, command
@@ -191,19 +189,15 @@ def test_a_run_id_that_is_not_one_is_refused_by_report_and_plot(
     short_run: Path,
     tmp_path: Path,
     run_id: str,
-    monkeypatch: pytest.MonkeyPatch,
-    capfd: pytest.CaptureFixture[str],
 ) -> None:
     """The commands whose default output is named by the run id."""
     commands = [("report",), ("plot", *CASE, "--signal", "e_c")]
-    _refused_everywhere(short_run, tmp_path, run_id, commands, monkeypatch, capfd)
+    _refused_everywhere(short_run, tmp_path, run_id, commands)
 
 
 def test_a_run_id_that_is_not_one_is_refused_by_every_reader(
     short_run: Path,
     tmp_path: Path,
-    monkeypatch: pytest.MonkeyPatch,
-    capfd: pytest.CaptureFixture[str],
 ) -> None:
     commands = [
         ("export", *CASE, "--out", "case.csv"),
@@ -211,4 +205,4 @@ def test_a_run_id_that_is_not_one_is_refused_by_every_reader(
         ("query", "metrics"),
         ("query", "signal", *CASE, "--signal", "e_c"),
     ]
-    _refused_everywhere(short_run, tmp_path, "../../elsewhere", commands, monkeypatch, capfd)
+    _refused_everywhere(short_run, tmp_path, "../../elsewhere", commands)

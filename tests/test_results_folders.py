@@ -6,8 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from conftest import run_main
-from entry import panc_here
+from conftest import panc_here, run_main
 
 # Every command that reads runs, with the arguments it needs besides --results-dir.
 READERS = (

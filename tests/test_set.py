@@ -7,8 +7,7 @@ from pathlib import Path
 
 import h5py
 import pytest
-from conftest import panc_process, short_text
-from entry import panc_here
+from conftest import panc_here, panc_process, short_text
 
 from panc_cli.config import ConfigError, parse_experiment
 

@@ -13,8 +13,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import write_run
-from entry import panc_here
+from conftest import panc_here, write_run
 from test_reliability_crash import assert_same_case
 
 from panc_cli import open_store

@@ -10,8 +10,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import short_text
-from entry import panc_here
+from conftest import panc_here, short_text
 from hypothesis import given
 from hypothesis import strategies as st
 
