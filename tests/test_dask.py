@@ -39,8 +39,6 @@ RUN_SECONDS = 180
 # few takes tenths of a second, so that a kill that follows a look at once lands inside one.
 # A row every 40 steps: 1000 rows, so that a case's signals are about 320 kB on disk.
 MANY_CASES, MANY_DURATION, MANY_RECORD_EVERY = 40, 40.0, 40
-# For a worker that joins a run: cases of 100 s, so that the run outlasts the worker's start.
-LONG_DURATION, LONG_RECORD_EVERY = 100.0, 100
 KINDS = (
     ("nominal", "plain", "ctc"),
     ("disturbed", "neural", "tnc"),
@@ -76,13 +74,6 @@ def _file_and_reference(folder: Path, text: str) -> tuple[Path, Path]:
 def many(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     """The many-case file, and its run by the local executor."""
     return _file_and_reference(tmp_path_factory.mktemp("many"), many_text())
-
-
-@pytest.fixture(scope="module")
-def many_long(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    """The many-case file with cases of LONG_DURATION, and its local run."""
-    text = many_text(LONG_DURATION, LONG_RECORD_EVERY)
-    return _file_and_reference(tmp_path_factory.mktemp("many-long"), text)
 
 
 @pytest.fixture(scope="module")
@@ -489,14 +480,20 @@ def test_a_worker_unfit_for_panc_exits_3_naming_it(
 
 
 def test_a_worker_with_another_version_joining_late_stops_the_run_at_exit_3(
-    tmp_path: Path, many_long: tuple[Path, Path]
+    tmp_path: Path, many: tuple[Path, Path]
 ) -> None:
-    experiments, reference = many_long
+    experiments, reference = many
     results_dir = tmp_path / "results"
     with Cluster(tmp_path) as cluster:
-        cluster.add_worker()
+        first = cluster.add_worker()
         process = _run_until_a_batch_is_written(experiments, cluster.address, results_dir)
-        cluster.add_worker(OTHER_VERSION)
+        # The first worker held still while the other one joins: the scheduler gives the
+        # late worker batches still queued, however fast the first would have run them.
+        first.send_signal(signal.SIGSTOP)
+        try:
+            cluster.add_worker(OTHER_VERSION)
+        finally:
+            first.send_signal(signal.SIGCONT)
         _, err = process.communicate(timeout=RUN_SECONDS)
     assert process.returncode == 3, err
     assert "has panc 0.0.1, this client panc" in err and "Traceback" not in err
