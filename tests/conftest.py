@@ -26,6 +26,17 @@ PAPER = ROOT / "experiments.yaml"
 PANC = (sys.executable, "-m", "panc_cli")  # the real command
 
 
+# The file that takes longest (about 100 s of real processes), handed out first: under
+# `--dist loadfile` a worker takes a file at a time, and this one taken last would leave
+# the other worker idle at the end.
+LONGEST_FIRST = "test_dask.py"
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Collected tests in file order, but LONGEST_FIRST's first (a stable sort)."""
+    items.sort(key=lambda item: item.path.name != LONGEST_FIRST)
+
+
 def short_text(duration: float = 3.0) -> str:
     """The paper's experiment file, shortened to `duration` seconds."""
     text = PAPER.read_text()

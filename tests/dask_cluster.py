@@ -18,8 +18,10 @@ from pathlib import Path
 import distributed
 
 DASK = str(Path(sys.executable).parent / "dask")
-# Seconds to wait for the scheduler or a worker to come up, and for a process to end.
-START_SECONDS, STOP_SECONDS = 60.0, 20.0
+# Seconds to wait for the scheduler or a worker to come up, and for a process to end;
+# and how long `close` lets processes end on SIGTERM before it kills them (no test is
+# about how a worker shuts down, and one busy in a task can take many seconds).
+START_SECONDS, STOP_SECONDS, TERM_SECONDS = 60.0, 20.0, 2.0
 # `dask worker ARGS` after `prelude`, in a worker process of its own (no nanny).
 WORKER_WITH_PRELUDE = "{prelude}\nfrom distributed.cli.dask_worker import main\nmain()\n"
 WITHOUT_PANC = "import sys\nsys.modules['panc_cli'] = None  # import panc_cli fails"
@@ -90,7 +92,7 @@ class Cluster:
         for process in reversed(self.processes):
             if process.poll() is None:
                 process.send_signal(signal.SIGTERM)
-        deadline = time.monotonic() + STOP_SECONDS
+        deadline = time.monotonic() + TERM_SECONDS
         for process in self.processes:
             try:
                 process.wait(timeout=max(0.1, deadline - time.monotonic()))
