@@ -198,7 +198,8 @@ class DaskExecutor:
         if stopped and interrupts.received() and self.cluster is not None and self.console:
             self.console.print("stopping the Dask cluster on this machine (Ctrl-C again: at once)")
         try:
-            self.close()
+            with interrupts.cuttable():  # "Ctrl-C again: at once"
+                self.close()
         except KeyboardInterrupt:
             if not stopped:
                 raise

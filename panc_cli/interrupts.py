@@ -12,8 +12,10 @@ the work in hand:
   kernel calls of a batch, between batches, between cases written; Dask's loop while it
   waits), which raises `Interrupted`. A KeyboardInterrupt raised by the handler could
   land anywhere, even inside a callback whose exceptions Python ignores (a weakref's, a
-  `__del__`), and the run would go on; the count cannot be lost. What waits after the
-  stop (a Dask cluster's shutdown) gives up on a second signal.
+  `__del__`), and the run would go on; the count cannot be lost.
+- Once a run has stopped (`check` raised), later signals are only counted, so that a
+  second Ctrl-C cannot cut the message saying how to resume; except inside `cuttable()`,
+  a wait after the stop that gives up on a second signal (a Dask cluster's shutdown).
 
 The handler only counts, or raises: it runs between two bytecodes of the main thread,
 whatever that thread holds. While a batch is in the compiled kernel, the
@@ -55,6 +57,7 @@ class _State:
         self.received: list[int] = []
         self.polled = False
         self.stopped = False  # a check() raised Interrupted
+        self.cuttable = False  # inside cuttable(): a wait after the stop
         self.owner = os.getpid()
 
 
@@ -67,8 +70,9 @@ def _handle(signum: int, _frame: FrameType | None) -> None:
         os.kill(os.getpid(), signum)
         return
     _state.received.append(signum)
-    if not _state.polled:
-        raise KeyboardInterrupt
+    if _state.polled or (_state.stopped and not _state.cuttable):
+        return
+    raise KeyboardInterrupt
 
 
 @contextmanager
@@ -109,6 +113,17 @@ def polled() -> Iterator[None]:
         yield
     finally:
         _state.polled = was
+
+
+@contextmanager
+def cuttable() -> Iterator[None]:
+    """While the block runs, a signal raises KeyboardInterrupt even after a run stopped:
+    for a wait after the stop that a second Ctrl-C ends at once."""
+    was, _state.cuttable = _state.cuttable, True
+    try:
+        yield
+    finally:
+        _state.cuttable = was
 
 
 def check() -> None:

@@ -9,11 +9,15 @@ is tested by test_reliability_crash.py (local) and test_dask.py.
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+
+from panc_cli import interrupts
 
 SIGNAL_AT = """
 import signal, sys, weakref
@@ -61,3 +65,20 @@ def test_a_signal_aborts_a_command_with_exit_130(
     assert "Traceback" not in done.stderr and "Exception ignored" not in done.stderr
     if where == "work":  # stopped before its output
         assert done.stdout == "" and not out.exists()
+
+
+def test_after_a_run_stopped_a_signal_is_counted_and_raises_only_where_cuttable() -> None:
+    """A second Ctrl-C that comes once the run's stop is handled (its file closed, the
+    Dask cluster already let go) must not cut the message saying how to resume."""
+    with interrupts.handled():
+        with pytest.raises(interrupts.Interrupted), interrupts.polled():
+            os.kill(os.getpid(), signal.SIGINT)
+            interrupts.check()
+        assert interrupts.stopped()
+        os.kill(os.getpid(), signal.SIGINT)  # counted, not raised
+        assert interrupts.received() == 2
+        with pytest.raises(KeyboardInterrupt), interrupts.cuttable():
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(1000):  # the handler runs between two bytecodes
+                pass
+        assert interrupts.received() == 3
