@@ -83,8 +83,9 @@ def read_runs(folder: Path) -> dict[str, dict[str, Any]]:
 
 
 def exact(value: Any) -> Any:
-    """`value` with every float as its repr, which tells every two floats apart (0.0 from
-    -0.0) but NaN from NaN: `==` on the result is bitwise equality of the numbers."""
+    """`value` with every float as its repr, which tells any two floats apart (0.0 from
+    -0.0) but for NaN, which is `nan` whatever its bits: `==` on the result is bitwise
+    equality of the numbers, any NaN equal to any NaN."""
     if isinstance(value, float):
         return repr(value)
     if isinstance(value, dict):
