@@ -34,7 +34,14 @@ from panc_cli.claims import (
 from panc_cli.metrics import METRIC_NAMES
 from panc_cli.record import CaseData
 from panc_cli.signals import BY_NAME, column_name, equation, owner, records
-from panc_cli.store import COMPONENT_AXES, ResultsError, ResultsFile, list_runs, resolve_run
+from panc_cli.store import (
+    COMPONENT_AXES,
+    FORMAT_1,
+    ResultsError,
+    ResultsFile,
+    list_runs,
+    resolve_run,
+)
 from panc_cli.study import table as study
 from panc_cli.study.world import parse_world, split_world_case_id
 from panc_cli.vocabulary import closest_first, knc_variant
@@ -307,11 +314,11 @@ class Run:
                 self._cases = self._from_table(*self._table)
             else:
                 self._cases = {}
-                for case_id in results.case_ids():
-                    group = results.case_attrs(case_id)
-                    known = {**group, **_world_columns(group, self.path)}
-                    attrs = CaseAttrs(self.path, case_id, known, group)
-                    self._cases[case_id] = Case(self, case_id, attrs, results.metrics(case_id))
+                whole = results.schema == FORMAT_1  # its cases' attributes read are all
+                for case_id, (found, metrics) in results.all_cases().items():
+                    known = {**found, **_world_columns(found, self.path)}
+                    attrs = CaseAttrs(self.path, case_id, known, found if whole else None)
+                    self._cases[case_id] = Case(self, case_id, attrs, metrics)
         self.id: str = str(self.attrs.get("run_id", self.path.name))
 
     @property
@@ -431,6 +438,79 @@ class Run:
             "world": (("point", "sample"), world),
         }
         return xr.Dataset(variables, coords=coords, attrs={"run_id": self.id})
+
+    def study_signal(self, name: str, point: int | None = None) -> xarray.DataArray:
+        """Signal `name` of every world of a study as one array over (point, sample,
+        case, time, component), NaN where a world has no such case, or after the last
+        row of a case that stopped (whose last row, the step it stopped at, sits at the
+        grid's next time); the coordinate `world` over (point, sample) holds each
+        world's id. `point`: that sweep point only (a study whose points record on
+        different time grids, a swept `simulation.dt`, is read a point at a time).
+
+        Needs xarray (`pip install xarray`). QueryError for a run of no study, a signal
+        its `store` did not keep, or points of different time grids.
+        """
+        xr = _optional("xarray", "Run.study_signal")
+        if name not in BY_NAME:
+            raise unknown("signal", name, BY_NAME, f"run {self.id}")
+        table = self.study_table()
+        chosen = np.ones(len(table["case_id"]), dtype=bool)
+        if point is not None:
+            chosen = table["point"] == point
+            if not chosen.any():
+                raise unknown("point", str(point), map(str, np.unique(table["point"])))
+        table = {key: values[chosen] for key, values in table.items()}
+        where = {case_id: i for i, case_id in enumerate(table["case_id"].tolist())}
+        with ResultsFile(self.path) as results:
+            parts = [
+                (ids, time, values)
+                for ids, time, values in results.across(name)
+                if any(case_id in where for case_id in ids)
+            ]
+        if not parts:
+            raise QueryError(f"run {self.id}: no case of the study kept signal {name!r}")
+        time = max((time for _, time, _ in parts), key=len)
+        for _, other, _ in parts:  # all but a stopped case's last row on the longest's
+            if not np.array_equal(other[:-1], time[: len(other) - 1]):
+                raise QueryError(
+                    f"run {self.id}: the study's cases were recorded at different times "
+                    "(swept dt, duration or record_every); read one point: "
+                    "study_signal(name, point=P)"
+                )
+        points, samples = np.unique(table["point"]), np.unique(table["sample"])
+        names = list(dict.fromkeys(table["case"].tolist()))
+        components = BY_NAME[name].components
+        grid = np.full((len(points), len(samples), len(names), len(time), len(components)), np.nan)
+        for ids, _, values in parts:
+            for case_id, case_values in zip(ids, values):
+                if case_id in where:
+                    i = where[case_id]
+                    at = (
+                        np.searchsorted(points, table["point"][i]),
+                        np.searchsorted(samples, table["sample"][i]),
+                        names.index(table["case"][i]),
+                    )
+                    grid[at][: case_values.shape[0]] = case_values
+        world = np.full((len(points), len(samples)), "", dtype=object)
+        world[
+            np.searchsorted(points, table["point"]), np.searchsorted(samples, table["sample"])
+        ] = table["world"]
+        axis = COMPONENT_AXES[components]
+        signal = BY_NAME[name]
+        return xr.DataArray(
+            grid,
+            dims=("point", "sample", "case", "time", axis),
+            coords={
+                "point": points,
+                "sample": samples,
+                "case": names,
+                "time": ("time", time, {"long_name": "time", "units": "s"}),
+                axis: list(components),
+                "world": (("point", "sample"), world),
+            },
+            name=name,
+            attrs={"long_name": signal.long_name, "units": list(signal.units), "run_id": self.id},
+        )
 
     def __repr__(self) -> str:
         return f"<panc run {self.id}: {self.attrs.get('status')}, {len(self._cases)} cases>"

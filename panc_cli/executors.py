@@ -45,7 +45,7 @@ if TYPE_CHECKING:
     from panc_cli.record import CaseData
 
 # A case's result, and what the results file keeps of it (runner.record).
-Recorded = tuple["CaseResult", "CaseData", dict[str, float]]
+Recorded = tuple["CaseResult", "CaseData"]
 # Simulates one batch; the second argument, if not None, is called with (step, steps).
 Simulate = Callable[[Sequence["Case"], Callable[[int, int], None] | None], list[Recorded]]
 # Seconds to wait for a scheduler to answer, and for its first worker.

@@ -258,6 +258,7 @@ def _run(
     else:
         writer = RunWriter.create(results_dir, experiment, utc_now(), selection, run_name)
         done = {}
+    writer.expect([case.case_id for case in cases])
     # _open_resume refused any finished case whose parameters changed.
     kept = [c.case_id for c in cases if c.case_id in done]
     todo = [c for c in cases if c.case_id not in done]
@@ -309,7 +310,6 @@ def _write_study_table(
         {
             "definition": experiment.study.model_dump_json(exclude_none=True),
             "points": json.dumps(list(experiment.points)),
-            "samples": experiment.study.samples,
             "metrics": metrics,
         },
     )
@@ -364,14 +364,14 @@ def _simulate_and_write(
 
         started, robot_steps = time.perf_counter(), 0
         for index, records in executor.completed(batches, _simulate_batch, report):
-            for result, data, metrics in records:
-                interrupts.check()  # each case is on disk whole, or not at all
-                writer.write_case(data, metrics)
+            interrupts.check()  # a batch is on disk whole, or not at all
+            writer.write_batch([data for _, data in records])
+            for result, data in records:
                 if isinstance(result.case, WorldCase):
-                    rows[result.case.case_id] = study.row(data.attrs, metrics)
-            batch_results = [result for result, _, _ in records]
+                    rows[result.case.case_id] = study.row(data.attrs, data.metrics)
+            batch_results = [result for result, _ in records]
             # The records' signals view the batch's recording: freed before the next batch.
-            del records, data
+            del records
             results.extend(batch_results)
             if executor.shows_steps:
                 done = _summary(batch_results)
@@ -414,12 +414,11 @@ def _short_tails(results: Sequence[CaseResult]) -> str:
     )
 
 
-def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:
-    """What the results file keeps of an engine result: the case group's record (its
-    attributes of docs/results.md, status and signals) and its metrics. A study's case
-    keeps the signals of its `store` and names its world; its metrics and its claim
-    quantities (claims.claim_quantities, kept as attributes) are computed from every
-    signal."""
+def record(result: CaseResult) -> CaseData:
+    """What the results file keeps of an engine result: the case's record (its
+    attributes of docs/results.md, status, signals and metrics). A study's case keeps the
+    signals of its `store` and names its world; its metrics and its claim quantities
+    (claims.claim_quantities) are computed from every signal."""
     case = result.case
     simulation = case.parameters.simulation
     config_json = case.config_json()
@@ -433,6 +432,7 @@ def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:
         "config_sha256": case.config_sha256(),
         "status": result.status,
         "message": result.message,
+        "steps": simulation.steps,
         "steps_completed": result.steps_completed,
         "dt": simulation.dt,
         "record_every": simulation.record_every,
@@ -455,8 +455,7 @@ def record(result: CaseResult) -> tuple[CaseData, dict[str, float]]:
         attrs[QUANTITIES_ATTRIBUTE] = json.dumps(quantities)
         attrs[OPTIONS_ATTRIBUTE] = json.dumps(claim_options(parameters))
         signals = {name: values for name, values in signals.items() if name in world.store}
-    data = CaseData(case.case_id, result.status, result.time, signals, config, attrs, metrics)
-    return data, metrics
+    return CaseData(case.case_id, result.status, result.time, signals, config, attrs, metrics)
 
 
 def _simulate_batch(
@@ -465,7 +464,7 @@ def _simulate_batch(
     """A batch's results, each with what the file keeps of it: what an executor runs. The
     results keep their first and last recorded times, not their signals (the records
     have those), so that a worker sends them once."""
-    return [(_without_signals(result), *record(result)) for result in _guarded(batch, report)]
+    return [(_without_signals(result), record(result)) for result in _guarded(batch, report)]
 
 
 def _without_signals(result: CaseResult) -> CaseResult:

@@ -11,6 +11,8 @@ so they only see the file as a flush left it. A failed write puts the file back 
 last flush left it (`_UndoFile`), and the run ends with a `WriteFault`.
 
     format.py   the file's names and errors; how files and attributes are opened and read
+    layout.py   format 2's layout: the case table's columns, grids, chunks, text as bytes
+    cases.py    a file's cases read back, from format 2's tables or format 1's groups
     locks.py    the writer's and the readers' locks
     runs.py     run ids, folders of runs, `latest`, RUN resolved, the resume command
     writer.py   RunWriter: a run's file written safely, datasets and attributes made low-level
@@ -20,8 +22,11 @@ last flush left it (`_UndoFile`), and the run ends with a `WriteFault`.
 from panc_cli.errors import ResultsError
 from panc_cli.store.format import (
     COMPONENT_AXES,
+    FORMAT_1,
     PARTIAL,
+    SCHEMA,
     WriteFault,
+    sha256_hex,
 )
 from panc_cli.store.reader import ResultsFile
 from panc_cli.store.runs import (
@@ -34,11 +39,13 @@ from panc_cli.store.runs import (
     run_form,
     utc_now,
 )
-from panc_cli.store.writer import RunWriter, sha256_hex
+from panc_cli.store.writer import RunWriter
 
 __all__ = [
     "COMPONENT_AXES",
+    "FORMAT_1",
     "PARTIAL",
+    "SCHEMA",
     "ResultsError",
     "ResultsFile",
     "RunWriter",

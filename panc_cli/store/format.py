@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import errno
+import hashlib
 import re
 from pathlib import Path
 from typing import Any
@@ -10,8 +11,15 @@ from typing import Any
 import h5py
 import numpy as np
 
-SCHEMA = "panc-results/1"
+SCHEMA = "panc-results/2"  # what this panc writes
+FORMAT_1 = "panc-results/1"  # what earlier versions wrote, still read
 PARTIAL = ".partial"
+# Root attributes (text) and the attribute holding each one's SHA-256, checked on reading.
+CHECKED_ATTRIBUTES = (
+    ("experiment_yaml", "experiment_sha256"),
+    ("experiment_resolved", "experiment_resolved_sha256"),
+)
+TABLE_SHA = "attrs_sha256"  # a format-2 table's attribute: the SHA-256 of the others
 # A run id (docs/results.md), `<start time>-<run name>`: one file name, never a path, since
 # reports and plots are written under it; `<run id>.h5.partial` fits a name of 255 bytes.
 RUN_ID_LENGTH = 240
@@ -77,3 +85,8 @@ def _current(path: Path) -> Path:
         if final.exists():
             return final
     return path
+
+
+def sha256_hex(text: str) -> str:
+    """The SHA-256 of `text` (UTF-8), hex."""
+    return hashlib.sha256(text.encode()).hexdigest()

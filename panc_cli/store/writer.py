@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import datetime as dt
 import fcntl
-import functools
-import hashlib
 import importlib.metadata
 import io
 import json
@@ -23,76 +21,48 @@ import numpy as np
 
 from panc_cli import __version__
 from panc_cli.errors import ResultsError
+from panc_cli.metrics import METRIC_NAMES
 from panc_cli.record import CaseData
-from panc_cli.signals import BY_NAME, equation
+from panc_cli.signals import BY_NAME, SIGNALS, equation
 from panc_cli.status import RunStatus
+from panc_cli.store.cases import Table, column
 from panc_cli.store.format import (
     COMPONENT_AXES,
+    FORMAT_1,
     PARTIAL,
     SCHEMA,
+    TABLE_SHA,
     WriteFault,
-    _attributes,
     _text,
+    sha256_hex,
+)
+from panc_cli.store.layout import (
+    CASE_SCALE,
+    CASES,
+    CONFIG_ATTRIBUTES,
+    CONFIG_CHUNK,
+    CONFIG_END,
+    CONFIG_SHA,
+    CONFIG_TEXT,
+    CONFIGS,
+    GRIDS,
+    LAST_COLUMN,
+    TEXT,
+    TIME_SCALE,
+    Grid,
+    case_columns,
+    encode,
+    signal_chunks,
+    storage,
+    table_chunk,
+    wider,
 )
 from panc_cli.store.locks import _STATE_BYTE, _WRITER_BYTE, _lock
 from panc_cli.store.runs import reserve_run_id, selection_suffix
 
-CHUNK_ROWS = 4096
 STRING = h5py.string_dtype()
-
-
-# HDF5 types and dataspace of what RunWriter.write_case writes, made once.
-_STRING_TYPE = h5py.h5t.py_create(STRING, logical=True)  # variable-length UTF-8
-_FLOAT64_TYPE = h5py.h5t.py_create(np.dtype("f8"), logical=True)
-_SCALAR = h5py.h5s.create(h5py.h5s.SCALAR)
-GZIP_LEVEL = 4  # h5py's default, the level of every compressed file written so far
-
-
-@functools.lru_cache(maxsize=64)
-def _dataset_properties(
-    chunks: tuple[int, ...] | None = None, gzip: bool = False
-) -> h5py.h5p.PropDCID:
-    """A dataset's creation properties (no timestamps): contiguous, or in `chunks`,
-    shuffled and deflated if `gzip`, and with a Fletcher-32 checksum per chunk, so that a
-    damaged file is refused rather than read wrong. HDF5 copies them at each use, so one
-    serves every dataset alike."""
-    dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
-    dcpl.set_obj_track_times(False)
-    if chunks is not None:
-        dcpl.set_chunk(chunks)
-        if gzip:
-            dcpl.set_shuffle()
-            dcpl.set_deflate(GZIP_LEVEL)
-        dcpl.set_fletcher32()
-    return dcpl
-
-
-def _write_dataset(
-    parent: h5py.h5g.GroupID,
-    name: str,
-    values: np.ndarray,
-    file_type: h5py.h5t.TypeID,
-    dcpl: h5py.h5p.PropDCID,
-) -> h5py.h5d.DatasetID:
-    """Create dataset `name` of `parent` holding `values` (C-contiguous), as `file_type`."""
-    space = h5py.h5s.create_simple(values.shape)
-    dataset = h5py.h5d.create(parent, name.encode(), file_type, space, dcpl=dcpl)
-    dataset.write(h5py.h5s.ALL, h5py.h5s.ALL, values)
-    return dataset
-
-
-def _write_attribute(owner: h5py.h5g.GroupID | h5py.h5d.DatasetID, name: str, value: Any) -> None:
-    """Create attribute `name` of an object that has none of that name, as h5py's
-    `attrs[name] = value` would: a str, or a tuple of them, as variable-length UTF-8
-    strings; a number or bool as the numpy scalar it makes (bool as h5py's enum)."""
-    if isinstance(value, (str, tuple)):
-        data, file_type = np.array(value, dtype=STRING), _STRING_TYPE
-    else:
-        data = np.asarray(value)
-        file_type = h5py.h5t.py_create(data.dtype, logical=True)
-    space = _SCALAR if data.ndim == 0 else h5py.h5s.create_simple(data.shape)
-    attribute = h5py.h5a.create(owner, name.encode(), file_type, space)
-    attribute.write(data)
+# A grid's datasets over cases are appended to: their first axis has no limit.
+_GROWS = None
 
 
 class RunSource(Protocol):
@@ -108,10 +78,6 @@ class RunSource(Protocol):
     def sha256(self) -> str:
         """The SHA-256 of `text`, hex."""
         ...
-
-
-def sha256_hex(text: str) -> str:
-    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def git_commit() -> str:
@@ -171,7 +137,7 @@ def skeleton(
         attrs["git_commit"] = git_commit()
         attrs["compression"] = experiment.compression
         attrs["set"] = json.dumps(list(experiment.sets))
-        file.create_group("cases")
+        file.create_group(CASES)
     return buffer.getvalue()
 
 
@@ -318,7 +284,15 @@ class RunWriter:
                 f"{path}: not a panc results file (not readable as HDF5: {error}); "
                 "it cannot be resumed: start a new run"
             ) from None
-        if self.file.attrs.get("schema") != SCHEMA or "cases" not in self.file:
+        schema = _text(self.file.attrs.get("schema"))
+        if schema == FORMAT_1:
+            self._let_go()
+            raise ResultsError(
+                f"{path}: this run was written by an earlier panc, in format 1 "
+                f"({FORMAT_1!r}); this panc reads it but writes format 2 only: finish it "
+                "with the version that started it, or start a new run"
+            )
+        if schema != SCHEMA or CASES not in self.file:
             self._let_go()
             raise ResultsError(
                 f"{path}: not a panc results file (no {SCHEMA!r} schema or `cases` group); "
@@ -327,6 +301,7 @@ class RunWriter:
         self.run_id = str(self.file.attrs["run_id"])
         # Files written before the choice existed were compressed.
         self.gzip = _text(self.file.attrs.get("compression", "gzip")) == "gzip"
+        self.expect(())
 
     def _open(self) -> None:
         self._io = _UndoFile(self._fd)
@@ -408,110 +383,221 @@ class RunWriter:
         )
         return {key: _text(self.file.attrs[key]) for key in keys if key in self.file.attrs}
 
+    def expect(self, case_ids: Sequence[str]) -> None:
+        """Say which cases the run writes (those a resume kept included): a table's
+        chunks span as many cases as the run has, at most, and a grid's case scale is as
+        wide as the longest id."""
+        self._planned = max(1, len(case_ids))
+        self._id_width = max([1, *(len(case_id.encode()) for case_id in case_ids)])
+
+    def _table(self) -> Table:
+        """The file's case table as its last change left it."""
+        return Table(self.file)
+
     def finished_cases(self) -> dict[str, str]:
-        """case_id -> config_sha256 of every case group that has its status."""
-        cases = self.file["cases"]
-        return {
-            name: str(cases[name].attrs["config_sha256"])
-            for name in cases
-            if "status" in cases[name].attrs
-        }
+        """case_id -> config_sha256 of every finished case."""
+        table = self._table()
+        return {case_id: table.attrs(case_id)["config_sha256"] for case_id in table.case_ids()}
 
     def case_status(self, case_id: str) -> tuple[str, str]:
-        """The status and message of a finished case group."""
-        attrs = self.file["cases"][case_id].attrs
+        """The status and message of a finished case."""
+        attrs = self._table().attrs(case_id, config=False)
         return str(attrs["status"]), str(attrs["message"])
 
     def case_summary(self, case_id: str) -> tuple[dict[str, Any], dict[str, float]]:
-        """The attributes and metrics of a finished case group."""
-        group = self.file["cases"][case_id]
-        metrics = group["metrics"].attrs if "metrics" in group else {}
-        return (
-            _attributes(group),
-            {key: float(value) for key, value in metrics.items()},
-        )
+        """The attributes and metrics of a finished case."""
+        table = self._table()
+        return table.attrs(case_id), table.metrics(case_id)
 
     def write_table(
         self, name: str, columns: Mapping[str, np.ndarray], attrs: Mapping[str, Any]
     ) -> None:
         """Write the group `/<name>` (replacing one written before): one 1-D dataset of
-        equal length per column, text as UTF-8 strings, `attrs` as its attributes, and the
-        column order in its attribute `columns`, written last; flush to disk."""
+        equal length per column, checksummed, text as fixed-width UTF-8; `attrs` as its
+        attributes (text: a number is kept inside a JSON text), with their SHA-256 in
+        `attrs_sha256`, and the column order in `columns`, written last; flush to disk."""
         with self._change():
             if name in self.file:
                 del self.file[name]
-            group = self.file.create_group(name)
-            for column, values in columns.items():
-                text = values.dtype == object
-                group.create_dataset(column, data=values, dtype=STRING if text else values.dtype)
-            for key, value in attrs.items():
+            group = self.file.create_group(name, track_order=True)
+            for key, values in columns.items():
+                _column(group, key, values, len(values))
+            written = {key: _attribute(value) for key, value in attrs.items()}
+            for key, value in written.items():
                 group.attrs[key] = value
-            group.attrs["columns"] = list(columns)  # last: the table is whole from here
+            group.attrs[TABLE_SHA] = sha256_hex(json.dumps(written, sort_keys=True))
+            group.attrs["columns"] = json.dumps(list(columns))  # last: the table is whole
 
-    def write_case(self, case: CaseData, metrics: Mapping[str, float]) -> None:
-        """Write one case group: its attributes (`case.attrs`, docs/results.md), signals and
-        metrics, then its status; flush to disk.
+    def write_batch(self, cases: Sequence[CaseData]) -> None:
+        """Write finished cases (a batch's): their signals into their grids, their
+        configurations, then their rows of the case table, each row's case id last; flush
+        to disk. `case.attrs` are docs/results.md's, `case.metrics` its metrics."""
+        if cases:
+            with self._change():
+                self._write_batch(cases)
 
-        Datasets, attributes and dimension scales are made with h5py's low-level API: the
-        high-level one (type guessing, existence checks, lookups) costs more than HDF5's own
-        work here, for the same file.
-        """
-        with self._change():
-            self._write_case(case, metrics)
+    def _write_batch(self, cases: Sequence[CaseData]) -> None:
+        table = self._table()
+        at = table.rows
+        # Several cases of one grid are written together: a block of a chunk's cases.
+        placed: dict[int, tuple[int, int, int, float]] = {}  # index -> grid, row, rows, t
+        grids: dict[Grid, list[int]] = {}
+        for index, case in enumerate(cases):
+            if case.signals:
+                grids.setdefault(self._grid_of(case), []).append(index)
+            else:
+                placed[index] = (-1, -1, 0, 0.0)
+        known = _grids(self.file, table)
+        for grid, indices in grids.items():
+            number, first = self._grid_group(grid, known, len(indices))
+            self._write_signals(number, first, grid, [cases[i] for i in indices])
+            for offset, index in enumerate(indices):
+                rows = len(cases[index].time)
+                last = float(cases[index].time[-1]) if rows else 0.0
+                placed[index] = (number, first + offset, rows, last)
+        configs = self._write_configs(cases, table)
+        study = "study_case" in cases[0].attrs
+        values: dict[str, list[Any]] = {name: [] for name in case_columns(study)}
+        for index, case in enumerate(cases):
+            grid, row, rows, last = placed[index]
+            found = {**case.attrs, **case.metrics, "config": configs[index], "rows": rows}
+            found.update(last_time=last, grid=grid, grid_row=row)
+            unknown = set(found) - set(values) - set(CONFIG_ATTRIBUTES)
+            if unknown:
+                raise ValueError(f"case {case.case_id}: no column for {sorted(unknown)}")
+            for name, kept in values.items():
+                kept.append(found.get(name, math.nan))
+        group = self.file[CASES]
+        if not table.rows:
+            group.attrs["columns"] = json.dumps(list(values))
+            group.attrs["metrics"] = json.dumps(list(METRIC_NAMES))
+        kinds = case_columns(study)
+        for name in [*(n for n in values if n != LAST_COLUMN), LAST_COLUMN]:
+            data = np.array(values[name], dtype=object if kinds[name] == TEXT else kinds[name])
+            _column(group, name, data, at + len(cases), self._planned, at)
 
-    def _write_case(self, case: CaseData, metrics: Mapping[str, float]) -> None:
-        if case.case_id in self.file["cases"]:  # unfinished: a kill left it without status
-            del self.file["cases"][case.case_id]
-        case_group = self.file["cases"].create_group(case.case_id)
-        group = case_group.id
-        for key, value in case.attrs.items():
-            if key != "status":
-                _write_attribute(group, key, value)
-        torque = str(case.attrs["torque"])
-
-        rows = len(case.time)
-        # Chunks of at most CHUNK_ROWS and of equal size, so the last is padded by little.
-        chunk_rows = math.ceil(rows / math.ceil(rows / CHUNK_ROWS)) if rows else 0
-        time_values = np.asarray(case.time, order="C")
-        time = _write_dataset(
-            group,
-            "time",
-            time_values,
-            h5py.h5t.py_create(time_values.dtype, logical=True),
-            self._layout((chunk_rows,)),
+    def _grid_of(self, case: CaseData) -> Grid:
+        attrs = case.attrs
+        return Grid(
+            str(attrs["torque"]),
+            float(attrs["dt"]),
+            int(attrs["steps"]),
+            int(attrs["record_every"]),
+            tuple(signal.name for signal in SIGNALS if signal.name in case.signals),
         )
-        _write_attribute(time, "long_name", "time")
-        _write_attribute(time, "units", "s")
-        h5py.h5ds.set_scale(time, b"time")
+
+    def _grid_group(
+        self, grid: Grid, known: dict[Grid, tuple[int, int]], cases: int
+    ) -> tuple[int, int]:
+        """The number of `grid`'s group among the `known` ones, and its first row not
+        held by a finished case (rows past it are a stopped change's, written over). A
+        new group, added to `known`, has chunks of at most `cases`, the cases of the
+        batch that makes it."""
+        if grid in known:
+            return known[grid]
+        taken = {number for number, _ in known.values()}
+        number = min(set(range(len(taken) + 1)) - taken)
+        known[grid] = number, 0
+        grids = self.file.require_group(GRIDS)
+        if str(number) in grids:  # made by a change that did not finish
+            del grids[str(number)]
+        group = grids.create_group(str(number), track_order=True)
+        group.attrs["torque"] = grid.torque
+        time = grid.time()
+        rows = len(time)
+        scale = _create(group, TIME_SCALE, time)
+        scale.attrs["long_name"], scale.attrs["units"] = "time", "s"
+        scale.make_scale(TIME_SCALE)
+        ids = group.create_dataset(
+            CASE_SCALE,
+            shape=(0,),
+            maxshape=(_GROWS,),
+            dtype=f"S{self._id_width}",
+            **storage((cases,)),
+        )
+        ids.attrs["long_name"], ids.attrs["_Encoding"] = "case id", "utf-8"
+        ids.make_scale(CASE_SCALE)
         axes = {}
-        for components, axis_name in COMPONENT_AXES.items():
-            labels = np.array(components, dtype=STRING)
-            axis = _write_dataset(group, axis_name, labels, _STRING_TYPE, _dataset_properties())
-            _write_attribute(axis, "long_name", f"{axis_name} component")
-            h5py.h5ds.set_scale(axis, axis_name.encode())
-            axes[components] = axis
-        for name, values in case.signals.items():
+        for name in grid.signals:
+            components = BY_NAME[name].components
+            if components not in axes:
+                axis = _create(group, COMPONENT_AXES[components], encode(components))
+                axis.attrs["long_name"] = f"{COMPONENT_AXES[components]} component"
+                axis.make_scale(COMPONENT_AXES[components])
+                axes[components] = axis
             signal = BY_NAME[name]
-            values = np.asarray(values, order="C")
-            layout = self._layout((chunk_rows, values.shape[1]))
-            data = _write_dataset(group, name, values, _FLOAT64_TYPE, layout)
-            _write_attribute(data, "long_name", signal.long_name)
-            _write_attribute(data, "units", signal.units)
-            _write_attribute(data, "components", signal.components)
-            _write_attribute(data, "equation", equation(name, torque))
-            h5py.h5ds.attach_scale(data, time, 0)
-            h5py.h5ds.attach_scale(data, axes[signal.components], 1)
+            chunks = signal_chunks(cases, rows, len(components))
+            data = group.create_dataset(
+                name,
+                shape=(0, rows, len(components)),
+                maxshape=(_GROWS, rows, len(components)),
+                dtype=np.float64,
+                **storage(chunks, self.gzip, fill=math.nan),
+            )
+            data.attrs["long_name"] = signal.long_name
+            data.attrs["units"] = list(signal.units)
+            data.attrs["components"] = list(components)
+            data.attrs["equation"] = equation(name, grid.torque)
+            data.dims[0].attach_scale(ids)
+            data.dims[1].attach_scale(scale)
+            data.dims[2].attach_scale(axes[components])
+        return number, 0
 
-        metrics_group = case_group.create_group("metrics").id
-        for key, value in metrics.items():
-            _write_attribute(metrics_group, key, value)
-        _write_attribute(group, "status", case.status)  # last: the group is complete from here
+    def _write_signals(
+        self, number: int, first: int, grid: Grid, cases: Sequence[CaseData]
+    ) -> None:
+        """Write `cases` into grid `number`'s datasets from row `first`, NaN after a
+        case's last row, a chunk's worth of cases at a time (a batch is not copied
+        whole)."""
+        group = self.file[GRIDS][str(number)]
+        ids = group[CASE_SCALE]
+        end = first + len(cases)
+        names = encode([case.case_id for case in cases], ids.dtype.itemsize)
+        if names.dtype.itemsize > ids.dtype.itemsize:
+            raise ValueError("a case id is longer than RunWriter.expect was told")
+        ids.resize((end,))
+        ids[first:end] = names
+        for name in grid.signals:
+            data = group[name]
+            data.resize((end, *data.shape[1:]))
+            across = data.chunks[0]
+            start = first
+            while start < end:
+                stop = min(end, (start // across + 1) * across)
+                block = np.full((stop - start, *data.shape[1:]), math.nan)
+                for offset, case in enumerate(cases[start - first : stop - first]):
+                    values = case.signals[name]
+                    block[offset, : len(values)] = values
+                data[start:stop] = block
+                start = stop
 
-    def _layout(self, chunks: tuple[int, ...]) -> h5py.h5p.PropDCID:
-        """How a dataset of time rows is stored: in `chunks`, compressed if the run says so;
-        a case that failed before its first step has no rows, and HDF5 chunks no empty
-        dataset."""
-        return _dataset_properties(chunks, self.gzip) if chunks[0] else _dataset_properties()
+    def _write_configs(self, cases: Sequence[CaseData], table: Table) -> list[int]:
+        """Each case's row of /configs, a configuration written once however many cases
+        share it."""
+        group = self.file.require_group(CONFIGS)
+        count = (int(np.max(table.columns["config"])) + 1) if table.rows else 0
+        shas = column(group, CONFIG_SHA, count).tolist() if count else []
+        known = {sha: index for index, sha in enumerate(shas)}
+        ends = column(group, CONFIG_END, count).tolist() if count else []
+        added: list[bytes] = []
+        out = []
+        for case in cases:
+            sha = str(case.attrs["config_sha256"])
+            if sha not in known:
+                raw = str(case.attrs["config_json"]).encode()
+                known[sha] = len(shas)
+                shas.append(sha)
+                ends.append((ends[-1] if ends else 0) + len(raw))
+                added.append(raw)
+            out.append(known[sha])
+        if added:
+            start = ends[count - 1] if count else 0
+            blob = np.frombuffer(b"".join(added), dtype=np.uint8)
+            _column(group, CONFIG_TEXT, blob, ends[-1], CONFIG_CHUNK, start, self.gzip)
+            _column(group, CONFIG_END, np.array(ends[count:]), len(ends), self._planned, count)
+            shas_added = np.array(shas[count:], dtype=object)
+            _column(group, CONFIG_SHA, shas_added, len(shas), self._planned, count)
+        return out
 
     def close(self, status: RunStatus | str) -> Path:
         """Set the run's status (a RunStatus or its word); a complete run is renamed from
@@ -553,3 +639,86 @@ class RunWriter:
         if not keep_lock and self._fd >= 0:
             os.close(self._fd)
             self._fd = -1
+
+
+def _attribute(value: Any) -> str | list[str]:
+    """A table's attribute as written: text, or a list of texts; a number would escape
+    the checksums, so it is refused (it belongs in a JSON text)."""
+    if isinstance(value, str):
+        return value
+    if isinstance(value, (list, tuple)) and all(isinstance(item, str) for item in value):
+        return list(value)
+    raise TypeError(f"a table attribute is text or a list of texts, not {value!r}")
+
+
+def _grids(file: h5py.File, table: Table) -> dict[Grid, tuple[int, int]]:
+    """The grids the finished cases use: each one's number and the rows they hold."""
+    found: dict[Grid, tuple[int, int]] = {}
+    if not table.rows:
+        return found
+    columns = table.columns
+    for row in range(table.rows):
+        number = int(columns["grid"][row])
+        if number < 0:
+            continue
+        group = file[GRIDS][str(number)]
+        grid = Grid(
+            str(columns["torque"][row]),
+            float(columns["dt"][row]),
+            int(columns["steps"][row]),
+            int(columns["record_every"][row]),
+            tuple(signal.name for signal in SIGNALS if signal.name in group),
+        )
+        used = found.get(grid, (number, 0))[1]
+        found[grid] = number, max(used, int(columns["grid_row"][row]) + 1)
+    return found
+
+
+def _create(group: h5py.Group, name: str, values: np.ndarray) -> h5py.Dataset:
+    """A checksummed dataset of fixed size holding `values` (text: fixed-width UTF-8)."""
+    if values.dtype.kind == "S":
+        dataset = group.create_dataset(name, data=values, **storage((len(values),)))
+        dataset.attrs["_Encoding"] = "utf-8"
+        return dataset
+    chunks = (max(1, len(values)), *values.shape[1:])
+    return group.create_dataset(name, data=values, **storage(chunks))
+
+
+def _column(
+    group: h5py.Group,
+    name: str,
+    values: np.ndarray,
+    length: int,
+    chunk: int | None = None,
+    at: int = 0,
+    gzip: bool = False,
+) -> None:
+    """Make column `name` of `group` `length` long with `values` from row `at` (what
+    was there before `at` kept; text, dtype object, as fixed-width UTF-8, the column
+    made wider when a value needs it). A new column is resizable, in chunks of `chunk`
+    rows (by default its length), checksummed."""
+    if values.dtype == object:
+        values = encode(values.tolist())
+    existing = group.get(name)
+    if existing is not None and existing.dtype.kind == "S":
+        width = existing.dtype.itemsize
+        if values.dtype.itemsize > width:
+            kept = existing[:at]
+            chunk = existing.chunks[0]
+            del group[name]
+            _column(group, name, kept.astype(f"S{wider(width, values.dtype.itemsize)}"), at, chunk)
+            existing = group[name]
+        values = values.astype(existing.dtype)
+    if existing is None:
+        existing = group.create_dataset(
+            name,
+            shape=(0,),
+            maxshape=(_GROWS,),
+            dtype=values.dtype,
+            **storage((table_chunk(chunk or length),), gzip),
+        )
+        if values.dtype.kind == "S":
+            existing.attrs["_Encoding"] = "utf-8"
+    existing.resize((length,))
+    if len(values):
+        existing[at : at + len(values)] = values
