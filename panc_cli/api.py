@@ -312,6 +312,13 @@ class Run:
             self._table = None if table is None else self._as_read(*table)
             if self._table is not None:
                 self._cases = self._from_table(*self._table)
+                # the case table, which the study table was made from, read (and so
+                # checked) too: it must hold the same cases
+                if set(results.case_ids()) != set(self._cases):
+                    raise ResultsError(
+                        f"{self.path}: the results file is damaged: its study table and "
+                        "its case table hold different cases; run the experiment again"
+                    )
             else:
                 self._cases = {}
                 whole = results.schema == FORMAT_1  # its cases' attributes read are all

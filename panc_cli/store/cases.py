@@ -17,9 +17,10 @@ import numpy as np
 
 from panc_cli.metrics import METRIC_NAMES
 from panc_cli.signals import BY_NAME, SIGNALS
-from panc_cli.store.format import _attributes, _text, sha256_hex
+from panc_cli.store.format import COMPONENT_AXES, _attributes, _text, sha256_hex
 from panc_cli.store.layout import (
     ATTRIBUTE_COLUMNS,
+    CASE_SCALE,
     CASES,
     CONFIG_END,
     CONFIG_SHA,
@@ -85,6 +86,7 @@ class Table:
         if len(self.index) != len(ids):
             raise Damaged(f"{table.name}/{LAST_COLUMN} repeats a case id")
         self._configs: tuple[np.ndarray, np.ndarray] | None = None
+        self._grids_checked: set[int] = set()
 
     def case_ids(self) -> list[str]:
         return list(self.index)
@@ -124,8 +126,10 @@ class Table:
         return {name: float(self.columns[name][row]) for name in METRIC_NAMES}
 
     def all_metrics(self) -> dict[str, dict[str, float]]:
+        if not self.rows:
+            return {}
         lists = {name: self.columns[name].tolist() for name in METRIC_NAMES}
-        rows = self.columns["rows"].tolist() if self.rows else []
+        rows = self.columns["rows"].tolist()
         return {
             case_id: {name: values[row] for name, values in lists.items()} if rows[row] else {}
             for case_id, row in self.index.items()
@@ -156,7 +160,29 @@ class Table:
         name = f"{GRIDS}/{grid}"
         if name not in self.file:
             raise Damaged(f"/{name}, named by case {case_id}, does not exist")
-        return self.file[name], int(self.columns["grid_row"][row]), rows
+        return self._checked(grid), int(self.columns["grid_row"][row]), rows
+
+    def _checked(self, number: int) -> h5py.Group:
+        """Grid `number`'s group, its scales checked once against the case table and the
+        signals' declared components: what xarray reads beside the values is right."""
+        group = self.file[f"{GRIDS}/{number}"]
+        if number in self._grids_checked:
+            return group
+        held = {
+            int(row): case_id
+            for case_id, grid, row in zip(
+                self.index, self.columns["grid"].tolist(), self.columns["grid_row"].tolist()
+            )
+            if grid == number
+        }
+        ids = column(group, CASE_SCALE)
+        if any(row >= len(ids) or ids[row] != case_id for row, case_id in held.items()):
+            raise Damaged(f"{group.name}/{CASE_SCALE} does not hold the case table's ids")
+        for components, axis in COMPONENT_AXES.items():
+            if axis in group and tuple(column(group, axis).tolist()) != components:
+                raise Damaged(f"{group.name}/{axis} is not {', '.join(components)}")
+        self._grids_checked.add(number)
+        return group
 
     def signal_names(self, case_id: str) -> list[str]:
         group = self._grid(case_id)[0]
@@ -191,7 +217,7 @@ class Table:
         rows = self.columns["grid_row"].tolist() if self.rows else []
         ids = self.case_ids()
         for number in sorted(set(grids) - {-1}):
-            group = self.file[f"{GRIDS}/{number}"]
+            group = self._checked(number)
             if name not in group:
                 continue
             values = read(group[name])

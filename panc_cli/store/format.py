@@ -64,18 +64,23 @@ def _text(value: Any) -> Any:
     return value
 
 
+# Bytes of chunks a reader keeps per dataset: a grid's chunk holds several cases, read
+# one after another (HDF5's default, 1 MiB, holds a few chunks).
+READ_CACHE = 32 << 20
+
+
 def _open_for_reading(path: Path) -> h5py.File:
     """Open with HDF5's default file locking, as h5py and xarray do elsewhere in the same
     process; a file that a run holds for writing is opened without a lock instead (only
     its finished case groups, whose status is set, are read)."""
     try:
-        return h5py.File(path, "r")
+        return h5py.File(path, "r", rdcc_nbytes=READ_CACHE)
     except BlockingIOError:
-        return h5py.File(path, "r", locking=False)
+        return h5py.File(path, "r", locking=False, rdcc_nbytes=READ_CACHE)
     except OSError as error:
         if "lock" not in str(error).lower():
             raise
-        return h5py.File(path, "r", locking=False)
+        return h5py.File(path, "r", locking=False, rdcc_nbytes=READ_CACHE)
 
 
 def _current(path: Path) -> Path:

@@ -139,11 +139,12 @@ class ResultsFile:
                     names = json.loads(names)
                     kept = {k: v for k, v in attrs.items() if k not in ("columns", TABLE_SHA)}
                     if sha256_hex(json.dumps(kept, sort_keys=True)) != attrs.get(TABLE_SHA):
-                        raise Damaged(f"the attributes of /{name} fail their SHA-256")
+                        shown = ", ".join(sorted(kept))
+                        raise Damaged(f"the attributes of /{name} ({shown}) fail their SHA-256")
                 columns = {}
                 for key in names:
                     data = group[key]
-                    if h5py.check_string_dtype(data.dtype) is not None:  # format 1
+                    if data.dtype.kind == "O":  # format 1's variable-length text
                         columns[key] = data.asstr()[()]
                     else:
                         columns[key] = column(group, key)
