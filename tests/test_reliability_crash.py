@@ -28,7 +28,7 @@ from panc_cli.config import Case, Experiment, load_experiment, parse_experiment
 from panc_cli.engine.simulate import run_batch
 from panc_cli.executors import LocalExecutor, Recorded, Simulate
 from panc_cli.runner import record, run_experiment
-from panc_cli.store import PARTIAL, ResultsError, ResultsFile, RunWriter, utc_now
+from panc_cli.store import PARTIAL, ResultsError, ResultsFile, RunWriter, journal, utc_now, writer
 
 CRASH_YAML = """\
 name: crash
@@ -87,11 +87,13 @@ def assert_same_run(got: Path, want: Path) -> None:
 
 
 def survivors(results_dir: Path, reference: Path) -> tuple[Path | None, list[str]]:
-    """After a kill: no file, or one `.partial` whose finished cases equal the reference."""
+    """After a kill: no file, or one `.partial` (with, if the kill landed in a change, its
+    undo journal) whose finished cases equal the reference."""
     files = sorted(results_dir.glob("*"))
     if not files:
         return None, []
-    assert len(files) == 1 and files[0].name.endswith(".h5" + PARTIAL), files
+    assert files[0].name.endswith(".h5" + PARTIAL), files
+    assert [file.name for file in files[1:]] in ([], [files[0].name + ".journal"]), files
     if files[0].stat().st_size == 0:  # killed between reserving the id and writing it
         with pytest.raises(ResultsError, match="nothing to resume"):
             resume(files[0], results_dir)
@@ -184,13 +186,15 @@ def test_sigkill_at_an_observed_point_then_resume(
 # that the write that would pass the limit kills the process, the file cut at the limit.
 # The bytes where each case ends on disk come from an uninterrupted run watched between
 # cases (`case_ends`); every run of this test writes the same bytes, its experiment
-# named `crash.yaml` in its working folder.
+# named `crash.yaml` in its working folder, one case a batch.
 LIMITED_SCRIPT = textwrap.dedent(
     """
     import resource, signal, sys
+    import panc_cli.runner as runner
     from panc_cli.cli import main
     from panc_cli.engine.simulate import compile_engine
 
+    runner.MAX_BATCH = 1  # as `case_ends` watched it: a batch, the unit written, a case
     compile_engine()  # loaded from numba's cache before the limit, which would stop it
     signal.signal(signal.SIGXFSZ, signal.SIG_DFL)
     limit = int(sys.argv[1])
@@ -202,13 +206,18 @@ LIMITED_SCRIPT = textwrap.dedent(
 
 
 class Sized(LocalExecutor):
-    """The local executor, one case a batch, that keeps the size of the run's `.partial`
-    before each case is simulated and once the last is written (`sizes`, bytes)."""
+    """The local executor, one case a batch, that keeps the largest size any file of the
+    run has reached (`peak`: the `.partial`, or its undo journal, which the file-size
+    limit bounds alike) before each case is simulated and once the last is written
+    (`sizes`, bytes). A change may write past where it leaves the file (HDF5 frees space
+    at its flush), so the limit that stops case k + 1 is the peak once case k is written.
+    """
 
-    def __init__(self, results_dir: Path) -> None:
+    def __init__(self, results_dir: Path, peak: list[int]) -> None:
         super().__init__(1)
         self.results_dir = results_dir
         self.sizes: list[int] = []
+        self.peak = peak
 
     def plan(self, cases: Sequence[Case], max_batch: int) -> list[list[Case]]:
         return super().plan(cases, 1)
@@ -220,23 +229,38 @@ class Sized(LocalExecutor):
         report: Callable[[int, int, int], None],
     ) -> Iterator[tuple[int, list[Recorded]]]:
         (partial,) = self.results_dir.glob("*" + PARTIAL)
-        self.sizes.append(partial.stat().st_size)
+        self.peak[0] = max(self.peak[0], partial.stat().st_size)
+        self.sizes.append(self.peak[0])
         for done in super().completed(batches, simulate, report):
             yield done  # the runner writes the case before asking for the next
-            self.sizes.append(partial.stat().st_size)
+            self.sizes.append(self.peak[0])
 
 
-def case_ends(folder: Path, monkeypatch: pytest.MonkeyPatch) -> list[int]:
-    """The size of the file when it holds its skeleton alone, then each case more: the
-    uninterrupted run of the crash experiment, as `panc run crash.yaml` in `folder`."""
+def case_ends(folder: Path, monkeypatch: pytest.MonkeyPatch) -> tuple[list[int], int]:
+    """The size of the file when it holds its skeleton alone, then each case more, and
+    the size the whole run reaches (its close too): the uninterrupted run of the crash
+    experiment, as `panc run crash.yaml` in `folder`."""
     folder.mkdir()
     (folder / "crash.yaml").write_text(CRASH_YAML)
     monkeypatch.chdir(folder)
-    sized = Sized(Path("results"))
+    peak = [0]
+
+    def data(file: writer._UndoFile, view: memoryview, offset: int) -> None:
+        peak[0] = max(peak[0], offset + len(view))
+        put_data(file, view, offset)
+
+    def kept(file: journal.Journal, data: bytes) -> None:
+        peak[0] = max(peak[0], file.end + len(data))
+        put_kept(file, data)
+
+    put_data, put_kept = writer._UndoFile._put, journal.Journal._put
+    monkeypatch.setattr(writer._UndoFile, "_put", data)
+    monkeypatch.setattr(journal.Journal, "_put", kept)
+    sized = Sized(Path("results"), peak)
     experiment = load_experiment("crash.yaml")
     run_experiment(experiment, experiment.cases, Path("results"), console=QUIET, executor=sized)
     monkeypatch.undo()
-    return sized.sizes
+    return sized.sizes, peak[0]
 
 
 def run_limited(folder: Path, limit: int) -> subprocess.CompletedProcess[str]:
@@ -270,7 +294,7 @@ def limits(ends: list[int]) -> dict[str, tuple[int, int | None]]:
 def test_sigkill_inside_the_writer_then_resume(
     tmp_path: Path, reference: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    ends = case_ends(tmp_path / "sizes", monkeypatch)
+    ends, whole = case_ends(tmp_path / "sizes", monkeypatch)
     assert len(ends) == CASES + 1 and ends == sorted(set(ends))  # each case adds bytes
     kept: dict[str, int | None] = {}
     for index, (name, (limit, _)) in enumerate(limits(ends).items()):
@@ -285,8 +309,10 @@ def test_sigkill_inside_the_writer_then_resume(
             assert_same_run(resume(partial, folder / "results"), reference)
     print(f"kill point -> finished cases kept: {kept}")
     assert kept == {name: keeps for name, (_, keeps) in limits(ends).items()}
-    # At the size of every case whole the run closes in place: nothing passes the limit.
-    done = run_limited(tmp_path / "kill-none", ends[CASES])
+    # At the size the whole run reaches (its close writes past the last case's, a heap
+    # for the status: HDF5 allocates it there) nothing passes the limit.
+    assert whole >= ends[CASES]
+    done = run_limited(tmp_path / "kill-none", whole)
     assert done.returncode == 0, done.stderr[-2000:]
     assert_same_run(next((tmp_path / "kill-none" / "results").glob("*.h5")), reference)
 
@@ -294,7 +320,8 @@ def test_sigkill_inside_the_writer_then_resume(
 def test_resume_refuses_when_the_experiment_changed(tmp_path: Path) -> None:
     experiment = crash_experiment()
     writer = RunWriter.create(tmp_path, experiment, utc_now())
-    writer.write_case(*record(run_batch([experiment.cases[0]])[0]))
+    writer.expect([case.case_id for case in experiment.cases])
+    writer.write_batch([record(run_batch([experiment.cases[0]])[0])])
     partial = writer.close("incomplete")
     before = partial.read_bytes()
     changed = CRASH_YAML.replace("record_every: 10}", "record_every: 20}")
@@ -395,27 +422,29 @@ def stop_a_long_run(
     assert_same_run(Path(done.stdout.strip().splitlines()[-1]), reference)
 
 
-# `panc run` whose second case written drops the last reference to an object with a
+# `panc run` whose second case written (one a batch) drops the last reference to an object with a
 # weakref callback, and the callback gets a real SIGINT: where Python's own handler put
 # the KeyboardInterrupt, it was ignored ("Exception ignored in: ...") and the run went on
 # to finish with exit 0.
 SIGNAL_IN_A_CALLBACK = textwrap.dedent(
     """
     import signal, sys, weakref
+    import panc_cli.runner as runner
     import panc_cli.store as store
     from panc_cli.cli import main
 
-    write_case, written = store.RunWriter.write_case, []
+    runner.MAX_BATCH = 1  # a batch, the unit written, of one case
+    write_batch, written = store.RunWriter.write_batch, []
     class Dropped:
         pass
     def write_and_drop(self, *args, **kwargs):
-        write_case(self, *args, **kwargs)
+        write_batch(self, *args, **kwargs)
         written.append(1)
         if len(written) == 2:
             dropped = Dropped()
             ref = weakref.ref(dropped, lambda _: signal.raise_signal(signal.SIGINT))
             del dropped  # the callback runs here, and the handler inside it
-    store.RunWriter.write_case = write_and_drop
+    store.RunWriter.write_batch = write_and_drop
     sys.argv = ["panc", "run", *sys.argv[1:]]
     main()
     """

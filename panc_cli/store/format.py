@@ -11,6 +11,8 @@ from typing import Any
 import h5py
 import numpy as np
 
+from panc_cli.store import journal
+
 SCHEMA = "panc-results/2"  # what this panc writes
 FORMAT_1 = "panc-results/1"  # what earlier versions wrote, still read
 PARTIAL = ".partial"
@@ -72,7 +74,11 @@ READ_CACHE = 32 << 20
 def _open_for_reading(path: Path) -> h5py.File:
     """Open with HDF5's default file locking, as h5py and xarray do elsewhere in the same
     process; a file that a run holds for writing is opened without a lock instead (only
-    its finished case groups, whose status is set, are read)."""
+    its finished cases are read). A file whose writer was killed in a change is read as
+    its journal restores it (`journal.Restored`)."""
+    found = journal.read(path)
+    if found is not None:
+        return h5py.File(journal.Restored(path, *found), "r", rdcc_nbytes=READ_CACHE)
     try:
         return h5py.File(path, "r", rdcc_nbytes=READ_CACHE)
     except BlockingIOError:

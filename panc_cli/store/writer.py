@@ -25,6 +25,7 @@ from panc_cli.metrics import METRIC_NAMES
 from panc_cli.record import CaseData
 from panc_cli.signals import BY_NAME, SIGNALS, equation
 from panc_cli.status import RunStatus
+from panc_cli.store import journal
 from panc_cli.store.cases import Table, column
 from panc_cli.store.format import (
     COMPONENT_AXES,
@@ -36,6 +37,7 @@ from panc_cli.store.format import (
     _text,
     sha256_hex,
 )
+from panc_cli.store.journal import Journal
 from panc_cli.store.layout import (
     CASE_SCALE,
     CASES,
@@ -156,8 +158,9 @@ class _UndoFile:
     deallocation), and leave the interpreter in a broken state.
     """
 
-    def __init__(self, fd: int) -> None:
+    def __init__(self, fd: int, journal: Journal) -> None:
         self.fd = fd
+        self.journal = journal
         self.position = 0
         self.committed = os.fstat(fd).st_size
         self.undo: list[tuple[int, bytes]] = []  # (offset, the bytes there at the commit)
@@ -209,6 +212,7 @@ class _UndoFile:
         """Make the file as it is now the state a failure goes back to."""
         self.committed = os.fstat(self.fd).st_size
         self.undo.clear()
+        self.journal.clear()
 
     def freeze(self) -> None:
         """Let nothing more reach the disk."""
@@ -228,6 +232,7 @@ class _UndoFile:
                     for offset, kept in reversed(self.undo):
                         self._put(memoryview(kept), offset)
                     os.ftruncate(self.fd, self.committed)
+                    self.journal.clear()
                 except OSError as again:
                     self.restore_failure = again
             return None
@@ -245,7 +250,9 @@ class _UndoFile:
         """Keep the committed bytes of [start, end) before they change."""
         end = min(end, self.committed)
         if start < end:
-            self.undo.append((start, os.pread(self.fd, end - start, start)))
+            old = os.pread(self.fd, end - start, start)
+            self.undo.append((start, old))
+            self.journal.keep(self.committed, start, old)  # on disk before the write
 
 
 class RunWriter:
@@ -276,7 +283,13 @@ class RunWriter:
             raise ResultsError(
                 f"{path}: another panc run is writing this file; wait for it to end"
             )
+        self._journal = Journal(journal.path_of(path), os.fstat(self._fd).st_ino)
         try:
+            _lock(self._fd, fcntl.F_WRLCK, _STATE_BYTE)
+            try:  # a change its run was killed in, undone
+                journal.restore(path, self._fd)
+            finally:
+                _lock(self._fd, fcntl.F_UNLCK, _STATE_BYTE)
             self._open()
         except OSError as error:
             os.close(self._fd)
@@ -304,7 +317,7 @@ class RunWriter:
         self.expect(())
 
     def _open(self) -> None:
-        self._io = _UndoFile(self._fd)
+        self._io = _UndoFile(self._fd, self._journal)
         self.file = h5py.File(self._io, "r+")
 
     @classmethod
@@ -615,6 +628,7 @@ class RunWriter:
                     raise WriteFault(self.path, error) from None
             with self._change(closing=True):
                 self.file.attrs["status"] = status.value
+            self._journal.close()  # empty once the change is made
             if status == RunStatus.COMPLETE and self.path.name.endswith(PARTIAL):
                 final = self.path.with_name(self.path.name[: -len(PARTIAL)])
                 try:
@@ -637,6 +651,7 @@ class RunWriter:
         with suppress(OSError, RuntimeError, ValueError):  # what HDF5 fails to do is moot
             self.file.close()
         if not keep_lock and self._fd >= 0:
+            self._journal.close()
             os.close(self._fd)
             self._fd = -1
 
