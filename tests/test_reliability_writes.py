@@ -35,6 +35,7 @@ from panc_cli.config import parse_experiment
 from panc_cli.store import PARTIAL, ResultsFile, RunWriter, utc_now
 
 ROOT = Path(__file__).resolve().parent.parent
+NEURAL = [f"{s}-neural-{t}" for s in ("nominal", "disturbed") for t in ("ctc", "nnc", "tnc")]
 
 
 def bits(values: np.ndarray) -> np.ndarray:
@@ -42,38 +43,42 @@ def bits(values: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(values).view(np.uint8)
 
 
+def case_bits(results: ResultsFile, case_id: str) -> dict[str, bytes]:
+    """The raw bytes of every number a file holds of one case: its time, its signals and
+    its metrics."""
+    data = results.case_data(case_id)
+    found = {"time": bits(data.time).tobytes()}
+    found.update({name: bits(values).tobytes() for name, values in data.signals.items()})
+    metrics = np.array([data.metrics[name] for name in sorted(data.metrics)])
+    found["metrics"] = bits(metrics).tobytes()
+    return found
+
+
 def assert_bitwise_equal_runs(got: Path, want: Path) -> None:
-    """Every case group of `want` is in `got` with the same datasets, bit for bit, the
-    same metrics, bit for bit, and the same attributes (the wall time aside)."""
-    with h5py.File(got, "r") as a, h5py.File(want, "r") as b:
+    """Every case of `want` is in `got` with the same time, signals and metrics, bit for
+    bit, the same metric names and the same attributes (the wall time aside), and the
+    same study table, column by column, bit for bit."""
+    with ResultsFile(got) as a, ResultsFile(want) as b:
         assert a.attrs["status"] == "complete"
-        assert sorted(a["cases"]) == sorted(b["cases"])
-        for case_id, expected in b["cases"].items():
-            group = a["cases"][case_id]
-            assert sorted(group) == sorted(expected), case_id
-            for name, dataset in expected.items():
-                if name == "metrics":
+        assert sorted(a.case_ids()) == sorted(b.case_ids())
+        for case_id in b.case_ids():
+            assert case_bits(a, case_id) == case_bits(b, case_id), case_id
+            assert sorted(a.metrics(case_id)) == sorted(b.metrics(case_id)), case_id
+            x, y = a.case_attrs(case_id), b.case_attrs(case_id)
+            assert {k: v for k, v in x.items() if k != "wall_time_s"} == {
+                k: v for k, v in y.items() if k != "wall_time_s"
+            }, case_id
+        want_table, got_table = b.table("study"), a.table("study")
+        assert (want_table is None) == (got_table is None)
+        if want_table is not None and got_table is not None:
+            assert list(got_table[0]) == list(want_table[0])
+            for column, values in want_table[0].items():
+                if column == "wall_time_s":
                     continue
-                if h5py.check_string_dtype(dataset.dtype) is not None:
-                    assert group[name].asstr()[()].tolist() == dataset.asstr()[()].tolist()
-                    continue
-                assert group[name].dtype == dataset.dtype, (case_id, name)
-                assert np.array_equal(bits(group[name][()]), bits(dataset[()])), (case_id, name)
-            metrics, expected_metrics = group["metrics"].attrs, expected["metrics"].attrs
-            assert sorted(metrics) == sorted(expected_metrics)
-            for key in expected_metrics:
-                assert bits(metrics[key]).tolist() == bits(expected_metrics[key]).tolist(), key
-            for key, value in expected.attrs.items():
-                if key != "wall_time_s":
-                    assert group.attrs[key] == value, (case_id, key)
-        if "study" in b:
-            for column in b["study"].attrs["columns"]:
-                if column != "wall_time_s":
-                    x, y = a["study"][column], b["study"][column]
-                    if h5py.check_string_dtype(y.dtype) is not None:
-                        assert x.asstr()[()].tolist() == y.asstr()[()].tolist(), column
-                    else:
-                        assert np.array_equal(bits(x[()]), bits(y[()])), column
+                if values.dtype == object:
+                    assert got_table[0][column].tolist() == values.tolist(), column
+                else:
+                    assert np.array_equal(bits(got_table[0][column]), bits(values)), column
 
 
 def file_digest(path: Path) -> str:
@@ -250,20 +255,13 @@ def assert_fault_reported(
 
 def finished_cases(partial: Path) -> dict[str, dict[str, bytes]]:
     """What a `panc query cases` shows of a `.partial` (exit 0, never "damaged"), and the
-    raw bytes of every dataset of its finished cases."""
+    raw bytes of every number of its finished cases."""
     listed = panc_here("query", "cases", str(partial))
     assert listed.returncode == 0, listed.stderr
     assert "damaged" not in listed.stderr
-    kept = {}
-    with h5py.File(partial, "r") as file:
-        for case_id, group in file["cases"].items():
-            if "status" in group.attrs:
-                assert case_id in listed.stdout
-                kept[case_id] = {
-                    name: bits(data[()]).tobytes()
-                    for name, data in group.items()
-                    if isinstance(data, h5py.Dataset) and data.dtype.kind == "f"
-                }
+    with ResultsFile(partial) as results:
+        kept = {case_id: case_bits(results, case_id) for case_id in results.case_ids()}
+    assert all(case_id in listed.stdout for case_id in kept)
     return kept
 
 
@@ -328,7 +326,10 @@ def tmpfs(folder: Path, size: str) -> Iterator[Path]:
 
 @pytest.mark.skipif(os.geteuid() != 0, reason="mounting a tmpfs needs root (CI runs as root)")
 def test_a_full_disk_ends_the_run_cleanly_and_a_resume_gives_the_same_run(tmp_path: Path) -> None:
-    text = short_text(5.0)
+    # two batches (a batch is the unit written): the disk fills in the second
+    other = ", ".join(f"{case}: {{simulation: {{record_every: 9}}}}" for case in NEURAL)
+    text = short_text(5.0).replace("overrides: {}", f"overrides: {{{other}}}")
+    assert other in text
     experiments = tmp_path / "short.yaml"
     experiments.write_text(text)
     reference = write_run(parse_experiment(text, str(experiments)), tmp_path / "reference")
