@@ -5,6 +5,7 @@ write outside the folder they write into. Through the real command.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import re
 import shutil
@@ -13,13 +14,14 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import h5py
+import numpy as np
 import pytest
 from conftest import panc_here, panc_process
 from playwright.sync_api import Browser
 from test_browser import browser  # noqa: F401 - the fixture: Debian's Chromium
 
 PAYLOAD = "<img src=x onerror=alert(1)>"
-# Case groups renamed: HDF5 names take anything but `/`.
+# The two cases kept, renamed: a case id read from a file is any text.
 NAMES = {
     "nominal-plain-ctc": f'{PAYLOAD}"><script>alert(2)<',
     "nominal-plain-tnc": "'><svg onload=alert(3)>",
@@ -27,37 +29,132 @@ NAMES = {
 LIVE = {"img", "script", "iframe", "object", "embed", "link", "base", "form", "input"}
 RUN_ID = "20260101T120000Z-crafted"
 
+# Root attributes checked against their SHA-256 on reading (docs/results.md): a crafted
+# text gets its SHA-256 too, so that it is read, not refused as damaged.
+CHECKED = (
+    ("experiment_yaml", "experiment_sha256"),
+    ("experiment_resolved", "experiment_resolved_sha256"),
+)
+# What h5py keeps of a dimension scale and its uses, remade by make_scale and attach_scale.
+SCALE_ATTRIBUTES = ("CLASS", "NAME", "REFERENCE_LIST", "DIMENSION_LIST")
+STORED = {"maxshape": (None,), "fletcher32": True}  # chunked, checksummed, as panc stores
+
+
+def texts(dataset: h5py.Dataset) -> list[str]:
+    """A text dataset of a format-2 file (fixed-width UTF-8) as str."""
+    return [value.decode() for value in dataset[()].tolist()]
+
+
+def write_text(group: h5py.Group, name: str, values: list[str]) -> None:
+    """Make the dataset `name` of `group` hold `values` as a format-2 file holds text:
+    fixed-width UTF-8 as wide as the longest, chunked, Fletcher-32, `_Encoding`. A dataset
+    of that name is replaced, its attributes kept and, a dimension scale, attached again
+    to the datasets of `group` that used it."""
+    users: list[tuple[h5py.Dataset, int]] = []
+    attrs: dict[str, object] = {"_Encoding": "utf-8"}
+    if name in group:
+        old = group[name]
+        attrs.update((k, v) for k, v in old.attrs.items() if k not in SCALE_ATTRIBUTES)
+        for data in group.values():
+            if isinstance(data, h5py.Dataset) and data != old:
+                for axis, dim in enumerate(data.dims):
+                    if any(scale == old for scale in dim.values()):
+                        dim.detach_scale(old)
+                        users.append((data, axis))
+        scale = old.is_scale
+        del group[name]
+    else:
+        scale = False
+    raw = [value.encode() for value in values]
+    new = group.create_dataset(
+        name,
+        data=np.array(raw, dtype=f"S{max([1, *map(len, raw)])}"),
+        maxshape=(None,),
+        chunks=(max(1, len(raw)),),
+        fletcher32=True,
+    )
+    new.attrs.update(attrs)
+    if scale:
+        new.make_scale(name)
+    for data, axis in users:
+        data.dims[axis].attach_scale(new)
+
+
+def keep_rows(dataset: h5py.Dataset, rows: list[int]) -> None:
+    """Keep only `rows` of the first axis of a numeric dataset, in that order."""
+    kept = dataset[rows]
+    dataset.resize((len(rows), *dataset.shape[1:]))
+    dataset[...] = kept
+
 
 def craft(source: Path, path: Path) -> Path:
-    """A copy of the results file `source` with two cases, renamed to NAMES, and a payload
-    in every string attribute (root, case, signal), in the label and case id of each
-    case's configuration, and as a metric name; its run id stays a run id."""
+    """A copy of the results file `source` with two cases, renamed to NAMES (in the case
+    table, each case's configuration and its grid's `case` scale), and a payload in every
+    text of the file a report may show: the root attributes (the experiment's texts with
+    their SHA-256 made again), each text column of the case table, the label and case id
+    of each configuration, the attributes of each dataset of a grid, and as a metric
+    column's name; its run id stays a run id."""
     shutil.copy(source, path)
     with h5py.File(path, "a") as file:
+        sums = {sha for _, sha in CHECKED}
         for key, value in list(file.attrs.items()):
-            if isinstance(value, str) and key not in ("schema", "status"):
+            if isinstance(value, str) and key not in ("schema", "status", *sums):
                 file.attrs[key] = json.dumps([PAYLOAD]) if key == "set" else PAYLOAD + value
+        for text, sha in CHECKED:
+            file.attrs[sha] = hashlib.sha256(file.attrs[text].encode()).hexdigest()
         file.attrs["run_id"] = RUN_ID
-        cases = file["cases"]
-        for name in [name for name in cases if name not in NAMES]:
-            del cases[name]
-        for old, new in NAMES.items():
-            cases.move(old, new)
-            group = cases[new]
-            for key, value in list(group.attrs.items()):
-                if key == "config_json":
-                    config = json.loads(value)
-                    group.attrs[key] = json.dumps({**config, "label": PAYLOAD, "case_id": new})
-                elif isinstance(value, str) and key != "torque":  # the torque picks the law
-                    group.attrs[key] = PAYLOAD
-            group.attrs["case_id"] = new
-            for signal in group.values():
+        table = file["cases"]
+        rows = [texts(table["case_id"]).index(old) for old in NAMES]
+        configs = [
+            _config(file, int(table["config"][row]), new) for row, new in zip(rows, NAMES.values())
+        ]
+        grids = [int(table["grid"][row]) for row in rows]
+        places = [int(table["grid_row"][row]) for row in rows]
+        assert len(set(grids)) == len(grids)  # a grid each: its rows become the case's one
+        columns = json.loads(table.attrs["columns"])
+        for name in columns:
+            if table[name].dtype.kind != "S":
+                keep_rows(table[name], rows)
+            elif name == "case_id":
+                write_text(table, name, list(NAMES.values()))
+            elif name == "torque":  # the torque picks the law
+                write_text(table, name, [texts(table[name])[row] for row in rows])
+            else:
+                write_text(table, name, [PAYLOAD] * len(rows))
+        table["config"][:] = range(len(rows))
+        table["grid_row"][:] = 0
+        for number in [int(n) for n in file["grids"] if int(n) not in grids]:
+            del file["grids"][str(number)]
+        for number, place, new in zip(grids, places, NAMES.values()):
+            grid = file["grids"][str(number)]
+            for data in grid.values():
+                if data.ndim == 3:
+                    keep_rows(data, [place])
+            write_text(grid, "case", [new])
+            for data in grid.values():
                 for key in ("long_name", "units", "equation"):
-                    if key in signal.attrs:
-                        text = isinstance(signal.attrs[key], str)
-                        signal.attrs[key] = PAYLOAD if text else [PAYLOAD] * len(signal.attrs[key])
-            group["metrics"].attrs[PAYLOAD] = 1.0
+                    if key in data.attrs:
+                        text = isinstance(data.attrs[key], str)
+                        data.attrs[key] = PAYLOAD if text else [PAYLOAD] * len(data.attrs[key])
+        raw = [json.dumps(config, sort_keys=True).encode() for config in configs]
+        group = file["configs"]
+        for name in list(group):
+            del group[name]
+        group.create_dataset("json", data=np.frombuffer(b"".join(raw), np.uint8), **STORED)
+        group.create_dataset("end", data=np.cumsum([len(r) for r in raw]), **STORED)
+        write_text(group, "sha256", [hashlib.sha256(r).hexdigest() for r in raw])
+        table.create_dataset(PAYLOAD, data=np.ones(len(rows)), **STORED)
+        table.attrs["columns"] = json.dumps([*columns, PAYLOAD])
+        table.attrs["metrics"] = json.dumps([*json.loads(table.attrs["metrics"]), PAYLOAD])
     return path
+
+
+def _config(file: h5py.File, index: int, case_id: str) -> dict[str, object]:
+    """Configuration `index` of /configs with the label PAYLOAD and the id `case_id`."""
+    end = file["configs/end"][()]
+    start = int(end[index - 1]) if index else 0
+    config = json.loads(file["configs/json"][start : int(end[index])].tobytes())
+    return {**config, "label": PAYLOAD, "case_id": case_id}
 
 
 class _Page(HTMLParser):
