@@ -6,6 +6,7 @@ own labels stay mathtext. Through the real command, on a crafted copy of a short
 
 from __future__ import annotations
 
+import hashlib
 import json
 import re
 import shutil
@@ -15,6 +16,7 @@ from pathlib import Path
 import h5py
 import pytest
 from conftest import panc_process, write_run
+from test_report_untrusted import texts, write_text
 from test_study import SMALL
 
 from panc_cli.config import parse_experiment
@@ -30,20 +32,27 @@ DRAWN = r"robot.mass$\x{$"
 
 
 def craft(source: Path, path: Path) -> Path:
-    """A copy of `source` whose case nominal-plain-ctc is renamed CASE, with LABEL and
-    MESSAGE, and whose experiment and run names are NAME."""
+    """A copy of `source` whose case nominal-plain-ctc is renamed CASE (in the case table
+    and its grid's `case` scale), with LABEL and MESSAGE, and whose experiment and run
+    names are NAME."""
     shutil.copy(source, path)
     with h5py.File(path, "a") as file:
         file.attrs["run_id"] = RUN_ID
         file.attrs["experiment_name"] = NAME
         file.attrs["run_name"] = NAME
-        cases = file["cases"]
-        cases.move("nominal-plain-ctc", CASE)
-        group = cases[CASE]
-        group.attrs["case_id"] = CASE
-        group.attrs["label"] = LABEL
-        group.attrs["message"] = MESSAGE
+        table = file["cases"]
+        row = texts(table["case_id"]).index("nominal-plain-ctc")
+        for name, text in (("case_id", CASE), ("label", LABEL), ("message", MESSAGE)):
+            _replace(table, name, row, text)
+        _replace(file["grids"][str(table["grid"][row])], "case", int(table["grid_row"][row]), CASE)
     return path
+
+
+def _replace(group: h5py.Group, name: str, row: int, text: str) -> None:
+    """Make row `row` of the text dataset `name` of `group` hold `text`."""
+    values = texts(group[name])
+    values[row] = text
+    write_text(group, name, values)
 
 
 @pytest.fixture(scope="module")
@@ -100,25 +109,33 @@ def test_report_draws_every_string_of_the_file_as_it_is(crafted: Path) -> None:
 
 def craft_study(source: Path, path: Path) -> list[str]:
     """A copy of the study run `source` whose table's scenario is SCENARIO and whose drawn
-    robot.mass is the column DRAWN of text values `$<mass>$`; those values."""
+    robot.mass is the column DRAWN of text values `$<mass>$`; those values. The table's
+    attributes are given their SHA-256 again, so that they are read, not refused."""
     shutil.copy(source, path)
     with h5py.File(path, "a") as file:
         table = file["study"]
         rows = len(table["scenario"])
-        del table["scenario"]
-        table.create_dataset("scenario", data=[SCENARIO] * rows, dtype=h5py.string_dtype())
+        write_text(table, "scenario", [SCENARIO] * rows)
         values = [f"${mass:.3g}$" for mass in table["robot.mass"][:]]
         del table["robot.mass"]
-        table.create_dataset(DRAWN, data=values, dtype=h5py.string_dtype())
-        table.attrs["columns"] = [
-            DRAWN if c == "robot.mass" else c for c in table.attrs["columns"]
-        ]
+        write_text(table, DRAWN, values)
+        table.attrs["columns"] = json.dumps(
+            [DRAWN if c == "robot.mass" else c for c in json.loads(table.attrs["columns"])]
+        )
         definition = json.loads(table.attrs["definition"])
         definition["vary"] = {
             DRAWN if path == "robot.mass" else path: law
             for path, law in definition["vary"].items()
         }
         table.attrs["definition"] = json.dumps(definition)
+        checked = {
+            key: value if isinstance(value, str) else value.tolist()
+            for key, value in table.attrs.items()
+            if key not in ("columns", "attrs_sha256")
+        }
+        table.attrs["attrs_sha256"] = hashlib.sha256(
+            json.dumps(checked, sort_keys=True).encode()
+        ).hexdigest()
     return values
 
 
