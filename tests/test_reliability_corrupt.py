@@ -6,6 +6,7 @@ read results: `panc query cases`, `panc query metrics`, `panc claims`, `panc rep
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from pathlib import Path
 
@@ -47,7 +48,7 @@ def foreign_with_cases(good: bytes, path: Path) -> None:
 def newer_schema(good: bytes, path: Path) -> None:
     path.write_bytes(good)
     with h5py.File(path, "a") as file:
-        file.attrs["schema"] = "panc-results/2"
+        file.attrs["schema"] = "panc-results/3"
 
 
 DAMAGE: dict[str, tuple[Callable[[bytes, Path], None], str]] = {
@@ -65,7 +66,8 @@ DAMAGE: dict[str, tuple[Callable[[bytes, Path], None], str]] = {
     ),
     "newer schema": (
         newer_schema,
-        "results schema 'panc-results/2' is not one this panc reads ('panc-results/1')",
+        "results schema 'panc-results/3' is not one this panc reads "
+        "('panc-results/2', 'panc-results/1')",
     ),
 }
 READERS = [
@@ -127,16 +129,22 @@ def test_a_half_written_case_is_not_a_finished_one(
     monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    """A case group without `status` (killed while writing) is left out, not misread."""
+    """Rows of the case table past its last case id, which is written last (a batch
+    killed while it wrote them), are left out, not misread: here the last two cases',
+    whose columns from `rows` on were not written either, nor one of their signals."""
     path = tmp_path / "half.h5"
     path.write_bytes(short_run.read_bytes())
     with h5py.File(path, "a") as file:
-        del file["cases/nominal-plain-ctc"].attrs["status"]
-        del file["cases/nominal-plain-nnc/tau"]
-        del file["cases/nominal-plain-nnc"].attrs["status"]
+        table = file["cases"]
+        cut = [case_id.decode() for case_id in table["case_id"][-2:]]
+        grid, row = int(table["grid"][-2]), int(table["grid_row"][-2])
+        file["grids"][str(grid)]["tau"][row] = np.nan
+        columns = json.loads(table.attrs["columns"])
+        for name in [*columns[columns.index("rows") :], "case_id"]:
+            table[name].resize((10,))
     with ResultsFile(path) as results:
         ids = results.case_ids()
-    assert len(ids) == 10 and "nominal-plain-ctc" not in ids and "nominal-plain-nnc" not in ids
+    assert len(ids) == 10 and not set(cut) & set(ids)
     assert run_main(["query", "metrics", str(path), "--format", "csv"], monkeypatch) == 0
     out, err = capsys.readouterr()
     assert len(out.strip().splitlines()) == 11, err  # header and the ten finished cases
