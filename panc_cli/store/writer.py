@@ -453,28 +453,24 @@ class RunWriter:
         table = self._table()
         at = table.rows
         # Several cases of one grid are written together: a block of a chunk's cases.
-        placed: dict[int, tuple[int, int, int, float]] = {}  # index -> grid, row, rows, t
+        placed = dict.fromkeys(range(len(cases)), (-1, -1))  # index -> grid, its row
         grids: dict[Grid, list[int]] = {}
         for index, case in enumerate(cases):
-            if case.signals:
+            if case.signals:  # none kept: a failed case, a study's `store: []`
                 grids.setdefault(self._grid_of(case), []).append(index)
-            else:
-                placed[index] = (-1, -1, 0, 0.0)
         known = _grids(self.file, table)
         for grid, indices in grids.items():
             number, first = self._grid_group(grid, known, len(indices))
             self._write_signals(number, first, grid, [cases[i] for i in indices])
-            for offset, index in enumerate(indices):
-                rows = len(cases[index].time)
-                last = float(cases[index].time[-1]) if rows else 0.0
-                placed[index] = (number, first + offset, rows, last)
+            placed.update({index: (number, first + i) for i, index in enumerate(indices)})
         configs = self._write_configs(cases, table)
         study = "study_case" in cases[0].attrs
         values: dict[str, list[Any]] = {name: [] for name in case_columns(study)}
         for index, case in enumerate(cases):
-            grid, row, rows, last = placed[index]
+            rows = len(case.time)
             found = {**case.attrs, **case.metrics, "config": configs[index], "rows": rows}
-            found.update(last_time=last, grid=grid, grid_row=row)
+            last = float(case.time[-1]) if rows else 0.0
+            found.update(last_time=last, grid=placed[index][0], grid_row=placed[index][1])
             unknown = set(found) - set(values) - set(CONFIG_ATTRIBUTES)
             if unknown:
                 raise ValueError(f"case {case.case_id}: no column for {sorted(unknown)}")
@@ -563,6 +559,10 @@ class RunWriter:
         case's last row, a chunk's worth of cases at a time (a batch is not copied
         whole)."""
         group = self.file[GRIDS][str(number)]
+        time = grid.time()
+        for case in cases:  # the grid's times are the case's: all but a stop's are k dt
+            if not np.array_equal(case.time[:-1], time[: len(case.time) - 1]):
+                raise ValueError(f"case {case.case_id}: its times are not its grid's, k dt")
         ids = group[CASE_SCALE]
         end = first + len(cases)
         names = encode([case.case_id for case in cases], ids.dtype.itemsize)
