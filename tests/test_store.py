@@ -102,10 +102,25 @@ METRICS = (
 
 
 def write(experiment: Experiment, results: list[CaseResult], folder: Path) -> Path:
+    """The results written as the runner writes a batch: its cases announced, then one
+    change."""
     writer = RunWriter.create(folder, experiment, utc_now())
-    for result in results:
-        writer.write_case(*record(result))
+    writer.expect([result.case.case_id for result in results])
+    writer.write_batch([record(result) for result in results])
     return writer.close("complete")
+
+
+def text_column(table: h5py.Group, name: str) -> list[str]:
+    """A text column of a format-2 table: fixed-width UTF-8 bytes, decoded."""
+    data = table[name]
+    assert data.dtype.kind == "S" and data.attrs["_Encoding"] == "utf-8", name
+    return [value.decode() for value in data[()]]
+
+
+def configurations(file: h5py.File) -> list[str]:
+    """Every configuration of /configs, its canonical JSON, in row order."""
+    blob, ends = file["configs/json"][()].tobytes(), file["configs/end"][()]
+    return [blob[start:end].decode() for start, end in zip([0, *ends[:-1]], ends)]
 
 
 @pytest.fixture(scope="module")
@@ -126,7 +141,7 @@ def test_written_then_read_back_equal(
         assert (
             run.attrs["experiment_sha256"] == hashlib.sha256(experiment.text.encode()).hexdigest()
         )
-        assert run.case_ids() == sorted(r.case.case_id for r in results)
+        assert run.case_ids() == [r.case.case_id for r in results]  # in the order written
         for result in results:
             case = result.case
             data = run.case_data(case.case_id)
@@ -147,6 +162,7 @@ def test_written_then_read_back_equal(
                 "torque": case.torque,
                 "label": case.label,
                 "message": result.message,
+                "steps": case.parameters.simulation.steps,
                 "steps_completed": result.steps_completed,
                 "dt": case.parameters.simulation.dt,
                 "record_every": case.parameters.simulation.record_every,
@@ -165,7 +181,7 @@ def test_root_attributes(short_run: Path) -> None:
     assert not missing
     for key in ROOT_ATTRIBUTES:
         assert isinstance(attrs[key], str), key
-    assert attrs["schema"] == "panc-results/1"
+    assert attrs["schema"] == "panc-results/2"
     assert attrs["status"] == "complete"
     assert attrs["experiment_name"] == "short"
     assert attrs["run_id"] == short_run.name.removesuffix(".h5")
@@ -179,87 +195,128 @@ def test_root_attributes(short_run: Path) -> None:
 
 
 def test_case_attributes(short_run: Path) -> None:
+    """Each case's attributes as its row of the case table, its configuration once in
+    /configs."""
     with h5py.File(short_run, "r", locking=False) as file:
-        cases = file["cases"]
-        assert len(cases) == 12
-        for case_id, group in cases.items():
-            attrs = dict(group.attrs)
-            for key in CASE_TEXT_ATTRIBUTES:
-                assert isinstance(attrs[key], str), (case_id, key)
-            assert re.fullmatch(r"[a-z0-9_-]+", case_id) and attrs["case_id"] == case_id
+        table = file["cases"]
+        columns = json.loads(table.attrs["columns"])
+        # config_json and config_sha256 are /configs' (below), the others columns
+        in_table = [key for key in CASE_TEXT_ATTRIBUTES if not key.startswith("config_")]
+        assert {*in_table, "knc_neural", "steps", "steps_completed"} <= set(columns)
+        assert {len(table[name]) for name in columns} == {12}
+        text = {key: text_column(table, key) for key in in_table}
+        configs = configurations(file)
+        shas = [value.decode() for value in file["configs/sha256"][()]]
+        assert len(configs) == len(shas) == 12  # twelve distinct configurations
+        for key, kind in {
+            "knc_neural": "b",
+            "steps": "i",
+            "steps_completed": "i",
+            "record_every": "i",
+            "config": "i",
+            "dt": "f",
+            "wall_time_s": "f",
+        }.items():
+            assert table[key].dtype.kind == kind, key
+        for row, case_id in enumerate(text["case_id"]):
+            attrs = {key: values[row] for key, values in text.items()}
+            attrs.update({key: table[key][row] for key in ("knc_neural", "config")})
+            assert re.fullmatch(r"[a-z0-9_-]+", case_id)
             scenario, knc, torque = case_id.split("-")
             assert (attrs["scenario"], attrs["torque"]) == (scenario, torque)
-            assert isinstance(attrs["knc_neural"], (bool, np.bool_))
             assert bool(attrs["knc_neural"]) == (knc == "neural")
             control = {"ctc": "Control 1", "nnc": "Control 2", "tnc": "Control 3"}[torque]
             assert attrs["label"].startswith(control)
-            config = json.loads(attrs["config_json"])
+            config_json = configs[attrs["config"]]
+            config = json.loads(config_json)
             assert config["case_id"] == case_id
             assert config["parameters"]["simulation"]["duration"] == 3.0
-            digest = hashlib.sha256(attrs["config_json"].encode()).hexdigest()
-            assert attrs["config_sha256"] == digest
+            digest = hashlib.sha256(config_json.encode()).hexdigest()
+            assert shas[attrs["config"]] == digest
             assert (attrs["status"], attrs["message"]) == ("ok", "")
-            for key in ("steps_completed", "record_every"):
-                assert isinstance(attrs[key], (int, np.integer)), key
-            assert (attrs["steps_completed"], attrs["record_every"]) == (3000, 10)
-            for key in ("dt", "wall_time_s"):
-                assert isinstance(attrs[key], (float, np.floating)), key
-            assert attrs["dt"] == 0.001 and attrs["wall_time_s"] >= 0
+            assert (table["steps"][row], table["steps_completed"][row]) == (3000, 3000)
+            assert table["record_every"][row] == 10
+            assert table["dt"][row] == 0.001 and table["wall_time_s"][row] >= 0
 
 
 def test_signals_are_described_and_chunked_along_time(short_run: Path) -> None:
-    """Every signal's attributes and layout; uncompressed, the default (see below)."""
+    """Every signal's attributes and layout, a grid per torque law; uncompressed, the
+    default (see below)."""
     with h5py.File(short_run, "r", locking=False) as file:
         assert file.attrs["compression"] == "none"
-        for case_id, group in file["cases"].items():
+        table = file["cases"]
+        ids = text_column(table, "case_id")
+        grids = file["grids"]
+        assert sorted(grids) == ["0", "1", "2"]
+        assert sorted(grids[n].attrs["torque"] for n in grids) == ["ctc", "nnc", "tnc"]
+        for number, group in grids.items():
+            torque = group.attrs["torque"]
+            held = [i for i, case_id in enumerate(ids) if table["grid"][i] == int(number)]
+            assert [ids[i] for i in held] == [i for i in ids if i.endswith(f"-{torque}")]
+            cases = [value.decode() for value in group["case"][()]]
+            assert [cases[table["grid_row"][i]] for i in held] == [ids[i] for i in held]
             time = group["time"]
             assert time.shape == (301,) and time.dtype == np.float64
-            assert time.compression is None and not time.shuffle
-            expected = {n for n in COMPONENTS if n not in TNC_ONLY or case_id.endswith("-tnc")}
+            assert time.compression is None and not time.shuffle and time.fletcher32
+            assert [table["rows"][i] for i in held] == [301] * len(held)
+            expected = {n for n in COMPONENTS if n not in TNC_ONLY or torque == "tnc"}
             present = {n for n in COMPONENTS if n in group}
-            assert present == expected, case_id
+            assert present == expected, number
             for name in expected:
                 data = group[name]
                 components = COMPONENTS[name]
-                assert data.dtype == np.float64 and data.shape == (301, len(components))
+                assert data.dtype == np.float64
+                assert data.shape == (len(cases), 301, len(components)), name
                 assert isinstance(data.attrs["long_name"], str) and data.attrs["long_name"]
                 assert tuple(data.attrs["components"]) == components, name
                 assert len(data.attrs["units"]) == len(components), name
                 assert all(isinstance(u, str) and u for u in data.attrs["units"]), name
                 assert isinstance(data.attrs["equation"], str), name
                 assert data.compression is None and not data.shuffle, name
-                # Chunks hold whole rows (every component) and split time only.
-                assert data.chunks is not None and data.chunks[1] == len(components), name
-                assert data.chunks[0] <= data.shape[0], name
-                # One dimension scale on each axis: time, then the component axis.
-                assert len(data.dims[0]) == 1 and len(data.dims[1]) == 1, name
-                assert data.dims[0][0].name == f"{group.name}/time", name
+                assert data.fletcher32, name
+                # Chunks hold every component and split cases and time: one case's
+                # signal and one time of every case each read a few chunks.
+                assert data.chunks is not None and data.chunks[2] == len(components), name
+                assert data.chunks[0] <= len(cases) and data.chunks[1] <= 256, name
+                # One dimension scale on each axis: case, time, then the component axis.
+                assert [len(axis) for axis in data.dims] == [1, 1, 1], name
+                assert data.dims[0][0].name == f"{group.name}/case", name
+                assert data.dims[1][0].name == f"{group.name}/time", name
+                axis = data.dims[2][0]
+                assert tuple(value.decode() for value in axis[()]) == components, name
     units = {"q": ("m", "m", "rad"), "v": ("m/s", "rad/s"), "tau": ("N", "N m")}
     with h5py.File(short_run, "r", locking=False) as file:
-        group = file["cases/disturbed-neural-tnc"]
+        (group,) = [g for g in file["grids"].values() if g.attrs["torque"] == "tnc"]
         for name, expected_units in units.items():
             assert tuple(group[name].attrs["units"]) == expected_units
         assert group["sigma"].attrs["equation"] == "(26)"
         assert group["sigma_star"].attrs["equation"] == "(46)"
+        assert group["tau"].attrs["equation"] == "(62)"
 
 
 def test_long_signals_are_split_into_chunks_along_time_and_compressed_if_asked(
     tmp_path: Path,
 ) -> None:
     """A case of 10 001 rows (record_every 1 over 10 s) is stored in several time chunks of
-    one size; `results: {compression: gzip}` compresses them, with shuffle."""
+    one size (at most 256 rows, as equal parts of the rows); `results: {compression:
+    gzip}` compresses them, with shuffle, and the configurations."""
     text = short_text(10.0).replace("record_every: 10 ", "record_every: 1 ")
     experiment = parse_experiment(text + "results: {compression: gzip}\n", "long.yaml")
     (case,) = [c for c in experiment.cases if c.case_id == "nominal-plain-ctc"]
     (result,) = run_batch([case])
     path = write(experiment, [result], tmp_path)
     with h5py.File(path, "r", locking=False) as file:
-        data = file["cases/nominal-plain-ctc/q"]
-        assert data.shape == (10001, 3)
-        assert 1 < data.chunks[0] < 10001 and data.chunks[1] == 3
-        assert -10001 % data.chunks[0] < 3  # three chunks, the last padded by under three rows
+        (grid,) = file["grids"].values()
+        data = grid["q"]
+        assert data.shape == (1, 10001, 3)
+        assert data.chunks[0] == 1 and 1 < data.chunks[1] <= 256 and data.chunks[2] == 3
+        parts = -(-10001 // data.chunks[1])
+        assert -10001 % data.chunks[1] < parts  # equal parts: the last padded by under one a part
         assert data.compression == "gzip" and data.shuffle
+        assert file["configs/json"].compression == "gzip"
         assert file.attrs["compression"] == "gzip"
+        with ResultsFile(path) as run:
+            np.testing.assert_array_equal(run.signal(case.case_id, "q")[1], result.signals["q"])
 
 
 def test_xarray_opens_every_case_with_named_dimensions(short_run: Path) -> None:
@@ -269,32 +326,39 @@ def test_xarray_opens_every_case_with_named_dimensions(short_run: Path) -> None:
             for case_id in run.case_ids()
         }
     assert len(stored) == 12
+    with h5py.File(short_run, "r", locking=False) as file:
+        grid_of = dict(zip(text_column(file["cases"], "case_id"), file["cases/grid"][()]))
     for case_id, signals in stored.items():
-        with xr.open_dataset(short_run, group=f"cases/{case_id}", engine="h5netcdf") as ds:
+        group = f"grids/{grid_of[case_id]}"
+        with xr.open_dataset(short_run, group=group, engine="h5netcdf") as ds:
             assert not [d for d in ds.sizes if "phony" in str(d)], (case_id, dict(ds.sizes))
-            assert ds.sizes["time"] == 301
+            assert ds.sizes["time"] == 301 and ds.sizes["case"] == 4
             np.testing.assert_array_equal(ds["time"].values[:3], [0.0, 0.01, 0.02])
             assert set(signals) <= set(ds.data_vars)
             for name, values in signals.items():
                 variable = ds[name]
-                assert len(variable.dims) == 2 and variable.dims[0] == "time", (case_id, name)
-                assert "phony" not in variable.dims[1], (case_id, name)
-                labels = tuple(str(c) for c in ds[variable.dims[1]].values)
+                assert variable.dims[:2] == ("case", "time"), (case_id, name)
+                assert len(variable.dims) == 3 and "phony" not in variable.dims[2]
+                labels = tuple(str(c) for c in ds[variable.dims[2]].values)
                 assert labels == COMPONENTS[name], (case_id, name)
-                assert np.array_equal(variable.values, values), (case_id, name)
+                of_case = variable.sel(case=case_id).values
+                assert np.array_equal(of_case, values), (case_id, name)
 
 
-def test_metrics_group_has_every_metric(short_run: Path) -> None:
+def test_case_table_has_every_metric(short_run: Path) -> None:
     with h5py.File(short_run, "r", locking=False) as file:
+        table = file["cases"]
+        assert set(METRICS) <= set(json.loads(table.attrs["metrics"]))
+        for name in METRICS:
+            assert table[name].dtype == np.float64 and table[name].fletcher32, name
         stored = {
-            case_id: dict(group["metrics"].attrs) for case_id, group in file["cases"].items()
+            case_id: {name: table[name][row] for name in json.loads(table.attrs["metrics"])}
+            for row, case_id in enumerate(text_column(table, "case_id"))
         }
     assert len(stored) == 12
     with ResultsFile(short_run) as run:
         for case_id, metrics in stored.items():
             assert set(METRICS) <= set(metrics), set(METRICS) - set(metrics)
-            for name in METRICS:
-                assert isinstance(metrics[name], (float, np.floating)), name
             data = run.case_data(case_id)
             recomputed = compute_metrics(data.time, data.signals)
             assert {k: float(metrics[k]) for k in recomputed} == pytest.approx(
@@ -325,7 +389,13 @@ def _results(draw: st.DrawFn) -> CaseResult:
         name: draw(arrays(np.float64, (rows, len(components)), elements=_finite))
         for name, components in COMPONENTS.items()
     }
-    time = np.sort(draw(arrays(np.float64, rows, elements=st.floats(0, 1e4), unique=True)))
+    # Format 2 records a case on its grid's times, k dt for every record_every-th step k,
+    # but its last row, the step it stopped at (any step after the row before).
+    simulation = _TNC_CASE.parameters.simulation
+    every = simulation.record_every
+    last = draw(st.integers((rows - 2) * every + 1, (rows - 1) * every)) if rows > 1 else 0
+    steps = np.append(np.arange(rows - 1) * every, last)
+    time = steps.astype(np.float64) * simulation.dt
     return CaseResult(
         case=_TNC_CASE,
         status=draw(st.sampled_from(["ok", "diverged", "singular", "failed"])),
