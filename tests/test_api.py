@@ -21,6 +21,13 @@ def run(short_run: Path) -> panc.Run:
     return panc.open_store(short_run.parent).latest()
 
 
+def grid_of(file: h5py.File, case_id: str) -> tuple[str, int]:
+    """The name of a case's grid group and its row there, from its row of /cases."""
+    table = file["cases"]
+    at = [value.decode() for value in table["case_id"][()]].index(case_id)
+    return f"grids/{table['grid'][at]}", int(table["grid_row"][at])
+
+
 def test_store_finds_the_run_by_latest_id_and_path(short_run: Path, run: panc.Run) -> None:
     store = panc.open_store(short_run.parent)
     with ResultsFile(short_run) as results:
@@ -28,7 +35,7 @@ def test_store_finds_the_run_by_latest_id_and_path(short_run: Path, run: panc.Ru
     assert run.id == run_id == short_run.name[: -len(".h5")]
     assert [r.id for r in store.runs()] == [run_id]
     assert store.run(run_id).path == store.run(short_run).path == short_run
-    assert run.attrs["schema"] == "panc-results/1"
+    assert run.attrs["schema"] == "panc-results/2"
     with pytest.raises(panc.ResultsError, match="no such run"):
         store.run("20990101T000000Z-nothing")
     with pytest.raises(panc.ResultsError, match="no runs yet"):
@@ -58,7 +65,7 @@ def test_case_attributes_and_metrics_equal_the_file(short_run: Path, run: panc.R
         for case_id in results.case_ids():
             case = run.case(case_id)
             assert case.attrs == results.case_attrs(case_id)
-            assert list(case.metrics) == sorted(METRIC_NAMES)
+            assert list(case.metrics) == list(METRIC_NAMES)  # in docs/results.md's order
             for name, value in results.metrics(case_id).items():
                 assert value == case.metrics[name] or (
                     math.isnan(value) and math.isnan(case.metrics[name])
@@ -70,9 +77,10 @@ def test_signal_equals_the_dataset(short_run: Path, run: panc.Run) -> None:
     case = run.case("disturbed-neural-tnc")
     e_c = case.signal("e_c")
     with h5py.File(short_run, "r") as file:
-        group = file["cases/disturbed-neural-tnc"]
+        name, row = grid_of(file, "disturbed-neural-tnc")
+        group = file[name]
         np.testing.assert_array_equal(e_c.time, group["time"][()])
-        np.testing.assert_array_equal(e_c.values, group["e_c"][()])
+        np.testing.assert_array_equal(e_c.values, group["e_c"][row])
         assert e_c.values.shape == (len(e_c.time), 2) == (301, 2)
         assert e_c.components == ["v", "omega"]
         assert e_c.units == [
@@ -95,10 +103,10 @@ def test_to_xarray_equals_the_file_opened_by_xarray(short_run: Path, run: panc.R
     names = set(case.signal_names())
     # h5py refuses to open one file twice in a process with different locking flags, so
     # xarray's copy is loaded and closed before the API reads the file again.
-    with xr.open_dataset(
-        short_run, group="cases/disturbed-plain-tnc", engine="h5netcdf"
-    ) as opened:
-        on_disk = opened.load()
+    with h5py.File(short_run, "r") as file:
+        group = grid_of(file, "disturbed-plain-tnc")[0]
+    with xr.open_dataset(short_run, group=group, engine="h5netcdf") as opened:
+        on_disk = opened.sel(case="disturbed-plain-tnc").load()
     assert (
         set(dataset.data_vars)
         == names
@@ -122,7 +130,7 @@ def test_to_xarray_gives_each_signal_the_equation_the_file_gives_it(
     for case_id in ("nominal-plain-ctc", "nominal-plain-nnc"):
         dataset = run.case(case_id).to_xarray()
         with h5py.File(short_run, "r") as results:
-            group = results["cases"][case_id]
+            group = results[grid_of(results, case_id)[0]]
             for name in dataset.data_vars:
                 assert dataset[name].attrs["equation"] == group[name].attrs["equation"], name
 
