@@ -1,6 +1,7 @@
 """A case's attributes are read one way (`Case.attrs`): equal to what h5py reads from the
-file, for a plain run and a study run made by the real command; a study's `--where`,
-filters and worlds read its `/study` table, never its case groups."""
+file (its row of the case table, its configuration in /configs), for a plain run and a
+study run made by the real command; a study's `--where`, filters and worlds read its
+tables, never its configurations or signals."""
 
 from __future__ import annotations
 
@@ -64,16 +65,48 @@ def _same(got: Any, want: Any) -> bool:
     return bool(got == want)
 
 
+# docs/results.md: the case table's columns that say where a case's configuration and
+# signals are, not attributes of the case.
+STORAGE = {"config", "rows", "last_time", "grid", "grid_row"}
+
+
+def _as_read(values: np.ndarray) -> np.ndarray:
+    """A column as h5py reads it, fixed-width UTF-8 text decoded."""
+    if values.dtype.kind == "S":
+        return np.array([value.decode() for value in values.tolist()], dtype=object)
+    return values
+
+
+def _case_attributes(file: h5py.File) -> dict[str, dict[str, Any]]:
+    """Each case's attributes as h5py reads them: its row's columns of the case table but
+    the metrics and the storage columns, and `config_json` and `config_sha256` from its row
+    of /configs; by case id."""
+    table = file["cases"]
+    names = set(json.loads(table.attrs["columns"])) - set(json.loads(table.attrs["metrics"]))
+    columns = {name: _as_read(table[name][()]) for name in names - STORAGE}
+    blob, ends = file["configs/json"][()].tobytes(), file["configs/end"][()].tolist()
+    shas = _as_read(file["configs/sha256"][()])
+    found = {}
+    for row, config in enumerate(table["config"][()].tolist()):
+        attrs = {name: values[row] for name, values in columns.items()}
+        attrs["config_json"] = blob[ends[config - 1] if config else 0 : ends[config]].decode()
+        attrs["config_sha256"] = shas[config]
+        found[attrs["case_id"]] = attrs
+    return found
+
+
 def _check_against_the_file(path: Path) -> int:
-    """Every case's `attrs` equals its group's attributes as h5py reads them, and each key
-    the group has not (a study's world columns) equals its `/study` column; the number of
-    cases checked."""
+    """Every case's `attrs` equals its attributes as h5py reads them, and each key its row
+    has not (a study's world columns) equals its `/study` column; the number of cases
+    checked."""
     run = panc.open_store(path.parent).run(str(path))
     with h5py.File(path, "r") as file:
         table = file.get("study")
-        row_of = {} if table is None else {c: i for i, c in enumerate(table["case_id"].asstr())}
+        row_of = {} if table is None else {c: i for i, c in enumerate(table["case_id"][()])}
+        attributes = _case_attributes(file)
+        assert list(attributes) == [case.id for case in run.cases()]
         for case in run.cases():
-            group = dict(file["cases"][case.id].attrs)
+            group = attributes[case.id]
             for key, value in group.items():
                 assert _same(case.attrs[key], value), (case.id, key, case.attrs[key], value)
             extra = [key for key in case.attrs if key not in group]
@@ -85,14 +118,13 @@ def _check_against_the_file(path: Path) -> int:
                 if key == "world":  # the file keeps its index; readers give the world id
                     assert case.attrs[key] == case.id.split(".", 1)[1]
                     continue
-                column = table[key]
-                text = h5py.check_string_dtype(column.dtype) is not None
-                want = (column.asstr() if text else column)[row_of[case.id]]
+                want = _as_read(table[key][()])[row_of[case.id.encode()]]
                 assert _same(case.attrs[key], want), (case.id, key)
     return len(run.cases())
 
 
 def test_a_plain_runs_case_attributes_are_its_groups(plain_run: Path) -> None:
+    """Format 2's row of the case table and configuration, as format 1's group was."""
     assert _check_against_the_file(plain_run) == 12
 
 
@@ -101,7 +133,7 @@ def test_a_study_runs_case_attributes_are_its_groups_and_its_row(study_run: Path
     run = panc.open_store(study_run.parent).run(str(study_run))
     case = run.cases()[0]
     with h5py.File(study_run, "r") as file:
-        group = file["cases"][case.id].attrs
+        group = _case_attributes(file)[case.id]
         assert case.attrs["config_json"] == group["config_json"]
         # an exported case carries its group's attributes alone
         assert set(case.to_xarray().attrs) == {"run_id", *group}
@@ -109,12 +141,14 @@ def test_a_study_runs_case_attributes_are_its_groups_and_its_row(study_run: Path
 
 @pytest.fixture(scope="module")
 def without_groups(study_run: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The study's file with every case group gone: its `/study` table intact."""
+    """The study's file with what a case holds outside the tables gone, its configurations
+    (/configs) and signals (/grids), as format 1's case groups were: its `/study` table
+    and case table intact."""
     copy = tmp_path_factory.mktemp("no-groups") / study_run.name
     shutil.copy(study_run, copy)
     with h5py.File(copy, "r+") as file:
-        for case_id in list(file["cases"]):
-            del file["cases"][case_id]
+        assert {"configs", "grids", "cases", "study"} <= set(file)
+        del file["configs"], file["grids"]
     return copy
 
 
@@ -149,6 +183,6 @@ def test_filters_and_worlds_of_a_study_read_no_case_group(
     for a, b in zip(bare.cases(), whole.cases()):
         assert a.value("robot.mass") == b.value("robot.mass") == b.attrs["robot.mass"]
         assert a.attrs["status"] == b.attrs["status"] and a.knc == b.knc == "neural"
-    # what the table does not hold is read from the group, which this file has not
-    with pytest.raises(KeyError):
+    # what the tables do not hold is read from /configs, which this file has not
+    with pytest.raises(panc.ResultsError, match="configs"):
         bare.cases()[0].attrs["config_json"]
