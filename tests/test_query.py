@@ -100,11 +100,12 @@ def test_metrics_csv_and_json_equal_the_file_exactly(short_run: Path) -> None:
     assert [r["case_id"] for r in rows] == [r["case_id"] for r in records]
     nan_seen = 0
     with h5py.File(short_run, "r") as file:
+        table = file["cases"]  # a row per case, a column per metric
+        assert json.loads(table.attrs["metrics"]) == list(METRIC_NAMES)
+        at = {case_id.decode(): i for i, case_id in enumerate(table["case_id"][()])}
         for row, record in zip(rows, records):
-            stored = file["cases"][row["case_id"]]["metrics"].attrs
-            assert set(stored) == set(METRIC_NAMES)
             for name in METRIC_NAMES:
-                value = float(stored[name])
+                value = float(table[name][at[row["case_id"]]])
                 nan_seen += math.isnan(value)
                 assert same_float(row[name], value), (row["case_id"], name)
                 assert same_float(record[name], value), (row["case_id"], name)
@@ -171,8 +172,12 @@ def test_metric_selection_by_glob(short_run: Path) -> None:
 def test_signal_csv_and_json_equal_the_dataset_exactly(short_run: Path) -> None:
     case = "disturbed-neural-tnc"
     with h5py.File(short_run, "r") as file:
-        time = file["cases"][case]["time"][()]
-        values = file["cases"][case]["P_hat_s"][()]
+        table = file["cases"]
+        at = [case_id.decode() for case_id in table["case_id"][()]].index(case)
+        grid, rows = file["grids"][str(table["grid"][at])], table["rows"][at]
+        time = grid["time"][:rows]
+        values = grid["P_hat_s"][table["grid_row"][at], :rows]
+        assert time[-1] == table["last_time"][at] and rows == 301
     args = ("query", "signal", short_run, "--case", case, "--signal", "P_hat_s")
     rows = list(csv.reader(io.StringIO(panc(*args))))
     assert rows[0] == ["time_s", "P_hat_s_1_N", "P_hat_s_2_N_m"]  # units in the names
