@@ -17,6 +17,11 @@ from conftest import panc_here, panc_process, short_text
 import panc_cli
 
 
+def row_of(file: h5py.File, case_id: str) -> int:
+    """A case's row of the case table (docs/results.md), found by its case id."""
+    return [value.decode() for value in file["cases/case_id"][()]].index(case_id)
+
+
 def test_version() -> None:
     done = panc_process("--version")
     assert done.returncode == 0
@@ -50,10 +55,12 @@ def test_export_a_whole_case_to_csv_and_netcdf(short_run: Path, tmp_path: Path) 
     assert header[:4] == ["time_s", "q_x_m", "q_y_m", "q_theta_rad"]
     assert "P_hat_s_2_N_m" in header and "e_c_omega_rad/s" in header
     with h5py.File(short_run, "r", locking=False) as file:
-        group = file["cases/disturbed-neural-tnc"]
-        assert len(rows) == len(group["time"])
+        at = row_of(file, "disturbed-neural-tnc")
+        table = file["cases"]
+        grid = file["grids"][str(table["grid"][at])]
+        assert len(rows) == table["rows"][at] == len(grid["time"])
         column = header.index("e_c_omega_rad/s")
-        recorded = group["e_c"][:, 1]
+        recorded = grid["e_c"][table["grid_row"][at], :, 1]
     np.testing.assert_array_equal([float(row[column]) for row in rows], recorded)
 
     import xarray as xr
@@ -110,7 +117,8 @@ def test_a_run_shorter_than_its_tail_window_says_so(tmp_path: Path) -> None:
     assert "12 cases ran for less than the tail window (25 s)" in err
     path = Path(done.stdout.strip().splitlines()[-1])
     with h5py.File(path, "r", locking=False) as file:
-        assert file["cases/nominal-plain-ctc/metrics"].attrs["tail_duration"] == 2.0
+        at = row_of(file, "nominal-plain-ctc")
+        assert file["cases/tail_duration"][at] == 2.0
 
 
 def test_a_run_of_some_cases_says_so_and_latest_stays_the_whole_run(
