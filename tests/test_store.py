@@ -205,6 +205,7 @@ def test_case_attributes(short_run: Path) -> None:
         assert {*in_table, "knc_neural", "steps", "steps_completed"} <= set(columns)
         assert {len(table[name]) for name in columns} == {12}
         text = {key: text_column(table, key) for key in in_table}
+        assert len(set(text["case_id"])) == 12
         configs = configurations(file)
         shas = [value.decode() for value in file["configs/sha256"][()]]
         assert len(configs) == len(shas) == 12  # twelve distinct configurations
