@@ -197,3 +197,15 @@ def test_a_read_of_every_case_reads_each_grid_once(study_run: Path) -> None:
     with ResultsFile(study_run) as results:
         parts = results.across("e")
     assert [len(ids) for ids, _, _ in parts] == [6, 3]  # CTC with the diverging case, TNC
+
+
+def test_a_study_that_keeps_no_signal_keeps_its_metrics(tmp_path: Path) -> None:
+    text = STUDY.replace(f"store: [{', '.join(s.name for s in SIGNALS)}]", "store: []")
+    assert "store: []" in text
+    path = write_run(parse_experiment(text, "none.yaml"), tmp_path)
+    run = open_store(tmp_path).run(path)
+    case = run.case(CASE)
+    assert case.signal_names() == [] and case.metrics["rms_e_pos_tail"] > 0
+    with h5py.File(path, "r") as file:
+        assert "grids" not in file and set(file["cases/grid"][()]) == {-1}
+        assert file["cases/rows"][()].min() > 0
