@@ -1,106 +1,315 @@
-"""Benchmark of studies: `panc run` of examples/robustness.yaml (the paper's twelve cases,
-T = 40 pi s) over a number of worlds, each as a whole process of its own.
+"""Benchmark of studies: this checkout against another, on the targets of results format 2.
 
-    python benchmarks/study.py                    # 25 and 100 worlds
-    python benchmarks/study.py --samples 10,200   # other sizes
-    python benchmarks/study.py --duration 10      # shorter runs
+    python benchmarks/study.py --against ../main               # W = 1000, T = 10 s
+    python benchmarks/study.py --against ../main --worlds 20   # a quick look
+    python benchmarks/study.py --against ../main --part b --duration 20
 
-For each size: the wall time of the process, the robot-steps a second, its peak memory
-(the largest resident set, from the operating system), and the share of the wall time
-spent writing the results file (case groups and the study table). Peak memory bounded by
-the batch shows as the same peak for every size. Measured on a shared machine, the sizes
-are run in turn and the figures are best read against each other.
+Each checkout runs with its own interpreter (CHECKOUT/.venv/bin/python if there is one,
+else this one), its panc_cli first on sys.path, in processes of its own, the two taking
+turns. Each has a numba cache of its own, filled by a short run first (not timed).
+
+a. `panc run examples/robustness.yaml --only 'disturbed-neural-tnc.*'`: W worlds of the
+   costliest case (disturbed, KNC neural, TNC), T = 10 s, the example's `store`. The
+   whole process's wall time and this checkout's over the other's; the share of it
+   spent writing (inside the RunWriter methods that write: `write_batch` and
+   `write_table` in format 2, `write_case` and `write_table` in format 1); peak memory
+   (the process's largest resident set, os.wait4).
+b. `panc run examples/robustness.yaml`: the paper's twelve cases in W worlds, T =
+   --duration (default 10 s; the example's is 40 pi s). Each results file's size, the
+   run's peak memory, wall time and writing share; then, on each file, with the
+   checkout that wrote it, each the best of 3 processes: opening the run
+   (`panc_cli.open_store(DIR).run(PATH)`, timed in the process once panc_cli.api is
+   imported), `panc query metrics RUN --format csv` (the whole process), and, where
+   the checkout has it, `run.study_signal("e")` of every world (timed in the process,
+   xarray imported first).
+
+Each part prints a markdown table, the issue's target beside each figure, judged for
+this checkout; the load average is printed at the start and the end. Times on a shared
+machine drift: read the ratios of one run, not absolute times across runs.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 STUDY = ROOT / "examples" / "robustness.yaml"
+TIMED_RUN = ROOT / "benchmarks" / "timed_run.py"
+COSTLIEST = "disturbed-neural-tnc"
+COSTLIEST_DURATION = 10.0  # s, part a's T
+REPEATS = 3  # processes of each reading figure; its best is kept
+MIB = 1 << 20
+# The targets: part a's writing share at most and wall time over the other's at most;
+# part b's file size over the other's at most, opening, query and study_signal seconds
+# at most, peak memory at most.
+WRITING_SHARE, WALL_RATIO = 0.10, 0.55
+FILE_RATIO, OPEN_S, QUERY_S, STUDY_SIGNAL_S, PEAK_MIB = 1.0, 0.5, 1.5, 2.0, 1024.0
 
-# The child: `panc run` with the results file's writers timed; the seconds spent in them
-# go to the file that PANC_BENCH_OUT names.
-CHILD = """
-import json, os, sys, time
-from panc_cli import store
-from panc_cli.cli import main
-spent = [0.0]
-def timed(write):
-    def call(*args, **kwargs):
-        start = time.perf_counter()
-        try:
-            return write(*args, **kwargs)
-        finally:
-            spent[0] += time.perf_counter() - start
-    return call
-store.RunWriter.write_case = timed(store.RunWriter.write_case)
-store.RunWriter.write_table = timed(store.RunWriter.write_table)
-sys.argv = ["panc", "run", *sys.argv[2:]]
-try:
-    main()
-finally:
-    with open(os.environ["PANC_BENCH_OUT"], "w") as f:
-        json.dump({"writing_s": spent[0]}, f)
+# A reading process: open the run in DIR at PATH with CHECKOUT's panc_cli, then read
+# signal e of every world if this panc_cli can; print the seconds of each as JSON.
+READ_CHILD = """
+import json, sys, time
+checkout, results_dir, path = sys.argv[1:4]
+sys.path.insert(0, checkout)
+import panc_cli, panc_cli.api
+started = time.perf_counter()
+run = panc_cli.open_store(results_dir).run(path)
+got = {"open_s": time.perf_counter() - started}
+if hasattr(run, "study_signal"):
+    import xarray
+    started = time.perf_counter()
+    e = run.study_signal("e")
+    got.update(study_signal_s=time.perf_counter() - started, shape=list(e.shape))
+print(json.dumps(got))
 """
 
 
-def run_study(samples: int, duration: float | None, folder: Path) -> dict[str, float]:
-    """One whole `panc run` of the study with `samples` worlds: its figures."""
-    out = folder / f"writing-{samples}.json"
-    sets = ["--set", f"study.samples={samples}"]
-    if duration is not None:
-        sets += ["--set", f"simulation.duration={duration}"]
-    command = [sys.executable, "-c", CHILD, "-", str(STUDY), *sets]
-    command += ["--results-dir", str(folder / f"results-{samples}")]
-    start = time.perf_counter()
-    process = subprocess.Popen(
-        command,
-        env={**os.environ, "PANC_BENCH_OUT": str(out)},
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+@dataclass
+class Checkout:
+    """A checkout of panc run by its own interpreter, with its own numba cache."""
+
+    root: Path
+    name: str
+    cache: Path
+
+    @property
+    def python(self) -> str:
+        venv = self.root / ".venv" / "bin" / "python"
+        return str(venv) if venv.exists() else sys.executable
+
+    @property
+    def env(self) -> dict[str, str]:
+        return {**os.environ, "PYTHONPATH": str(self.root), "NUMBA_CACHE_DIR": str(self.cache)}
+
+    def commit(self) -> str:
+        done = subprocess.run(
+            ["git", "-C", str(self.root), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+        )
+        return done.stdout.strip() or "not a git checkout"
+
+
+@dataclass
+class Run:
+    """One whole `panc run`: wall s, peak memory MiB, seconds writing, its results file."""
+
+    wall: float
+    peak_mib: float
+    writing: float
+    path: Path
+
+
+def run_process(
+    command: Sequence[str], env: dict[str, str], stdout: int | None = None
+) -> tuple[float, float]:
+    """Run `command` to its end, in ROOT; its wall time, s, and peak memory, MiB.
+
+    SystemExit with its stderr if it fails.
+    """
+    with tempfile.TemporaryFile("w+") as stderr:
+        started = time.perf_counter()
+        child = subprocess.Popen(
+            command, cwd=ROOT, env=env, stdout=stdout or subprocess.DEVNULL, stderr=stderr
+        )
+        _, status, usage = os.wait4(child.pid, 0)
+        wall = time.perf_counter() - started
+        if os.waitstatus_to_exitcode(status):
+            stderr.seek(0)
+            raise SystemExit(
+                f"failed ({os.waitstatus_to_exitcode(status)}): {command}\n{stderr.read()}"
+            )
+    return wall, usage.ru_maxrss / 1024  # ru_maxrss: KiB on Linux
+
+
+def panc_run(checkout: Checkout, folder: Path, arguments: Sequence[str]) -> Run:
+    """`panc run STUDY ARGUMENTS` by `checkout` into a new folder under `folder`, its
+    writers timed (benchmarks/timed_run.py)."""
+    results = Path(tempfile.mkdtemp(prefix=f"{checkout.name}-", dir=folder))
+    out = results / "writing.json"
+    command = [checkout.python, "-P", str(TIMED_RUN), str(checkout.root), str(out), str(STUDY)]
+    wall, peak = run_process([*command, *arguments, "--results-dir", str(results)], checkout.env)
+    (path,) = results.glob("*.h5")
+    return Run(wall, peak, json.loads(out.read_text())["writing_s"], path)
+
+
+def study_sets(worlds: int, duration: float) -> list[str]:
+    return ["--set", f"study.samples={worlds}", "--set", f"simulation.duration={duration}"]
+
+
+def read_figures(checkout: Checkout, path: Path) -> dict[str, float]:
+    """One reading process (READ_CHILD) and one `panc query metrics` of `path`."""
+    command = [checkout.python, "-P", "-c", READ_CHILD, str(checkout.root), str(path.parent)]
+    done = subprocess.run(
+        [*command, str(path)], cwd=ROOT, env=checkout.env, capture_output=True, text=True
     )
-    _, status, usage = os.wait4(process.pid, 0)
-    wall = time.perf_counter() - start
-    if status != 0:
-        raise SystemExit(f"panc run of {samples} worlds failed (status {status})")
-    steps = 12 * samples * round((duration or 40 * 3.141592653589793) / 0.001)
-    writing = json.loads(out.read_text())["writing_s"]
-    (results,) = (folder / f"results-{samples}").glob("*.h5")
-    return {
-        "worlds": samples,
-        "wall_s": wall,
-        "robot_steps_per_s": steps / wall,
-        "peak_MiB": usage.ru_maxrss / 1024,
-        "writing_share": writing / wall,
-        "file_GB": results.stat().st_size / 1e9,
-    }
+    if done.returncode:
+        raise SystemExit(f"reading {path} failed:\n{done.stderr}")
+    got = json.loads(done.stdout.strip().splitlines()[-1])
+    query = [checkout.python, "-P", "-m", "panc_cli", "query", "metrics", str(path)]
+    got["query_s"], _ = run_process([*query, "--format", "csv"], checkout.env)
+    return got
+
+
+def judged(met: bool) -> str:
+    return "met" if met else "**not met**"
+
+
+def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> None:
+    print("| " + " | ".join(header) + " |")
+    print("|" + " --- |" * len(header))
+    for row in rows:
+        print("| " + " | ".join(row) + " |")
+    print(flush=True)
+
+
+def part_a(sides: Sequence[Checkout], worlds: int, folder: Path) -> None:
+    """The costliest case in `worlds` worlds of T = 10 s, each checkout in turn."""
+    arguments = ["--only", f"{COSTLIEST}.*", *study_sets(worlds, COSTLIEST_DURATION)]
+    runs = [panc_run(side, folder, arguments) for side in sides]
+    ours, theirs = runs
+    ratio = ours.wall / theirs.wall
+    share = [run.writing / run.wall for run in runs]
+    print(
+        f"## a. {worlds} worlds of {COSTLIEST}, T = {COSTLIEST_DURATION:g} s, "
+        f"the example's store ({worlds} cases)\n"
+    )
+    table(
+        ("figure", *(side.name for side in sides), "ratio", "target"),
+        [
+            (
+                "whole process, s",
+                *(f"{run.wall:.1f}" for run in runs),
+                f"{ratio:.2f}",
+                f"ratio <= {WALL_RATIO}: {judged(ratio <= WALL_RATIO)}",
+            ),
+            (
+                "writing, share of the wall time",
+                *(f"{s:.1%} ({run.writing:.1f} s)" for s, run in zip(share, runs)),
+                "",
+                f"<= {WRITING_SHARE:.0%}: {judged(share[0] <= WRITING_SHARE)}",
+            ),
+            (
+                "peak memory, MiB",
+                *(f"{run.peak_mib:.0f}" for run in runs),
+                f"{ours.peak_mib / theirs.peak_mib:.2f}",
+                "",
+            ),
+        ],
+    )
+    for run in runs:
+        run.path.unlink()
+
+
+def part_b(sides: Sequence[Checkout], worlds: int, duration: float, folder: Path) -> None:
+    """The twelve cases in `worlds` worlds of T = `duration`: sizes, memory, reading."""
+    runs = [panc_run(side, folder, study_sets(worlds, duration)) for side in sides]
+    reads: list[list[dict[str, float]]] = [[], []]
+    for _ in range(REPEATS):
+        for i, side in enumerate(sides):
+            reads[i].append(read_figures(side, runs[i].path))
+    best = [
+        {key: min(got[key] for got in side) for key in side[0] if key != "shape"} for side in reads
+    ]
+    ours, theirs = runs
+    size = [run.path.stat().st_size for run in runs]
+    shape = reads[0][0].get("shape")
+    print(
+        f"## b. 12 x {worlds} worlds ({12 * worlds:,} cases) of {STUDY.name}, "
+        f"T = {duration:g} s (the example's: 40 pi s), the example's store\n"
+    )
+    at = "" if math.isclose(duration, 40 * math.pi) else f" (at T = {duration:g} s)"
+
+    def figure(key: str, target: float, what: str) -> tuple[str, ...]:
+        values = [side.get(key) for side in best]
+        shown = [f"{v:.2f}" if v is not None else "n/a" for v in values]
+        ratio = f"{values[0] / values[1]:.2f}" if None not in values else ""
+        met = values[0] is not None and values[0] <= target
+        return (what, *shown, ratio, f"<= {target} s: {judged(met)}")
+
+    table(
+        ("figure", *(side.name for side in sides), "ratio", "target"),
+        [
+            (
+                "results file, MB",
+                *(f"{s / 1e6:,.1f}" for s in size),
+                f"{size[0] / size[1]:.2f}",
+                f"ratio <= {FILE_RATIO:g}{at}: {judged(size[0] <= size[1] * FILE_RATIO)}",
+            ),
+            (
+                "peak memory of `panc run`, MiB",
+                *(f"{run.peak_mib:.0f}" for run in runs),
+                f"{ours.peak_mib / theirs.peak_mib:.2f}",
+                f"<= {PEAK_MIB:.0f} MiB{at}: {judged(ours.peak_mib <= PEAK_MIB)}",
+            ),
+            (
+                "`panc run`, whole process, s",
+                *(f"{run.wall:.1f}" for run in runs),
+                f"{ours.wall / theirs.wall:.2f}",
+                "",
+            ),
+            (
+                "writing, share of `panc run`'s wall time",
+                *(f"{run.writing / run.wall:.1%}" for run in runs),
+                "",
+                "",
+            ),
+            figure("open_s", OPEN_S, "opening the run, in process, s"),
+            figure("query_s", QUERY_S, "`panc query metrics --format csv`, whole process, s"),
+            figure("study_signal_s", STUDY_SIGNAL_S, '`run.study_signal("e")`, in process, s'),
+        ],
+    )
+    if shape is not None:
+        print(f"study_signal('e') of {sides[0].name}: shape {tuple(shape)}\n")
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--samples", default="25,100", help="worlds of each run, e.g. 25,100")
-    parser.add_argument("--duration", type=float, default=None, help="T, s (default 40 pi)")
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0],
+        epilog="Part a takes about a minute a checkout at W = 1000; part b several.",
+    )
+    parser.add_argument(
+        "--against", type=Path, required=True, help="the other checkout of panc (a folder)"
+    )
+    parser.add_argument(
+        "--worlds", type=int, default=1000, help="W, the worlds of each study (default 1000)"
+    )
+    parser.add_argument("--duration", type=float, default=10.0, help="part b's T, s (default 10)")
+    parser.add_argument(
+        "--part",
+        choices=("a", "b"),
+        action="append",
+        help="run this part only (repeatable; default: both)",
+    )
     args = parser.parse_args()
-    with tempfile.TemporaryDirectory() as temporary:
+    parts = args.part or ["a", "b"]
+    with tempfile.TemporaryDirectory(prefix="panc-bench-") as temporary:
         folder = Path(temporary)
-        print("| worlds | wall, s | robot-steps/s | peak memory, MiB | writing | file, GB |")
-        print("| --- | --- | --- | --- | --- | --- |")
-        for samples in (int(n) for n in args.samples.split(",")):
-            got = run_study(samples, args.duration, folder)
-            print(
-                f"| 12 x {got['worlds']} | {got['wall_s']:.1f} | "
-                f"{got['robot_steps_per_s']:,.0f} | {got['peak_MiB']:.0f} | "
-                f"{got['writing_share']:.1%} | {got['file_GB']:.2f} |",
-                flush=True,
-            )
+        roots = (ROOT, args.against.resolve())
+        sides = [
+            Checkout(root, f"{root.name} (this)" if i == 0 else root.name, folder / f"numba-{i}")
+            for i, root in enumerate(roots)
+        ]
+        for side in sides:
+            print(f"{side.name}: {side.root} at {side.commit()}, {side.python}")
+        print(f"load average (1 min) at the start: {os.getloadavg()[0]:.2f}\n", flush=True)
+        for side in sides:  # fill each checkout's numba cache
+            panc_run(side, folder, ["--only", f"{COSTLIEST}.*", *study_sets(1, 0.01)])
+        if "a" in parts:
+            part_a(sides, args.worlds, folder)
+        if "b" in parts:
+            part_b(sides, args.worlds, args.duration, folder)
+    print(f"load average (1 min) at the end: {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":
