@@ -8,7 +8,9 @@ the first run compiles the kernel (the first run on a machine) and the next ones
 Their peak memory is that process's maximum resident set (os.wait4). Rows:
 
 - the paper suite (experiments.yaml), first run with an empty cache, then warm;
-- a file of 1000 disturbed-neural-tnc cases of T = 10 s, warm;
+- a file of 1000 disturbed-neural-tnc cases of T = 10 s, warm, with the share of its
+  wall time spent writing the results file (inside the RunWriter methods that write,
+  timed in the process by benchmarks/timed_run.py);
 - in this process, `run_batch` on batches of 1 ... 10,000 copies of the costliest case
   (disturbed, KNC with its neural term, TNC), shortened to N steps, on every thread, and
   the batch of 1000 on one thread;
@@ -32,6 +34,7 @@ absolute times across runs.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import platform
@@ -59,6 +62,7 @@ from panc_cli.engine.simulate import compile_engine, run_batch, steps_of  # noqa
 from panc_cli.machine import available_cores  # noqa: E402
 
 PAPER = ROOT / "experiments.yaml"
+TIMED_RUN = ROOT / "benchmarks" / "timed_run.py"
 COSTLIEST = "disturbed-neural-tnc"
 BATCH_SIZES = (1, 12, 100, 1000, 10_000)
 # The extra file of many cases: this many copies of COSTLIEST, of this duration, s
@@ -67,6 +71,7 @@ MANY_CASES, MANY_DURATION, QUICK_MANY, MANY_RECORD_EVERY = 1000, 10.0, (100, 1.0
 COMPILE_LINE = "compiling the engine, once:"
 # The targets: the largest wall times, s, memory, MiB, and the smallest rate.
 SUITE_WARM_S, FIRST_RUN_S, MANY_CASES_S, SUITE_PEAK_MIB = 2.0, 10.0, 6.0, 300.0
+MANY_WRITING_SHARE = 0.20  # the file of many cases' share of wall time writing, at most
 KERNEL_1000_RATE = 2.5e6
 VERSION_S, HELP_S = 0.3, 0.5
 # Against another checkout: this checkout's kernel rate at least, its suite's wall at most.
@@ -109,6 +114,7 @@ class Row:
     steps: int
     robots: int
     peak_mib: float | None = None  # a whole process's maximum resident set
+    note: str = ""  # printed after the figures
 
     @property
     def rate(self) -> float:
@@ -123,11 +129,19 @@ class Row:
 
 @dataclass
 class Process:
-    """What one run of a whole process took: wall s, peak memory MiB, its stderr."""
+    """What one run of a whole process took: wall s, peak memory MiB, its stderr, and for
+    a timed `panc run` the seconds it spent writing its results file."""
 
     wall: float
     peak_mib: float
     stderr: str
+    writing_s: float | None = None
+
+    @property
+    def writing_share(self) -> float:
+        """The share of the wall time spent writing the results file."""
+        assert self.writing_s is not None, "not a timed panc run"
+        return self.writing_s / self.wall
 
 
 def case_steps(case: Case) -> int:
@@ -179,9 +193,12 @@ def run_process(command: Sequence[str], cwd: Path, env: dict[str, str]) -> Proce
 
 
 def best_process(repeats: int, run: Callable[[], Process]) -> Process:
-    """The shortest wall time of `repeats` runs, with the largest peak memory of them."""
+    """The run of the shortest wall time of `repeats` runs (its writing seconds), with the
+    largest peak memory of them and the last one's stderr."""
     runs = [run() for _ in range(repeats)]
-    return Process(min(r.wall for r in runs), max(r.peak_mib for r in runs), runs[-1].stderr)
+    best = min(runs, key=lambda r: r.wall)
+    peak = max(r.peak_mib for r in runs)
+    return Process(best.wall, peak, runs[-1].stderr, best.writing_s)
 
 
 def cache_files(package: Path) -> int:
@@ -204,7 +221,8 @@ def print_row(row: Row) -> None:
     """One line of the table."""
     peak = "" if row.peak_mib is None else f"{row.peak_mib:.0f}"
     print(
-        f"{row.what:<44}{row.wall:>9.3f}{row.rate:>12,.0f}{row.robot_rate:>16,.0f}{peak:>9}",
+        f"{row.what:<44}{row.wall:>9.3f}{row.rate:>12,.0f}{row.robot_rate:>16,.0f}{peak:>9}"
+        f"{row.note and '  ' + row.note}",
         flush=True,
     )
 
@@ -234,12 +252,20 @@ class Copy:
         self.env = {**os.environ, "PYTHONPATH": str(tmp)}
         self.env.pop("NUMBA_CACHE_DIR", None)
 
-    def run(self, experiment: Path) -> Process:
-        """`panc run EXPERIMENT` to a results folder of its own, removed after."""
+    def run(self, experiment: Path, timed: bool = False) -> Process:
+        """`panc run EXPERIMENT` to a results folder of its own, removed after; `timed`:
+        with the seconds spent writing the results file (benchmarks/timed_run.py)."""
         results = Path(tempfile.mkdtemp(prefix="results-", dir=self.tmp))
+        writing = results / "writing.json"
         command = [sys.executable, "-m", "panc_cli", "run", str(experiment)]
+        if timed:
+            command = [sys.executable, "-P", str(TIMED_RUN), str(self.tmp), str(writing)]
+            command.append(str(experiment))
         try:
-            return run_process([*command, "--results-dir", str(results)], self.tmp, self.env)
+            done = run_process([*command, "--results-dir", str(results)], self.tmp, self.env)
+            if timed:
+                done.writing_s = json.loads(writing.read_text())["writing_s"]
+            return done
         finally:
             shutil.rmtree(results)
 
@@ -257,7 +283,7 @@ def whole_processes(
         first = copy.run(PAPER)
         written = cache_files(copy.package)
         warm = best_process(repeats, lambda: copy.run(PAPER))
-        mc = best_process(repeats, lambda: copy.run(many))
+        mc = best_process(repeats, lambda: copy.run(many, timed=True))
     return first, warm, mc, written
 
 
@@ -347,7 +373,8 @@ def main() -> None:
     print_row(Row(f"{suite}, warm", warm.wall, suite_steps, len(paper), warm.peak_mib))
     many = parse_experiment(many_text).cases
     what = f"panc run {many_name} ({many_count} cases of {many_duration:g} s)"
-    print_row(Row(what, mc.wall, case_steps(many[0]), many_count, mc.peak_mib))
+    writing = f"writing {mc.writing_share:.1%} of the wall time"
+    print_row(Row(what, mc.wall, case_steps(many[0]), many_count, mc.peak_mib, writing))
     version = panc_process(ROOT, ["--version"], repeats)
     print_process("panc --version, whole process", version)
     help_ = panc_process(ROOT, ["--help"], repeats)
@@ -421,6 +448,11 @@ def main() -> None:
         f"{MANY_CASES}-case file, whole process <= {MANY_CASES_S} s",
         f"{mc.wall:.2f} s",
         None if args.quick else mc.wall <= MANY_CASES_S,
+    )
+    judged(
+        f"{MANY_CASES}-case file, writing <= {MANY_WRITING_SHARE:.0%} of the wall time",
+        f"{mc.writing_share:.1%}",
+        None if args.quick else mc.writing_share <= MANY_WRITING_SHARE,
     )
     judged(
         f"paper suite warm peak memory <= {SUITE_PEAK_MIB:.0f} MiB",
