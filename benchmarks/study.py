@@ -110,9 +110,7 @@ class Run:
     path: Path
 
 
-def run_process(
-    command: Sequence[str], env: dict[str, str], stdout: int | None = None
-) -> tuple[float, float]:
+def run_process(command: Sequence[str], env: dict[str, str]) -> tuple[float, float]:
     """Run `command` to its end, in ROOT; its wall time, s, and peak memory, MiB.
 
     SystemExit with its stderr if it fails.
@@ -120,7 +118,7 @@ def run_process(
     with tempfile.TemporaryFile("w+") as stderr:
         started = time.perf_counter()
         child = subprocess.Popen(
-            command, cwd=ROOT, env=env, stdout=stdout or subprocess.DEVNULL, stderr=stderr
+            command, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=stderr
         )
         _, status, usage = os.wait4(child.pid, 0)
         wall = time.perf_counter() - started
