@@ -1,31 +1,34 @@
-"""Benchmark of studies: this checkout against another, on the targets of results format 2.
+"""Benchmark of studies: this checkout against another, on the targets of
+results format 2.
 
-    python benchmarks/study.py --against ../main               # W = 1000, T = 10 s
+    python benchmarks/study.py --against ../main               # W = 1000
     python benchmarks/study.py --against ../main --worlds 20   # a quick look
     python benchmarks/study.py --against ../main --part b --duration 20
 
-Each checkout runs with its own interpreter (CHECKOUT/.venv/bin/python if there is one,
-else this one), its panc_cli first on sys.path, in processes of its own, the two taking
-turns. Each has a numba cache of its own, filled by a short run first (not timed).
+Each checkout runs with its own interpreter (CHECKOUT/.venv/bin/python if it
+has one, else this one), its panc_cli first on sys.path, in processes of its
+own, the two taking turns; each with a numba cache of its own, filled by a
+short run first (not timed).
 
-a. `panc run examples/robustness.yaml --only 'disturbed-neural-tnc.*'`: W worlds of the
-   costliest case (disturbed, KNC neural, TNC), T = 10 s, the example's `store`. The
-   whole process's wall time and this checkout's over the other's; the share of it
-   spent writing (inside the RunWriter methods that write: `write_batch` and
-   `write_table` in format 2, `write_case` and `write_table` in format 1); peak memory
-   (the process's largest resident set, os.wait4).
-b. `panc run examples/robustness.yaml`: the paper's twelve cases in W worlds, T =
-   --duration (default 10 s; the example's is 40 pi s). Each results file's size, the
-   run's peak memory, wall time and writing share; then, on each file, with the
-   checkout that wrote it, each the best of 3 processes: opening the run
-   (`panc_cli.open_store(DIR).run(PATH)`, timed in the process once panc_cli.api is
-   imported), `panc query metrics RUN --format csv` (the whole process), and, where
-   the checkout has it, `run.study_signal("e")` of every world (timed in the process,
-   xarray imported first).
+a. `panc run examples/robustness.yaml --only 'disturbed-neural-tnc.*'`: W
+   worlds of the costliest case (disturbed, KNC neural, TNC), T = 10 s, the
+   example's `store`. The whole process's wall time, and this checkout's over
+   the other's; the share of it spent writing (inside the RunWriter methods
+   that write: `write_batch` and `write_table` in format 2, `write_case` and
+   `write_table` in format 1); peak memory (largest resident set, os.wait4).
+b. `panc run examples/robustness.yaml`: the paper's twelve cases in W worlds,
+   T = --duration (default 10 s; the example's is 40 pi s). Each results
+   file's size; the run's peak memory, wall time and writing share; then, on
+   each file, with the checkout that wrote it, the best of 3 processes each:
+   opening the run (`panc_cli.open_store(DIR).run(PATH)`, timed in the process
+   once panc_cli.api is imported), `panc query metrics RUN --format csv` (the
+   whole process) and, if the checkout has it, `run.study_signal("e")` of
+   every world (timed in the process, xarray imported first).
 
-Each part prints a markdown table, the issue's target beside each figure, judged for
-this checkout; the load average is printed at the start and the end. Times on a shared
-machine drift: read the ratios of one run, not absolute times across runs.
+Each part prints a markdown table, the issue's target beside each figure,
+judged for this checkout; the load average is printed at the start and the
+end. Times on a shared machine drift: read the ratios of one run, not
+absolute times across runs.
 """
 
 from __future__ import annotations
@@ -273,16 +276,19 @@ def part_b(sides: Sequence[Checkout], worlds: int, duration: float, folder: Path
 
 def main() -> None:
     parser = argparse.ArgumentParser(
-        description=__doc__.split("\n\n")[0],
-        epilog="Part a takes about a minute a checkout at W = 1000; part b several.",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="At W = 1000, part a takes about a minute a checkout, part b several.",
     )
     parser.add_argument(
-        "--against", type=Path, required=True, help="the other checkout of panc (a folder)"
+        "--against", type=Path, required=True, metavar="DIR", help="the other checkout of panc"
     )
     parser.add_argument(
-        "--worlds", type=int, default=1000, help="W, the worlds of each study (default 1000)"
+        "--worlds", type=int, default=1000, metavar="W", help="worlds of each study (1000)"
     )
-    parser.add_argument("--duration", type=float, default=10.0, help="part b's T, s (default 10)")
+    parser.add_argument(
+        "--duration", type=float, default=10.0, metavar="T", help="part b's T, s (10)"
+    )
     parser.add_argument(
         "--part",
         choices=("a", "b"),
