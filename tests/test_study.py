@@ -238,26 +238,32 @@ def small_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_a_study_run_stores_its_signals_worlds_and_table(small_run: Path) -> None:
     experiment = parse_experiment(SMALL, "small.yaml")
     with h5py.File(small_run) as file:
-        groups = file["cases"]
-        assert sorted(groups) == sorted(c.case_id for c in experiment.cases)
-        kept = {s.name for s in SIGNALS if s.name in groups["disturbed-neural-tnc.p1.s2"]}
+        cases = file["cases"]
+        ids = cases["case_id"].asstr()[()].tolist()
+        assert ids == [c.case_id for c in experiment.cases]  # in the order written
+        at = ids.index("disturbed-neural-tnc.p1.s2")
+        grid = file["grids"][str(cases["grid"][at])]
+        kept = {s.name for s in SIGNALS if s.name in grid}
         assert kept == set(STUDY_STORE)
-        attrs = groups["disturbed-neural-tnc.p1.s2"].attrs
-        assert (attrs["study_case"], attrs["study_point"], attrs["study_sample"]) == (
-            "disturbed-neural-tnc",
-            1,
-            2,
-        )
-        assert attrs["study_world"] == 5
+        assert grid["case"].asstr()[cases["grid_row"][at]] == "disturbed-neural-tnc.p1.s2"
+        assert (
+            cases["study_case"].asstr()[at],
+            cases["study_point"][at],
+            cases["study_sample"][at],
+        ) == ("disturbed-neural-tnc", 1, 2)
+        assert cases["study_world"][at] == 5
         case = next(c for c in experiment.cases if c.case_id == "disturbed-neural-tnc.p1.s2")
-        assert json.loads(attrs["study_values"]) == case.world.values
+        assert json.loads(cases["study_values"].asstr()[at]) == case.world.values
     absent = panc_here(
         "query", "signal", str(small_run), "--case", "disturbed-neural-tnc.p1.s2", "--signal", "s"
     )
     assert absent.returncode == 2
     assert "signal 's' was not kept for case disturbed-neural-tnc.p1.s2" in absent.stderr
     with h5py.File(small_run) as file:
-        groups, table = file["cases"], file["study"]
+        cases, table = file["cases"], file["study"]
+        ids = cases["case_id"].asstr()[()].tolist()
+        metrics = json.loads(cases.attrs["metrics"])
+        assert metrics and all(name in cases for name in metrics)
         assert table["case_id"].asstr()[()].tolist() == [c.case_id for c in experiment.cases]
         assert json.loads(table.attrs["points"]) == [
             {"controllers.tnc.Ks": [20.0, 12.0]},
@@ -265,12 +271,13 @@ def test_a_study_run_stores_its_signals_worlds_and_table(small_run: Path) -> Non
         ]
         assert json.loads(table.attrs["definition"])["seed"] == 7
         for index, case in enumerate(experiment.cases):
-            group = groups[case.case_id]
+            at = ids.index(case.case_id)
             assert table["robot.q0[2]"][index] == case.world.values["robot.q0"][2]
             assert table["robot.mass"][index] == case.parameters.robot.mass
             assert table["point"][index] == case.world.point
-            assert table["status"].asstr()[index] == group.attrs["status"]
-            for name, value in group["metrics"].attrs.items():
+            assert table["status"].asstr()[index] == cases["status"].asstr()[at]
+            for name in metrics:
+                value = cases[name][at]
                 assert table[name][index] == value or np.isnan(value), name
 
 
@@ -282,7 +289,7 @@ def test_the_metrics_of_a_study_come_from_its_table_and_match_its_groups(
     with ResultsFile(small_run) as results:
         for case in run.cases():
             assert case.metrics == pytest.approx(results.metrics(case.id), nan_ok=True)
-            assert case.attrs["config_json"]  # the group's attributes, read when asked
+            assert case.attrs["config_json"]  # from /configs, read when asked
     heavy = run.cases(torque="tnc")
     assert [c.id for c in heavy] == [c.id for c in run.cases() if c.id.startswith("disturbed-ne")][
         1::2
@@ -441,24 +448,26 @@ study:
     robot.mass: {uniform: {low: 20.0, high: 26.0}}
 """
 # `panc run` that kills itself (SIGKILL) when it starts writing its N-th case, or its
-# study table (N = 0).
+# study table (N = 0). Its batches are of one case each, so that the kill lands between
+# two cases (a batch is written whole or not at all).
 KILL_SCRIPT = textwrap.dedent(
     """
     import os, signal, sys
-    from panc_cli import store
+    from panc_cli import runner, store
     from panc_cli.cli import main
     target, written = int(sys.argv[1]), []
-    write_case, write_table = store.RunWriter.write_case, store.RunWriter.write_table
-    def case(self, *args):
-        written.append(1)
+    runner.MAX_BATCH = 1
+    write_batch, write_table = store.RunWriter.write_batch, store.RunWriter.write_table
+    def batch(self, cases):
+        written.extend(cases)
         if len(written) == target:
             os.kill(os.getpid(), signal.SIGKILL)
-        return write_case(self, *args)
+        return write_batch(self, cases)
     def table(self, *args):
         if target == 0:
             os.kill(os.getpid(), signal.SIGKILL)
         return write_table(self, *args)
-    store.RunWriter.write_case, store.RunWriter.write_table = case, table
+    store.RunWriter.write_batch, store.RunWriter.write_table = batch, table
     sys.argv = ["panc", "run", *sys.argv[2:]]
     main()
     """
