@@ -12,6 +12,15 @@ from conftest import panc_here, panc_process, short_text
 from panc_cli.config import ConfigError, parse_experiment
 
 
+def stored_config(file: h5py.File, case_id: str) -> dict:
+    """A case's configuration as the file holds it: its row's `config` of `/configs`."""
+    ids = file["cases/case_id"].asstr()[()].tolist()
+    index = int(file["cases/config"][ids.index(case_id)])
+    end = file["configs/end"][()]
+    start = int(end[index - 1]) if index else 0
+    return json.loads(file["configs/json"][start : int(end[index])].tobytes())
+
+
 def test_a_set_value_is_the_file_with_that_key_changed() -> None:
     text = short_text(1.0)
     changed = text.replace(
@@ -58,7 +67,7 @@ def test_a_run_records_its_sets_and_a_refused_one_writes_nothing(tmp_path: Path)
     assert done.returncode == 0, done.stderr
     with h5py.File(done.stdout.strip().splitlines()[-1], "r", locking=False) as file:
         assert json.loads(file.attrs["set"]) == ["controllers.ctc.Kr=[6, 5]"]
-        config = json.loads(file["cases/nominal-plain-ctc"].attrs["config_json"])
+        config = stored_config(file, "nominal-plain-ctc")
         assert config["parameters"]["controllers"]["ctc"]["Kr"] == [6.0, 5.0]
     before = sorted(results.iterdir())
     refused = panc_here(
@@ -79,8 +88,9 @@ def test_a_resume_records_the_sets_it_finished_the_run_with(tmp_path: Path) -> N
     sets = ["controllers.tnc.k_P=0.02"]
     experiment = parse_experiment(short_text(0.2), "e.yaml", sets)
     writer = RunWriter.create(tmp_path, experiment.model_copy(update={"sets": ()}), utc_now())
+    writer.expect([case.case_id for case in experiment.cases])
     (first,) = run_batch([experiment.cases[0]])  # nominal-plain-ctc: k_P does not touch it
-    writer.write_case(*record(first))
+    writer.write_batch([record(first)])
     writer.close("incomplete")
     done = panc_here(
         "run", str(tmp_path / "e.yaml"), "--results-dir", str(tmp_path), "--set", sets[0],
@@ -89,7 +99,7 @@ def test_a_resume_records_the_sets_it_finished_the_run_with(tmp_path: Path) -> N
     assert done.returncode == 0, done.stderr
     with h5py.File(done.stdout.strip().splitlines()[-1], "r", locking=False) as file:
         assert json.loads(file.attrs["set"]) == sets
-        config = json.loads(file["cases/nominal-plain-tnc"].attrs["config_json"])
+        config = stored_config(file, "nominal-plain-tnc")
         assert config["parameters"]["controllers"]["tnc"]["k_P"] == 0.02
 
 
