@@ -53,6 +53,12 @@ def law_case(law: TorqueLaw) -> str:
     return f"disturbed-neural-{law.name}"
 
 
+def stored(file: h5py.File, column: str) -> dict[str, str]:
+    """A text column of the file's case table, by case id, in the order written."""
+    table = file["cases"]
+    return dict(zip(table["case_id"].asstr()[()], table[column].asstr()[()]))
+
+
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Each declared law over 0.5 s, and a case ending each way a run can end."""
@@ -87,10 +93,13 @@ def test_every_law_records_its_own_signals_with_its_equations(run: Path, tmp_pat
             assert names == {s.name for s in recorded(law.name)}
             assert set(law.own_signals) <= names
             assert not (owned - set(law.own_signals)) & names
-            group = file["cases"][law_case(law)]
-            assert group["tau"].attrs["equation"] == law.tau_equation == equation("tau", law.name)
-            assert group["H_hat"].attrs["equation"] == law.H_hat_equation
-            assert group.attrs["label"].startswith(law.label)
+            ids = file["cases/case_id"].asstr()[()].tolist()
+            at = ids.index(law_case(law))
+            grid = file["grids"][str(file["cases/grid"][at])]
+            assert grid.attrs["torque"] == law.name
+            assert grid["tau"].attrs["equation"] == law.tau_equation == equation("tau", law.name)
+            assert grid["H_hat"].attrs["equation"] == law.H_hat_equation
+            assert stored(file, "label")[law_case(law)].startswith(law.label)
     for law in LAWS:  # an owned signal asked of another law's case names its owner
         for name in law.own_signals:
             other = next(o for o in LAWS if name not in o.own_signals)
@@ -145,7 +154,7 @@ def test_claims_read_every_law(run: Path) -> None:
 
 def test_queries_select_every_law(run: Path) -> None:
     with h5py.File(run, "r") as file:
-        torques = {i: file["cases"][i].attrs["torque"] for i in file["cases"]}
+        torques = stored(file, "torque")
     for law in LAWS:
         done = panc_here(
             "query", "metrics", str(run), "--where", f"torque={law.name}", "--format", "json"
@@ -177,9 +186,9 @@ def test_every_status_is_a_stored_word_with_its_message_form() -> None:
 def test_every_status_reaches_the_file_the_report_and_the_queries(run: Path) -> None:
     ends = {**{law_case(law): Status.OK for law in LAWS}, **ENDS}
     with h5py.File(run, "r") as file:
-        stored = {i: file["cases"][i].attrs["status"] for i in ends}
+        statuses = stored(file, "status")
         assert file.attrs["status"] == RunStatus.COMPLETE
-    assert stored == ends
+    assert {i: statuses[i] for i in ends} == ends
     report = load_report(run)
     assert {c.case_id for c in report.not_ok()} == set(ENDS)
     for case in report.cases:
