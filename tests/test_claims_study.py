@@ -258,19 +258,21 @@ def test_the_long_table_has_a_row_per_world_and_claim(study_run: Path) -> None:
 def test_a_table_without_claim_quantities_is_refused_but_one_world_still_works(
     study_run: Path, tmp_path: Path
 ) -> None:
-    """A study written before the runner kept claim quantities: its groups and table lack
-    them. The claims over its worlds are refused with what to do; one world's claims are
-    computed from the signals it kept (P7 needs P_hat_v, which it did not keep)."""
+    """A study written without claim quantities (as the runner wrote before it kept
+    them): its case table and study table lack their columns. The claims over its worlds
+    are refused with what to do; one world's claims are computed from the signals it kept
+    (P7 needs P_hat_v, which it did not keep)."""
     old = tmp_path / study_run.name
     shutil.copy(study_run, old)
     with h5py.File(old, "r+") as file:
-        table = file["study"]
-        kept = [c for c in table.attrs["columns"] if not c.startswith("claim_")]
-        for column in set(table.attrs["columns"]) - set(kept):
-            del table[column]
-        table.attrs["columns"] = kept
-        for group in file["cases"].values():
-            del group.attrs[QUANTITIES_ATTRIBUTE], group.attrs["claim_options"]
+        # /study: claim_<quantity> and claim_options; /cases: claim_quantities, claim_options
+        for table in file["study"], file["cases"]:
+            columns = json.loads(table.attrs["columns"])
+            kept = [c for c in columns if not c.startswith("claim_")]
+            assert len(kept) < len(columns)
+            for column in set(columns) - set(kept):
+                del table[column]
+            table.attrs["columns"] = json.dumps(kept)
     refused = panc_here("claims", str(old))
     assert refused.returncode == 2, refused.stderr
     assert "has no claim quantities" in refused.stderr and "--world" in refused.stderr
