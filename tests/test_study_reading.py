@@ -90,16 +90,20 @@ def test_a_claim_quantity_no_case_has_is_stored_as_nan(study_run: Path) -> None:
 
 def _as_older(path: Path, quantity: str) -> None:
     """Make `path` a study file written before claim quantity `quantity` existed: no
-    `/study` column of it, and no value of it in any case group's `claim_quantities`."""
+    `/study` column of it, and no value of it in any case's `claim_quantities` (a text
+    column of the case table, rewritten in place)."""
     with h5py.File(path, "r+") as file:
         group = file["study"]
         del group[f"claim_{quantity}"]
-        columns = [c for c in group.attrs["columns"] if c != f"claim_{quantity}"]
-        group.attrs["columns"] = columns
-        for case in file["cases"].values():
-            quantities = json.loads(case.attrs["claim_quantities"])
+        columns = [c for c in json.loads(group.attrs["columns"]) if c != f"claim_{quantity}"]
+        group.attrs["columns"] = json.dumps(columns)
+        stored = file["cases/claim_quantities"]
+        texts = []
+        for text in stored.asstr()[()]:
+            quantities = json.loads(text)
             del quantities[quantity]
-            case.attrs["claim_quantities"] = json.dumps(quantities)
+            texts.append(json.dumps(quantities).encode())
+        stored[...] = np.array(texts, dtype=stored.dtype)
 
 
 def test_claims_of_an_older_study_file_read_an_added_quantity_as_absent(
