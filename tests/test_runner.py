@@ -70,9 +70,10 @@ def test_resume_exits_1_when_a_kept_case_did_not_end_ok(tmp_path: Path) -> None:
     experiment = parse_experiment(text, "e.yaml")
     # An interrupted run: the first case finished (diverged), the rest to do.
     writer = RunWriter.create(tmp_path, experiment, runner.utc_now())
+    writer.expect([case.case_id for case in experiment.cases])
     (first,) = runner.run_batch([experiment.cases[0]])
     assert first.status == "diverged"
-    writer.write_case(*runner.record(first))
+    writer.write_batch([runner.record(first)])
     writer.close("incomplete")
     result = CliRunner().invoke(
         app,
