@@ -20,6 +20,7 @@ from panc_cli.report.pdf import text_pages
 from panc_cli.report.tables import load_report, provenance_rows
 
 HEAVY = "robot.mass=29.85372"
+FORMAT_1_FILE = Path(__file__).parent / "data" / "format1" / "20261217T192530Z-format1-plain.h5"
 
 
 @pytest.fixture(scope="module")
@@ -148,10 +149,15 @@ def test_the_report_of_a_heavier_plant_says_what_made_it(variants: Path, tmp_pat
         assert resolved != file.attrs["experiment_sha256"]  # the --set changed the file
     assert f"resolved experiment sha256 (after every --set) {resolved}" in text
     assert f"resolved experiment sha256 (after every --set) {resolved}" in pdf
+    # Such a file is of format 1, which format 2 followed (a format-2 file without the
+    # attribute is refused as damaged): a format-1 file of tests/data, without the
+    # attributes that came with it.
     older = tmp_path / "older.h5"
-    shutil.copy(results, older)
+    shutil.copy(FORMAT_1_FILE, older)
+    assert "resolved experiment sha256" in pdf_text(older)
     with h5py.File(older, "a") as file:
-        del file.attrs["experiment_resolved_sha256"]
+        for key in ("experiment_resolved", "experiment_resolved_sha256", "experiment_path"):
+            del file.attrs[key]
     assert "resolved experiment sha256" not in pdf_text(older)
 
 
