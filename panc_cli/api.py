@@ -15,8 +15,9 @@ read from the file when asked for, so no file stays open between calls.
 from __future__ import annotations
 
 import fnmatch
+import functools
 import json
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -97,6 +98,25 @@ class SignalData(NamedTuple):
         ]
 
 
+class _Row(Mapping[str, Any]):
+    """One row of a table read as columns (lists), by column name: made for every case
+    of a study when it is opened, it copies nothing."""
+
+    def __init__(self, lists: Mapping[str, list[Any]], names: dict[str, None], index: int) -> None:
+        self._lists, self._names, self._index = lists, names, index
+
+    def __getitem__(self, name: str) -> Any:
+        if name not in self._names:
+            raise KeyError(name)
+        return self._lists[name][self._index]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+
 class CaseAttrs(Mapping[str, Any]):
     """A case's attributes (docs/results.md), the one way to read them: each value comes
     from the cheapest source that holds it.
@@ -111,10 +131,22 @@ class CaseAttrs(Mapping[str, Any]):
     """
 
     def __init__(
-        self, path: Path, case_id: str, known: dict[str, Any], group: dict[str, Any] | None
+        self,
+        path: Path,
+        case_id: str,
+        known: Mapping[str, Any] | Callable[[], Mapping[str, Any]],
+        group: dict[str, Any] | None,
     ) -> None:
-        self.known = known
+        self._known = known
         self._path, self._case_id, self._group = path, case_id, group
+
+    @property
+    def known(self) -> Mapping[str, Any]:
+        """What the run read of the case when it was opened (its table row, made when
+        first asked for: a study opens thousands)."""
+        if callable(self._known):
+            self._known = self._known()
+        return self._known
 
     def group(self) -> dict[str, Any]:
         """Every attribute of the case's group as the file has it (no world columns), read
@@ -149,13 +181,24 @@ class Case:
     """
 
     def __init__(
-        self, run: Run, case_id: str, attrs: CaseAttrs, metrics: dict[str, float]
+        self,
+        run: Run,
+        case_id: str,
+        attrs: CaseAttrs,
+        metrics: dict[str, float] | Callable[[], dict[str, float]],
     ) -> None:
         self.run = run
         self.id = case_id
         self.attrs = attrs
-        self.metrics = metrics
+        self._metrics = metrics
         self._signal_names: list[str] | None = None
+
+    @property
+    def metrics(self) -> dict[str, float]:
+        """Its metrics by name (docs/results.md), as the run read them."""
+        if callable(self._metrics):
+            self._metrics = self._metrics()
+        return self._metrics
 
     def __repr__(self) -> str:
         return f"<panc case {self.id} of {self.run.id}: {self.attrs.get('status')}>"
@@ -360,13 +403,22 @@ class Run:
     ) -> dict[str, Case]:
         """The cases of the `/study` table, one per row."""
         metrics = list(attrs["metrics"])
-        described = [name for name in columns if name not in metrics]
-        as_lists = {name: values.tolist() for name, values in columns.items()}
+        described = dict.fromkeys(name for name in columns if name not in metrics)
+        lists: dict[str, list[Any]] = {}  # every column as a list once a row is asked for
+
+        def row(index: int) -> Mapping[str, Any]:
+            if not lists:
+                lists.update((name, values.tolist()) for name, values in columns.items())
+            return _Row(lists, described, index)
+
+        def values(index: int) -> dict[str, float]:
+            row(index)
+            return {name: float(lists[name][index]) for name in metrics}
+
         cases = {}
-        for index, case_id in enumerate(as_lists["case_id"]):
-            row = {name: as_lists[name][index] for name in described}
-            values = {name: float(as_lists[name][index]) for name in metrics}
-            cases[case_id] = Case(self, case_id, CaseAttrs(self.path, case_id, row, None), values)
+        for index, case_id in enumerate(columns["case_id"].tolist()):
+            known = CaseAttrs(self.path, case_id, functools.partial(row, index), None)
+            cases[case_id] = Case(self, case_id, known, functools.partial(values, index))
         return cases
 
     @property
@@ -469,11 +521,7 @@ class Run:
         table = {key: values[chosen] for key, values in table.items()}
         where = {case_id: i for i, case_id in enumerate(table["case_id"].tolist())}
         with ResultsFile(self.path) as results:
-            parts = [
-                (ids, time, values)
-                for ids, time, values in results.across(name)
-                if any(case_id in where for case_id in ids)
-            ]
+            parts = [part for part in results.across(name) if any(i in where for i in part[0])]
         if not parts:
             raise QueryError(f"run {self.id}: no case of the study kept signal {name!r}")
         time = max((time for _, time, _ in parts), key=len)
@@ -487,25 +535,26 @@ class Run:
         points, samples = np.unique(table["point"]), np.unique(table["sample"])
         names = list(dict.fromkeys(table["case"].tolist()))
         components = BY_NAME[name].components
-        grid = np.full((len(points), len(samples), len(names), len(time), len(components)), np.nan)
-        for ids, _, values in parts:
-            for case_id, case_values in zip(ids, values):
-                if case_id in where:
-                    i = where[case_id]
-                    at = (
-                        np.searchsorted(points, table["point"][i]),
-                        np.searchsorted(samples, table["sample"][i]),
-                        names.index(table["case"][i]),
-                    )
-                    grid[at][: case_values.shape[0]] = case_values
-        world = np.full((len(points), len(samples)), "", dtype=object)
-        world[
-            np.searchsorted(points, table["point"]), np.searchsorted(samples, table["sample"])
-        ] = table["world"]
+        shape = (len(points), len(samples), len(names))
+        at = np.ravel_multi_index(  # each chosen case's place in (point, sample, case)
+            (
+                np.searchsorted(points, table["point"]),
+                np.searchsorted(samples, table["sample"]),
+                np.array([names.index(case) for case in table["case"].tolist()]),
+            ),
+            shape,
+        )
+        grid = np.full((int(np.prod(shape)), len(time), len(components)), np.nan)
+        for ids, other, values in parts:
+            rows = [row for row, case_id in enumerate(ids) if case_id in where]
+            places = at[[where[ids[row]] for row in rows]]
+            grid[places, : len(other)] = values[rows]
+        world = np.full(shape[:2], "", dtype=object)
+        world.flat[at // shape[2]] = table["world"]
         axis = COMPONENT_AXES[components]
         signal = BY_NAME[name]
         return xr.DataArray(
-            grid,
+            grid.reshape(*shape, len(time), len(components)),
             dims=("point", "sample", "case", "time", axis),
             coords={
                 "point": points,
@@ -562,7 +611,9 @@ class Run:
     def metric_names(self) -> list[str]:
         """The metrics of the run's cases: docs/results.md's order, then any others."""
         found: dict[str, None] = {}
-        for case in self._cases.values():
+        if self._table is not None:  # a study's table names them: no case is read
+            found.update(dict.fromkeys(self._table[1]["metrics"]))
+        for case in self._cases.values() if self._table is None else ():
             found.update(dict.fromkeys(case.metrics))
         return [m for m in METRIC_NAMES if m in found] + [
             m for m in found if m not in METRIC_NAMES

@@ -95,7 +95,10 @@ def to_csv(table: Table) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(table.columns)
-    writer.writerows([_csv_value(v) for v in row] for row in table.rows)
+    # a float, most of a table, without a call: thousands of rows of metrics
+    writer.writerows(
+        [repr(v) if type(v) is float else _csv_value(v) for v in row] for row in table.rows
+    )
     return buffer.getvalue()
 
 

@@ -99,10 +99,9 @@ def metrics_table(
             )
     table = Table([*identity, *metrics], title=f"metrics of {run.id}", note=note)
     for case in cases:
-        attrs = _with_knc(case)
-        table.rows.append(
-            [attrs.get(c) for c in identity] + [case.metrics.get(m, math.nan) for m in metrics]
-        )
+        known, found = case.attrs.known, case.metrics
+        described = [case.knc if c == "knc" else known.get(c) for c in identity]
+        table.rows.append(described + [found.get(m, math.nan) for m in metrics])
     return table
 
 

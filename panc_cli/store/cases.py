@@ -9,7 +9,7 @@ cannot, raises `Damaged` naming it.
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
 import h5py
@@ -34,9 +34,10 @@ from panc_cli.store.layout import (
 
 # A case's signal: (time (N,) s, values (N, components), component names).
 SignalValues = tuple[np.ndarray, np.ndarray, list[str]]
-# One signal of several cases recorded alike: their ids, time (rows,) s and values
-# (cases, rows, components), NaN after each case's last row.
-Across = tuple[list[str], np.ndarray, np.ndarray]
+# One signal of several cases recorded alike: the case id of each row of values (None
+# for a row no finished case holds), time (rows,) s and values (cases, rows,
+# components), NaN after each case's last row.
+Across = tuple[list[str | None], np.ndarray, np.ndarray]
 
 
 class Damaged(Exception):
@@ -57,18 +58,50 @@ def read(dataset: h5py.Dataset, selection: Any = ()) -> np.ndarray:
 
 def column(group: h5py.Group, name: str, rows: int | None = None) -> np.ndarray:
     """A table column's first `rows` values (all if None), text as str (dtype object)."""
+    values = raw_column(group, name, rows)
+    return as_text(group[name], values)
+
+
+def raw_column(group: h5py.Group, name: str, rows: int | None = None) -> np.ndarray:
+    """A table column's first `rows` values (all if None) as stored: text as bytes."""
     if name not in group:
         raise Damaged(f"{group.name} has no column {name!r}")
     dataset = group[name]
     values = read(dataset, np.s_[:rows] if rows is not None else ())
     if rows is not None and len(values) < rows:
         raise Damaged(f"{dataset.name} has {len(values)} rows, not {rows}")
-    if dataset.dtype.kind == "S":
-        try:
-            return decode(values)
-        except UnicodeDecodeError:
-            raise Damaged(f"{dataset.name} is not UTF-8 text") from None
     return values
+
+
+def as_text(dataset: h5py.Dataset, values: np.ndarray) -> np.ndarray:
+    """Values read from `dataset`, its text (fixed-width UTF-8) as str (dtype object)."""
+    if values.dtype.kind != "S":
+        return values
+    try:
+        return decode(values)
+    except UnicodeDecodeError:
+        raise Damaged(f"{dataset.name} is not UTF-8 text") from None
+
+
+class Columns(Mapping[str, np.ndarray]):
+    """A table's columns, each read (and so checked) at once, its text decoded when
+    first asked for: a study's JSON columns are long, and most readers need none."""
+
+    def __init__(self, group: h5py.Group, names: Sequence[str], rows: int) -> None:
+        self.group = group
+        self.raw = {name: raw_column(group, name, rows) for name in names}
+        self.decoded: dict[str, np.ndarray] = {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self.decoded:
+            self.decoded[name] = as_text(self.group[name], self.raw[name])
+        return self.decoded[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.raw)
+
+    def __len__(self) -> int:
+        return len(self.raw)
 
 
 class Table:
@@ -80,7 +113,7 @@ class Table:
         table = file[CASES]
         self.rows = len(table[LAST_COLUMN]) if LAST_COLUMN in table else 0
         names = json.loads(_text(table.attrs.get("columns", "[]"))) if self.rows else []
-        self.columns = {name: column(table, name, self.rows) for name in names}
+        self.columns = Columns(table, names, self.rows)
         ids = self.columns.get(LAST_COLUMN, np.zeros(0, dtype=object)).tolist()
         self.index = {case_id: row for row, case_id in enumerate(ids)}
         if len(self.index) != len(ids):
@@ -221,11 +254,13 @@ class Table:
             if name not in group:
                 continue
             values = read(group[name])
-            held = {rows[i]: ids[i] for i, grid in enumerate(grids) if grid == number}
-            if max(held) >= len(values):
-                raise Damaged(f"{group[name].name} has no row {max(held)}")
-            order = sorted(held)
-            found.append(([held[i] for i in order], read(group[TIME_SCALE]), values[order]))
+            held: list[str | None] = [None] * len(values)  # a stopped change's: None
+            for i, grid in enumerate(grids):
+                if grid == number:
+                    if rows[i] >= len(values):
+                        raise Damaged(f"{group[name].name} has no row {rows[i]}")
+                    held[rows[i]] = ids[i]
+            found.append((held, read(group[TIME_SCALE]), values))
         return found
 
 

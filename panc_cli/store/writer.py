@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
 import fcntl
 import importlib.metadata
@@ -13,6 +14,7 @@ import platform
 import subprocess
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager, suppress
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -65,6 +67,31 @@ from panc_cli.store.runs import reserve_run_id, selection_suffix
 STRING = h5py.string_dtype()
 # A grid's datasets over cases are appended to: their first axis has no limit.
 _GROWS = None
+
+
+@dataclass
+class _Written:
+    """What the file's finished cases hold, which each batch extends: kept in memory so
+    that a batch costs what it writes, not what the file holds."""
+
+    rows: int  # of the case table
+    grids: dict[Grid, tuple[int, int]]  # grid -> its number, the rows its cases hold
+    configs: dict[str, int]  # SHA-256 -> row of /configs
+    config_end: int  # bytes of /configs/json
+
+    @classmethod
+    def of(cls, file: h5py.File, table: Table) -> _Written:
+        configs = {}
+        end = 0
+        if table.rows:
+            group = file[CONFIGS]
+            count = int(np.max(table.columns["config"])) + 1
+            configs = {sha: i for i, sha in enumerate(column(group, CONFIG_SHA, count))}
+            end = int(column(group, CONFIG_END, count)[-1])
+        return cls(table.rows, _grids(file, table), configs, end)
+
+    def copy(self) -> _Written:
+        return dataclasses.replace(self, grids=dict(self.grids), configs=dict(self.configs))
 
 
 class RunSource(Protocol):
@@ -315,6 +342,8 @@ class RunWriter:
         # Files written before the choice existed were compressed.
         self.gzip = _text(self.file.attrs.get("compression", "gzip")) == "gzip"
         self.expect(())
+        self._written: _Written | None = None  # read from the file when first needed
+        self._read_table: Table | None = None
 
     def _open(self) -> None:
         self._io = _UndoFile(self._fd, self._journal)
@@ -404,8 +433,10 @@ class RunWriter:
         self._id_width = max([1, *(len(case_id.encode()) for case_id in case_ids)])
 
     def _table(self) -> Table:
-        """The file's case table as its last change left it."""
-        return Table(self.file)
+        """The file's case table as its last change left it, read once a change."""
+        if self._read_table is None:
+            self._read_table = Table(self.file)
+        return self._read_table
 
     def finished_cases(self) -> dict[str, str]:
         """case_id -> config_sha256 of every finished case."""
@@ -429,6 +460,7 @@ class RunWriter:
         equal length per column, checksummed, text as fixed-width UTF-8; `attrs` as its
         attributes (text: a number is kept inside a JSON text), with their SHA-256 in
         `attrs_sha256`, and the column order in `columns`, written last; flush to disk."""
+        self._read_table = None
         with self._change():
             if name in self.file:
                 del self.file[name]
@@ -445,25 +477,30 @@ class RunWriter:
         """Write finished cases (a batch's): their signals into their grids, their
         configurations, then their rows of the case table, each row's case id last; flush
         to disk. `case.attrs` are docs/results.md's, `case.metrics` its metrics."""
-        if cases:
-            with self._change():
-                self._write_batch(cases)
+        if not cases:
+            return
+        written, self._written = self._written, None  # unknown until the change is made
+        if written is None:
+            written = _Written.of(self.file, self._table())
+        self._read_table = None
+        with self._change():
+            after = self._write_batch(cases, written.copy())
+        self._written = after
 
-    def _write_batch(self, cases: Sequence[CaseData]) -> None:
-        table = self._table()
-        at = table.rows
+    def _write_batch(self, cases: Sequence[CaseData], written: _Written) -> _Written:
+        at = written.rows
         # Several cases of one grid are written together: a block of a chunk's cases.
         placed = dict.fromkeys(range(len(cases)), (-1, -1))  # index -> grid, its row
         grids: dict[Grid, list[int]] = {}
         for index, case in enumerate(cases):
             if case.signals:  # none kept: a failed case, a study's `store: []`
                 grids.setdefault(self._grid_of(case), []).append(index)
-        known = _grids(self.file, table)
         for grid, indices in grids.items():
-            number, first = self._grid_group(grid, known, len(indices))
+            number, first = self._grid_group(grid, written.grids, len(indices))
             self._write_signals(number, first, grid, [cases[i] for i in indices])
             placed.update({index: (number, first + i) for i, index in enumerate(indices)})
-        configs = self._write_configs(cases, table)
+            written.grids[grid] = number, first + len(indices)
+        configs = self._write_configs(cases, written)
         study = "study_case" in cases[0].attrs
         values: dict[str, list[Any]] = {name: [] for name in case_columns(study)}
         for index, case in enumerate(cases):
@@ -477,13 +514,15 @@ class RunWriter:
             for name, kept in values.items():
                 kept.append(found.get(name, math.nan))
         group = self.file[CASES]
-        if not table.rows:
+        if not at:
             group.attrs["columns"] = json.dumps(list(values))
             group.attrs["metrics"] = json.dumps(list(METRIC_NAMES))
         kinds = case_columns(study)
         for name in [*(n for n in values if n != LAST_COLUMN), LAST_COLUMN]:
             data = np.array(values[name], dtype=object if kinds[name] == TEXT else kinds[name])
             _column(group, name, data, at + len(cases), self._planned, at)
+        written.rows = at + len(cases)
+        return written
 
     def _grid_of(self, case: CaseData) -> Grid:
         attrs = case.attrs
@@ -584,32 +623,32 @@ class RunWriter:
                 data[start:stop] = block
                 start = stop
 
-    def _write_configs(self, cases: Sequence[CaseData], table: Table) -> list[int]:
+    def _write_configs(self, cases: Sequence[CaseData], written: _Written) -> list[int]:
         """Each case's row of /configs, a configuration written once however many cases
-        share it."""
-        group = self.file.require_group(CONFIGS)
-        count = (int(np.max(table.columns["config"])) + 1) if table.rows else 0
-        shas = column(group, CONFIG_SHA, count).tolist() if count else []
-        known = {sha: index for index, sha in enumerate(shas)}
-        ends = column(group, CONFIG_END, count).tolist() if count else []
+        share it (`written` is told of those added)."""
+        count, start = len(written.configs), written.config_end
+        shas: list[str] = []
+        ends: list[int] = []
         added: list[bytes] = []
         out = []
         for case in cases:
             sha = str(case.attrs["config_sha256"])
-            if sha not in known:
+            if sha not in written.configs:
                 raw = str(case.attrs["config_json"]).encode()
-                known[sha] = len(shas)
+                written.configs[sha] = count + len(shas)
+                written.config_end += len(raw)
                 shas.append(sha)
-                ends.append((ends[-1] if ends else 0) + len(raw))
+                ends.append(written.config_end)
                 added.append(raw)
-            out.append(known[sha])
+            out.append(written.configs[sha])
         if added:
-            start = ends[count - 1] if count else 0
+            group = self.file.require_group(CONFIGS)
             blob = np.frombuffer(b"".join(added), dtype=np.uint8)
-            _column(group, CONFIG_TEXT, blob, ends[-1], CONFIG_CHUNK, start, self.gzip)
-            _column(group, CONFIG_END, np.array(ends[count:]), len(ends), self._planned, count)
-            shas_added = np.array(shas[count:], dtype=object)
-            _column(group, CONFIG_SHA, shas_added, len(shas), self._planned, count)
+            size = written.config_end
+            _column(group, CONFIG_TEXT, blob, size, CONFIG_CHUNK, start, self.gzip)
+            _column(group, CONFIG_END, np.array(ends), count + len(ends), self._planned, count)
+            sha_column = np.array(shas, dtype=object)
+            _column(group, CONFIG_SHA, sha_column, count + len(shas), self._planned, count)
         return out
 
     def close(self, status: RunStatus | str) -> Path:
