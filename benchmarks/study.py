@@ -40,10 +40,11 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+
+from engine import run_process  # benchmarks/engine.py, beside this script
 
 ROOT = Path(__file__).resolve().parent.parent
 STUDY = ROOT / "examples" / "robustness.yaml"
@@ -113,33 +114,14 @@ class Run:
     path: Path
 
 
-def run_process(command: Sequence[str], env: dict[str, str]) -> tuple[float, float]:
-    """Run `command` to its end, in ROOT; its wall time, s, and peak memory, MiB.
-
-    SystemExit with its stderr if it fails.
-    """
-    with tempfile.TemporaryFile("w+") as stderr:
-        started = time.perf_counter()
-        child = subprocess.Popen(
-            command, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=stderr
-        )
-        _, status, usage = os.wait4(child.pid, 0)
-        wall = time.perf_counter() - started
-        if os.waitstatus_to_exitcode(status):
-            stderr.seek(0)
-            raise SystemExit(
-                f"failed ({os.waitstatus_to_exitcode(status)}): {command}\n{stderr.read()}"
-            )
-    return wall, usage.ru_maxrss / 1024  # ru_maxrss: KiB on Linux
-
-
 def panc_run(checkout: Checkout, folder: Path, arguments: Sequence[str]) -> Run:
     """`panc run STUDY ARGUMENTS` by `checkout` into a new folder under `folder`, its
     writers timed (benchmarks/timed_run.py)."""
     results = Path(tempfile.mkdtemp(prefix=f"{checkout.name}-", dir=folder))
     out = results / "writing.json"
     command = [checkout.python, "-P", str(TIMED_RUN), str(checkout.root), str(out), str(STUDY)]
-    wall, peak = run_process([*command, *arguments, "--results-dir", str(results)], checkout.env)
+    done = run_process([*command, *arguments, "--results-dir", str(results)], ROOT, checkout.env)
+    wall, peak = done.wall, done.peak_mib
     (path,) = results.glob("*.h5")
     return Run(wall, peak, json.loads(out.read_text())["writing_s"], path)
 
@@ -158,7 +140,7 @@ def read_figures(checkout: Checkout, path: Path) -> dict[str, float]:
         raise SystemExit(f"reading {path} failed:\n{done.stderr}")
     got = json.loads(done.stdout.strip().splitlines()[-1])
     query = [checkout.python, "-P", "-m", "panc_cli", "query", "metrics", str(path)]
-    got["query_s"], _ = run_process([*query, "--format", "csv"], checkout.env)
+    got["query_s"] = run_process([*query, "--format", "csv"], ROOT, checkout.env).wall
     return got
 
 
