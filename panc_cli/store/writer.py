@@ -466,7 +466,7 @@ class RunWriter:
                 del self.file[name]
             group = self.file.create_group(name, track_order=True)
             for key, values in columns.items():
-                _column(group, key, values, len(values))
+                _column(group, key, values, len(values), table_chunk(len(values)))
             written = {key: _attribute(value) for key, value in attrs.items()}
             for key, value in written.items():
                 group.attrs[key] = value
@@ -520,7 +520,7 @@ class RunWriter:
         kinds = case_columns(study)
         for name in [*(n for n in values if n != LAST_COLUMN), LAST_COLUMN]:
             data = np.array(values[name], dtype=object if kinds[name] == TEXT else kinds[name])
-            _column(group, name, data, at + len(cases), self._planned, at)
+            _column(group, name, data, at + len(cases), table_chunk(self._planned), at)
         written.rows = at + len(cases)
         return written
 
@@ -645,10 +645,12 @@ class RunWriter:
             group = self.file.require_group(CONFIGS)
             blob = np.frombuffer(b"".join(added), dtype=np.uint8)
             size = written.config_end
-            _column(group, CONFIG_TEXT, blob, size, CONFIG_CHUNK, start, self.gzip)
-            _column(group, CONFIG_END, np.array(ends), count + len(ends), self._planned, count)
+            chunk = min(CONFIG_CHUNK, len(blob))  # of a new /configs: its first batch's
+            _column(group, CONFIG_TEXT, blob, size, chunk, start, self.gzip)
+            rows = table_chunk(self._planned)
+            _column(group, CONFIG_END, np.array(ends), count + len(ends), rows, count)
             sha_column = np.array(shas, dtype=object)
-            _column(group, CONFIG_SHA, sha_column, count + len(shas), self._planned, count)
+            _column(group, CONFIG_SHA, sha_column, count + len(shas), rows, count)
         return out
 
     def close(self, status: RunStatus | str) -> Path:
@@ -743,14 +745,14 @@ def _column(
     name: str,
     values: np.ndarray,
     length: int,
-    chunk: int | None = None,
+    chunk: int,
     at: int = 0,
     gzip: bool = False,
 ) -> None:
     """Make column `name` of `group` `length` long with `values` from row `at` (what
     was there before `at` kept; text, dtype object, as fixed-width UTF-8, the column
     made wider when a value needs it). A new column is resizable, in chunks of `chunk`
-    rows (by default its length), checksummed."""
+    rows, checksummed."""
     if values.dtype == object:
         values = encode(values.tolist())
     existing = group.get(name)
@@ -769,7 +771,7 @@ def _column(
             shape=(0,),
             maxshape=(_GROWS,),
             dtype=values.dtype,
-            **storage((table_chunk(chunk or length),), gzip),
+            **storage((chunk,), gzip),
         )
         if values.dtype.kind == "S":
             existing.attrs["_Encoding"] = "utf-8"
