@@ -366,9 +366,11 @@ def _simulate_and_write(
         for index, records in executor.completed(batches, _simulate_batch, report):
             interrupts.check()  # a batch is on disk whole, or not at all
             writer.write_batch([data for _, data in records])
-            for result, data in records:
-                if isinstance(result.case, WorldCase):
-                    rows[result.case.case_id] = study.row(data.attrs, data.metrics)
+            rows.update(
+                (result.case.case_id, study.row(data.attrs, data.metrics))
+                for result, data in records
+                if isinstance(result.case, WorldCase)
+            )
             batch_results = [result for result, _ in records]
             # The records' signals view the batch's recording: freed before the next batch.
             del records
