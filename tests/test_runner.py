@@ -103,3 +103,31 @@ def test_a_custom_case_may_not_take_a_paper_id_of_another_kind() -> None:
     text = "name: x\ncases:\n  nominal-plain-tnc: {scenario: nominal, knc: plain, torque: ctc}\n"
     with pytest.raises(ConfigError, match=r"x\.yaml:3:3: cases\.nominal-plain-tnc: an id of"):
         parse_experiment(text, "x.yaml")
+
+
+def test_a_batchs_recording_is_let_go_once_it_is_written(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Batches are bounded so that one recording fits in memory: the one before must be
+    gone when the next is simulated (each kernel recording watched through a weakref)."""
+    import weakref
+
+    from panc_cli.engine import simulate
+
+    recordings: list[weakref.ref] = []
+    alive: list[int] = []  # earlier recordings alive as each batch starts (a raise here
+    arrays = simulate._Arrays  # would only fail the batch)
+
+    class Watched(arrays):  # type: ignore[misc, valid-type]
+        def __init__(self, packed: object) -> None:
+            alive.append(sum(ref() is not None for ref in recordings))
+            super().__init__(packed)
+            recordings.append(weakref.ref(self.out))
+
+    monkeypatch.setattr(simulate, "_Arrays", Watched)
+    monkeypatch.setattr(runner, "MAX_BATCH", 2)
+    experiment = parse_experiment(short_text(0.2), "short.yaml")
+    quiet = Console(stderr=True, quiet=True)
+    runner.run_experiment(experiment, experiment.cases, tmp_path, console=quiet, jobs=1)
+    assert len(alive) >= 6  # twelve cases, two a batch (and the engine's probe)
+    assert alive == [0] * len(alive), "a batch's recording outlived its write"
