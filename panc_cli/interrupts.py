@@ -101,6 +101,9 @@ def handled() -> Iterator[None]:
         sys.unraisablehook = hook
         for signum, handler in previous.items():
             signal.signal(signum, handler)
+        # Its signals are the block's: a library call after it (a run in the same
+        # process) must not find them and stop at its first check.
+        _state = _State()
 
 
 @contextmanager

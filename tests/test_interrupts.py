@@ -82,3 +82,7 @@ def test_after_a_run_stopped_a_signal_is_counted_and_raises_only_where_cuttable(
             for _ in range(1000):  # the handler runs between two bytecodes
                 pass
         assert interrupts.received() == 3
+    # outside `handled()` the block's signals are gone with it: a run in the same process
+    # after it (a library call) would otherwise stop at its first check
+    assert interrupts.received() == 0 and not interrupts.stopped()
+    interrupts.check()
