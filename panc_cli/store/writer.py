@@ -346,6 +346,7 @@ class RunWriter:
         self._read_table: Table | None = None
 
     def _open(self) -> None:
+        self._known: Known = {}  # the columns' datasets of this opening of the file
         self._io = _UndoFile(self._fd, self._journal)
         self.file = h5py.File(self._io, "r+")
 
@@ -520,7 +521,8 @@ class RunWriter:
         kinds = case_columns(study)
         for name in [*(n for n in values if n != LAST_COLUMN), LAST_COLUMN]:
             data = np.array(values[name], dtype=object if kinds[name] == TEXT else kinds[name])
-            _column(group, name, data, at + len(cases), table_chunk(self._planned), at)
+            rows = table_chunk(self._planned)
+            _column(group, name, data, at + len(cases), rows, at, known=self._known)
         written.rows = at + len(cases)
         return written
 
@@ -646,11 +648,16 @@ class RunWriter:
             blob = np.frombuffer(b"".join(added), dtype=np.uint8)
             size = written.config_end
             chunk = min(CONFIG_CHUNK, len(blob))  # of a new /configs: its first batch's
-            _column(group, CONFIG_TEXT, blob, size, chunk, start, self.gzip)
+            _column(group, CONFIG_TEXT, blob, size, chunk, start, self.gzip, self._known)
             rows = table_chunk(self._planned)
-            _column(group, CONFIG_END, np.array(ends), count + len(ends), rows, count)
+            ends_added = np.array(ends)
+            _column(
+                group, CONFIG_END, ends_added, count + len(ends), rows, known=self._known, at=count
+            )
             sha_column = np.array(shas, dtype=object)
-            _column(group, CONFIG_SHA, sha_column, count + len(shas), rows, count)
+            _column(
+                group, CONFIG_SHA, sha_column, count + len(shas), rows, count, known=self._known
+            )
         return out
 
     def close(self, status: RunStatus | str) -> Path:
@@ -740,6 +747,11 @@ def _create(group: h5py.Group, name: str, values: np.ndarray) -> h5py.Dataset:
     return group.create_dataset(name, data=values, **storage(chunks))
 
 
+# The datasets of the columns a writer appends to, by path: HDF5's dataset and its
+# dtype, looked up once (a batch of one case appends to some 60 columns).
+Known = dict[str, tuple[h5py.h5d.DatasetID, np.dtype]]
+
+
 def _column(
     group: h5py.Group,
     name: str,
@@ -748,25 +760,30 @@ def _column(
     chunk: int,
     at: int = 0,
     gzip: bool = False,
+    known: Known | None = None,
 ) -> None:
     """Make column `name` of `group` `length` long with `values` from row `at` (what
     was there before `at` kept; text, dtype object, as fixed-width UTF-8, the column
     made wider when a value needs it). A new column is resizable, in chunks of `chunk`
-    rows, checksummed."""
+    rows, checksummed. `known`: the writer's datasets already looked up."""
+    known = {} if known is None else known
+    path = f"{group.name}/{name}"
     if values.dtype == object:
         values = encode(values.tolist())
-    existing = group.get(name)
-    if existing is not None and existing.dtype.kind == "S":
-        width = existing.dtype.itemsize
+    if path not in known and name in group:
+        dataset = group[name]
+        known[path] = dataset.id, dataset.dtype
+    if path in known and known[path][1].kind == "S":
+        width = known[path][1].itemsize
         if values.dtype.itemsize > width:
-            kept = existing[:at]
-            chunk = existing.chunks[0]
-            del group[name]
-            _column(group, name, kept.astype(f"S{wider(width, values.dtype.itemsize)}"), at, chunk)
-            existing = group[name]
-        values = values.astype(existing.dtype)
-    if existing is None:
-        existing = group.create_dataset(
+            kept = group[name][:at]
+            chunk = group[name].chunks[0]
+            del group[name], known[path]
+            widened = kept.astype(f"S{wider(width, values.dtype.itemsize)}")
+            _column(group, name, widened, at, chunk, known=known)
+        values = values.astype(known[path][1])
+    if path not in known:
+        dataset = group.create_dataset(
             name,
             shape=(0,),
             maxshape=(_GROWS,),
@@ -774,7 +791,12 @@ def _column(
             **storage((chunk,), gzip),
         )
         if values.dtype.kind == "S":
-            existing.attrs["_Encoding"] = "utf-8"
-    existing.resize((length,))
+            dataset.attrs["_Encoding"] = "utf-8"
+        known[path] = dataset.id, dataset.dtype
+    dataset_id = known[path][0]
+    dataset_id.set_extent((length,))
     if len(values):
-        existing[at : at + len(values)] = values
+        space = dataset_id.get_space()
+        space.select_hyperslab((at,), (len(values),))
+        memory = h5py.h5s.create_simple((len(values),))
+        dataset_id.write(memory, space, np.ascontiguousarray(values, dtype=known[path][1]))
