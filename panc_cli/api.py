@@ -359,8 +359,9 @@ class Run:
                 # checked) too: it must hold the same cases
                 if set(results.case_ids()) != set(self._cases):
                     raise ResultsError(
-                        f"{self.path}: the results file is damaged: its study table and "
-                        "its case table hold different cases; run the experiment again"
+                        f"{self.path}: the results file is damaged and cannot be read: its "
+                        "study table and its case table hold different cases; run the "
+                        "experiment again"
                     )
             else:
                 self._cases = {}

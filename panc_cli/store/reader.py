@@ -100,7 +100,8 @@ class ResultsFile:
             yield
         except Damaged as error:
             raise ResultsError(
-                f"{self.path}: the results file is damaged: {error.what}; run the experiment again"
+                f"{self.path}: the results file is damaged and cannot be read: {error.what}; "
+                "run the experiment again"
             ) from None
         except (OSError, KeyError, RuntimeError, ValueError) as error:
             raise ResultsError(
