@@ -168,20 +168,30 @@ class Table:
             for case_id, row in self.index.items()
         }
 
+    def config_sha256(self, case_id: str) -> str:
+        """The SHA-256 of the case's configuration, as /configs keeps it (its text not
+        read: what a resume compares)."""
+        index = int(self.columns["config"][self.index[case_id]])
+        return str(self._config_columns(index)[1][index])
+
     def config(self, index: int) -> tuple[str, str]:
         """Configuration `index`: its canonical JSON and SHA-256 (checked)."""
-        if self._configs is None:
-            group = self.file[CONFIGS]
-            self._configs = column(group, CONFIG_END), column(group, CONFIG_SHA)
-        ends, shas = self._configs
-        if not 0 <= index < len(ends):
-            raise Damaged(f"/{CONFIGS} has no configuration {index}")
+        ends, shas = self._config_columns(index)
         start = int(ends[index - 1]) if index else 0
         raw = read(self.file[CONFIGS][CONFIG_TEXT], np.s_[start : int(ends[index])])
         text = raw.tobytes().decode(errors="replace")
         if sha256_hex(text) != shas[index]:
             raise Damaged(f"/{CONFIGS}/{CONFIG_TEXT}: configuration {index} fails its SHA-256")
         return text, str(shas[index])
+
+    def _config_columns(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+        """/configs' `end` and `sha256` columns, read once, which hold row `index`."""
+        if self._configs is None:
+            group = self.file[CONFIGS]
+            self._configs = column(group, CONFIG_END), column(group, CONFIG_SHA)
+        if not 0 <= index < len(self._configs[0]):
+            raise Damaged(f"/{CONFIGS} has no configuration {index}")
+        return self._configs
 
     def _grid(self, case_id: str) -> tuple[h5py.Group | None, int, int]:
         """The case's grid group (None: no signal kept), its row there and its rows."""

@@ -442,7 +442,7 @@ class RunWriter:
     def finished_cases(self) -> dict[str, str]:
         """case_id -> config_sha256 of every finished case."""
         table = self._table()
-        return {case_id: table.attrs(case_id)["config_sha256"] for case_id in table.case_ids()}
+        return {case_id: table.config_sha256(case_id) for case_id in table.case_ids()}
 
     def case_status(self, case_id: str) -> tuple[str, str]:
         """The status and message of a finished case."""
@@ -450,9 +450,10 @@ class RunWriter:
         return str(attrs["status"]), str(attrs["message"])
 
     def case_summary(self, case_id: str) -> tuple[dict[str, Any], dict[str, float]]:
-        """The attributes and metrics of a finished case."""
+        """The attributes (but its configuration) and metrics of a finished case: its row
+        of the study table."""
         table = self._table()
-        return table.attrs(case_id), table.metrics(case_id)
+        return table.attrs(case_id, config=False), table.metrics(case_id)
 
     def write_table(
         self, name: str, columns: Mapping[str, np.ndarray], attrs: Mapping[str, Any]
@@ -502,8 +503,8 @@ class RunWriter:
             placed.update({index: (number, first + i) for i, index in enumerate(indices)})
             written.grids[grid] = number, first + len(indices)
         configs = self._write_configs(cases, written)
-        study = "study_case" in cases[0].attrs
-        values: dict[str, list[Any]] = {name: [] for name in case_columns(study)}
+        kinds = case_columns(study="study_case" in cases[0].attrs)
+        values: dict[str, list[Any]] = {name: [] for name in kinds}
         for index, case in enumerate(cases):
             rows = len(case.time)
             found = {**case.attrs, **case.metrics, "config": configs[index], "rows": rows}
@@ -518,7 +519,6 @@ class RunWriter:
         if not at:
             group.attrs["columns"] = json.dumps(list(values))
             group.attrs["metrics"] = json.dumps(list(METRIC_NAMES))
-        kinds = case_columns(study)
         for name in [*(n for n in values if n != LAST_COLUMN), LAST_COLUMN]:
             data = np.array(values[name], dtype=object if kinds[name] == TEXT else kinds[name])
             rows = table_chunk(self._planned)
