@@ -9,18 +9,15 @@ figure is drawn once and written to every format asked for.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from concurrent.futures import as_completed
 from contextlib import ExitStack
 from pathlib import Path
 
 from panc_cli.api import Run
-from panc_cli.machine import available_cores
 from panc_cli.outputs import atomic_output
 from panc_cli.report.figures import Plan, plan_figures
-from panc_cli.report.html import figure_svg, write_html
-from panc_cli.report.mpl import drawing
+from panc_cli.report.html import PageFigure, page_figure, write_html
+from panc_cli.report.mpl import drawing, render
 from panc_cli.report.tables import Report, load_report
-from panc_cli.report.workers import FORK, svg_futures
 from panc_cli.report.worlds import plan_study_figures
 from panc_cli.store import make_folder
 
@@ -28,16 +25,6 @@ FORMATS = ("html", "pdf")
 FILE_NAME = "report"
 
 __all__ = ["FORMATS", "Report", "load_report", "render_report"]
-
-
-def _svg_workers(formats: Sequence[str], jobs: int, figures: int) -> int:
-    """How many worker processes draw the SVGs: none on one core, without HTML or fork.
-
-    With the PDF too, the parent draws the PDF's pages and keeps one core for it.
-    """
-    if "html" not in formats or jobs < 2 or figures < 2 or not FORK:
-        return 0
-    return min(jobs - 1 if "pdf" in formats else jobs, figures)
 
 
 def render_report(
@@ -75,9 +62,7 @@ def render_report(
     make_folder(folder)
     html_path, pdf_path = folder / f"{FILE_NAME}.html", folder / f"{FILE_NAME}.pdf"
     total = len(plan.figures) * len(formats)
-    workers = _svg_workers(formats, jobs or available_cores(), len(plan.figures))
-    html_here = "html" in formats and not workers
-    svgs: dict[str, str] = {}
+    page: dict[str, PageFigure] = {}
     drawn = 0
     with ExitStack() as stack:
         # Each file under a temporary name, both renamed only when both are complete.
@@ -86,25 +71,19 @@ def render_report(
         # The PDF within the style too: its fonts are embedded as the style says when it
         # closes, in the type its pages were drawn with.
         stack.enter_context(drawing())
-        futures = stack.enter_context(svg_futures(plan, workers)) if workers else []
         pdf = stack.enter_context(PdfReport(pdf_out, report)) if pdf_out is not None else None
-        for planned in plan.figures if pdf is not None or html_here else ():
+        for planned in plan.figures:
             if progress is not None:
-                progress(drawn + sum(f.done() for f in futures), total)
-            figure = planned.draw()
-            if html_here:
-                svgs[planned.id] = figure_svg(figure, planned.id)
+                progress(drawn, total)
+            spec = planned.spec()
+            if html_out is not None:
+                page[planned.id] = page_figure(planned, spec)
                 drawn += 1
             if pdf is not None:
-                pdf.add_figure(figure, planned)
+                pdf.add_figure(render(spec), planned)
                 drawn += 1
-        for future in as_completed(futures):
-            fig_id, svg = future.result()
-            svgs[fig_id] = svg
-            if progress is not None:  # the futures done, counted as in the loop above
-                progress(drawn + sum(f.done() for f in futures), total)
         if html_out is not None:
-            write_html(report, plan, svgs, html_out)
+            write_html(report, plan, page, html_out)
     if progress is not None:
         progress(total, total)
     written = [html_path] if "html" in formats else []

@@ -1,35 +1,43 @@
 """The report's figures: what each of the paper's Figs. 7-37 shows, its id and caption.
 
 A figure is planned as a `PlannedFigure` (stable id, title, caption) for each group of
-cases (`groups`) and drawn only when a writer asks for it (by `mpl`), so that one
-figure at a time is in memory.
+cases (`groups`); what it shows (`spec.FigureSpec`) is made only when a renderer asks
+for it, so that one figure's data at a time is in memory.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import partial
 
-from matplotlib.figure import Figure
+import numpy as np
 
 from panc_cli.laws import CTC, LAW, LAWS, TorqueLaw
 from panc_cli.metrics import true_inertia
 from panc_cli.number import number
 from panc_cli.record import CaseData
 from panc_cli.report.groups import Group, control_name, safe_id
-from panc_cli.report.mpl import (
-    ZOOM_AFTER,
-    draw_disturbances,
-    draw_errors,
-    draw_inertia,
-    draw_rows,
-    draw_torques,
-    draw_xy,
+from panc_cli.report.spec import (
+    REFERENCE_COLOUR,
+    REFERENCE_WIDTH,
+    Dash,
+    FigureSpec,
+    Kind,
+    Marker,
+    Panel,
+    Series,
+    Text,
+    axis_label,
+    fit_range,
 )
 from panc_cli.signals import records
 from panc_cli.status import Status
 
+ZOOM_AFTER = 0.02  # the torques' second row leaves out this fraction of the run
+D_V_LABEL = Text(r"$d_v$ (80)", "d_v (80)")
+REFERENCE_LABEL = Text.plain("reference")
+START = {"size": 6.0, "width": 1.0}  # points: a start's marker and its edge
 # The paper's figure of each kind, by group (scenario, KNC neural); None: no figure.
 PAPER_FIGURE: dict[str, dict[tuple[str, bool], str]] = {
     "xy": {
@@ -64,17 +72,14 @@ PAPER_FIGURE: dict[str, dict[tuple[str, bool], str]] = {
 
 @dataclass
 class PlannedFigure:
-    """A figure to draw: `draw()` returns a matplotlib Figure of size `mpl.FIG_SIZE`.
-
-    Within `mpl.drawing()`, the figure is good until the next `draw()` of any
-    PlannedFigure, which may empty it and draw on it again (`mpl._new_figure`).
-    """
+    """A figure to draw: `spec()` returns what it shows (`spec.FigureSpec`), made from
+    the cases when asked, for a renderer (`mpl.render`, `bokeh.render`) to draw."""
 
     id: str
     group: str
     title: str
     caption: str
-    draw: Callable[[], Figure] = field(repr=False)
+    spec: Callable[[], FigureSpec] = field(repr=False)
 
 
 @dataclass
@@ -139,7 +144,7 @@ def _planned_figure(
     kind: str,
     title: str,
     what: str,
-    draw: Callable[[], Figure],
+    spec: Callable[[], FigureSpec],
     drawn: Sequence[CaseData] | None = None,
     fig_id: str = "",
 ) -> PlannedFigure:
@@ -152,7 +157,236 @@ def _planned_figure(
     notes = (what, _paper_ref(group, kind), _status_note(drawn, ranged=kind != "xy"))
     caption = " ".join(part for part in notes if part)
     fig_id = safe_id(fig_id or f"fig-{kind}-{group.id}")
-    return PlannedFigure(fig_id, group.id, title, caption, draw)
+    return PlannedFigure(fig_id, group.id, title, caption, spec)
+
+
+def _control_style(case: CaseData) -> dict[str, object]:
+    """A case's own series: its control's colour, dotted if it did not end ok."""
+    dash = Dash.SOLID if case.status == Status.OK else Dash.DOTTED
+    return {"colour": LAW[case.attrs["torque"]].colour, "dash": dash}
+
+
+def _reference_style(case: CaseData, label: Text) -> dict[str, object]:
+    """A reference dashed over the lines: black, or the control's colour when it is that
+    case's own (a per-case override, `_distinct`)."""
+    colour = REFERENCE_COLOUR if label == REFERENCE_LABEL else LAW[case.attrs["torque"]].colour
+    return {"colour": colour, "dash": Dash.DASHED, "width": REFERENCE_WIDTH, "on_top": True}
+
+
+def _same_samples(a: CaseData, b: CaseData, name: str) -> bool:
+    """Whether signal `name` of b agrees with that of a, b recorded no longer than a.
+
+    Compared at the times both recorded, which must be all of b's but perhaps its last
+    (a case that stops records the step it stopped at, off the common grid).
+    """
+    _, in_a, in_b = np.intersect1d(a.time, b.time, assume_unique=True, return_indices=True)
+    return len(in_b) >= len(b.time) - 1 and np.allclose(
+        a.signals[name][in_a], b.signals[name][in_b], equal_nan=True
+    )
+
+
+@dataclass(frozen=True)
+class SharedSignal:
+    """One distinct version of a signal that the cases should share."""
+
+    label: Text  # the legend's label
+    case: CaseData  # the case it is taken from
+    values: np.ndarray  # (N, components): the signal of `case`, at case.time
+
+
+def _distinct(cases: Sequence[CaseData], name: str, label: Text) -> list[SharedSignal]:
+    """A signal that the cases should share (a reference, a disturbance): each distinct one.
+
+    The longest is labelled `label`; a case that stopped early shares it when its samples
+    agree. One that differs (a per-case override) is labelled with its control, so that
+    nothing drawn is silently taken from another case.
+    """
+    found: list[SharedSignal] = []
+    for case in sorted(cases, key=lambda c: -len(c.time)):
+        if not any(_same_samples(shared.case, case, name) for shared in found):
+            own = Text.plain(control_name(case))
+            label_here = (
+                label
+                if not found
+                else Text(f"{label.math}, {own.math}", f"{label.text}, {own.text}")
+            )
+            found.append(SharedSignal(label_here, case, case.signals[name]))
+    return found
+
+
+def _case_series(
+    cases: Sequence[CaseData], name: str, k: int
+) -> tuple[list[Series], tuple[float, float] | None]:
+    """Component k of signal `name` of each case, in its control's style, and the y range.
+
+    When some of the cases ended ok and some did not, the y range is that of the ones
+    that did (a case that diverged must not flatten the others); else None, the data's.
+    """
+    series = [
+        Series(
+            Kind.LINE,
+            case.time,
+            case.signals[name][:, k],
+            label=Text.plain(control_name(case)),
+            **_control_style(case),
+        )
+        for case in cases
+    ]
+    ok = [c.signals[name][:, k] for c in cases if c.status == Status.OK]
+    y_range = fit_range(np.concatenate(ok)) if ok and len(ok) < len(cases) else None
+    return series, y_range
+
+
+def _xy_spec(group: Group) -> FigureSpec:
+    """The robots' paths (x, y) in m, with the references dashed and every start marked."""
+    series = []
+    for reference in _distinct(group.cases, "q_r", REFERENCE_LABEL):
+        style = _reference_style(reference.case, reference.label)
+        q_r = reference.values
+        series.append(Series(Kind.PATH, q_r[:, 0], q_r[:, 1], label=reference.label, **style))
+        start = {"colour": style["colour"], "marker": Marker.SQUARE, **START}
+        series.append(Series(Kind.MARKER, q_r[:1, 0], q_r[:1, 1], **start))
+    for case in group.cases:
+        q = case.signals["q"]
+        style = _control_style(case)
+        series.append(
+            Series(Kind.PATH, q[:, 0], q[:, 1], label=Text.plain(control_name(case)), **style)
+        )
+        start = {"colour": style["colour"], "marker": Marker.CIRCLE, **START}
+        series.append(Series(Kind.MARKER, q[:1, 0], q[:1, 1], **start))
+    panel = Panel(
+        tuple(series),
+        axis_label("q", 1),
+        x_label=axis_label("q", 0),
+        equal_aspect=True,
+    )
+    return FigureSpec(f"Trajectory tracking: {group.title}", (panel,), shared_time=False)
+
+
+def _rows_spec(
+    title: str,
+    cases: Sequence[CaseData],
+    rows: Sequence[str],
+    references: dict[str, str] | None = None,
+) -> FigureSpec:
+    """Each row a signal, each column one of its two components; the cases overlaid.
+
+    references: row signal -> the signal drawn dashed black with it (e.g. v -> v_ref).
+    """
+    panels = []
+    for name in rows:
+        reference = (references or {}).get(name)
+        shared = _distinct(cases, reference, REFERENCE_LABEL) if reference else []
+        for k in range(2):
+            series = [
+                Series(
+                    Kind.LINE,
+                    ref.case.time,
+                    ref.values[:, k],
+                    label=ref.label,
+                    **_reference_style(ref.case, ref.label),
+                )
+                for ref in shared
+            ]
+            own, y_range = _case_series(cases, name, k)
+            panels.append(Panel(tuple(series + own), axis_label(name, k), y_range=y_range))
+    return FigureSpec(title, tuple(panels), cols=2)
+
+
+def _torques_spec(group: Group) -> FigureSpec:
+    """Torques over the whole run, and again without the start, whose peak hides the rest."""
+    spec = _rows_spec(f"Control torques: {group.title}", group.cases, ["tau", "tau"])
+    shown = [c for c in group.cases if c.status == Status.OK] or list(group.cases)
+    start = min(float(c.time[0]) for c in shown)
+    after = start + ZOOM_AFTER * (max(float(c.time[-1]) for c in shown) - start)
+    zoomed = tuple(
+        replace(
+            panel,
+            y_range=fit_range(
+                np.concatenate([c.signals["tau"][c.time >= after, k] for c in shown])
+            )
+            or panel.y_range,
+            note=f"t ≥ {after:.3g} s, y zoomed",
+        )
+        for k, panel in enumerate(spec.panels[2:])
+    )
+    return replace(spec, panels=spec.panels[:2] + zoomed)
+
+
+def _zero_line() -> Series:
+    """The zero an error tends to, dashed black under the lines."""
+    return Series(
+        Kind.HLINE, None, np.array(0.0), REFERENCE_COLOUR, dash=Dash.DASHED, width=REFERENCE_WIDTH
+    )
+
+
+def _errors_spec(group: Group) -> FigureSpec:
+    """e_x, e_y, e_theta: one signal of three components, drawn as three rows."""
+    panels = []
+    for k in range(3):
+        own, y_range = _case_series(group.cases, "e", k)
+        panels.append(Panel((_zero_line(), *own), axis_label("e", k), y_range=y_range))
+    return FigureSpec(f"Posture errors: {group.title}", tuple(panels))
+
+
+def _disturbances_spec(group: Group, tnc: CaseData | None) -> FigureSpec:
+    """d_v (80) and tau_p (81) of every case; P_hat_s (65) of TNC against its tau_p."""
+    d_v = _distinct(group.cases, "d_v", D_V_LABEL)
+    rows: list[list[Panel]] = [[], [], []]
+    for k in range(2):
+        series = tuple(
+            Series(
+                Kind.LINE,
+                shared.case.time,
+                shared.values[:, k],
+                REFERENCE_COLOUR
+                if shared.label == D_V_LABEL
+                else LAW[shared.case.attrs["torque"]].colour,
+                label=shared.label,
+            )
+            for shared in d_v
+        )
+        rows[0].append(Panel(series, axis_label("d_v", k)))
+        own, y_range = _case_series(group.cases, "tau_p", k)
+        rows[1].append(Panel(tuple(own), axis_label("tau_p", k), y_range=y_range))
+        if tnc is not None:
+            law = LAW[tnc.attrs["torque"]]
+            label = Text(rf"$\tau_p$ of {law.label} (81)", f"τ_p of {law.label} (81)")
+            friction = Series(
+                Kind.LINE,
+                tnc.time,
+                tnc.signals["tau_p"][:, k],
+                label=label,
+                **_reference_style(tnc, REFERENCE_LABEL),
+            )
+            own, y_range = _case_series([tnc], "P_hat_s", k)
+            rows[2].append(Panel((friction, *own), axis_label("P_hat_s", k), y_range=y_range))
+    panels = tuple(panel for row in rows for panel in row)
+    return FigureSpec(f"Disturbances (80), (81): {group.title}", panels, cols=2)
+
+
+def _inertia_spec(group: Group, estimators: Sequence[CaseData]) -> FigureSpec:
+    """H_hat11, H_hat22 of NNC and TNC against the true m and I of (82), dashed."""
+    true_values: list[tuple[float, float]] = []
+    for case in estimators:
+        pair = true_inertia(case)
+        if pair not in true_values:
+            true_values.append(pair)
+    panels = []
+    for k in range(2):
+        lines = [
+            Series(
+                Kind.HLINE,
+                None,
+                np.array(pair[k]),
+                label=Text.plain("true value" + (f" {n + 1}" if n else "")),
+                **_reference_style(estimators[0], REFERENCE_LABEL),
+            )
+            for n, pair in enumerate(true_values)
+        ]
+        own, y_range = _case_series(estimators, "H_hat", k)
+        panels.append(Panel((*lines, *own), axis_label("H_hat", k), y_range=y_range))
+    return FigureSpec(f"Inertia estimates Ĥ (62): {group.title}", tuple(panels), cols=2)
 
 
 def _plan_xy(roles: _GroupRoles) -> PlannedFigure:
@@ -161,14 +395,14 @@ def _plan_xy(roles: _GroupRoles) -> PlannedFigure:
         f"Trajectory of {roles.controls} in the plane, with the reference (21) dashed; the "
         "squares mark the reference start, the dots the robot starts."
     )
-    return _planned_figure(roles.group, "xy", "Trajectory", what, partial(draw_xy, roles.group))
+    return _planned_figure(roles.group, "xy", "Trajectory", what, partial(_xy_spec, roles.group))
 
 
 def _plan_errors(roles: _GroupRoles) -> PlannedFigure:
     """The posture errors e."""
     what = f"Posture errors e_x, e_y, e_θ (inertial frame) of {roles.controls}."
-    draw = partial(draw_errors, roles.group)
-    return _planned_figure(roles.group, "errors", "Posture errors", what, draw)
+    spec = partial(_errors_spec, roles.group)
+    return _planned_figure(roles.group, "errors", "Posture errors", what, spec)
 
 
 def _plan_torques(roles: _GroupRoles) -> PlannedFigure:
@@ -177,8 +411,8 @@ def _plan_torques(roles: _GroupRoles) -> PlannedFigure:
         f"Control torques τ̄ of {roles.controls}; bottom: the same without the first "
         f"{ZOOM_AFTER:.0%} of the run, whose peak hides the rest."
     )
-    draw = partial(draw_torques, roles.group)
-    return _planned_figure(roles.group, "torques", "Control torques", what, draw)
+    spec = partial(_torques_spec, roles.group)
+    return _planned_figure(roles.group, "torques", "Control torques", what, spec)
 
 
 def _plan_ec(roles: _GroupRoles) -> list[PlannedFigure]:
@@ -190,13 +424,13 @@ def _plan_ec(roles: _GroupRoles) -> list[PlannedFigure]:
             f"Auxiliary velocity tracking errors e_c (60) of {name} and the KNC neural output "
             "P̂_v(σ*) (52); P̂_v is zero throughout without the neural term."
         )
-        draw = partial(
-            draw_rows, f"e_c and P̂_v of {name}{roles.where}", [case], ["e_c", "P_hat_v"]
+        spec = partial(
+            _rows_spec, f"e_c and P̂_v of {name}{roles.where}", [case], ["e_c", "P_hat_v"]
         )
         fig_id = f"fig-ec-{roles.group.id}-{torque}"
         title = f"e_c and P̂_v, {name}"
         figures.append(
-            _planned_figure(roles.group, f"ec-{torque}", title, what, draw, [case], fig_id)
+            _planned_figure(roles.group, f"ec-{torque}", title, what, spec, [case], fig_id)
         )
     return figures
 
@@ -209,9 +443,9 @@ def _plan_s(roles: _GroupRoles) -> list[PlannedFigure]:
         f"Filtered tracking errors s (61) of {control_name(roles.tnc)}, the only control that "
         "has them."
     )
-    draw = partial(draw_rows, f"Filtered tracking errors s{roles.where}", [roles.tnc], ["s"])
+    spec = partial(_rows_spec, f"Filtered tracking errors s{roles.where}", [roles.tnc], ["s"])
     return [
-        _planned_figure(roles.group, "s", "Filtered tracking errors s", what, draw, [roles.tnc])
+        _planned_figure(roles.group, "s", "Filtered tracking errors s", what, spec, [roles.tnc])
     ]
 
 
@@ -219,16 +453,16 @@ def _plan_sigma(roles: _GroupRoles) -> PlannedFigure:
     """The sliding surfaces σ and σ̇."""
     what = f"Sliding surfaces σ (26) and their derivatives σ̇ of {roles.controls}."
     rows = ["sigma", "sigma_dot"]
-    draw = partial(draw_rows, f"Sliding surfaces{roles.where}", roles.group.cases, rows)
-    return _planned_figure(roles.group, "sigma", "Sliding surfaces σ, σ̇", what, draw)
+    spec = partial(_rows_spec, f"Sliding surfaces{roles.where}", roles.group.cases, rows)
+    return _planned_figure(roles.group, "sigma", "Sliding surfaces σ, σ̇", what, spec)
 
 
 def _plan_sigma_star(roles: _GroupRoles) -> PlannedFigure:
     """The new sliding surfaces σ* and σ̇*."""
     what = f"New sliding surfaces σ* (46) and their derivatives σ̇* of {roles.controls}."
     rows = ["sigma_star", "sigma_star_dot"]
-    draw = partial(draw_rows, f"New sliding surfaces{roles.where}", roles.group.cases, rows)
-    return _planned_figure(roles.group, "sigma-star", "New sliding surfaces σ*, σ̇*", what, draw)
+    spec = partial(_rows_spec, f"New sliding surfaces{roles.where}", roles.group.cases, rows)
+    return _planned_figure(roles.group, "sigma-star", "New sliding surfaces σ*, σ̇*", what, spec)
 
 
 def _plan_disturbances(roles: _GroupRoles) -> PlannedFigure:
@@ -244,8 +478,8 @@ def _plan_disturbances(roles: _GroupRoles) -> PlannedFigure:
         "Top: the kinematic disturbance d_v (80); middle: the Coulomb friction τ_p (81) of "
         f"{roles.controls}{robust}. Both disturbances are zero in the nominal scenario."
     )
-    draw = partial(draw_disturbances, roles.group, roles.tnc)
-    return _planned_figure(roles.group, "disturbances", "Disturbances and P̂_s", what, draw)
+    spec = partial(_disturbances_spec, roles.group, roles.tnc)
+    return _planned_figure(roles.group, "disturbances", "Disturbances and P̂_s", what, spec)
 
 
 def _plan_velocities(roles: _GroupRoles) -> PlannedFigure:
@@ -254,14 +488,14 @@ def _plan_velocities(roles: _GroupRoles) -> PlannedFigure:
         f"Measured velocities v (top) and KNC commands v_c (52) (bottom) of {roles.controls}, "
         "with the reference velocities v_ref (21) dashed."
     )
-    draw = partial(
-        draw_rows,
+    spec = partial(
+        _rows_spec,
         f"Velocities{roles.where}",
         roles.group.cases,
         ["v", "v_c"],
         {"v": "v_ref", "v_c": "v_ref"},
     )
-    return _planned_figure(roles.group, "velocities", "Velocities v, v_c, v_ref", what, draw)
+    return _planned_figure(roles.group, "velocities", "Velocities v, v_c, v_ref", what, spec)
 
 
 def _plan_inertia(roles: _GroupRoles) -> list[PlannedFigure]:
@@ -272,9 +506,9 @@ def _plan_inertia(roles: _GroupRoles) -> list[PlannedFigure]:
         f"Estimates Ĥ11, Ĥ22 of the inertia matrix (62) by {_control_names(roles.estimators)}, "
         f"with the true m and I (82) dashed. {ctc_model(roles.group.cases)}"
     ).rstrip()
-    draw = partial(draw_inertia, roles.group, roles.estimators)
+    spec = partial(_inertia_spec, roles.group, roles.estimators)
     title = "Inertia estimates Ĥ"
-    return [_planned_figure(roles.group, "inertia", title, what, draw, roles.estimators)]
+    return [_planned_figure(roles.group, "inertia", title, what, spec, roles.estimators)]
 
 
 def ctc_model(cases: Sequence[CaseData]) -> str:

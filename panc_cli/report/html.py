@@ -1,24 +1,26 @@
-"""The HTML report: one self-contained file (inline SVG figures and CSS, no script).
+"""The HTML report: one self-contained file (CSS, BokehJS and the figures inline).
 
-Nothing in the page refers outside it: the only links are to its own anchors. Each
-figure is a `<figure id="fig-...">` holding its SVG; the SVG's internal ids are
-prefixed with the figure id, so that the ids of the whole page stay unique.
+Nothing in the page refers outside it: the only links are to its own anchors, and
+BokehJS is written into it. Each figure is a `<figure id="fig-...">` holding its title,
+its legend (buttons that hide and show series), a grid of panels that Bokeh draws from
+the JSON items of one `<script type="application/json">` block (`bokeh.panel_items`),
+and its caption. Tables, claims and provenance are plain HTML.
 """
 
 from __future__ import annotations
 
-import io
-import re
+import json
 from collections.abc import Sequence
 from html import escape
 from pathlib import Path
-
-from matplotlib.figure import Figure
+from typing import Any, NamedTuple
 
 from panc_cli.claims import NOT_APPLICABLE, NOT_REPRODUCED, REPRODUCED
 from panc_cli.number import number
+from panc_cli.report.bokeh import DrawnFigure, bokeh_js, legend_tag, readout_id, render
 from panc_cli.report.figures import Plan, PlannedFigure
 from panc_cli.report.groups import Group
+from panc_cli.report.spec import FigureSpec, LegendEntry
 from panc_cli.report.tables import (
     CLAIM_DETAIL_HEAD,
     CLAIMS_HEADING,
@@ -54,9 +56,18 @@ body{font:15px/1.5 system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;color:#1
   max-width:64rem;margin:0 auto;padding:0 1rem 3rem}
 h1{font-size:1.6rem;margin:1.5rem 0 .3rem}h2{margin-top:2.5rem;border-bottom:1px solid #ccc}
 h3{margin-top:2rem}
-figure{margin:1.2rem 0 2rem;break-inside:avoid;page-break-inside:avoid}
-figure svg{display:block;width:100%;height:auto}
-figcaption{font-size:.9rem;color:#333}figcaption b{color:#000}
+figure{margin:1.2rem 0 2rem;break-inside:avoid;page-break-inside:avoid;
+  content-visibility:auto;contain-intrinsic-size:auto 40rem}
+.readout{font-size:.78rem;color:#555;min-height:2.4em;overflow-wrap:anywhere}
+.ftitle{font-weight:600;text-align:center;margin-bottom:.2rem}
+.legend{display:flex;flex-wrap:wrap;justify-content:center;gap:.1rem .4rem;margin:0 0 .3rem}
+.legend button{font:inherit;font-size:.8rem;background:none;border:1px solid transparent;
+  border-radius:3px;padding:0 .3rem;cursor:pointer;color:inherit}
+.legend button:hover{border-color:#bbb}.legend button[aria-pressed=false]{opacity:.4}
+.swatch{display:inline-block;width:1.6em;vertical-align:middle;margin-right:.3em}
+.panels{display:grid;grid-template-columns:repeat(var(--cols),minmax(0,1fr));gap:.2rem .6rem}
+.panel{min-width:0}
+figcaption{font-size:.9rem;color:#333;margin-top:.3rem}figcaption b{color:#000}
 .scroll{overflow-x:auto;max-width:100%}
 table{border-collapse:collapse;font-size:.82rem;margin:.5rem 0 1rem}
 th,td{padding:.2rem .5rem;border-bottom:1px solid #e2e2e2;vertical-align:top;text-align:left}
@@ -77,6 +88,8 @@ dl.prov{display:grid;grid-template-columns:fit-content(40%) 1fr;gap:.1rem 1rem;f
 dl.prov dt{font-weight:600}dl.prov dd{margin:0;overflow-wrap:anywhere}
 pre{background:#f6f6f6;padding:.6rem;overflow-x:auto;font-size:.8rem}
 nav ul{columns:2 16rem;font-size:.9rem}
+@media (max-width:640px){.panels{grid-template-columns:minmax(0,1fr)}
+  body{padding:0 .5rem 2rem}}
 @media print{
   body{max-width:none;font-size:10pt;padding:0}
   nav{display:none}a{color:inherit;text-decoration:none}
@@ -91,20 +104,94 @@ _OUTCOME_CLASS = {
     NOT_REPRODUCED: "not-reproduced",
     NOT_APPLICABLE: "not-applicable",
 }
-_ID = re.compile(r'\bid="([^"]+)"')
+# The page's own script. BokehJS draws each figure's document into its panels' places,
+# one figure at a time (some 0.2 s each): those near the view first, then the others in
+# turn; `pancReady` is a promise that every figure is drawn. The legends' buttons hide
+# and show the series tagged with their entry.
+PAGE_SCRIPT = """
+(function () {
+  const figures = JSON.parse(document.getElementById("panc-figures").textContent);
+  const plots = {};
+  const pending = new Map(figures.items.map(function (item) { return [item.fig, item]; }));
+  let drawn = Promise.resolve();
+  function draw(fig) {
+    const item = pending.get(fig);
+    if (item === undefined) return drawn;
+    pending.delete(fig);
+    const where = [{docid: fig, roots: item.roots, root_ids: Object.keys(item.roots)}];
+    drawn = drawn.then(function () {
+      return Bokeh.embed.embed_items({[fig]: figures.docs[fig]}, where);
+    }).then(function (managers) {
+      plots[fig] = managers[0].roots.map(function (view) { return view.model; });
+    });
+    return drawn;
+  }
+  const near = new IntersectionObserver(function (entries) {
+    for (const entry of entries) {
+      if (entry.isIntersecting) { near.unobserve(entry.target); draw(entry.target.id); }
+    }
+  }, {rootMargin: "100% 0px"});
+  for (const item of figures.items) near.observe(document.getElementById(item.fig));
+  window.pancPlots = plots;
+  window.pancReady = (async function () {
+    await new Promise(function (done) { setTimeout(done, 0); });
+    while (pending.size) await draw(pending.keys().next().value);
+    await drawn;
+  })();
+  document.addEventListener("click", function (event) {
+    const button = event.target.closest("button[data-series]");
+    if (!button) return;
+    const shown = button.getAttribute("aria-pressed") !== "true";
+    button.setAttribute("aria-pressed", String(shown));
+    for (const plot of plots[button.dataset.figure] || []) {
+      for (const r of plot.renderers) {
+        if (r.tags.includes(button.dataset.series)) r.visible = shown;
+      }
+    }
+  });
+})();
+"""
 
 
-def figure_svg(figure: Figure, fig_id: str) -> str:
-    """The figure as an inline `<svg>` element, its internal ids prefixed by `fig_id`."""
-    buffer = io.StringIO()
-    figure.savefig(buffer, format="svg", metadata={"Date": None, "Type": None})
-    text = buffer.getvalue()
-    text = text[text.index("<svg") :]  # the XML prolog and DOCTYPE have no place inline
-    text = text.replace('xmlns:xlink="http://www.w3.org/1999/xlink" ', "")
-    text = text.replace('xlink:href="#', 'href="#')
-    text = _ID.sub(lambda m: f'id="{fig_id}-{m.group(1)}"', text)
-    text = text.replace('href="#', f'href="#{fig_id}-').replace("url(#", f"url(#{fig_id}-")
-    return text.replace("<svg ", f'<svg role="img" aria-labelledby="{fig_id}-caption" ', 1)
+class PageFigure(NamedTuple):
+    """A figure as the page draws it: its title, legend, panels a row, and its Bokeh
+    document (`bokeh.render`)."""
+
+    title: str
+    legend: list[LegendEntry]
+    cols: int
+    drawn: DrawnFigure
+
+
+def page_figure(planned: PlannedFigure, spec: FigureSpec) -> PageFigure:
+    """`spec` drawn by Bokeh for the page."""
+    return PageFigure(spec.title, spec.legend_entries(), spec.cols, render(spec, planned.id))
+
+
+def _script_json(value: Any) -> str:
+    """JSON for a `<script type="application/json">` block: no `<`, `>` or `&` in it, so
+    that no string from a results file can end the block or open a tag."""
+    text = json.dumps(value, ensure_ascii=False, separators=(",", ":"))
+    return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
+
+
+def _figures_script(figures: dict[str, PageFigure]) -> str:
+    """BokehJS, every figure's document and where its panels go, and PAGE_SCRIPT."""
+    data = {
+        "docs": {fig_id: figure.drawn.doc for fig_id, figure in figures.items()},
+        "items": [
+            {
+                "fig": fig_id,
+                "roots": {root: f"{fig_id}-p{n}" for n, root in enumerate(figure.drawn.roots)},
+            }
+            for fig_id, figure in figures.items()
+        ],
+    }
+    return (
+        f"<script>{bokeh_js()}</script>"
+        f'<script type="application/json" id="panc-figures">{_script_json(data)}</script>'
+        f"<script>{PAGE_SCRIPT}</script>"
+    )
 
 
 def _cell(text: str, cls: str = "") -> str:
@@ -278,7 +365,7 @@ def _table(head: Sequence[str], rows: Sequence[Sequence[str]], numeric: Sequence
     )
 
 
-def _study_html(study: Study, plan: Plan, svgs: dict[str, str]) -> str:
+def _study_html(study: Study, plan: Plan, figures: dict[str, PageFigure]) -> str:
     """The study over all its worlds: its definition, the shares of worlds ok and within
     WITHIN, the figures of group GROUP, and the worst worlds with their commands."""
     points = "".join(f"<li>{escape(point_label(study, p))}</li>" for p in range(len(study.points)))
@@ -289,7 +376,7 @@ def _study_html(study: Study, plan: Plan, svgs: dict[str, str]) -> str:
         f"<td>{escape(w.values)}</td><td><code>{escape(w.command)}</code></td></tr>"
         for w in worst
     )
-    figures = "".join(_figure_html(f, svgs[f.id]) for f in plan.figures if f.group == GROUP)
+    drawn = "".join(_figure_html(f, figures[f.id]) for f in plan.figures if f.group == GROUP)
     return (
         "<p>Every world of the study, read from its table (one row per case: metrics, no "
         "signal). The figures further down are those of one world, when its cases kept "
@@ -303,7 +390,7 @@ def _study_html(study: Study, plan: Plan, svgs: dict[str, str]) -> str:
         f"the share that ended ok with the tail position error rms_e_pos_tail at most "
         f"{WITHIN:g} m.</p>"
         + _table(SHARE_HEAD, share_rows(study), (2, 3, 4))
-        + figures
+        + drawn
         + f"<h3>The {WORST} worst worlds</h3>"
         '<p class="note">By the largest rms_e_pos_tail of their cases, those with a case that '
         "did not end ok first. The command runs one world again alone, with every signal "
@@ -345,32 +432,54 @@ def _metrics_html(report: Report) -> str:
     )
 
 
-def _figure_html(planned: PlannedFigure, svg: str) -> str:
-    """A `<figure>` of its inline SVG and its caption (which the SVG is labelled by)."""
+def _legend_html(fig_id: str, legend: Sequence[LegendEntry]) -> str:
+    """The legend: a button per entry that hides and shows its series, with a swatch of
+    its line's colour and dash."""
+    buttons = "".join(
+        f'<button type="button" aria-pressed="true" data-figure="{fig_id}" '
+        f'data-series="{escape(legend_tag(fig_id, n))}">'
+        f'<span class="swatch" style="border-top:{max(entry.width, 1.5):.1f}px '
+        f'{entry.dash.value} {escape(entry.colour)}"></span>{escape(entry.label.text)}</button>'
+        for n, entry in enumerate(legend)
+    )
+    return f'<div class="legend" role="group" aria-label="series">{buttons}</div>'
+
+
+def _figure_html(planned: PlannedFigure, figure: PageFigure) -> str:
+    """A `<figure>`: its title, legend, panels (drawn by the page's script) and caption."""
     fig_id = escape(planned.id)  # safe already (`groups.safe_id`), escaped as all text is
+    panels = "".join(
+        f'<div class="panel" id="{fig_id}-p{n}" style="height:{figure.drawn.height}px"></div>'
+        for n in range(len(figure.drawn.roots))
+    )
     return (
-        f'<figure id="{fig_id}">{svg}'
+        f'<figure id="{fig_id}" role="group" aria-labelledby="{fig_id}-caption">'
+        f'<div class="ftitle">{escape(figure.title)}</div>'
+        + _legend_html(fig_id, figure.legend)
+        + f'<div class="readout" id="{escape(readout_id(planned.id))}" aria-live="off">'
+        "Point at a panel to read its values.</div>"
+        f'<div class="panels" style="--cols:{figure.cols}">{panels}</div>'
         f'<figcaption id="{fig_id}-caption"><b>{escape(planned.title)}</b> '
         f"({fig_id}). {escape(planned.caption)}</figcaption></figure>"
     )
 
 
-def _group_figures_html(group: Group, plan: Plan, svgs: dict[str, str]) -> list[str]:
+def _group_figures_html(group: Group, plan: Plan, figures: dict[str, PageFigure]) -> list[str]:
     """The lines of a group's `<section>`: its title, what it omits, its figures."""
     lines = [f'<section id="group-{escape(group.id)}"><h3>{escape(group.title)}</h3>']
     omitted = plan.omitted.get(group.id, [])
     if omitted:
         lines.append(f'<p class="note">Omitted: {escape("; ".join(omitted))}.</p>')
-    lines += [_figure_html(f, svgs[f.id]) for f in plan.figures if f.group == group.id]
+    lines += [_figure_html(f, figures[f.id]) for f in plan.figures if f.group == group.id]
     lines.append("</section>")
     return lines
 
 
-def _figures_section(report: Report, plan: Plan, svgs: dict[str, str]) -> str:
+def _figures_section(report: Report, plan: Plan, figures: dict[str, PageFigure]) -> str:
     """The figures, a section per group, a figure per line."""
     lines = ['<section id="figures"><h2>Figures</h2>']
     for group in report.groups:
-        lines += _group_figures_html(group, plan, svgs)
+        lines += _group_figures_html(group, plan, figures)
     lines.append("</section>")
     return "\n".join(lines)
 
@@ -388,8 +497,8 @@ def _provenance_html(report: Report) -> str:
     )
 
 
-def render_html(report: Report, plan: Plan, svgs: dict[str, str]) -> str:
-    """The whole page; svgs: figure id -> its inline SVG (`figure_svg`)."""
+def render_html(report: Report, plan: Plan, figures: dict[str, PageFigure]) -> str:
+    """The whole page; figures: figure id -> the figure drawn for it (`page_figure`)."""
     title = f"panc report: {report.run_id}"
     parts = [
         _head(title),
@@ -398,20 +507,21 @@ def render_html(report: Report, plan: Plan, svgs: dict[str, str]) -> str:
         *_warnings(report),
         _nav(report),
         *(
-            [_section("study", "Study: every world", _study_html(report.study, plan, svgs))]
+            [_section("study", "Study: every world", _study_html(report.study, plan, figures))]
             if report.study is not None
             else []
         ),
         _section("claims", "Claims", _claims_html(report)),
         _section("metrics", "Metrics", _metrics_html(report)),
-        _figures_section(report, plan, svgs),
+        _figures_section(report, plan, figures),
         _section("cases", "Cases", _cases_table(report)),
         _section("provenance", "Provenance", _provenance_html(report)),
+        _figures_script(figures),
         "</body></html>\n",
     ]
     return "\n".join(parts)
 
 
-def write_html(report: Report, plan: Plan, svgs: dict[str, str], path: Path) -> None:
+def write_html(report: Report, plan: Plan, figures: dict[str, PageFigure], path: Path) -> None:
     """Write the page (`render_html`) to `path`, UTF-8."""
-    path.write_text(render_html(report, plan, svgs), encoding="utf-8")
+    path.write_text(render_html(report, plan, figures), encoding="utf-8")

@@ -1,27 +1,36 @@
 """`panc plot`: one signal of one or more cases of a run against time, as PNG or SVG.
 
 Reads the signal of each case through `panc_cli.api` (one dataset a case, nothing
-else) and draws it with the report's figure code (`mpl.draw_signal`): the same
-colours per control, the same thinning for drawing. Nothing here imports the engine.
+else) and draws it as the report draws its figures (`signal_spec`, `mpl.render`): the
+same colours per control, the same thinning for drawing. Nothing here imports the
+engine.
 """
 
 from __future__ import annotations
 
 import io
+from collections import Counter
 from collections.abc import Sequence
 from fnmatch import fnmatchcase
 from pathlib import Path
 
+import numpy as np
+
 from panc_cli.api import Run, unknown
+from panc_cli.laws import LAW
 from panc_cli.record import CaseData
 from panc_cli.report.groups import safe_id
-from panc_cli.report.mpl import draw_signal, drawing
+from panc_cli.report.mpl import drawing, render
+from panc_cli.report.spec import Dash, FigureSpec, Kind, Panel, Series, Text, axis_label, fit_range
 from panc_cli.signals import BY_NAME
+from panc_cli.status import Status
 from panc_cli.store import ResultsError
 from panc_cli.study.world import world_case_id
 
 SUFFIXES = (".png", ".svg")
 PNG_DPI = 150  # a FIG_SIZE figure is then 1200 x 750 pixels
+# The dash patterns of the cases of one control, in turn.
+OVERLAY_DASHES = (Dash.SOLID, Dash.DASHED, Dash.DASHDOT, Dash.DOTTED)
 
 
 def default_path(run_id: str, cases: Sequence[str], signal: str, world: str | None = None) -> Path:
@@ -78,6 +87,37 @@ def _cases(run: Run, globs: Sequence[str], signal: str, world: str | None) -> li
     return found
 
 
+def signal_spec(title: str, cases: Sequence[CaseData], name: str) -> FigureSpec:
+    """Signal `name` (N, components) of each case against time, a panel per component.
+
+    Each case in its control's colour (its law's); cases of the same control are told apart
+    by the dash pattern (OVERLAY_DASHES) and the legend, which names each case. When some
+    cases ended ok and some did not, the y ranges are those of the ones that did.
+    """
+    components = cases[0].signals[name].shape[1]
+    series: list[list[Series]] = [[] for _ in range(components)]
+    of_control: Counter[str] = Counter()
+    for case in cases:
+        torque = case.attrs["torque"]
+        dash = OVERLAY_DASHES[of_control[torque] % len(OVERLAY_DASHES)]
+        of_control[torque] += 1
+        label = Text.plain(
+            case.case_id if case.status == Status.OK else f"{case.case_id}, {case.status}"
+        )
+        for k in range(components):
+            values = case.signals[name][:, k]
+            colour = LAW[torque].colour
+            series[k].append(Series(Kind.LINE, case.time, values, colour, label, dash))
+    ok = [c.signals[name] for c in cases if c.status == Status.OK]
+    panels = []
+    for k in range(components):
+        y_range = None
+        if ok and len(ok) < len(cases):
+            y_range = fit_range(np.concatenate([values[:, k] for values in ok]))
+        panels.append(Panel(tuple(series[k]), axis_label(name, k), y_range=y_range))
+    return FigureSpec(title, tuple(panels))
+
+
 def render_signal(
     run: Run, globs: Sequence[str], signal: str, suffix: str, world: str | None = None
 ) -> bytes:
@@ -95,7 +135,7 @@ def render_signal(
     title = f"{BY_NAME[signal].long_name} ({signal}): {where}"
     buffer = io.BytesIO()
     with drawing():
-        figure = draw_signal(title, cases, signal)
+        figure = render(signal_spec(title, cases, signal))
         if suffix == ".svg":
             figure.savefig(buffer, format="svg", metadata={"Date": None})
         else:

@@ -23,7 +23,7 @@ from multiprocessing import get_all_start_methods, get_context
 
 from panc_cli.report.figures import Plan
 from panc_cli.report.html import figure_svg
-from panc_cli.report.mpl import drawing
+from panc_cli.report.mpl import drawing, render
 
 FORK = "fork" in get_all_start_methods()
 _PR_SET_PDEATHSIG = 1  # prctl(2), linux/prctl.h
@@ -46,7 +46,7 @@ def svg(index: int) -> tuple[str, str]:
     """(figure id, inline SVG) of the figure at `index` of the plan."""
     planned = _PLAN["plan"].figures[index]
     with drawing():
-        return planned.id, figure_svg(planned.draw(), planned.id)
+        return planned.id, figure_svg(render(planned.spec()), planned.id)
 
 
 @contextmanager

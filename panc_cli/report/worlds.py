@@ -16,18 +16,22 @@ from functools import partial
 from typing import Any
 
 import numpy as np
-from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.colors import LogNorm
-from matplotlib.figure import Figure
-from matplotlib.lines import Line2D
 
 from panc_cli.api import QueryError, Run
 from panc_cli.claims import ClaimSummary
 from panc_cli.laws import LAW, LAWS
 from panc_cli.metrics import METRIC_UNITS
 from panc_cli.report.figures import PlannedFigure
-from panc_cli.report.mpl import FIG_SIZE, figure_legend, figure_title, place, plain
+from panc_cli.report.spec import (
+    ColourScale,
+    FigureSpec,
+    Kind,
+    LegendEntry,
+    Marker,
+    Panel,
+    Series,
+    Text,
+)
 from panc_cli.status import Status
 from panc_cli.study.world import point_id
 from panc_cli.vocabulary import knc_variant
@@ -244,43 +248,28 @@ def _torque(study: Study, case: str) -> str:
     return str(study.table["torque"][np.argmax(study.table["case"] == case)])
 
 
-def _figure(count: int) -> tuple[Figure, list[Axes]]:
-    """A FIG_SIZE figure of `count` axes, two or three a row, each its own x axis."""
-    cols = 1 if count == 1 else 2 if count <= 4 else 3
-    rows = -(-count // cols)
-    figure = Figure(figsize=FIG_SIZE)
-    FigureCanvasAgg(figure)
-    axes = list(figure.subplots(rows, cols, squeeze=False).ravel())
-    for ax in axes[count:]:
-        ax.set_visible(False)
-    return figure, axes[:count]
+def _cols(count: int) -> int:
+    """Panels a row for `count` panels: one, two up to four, else three."""
+    return 1 if count == 1 else 2 if count <= 4 else 3
 
 
-def _legend(figure: Figure, torques: Sequence[str]) -> None:
-    """One legend of the controls' colours, under the title."""
-    figure_legend(
-        figure,
-        {LAW[t].title: Line2D([], [], color=LAW[t].colour, linewidth=3) for t in torques},
-    )
+def _legend(torques: Sequence[str]) -> tuple[LegendEntry, ...]:
+    """A legend of the controls' colours."""
+    return tuple(LegendEntry(Text.plain(LAW[t].title), LAW[t].colour, width=3.0) for t in torques)
 
 
-def _lay_out(figure: Figure, gap: float) -> None:
-    """The report's layout (`place`), `gap` in between rows of axes (in axis heights)."""
-    place(figure)
-    figure.subplots_adjust(hspace=gap)
-
-
-def _draw_spread(study: Study, metric: str, words: str) -> Figure:
-    """Per (scenario, KNC) group an axes; per sweep point and case, the metric's quantiles
-    over the worlds: 5-95 % thin, 25-75 % thick, the median a dot."""
+def _spread_spec(study: Study, metric: str, words: str) -> FigureSpec:
+    """Per (scenario, KNC) group a panel; per sweep point and case, the metric's quantiles
+    over the worlds: 5-95 % thin, 25-75 % thick, the median a tick."""
     groups = _groups(study)
-    figure, axes = _figure(len(groups))
     values = study.table[metric]
     finite = values[np.isfinite(values)]
     log = bool(len(finite)) and finite.min() > 0 and finite.max() > LOG_RANGE * finite.min()
     points = len(study.points)
     torques = []
-    for ax, (title, cases) in zip(axes, groups):
+    panels = []
+    for title, cases in groups:
+        series = []
         for k, case in enumerate(cases):
             torque = _torque(study, case)
             torques.append(torque)
@@ -293,61 +282,91 @@ def _draw_spread(study: Study, metric: str, words: str) -> Figure:
                     q.append(np.quantile(here, QUANTILES))
             if not q:
                 continue
-            quantiles = np.array(q)
+            at, quantiles = np.array(x), np.array(q)
             colour = LAW[torque].colour
-            ax.vlines(x, quantiles[:, 0], quantiles[:, 4], color=colour, linewidth=0.8)
-            ax.vlines(x, quantiles[:, 1], quantiles[:, 3], color=colour, linewidth=3.0)
-            ax.plot(x, quantiles[:, 2], "_", color="black", markersize=5, markeredgewidth=1.2)
-        ax.set_title(plain(title), fontsize=8, pad=3)
-        ax.set_xticks(range(points), [point_id(p) for p in range(points)])
-        ax.set_xlim(-0.6, points - 0.4)
-        if log:
-            ax.set_yscale("log")
-        ax.set_ylabel(f"{metric} ({METRIC_UNITS[metric]})")
-    figure_title(figure, f"{words[0].upper()}{words[1:]} over the worlds: {study.run_id}")
-    _legend(figure, list(dict.fromkeys(torques)))
-    _lay_out(figure, 0.35)
-    return figure
+            series += [
+                Series(Kind.RANGE, at, quantiles[:, [0, 4]], colour, width=0.8),
+                Series(Kind.RANGE, at, quantiles[:, [1, 3]], colour, width=3.0),
+                Series(
+                    Kind.MARKER,
+                    at,
+                    quantiles[:, 2],
+                    "black",
+                    marker=Marker.DASH,
+                    size=5.0,
+                    width=1.2,
+                ),
+            ]
+        panels.append(
+            Panel(
+                tuple(series),
+                Text.plain(f"{metric} ({METRIC_UNITS[metric]})"),
+                x_label=Text.plain("sweep point"),
+                title=title,
+                x_range=(-0.6, points - 0.4),
+                y_log=log,
+                x_ticks=tuple(point_id(p) for p in range(points)),
+            )
+        )
+    return FigureSpec(
+        f"{words[0].upper()}{words[1:]} over the worlds: {study.run_id}",
+        tuple(panels),
+        cols=_cols(len(panels)),
+        shared_time=False,
+        legend=_legend(list(dict.fromkeys(torques))),
+    )
 
 
-def _draw_scatter(study: Study) -> Figure:
+def _scatter_spec(study: Study) -> FigureSpec:
     """The tail position error of every case against each drawn parameter, by control; a
     parameter of text or booleans (`choice: [diagonal, grid]`) as its sorted categories."""
     columns = study.drawn[:SCATTER_AXES]
-    figure, axes = _figure(len(columns))
     tail = study.table[TAIL]
     torques = [law.name for law in LAWS if np.any(study.table["torque"] == law.name)]
-    for ax, column in zip(axes, columns):
+    positive = tail[np.isfinite(tail) & (tail > 0)]
+    log = bool(len(positive)) and positive.max() > LOG_RANGE * positive.min()
+    panels = []
+    for column in columns:
         values = study.table[column]
+        ticks: tuple[str, ...] = ()
+        x_range = None
         if values.dtype.kind in "Ob":
             text = [_short(value) for value in values.tolist()]
             categories, values = np.unique(np.array(text, dtype=object), return_inverse=True)
-            ax.set_xticks(range(len(categories)), [plain(c) for c in categories.tolist()])
-            ax.set_xlim(-0.5, len(categories) - 0.5)
+            ticks = tuple(categories.tolist())
+            x_range = (-0.5, len(categories) - 0.5)
+        series = []
         for torque in torques:
             rows = (study.table["torque"] == torque) & np.isfinite(tail)
-            x, y = values[rows], tail[rows]
-            ax.scatter(
-                x, y, s=3, color=LAW[torque].colour, alpha=0.5, linewidths=0, rasterized=True
+            colour = LAW[torque].colour
+            series.append(
+                Series(Kind.SCATTER, values[rows].astype(float), tail[rows], colour, alpha=0.5)
             )
-        positive = tail[np.isfinite(tail) & (tail > 0)]
-        if len(positive) and positive.max() > LOG_RANGE * positive.min():
-            ax.set_yscale("log")
-        ax.set_xlabel(plain(column))
-        ax.set_ylabel(f"{TAIL} (m)")
-    figure_title(figure, f"Tail position error against the drawn parameters: {study.run_id}")
-    _legend(figure, torques)
-    _lay_out(figure, 0.6)
-    return figure
+        panels.append(
+            Panel(
+                tuple(series),
+                Text.plain(f"{TAIL} (m)"),
+                x_label=Text.plain(column),
+                x_range=x_range,
+                y_log=log,
+                x_ticks=ticks,
+            )
+        )
+    return FigureSpec(
+        f"Tail position error against the drawn parameters: {study.run_id}",
+        tuple(panels),
+        cols=_cols(len(panels)),
+        shared_time=False,
+        legend=_legend(torques),
+    )
 
 
-def _draw_heat_map(study: Study) -> Figure:
+def _heat_map_spec(study: Study) -> FigureSpec:
     """With two swept key paths: the median tail position error over the worlds of each
-    pair of their values, an axes per case."""
+    pair of their values, a panel per case, on one logarithmic colour scale."""
     first, second = list(study.definition["sweep"])
     rows_of = value_labels(study.definition["sweep"][first])
     cols_of = value_labels(study.definition["sweep"][second])
-    figure, axes = _figure(len(study.cases))
     tail = study.table[TAIL]
     grids = []
     for case in study.cases:
@@ -360,17 +379,27 @@ def _draw_heat_map(study: Study) -> Figure:
             grid[i, j] = np.median(here) if len(here) else np.nan
         grids.append(grid)
     finite = np.concatenate([g[np.isfinite(g) & (g > 0)] for g in grids])
-    norm = LogNorm(finite.min(), finite.max()) if len(finite) else None
-    for ax, case, grid in zip(axes, study.cases, grids):
-        image = ax.imshow(grid, norm=norm, cmap="viridis", aspect="auto", origin="lower")
-        ax.set_title(plain(case), fontsize=8)
-        ax.set_xticks(range(len(cols_of)), [plain(c) for c in cols_of], fontsize=7)
-        ax.set_yticks(range(len(rows_of)), [plain(r) for r in rows_of], fontsize=7)
-        ax.grid(False)
-    figure_title(figure, f"Median {TAIL} (m): {first} (rows) × {second} (columns)")
-    _lay_out(figure, 0.7)
-    figure.colorbar(image, ax=axes, shrink=0.8, label=f"{TAIL} (m)")
-    return figure
+    scale = None
+    if len(finite):
+        scale = ColourScale(Text.plain(f"{TAIL} (m)"), float(finite.min()), float(finite.max()))
+    panels = tuple(
+        Panel(
+            (Series(Kind.IMAGE, None, grid, "viridis"),),
+            Text.plain(first),
+            x_label=Text.plain(second),
+            title=case,
+            x_ticks=tuple(cols_of),
+            y_ticks=tuple(rows_of),
+        )
+        for case, grid in zip(study.cases, grids)
+    )
+    return FigureSpec(
+        f"Median {TAIL} (m): {first} (rows) × {second} (columns)",
+        panels,
+        cols=_cols(len(panels)),
+        shared_time=False,
+        colour_scale=scale,
+    )
 
 
 def plan_study_figures(study: Study) -> list[PlannedFigure]:
@@ -383,7 +412,7 @@ def plan_study_figures(study: Study) -> list[PlannedFigure]:
             f"Per sweep point (p0, p1, ...) and case, in its control's colour: {metric} "
             "over the worlds of the point, its 5-95 % range (thin), 25-75 % (thick) and "
             "median (dot); a case's worlds that did not give the metric are left out.",
-            partial(_draw_spread, study, metric, words),
+            partial(_spread_spec, study, metric, words),
         )
         for metric, words in SPREAD
     ]
@@ -398,7 +427,7 @@ def plan_study_figures(study: Study) -> list[PlannedFigure]:
                 f"{TAIL} of every case of every world against each drawn parameter, in its "
                 "control's colour: the parameter that matters shows as a trend."
                 + (f" {more} more drawn parameters are not shown." if more else ""),
-                partial(_draw_scatter, study),
+                partial(_scatter_spec, study),
             )
         )
     if len(study.definition["sweep"]) == 2:
@@ -409,7 +438,7 @@ def plan_study_figures(study: Study) -> list[PlannedFigure]:
                 "Median tail position error over the two swept parameters",
                 f"The median of {TAIL} over the worlds of each sweep point, a panel per case, "
                 "on one logarithmic colour scale.",
-                partial(_draw_heat_map, study),
+                partial(_heat_map_spec, study),
             )
         )
     return figures
