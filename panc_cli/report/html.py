@@ -29,11 +29,12 @@ from panc_cli.report.tables import (
     case_rows,
     claim_detail_rows,
     claims_detail_elsewhere,
+    claims_heading,
     claims_matrix,
+    claims_world_note,
     context_summary,
     metric_tables,
     provenance_rows,
-    rerun_command,
 )
 from panc_cli.report.worlds import (
     GROUP,
@@ -282,7 +283,7 @@ def _study_html(study: Study, plan: Plan, svgs: dict[str, str]) -> str:
     """The study over all its worlds: its definition, the shares of worlds ok and within
     WITHIN, the figures of group GROUP, and the worst worlds with their commands."""
     points = "".join(f"<li>{escape(point_label(study, p))}</li>" for p in range(len(study.points)))
-    worst = worst_worlds(study, rerun_command)
+    worst = worst_worlds(study)
     worst_rows = "".join(
         f"<tr><td>{escape(w.world)}</td><td>{escape(w.case)}</td>"
         f"<td class=n>{number(w.tail)}</td><td class=n>{w.not_ok}</td>"
@@ -391,6 +392,7 @@ def _provenance_html(report: Report) -> str:
 def render_html(report: Report, plan: Plan, svgs: dict[str, str]) -> str:
     """The whole page; svgs: figure id -> its inline SVG (`figure_svg`)."""
     title = f"panc report: {report.run_id}"
+    whose = f"<p>{escape(said)}</p>" if (said := claims_world_note(report)) else ""
     parts = [
         _head(title),
         f"<h1>{escape(title)}</h1>",
@@ -402,7 +404,7 @@ def render_html(report: Report, plan: Plan, svgs: dict[str, str]) -> str:
             if report.study is not None
             else []
         ),
-        _section("claims", "Claims", _claims_html(report)),
+        _section("claims", escape(claims_heading(report)), whose + _claims_html(report)),
         _section("metrics", "Metrics", _metrics_html(report)),
         _figures_section(report, plan, svgs),
         _section("cases", "Cases", _cases_table(report)),

@@ -39,11 +39,12 @@ from panc_cli.report.tables import (
     case_rows,
     claim_detail_rows,
     claims_detail_elsewhere,
+    claims_heading,
     claims_matrix,
+    claims_world_note,
     context_summary,
     metric_tables,
     provenance_rows,
-    rerun_command,
 )
 from panc_cli.report.worlds import (
     SHARE_HEAD,
@@ -90,9 +91,7 @@ def _title_page(pages: TextPages, report: Report) -> None:
         pages.paragraph("This results file has no finished case.", colour=BAD)
     if report.figures_note:
         pages.paragraph(report.figures_note)
-    world = report.attrs.get("study_world")
-    claims = f"Claims of world {world}" if world else "Claims"
-    pages.heading(f"{claims} (details on the next pages)", size=11)
+    pages.heading(f"{claims_heading(report)} (details on the next pages)", size=11)
     pages.table(
         (Column("id", 0.45), Column("outcome", 1.25), Column("kind", 0.8),
          Column("claim", TEXT_WIDTH - 2.5)),
@@ -111,7 +110,9 @@ def _outcome(outcome: str) -> Cell:
 
 def _claims(pages: TextPages, report: Report) -> None:
     """Every claim, its test, its checks (measured, threshold, verdict) and its note."""
-    pages.heading("Claims")
+    pages.heading(claims_heading(report))
+    if said := claims_world_note(report):
+        pages.paragraph(said)
     pages.paragraph(
         "Each check reads: what is measured, the number measured, the operator and the "
         "threshold, and whether it holds. Asserted claims hold under the model's defaults; "
@@ -234,7 +235,7 @@ def _study(pages: TextPages, report: Report) -> None:
     rows = [
         Row((Cell(w.world, bold=True), Cell(w.case), Cell(number(w.tail)), Cell(str(w.not_ok)),
              Cell(f"{w.values}\n{w.command}")), rule=True)
-        for w in worst_worlds(study, rerun_command)
+        for w in worst_worlds(study)
     ]  # fmt: skip
     pages.table(columns, rows)
 

@@ -23,8 +23,8 @@ from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, true_inertia
 from panc_cli.number import number
 from panc_cli.record import CaseData
 from panc_cli.report.groups import Group, control_name, group_cases
-from panc_cli.report.worlds import Study, load_study
-from panc_cli.signals import SIGNALS, recorded
+from panc_cli.report.worlds import Study, load_study, rerun_command
+from panc_cli.signals import recorded
 from panc_cli.status import Status
 from panc_cli.store import ResultsError
 from panc_cli.study.world import point_id, world_case_id
@@ -158,7 +158,7 @@ def load_report(
     figures_note = ""
     if run.is_study or world is not None:
         world, records = run.world_records(world)
-        figures_note = _signals_not_kept(world, records)
+        figures_note = _signals_not_kept(run.attrs, world, records)
         attrs = {**run.attrs, "study_world": world, "worlds": len(run.worlds())}
         metrics = {base: run.case(world_case_id(base, world)).metrics for base in records}
     else:
@@ -181,28 +181,24 @@ def load_report(
     )  # fmt: skip
 
 
-def _signals_not_kept(world: str, records: Mapping[str, CaseData]) -> str:
+def _signals_not_kept(
+    attrs: Mapping[str, Any], world: str, records: Mapping[str, CaseData]
+) -> str:
     """Why the figures of a study's world cannot be drawn: a case that did not keep every
-    signal they draw, and the command that runs the world again with them; "" if none."""
+    signal they draw, and the command that runs the world again with them (`attrs`: the
+    run's root attributes); "" if none."""
     for case_id, record in records.items():
         torque = record.attrs.get("torque")
         absent = [s.name for s in recorded(torque) if s.name not in record.signals]
         if absent:
+            command = rerun_command(attrs, world, list(records))
             return (
                 f"The figures of world {world} are not drawn: its case {case_id} did not "
                 f"keep {', '.join(absent)} (the study's store). To see them, run the world "
-                f"again with every signal (the same draws): {rerun_command(world)}, then "
-                "panc report on that run."
+                f"again with every signal (the same draws): {command}, then panc report on "
+                "that run."
             )
     return ""
-
-
-def rerun_command(world: str) -> str:
-    """The command that runs world `world` of a study again alone, with every signal (the
-    same draws: docs/studies.md)."""
-    every = ", ".join(s.name for s in SIGNALS)
-    only = world_case_id("*", world)
-    return f"panc run EXPERIMENTS.yaml --only '{only}' --set 'study.store=[{every}]'"
 
 
 CLAIM_DETAIL_POINTS = 4  # at most this many sweep points get a row per claim and point
@@ -263,6 +259,27 @@ def claim_detail_rows(study: Study) -> list[tuple[str, ...]]:
              str(s.not_applicable), worst)
         )  # fmt: skip
     return rows
+
+
+def claims_heading(report: Report) -> str:
+    """The heading of the claims section: `Claims`, or of a study's report `Claims of
+    world p0.s1`, the world whose cases they were tested on."""
+    world = report.attrs.get("study_world")
+    return f"Claims of world {world}" if world else "Claims"
+
+
+def claims_world_note(report: Report) -> str:
+    """The first line of a study's claims section: whose claims these are, and where
+    those over every world are; "" for a report of no study."""
+    world = report.attrs.get("study_world")
+    if not world:
+        return ""
+    return (
+        f"The claims of world {world} alone, one of the study's "
+        f"{report.attrs.get('worlds', 0)} worlds, tested on its cases; over every world, "
+        f'see "{CLAIMS_HEADING}" in the study\'s section (panc report --world chooses the '
+        "world)."
+    )
 
 
 def context_summary(claims: Sequence[ClaimResult]) -> str:
@@ -341,6 +358,9 @@ def metric_tables(report: Report) -> list[MetricTable]:
     (lowest, or closest to zero or to the true value, see RANK), unless all are equal.
     """
     names = _metric_names(report)
+    # grouped here, not by `report.groups`: a study's world whose figures are not drawn
+    # (`figures_note`) has no groups of figures, but its metrics all the same
+    groups = group_cases(report.cases)
     families = [(title, [n for n in members if n in names]) for title, members in METRIC_FAMILIES]
     covered = {n for _, members in families for n in members}
     others = [n for n in names if n not in covered]
@@ -349,7 +369,7 @@ def metric_tables(report: Report) -> list[MetricTable]:
     tables = []
     for title, columns in families:
         sections = tuple(
-            (group.title, _metric_rows(report, group.cases, columns)) for group in report.groups
+            (group.title, _metric_rows(report, group.cases, columns)) for group in groups
         )
         units = tuple(METRIC_UNITS.get(name, "") for name in columns)
         tables.append(MetricTable(title, tuple(columns), units, sections))

@@ -4,13 +4,14 @@ What was swept and drawn (the definition), per sweep point and case the spread o
 metrics over the worlds, the share of worlds that end `ok` and within WITHIN of the
 reference, the tail error against each drawn parameter, a heat map when two parameters
 are swept, and the worst worlds with the command that runs one of them again. Read from
-`Run.study_table()` only: one row per case, no signal.
+`Run.study_table()` only: one row per case, no signal; the command from the run's root
+attributes (the experiment file's path and every `--set` it was run with).
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import partial
 from typing import Any
@@ -22,14 +23,16 @@ from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from panc_cli.api import QueryError, Run
+from panc_cli.api import QueryError, Run, run_selection, run_sets
 from panc_cli.claims import ClaimSummary
 from panc_cli.laws import LAW, LAWS
 from panc_cli.metrics import METRIC_UNITS
 from panc_cli.report.figures import PlannedFigure
 from panc_cli.report.mpl import FIG_SIZE, figure_legend, figure_title, place, plain
+from panc_cli.signals import SIGNALS
 from panc_cli.status import Status
-from panc_cli.study.world import point_id
+from panc_cli.store import recorded_experiment_path, run_command
+from panc_cli.study.world import point_id, world_case_id
 from panc_cli.vocabulary import knc_variant
 
 GROUP = "study.worlds"  # the group of the study's figures (no case id has a dot)
@@ -57,7 +60,8 @@ class Study:
 
     table: column -> (rows,) values (`Run.study_table`); cases: the experiment's case ids
     in table order; points: each sweep point's values by key path; swept, drawn: the
-    table's scalar columns of the swept and of the drawn key paths.
+    table's scalar columns of the swept and of the drawn key paths; attrs: the run's
+    root attributes, which say how it was run (`rerun_command`).
     """
 
     run_id: str
@@ -67,6 +71,7 @@ class Study:
     points: list[dict[str, Any]]
     swept: list[str]
     drawn: list[str]
+    attrs: Mapping[str, Any]
     # Per sweep point and claim, k / N worlds (docs/claims.md); None for a table that an
     # older panc wrote, without claim quantities.
     claims: list[ClaimSummary] | None = None
@@ -109,7 +114,24 @@ def load_study(run: Run) -> Study | None:
         definition["points"],
         _columns_of(list(definition.get("sweep") or {}), columns),
         _columns_of(list(definition.get("vary") or {}), columns),
+        run.attrs,
         claims,  # type: ignore[arg-type]
+    )
+
+
+def rerun_command(attrs: Mapping[str, Any], world: str, cases: Sequence[str]) -> str:
+    """The command that runs world `world` of a study again alone, with every signal (the
+    same draws: docs/studies.md), from its run's root attributes `attrs`: the experiment
+    file as `panc run` was given it, every `--set` it was run with (`study.samples`
+    among them, which sets how the world ids are padded) and the store of every signal
+    last. A run of every case gives the glob of the world's cases (`'*.p0.s3'`); a run of
+    some (`--only`), each of `cases` (the experiment's case ids) in that world."""
+    every = "study.store=[" + ", ".join(s.name for s in SIGNALS) + "]"
+    globs = [world_case_id(case, world) for case in cases] if run_selection(attrs) else []
+    return run_command(
+        recorded_experiment_path(attrs),
+        globs or [world_case_id("*", world)],
+        [*run_sets(attrs), every],
     )
 
 
@@ -203,11 +225,9 @@ class WorstWorld:
     command: str
 
 
-def worst_worlds(
-    study: Study, rerun: Callable[[str], str], count: int = WORST
-) -> list[WorstWorld]:
+def worst_worlds(study: Study, count: int = WORST) -> list[WorstWorld]:
     """The `count` worlds whose worst case has the largest tail position error, those with
-    cases that did not end ok first; rerun(world) is the command that runs one again."""
+    cases that did not end ok first, each with the command that runs it again."""
     worlds = study.worlds
     tail = np.where(np.isnan(study.table[TAIL]), np.inf, study.table[TAIL])
     found = []
@@ -223,7 +243,7 @@ def worst_worlds(
         picked.append(
             WorstWorld(
                 world, str(study.table["case"][row]), float(study.table[TAIL][row]), not_ok,
-                values, rerun(world),
+                values, rerun_command(study.attrs, world, study.cases),
             )
         )  # fmt: skip
     return picked

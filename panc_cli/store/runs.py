@@ -24,6 +24,17 @@ from panc_cli.store.format import (
 from panc_cli.vocabulary import closest, closest_first
 
 
+def run_command(
+    experiment: str, selection: Sequence[str], sets: Sequence[str], options: Sequence[str] = ()
+) -> str:
+    """`panc run EXPERIMENT --only GLOB ... --set PATH=VALUE ... OPTIONS`, each word quoted
+    for a POSIX shell; `options` are given quoted already."""
+    words = ["panc run", shlex.quote(experiment)]
+    words += [f"--only {shlex.quote(glob)}" for glob in selection]
+    words += [f"--set {shlex.quote(given)}" for given in sets]
+    return " ".join([*words, *options])
+
+
 def resume_command(
     experiment: str,
     selection: Sequence[str],
@@ -34,23 +45,27 @@ def resume_command(
     """The `panc run ... --resume PATH` that finishes a run of `experiment` (a path) with
     these `--only` globs and `--set` changes; `options` (where it runs: `--jobs 2`, ...)
     come before `--resume`."""
-    words = ["panc run", shlex.quote(experiment)]
-    words += [f"--only {shlex.quote(glob)}" for glob in selection]
-    words += [f"--set {shlex.quote(given)}" for given in sets]
-    return " ".join([*words, *options, "--resume", shlex.quote(str(path))])
+    return run_command(experiment, selection, sets, [*options, "--resume", shlex.quote(str(path))])
+
+
+def recorded_experiment_path(attrs: Mapping[str, Any]) -> str:
+    """The experiment file's path as `panc run` was given it, from a run's root attribute
+    `experiment_path`; `EXPERIMENTS.yaml` for a file that does not record it (an older
+    panc wrote it) or records something that is not text."""
+    experiment = attrs.get("experiment_path")
+    return experiment if isinstance(experiment, str) and experiment else "EXPERIMENTS.yaml"
 
 
 def recorded_resume_command(attrs: Mapping[str, Any], path: Path) -> str:
     """The resume command of a run as its file's root attributes record it (the file is
     not trusted: what is not text is left out)."""
-    experiment = attrs.get("experiment_path")
     selection = attrs.get("selection")
     try:
         sets = json.loads(attrs.get("set", "[]"))
     except (TypeError, ValueError):
         sets = []
     return resume_command(
-        experiment if isinstance(experiment, str) and experiment else "EXPERIMENTS.yaml",
+        recorded_experiment_path(attrs),
         selection.split() if isinstance(selection, str) else [],
         [given for given in sets if isinstance(given, str)] if isinstance(sets, list) else [],
         path,
