@@ -408,7 +408,7 @@ def test_the_report_of_a_study_shows_every_world_then_one(tmp_path: Path) -> Non
     # the definition, the shares (4 points x 2 cases), the worst worlds and their commands
     assert "controllers.tnc.Ks" in html and "4 sweep points × 2 samples = 8" in html
     assert html.count('<td>p3</td><td>disturbed-neural-tnc</td><td class="n">2</td>') == 1
-    commands = re.findall(r"<code>panc run EXPERIMENTS.yaml --only &#x27;\*\.(p\d\.s\d)", html)
+    commands = re.findall(r"<code>panc run two-sweeps.yaml --only &#x27;\*\.(p\d\.s\d)", html)
     assert len(commands) == 8 and len(set(commands)) == 8  # fewer worlds than WORST: all
     # the claims over the worlds: a point x claim matrix of k/N, then each cell's detail
     study = load_report(results, world="p0.s0").study

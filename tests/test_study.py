@@ -404,8 +404,7 @@ def test_the_report_of_a_study_that_kept_few_signals_shows_every_world_and_no_fi
     assert "The figures of world p0.s0 are not drawn" in said
     assert "did not keep z_tilde, v_ref, sigma," in said
     assert (
-        "panc run EXPERIMENTS.yaml --only &#x27;*.p0.s0&#x27; --set &#x27;study.store=[q, q_r,"
-        in said
+        "panc run small.yaml --only &#x27;*.p0.s0&#x27; --set &#x27;study.store=[q, q_r," in said
     )
     assert 'id="study"' in html and "fig-study-rms-e-pos-tail" in html
     assert "fig-xy-" not in html  # no figure of the world
