@@ -1,9 +1,10 @@
 """`panc report`: a results file as one self-contained HTML page and a PDF.
 
 The report reads results files only (through `panc_cli.store.ResultsFile`); it never
-simulates. Figures are drawn with matplotlib (Agg canvas), on every core: the PDF's in
-this process, the HTML page's SVGs in worker processes (`workers`); on one core, each
-figure is drawn once and written to every format asked for.
+simulates. Each figure is planned once (`figures`, `spec`) and drawn by Bokeh for the
+page (`bokeh`, `html`) and by matplotlib for the PDF (`mpl`, `pdf`). With both formats
+and two cores or more, a worker process writes the page while this one draws the PDF
+(`workers`); on one core, each figure's data is made once for both files.
 """
 
 from __future__ import annotations
@@ -13,11 +14,13 @@ from contextlib import ExitStack
 from pathlib import Path
 
 from panc_cli.api import Run
+from panc_cli.machine import available_cores
 from panc_cli.outputs import atomic_output
 from panc_cli.report.figures import Plan, plan_figures
 from panc_cli.report.html import PageFigure, page_figure, write_html
 from panc_cli.report.mpl import drawing, render
 from panc_cli.report.tables import Report, load_report
+from panc_cli.report.workers import FORK, page_future
 from panc_cli.report.worlds import plan_study_figures
 from panc_cli.store import make_folder
 
@@ -41,10 +44,11 @@ def render_report(
 
     out_dir: default `reports/<run_id>`. formats: names from FORMATS. cases: globs of the
     case ids to report (default every case). progress(done, total) is called as each
-    figure is drawn in each format (total: figures x formats). jobs: processes to draw
-    on (default every core; 1 draws each figure once for both formats, in this
-    process). world: of a study, the world to report (default its first). Returns the
-    paths written, in the order of FORMATS. Each file is complete under its name or
+    figure is drawn in each format (total: figures x formats; the page's, drawn in a
+    worker, counted when it is written). jobs: processes to draw on (default every core):
+    with both formats and two or more, a worker process writes the page while this one
+    draws the PDF; with 1, both are drawn here, each figure's data made once. world: of
+    a study, the world to report (default its first). Returns the paths written, in the order of FORMATS. Each file is complete under its name or
     not there (`outputs.atomic_output`). Raises ResultsError when the file is not a
     readable results file, or no case matches; OutputError when a file cannot be written.
     """
@@ -62,27 +66,36 @@ def render_report(
     make_folder(folder)
     html_path, pdf_path = folder / f"{FILE_NAME}.html", folder / f"{FILE_NAME}.pdf"
     total = len(plan.figures) * len(formats)
-    page: dict[str, PageFigure] = {}
+    in_worker = "html" in formats and "pdf" in formats and (jobs or available_cores()) > 1 and FORK
     drawn = 0
     with ExitStack() as stack:
         # Each file under a temporary name, both renamed only when both are complete.
         html_out = stack.enter_context(atomic_output(html_path)) if "html" in formats else None
         pdf_out = stack.enter_context(atomic_output(pdf_path)) if "pdf" in formats else None
+
+        def write_page() -> None:
+            page = {f.id: page_figure(f, f.spec()) for f in plan.figures}
+            write_html(report, plan, page, html_out)
+
+        page_done = stack.enter_context(page_future(write_page)) if in_worker else None
         # The PDF within the style too: its fonts are embedded as the style says when it
         # closes, in the type its pages were drawn with.
         stack.enter_context(drawing())
         pdf = stack.enter_context(PdfReport(pdf_out, report)) if pdf_out is not None else None
+        page: dict[str, PageFigure] = {}
         for planned in plan.figures:
             if progress is not None:
                 progress(drawn, total)
             spec = planned.spec()
-            if html_out is not None:
+            if html_out is not None and page_done is None:
                 page[planned.id] = page_figure(planned, spec)
                 drawn += 1
             if pdf is not None:
                 pdf.add_figure(render(spec), planned)
                 drawn += 1
-        if html_out is not None:
+        if page_done is not None:
+            page_done.result()
+        elif html_out is not None:
             write_html(report, plan, page, html_out)
     if progress is not None:
         progress(total, total)

@@ -1,13 +1,13 @@
-"""The report's SVG figures drawn in worker processes, beside the PDF's in the parent.
+"""The report's HTML page written in a worker process, beside the PDF in the parent.
 
-A figure is drawn by matplotlib in pure Python, about half a second of one core per
-format, so the report is drawn on every core: the parent writes the PDF while the
-workers draw the HTML page's SVGs, each figure given by its index in the plan (`svg`).
-Workers are forked from the parent once it has loaded the report and planned its
-figures, so they share them as they are and import nothing: a spawned worker would
+matplotlib draws the PDF's pages in pure Python, most of a report's time; the page's
+figures (Bokeh documents, `html.page_figure`) take about a second more. With two cores
+or more, a worker process makes and writes the page while the parent draws the PDF.
+The worker is forked from the parent once it has loaded the report and planned its
+figures, so that it shares them as they are and imports nothing: a spawned worker would
 import the caller's main module again, which a script without an
 `if __name__ == "__main__"` guard cannot bear. Where there is no fork (Windows),
-`FORK` is False and the parent draws everything.
+`FORK` is False and the parent writes both.
 """
 
 from __future__ import annotations
@@ -16,18 +16,14 @@ import ctypes
 import os
 import signal
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from multiprocessing import get_all_start_methods, get_context
 
-from panc_cli.report.figures import Plan
-from panc_cli.report.html import figure_svg
-from panc_cli.report.mpl import drawing, render
-
 FORK = "fork" in get_all_start_methods()
 _PR_SET_PDEATHSIG = 1  # prctl(2), linux/prctl.h
-_PLAN: dict[str, Plan] = {}  # "plan": the plan being drawn, which the workers inherit
+_PAGE: dict[str, Callable[[], None]] = {}  # "write": what the worker is to do, inherited
 
 
 def _worker_start(parent: int) -> None:
@@ -42,29 +38,25 @@ def _worker_start(parent: int) -> None:
         os._exit(1)
 
 
-def svg(index: int) -> tuple[str, str]:
-    """(figure id, inline SVG) of the figure at `index` of the plan."""
-    planned = _PLAN["plan"].figures[index]
-    with drawing():
-        return planned.id, figure_svg(render(planned.spec()), planned.id)
+def _write_page() -> None:
+    _PAGE["write"]()
 
 
 @contextmanager
-def svg_futures(plan: Plan, workers: int) -> Iterator[list[Future[tuple[str, str]]]]:
-    """The SVGs of every figure of `plan` being drawn by `workers` forked processes.
+def page_future(write: Callable[[], None]) -> Iterator[Future[None]]:
+    """`write()` (the page made and written) running in one forked worker process.
 
-    Leaving the block before they are done (an error, Ctrl-C) cancels those not started;
-    the workers end if this process is killed.
+    Leaving the block waits for it; the worker ends if this process is killed.
     """
-    _PLAN["plan"] = plan
+    _PAGE["write"] = write
     pool = ProcessPoolExecutor(
-        workers,
+        1,
         mp_context=get_context("fork"),
         initializer=_worker_start,
         initargs=(os.getpid(),),
     )
     try:
-        yield [pool.submit(svg, index) for index in range(len(plan.figures))]
+        yield pool.submit(_write_page)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
-        _PLAN.clear()
+        _PAGE.clear()
