@@ -48,8 +48,9 @@ def render_report(
     worker, counted when it is written). jobs: processes to draw on (default every core):
     with both formats and two or more, a worker process writes the page while this one
     draws the PDF; with 1, both are drawn here, each figure's data made once. world: of
-    a study, the world to report (default its first). Returns the paths written, in the order of FORMATS. Each file is complete under its name or
-    not there (`outputs.atomic_output`). Raises ResultsError when the file is not a
+    a study, the world to report (default its first). Returns the paths written, in the
+    order of FORMATS. Each file is complete under its name or not there
+    (`outputs.atomic_output`). Raises ResultsError when the file is not a
     readable results file, or no case matches; OutputError when a file cannot be written.
     """
     unknown = sorted(set(formats) - set(FORMATS))
