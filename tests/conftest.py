@@ -9,10 +9,12 @@ import hashlib
 import io
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
 from collections.abc import Callable
+from html import unescape
 from pathlib import Path
 
 import pytest
@@ -84,6 +86,43 @@ def panc_process(
     return subprocess.run(
         [*PANC, *args], cwd=cwd, capture_output=True, text=True, check=False, timeout=timeout
     )
+
+
+def page_documents(html: str) -> dict[str, dict]:
+    """The Bokeh document of each figure of a report page, by figure id (its JSON block)."""
+    block = html.index('<script type="application/json" id="panc-figures">')
+    text = html[html.index(">", block) + 1 : html.index("</script>", block)]
+    return json.loads(text)["docs"]
+
+
+def _document_texts(node: object, found: list[str]) -> None:
+    """The texts a document draws: axis labels, titles, tick labels and series names."""
+    if isinstance(node, dict):
+        attributes = node.get("attributes")
+        if isinstance(attributes, dict):
+            for key in ("axis_label", "text", "title", "name"):
+                if isinstance(attributes.get(key), str):
+                    found.append(attributes[key])
+            overrides = attributes.get("major_label_overrides")
+            if isinstance(overrides, dict):
+                found += [str(label) for _, label in overrides["entries"]]
+        for value in node.values():
+            _document_texts(value, found)
+    elif isinstance(node, list):
+        for value in node:
+            _document_texts(value, found)
+
+
+def drawn_texts(html: str) -> str:
+    """Every text a report page's figures show, a line each: their titles and legend
+    entries (HTML, unescaped) and what their Bokeh documents draw (`_document_texts`)."""
+    found = [
+        unescape(text)
+        for text in re.findall(r'<div class="ftitle">(.*?)</div>', html)
+        + re.findall(r'<span class="swatch"[^>]*></span>(.*?)</button>', html)
+    ]
+    _document_texts(page_documents(html), found)
+    return "\n".join(found)
 
 
 def shared_once(

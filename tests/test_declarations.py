@@ -23,7 +23,8 @@ from panc_cli.engine import kernel, simulate
 from panc_cli.engine.pack import pack
 from panc_cli.laws import LAW, LAWS, PAPER_LAWS, TNC, TorqueLaw
 from panc_cli.report.groups import control_name
-from panc_cli.report.mpl import draw_signal
+from panc_cli.report.mpl import render
+from panc_cli.report.plot import signal_spec
 from panc_cli.report.tables import ESTIMATES, load_report, metric_tables
 from panc_cli.signals import SIGNALS, equation, recorded, records
 from panc_cli.status import RunStatus, Status
@@ -112,7 +113,7 @@ def test_every_law_is_named_and_drawn_in_its_colour(run: Path) -> None:
     report = load_report(run)
     cases = {case.case_id: case for case in report.cases}
     chosen = [cases[law_case(law)] for law in LAWS]
-    figure = draw_signal("tau", chosen, "tau")
+    figure = render(signal_spec("tau", chosen, "tau"))
     colours = {to_hex(line.get_color()).upper() for ax in figure.axes for line in ax.lines}
     for law, case in zip(LAWS, chosen):
         assert control_name(case) == law.title == f"{law.label} ({law.name.upper()})"

@@ -13,18 +13,20 @@ import matplotlib
 import numpy as np
 import pytest
 from conftest import panc_here, short_text, write_run
+from matplotlib.figure import Figure
 from typer.testing import CliRunner
 
 from panc_cli.claims import NOT_APPLICABLE, evaluate_claims
 from panc_cli.cli.app import app
 from panc_cli.config import parse_experiment
-from panc_cli.report import render_report
-from panc_cli.report.figures import plan_figures
-from panc_cli.report.html import figure_svg
-from panc_cli.report.mpl import DRAW_BUCKETS, FIG_SIZE, STYLE, drawing, envelope
+from panc_cli.report import bokeh, render_report
+from panc_cli.report.figures import PlannedFigure, plan_figures
+from panc_cli.report.mpl import DRAW_BUCKETS, FIG_SIZE, STYLE, drawing, render
 from panc_cli.report.pdf import text_pages
 from panc_cli.report.pdftable import PAGE
+from panc_cli.report.spec import Kind, envelope
 from panc_cli.report.tables import load_report, number
+from panc_cli.report.worlds import plan_study_figures
 from panc_cli.signals import SIGNALS
 from panc_cli.store import ResultsError, ResultsFile
 
@@ -67,6 +69,7 @@ class Page(HTMLParser):
         self._outcome = False
         self._style = False
         self.styles: list[str] = []
+        self.scripts: list[str] = []  # the type of each <script>, in order
 
     def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
         self.tags.add(tag)
@@ -80,6 +83,9 @@ class Page(HTMLParser):
                 self.styles.append(value)
         if tag == "figure":
             self.figures.append(str(found["id"]))
+        if tag == "script":
+            assert "src" not in found
+            self.scripts.append(str(found.get("type", "")))
         if tag == "section" and "id" in found:
             self.order.append(str(found["id"]))
         if tag == "tbody" and str(found.get("id", "")).startswith("claim-"):
@@ -114,10 +120,12 @@ def read_page(path: Path) -> Page:
 
 
 def assert_self_contained(page: Page) -> None:
-    """No attribute, style or tag that refers outside the page (anchors and data: only)."""
+    """No attribute, style or tag that refers outside the page (anchors and data: only);
+    scripts inline only (BokehJS, the figures' JSON, the page's own: none has `src`)."""
     outside = [r for r in page.references if not r[2].startswith(("#", "data:"))]
     assert outside == []
-    assert not page.tags & {"script", "link", "iframe", "img", "object", "embed", "base"}
+    assert not page.tags & {"link", "iframe", "img", "object", "embed", "base"}
+    assert page.scripts == ["", "application/json", ""]
     for style in page.styles:
         assert "@import" not in style
         assert all(
@@ -181,7 +189,8 @@ def test_report_of_a_short_run(short_run: Path, short_report: tuple[Path, Path])
     page = check_rendered(short_run, short_report, paper_figure_ids())
     text = short_report[0].read_text()
     for figure_id in ("fig-xy-disturbed-plain", "fig-inertia-nominal-plain"):
-        assert f'<figure id="{figure_id}"><svg' in text
+        assert f'<figure id="{figure_id}" role="group"' in text
+        assert f'<div class="panel" id="{figure_id}-p0"' in text
     assert "Corresponds to the paper&#x27;s Fig. 13 (section 4.2)." in text
     assert "Figs. 9 (NNC) and 10 (TNC)" in text
     assert page.order.index("metrics") < page.order.index("figures")
@@ -276,7 +285,7 @@ def test_envelope_keeps_every_extreme_and_both_ends() -> None:
     rng = np.random.default_rng(7)
     time = np.linspace(0.0, 100.0, 12_567)
     values = np.cumsum(rng.normal(size=time.size)) + 5 * (rng.random(time.size) > 0.999)
-    shown_time, shown = envelope(time, values)
+    shown_time, shown = envelope(time, values, DRAW_BUCKETS)
     n = time.size
     assert len(shown) <= 2 * DRAW_BUCKETS + 2
     assert np.all(np.diff(shown_time) > 0)
@@ -287,7 +296,7 @@ def test_envelope_keeps_every_extreme_and_both_ends() -> None:
         block = values[bucket * size : (bucket + 1) * size]
         assert block.max() in shown and block.min() in shown
     short = np.arange(10.0)
-    assert envelope(short, short)[1] is short  # nothing to thin
+    assert envelope(short, short, DRAW_BUCKETS)[1] is short  # nothing to thin
 
 
 def test_cli_writes_both_files_path_last(custom_run: Path, tmp_path: Path) -> None:
@@ -339,9 +348,10 @@ def test_cli_refuses_an_unknown_format(
 def test_drawn_on_one_core_or_several_the_files_are_the_same(
     custom_run: Path, custom_report: tuple[list[Path], list[tuple[int, int]]], tmp_path: Path
 ) -> None:
-    """Workers draw the SVGs while this process writes the PDF (`custom_report`, jobs=2);
-    on one core (jobs=1) each figure is drawn once for both: the same bytes either way,
-    and the progress counts every figure in each format up to the total, never back."""
+    """A worker writes the page while this process writes the PDF (`custom_report`,
+    jobs=2); on one core (jobs=1) each figure's data is made once for both: the same bytes
+    either way, and the progress counts every figure in each format up to the total,
+    never back."""
     two, seen = custom_report
     one = render_report(custom_run, tmp_path / "one", jobs=1)
     for drawn_once, drawn_twice in zip(one, two, strict=True):
@@ -361,19 +371,81 @@ def test_figures_drawn_on_a_reused_figure_with_shared_text_caches_are_drawn_fres
     (whose renderer measures the same texts in its own way)."""
     plan = plan_figures(load_report(custom_run).groups)
     chosen = [f for f in plan.figures if f.id.startswith(("fig-ec-", "fig-sigma-"))][:3]
-    shapes = {len(f.draw().axes) for f in chosen}  # drawn before, in another style
+    shapes = {len(render(f.spec()).axes) for f in chosen}  # drawn before, in another style
     assert len(chosen) == 3 and shapes == {4}  # one shape: each drawn on the one before
     shared = []
     with drawing():
         for planned in chosen:
-            figure = planned.draw()
+            figure = render(planned.spec())
             figure.set_size_inches(*PAGE)
             figure.savefig(io.BytesIO(), format="pdf")
             figure.set_size_inches(*FIG_SIZE)
-            shared.append(figure_svg(figure, planned.id))
+            shared.append(svg_of(figure))
     for planned, svg in zip(chosen, shared):
         with matplotlib.rc_context(STYLE):
-            assert figure_svg(planned.draw(), planned.id) == svg, planned.id
+            assert svg_of(render(planned.spec())) == svg, planned.id
+
+
+def svg_of(figure: Figure) -> str:
+    buffer = io.StringIO()
+    figure.savefig(buffer, format="svg", metadata={"Date": None})
+    return buffer.getvalue()
+
+
+def assert_renderers_agree(planned: PlannedFigure) -> None:
+    """matplotlib (the PDF's) and Bokeh (the page's) draw `planned`'s spec with its panels,
+    each panel's series and labels, and the figure's legend."""
+    spec = planned.spec()
+    entries = spec.legend_entries()
+    with drawing():
+        figure = render(spec)
+        axes = [a for a in figure.axes if a.get_subplotspec() is not None and a.get_visible()]
+        assert len(axes) == len(spec.panels), planned.id
+        for n, (ax, panel) in enumerate(zip(axes, spec.panels)):
+            left = spec.panels[n - 1] if n % spec.cols else None
+            once = not spec.shared_time and left is not None and left.y_label == panel.y_label
+            assert ax.get_ylabel() == ("" if once else panel.y_label.math), planned.id
+            drawn = [*ax.lines, *ax.collections, *ax.images]
+            assert len(drawn) == len(panel.series), (planned.id, n)
+            if panel.x_label is not None:
+                assert ax.get_xlabel() == panel.x_label.math
+        texts = [t.get_text() for t in figure.legends[0].get_texts()] if figure.legends else []
+        assert texts == [entry.label.math for entry in entries], planned.id
+    roots = bokeh.render(spec, planned.id).doc["roots"]
+    assert len(roots) == len(spec.panels), planned.id
+    tagged = set()
+    for root, panel in zip(roots, spec.panels):
+        attributes = root["attributes"]
+        assert attributes["left"][0]["attributes"]["axis_label"] == panel.y_label.text
+        renderers = [r["attributes"] for r in attributes["renderers"]]
+        assert len(renderers) == len(panel.series), planned.id
+        assert sorted(r["name"] for r in renderers) == sorted(
+            s.label.text if s.label is not None else "" for s in panel.series
+        )
+        images = sum(s.kind == Kind.IMAGE for s in panel.series)
+        assert sum(r["glyph"]["name"] == "Image" for r in renderers) == images
+        tagged |= {tag for r in renderers for tag in r["tags"]}
+    # every legend entry hides and shows something, and nothing else is tagged
+    assert tagged == {bokeh.legend_tag(planned.id, k) for k in range(len(entries))}
+
+
+def test_both_renderers_draw_every_planned_figure_alike(
+    short_run: Path, custom_run: Path, tmp_path: Path
+) -> None:
+    """Every kind of figure, of a paper group (disturbed, plain: each kind there), of a
+    case of its own and of a study with two swept paths (spreads, scatter, heat map)."""
+    plan = plan_figures(load_report(short_run, ["disturbed-plain-*"]).groups).figures
+    plan += plan_figures(load_report(custom_run).groups).figures
+    experiment = parse_experiment(STUDY.replace("EVERY", "e"), "two-sweeps.yaml")
+    study = load_report(write_run(experiment, tmp_path / "results")).study
+    assert study is not None
+    plan += plan_study_figures(study)
+    ids = {f.id for f in plan}
+    kinds = (*KINDS, "s", "inertia")
+    assert {f"fig-{kind}-disturbed-plain" for kind in kinds} | {"fig-ec-my-case-tnc"} <= ids
+    assert {"fig-study-scatter", "fig-study-heat-map"} <= ids
+    for planned in plan:
+        assert_renderers_agree(planned)
 
 
 STUDY = """\

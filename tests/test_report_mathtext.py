@@ -15,7 +15,7 @@ from pathlib import Path
 
 import h5py
 import pytest
-from conftest import panc_process, write_run
+from conftest import drawn_texts, panc_process, write_run
 from test_report_untrusted import texts, write_text
 from test_study import SMALL
 
@@ -90,12 +90,12 @@ def test_report_draws_every_string_of_the_file_as_it_is(crafted: Path) -> None:
     done = panc_process("report", str(crafted), *group, "--out", str(out), "--format", "html,pdf")
     assert done.returncode == 0, done.stderr
     html = (out / "report.html").read_text()
-    figures = re.findall(r"<svg\b.*?</svg>", html, flags=re.DOTALL)
-    drawn = "\n".join(_svg_texts(svg) for svg in figures)
+    drawn = drawn_texts(html)
     assert f"Trajectory tracking: {CASE}: {LABEL}" in drawn  # the title of its figure
     assert "Control 1 (CTC)" in drawn
-    drawn_all = "\n".join(_uncommented(svg) for svg in figures)
-    assert r"$\hat H" not in drawn_all and "$e_x$" not in drawn_all  # panc's own labels: math
+    # panc's own labels are drawn as symbols, never as their mathtext source
+    assert "Ĥ₁₁ (kg)" in drawn and "e_x (m)" in drawn
+    assert r"$\hat H" not in drawn and "$e_x$" not in drawn
     pdf = subprocess.run(
         ["pdftotext", "-layout", str(out / "report.pdf"), "-"],
         capture_output=True,
@@ -146,7 +146,7 @@ def test_a_studys_figures_draw_its_table_as_it_is(tmp_path: Path) -> None:
     done = panc_process("report", str(tmp_path / "crafted.h5"), "--out", str(out))
     assert done.returncode == 0, done.stderr
     html = (out / "report.html").read_text()
-    drawn = "\n".join(_svg_texts(svg) for svg in re.findall(r"<svg\b.*?</svg>", html, re.DOTALL))
+    drawn = drawn_texts(html)
     pdf = subprocess.run(
         ["pdftotext", str(out / "report.pdf"), "-"], capture_output=True, text=True, check=True
     ).stdout

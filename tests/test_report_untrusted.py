@@ -199,8 +199,10 @@ def test_the_report_of_a_crafted_file_is_written_where_it_belongs(crafted_report
 
 def test_no_string_of_a_crafted_file_is_live_in_the_page(crafted_report: Path) -> None:
     page = _Page((crafted_report / "reports" / RUN_ID / "report.html").read_text())
-    assert not LIVE & set(page.tags), page.tags
-    assert page.tags["svg"] == page.tags["figure"] > 0  # no `<svg onload>` of a case name
+    # The page's own three scripts (BokehJS, the figures' JSON, the page's), and no other
+    # live tag: no `<svg onload>` of a case name
+    assert page.tags["script"] == 3 and page.tags["figure"] > 0
+    assert not (LIVE - {"script"}) & set(page.tags) and "svg" not in page.tags, page.tags
     handlers = [(tag, name) for tag, name, _ in page.attributes if name.startswith("on")]
     assert handlers == []
     ids = [value or "" for _, name, value in page.attributes if name == "id"]
@@ -221,13 +223,14 @@ def test_a_crafted_report_fires_nothing_in_a_browser(
     page.on("dialog", lambda dialog: (dialogs.append(dialog.message), dialog.dismiss()))
     page.goto((crafted_report / "reports" / RUN_ID / "report.html").as_uri())
     page.wait_for_load_state("load")
+    page.evaluate("() => window.pancReady")  # every figure drawn, each crafted name with it
     live = page.evaluate("document.querySelectorAll('img, script, iframe, object').length")
     figures = page.evaluate("[document.querySelectorAll('figure').length, "
-                            "document.querySelectorAll('figure > svg').length, "
+                            "Object.keys(window.pancPlots).length, "
                             "document.querySelectorAll('svg').length]")  # fmt: skip
     page.close()
-    assert dialogs == [] and live == 0
-    assert figures[0] == figures[1] == figures[2] > 0
+    assert dialogs == [] and live == 3  # the page's own scripts
+    assert figures[0] == figures[1] > 0 and figures[2] == 0
 
 
 def test_a_plot_of_a_crafted_file_is_written_where_it_belongs(

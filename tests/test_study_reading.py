@@ -12,10 +12,11 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import run_main, write_run
+from conftest import page_documents, run_main, write_run
 
 import panc_cli as panc
 from panc_cli.config import parse_experiment
+from panc_cli.report.mpl import render
 from panc_cli.report.worlds import load_study, plan_study_figures
 
 # Two CTC cases (no P_hat_s: its claim quantities are in no row), two sweep values that
@@ -50,9 +51,8 @@ def test_a_study_that_draws_a_text_parameter_is_reported(
     assert run_main(args, monkeypatch) == 0
     html = (out / "report.html").read_text()
     # the scatter draws the text parameter as its categories
-    scatter = html[html.index('id="fig-study-scatter"') :]
-    scatter = scatter[: scatter.index("</svg>")]
-    ticks = re.findall(r">\s*(diagonal|grid)\s*<", scatter)
+    scatter = json.dumps(page_documents(html)["fig-study-scatter"])
+    ticks = re.findall(r'\[\d+, "(diagonal|grid)"\]', scatter)
     assert sorted(set(ticks)) == ["diagonal", "grid"]
     # the worst worlds name the value drawn
     assert re.search(r"controllers\.knc\.network\.layout = (diagonal|grid)", html)
@@ -65,7 +65,7 @@ def test_the_heat_map_has_a_cell_per_sweep_point(study_run: Path) -> None:
     study = load_study(panc.open_store(study_run.parent).run(str(study_run)))
     assert study is not None
     [heat_map] = [f for f in plan_study_figures(study) if f.id == "fig-study-heat-map"]
-    figure = heat_map.draw()
+    figure = render(heat_map.spec())
     table = study.table
     for ax, case in zip(figure.axes, study.cases):
         grid = np.asarray(ax.images[0].get_array())
