@@ -19,11 +19,13 @@ import numpy as np
 import pytest
 from conftest import panc_here, panc_process
 
+import panc_cli as panc
 from panc_cli.number import number
 from panc_cli.report import load_report
 from panc_cli.report.pdf import text_pages
+from panc_cli.report.spec import Kind
 from panc_cli.report.tables import metric_tables
-from panc_cli.report.worlds import rerun_command
+from panc_cli.report.worlds import BAND_QUANTILES, load_study, plan_study_figures, rerun_command
 from panc_cli.signals import SIGNALS, recorded
 from panc_cli.store import ResultsFile
 
@@ -171,3 +173,25 @@ def test_the_command_reads_the_file_as_untrusted_text() -> None:
                      "a.b=1; rm -rf /", "--set", EVERY]  # fmt: skip
     older = rerun_command({"set": "not json"}, "p1.s017", ["c"])
     assert older == f"panc run EXPERIMENTS.yaml --only '*.p1.s017' --set '{EVERY}'"
+
+
+def test_the_band_of_the_position_error_is_the_quantiles_over_the_worlds(
+    study_run: Path,
+) -> None:
+    """Per case: the 5, 50 and 95 % quantiles of e_pos over its 3 worlds at each recorded
+    time, equal to those of each world's e read alone; drawn as a band and a median."""
+    run = panc.open_store(study_run.parent).run(str(study_run))
+    study = load_study(run)
+    assert study is not None and set(study.bands) == set(study.cases)
+    for case, band in study.bands.items():
+        worlds = [c for c in run.case_ids() if c.startswith(f"{case}.")]
+        errors = [np.hypot(*run.case(c).signal("e").values[:, :2].T) for c in worlds]
+        assert band.worlds == len(worlds) == 3
+        expected = np.quantile(np.array(errors), BAND_QUANTILES, axis=0)
+        np.testing.assert_allclose(band.quantiles, expected, rtol=0, atol=1e-15)
+        assert np.array_equal(band.time, run.case(worlds[0]).signal("e").time)
+    [planned] = [f for f in plan_study_figures(study) if f.id == "fig-study-e-pos-band"]
+    spec = planned.spec()
+    assert [p.title for p in spec.panels] == ["nominal, KNC neural", "disturbed, KNC neural"]
+    kinds = [[s.kind for s in panel.series] for panel in spec.panels]
+    assert kinds == [[Kind.BAND, Kind.LINE] * 2] * 2  # CTC and TNC of each group

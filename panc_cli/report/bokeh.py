@@ -148,7 +148,7 @@ def _xy(series: Series) -> dict[str, np.ndarray]:
 
 def _time_extent(panel: Panel) -> tuple[float, float]:
     """The first and last time of a panel's time series."""
-    times = [s.x for s in panel.series if s.kind == Kind.LINE and len(s.x)]
+    times = [s.x for s in panel.series if s.kind in (Kind.LINE, Kind.BAND) and len(s.x)]
     if not times:
         return 0.0, 1.0
     low, high = min(float(t[0]) for t in times), max(float(t[-1]) for t in times)
@@ -200,6 +200,15 @@ def _glyph(
             "line_width": _value(series.width * POINT),
         }
         return "Segment", attributes, {"x": series.x, "y0": series.y[:, 0], "y1": series.y[:, 1]}
+    if series.kind == Kind.BAND:
+        attributes = {
+            "x": _field("x"),
+            "y1": _field("y1"),
+            "y2": _field("y2"),
+            "fill_color": _value(series.colour),
+            "fill_alpha": _value(series.alpha),
+        }
+        return "VArea", attributes, {"x": series.x, "y1": series.y[:, 0], "y2": series.y[:, 1]}
     rows, cols = series.y.shape
     attributes = {
         "image": _field("image"),

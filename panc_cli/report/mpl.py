@@ -162,6 +162,9 @@ def _empty(shape: _Shape) -> None:
             ax.legend_.remove()
         ax.set_xlabel("")
         ax.set_ylabel("")
+        ax.set_title("")
+        ax.set_visible(True)
+        ax.xaxis.set_tick_params(labelbottom=ax.get_subplotspec().is_last_row())
         ax.set_aspect("auto", adjustable="box")
         ax.relim()
         ax.set_xlim(0.0, 1.0, auto=True)
@@ -172,13 +175,12 @@ def _row_gap(grid: list[Axes]) -> float:
     """Inches between rows of axes: of one shared time axis, or room for what each has
     of its own under it (ticks, an x label) and over it (a title)."""
     first = grid[0]
+    titles = PANEL_TITLE_HEIGHT if any(ax.get_title() for ax in grid) else 0.0
     if all(first.get_shared_x_axes().joined(first, ax) for ax in grid):
-        return GAP_HEIGHT
-    gap = TICKS_HEIGHT
+        return GAP_HEIGHT + titles
+    gap = TICKS_HEIGHT + titles
     if any(ax.get_xlabel() for ax in grid):
         gap += X_LABEL_HEIGHT
-    if any(ax.get_title() for ax in grid):
-        gap += PANEL_TITLE_HEIGHT
     return gap
 
 
@@ -261,6 +263,10 @@ def _draw(ax: Axes, series: Series, norm: LogNorm | None) -> Artist | None:
         ax.axhline(float(series.y), **style)
     elif series.kind == Kind.RANGE:
         ax.vlines(series.x, series.y[:, 0], series.y[:, 1], linewidth=series.width, **style)
+    elif series.kind == Kind.BAND:
+        ax.fill_between(
+            series.x, series.y[:, 0], series.y[:, 1], alpha=series.alpha, linewidth=0, **style
+        )
     elif series.kind == Kind.SCATTER:
         ax.scatter(
             series.x,
@@ -291,6 +297,8 @@ def _draw_panel(ax: Axes, panel: Panel, norm: LogNorm | None, y_label: bool) -> 
     small = {"fontsize": 7} if image is not None else {}
     if panel.x_ticks:
         ax.set_xticks(range(len(panel.x_ticks)), [plain(t) for t in panel.x_ticks], **small)
+    elif panel.x_label is not None:  # an axis of its own, a third of the figure wide at most
+        ax.locator_params(axis="x", nbins=4)
     if panel.y_ticks:
         ax.set_yticks(range(len(panel.y_ticks)), [plain(t) for t in panel.y_ticks], **small)
     if image is not None:
@@ -331,6 +339,8 @@ def render(spec: FigureSpec) -> Figure:
     """
     if spec.shared_time:
         figure, axes = _new_figure(spec.title, spec.rows, spec.cols)
+        for ax in axes.ravel()[len(spec.panels) :]:
+            ax.set_visible(False)
     else:
         figure, axes = _own_axes_figure(spec.title, len(spec.panels), spec.cols)
     scale = spec.colour_scale
@@ -345,6 +355,10 @@ def render(spec: FigureSpec) -> Figure:
     if spec.shared_time:
         for ax in axes[-1]:
             ax.set_xlabel(TIME_LABEL)
+        if len(spec.panels) % spec.cols:  # the row above the hidden places shows its time
+            for ax in axes[-2, len(spec.panels) % spec.cols :]:
+                ax.set_xlabel(TIME_LABEL)
+                ax.xaxis.set_tick_params(labelbottom=True)
     _legend(figure, spec, axes)
     shown = flat[: len(spec.panels)]
     figure.align_ylabels(shown)

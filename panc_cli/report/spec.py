@@ -95,6 +95,7 @@ class Kind(str, Enum):
     SCATTER = "scatter"  # many small markers, x (N,), y (N,), translucent
     HLINE = "hline"  # a horizontal line at y, a scalar, across the panel
     RANGE = "range"  # vertical bars at x (N,) from y[:, 0] to y[:, 1]
+    BAND = "band"  # the area between y[:, 0] and y[:, 1] over x (N,), translucent
     IMAGE = "image"  # a heat map: y (rows, cols), cell (i, j) centred at (j, i)
 
 

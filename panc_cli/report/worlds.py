@@ -12,16 +12,16 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import partial
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from panc_cli.api import QueryError, Run, run_selection, run_sets
 from panc_cli.claims import ClaimSummary
 from panc_cli.laws import LAW, LAWS
-from panc_cli.metrics import METRIC_UNITS
+from panc_cli.metrics import METRIC_UNITS, e_pos
 from panc_cli.report.figures import PlannedFigure
 from panc_cli.report.spec import (
     ColourScale,
@@ -35,8 +35,8 @@ from panc_cli.report.spec import (
 )
 from panc_cli.signals import SIGNALS
 from panc_cli.status import Status
-from panc_cli.store import recorded_experiment_path, run_command
-from panc_cli.study.world import point_id, world_case_id
+from panc_cli.store import ResultsFile, recorded_experiment_path, run_command
+from panc_cli.study.world import point_id, split_world_case_id, world_case_id
 from panc_cli.vocabulary import knc_variant
 
 GROUP = "study.worlds"  # the group of the study's figures (no case id has a dot)
@@ -56,6 +56,18 @@ SPREAD = (
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 SCATTER_AXES = 12  # drawn parameters shown at most, in the definition's order
 LOG_RANGE = 50.0  # a positive metric spread over more than this ratio is drawn on a log scale
+BAND_TIMES = 2000  # a band over the worlds is read at about this many times at most
+BAND_QUANTILES = (0.05, 0.5, 0.95)
+BAND_ALPHA = 0.25
+
+
+class Band(NamedTuple):
+    """e_pos over the worlds of one experiment case: time (T,) s and the BAND_QUANTILES
+    of e_pos (3, T) m, over the worlds recorded at those times; worlds: how many."""
+
+    time: np.ndarray
+    quantiles: np.ndarray
+    worlds: int
 
 
 @dataclass(frozen=True)
@@ -79,6 +91,8 @@ class Study:
     # Per sweep point and claim, k / N worlds (docs/claims.md); None for a table that an
     # older panc wrote, without claim quantities.
     claims: list[ClaimSummary] | None = None
+    # Per experiment case: the position error over time across the worlds (`load_bands`).
+    bands: Mapping[str, Band] = field(default_factory=dict)
 
     @property
     def worlds(self) -> np.ndarray:
@@ -120,7 +134,31 @@ def load_study(run: Run) -> Study | None:
         _columns_of(list(definition.get("vary") or {}), columns),
         run.attrs,
         claims,  # type: ignore[arg-type]
+        load_bands(run),
     )
+
+
+def load_bands(run: Run) -> dict[str, Band]:
+    """Per experiment case whose worlds kept `e`: e_pos (docs/results.md) over time across
+    its worlds, read at about BAND_TIMES times at most (every k-th recorded row), from
+    the worlds of the time grid that most of them were recorded on (a swept dt or
+    duration records others on grids of their own)."""
+    rows: dict[str, dict[bytes, tuple[np.ndarray, list[np.ndarray]]]] = {}
+    with ResultsFile(run.path) as results:
+        for ids, time, values in results.across("e", BAND_TIMES):
+            key = time.tobytes()
+            for case_id, e in zip(ids, values):
+                if case_id is None:
+                    continue
+                case, _ = split_world_case_id(case_id)
+                found = rows.setdefault(case, {}).setdefault(key, (time, []))
+                found[1].append(e_pos({"e": e}))
+    bands = {}
+    for case, grids in rows.items():
+        time, worlds = max(grids.values(), key=lambda grid: len(grid[1]))
+        quantiles = np.nanquantile(np.array(worlds), BAND_QUANTILES, axis=0)
+        bands[case] = Band(time, quantiles, len(worlds))
+    return bands
 
 
 def rerun_command(attrs: Mapping[str, Any], world: str, cases: Sequence[str]) -> str:
@@ -381,6 +419,37 @@ def _scatter_spec(study: Study) -> FigureSpec:
     )
 
 
+def _band_spec(study: Study) -> FigureSpec:
+    """Per (scenario, KNC) group a panel; per case, e_pos over time across its worlds:
+    the 5-95 % band and the median line, in its control's colour."""
+    panels = []
+    torques = []
+    for title, cases in _groups(study):
+        series = []
+        for case in cases:
+            band = study.bands.get(case)
+            if band is None:
+                continue
+            torque = _torque(study, case)
+            torques.append(torque)
+            colour = LAW[torque].colour
+            low, median, high = band.quantiles
+            series += [
+                Series(
+                    Kind.BAND, band.time, np.column_stack([low, high]), colour, alpha=BAND_ALPHA
+                ),
+                Series(Kind.LINE, band.time, median, colour),
+            ]
+        if series:
+            panels.append(Panel(tuple(series), Text(r"$e_{pos}$ (m)", "e_pos (m)"), title=title))
+    return FigureSpec(
+        f"Position error over the worlds: {study.run_id}",
+        tuple(panels),
+        cols=min(len(panels), 2) or 1,
+        legend=_legend(list(dict.fromkeys(torques))),
+    )
+
+
 def _heat_map_spec(study: Study) -> FigureSpec:
     """With two swept key paths: the median tail position error over the worlds of each
     pair of their values, a panel per case, on one logarithmic colour scale."""
@@ -436,6 +505,21 @@ def plan_study_figures(study: Study) -> list[PlannedFigure]:
         )
         for metric, words in SPREAD
     ]
+    if study.bands:
+        worlds = sorted({band.worlds for band in study.bands.values()})
+        counted = f"{worlds[0]}" if len(worlds) == 1 else f"{worlds[0]} to {worlds[-1]}"
+        figures.append(
+            PlannedFigure(
+                "fig-study-e-pos-band",
+                GROUP,
+                "Position error over time across the worlds",
+                "Per case, in its control's colour: the position error e_pos = ‖(e_x, e_y)‖ "
+                f"over time across its {counted} worlds (every sweep point), the median "
+                "(line) and the 5-95 % quantiles (band), read at up to "
+                f"{BAND_TIMES} times.",
+                partial(_band_spec, study),
+            )
+        )
     if study.drawn:
         shown = study.drawn[:SCATTER_AXES]
         more = len(study.drawn) - len(shown)

@@ -56,6 +56,11 @@ def read(dataset: h5py.Dataset, selection: Any = ()) -> np.ndarray:
         raise Damaged(f"{dataset.name} fails its checksum ({error})") from None
 
 
+def _step(rows: int, at_most: int | None) -> int:
+    """Every how many of `rows` recorded rows to read, for at most `at_most` (None: all)."""
+    return 1 if at_most is None else max(1, -(-rows // at_most))
+
+
 def column(group: h5py.Group, name: str, rows: int | None = None) -> np.ndarray:
     """A table column's first `rows` values (all if None), text as str (dtype object)."""
     values = raw_column(group, name, rows)
@@ -253,8 +258,9 @@ class Table:
             out[name] = time, values, list(BY_NAME[name].components)
         return out
 
-    def across(self, name: str) -> list[Across]:
-        """Signal `name` of every case that kept it, one grid at a time."""
+    def across(self, name: str, at_most: int | None = None) -> list[Across]:
+        """Signal `name` of every case that kept it, one grid at a time; with `at_most`,
+        every k-th recorded row, at most that many (`_step`)."""
         found = []
         grids = self.columns["grid"].tolist() if self.rows else []
         rows = self.columns["grid_row"].tolist() if self.rows else []
@@ -263,14 +269,15 @@ class Table:
             group = self._checked(number)
             if name not in group:
                 continue
-            values = read(group[name])
+            step = _step(len(group[TIME_SCALE]), at_most)
+            values = read(group[name], np.s_[:, ::step])
             held: list[str | None] = [None] * len(values)  # a stopped change's: None
             for i, grid in enumerate(grids):
                 if grid == number:
                     if rows[i] >= len(values):
                         raise Damaged(f"{group[name].name} has no row {rows[i]}")
                     held[rows[i]] = ids[i]
-            found.append((held, read(group[TIME_SCALE]), values))
+            found.append((held, read(group[TIME_SCALE], np.s_[::step]), values))
         return found
 
 
@@ -316,13 +323,15 @@ class Groups:
             for name in names
         }
 
-    def across(self, name: str) -> list[Across]:
-        """Signal `name` of every case that kept it, one case at a time."""
+    def across(self, name: str, at_most: int | None = None) -> list[Across]:
+        """Signal `name` of every case that kept it, one case at a time; with `at_most`,
+        every k-th recorded row, at most that many (`_step`)."""
         found = []
         for case_id in self.index:
             if name in self.signal_names(case_id):
                 time, values, _ = self.signal(case_id, name)
-                found.append(([case_id], time, values[np.newaxis]))
+                step = _step(len(time), at_most)
+                found.append(([case_id], time[::step], values[np.newaxis, ::step]))
         return found
 
 

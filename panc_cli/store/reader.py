@@ -202,15 +202,16 @@ class ResultsFile:
         with self._intact():
             return self._read().signal(case_id, name)
 
-    def across(self, name: str) -> list[Across]:
+    def across(self, name: str, at_most: int | None = None) -> list[Across]:
         """Signal `name` of every finished case that kept it: per group of cases recorded
         alike (format 2's grids; format 1's cases one by one), their ids, time (rows,) s
         and values (cases, rows, components), NaN after each case's last row (whose time,
         for a case that stopped between two recorded steps, is its stop's, not the
-        grid's)."""
+        grid's). at_most: every k-th recorded row only, at most that many (the last may
+        be left out)."""
         cases = self._read()
         with self._intact():
-            return cases.across(name)
+            return cases.across(name, at_most)
 
     def metrics(self, case_id: str) -> dict[str, float]:
         cases = self._known(case_id)
