@@ -2,9 +2,9 @@
 
 Run from the repository root:  python benchmarks/report.py [RUN] [--against DIR] [--runs N]
 
-Each timing is a whole process, `python -m panc_cli report RUN --out TMP` (or `plot`),
-from start to exit. RUN is resolved as the command line resolves it (default `latest`
-of `results/`). With `--against DIR`, a checkout of panc to compare (e.g. one made with
+Each timing is a whole process, `python -m panc_cli report RUN --out TMP` (the page
+alone, both files, the PDF alone) or `plot`, from start to exit. RUN is resolved as the
+command line resolves it (default `latest` of `results/`). With `--against DIR`, a checkout of panc to compare (e.g. one made with
 `git worktree add DIR main`), its `panc_cli` is timed too, first on PYTHONPATH, the two
 taken in turn N times each; the ratio printed is of their medians, and of each pair.
 The machine's speed drifts (the load average is printed at the start and the end):
@@ -23,6 +23,12 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+# `panc report` rows, each timed beside the checkout of --against: (label, arguments)
+REPORTS = (
+    ("report, html", ["--format", "html"]),
+    ("report, html and pdf", []),
+    ("report, pdf", ["--format", "pdf"]),
+)
 # `panc plot` rows: (label, arguments after RUN)
 PLOTS = (
     ("plot, one case", ["--case", "disturbed-neural-tnc", "--signal", "e_c"]),
@@ -66,21 +72,27 @@ def main() -> None:
     if options.against is not None:
         sides[f"{options.against}"] = options.against.resolve()
     print(f"load average at the start: {os.getloadavg()}")
-    times: dict[str, list[float]] = {name: [] for name in sides}
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder)
-        for _ in range(options.runs):
-            for name, checkout in sides.items():
-                times[name].append(timed(checkout, ["report", options.run, "--out", str(out)]))
-                print(f"  report, {name}: {times[name][-1]:.2f} s", flush=True)
-        for name, values in times.items():
-            shown = ", ".join(f"{v:.2f}" for v in values)
-            print(f"report, {name}: median {statistics.median(values):.2f} s ({shown})")
-        if options.against is not None:
-            new, old = times.values()
-            pairs = ", ".join(f"{a / b:.2f}" for a, b in zip(new, old))
-            ratio = statistics.median(new) / statistics.median(old)
-            print(f"this checkout / {options.against}: {ratio:.2f} of the time (pairs: {pairs})")
+        for label, extra in REPORTS:
+            times: dict[str, list[float]] = {name: [] for name in sides}
+            for _ in range(options.runs):
+                for name, checkout in sides.items():
+                    args = ["report", options.run, "--out", str(out / name), *extra]
+                    times[name].append(timed(checkout, args))
+            for name, values in times.items():
+                shown = ", ".join(f"{v:.2f}" for v in values)
+                print(f"{label}, {name}: median {statistics.median(values):.2f} s ({shown})")
+            if options.against is not None:
+                new, old = times.values()
+                pairs = ", ".join(f"{a / b:.2f}" for a, b in zip(new, old))
+                ratio = statistics.median(new) / statistics.median(old)
+                print(f"  {label}: {ratio:.2f} of {options.against}'s time (pairs: {pairs})")
+        for name in sides:
+            sizes = ", ".join(
+                f"{p.name} {p.stat().st_size / 1e6:.1f} MB" for p in (out / name).iterdir()
+            )
+            print(f"files, {name}: {sizes}")
         for label, rest in PLOTS:
             values = [timed(ROOT, plot_args(options.run, rest, out)) for _ in range(3)]
             shown = ", ".join(f"{v:.2f}" for v in values)
