@@ -5,8 +5,9 @@ Run from the repository root:  python benchmarks/report.py [RUN] [--against DIR]
 Each timing is a whole process, `python -m panc_cli report RUN --out TMP` (the page
 alone, both files, the PDF alone) or `plot`, from start to exit. RUN is resolved as the
 command line resolves it (default `latest` of `results/`). With `--against DIR`, a
-checkout of panc to compare (e.g. one made with `git worktree add DIR main`), its `panc_cli` is timed too, first on PYTHONPATH, the two
-taken in turn N times each; the ratio printed is of their medians, and of each pair.
+checkout of panc to compare (e.g. one made with `git worktree add DIR main`), its
+`panc_cli` is timed too, first on PYTHONPATH, the two taken in turn N times each; the
+ratio printed is of their medians, and of each pair.
 The machine's speed drifts (the load average is printed at the start and the end):
 compare the ratios of one run, not absolute times across runs.
 """
