@@ -18,7 +18,6 @@ from panc_cli.machine import available_cores
 from panc_cli.outputs import atomic_output
 from panc_cli.report.figures import Plan, plan_figures
 from panc_cli.report.html import PageFigure, page_figure, write_html
-from panc_cli.report.mpl import drawing, render
 from panc_cli.report.tables import Report, load_report
 from panc_cli.report.workers import FORK, page_future
 from panc_cli.report.worlds import plan_study_figures
@@ -56,8 +55,9 @@ def render_report(
     unknown = sorted(set(formats) - set(FORMATS))
     if unknown:
         raise ValueError(f"unknown report formats {unknown}; the formats are {FORMATS}")
-    # Imported here: matplotlib's PDF backend loads fontTools, which `panc plot` needs not.
-    from panc_cli.report.pdf import PdfReport
+    if "pdf" in formats:  # imported here: the page alone needs no matplotlib
+        from panc_cli.report.mpl import drawing, render
+        from panc_cli.report.pdf import PdfReport
 
     report = load_report(results_path, cases, world)
     plan = plan_figures(report.groups)
@@ -79,10 +79,12 @@ def render_report(
             write_html(report, plan, page, html_out)
 
         page_done = stack.enter_context(page_future(write_page)) if in_worker else None
-        # The PDF within the style too: its fonts are embedded as the style says when it
-        # closes, in the type its pages were drawn with.
-        stack.enter_context(drawing())
-        pdf = stack.enter_context(PdfReport(pdf_out, report)) if pdf_out is not None else None
+        pdf = None
+        if pdf_out is not None:
+            # The PDF within the style too: its fonts are embedded as the style says when
+            # it closes, in the type its pages were drawn with.
+            stack.enter_context(drawing())
+            pdf = stack.enter_context(PdfReport(pdf_out, report))
         page: dict[str, PageFigure] = {}
         for planned in plan.figures:
             if progress is not None:

@@ -297,8 +297,6 @@ def _draw_panel(ax: Axes, panel: Panel, norm: LogNorm | None, y_label: bool) -> 
     small = {"fontsize": 7} if image is not None else {}
     if panel.x_ticks:
         ax.set_xticks(range(len(panel.x_ticks)), [plain(t) for t in panel.x_ticks], **small)
-    elif panel.x_label is not None:  # an axis of its own, a third of the figure wide at most
-        ax.locator_params(axis="x", nbins=4)
     if panel.y_ticks:
         ax.set_yticks(range(len(panel.y_ticks)), [plain(t) for t in panel.y_ticks], **small)
     if image is not None:
@@ -352,6 +350,8 @@ def render(spec: FigureSpec) -> Figure:
         left = spec.panels[n - 1] if n % spec.cols else None
         y_label = spec.shared_time or left is None or left.y_label != panel.y_label
         image = _draw_panel(ax, panel, norm, y_label) or image
+        if not spec.shared_time and spec.cols > 1 and not panel.x_ticks:
+            ax.locator_params(axis="x", nbins=4)  # an axis of its own, half as wide or less
     if spec.shared_time:
         for ax in axes[-1]:
             ax.set_xlabel(TIME_LABEL)

@@ -238,10 +238,13 @@ def envelope(time: np.ndarray, values: np.ndarray, buckets: int) -> tuple[np.nda
     padded = np.concatenate([values, np.full(size * buckets - n, values[-1])])
     blocks = padded.reshape(buckets, size)
     starts = np.arange(buckets) * size
-    picks = np.concatenate(
-        [starts + blocks.argmin(axis=1), starts + blocks.argmax(axis=1), [0, n - 1]]
-    )
-    index = np.unique(np.minimum(picks, n - 1))  # a pick in the padding is the last sample
+    low, high = starts + blocks.argmin(axis=1), starts + blocks.argmax(axis=1)
+    # Each run's two picks in time order, the runs in turn: sorted already, so that
+    # repeats (a run's min and max at one sample, picks in the padding: the last) are
+    # dropped without a sort.
+    picks = np.column_stack([np.minimum(low, high), np.maximum(low, high)]).ravel()
+    index = np.concatenate([[0], np.minimum(picks, n - 1), [n - 1]])
+    index = index[np.concatenate([[True], np.diff(index) > 0])]
     return time[index], values[index]
 
 
