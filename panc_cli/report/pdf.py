@@ -1,18 +1,25 @@
 """The PDF report through matplotlib's PdfPages: text pages, then one figure per page.
 
 The text pages are the title page (provenance, the cases that did not end ok, the claims
-in one line each), the claims with their checks, the metrics tables and the cases, set
-as tables (`pdftable`). All pages are A4 landscape.
+in one line each), a study's pages, the claims with their checks, the metrics tables and
+the cases, set as tables (`pdftable`). All pages are A4 landscape. The metrics tables
+share their rows (the cases), so that those narrow enough go side by side on one page,
+each under its title; one too wide for a page is split into column groups.
+
+The PDF has bookmarks (its outline): one per section, each table of metrics under
+Metrics and each part of a study under its section, and one per group of figures with
+each figure under it, named by its title and id.
 """
 
 from __future__ import annotations
 
 import textwrap
+from collections.abc import Sequence
 from contextlib import suppress
 from pathlib import Path
 from types import TracebackType
 
-from matplotlib.backends.backend_pdf import PdfPages
+from matplotlib.backends.backend_pdf import Name, PdfPages
 from matplotlib.figure import Figure
 
 from panc_cli import __version__
@@ -23,18 +30,23 @@ from panc_cli.report.mpl import place, plain
 from panc_cli.report.pdftable import (
     GREY,
     INK,
+    PAD_X,
     PAGE,
     TEXT_WIDTH,
     Cell,
     Column,
+    Mark,
     Row,
     TextPages,
+    text_width,
 )
 from panc_cli.report.tables import (
     CLAIM_DETAIL_HEAD,
     CLAIMS_HEADING,
     CLAIMS_MATRIX_NOTE,
     NO_CLAIM_QUANTITIES,
+    MetricRow,
+    MetricTable,
     Report,
     case_rows,
     claim_detail_rows,
@@ -46,6 +58,7 @@ from panc_cli.report.tables import (
     rerun_command,
 )
 from panc_cli.report.worlds import (
+    GROUP,
     SHARE_HEAD,
     WITHIN,
     WORST,
@@ -62,14 +75,15 @@ CAPTION_LINE = 0.17  # in, the height of one line of a caption
 GOOD, BAD, BEST, CONTEXT = "#17692c", "#b42318", "#e3f1e3", "#8a5a00"
 GROUP_FILL = "#f0f0f0"
 OUTCOME_COLOUR = {REPRODUCED: GOOD, NOT_REPRODUCED: BAD, NOT_APPLICABLE: GREY}
-CASE_COLUMN = 2.2  # in, the case column of a metrics table
-METRIC_COLUMN = 1.2  # in, at most, a metric's column
-HEAD_CUT = 14  # characters: a longer metric name takes two header lines
+CASE_COLUMN = 2.6  # in, at most, the case column of a metrics table
+METRIC_COLUMN = 1.2  # in, at most, a metric's column, unless its text needs more
+METRIC_GAP = 0.1  # in, at least between the texts of two metrics, beyond the cells' padding
+STUDY_FIGURES = "Study: figures over every world"  # the bookmark of group GROUP
 
 
 def _title_page(pages: TextPages, report: Report) -> None:
     """Provenance, the cases that did not end ok, and the claims in one line each."""
-    pages.heading(f"panc report: {report.run_id}", size=16)
+    pages.heading(f"panc report: {report.run_id}", size=16, marks=["Title page"])
     rows = [(label, value) for label, value in provenance_rows(report)]
     rows.append(("results file", report.path.name))
     pages.table(
@@ -77,7 +91,7 @@ def _title_page(pages: TextPages, report: Report) -> None:
         [Row((Cell(label, bold=True), Cell(value))) for label, value in rows],
     )
     if problems := report.not_ok():
-        pages.heading("Cases that did not end ok", size=11)
+        pages.heading("Cases that did not end ok", size=11, level=1)
         pages.table(
             (Column("case", 2.2), Column("status", 1.0), Column("message", TEXT_WIDTH - 3.2)),
             [
@@ -92,7 +106,7 @@ def _title_page(pages: TextPages, report: Report) -> None:
         pages.paragraph(report.figures_note)
     world = report.attrs.get("study_world")
     claims = f"Claims of world {world}" if world else "Claims"
-    pages.heading(f"{claims} (details on the next pages)", size=11)
+    pages.heading(f"{claims} (details on the next pages)", size=11, level=1)
     pages.table(
         (Column("id", 0.45), Column("outcome", 1.25), Column("kind", 0.8),
          Column("claim", TEXT_WIDTH - 2.5)),
@@ -142,17 +156,67 @@ def _claims(pages: TextPages, report: Report) -> None:
 
 
 def _head(name: str, unit: str) -> str:
-    """A metric's header: its name, over two lines at an underscore when long, its unit."""
-    if len(name) > HEAD_CUT:
-        cuts = [i for i, c in enumerate(name) if c == "_"]
-        if cuts:
-            cut = min(cuts, key=lambda i: abs(len(name) / 2 - i))
-            name = f"{name[:cut]}\n{name[cut:]}"
+    """A metric's header: its name, whole on one line, over its unit."""
     return f"{name}\n{unit}" if unit else name
 
 
+def _metric_column(table: MetricTable, k: int, over: str) -> Column:
+    """Column `k` of `table`, as wide as its widest text (name, unit, numbers)."""
+    name, unit = table.columns[k], table.units[k]
+    texts = [Cell(name, bold=True), Cell(unit, bold=True)]
+    texts += [Cell(row.cells[k].text, bold=row.cells[k].best) for _, rows in table.sections
+              for row in rows]  # fmt: skip
+    width = max(map(text_width, texts)) + 2 * PAD_X + METRIC_GAP
+    return Column(_head(name, unit), width, True, over)
+
+
+def _case_cell(row: MetricRow) -> Cell:
+    return Cell(f"{row.control}\n{row.case_id}", colour=INK if row.status == Status.OK else BAD)
+
+
+def _bands(tables: Sequence[MetricTable], room: float) -> list[list[MetricTable]]:
+    """`tables` in runs that go side by side within `room` in, in order; a table too
+    wide for it alone is a run of its own (split into column groups as it is set)."""
+    bands: list[list[MetricTable]] = []
+    used = 0.0
+    for table in tables:
+        width = sum(_metric_column(table, k, "").width for k in range(len(table.columns)))
+        if bands and used + width <= room:
+            bands[-1].append(table)
+            used += width
+        else:
+            bands.append([table])
+            used = width
+    return bands
+
+
+def _metric_band(pages: TextPages, band: Sequence[MetricTable], case: Column) -> None:
+    """The tables of `band` side by side, one row per case, each table's columns under
+    its title when there are several."""
+    titles = [table.title for table in band]
+    over = len(band) > 1
+    columns = [case] + [
+        _metric_column(table, k, table.title if over else "")
+        for table in band
+        for k in range(len(table.columns))
+    ]
+    rows = []
+    for parts in zip(*(table.sections for table in band), strict=True):
+        rows.append(Row((Cell(parts[0][0], bold=True),), fill=GROUP_FILL))
+        for members in zip(*(rows_ for _, rows_ in parts), strict=True):
+            cells = (
+                Cell(c.text, bold=c.best, fill=BEST if c.best else None)
+                for row in members
+                for c in row.cells
+            )
+            rows.append(Row((_case_cell(members[0]), *cells)))
+    pages.heading("; ".join(titles), size=11, level=1, marks=titles)
+    pages.table(columns, rows, widest=METRIC_COLUMN)
+
+
 def _metrics(pages: TextPages, report: Report) -> None:
-    """Every metrics table, its rows in the groups of the figures, the best cells shaded."""
+    """Every metrics table, its rows in the groups of the figures, the best cells shaded;
+    tables narrow enough share a page."""
     pages.heading("Metrics")
     pages.paragraph(
         "Per case, from docs/results.md. Shaded and bold: the best of the column within its "
@@ -160,23 +224,12 @@ def _metrics(pages: TextPages, report: Report) -> None:
         "closest to the true value, Control 1 not ranked). A case that did not end ok is in "
         "red."
     )
-    for table in metric_tables(report):
-        width = min(METRIC_COLUMN, (TEXT_WIDTH - CASE_COLUMN) / max(1, len(table.columns)))
-        columns = (
-            Column("case", CASE_COLUMN),
-            *(Column(_head(n, u), width, right=True) for n, u in zip(table.columns, table.units)),
-        )
-        rows = []
-        for title, members in table.sections:
-            rows.append(Row((Cell(title, bold=True),), fill=GROUP_FILL))
-            for row in members:
-                colour = INK if row.status == Status.OK else BAD
-                cells = (
-                    Cell(c.text, bold=c.best, fill=BEST if c.best else None) for c in row.cells
-                )
-                rows.append(Row((Cell(f"{row.control}\n{row.case_id}", colour=colour), *cells)))
-        pages.heading(table.title, size=11)
-        pages.table(columns, rows)
+    tables = metric_tables(report)
+    cells = [_case_cell(r) for t in tables for _, rows in t.sections for r in rows]
+    width = max(map(text_width, [Cell("case", bold=True), *cells])) + 2 * PAD_X
+    case = Column("case", min(CASE_COLUMN, width))
+    for band in _bands(tables, TEXT_WIDTH - case.width):
+        _metric_band(pages, band, case)
 
 
 def _cases(pages: TextPages, report: Report) -> None:
@@ -216,13 +269,13 @@ def _study(pages: TextPages, report: Report) -> None:
         [Row((Cell(point_label(study, p)),)) for p in range(len(study.points))],
     )
     _study_claims(pages, study)
-    pages.heading(f"Worlds that end ok, and within {WITHIN:g} m", size=11)
+    pages.heading(f"Worlds that end ok, and within {WITHIN:g} m", size=11, level=1)
     widths = (1.0, 2.6, 1.0, 1.4, 1.6)
     pages.table(
         tuple(Column(h, w, right=k >= 2) for k, (h, w) in enumerate(zip(SHARE_HEAD, widths))),
         [Row(tuple(Cell(c) for c in row)) for row in share_rows(study)],
     )
-    pages.heading(f"The {WORST} worst worlds", size=11)
+    pages.heading(f"The {WORST} worst worlds", size=11, level=1)
     pages.paragraph(
         "By the largest rms_e_pos_tail of their cases, those with a case that did not end ok "
         "first; the command runs one world again alone, with every signal (the same draws)."
@@ -242,7 +295,7 @@ def _study(pages: TextPages, report: Report) -> None:
 def _study_claims(pages: TextPages, study: Study) -> None:
     """The claims over the worlds: the point x claim matrix of k / N, and for a few points
     each cell's interval and worst world."""
-    pages.heading(CLAIMS_HEADING, size=11)
+    pages.heading(CLAIMS_HEADING, size=11, level=1)
     head, rows = claims_matrix(study)
     if not rows:
         pages.paragraph(NO_CLAIM_QUANTITIES)
@@ -265,24 +318,97 @@ def _study_claims(pages: TextPages, study: Study) -> None:
     pages.table(tuple(columns), [Row(tuple(Cell(c) for c in row)) for row in detail])
 
 
-def text_pages(report: Report) -> list[Figure]:
-    """The pages before the figures: the title page, a study's, the claims, the metrics,
-    the cases.
+def _text(report: Report) -> TextPages:
+    """The pages before the figures, and their bookmarks: the title page, a study's, the
+    claims, the metrics, the cases.
 
     Each section starts on a page of its own; a table runs onto as many as it needs.
     """
-    pages: list[Figure] = []
+    pages = TextPages()
     for section in (_title_page, _study, _claims, _metrics, _cases):
-        flow = TextPages()
-        section(flow, report)
-        pages += flow.pages
+        pages.new_page()
+        section(pages, report)
+    pages.finish()
     return pages
+
+
+def text_pages(report: Report) -> list[Figure]:
+    """The pages before the figures (`_text`)."""
+    return _text(report).pages
+
+
+class _OutlinedPages(PdfPages):
+    """matplotlib's PdfPages, which writes `outline` as the PDF's bookmarks as it closes.
+
+    matplotlib writes the document's catalog first, without an outline; the catalog is
+    written again, with one, before the cross-reference table, which records where each
+    object was written last, so that readers find the second. This reads matplotlib's
+    PdfFile (its objects, pages and catalog), which PdfPages keeps in `_file`.
+    """
+
+    def __init__(self, file: object, metadata: dict[str, str | None]) -> None:
+        super().__init__(file, metadata=metadata)
+        self.outline: list[Mark] = []
+
+    def close(self) -> None:
+        pdf = self._file
+        if pdf is not None and self.outline:
+            pdf.endStream()
+            root = {"Type": Name("Catalog"), "Pages": pdf.pagesObject}
+            root["Outlines"] = _write_outline(pdf, self.outline)
+            root["PageMode"] = Name("UseOutlines")
+            pdf.writeObject(pdf.rootObject, root)
+        super().close()
+
+
+def _write_outline(pdf: object, marks: Sequence[Mark]) -> object:
+    """Write `marks` as an outline into matplotlib's PdfFile `pdf`; its reference.
+
+    Each mark is the child of the last mark before it of a lower level. Every item is
+    closed (its children shown when opened); each points at its page, its top at the
+    mark's height.
+    """
+    root = pdf.reserveObject("outline")
+    items = [pdf.reserveObject(f"bookmark {mark.title}") for mark in marks]
+    parents: list[int | None] = []
+    stack: list[int] = []  # the open items, each of a higher level than the one before
+    for k, mark in enumerate(marks):
+        while stack and marks[stack[-1]].level >= mark.level:
+            stack.pop()
+        parents.append(stack[-1] if stack else None)
+        stack.append(k)
+    children: dict[int | None, list[int]] = {}
+    for k, parent in enumerate(parents):
+        children.setdefault(parent, []).append(k)
+    for k, mark in enumerate(marks):
+        siblings = children[parents[k]]
+        at = siblings.index(k)
+        item = {
+            "Title": mark.title,
+            "Parent": root if parents[k] is None else items[parents[k]],
+            "Dest": [pdf.pageList[mark.page], Name("XYZ"), None, (PAGE[1] - mark.y) * 72, None],
+        }
+        if at > 0:
+            item["Prev"] = items[siblings[at - 1]]
+        if at < len(siblings) - 1:
+            item["Next"] = items[siblings[at + 1]]
+        if below := children.get(k):
+            item.update(First=items[below[0]], Last=items[below[-1]], Count=-len(below))
+        pdf.writeObject(items[k], item)
+    top = children[None]
+    pdf.writeObject(
+        root,
+        {"Type": Name("Outlines"), "First": items[top[0]], "Last": items[top[-1]],
+         "Count": len(top)},
+    )  # fmt: skip
+    return root
 
 
 class PdfReport:
     """A PDF being written: `with PdfReport(path, report) as pdf: pdf.add_figure(...)`.
 
-    Entering writes the text pages; each `add_figure` writes one figure page.
+    Entering writes the text pages; each `add_figure` writes one figure page, under a
+    bookmark of its group's.
     """
 
     def __init__(self, path: Path, report: Report) -> None:
@@ -290,13 +416,18 @@ class PdfReport:
         self.report = report
         self.pages = 0
         metadata = {"Title": f"panc report: {report.run_id}", "Creator": f"panc {__version__}"}
+        self._groups = {group.id: group.title for group in report.groups}
+        self._groups[GROUP] = STUDY_FIGURES
+        self._group: str | None = None  # that of the last figure
         # Opened here, so that a write that failed (a full disk) is not finished again.
         self._file = path.open("wb")
-        self._pdf = PdfPages(self._file, metadata={**metadata, "CreationDate": None})
+        self._pdf = _OutlinedPages(self._file, {**metadata, "CreationDate": None})
 
     def __enter__(self) -> PdfReport:
         try:
-            for page in text_pages(self.report):
+            text = _text(self.report)
+            self._pdf.outline += text.marks
+            for page in text.pages:
                 self._save(page)
         except BaseException as error:
             self.__exit__(type(error), error, error.__traceback__)
@@ -305,6 +436,11 @@ class PdfReport:
 
     def add_figure(self, figure: Figure, planned: PlannedFigure) -> None:
         """Write `figure` as one page, its caption below it; the figure is resized."""
+        if planned.group != self._group:
+            title = self._groups.get(planned.group, planned.group)
+            self._pdf.outline.append(Mark(title, 0, self.pages, 0.0))
+            self._group = planned.group
+        self._pdf.outline.append(Mark(f"{planned.title} ({planned.id})", 1, self.pages, 0.0))
         caption = f"{planned.title} ({planned.id}). {planned.caption}"
         lines = textwrap.wrap(caption, CAPTION_WIDTH)
         figure.set_size_inches(*PAGE)
