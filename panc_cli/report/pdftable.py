@@ -200,7 +200,8 @@ def _widened(column: Column) -> Column:
 
 def column_groups(widths: Sequence[float], room: float) -> list[range]:
     """`widths` (in) cut into the fewest runs of columns whose widths add up to at most
-    `room` in, and of those cuts, the one whose widest run is narrowest.
+    `room` in, and of those cuts, the most even: the least sum of the runs' squared
+    widths (the runs before fuller than those after, where they could go either way).
 
     A column wider than `room` is a run of its own.
     """
@@ -220,17 +221,20 @@ def column_groups(widths: Sequence[float], room: float) -> list[range]:
         while end < len(widths) and fits(start, end + 1):
             end += 1
         fewest, start = fewest + 1, end
-    # widest[k][j]: the narrowest widest run of the first j columns in k runs; cut: where
-    # the last of those runs starts.
+    # cost[k][j]: the least sum of squared widths of the first j columns in k runs; cut:
+    # where the last of those runs starts.
     n, inf = len(widths), float("inf")
-    widest = [[inf] * (n + 1) for _ in range(fewest + 1)]
+    cost = [[inf] * (n + 1) for _ in range(fewest + 1)]
     cut = [[0] * (n + 1) for _ in range(fewest + 1)]
-    widest[0][0] = 0.0
+    cost[0][0] = 0.0
     for k in range(1, fewest + 1):
         for j in range(1, n + 1):
             for i in range(k - 1, j):
-                if fits(i, j) and max(widest[k - 1][i], run(i, j)) < widest[k][j]:
-                    widest[k][j], cut[k][j] = max(widest[k - 1][i], run(i, j)), i
+                # <=, to rounding: of equal cuts, the last run starts latest (the first
+                # are fuller)
+                total = cost[k - 1][i] + run(i, j) ** 2
+                if fits(i, j) and total <= cost[k][j] + 1e-9:
+                    cost[k][j], cut[k][j] = total, i
     runs, j = [], n
     for k in range(fewest, 0, -1):
         runs.append(range(cut[k][j], j))
