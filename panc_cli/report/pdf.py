@@ -442,7 +442,7 @@ class PdfReport:
             self._group = planned.group
         self._pdf.outline.append(Mark(f"{planned.title} ({planned.id})", 1, self.pages, 0.0))
         caption = f"{planned.title} ({planned.id}). {planned.caption}"
-        lines = textwrap.wrap(caption, CAPTION_WIDTH)
+        lines = textwrap.wrap(caption, CAPTION_WIDTH, break_on_hyphens=False)  # ids whole
         figure.set_size_inches(*PAGE)
         height = CAPTION_LINE * len(lines) + 0.45
         place(figure, caption=height)
