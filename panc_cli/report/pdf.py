@@ -78,6 +78,8 @@ OUTCOME_COLOUR = {REPRODUCED: GOOD, NOT_REPRODUCED: BAD, NOT_APPLICABLE: GREY}
 CASE_COLUMN = 2.6  # in, at most, the case column of a metrics table
 METRIC_COLUMN = 1.2  # in, at most, a metric's column, unless its text needs more
 METRIC_GAP = 0.1  # in, at least between the texts of two metrics, beyond the cells' padding
+LABEL_COLUMN = 2.3  # in, the labels of the title page's provenance
+TIGHT = 0.012  # in, above and below a row of the title page's tables (one page, it fits)
 STUDY_FIGURES = "Study: figures over every world"  # the bookmark of group GROUP
 
 
@@ -87,8 +89,9 @@ def _title_page(pages: TextPages, report: Report) -> None:
     rows = [(label, value) for label, value in provenance_rows(report)]
     rows.append(("results file", report.path.name))
     pages.table(
-        (Column("", 1.6), Column("", TEXT_WIDTH - 1.6)),
+        (Column("", LABEL_COLUMN), Column("", TEXT_WIDTH - LABEL_COLUMN)),
         [Row((Cell(label, bold=True), Cell(value))) for label, value in rows],
+        pad=TIGHT,
     )
     if problems := report.not_ok():
         pages.heading("Cases that did not end ok", size=11, level=1)
@@ -114,6 +117,7 @@ def _title_page(pages: TextPages, report: Report) -> None:
             Row((Cell(c.id, bold=True), _outcome(c.outcome), Cell(c.kind), Cell(c.paper)))
             for c in report.claims
         ],
+        pad=TIGHT,
     )  # fmt: skip
     if said := context_summary(report.claims):
         pages.paragraph(said, colour=CONTEXT)

@@ -160,12 +160,13 @@ def wrap(cell: Cell, width: float) -> list[str]:
     return lines
 
 
-def _height(lines: int, size: float) -> float:
-    """Inches that `lines` lines of text at `size` pt take, with a cell's padding."""
-    return lines * size * LEADING / 72 + 2 * PAD_Y
+def _height(lines: int, size: float, pad: float = PAD_Y) -> float:
+    """Inches that `lines` lines of text at `size` pt take, with `pad` in above and below."""
+    return lines * size * LEADING / 72 + 2 * pad
 
 
-Layout = tuple[float, list[list[str]]]  # a row's height, in, and each cell's lines
+# A row's height, in, each cell's lines, and the padding above and below them, in.
+Layout = tuple[float, list[list[str]], float]
 
 
 def _spans(columns: Sequence[Column], row: Row) -> list[tuple[float, float, bool]]:
@@ -179,12 +180,12 @@ def _spans(columns: Sequence[Column], row: Row) -> list[tuple[float, float, bool
     return spans
 
 
-def _lay_out(columns: Sequence[Column], row: Row) -> Layout:
-    """The row's height in inches and each cell's lines."""
+def _lay_out(columns: Sequence[Column], row: Row, pad: float = PAD_Y) -> Layout:
+    """The row's height in inches and each cell's lines, `pad` in above and below."""
     spans = _spans(columns, row)
     lines = [wrap(c, w - 2 * PAD_X) for c, (_, w, _) in zip(row.cells, spans)]
     size = max(c.size for c in row.cells)
-    return _height(max(len(cell) for cell in lines), size), lines
+    return _height(max(len(cell) for cell in lines), size, pad), lines, pad
 
 
 def _head(column: Column) -> Cell:
@@ -363,13 +364,20 @@ class TextPages:
             place()
 
     def table(
-        self, columns: Sequence[Column], rows: Sequence[Row], key: int = 1, widest: float = 0.0
+        self,
+        columns: Sequence[Column],
+        rows: Sequence[Row],
+        key: int = 1,
+        widest: float = 0.0,
+        pad: float = PAD_Y,
     ) -> None:
-        """A table, its header bold over a rule, repeated on every page it runs onto.
+        """A table, its header bold over a rule, repeated on every page it runs onto (no
+        header where every column's head is empty).
 
         Too wide for the page, it is set as column groups one under the other, each
         with the first `key` columns. widest: in, each group's columns are widened
-        evenly to fill the page, up to this width (0: as they are).
+        evenly to fill the page, up to this width (0: as they are). pad: in, above and
+        below the text of each row.
         """
         columns = [_widened(c) for c in columns]
         keys = list(range(min(key, len(columns))))
@@ -379,16 +387,20 @@ class TextPages:
         for run in runs:
             kept = keys + [len(keys) + k for k in run]
             chosen = [columns[k] for k in kept]
-            self._table(_spread(chosen, widest) if widest else chosen, kept, rows)
+            self._table(_spread(chosen, widest) if widest else chosen, kept, rows, pad)
 
-    def _table(self, columns: Sequence[Column], kept: Sequence[int], rows: Sequence[Row]) -> None:
+    def _table(
+        self, columns: Sequence[Column], kept: Sequence[int], rows: Sequence[Row], pad: float
+    ) -> None:
         """The rows of a table in its columns `kept` (`columns`: those columns)."""
         width = sum(c.width for c in columns)
         head = Row(tuple(_head(c) for c in columns))
         rows = [_cells_in(row, kept) for row in rows]
-        laid = [_lay_out(columns, row) for row in (head, *rows)]
+        laid = [_lay_out(columns, head)] + [_lay_out(columns, row, pad) for row in rows]
+        if not any(c.head for c in columns):
+            laid[0] = (0.0, [], PAD_Y)  # no header
         over = self._over_height(columns)
-        self._room(over + sum(height for height, _ in laid[: 1 + FIRST_ROWS]))
+        self._room(over + sum(height for height, _, _ in laid[: 1 + FIRST_ROWS]))
         self._header(columns, head, laid[0])
         for row, layout in zip(rows, laid[1:]):
             if self._y + layout[0] > PAGE[1] - MARGIN:
@@ -423,12 +435,13 @@ class TextPages:
                     self._rule(self._y + _height(1, BODY), run - 2 * PAD_X, GREY, x + PAD_X)
                 x += column.width
             self._y += self._over_height(columns)
-        self._row(columns, head, layout)
+        if layout[1]:
+            self._row(columns, head, layout)
         self._rule(self._y, sum(c.width for c in columns), GREY)
 
     def _row(self, columns: Sequence[Column], row: Row, layout: Layout) -> None:
         """Draw `row` at the current height, as `_lay_out` laid it out, and move under it."""
-        height, lines = layout
+        height, lines, pad = layout
         spans = _spans(columns, row)
         if row.fill:
             self._shade(MARGIN, self._y, sum(c.width for c in columns), height, row.fill)
@@ -438,7 +451,7 @@ class TextPages:
             if not cell.text:
                 continue
             at = x + width - PAD_X if right else x + PAD_X
-            self._text(at, self._y + PAD_Y, cell, cell_lines, right)
+            self._text(at, self._y + pad, cell, cell_lines, right)
         self._y += height
 
     def finish(self) -> None:
