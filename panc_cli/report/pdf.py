@@ -18,8 +18,9 @@ from collections.abc import Sequence
 from contextlib import suppress
 from pathlib import Path
 from types import TracebackType
+from typing import BinaryIO
 
-from matplotlib.backends.backend_pdf import Name, PdfPages
+from matplotlib.backends.backend_pdf import Name, PdfFile, PdfPages, Reference
 from matplotlib.figure import Figure
 
 from panc_cli import __version__
@@ -168,8 +169,8 @@ def _metric_column(table: MetricTable, k: int, over: str) -> Column:
     """Column `k` of `table`, as wide as its widest text (name, unit, numbers)."""
     name, unit = table.columns[k], table.units[k]
     texts = [Cell(name, bold=True), Cell(unit, bold=True)]
-    texts += [Cell(row.cells[k].text, bold=row.cells[k].best) for _, rows in table.sections
-              for row in rows]  # fmt: skip
+    for _, members in table.sections:
+        texts += [Cell(row.cells[k].text, bold=row.cells[k].best) for row in members]
     width = max(map(text_width, texts)) + 2 * PAD_X + METRIC_GAP
     return Column(_head(name, unit), width, True, over)
 
@@ -205,15 +206,16 @@ def _metric_band(pages: TextPages, band: Sequence[MetricTable], case: Column) ->
         for k in range(len(table.columns))
     ]
     rows = []
-    for parts in zip(*(table.sections for table in band), strict=True):
-        rows.append(Row((Cell(parts[0][0], bold=True),), fill=GROUP_FILL))
-        for members in zip(*(rows_ for _, rows_ in parts), strict=True):
+    for sections in zip(*(table.sections for table in band), strict=True):
+        rows.append(Row((Cell(sections[0][0], bold=True),), fill=GROUP_FILL))
+        # a case's row of each table, side by side
+        for parts in zip(*(members for _, members in sections), strict=True):
             cells = (
                 Cell(c.text, bold=c.best, fill=BEST if c.best else None)
-                for row in members
-                for c in row.cells
+                for part in parts
+                for c in part.cells
             )
-            rows.append(Row((_case_cell(members[0]), *cells)))
+            rows.append(Row((_case_cell(parts[0]), *cells)))
     pages.heading("; ".join(titles), size=11, level=1, marks=titles)
     pages.table(columns, rows, widest=METRIC_COLUMN)
 
@@ -350,7 +352,7 @@ class _OutlinedPages(PdfPages):
     PdfFile (its objects, pages and catalog), which PdfPages keeps in `_file`.
     """
 
-    def __init__(self, file: object, metadata: dict[str, str | None]) -> None:
+    def __init__(self, file: BinaryIO, metadata: dict[str, str | None]) -> None:
         super().__init__(file, metadata=metadata)
         self.outline: list[Mark] = []
 
@@ -365,7 +367,7 @@ class _OutlinedPages(PdfPages):
         super().close()
 
 
-def _write_outline(pdf: object, marks: Sequence[Mark]) -> object:
+def _write_outline(pdf: PdfFile, marks: Sequence[Mark]) -> Reference:
     """Write `marks` as an outline into matplotlib's PdfFile `pdf`; its reference.
 
     Each mark is the child of the last mark before it of a lower level. Every item is

@@ -8,14 +8,14 @@ recorded as a bookmark (`Mark`, the PDF's outline). Cells, bold, coloured or sha
 wrap to their column's width, measured in the font they are set in (matplotlib's
 sans-serif, DejaVu Sans).
 
-Text breaks only between words, at spaces, never inside a word: an identifier such as
-`rms_e_theta_tail` is one word, underscores and all. A column is widened to the widest
-word of its header, so that a header never breaks inside one. A table too wide for the
-page then is split into column groups, each under its own header with the table's key
-columns (a case's name) first: the fewest groups that fit, sized so that the widest is
-as narrow as it can be (13 columns of one width go 7 + 6, not 12 + 1). Only a word
-wider than a whole page's text is broken, where the line ends: text from a results
-file may hold such a word, and the page must still hold it.
+Text breaks between words, at spaces: an identifier such as `rms_e_theta_tail` is one
+word, underscores and all. A column is widened to the widest word of its header, so
+that a header never breaks inside one (unless the word is wider than a page's text). A
+table too wide for the page then is split into column groups, each under its own
+header with the table's key columns (a case's name) first: the fewest groups that fit,
+as even as can be (13 columns of one width go 7 + 6, not 12 + 1). In a cell, a word
+wider than its column is broken where it reaches the column's edge: text from a
+results file may hold any word, and the page must still hold it.
 """
 
 from __future__ import annotations
@@ -44,6 +44,7 @@ HEADING_GAP, PARAGRAPH_GAP = 0.08, 0.08  # in, above a heading (but a page's fir
 FIRST_ROWS = 3  # a table starts on a new page unless its header and these rows fit
 INK, GREY, RULE = "#1d1d1f", "#555555", "#bbbbbb"
 _MEASURE_DPI = 72  # so that the measuring renderer's pixels are points
+NARROWEST = 0.2  # em, narrower than any character of DejaVu Sans that takes room
 
 
 @dataclass(frozen=True)
@@ -118,7 +119,7 @@ def text_width(cell: Cell) -> float:
     return max(_measure(line, font) for line in cell.text.split("\n"))
 
 
-def widest_word(cell: Cell) -> float:
+def _widest_word(cell: Cell) -> float:
     """Inches that the widest word of `cell`'s text takes, set in its font."""
     font = _font(cell)
     return max((_measure(word, font) for word in cell.text.split()), default=0.0)
@@ -126,13 +127,21 @@ def widest_word(cell: Cell) -> float:
 
 def _broken(word: str, width: float, font: FontProperties) -> list[str]:
     """`word`, wider than `width` in, in pieces that fit (each at least a character)."""
-    pieces = []
-    while word:
-        cut = len(word)
-        while cut > 1 and _measure(word[:cut], font) > width:
-            cut -= 1
-        pieces.append(word[:cut])
-        word = word[cut:]
+    # No piece is longer than if every character were NARROWEST wide: the halving below
+    # measures pieces of that length at most (a word from a file may be any length).
+    most = max(1, int(width * 72 / (font.get_size_in_points() * NARROWEST)))
+    pieces: list[str] = []
+    at = 0
+    while at < len(word):
+        short, long = 1, min(len(word) - at, most)  # the longest piece that fits, by halving
+        while short < long:
+            middle = (short + long + 1) // 2
+            if _measure(word[at : at + middle], font) <= width:
+                short = middle
+            else:
+                long = middle - 1
+        pieces.append(word[at : at + short])
+        at += short
     return pieces
 
 
@@ -195,7 +204,7 @@ def _head(column: Column) -> Cell:
 def _widened(column: Column) -> Column:
     """`column`, widened to the widest word of its header (so that no word of it breaks),
     but no wider than the text of a page."""
-    width = min(TEXT_WIDTH, max(column.width, widest_word(_head(column)) + 2 * PAD_X))
+    width = min(TEXT_WIDTH, max(column.width, _widest_word(_head(column)) + 2 * PAD_X))
     return Column(column.head, width, column.right, column.over)
 
 
@@ -279,7 +288,9 @@ class TextPages:
         self._waiting: list[tuple[float, Callable[[], None]]] = []
 
     def new_page(self) -> None:
-        """Start the next block on a new page (a section's first)."""
+        """Start the next block on a new page (a section's first), once what waits is
+        placed."""
+        self.finish()
         self._fresh = True
 
     def _new_page(self) -> None:
