@@ -115,9 +115,10 @@ def assert_bookmarks(pdf: Path, results: Path, cases: list[str], study: bool = F
     under_metrics = [m.title for m in marks[top.index("Metrics") :] if m.level == 1]
     for table in metric_tables(report):
         assert table.title in under_metrics
-    for mark in marks:
+    figure_groups = {*groups, STUDY_FIGURES}
+    for mark in marks:  # a section's, a table's, a study part's: on the page of its heading
         heading = "panc report:" if mark.title == "Title page" else mark.title
-        if mark.level == 0 and mark.title not in groups and mark.title != STUDY_FIGURES:
+        if mark.title not in figure_groups and "(fig-" not in mark.title:
             assert heading in texts[mark.page - 1], f"{mark} not on its page"
     # the figures: each under its group, named by title and id, on the page of its caption
     planned = plan_figures(report.groups).figures
@@ -202,6 +203,13 @@ def test_a_header_wraps_between_words_only() -> None:
     assert len(lines) > 1 and " ".join(lines) == head  # broken at spaces, nothing lost
     assert all(text_width(Cell(line, bold=True)) <= 0.9 for line in lines)
     assert wrap(Cell("rms_e_theta_tail"), 0.3) != ["rms_e_theta_tail"]  # only wider than all
+
+
+def test_a_word_wider_than_its_column_is_broken_only_there() -> None:
+    word = "x" * 5000  # a case id of a crafted file, say
+    lines = wrap(Cell(f"a {word} b"), 2.0)
+    assert lines[0] == "a" and "".join(lines[1:]).replace(" ", "") == f"{word}b"
+    assert all(text_width(Cell(line)) <= 2.0 for line in lines)
 
 
 def test_column_groups_are_the_fewest_and_fair() -> None:
