@@ -212,6 +212,16 @@ def test_a_word_wider_than_its_column_is_broken_only_there() -> None:
     assert all(text_width(Cell(line)) <= 2.0 for line in lines)
 
 
+def test_a_header_wider_than_the_page_stays_on_it() -> None:
+    pages = TextPages()
+    name = "metric_" + "x" * 300  # a metric's name in a crafted file
+    pages.table([Column("case", 2.0), Column(name, 0.5)], [Row((Cell("a"), Cell("1")))])
+    (lines,) = page_lines(pages.pages)
+    head = [line for line in lines if "x" in line]
+    assert "".join(head) == name and len(head) > 1
+    assert all(text_width(Cell(line, bold=True)) <= TEXT_WIDTH - 2.0 for line in head)
+
+
 def test_column_groups_are_the_fewest_and_fair() -> None:
     assert column_groups([1.0] * 13, 13.0) == [range(13)]
     assert [len(g) for g in column_groups([1.0] * 13, 12.0)] == [7, 6]  # not 12 + 1

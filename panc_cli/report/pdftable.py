@@ -21,7 +21,7 @@ results file may hold any word, and the page must still hold it.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
@@ -205,7 +205,7 @@ def _widened(column: Column) -> Column:
     """`column`, widened to the widest word of its header (so that no word of it breaks),
     but no wider than the text of a page."""
     width = min(TEXT_WIDTH, max(column.width, _widest_word(_head(column)) + 2 * PAD_X))
-    return Column(column.head, width, column.right, column.over)
+    return replace(column, width=width)
 
 
 def column_groups(widths: Sequence[float], room: float) -> list[range]:
@@ -267,10 +267,7 @@ def _spread(columns: Sequence[Column], widest: float) -> list[Column]:
     """`columns` widened evenly to fill the text width, none beyond `widest` in (nor
     narrowed)."""
     extra = (TEXT_WIDTH - sum(c.width for c in columns)) / len(columns)
-    return [
-        Column(c.head, max(c.width, min(c.width + extra, widest)), c.right, c.over)
-        for c in columns
-    ]
+    return [replace(c, width=max(c.width, min(c.width + extra, widest))) for c in columns]
 
 
 class TextPages:
@@ -393,6 +390,8 @@ class TextPages:
         columns = [_widened(c) for c in columns]
         keys = list(range(min(key, len(columns))))
         room = TEXT_WIDTH - sum(columns[k].width for k in keys)
+        # a column wider than the room beside the keys (a name from a file) is narrowed to it
+        columns[len(keys) :] = [replace(c, width=min(c.width, room)) for c in columns[len(keys) :]]
         rest = [c.width for c in columns[len(keys) :]]
         runs = column_groups(rest, room) if sum(rest) > room + 1e-9 else [range(len(rest))]
         for run in runs:
