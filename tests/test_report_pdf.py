@@ -31,7 +31,7 @@ from panc_cli.report.pdftable import (
     text_width,
     wrap,
 )
-from panc_cli.report.tables import load_report, metric_tables
+from panc_cli.report.tables import claims_heading, load_report, metric_tables
 from panc_cli.report.worlds import plan_study_figures
 
 ONE_CASE = "nominal-plain-ctc"
@@ -110,7 +110,7 @@ def assert_bookmarks(pdf: Path, results: Path, cases: list[str], study: bool = F
     assert [m.page for m in marks] == sorted(m.page for m in marks), "not in page order"
     top = [m.title for m in marks if m.level == 0]
     groups = [g.title for g in report.groups]
-    sections = ["Title page", *(["Study: every world"] if study else []), "Claims"]
+    sections = ["Title page", *(["Study: every world"] if study else []), claims_heading(report)]
     assert top == [*sections, "Metrics", "Cases", *([STUDY_FIGURES] if study else []), *groups]
     under_metrics = [m.title for m in marks[top.index("Metrics") :] if m.level == 1]
     for table in metric_tables(report):

@@ -97,8 +97,19 @@ def test_the_reported_world_fills_every_metrics_table(study_run: Path, tmp_path:
     # a row per case in each table, under its group's title row
     assert metrics.count('title="nominal-neural-tnc"') == len(tables)
     assert metrics.count('<tr class="group">') == 2 * len(tables)
-    said = text_of(study_run)
-    assert sum("Control 3 (TNC)\ndisturbed-neural-tnc" in t for t in said) == len(tables)
+    # In the PDF, each table's page names the case and holds its row's values (tables
+    # that fit side by side share a page and its case column).
+    pages = [[t.get_text() for t in page.texts] for page in text_pages(report)]
+    for table in tables:
+        [page] = [texts for texts in pages if table.title in texts]
+        assert "Control 3 (TNC)\ndisturbed-neural-tnc" in page, table.title
+        [row] = [
+            r
+            for _, rows in table.sections
+            for r in rows
+            if r.case_id.startswith("disturbed-neural-tnc")
+        ]
+        assert all(cell.text in page for cell in row.cells), table.title
 
 
 def test_the_claims_section_names_its_world(study_run: Path, tmp_path: Path) -> None:
