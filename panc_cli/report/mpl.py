@@ -49,6 +49,7 @@ LEGEND_COLUMNS = 5
 # over it for its title.
 TICKS_HEIGHT, X_LABEL_HEIGHT, PANEL_TITLE_HEIGHT = 0.22, 0.2, 0.22
 COLOUR_BAR_STRIP, COLOUR_BAR_WIDTH = 1.2, 0.15  # a colour bar's strip on the right, its bar
+Y_LABEL_AT, X_LABEL_AT = 0.6, 0.32  # inches from the axes to the middle of a y, x label
 LINE_STYLE = {Dash.SOLID: "-", Dash.DASHED: "--", Dash.DOTTED: ":", Dash.DASHDOT: "-."}
 MARKER = {Marker.CIRCLE: "o", Marker.SQUARE: "s", Marker.DASH: "_"}
 START_MARKER_SIZE = 6.0  # matplotlib's default, the size of a start's marker
@@ -315,6 +316,18 @@ def _draw_panel(ax: Axes, panel: Panel, norm: LogNorm | None, y_label: bool) -> 
     return image
 
 
+def _fix_labels(figure: Figure, ax: Axes) -> None:
+    """The axis labels at fixed distances from the axes (Y_LABEL_AT, X_LABEL_AT): those of
+    one column aligned, and placed without measuring the tick labels of every axis,
+    which took a tenth of a report's time."""
+    ax.yaxis.set_label_coords(
+        0.0, 0.5, transform=offset_copy(ax.transAxes, fig=figure, x=-Y_LABEL_AT, units="inches")
+    )
+    ax.xaxis.set_label_coords(
+        0.5, 0.0, transform=offset_copy(ax.transAxes, fig=figure, y=-X_LABEL_AT, units="inches")
+    )
+
+
 def _legend(figure: Figure, spec: FigureSpec, axes: np.ndarray) -> None:
     """One legend for the figure: the series' own lines, once per label, or the spec's."""
     handles: dict[str, Artist] = {}
@@ -361,7 +374,8 @@ def render(spec: FigureSpec) -> Figure:
                 ax.xaxis.set_tick_params(labelbottom=True)
     _legend(figure, spec, axes)
     shown = flat[: len(spec.panels)]
-    figure.align_ylabels(shown)
+    for ax in shown:
+        _fix_labels(figure, ax)
     if image is not None and scale is not None:
         figure.colorbar(image, cax=figure.add_axes((0, 0, 1, 1)), label=scale.label.math)
     place(figure)
