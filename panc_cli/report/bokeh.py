@@ -318,6 +318,47 @@ def _entry_of(spec: FigureSpec) -> dict[str, int]:
     return {entry.label.text: n for n, entry in enumerate(spec.legend_entries())}
 
 
+def _ranges(
+    models: _Models, panel: Panel, time: bool, shared_x: dict[str, Any] | None
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """A panel's x and y ranges: of a time axis, the figure's one x range (`shared_x`,
+    None for the first panel) and the y range first shown; of a heat map, its cells';
+    else the spec's x range or the data's."""
+    image = next((s for s in panel.series if s.kind == Kind.IMAGE), None)
+    if image is not None:
+        rows, cols = image.y.shape
+        x = models("Range1d", start=-0.5, end=cols - 0.5)
+        return x, models("Range1d", start=-0.5, end=rows - 0.5)
+    if time:
+        start, end = _time_extent(panel)
+        x = _ref(shared_x) if shared_x is not None else models("Range1d", start=start, end=end)
+        low, high = _y_extent(panel)
+        return x, models("Range1d", start=low, end=high)
+    if panel.x_range is not None:
+        x = models("Range1d", start=panel.x_range[0], end=panel.x_range[1])
+    else:
+        x = models("DataRange1d")
+    return x, models("DataRange1d")
+
+
+def _renderer(
+    models: _Models, series: Series, spec: FigureSpec, extent: tuple[float, float], tags: list
+) -> dict[str, Any]:
+    """The glyph renderer of one series, named by its legend label (the readout's)."""
+    name, glyph, columns = _glyph(models, series, extent, spec)
+    if series.kind == Kind.IMAGE:
+        source = models("ColumnDataSource", data=_map({"image": [_array(series.y)]}))
+    else:
+        source = _source(models, columns)
+    return models(
+        "GlyphRenderer",
+        name=series.label.text if series.label is not None else "",
+        tags=tags,
+        data_source=source,
+        glyph=models(name, **glyph),
+    )
+
+
 def render(spec: FigureSpec, fig_id: str) -> DrawnFigure:
     """The Bokeh document of `spec`, its roots its panels in order; model ids
     `<fig_id>-<n>`, so that the page is the same whoever draws it."""
@@ -328,47 +369,19 @@ def render(spec: FigureSpec, fig_id: str) -> DrawnFigure:
     shared_x: dict[str, Any] | None = None
     roots = []
     for panel in spec.panels:
-        extent = _time_extent(panel) if time else (0.0, 1.0)
+        x_range, y_range = _ranges(models, panel, time, shared_x)
         if time:
-            x_range = (
-                models("Range1d", start=extent[0], end=extent[1])
-                if shared_x is None
-                else _ref(shared_x)
-            )
             shared_x = shared_x or x_range
-            y_range = models("Range1d", start=_y_extent(panel)[0], end=_y_extent(panel)[1])
-        else:
-            x_range = (
-                models("Range1d", start=panel.x_range[0], end=panel.x_range[1])
-                if panel.x_range
-                else models("DataRange1d")
-            )
-            y_range = models("DataRange1d")
+        extent = _time_extent(panel)
         renderers = []
         # References last: drawn over the cases' lines.
-        for series in [s for s in panel.series if not s.on_top] + [
-            s for s in panel.series if s.on_top
-        ]:
-            name, glyph, columns = _glyph(models, series, extent, spec)
-            if series.kind == Kind.IMAGE:
-                rows, cols = series.y.shape
-                source = models("ColumnDataSource", data=_map({"image": [_array(series.y)]}))
-                x_range = models("Range1d", start=-0.5, end=cols - 0.5)
-                y_range = models("Range1d", start=-0.5, end=rows - 0.5)
-            else:
-                source = _source(models, columns)
+        for series in sorted(panel.series, key=lambda s: s.on_top):
             key = series.colour if spec.legend else (series.label.text if series.label else None)
             tags = [legend_tag(fig_id, entry_of[key])] if key in entry_of else []
-            label = series.label.text if series.label is not None else ""
-            renderer = models(
-                "GlyphRenderer",
-                name=label,
-                tags=tags,
-                data_source=source,
-                glyph=models(name, **glyph),
-            )
-            renderers.append(renderer)
+            renderers.append(_renderer(models, series, spec, extent, tags))
         x_label = TIME_LABEL if time else (panel.x_label.text if panel.x_label else "")
+        x_axis = _axis(models, x_label, False, panel.x_ticks)
+        y_axis = _axis(models, panel.y_label.text, panel.y_log, panel.y_ticks)
         attributes: dict[str, Any] = {
             "height": height,
             "sizing_mode": "stretch_width",
@@ -383,25 +396,23 @@ def render(spec: FigureSpec, fig_id: str) -> DrawnFigure:
             "js_event_callbacks": _map({"mousemove": [_reader(models, fig_id, panel, time)]}),
             "toolbar_location": "right",
             "match_aspect": panel.equal_aspect,
+            "left": [y_axis],
+            "below": [x_axis],
+            "center": [
+                models("Grid", dimension=0, ticker=_ref(x_axis["attributes"]["ticker"])),
+                models("Grid", dimension=1, ticker=_ref(y_axis["attributes"]["ticker"])),
+            ],
         }
-        x_axis = _axis(models, x_label, False, panel.x_ticks)
-        y_axis = _axis(models, panel.y_label.text, panel.y_log, panel.y_ticks)
-        attributes["left"] = [y_axis]
-        attributes["below"] = [x_axis]
-        attributes["center"] = [
-            models("Grid", dimension=0, ticker=_ref(x_axis["attributes"]["ticker"])),
-            models("Grid", dimension=1, ticker=_ref(y_axis["attributes"]["ticker"])),
-        ]
-        if any(s.kind == Kind.IMAGE for s in panel.series) and spec.colour_scale is not None:
+        if models.mapper is not None and any(s.kind == Kind.IMAGE for s in panel.series):
+            scale = spec.colour_scale
             attributes["right"] = [
                 models(
                     "ColorBar",
                     color_mapper=_ref(models.mapper),
-                    title=spec.colour_scale.label.text,
+                    title=scale.label.text if scale is not None else "",
                     title_text_font_size=TICK_FONT,
                 )
             ]
-        plot = models("Plot", **attributes)
-        roots.append(plot)
+        roots.append(models("Plot", **attributes))
     doc = {"version": version("bokeh"), "title": "", "roots": roots}
     return DrawnFigure(doc, [root["id"] for root in roots], height)
