@@ -57,7 +57,7 @@ SHOT_HEIGHT = 3000  # px, of the window while its panels are photographed: fewer
 # pixels not white (the paper run's have 170 colours or more and 3.7 % or more inked;
 # a blank one has 1 and 0 %).
 MIN_COLOURS, MIN_INKED = 16, 0.01
-WAIT_MS = 3_000  # how long an interaction's effect is waited for
+WAIT_MS = 1_500  # how long an interaction's effect is waited for
 PDF_MARGIN = {side: "1cm" for side in ("top", "bottom")}
 
 # Every figure: [id, its title, its panels' ids, the types of its models in pancPlots,
@@ -491,10 +491,19 @@ def test_the_report_of_one_case_in_a_browser(
     assert_reads_well(browser, one_case_report, tmp_path)
 
 
-@pytest.mark.parametrize("text", [DIVERGING, STUDY], ids=["diverged cases", "a study"])
-def test_a_small_report_in_a_browser(browser: Browser, text: str, tmp_path: Path) -> None:
-    """The report of a run whose cases diverged, and of a study."""
-    assert_reads_well(browser, report_of(text, tmp_path), tmp_path)
+@pytest.mark.parametrize(
+    ("text", "shown"),
+    [(DIVERGING, '<section class="problems" id="not-ok">'), (STUDY, '<figure id="fig-study-')],
+    ids=["diverged cases", "a study"],
+)
+def test_a_small_report_in_a_browser(
+    browser: Browser, text: str, shown: str, tmp_path: Path
+) -> None:
+    """The report of a run whose cases diverged (its list of them shown), and of a study
+    (its figures over the worlds shown, and its world's)."""
+    page = report_of(text, tmp_path)
+    assert shown in page.read_text() and '<figure id="fig-xy-' in page.read_text()
+    assert_reads_well(browser, page, tmp_path)
 
 
 def test_the_checks_find_a_figure_wider_than_the_page(
@@ -503,7 +512,7 @@ def test_the_checks_find_a_figure_wider_than_the_page(
     """Each check fails on the one-case report broken on purpose for it (and passes on
     it unbroken: test_the_report_of_one_case_in_a_browser)."""
     g = ONE_GROUP
-    errors, xy = f"fig-errors-{g}", f"fig-xy-{g}"
+    errors, xy, disturbances = f"fig-errors-{g}", f"fig-xy-{g}", f"fig-disturbances-{g}"
     styles = (
         f"#fig-inertia-{g}-p1{{opacity:0}}"  # a blank panel
         f"#{xy} .panels{{width:3000px}}"  # a figure too wide
@@ -526,6 +535,10 @@ def test_the_checks_find_a_figure_wider_than_the_page(
         second.x_range = new first.x_range.constructor({{start: 0, end: 1}});
         for (const tool of first.toolbar.tools) tool.modifiers = {{}};  // no Ctrl needed
         window.pancPlots["{xy}"][0].toolbar.active_scroll = null;  // the wheel zooms nothing
+        const plots = window.pancPlots["{disturbances}"];
+        plots.push(plots[0].x_range);  // a model not a Plot among the figure's
+        document.querySelector("#{disturbances} .legend").insertAdjacentHTML("beforeend",
+          '<button data-figure="{disturbances}" data-series="{disturbances}/9">none</button>');
       }});"""
     mistakes = (
         f'<style>{styles}</style><img src="https://cdn.example.org/bokeh.js" alt="">'
@@ -540,6 +553,9 @@ def test_the_checks_find_a_figure_wider_than_the_page(
         "console error: made to fail",
         f"panel fig-inertia-{g}-p1 is blank: 1 colours, 0.0% of it not white",
         "link #nowhere leads to no element",
+        f"pancPlots[{disturbances}] holds [Plot, Plot, Plot, Plot, Plot, Plot, Range1d] for its 6",
+        f"legend entry {disturbances}/9 of {disturbances} names no series of its plots",
+        f"a wheel over {errors}-p0 did not scroll the page",
         f"a wheel without Ctrl over {errors}-p0 zoomed it",
         f"Ctrl + wheel over {errors}-p0 moved its x range to [",
         f"Ctrl + wheel over {xy}-p0 left its x range at [",
