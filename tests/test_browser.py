@@ -2,18 +2,20 @@
 
 The page is opened as a file (file://), every other request refused by the test, so
 that it must be self-contained. Once BokehJS has drawn every figure (`pancReady`), it is
-checked as a user meets it in a 1280 px window: no console error or uncaught exception;
-every figure's models in `pancPlots`, one Plot a panel; every panel's canvas drawn,
-read from a screenshot's pixels; Ctrl + wheel over a panel zooms it (a figure in time:
-every panel of it), a wheel without Ctrl scrolls the page and zooms nothing; a legend
-button hides its series in every panel and a second click shows them; the pointer over
-a panel in time writes "t = ..." into its figure's readout; in-page links land on their
-element. Printed to PDF (A4), each figure is whole on one page (its title and its
-caption on the same page) and kept from breaking (break-inside: avoid). Made 390 px
-wide, the window shows no sideways scroll, each figure's panels stacked one a row and
-every canvas redrawn for its panel's width. Screenshots and the printed PDF are kept in
-the test's temporary folder, and a failure names them. `.ci/run` installs Chromium with
-apt-get where /usr/bin/chromium is missing.
+checked as a user meets it in a 1280 px window: no console error, uncaught exception or
+request; `pancPlots` holding one Plot a panel; every panel's canvas drawn, read from
+a screenshot's pixels; the pointer over a panel in time writing "t = ..." into its
+figure's readout; a legend button hiding its series in every panel, a second click
+showing them; Ctrl + wheel over a panel zooming it (in a figure in time, every panel of
+it), a wheel without Ctrl scrolling the page and zooming nothing; in-page links landing
+on their element. Printed to A4 PDF from that window, each figure is whole on one page
+(its title and its caption on the same page, read from the PDF's text) and kept from
+breaking (break-inside: avoid); a figure too wide is found at 1280 px and at 390 px,
+between which the printed width lies. Made 390 px wide, the window shows no sideways
+scroll, each figure's panels stacked one a row and every canvas redrawn for its panel's
+width. A page is opened once for all of it: the paper run's takes some 15 s to draw.
+Screenshots and the printed PDF are kept in the test's temporary folder, and a failure
+names them. `.ci/run` installs Chromium with apt-get where /usr/bin/chromium is missing.
 """
 
 from __future__ import annotations
@@ -59,11 +61,18 @@ SHOT_HEIGHT = 3000  # px, of the window while its panels are photographed: fewer
 MIN_COLOURS, MIN_INKED = 16, 0.01
 WAIT_MS = 1_500  # how long an interaction's effect is waited for
 PDF_MARGIN = {side: "1cm" for side in ("top", "bottom")}
+READY_MS = 180_000  # how long every figure may take to be drawn
+
+# "" once every figure is drawn, else what went wrong.
+READY = """ms => window.pancReady === undefined ? "the page has no window.pancReady" :
+  Promise.race([window.pancReady.then(() => ""), new Promise(done =>
+    setTimeout(() => done(`its figures were not drawn within ${ms} ms (pancReady)`), ms))])
+  .catch(error => `drawing its figures failed (pancReady): ${error}`)"""
 
 # Every figure: [id, its title, its panels' ids, the types of its models in pancPlots,
 # whether each of its Plots has a time axis, its legend's series tags].
 FIGURES = """time => [...document.querySelectorAll('figure')].map(f => {
-  const models = window.pancPlots[f.id] || [];
+  const models = window.pancPlots && window.pancPlots[f.id] || [];
   return [f.id, f.querySelector('.ftitle').textContent,
     [...f.querySelectorAll('.panel')].map(p => p.id), models.map(m => m.type),
     models.filter(m => m.type === 'Plot').map(p => p.below.some(a => a.axis_label === time)),
@@ -161,10 +170,11 @@ def browser() -> Iterator[Browser]:
         launched.close()
 
 
-def open_page(browser: Browser, html: Path) -> tuple[Page, list[str]]:
+def open_page(browser: Browser, html: Path) -> tuple[Page, list[str], str]:
     """`html` opened at LAPTOP px, every request but the file's own refused, once every
-    figure is drawn (`pancReady`): the page, and the list its console errors, uncaught
-    exceptions and refused requests are written to, from its opening on."""
+    figure is drawn (`pancReady`): the page, the list its console errors, uncaught
+    exceptions and refused requests are written to from its opening on, and why its
+    figures were not drawn ("" if they were)."""
     page = browser.new_page(viewport={"width": LAPTOP, "height": HEIGHT})
     errors: list[str] = []
 
@@ -182,8 +192,7 @@ def open_page(browser: Browser, html: Path) -> tuple[Page, list[str]]:
     )
     page.on("pageerror", lambda error: errors.append(f"uncaught: {error}"))
     page.goto(html.as_uri())
-    page.evaluate("window.pancReady")
-    return page, errors
+    return page, errors, page.evaluate(READY, READY_MS)
 
 
 def waited(page: Page, script: str, arg: Any = None, timeout: float = WAIT_MS) -> bool:
@@ -407,7 +416,10 @@ def break_problems(page: Page) -> list[str]:
 
 def browser_problems(browser: Browser, html: Path, shots: Path) -> tuple[list[str], list[Path]]:
     """Every check of the module's docstring on `html`: (problems, files kept)."""
-    page, errors = open_page(browser, html)
+    page, errors, not_ready = open_page(browser, html)
+    if not_ready:  # nothing more to check
+        page.close()
+        return [not_ready, *errors], []
     figures = [Figure(*row) for row in page.evaluate(FIGURES, TIME_LABEL)]
     problems = model_problems(page, figures) + blank_problems(page, figures, shots)
     problems += link_problems(page) + layout_problems(page, LAPTOP)
@@ -575,3 +587,9 @@ def test_the_checks_find_a_figure_wider_than_the_page(
     missing = [e for e in expected if e not in text]
     assert missing == [], "\n".join(["not found:", *missing, "among:", text])
     assert all(path.exists() for path in kept)
+    # A model BokehJS does not know: the first figure, and so the page, is never drawn.
+    unknown = one_case_report.read_text().replace('"name":"Plot"', '"name":"NoPlot"', 1)
+    assert unknown != one_case_report.read_text()
+    broken.write_text(unknown)
+    problems, _ = browser_problems(browser, broken, tmp_path)
+    assert problems[0].startswith("drawing its figures failed (pancReady): "), problems
