@@ -87,6 +87,11 @@ PANELS_IN_VIEW = """fig => new Promise(done => {
       .filter(([, b]) => b.top >= 0 && b.bottom <= innerHeight)
       .map(([id, b]) => [id, b.left, b.top, b.width, b.height]))));
 })"""
+# Whether the page finds panel `id` at (x, y) of the window.
+PANEL_AT = """([id, x, y]) => {
+  const found = document.elementFromPoint(x, y);
+  return found !== null && found.closest('.panel') !== null && found.closest('.panel').id === id;
+}"""
 PLOTS = "window.pancPlots[fig].filter(m => m.type === 'Plot')"
 # [start, end] of the x range of each Plot of figure `fig`.
 X_RANGES = f"fig => {PLOTS}.map(p => [p.x_range.start, p.x_range.end])"
@@ -261,11 +266,14 @@ def blank_problems(page: Page, figures: list[Figure], shots: Path) -> list[str]:
 
 
 def point_at(page: Page, panel: str) -> None:
-    """The pointer moved to the middle of `panel`, scrolled into view."""
+    """The pointer moved to the middle of `panel`, scrolled into view, once the page
+    finds the panel there (a figure just scrolled into view is drawn a frame later:
+    content-visibility)."""
     page.locator(f"#{panel}").scroll_into_view_if_needed()
     box = page.locator(f"#{panel}").bounding_box()
     assert box is not None, panel
     x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    waited(page, PANEL_AT, [panel, x, y])
     page.mouse.move(x - 5, y)  # straight there, over no other panel
     page.mouse.move(x, y)
 
