@@ -13,9 +13,10 @@ on their element. Printed to A4 PDF from that window, each figure is whole on on
 breaking (break-inside: avoid); a figure too wide is found at 1280 px and at 390 px,
 between which the printed width lies. Made 390 px wide, the window shows no sideways
 scroll, each figure's panels stacked one a row and every canvas redrawn for its panel's
-width. A page is opened once for all of it: the paper run's takes some 15 s to draw.
-Screenshots and the printed PDF are kept in the test's temporary folder, and a failure
-names them. `.ci/run` installs Chromium with apt-get where /usr/bin/chromium is missing.
+width. A page is opened once for all of it (the paper run's is slow to draw). The
+printed PDF, the first figure at 390 px and any blank panel's pixels are kept in the
+test's temporary folder, and a failure names them. `.ci/run` installs Chromium with
+apt-get where /usr/bin/chromium is missing.
 """
 
 from __future__ import annotations
@@ -439,14 +440,13 @@ def browser_problems(browser: Browser, html: Path, shots: Path) -> tuple[list[st
     else:
         problems.append("the page has no figure of 2 panels in time to point at and zoom")
     problems += [p for f in [f for f in drawn if not f.time][:1] for p in zoom_problems(page, f)]
-    kept = [shots / f"{html.stem}-printed.pdf", shots / f"{html.stem}-{PHONE}px.png"]
+    kept = [shots / f"{html.stem}-printed.pdf", shots / f"{html.stem}-first-figure-{PHONE}px.png"]
     problems += print_problems(page, figures, kept[0])
     page.set_viewport_size({"width": PHONE, "height": HEIGHT})
     page.evaluate(FRAMES)  # BokehJS redraws every panel for its new width meanwhile
     waited(page, f"() => ({UNFITTED})().length === 0")
     problems += layout_problems(page, PHONE)
-    page.evaluate("window.scrollTo(0, 0)")
-    page.screenshot(path=kept[1])
+    page.locator(f"#{figures[0].id}").screenshot(path=kept[1])
     problems += break_problems(page)
     page.close()
     return errors + problems, kept
