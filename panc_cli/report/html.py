@@ -93,7 +93,7 @@ nav ul{columns:2 16rem;font-size:.9rem}
   body{padding:0 .5rem 2rem}}
 @media print{
   body{max-width:none;font-size:10pt;padding:0}
-  nav{display:none}a{color:inherit;text-decoration:none}
+  nav,.readout{display:none}a{color:inherit;text-decoration:none}
   .scroll{overflow:visible}table{font-size:8pt}
   h2{break-before:page}h2:first-of-type{break-before:auto}
   pre{white-space:pre-wrap}
@@ -123,7 +123,9 @@ PAGE_SCRIPT = """
     drawn = drawn.then(function () {
       return Bokeh.embed.embed_items({[fig]: figures.docs[fig]}, where);
     }).then(function (managers) {
-      plots[fig] = managers[0].roots.map(function (view) { return view.model; });
+      // the document's roots: its panels, and the notifications BokehJS adds to each
+      const roots = managers[0].roots.map(function (view) { return view.model; });
+      plots[fig] = roots.filter(function (model) { return model.type === "Plot"; });
     });
     return drawn;
   }

@@ -221,7 +221,7 @@ def fit_range(values: np.ndarray) -> tuple[float, float] | None:
     if not len(values):
         return None
     low, high = float(values.min()), float(values.max())
-    pad = 0.05 * (high - low) or 0.05 * max(abs(high), 1e-9)
+    pad = 0.05 * (high - low) or 0.05 * (abs(high) or 1.0)  # one value: 5 % of it, or of 1
     return low - pad, high + pad
 
 
