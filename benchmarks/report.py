@@ -56,6 +56,11 @@ def timed(checkout: Path, args: list[str]) -> float:
     return time.perf_counter() - start
 
 
+def _folder(side: str) -> str:
+    """A folder name for the reports of one side (`this checkout` or a path)."""
+    return "".join(c if c.isalnum() else "_" for c in side)
+
+
 def plot_args(run: str, rest: list[str], out: Path) -> list[str]:
     """`plot RUN ... --out OUT/plot.png`, or `.svg` for the row that says so."""
     suffix = ".svg" if "--format-svg" in rest else ".png"
@@ -79,7 +84,7 @@ def main() -> None:
             times: dict[str, list[float]] = {name: [] for name in sides}
             for _ in range(options.runs):
                 for name, checkout in sides.items():
-                    args = ["report", options.run, "--out", str(out / name), *extra]
+                    args = ["report", options.run, "--out", str(out / _folder(name)), *extra]
                     times[name].append(timed(checkout, args))
             for name, values in times.items():
                 shown = ", ".join(f"{v:.2f}" for v in values)
