@@ -417,6 +417,7 @@ def assert_renderers_agree(planned: PlannedFigure) -> None:
     for root, panel in zip(roots, spec.panels):
         attributes = root["attributes"]
         assert attributes["left"][0]["attributes"]["axis_label"] == panel.y_label.text
+        assert attributes["title"]["attributes"]["text"] == (panel.title or panel.note)
         renderers = [r["attributes"] for r in attributes["renderers"]]
         assert len(renderers) == len(panel.series), planned.id
         assert sorted(r["name"] for r in renderers) == sorted(

@@ -390,7 +390,13 @@ def render(spec: FigureSpec, fig_id: str) -> DrawnFigure:
             "y_range": y_range,
             "x_scale": models("LinearScale"),
             "y_scale": models("LogScale" if panel.y_log else "LinearScale"),
-            "title": models("Title", text=panel.title, text_font_size=TITLE_FONT),
+            # a panel's note (what its range leaves out) where a title would be
+            "title": models(
+                "Title",
+                text=panel.title or panel.note,
+                text_font_size=TITLE_FONT,
+                text_font_style="bold" if panel.title else "italic",
+            ),
             "renderers": renderers,
             "toolbar": _tools(models, time),
             "js_event_callbacks": _map({"mousemove": [_reader(models, fig_id, panel, time)]}),
