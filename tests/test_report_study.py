@@ -94,6 +94,8 @@ def test_the_reported_world_fills_every_metrics_table(study_run: Path, tmp_path:
                 assert [cell.text for cell in row.cells] == want, (table.title, row.case_id)
     page = report_page(study_run, tmp_path, "--world", "p0.s1")
     metrics = page[page.index('<section id="metrics">') : page.index('<section id="figures">')]
+    figures = page[page.index('<section id="figures">') : page.index('<section id="cases">')]
+    assert html.escape(report.figures_note) in figures  # the Figures section says why none
     # a row per case in each table, under its group's title row
     assert metrics.count('title="nominal-neural-tnc"') == len(tables)
     assert metrics.count('<tr class="group">') == 2 * len(tables)

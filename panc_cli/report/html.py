@@ -479,10 +479,13 @@ def _group_figures_html(group: Group, plan: Plan, figures: dict[str, PageFigure]
 
 
 def _figures_section(report: Report, plan: Plan, figures: dict[str, PageFigure]) -> str:
-    """The figures, a section per group, a figure per line."""
+    """The figures, a section per group, a figure per line; without a group, why."""
     lines = ['<section id="figures"><h2>Figures</h2>']
     for group in report.groups:
         lines += _group_figures_html(group, plan, figures)
+    if not report.groups:  # say why, where the figures would be
+        why = report.figures_note or "No case recorded a sample to draw."
+        lines.append(f'<p class="note">{escape(why)}</p>')
     lines.append("</section>")
     return "\n".join(lines)
 
