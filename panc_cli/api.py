@@ -51,6 +51,11 @@ if TYPE_CHECKING:
     import pandas
     import xarray
 
+# The optional libraries of the API's frames and arrays and of NetCDF export: the
+# `analysis` extra (pyproject.toml), which every message that needs one names.
+ANALYSIS = ("pandas", "xarray", "h5netcdf")
+ANALYSIS_INSTALL = "pip install 'panc[analysis]'"
+
 
 class QueryError(ResultsError):
     """A query names something the store does not have; the message lists what it has."""
@@ -275,7 +280,7 @@ class Case:
     def to_xarray(self) -> xarray.Dataset:
         """Every signal as an `xarray.Dataset` over `time` and named component axes.
 
-        Needs xarray (`pip install xarray`); its group's attributes
+        Needs xarray (the `analysis` extra); its group's attributes
         (`CaseAttrs.group`) are the dataset's.
         """
         xr = _optional("xarray", "Case.to_xarray")
@@ -454,7 +459,7 @@ class Run:
     def study_frame(self) -> pandas.DataFrame:
         """The study table as a pandas DataFrame, one row per case (index `case_id`).
 
-        Needs pandas (`pip install pandas`).
+        Needs pandas (the `analysis` extra).
         """
         pd = _optional("pandas", "Run.study_frame")
         return pd.DataFrame(self.study_table()).set_index("case_id")
@@ -465,7 +470,7 @@ class Run:
         sample), each world's id (`p0.s017`, "" for a world the run does not have): one
         variable per other column, NaN (or "") where the run has no such case.
 
-        Needs xarray (`pip install xarray`).
+        Needs xarray (the `analysis` extra).
         """
         xr = _optional("xarray", "Run.study_dataset")
         table = self.study_table()
@@ -507,7 +512,7 @@ class Run:
         world's id. `point`: that sweep point only (a study whose points record on
         different time grids, a swept `simulation.dt`, is read a point at a time).
 
-        Needs xarray (`pip install xarray`). QueryError for a run of no study, a signal
+        Needs xarray (the `analysis` extra). QueryError for a run of no study, a signal
         its `store` did not keep, or points of different time grids.
         """
         xr = _optional("xarray", "Run.study_signal")
@@ -697,7 +702,7 @@ class Run:
         `point`, `sample`, `claim`, `kind`, `outcome`, its check of least margin (`check`,
         `measured`, `op`, `threshold`, `margin`, docs/claims.md), `note` and `context`.
 
-        Needs pandas (`pip install pandas`).
+        Needs pandas (the `analysis` extra).
         """
         pd = _optional("pandas", "Run.world_claims_frame")
         rows = []
@@ -728,7 +733,7 @@ class Run:
         Made from what the run read when it was opened (a study's `/study` table, or the
         case groups' attributes): the file is not opened again.
 
-        Needs pandas (`pip install pandas`).
+        Needs pandas (the `analysis` extra).
         """
         pd = _optional("pandas", "Run.metrics_frame")
         chosen = list(self._cases.values()) if cases is None else list(cases)
@@ -803,10 +808,10 @@ def open_store(results_dir: str | Path = "results") -> Store:
 
 
 def _optional(module: str, needed_by: str) -> Any:
-    """Import an optional dependency, or say how to install it."""
+    """Import an optional dependency of ANALYSIS, or say how to install it."""
     try:
         return __import__(module)
     except ImportError:
         raise ImportError(
-            f"{needed_by} needs {module}, which is not installed; pip install {module}"
+            f"{needed_by} needs {module}, which is not installed; {ANALYSIS_INSTALL}"
         ) from None

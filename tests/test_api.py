@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import shutil
 import sys
 from pathlib import Path
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 
 import panc_cli as panc
+from panc_cli.api import ANALYSIS
 from panc_cli.metrics import METRIC_NAMES
 from panc_cli.store import ResultsFile
 
@@ -227,10 +229,20 @@ def test_optional_libraries_say_how_to_install_them(
 ) -> None:
     monkeypatch.setitem(sys.modules, "pandas", None)
     monkeypatch.setitem(sys.modules, "xarray", None)
-    with pytest.raises(ImportError, match=r"Run.metrics_frame needs pandas.*pip install pandas"):
+    extra = re.escape("pip install 'panc[analysis]'")
+    with pytest.raises(ImportError, match=rf"Run.metrics_frame needs pandas.*{extra}"):
         run.metrics_frame()
-    with pytest.raises(ImportError, match=r"Case.to_xarray needs xarray.*pip install xarray"):
+    with pytest.raises(ImportError, match=rf"Case.to_xarray needs xarray.*{extra}"):
         run.case("nominal-plain-ctc").to_xarray()
+    for needs in ("study_frame", "study_dataset", "world_claims_frame"):
+        with pytest.raises(ImportError, match=rf"Run.{needs} needs (pandas|xarray).*{extra}"):
+            getattr(run, needs)()
+    # the extra is what the messages say it is, and holds what they need
+    pyproject = (Path(__file__).parent.parent / "pyproject.toml").read_text()
+    analysis = re.search(r"^analysis = \[(.*)\]$", pyproject, re.M)
+    assert analysis is not None
+    assert set(re.findall(r'"([\w-]+)[^"]*"', analysis[1])) == set(ANALYSIS)
+    assert '"panc[dask,analysis]"' in pyproject
     # everything else works without them
     assert run.case("nominal-plain-ctc").signal("e").values.shape[1] == 3
 

@@ -6,13 +6,14 @@ from __future__ import annotations
 import csv
 import io
 import re
+import sys
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 import yaml
-from conftest import panc_here, panc_process, short_text
+from conftest import panc_here, panc_process, run_main, short_text
 
 import panc_cli
 
@@ -213,3 +214,15 @@ def test_validate_changes_shows_a_relative_start_whole(tmp_path: Path) -> None:
         '  robot.q0: {"relative": [0.2, -0.3, 0.5836]} (paper: [0.2, -0.3, 1.0471975511965976])'
         in done.stdout.splitlines()
     )
+
+
+def test_export_to_netcdf_without_the_analysis_extra_says_how_to_install_it(
+    short_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
+) -> None:
+    monkeypatch.setitem(sys.modules, "h5netcdf", None)
+    out = tmp_path / "case.nc"
+    args = ["export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(out)]
+    assert run_main(args, monkeypatch) == 2
+    message = " ".join(capsys.readouterr().err.split())
+    assert "h5netcdf" in message and "pip install 'panc[analysis]'" in message
+    assert "Traceback" not in message and list(tmp_path.iterdir()) == []

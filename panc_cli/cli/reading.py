@@ -282,10 +282,12 @@ def export_command(
     """Every signal of one case into one file, csv or NetCDF.
 
     FILE.csv: a column per component, units in the names (time_s, q_x_m, ...).
-    FILE.nc: NetCDF-4 with named dimensions (needs xarray and h5netcdf).
+    FILE.nc: NetCDF-4 with named dimensions (needs the analysis extra: xarray and
+    h5netcdf).
 
     Example: panc export latest --case disturbed-neural-tnc --out dnt.csv
     """
+    from panc_cli.api import ANALYSIS_INSTALL
     from panc_cli.store import make_folder
 
     chosen = _read_run(run, results_dir).case(case)
@@ -303,7 +305,7 @@ def export_command(
             # In memory: HDF5 writing to a full disk would fail again as it is closed.
             data = bytes(chosen.to_xarray().to_netcdf(engine="h5netcdf"))
     except ImportError as missing:
-        raise Refused(f"--out {out}: {missing}; pip install xarray h5netcdf") from None
+        raise Refused(f"--out {out}: {missing}; {ANALYSIS_INSTALL}") from None
     make_folder(out.parent)
     with atomic_output(out) as temporary:
         temporary.write_bytes(data)
