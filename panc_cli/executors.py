@@ -24,7 +24,9 @@ import json
 import logging
 import pickle
 import re
+import shutil
 import signal
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -186,6 +188,9 @@ class DaskExecutor:
         self.where = ""  # the scheduler, as the messages name it
         self.lost = False  # whether the scheduler went away
         self.log_levels: dict[str, int] = {}  # of Dask's loggers, restored by close
+        self.scratch: Path | None = None  # a LocalCluster's workers' folder, removed by close
+        self.ready_in = 0.0  # s: from start() to workers ready, the engine loaded
+        self.ready_at = 0.0  # time.monotonic() then
 
     def __enter__(self) -> DaskExecutor:
         return self
@@ -197,6 +202,8 @@ class DaskExecutor:
             return
         if stopped and interrupts.received() and self.cluster is not None and self.console:
             self.console.print("stopping the Dask cluster on this machine (Ctrl-C again: at once)")
+        if not stopped:
+            self._say_if_it_did_not_pay()
         try:
             with interrupts.cuttable():  # "Ctrl-C again: at once"
                 self.close()
@@ -204,6 +211,22 @@ class DaskExecutor:
             if not stopped:
                 raise
             self._leave()
+
+    def _say_if_it_did_not_pay(self) -> None:
+        """Say once, on stderr, when a LocalCluster took longer to start (processes, the
+        engine loaded on each) than its workers then ran the cases for: the rule by which
+        a run this small is quicker in this process (--executor local), whose start is
+        the engine's load alone. A scheduler's cluster was there before: nothing said."""
+        if self.cluster is None or self.console is None or not self.ready_at:
+            return
+        ran = time.monotonic() - self.ready_at
+        if self.ready_in > ran:
+            self.console.print(
+                f"note: starting the Dask cluster on this machine took {self.ready_in:.1f} s, "
+                f"longer than the {ran:.1f} s it then ran the cases for; a run this small "
+                "is quicker without it (--executor local)",
+                markup=False,
+            )
 
     def _leave(self) -> None:
         """Leave a stopped run's cluster without waiting, at exit too: a LocalCluster's
@@ -220,6 +243,7 @@ class DaskExecutor:
             ) from None
         self.console = console
         self.log_levels = _quiet_dask()
+        began = time.monotonic()
         where = self.where = self._connect(distributed, console)
         prepare, _ = worker_functions(__version__)
         with console.status(f"loading the engine on the workers of {where}"):
@@ -234,6 +258,8 @@ class DaskExecutor:
         ]
         if unfit:
             raise WorkerError("; ".join(unfit))
+        self.ready_at = time.monotonic()
+        self.ready_in = self.ready_at - began
         compiled = [seconds for seconds in loaded.values() if seconds is not None]
         if compiled:
             console.print(f"compiling the engine on the workers, once: {max(compiled):.1f} s")
@@ -247,8 +273,12 @@ class DaskExecutor:
         """Reach the scheduler (or start a LocalCluster) and wait for a worker; where it is."""
         if self.scheduler is None and self.scheduler_file is None:
             starting = console.status("starting a Dask cluster on this machine")
+            # The workers' scratch folder a private one, not Dask's default (a folder
+            # `dask-scratch-space` left where it is configured or in the working folder).
+            self.scratch = Path(tempfile.mkdtemp(prefix="panc-dask-"))
             with starting, _no_ctrl_c_in_children():
                 self.cluster = distributed.LocalCluster(
+                    local_directory=str(self.scratch),
                     n_workers=self.workers or available_cores(),
                     threads_per_worker=1,
                     processes=True,
@@ -353,6 +383,9 @@ class DaskExecutor:
         if self.cluster is not None:
             self.cluster.close()
             self.cluster = None
+        if self.scratch is not None:
+            shutil.rmtree(self.scratch, ignore_errors=True)
+            self.scratch = None
         for name, level in self.log_levels.items():
             logging.getLogger(name).setLevel(level)
         self.log_levels = {}

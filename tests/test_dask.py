@@ -7,6 +7,7 @@ wait is bounded. Files are compared with the local executor's, signals bitwise.
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import re
@@ -129,13 +130,23 @@ def written_bytes(results_dir: Path) -> int:
 def test_a_local_cluster_writes_the_file_of_the_local_executor(
     tmp_path: Path, short: tuple[Path, Path]
 ) -> None:
+    """A 3 s suite: the cluster takes longer to start than to run it, and says so; its
+    workers' scratch folder is not left in the working folder."""
     experiments, reference = short
     done = panc_process(
         "run", str(experiments), "--executor", "dask", "--jobs", "2",
-        "--results-dir", str(tmp_path), timeout=RUN_SECONDS,
+        "--results-dir", str(tmp_path / "results"), cwd=tmp_path, timeout=RUN_SECONDS,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert "Dask: 2 workers, 2 threads at a LocalCluster" in done.stderr
+    said = " ".join(done.stderr.split())
+    assert re.search(
+        r"note: starting the Dask cluster on this machine took [\d.]+ s, longer than the "
+        r"[\d.]+ s it then ran the cases for; a run this small is quicker without it "
+        r"\(--executor local\)",
+        said,
+    ), said
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results"]
     assert re.search(r"all cases .*100% [\d,]+ robot-steps/s", done.stderr), done.stderr
     assert_same_run(Path(done.stdout.strip().splitlines()[-1]), reference)
 
@@ -546,3 +557,19 @@ def test_dask_batches_give_every_worker_thread_work() -> None:
     assert sorted(c.case_id for b in batches for c in b) == sorted(
         c.case_id for c in experiment.cases
     )
+
+
+def test_the_cluster_note_is_said_only_when_starting_took_longer_than_running() -> None:
+    """The rule of the note, on a DaskExecutor whose LocalCluster started `ready_in` s
+    before the cases ran for 5 s; a scheduler's cluster (no LocalCluster) says nothing."""
+    said = []
+    for ready_in, local in ((4.0, True), (6.0, True), (6.0, False)):
+        executor = DaskExecutor()
+        out = io.StringIO()
+        executor.console = Console(file=out, width=200)
+        executor.cluster = object() if local else None
+        executor.ready_in, executor.ready_at = ready_in, time.monotonic() - 5.0
+        executor._say_if_it_did_not_pay()
+        said.append(out.getvalue())
+    assert said[0] == "" and said[2] == ""
+    assert said[1].startswith("note: starting the Dask cluster on this machine took 6.0 s")
