@@ -74,9 +74,9 @@ def test_diff_compares_a_start_given_in_two_forms_whole(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["parameters"] == [
         {
-            "case_id": "nominal-plain-ctc",
             "parameter": "robot.q0",
             "a": [0.2, -0.3, 1.0471975511965976],
             "b": {"relative": [0.2, -0.3, 0.5]},
+            "cases": ["nominal-plain-ctc"],
         }
     ]

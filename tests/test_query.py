@@ -11,11 +11,12 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import panc_here, panc_process
+from conftest import panc_here, panc_process, short_text, write_run
 from typer.testing import CliRunner
 
 from panc_cli.claims import evaluate_claims
 from panc_cli.cli.app import app
+from panc_cli.config import parse_experiment
 from panc_cli.metrics import METRIC_NAMES
 from panc_cli.store import ResultsError, ResultsFile
 
@@ -219,10 +220,10 @@ def test_diff_shows_the_changed_gain_and_the_changed_metrics(
     diff = json.loads(panc("query", "diff", short_run, ks_run, "--format", "json"))
     assert diff["parameters"] == [
         {
-            "case_id": "disturbed-neural-tnc",
             "parameter": "controllers.tnc.Ks",
             "a": [20.0, 12.0],
             "b": [25.0, 12.0],
+            "cases": ["disturbed-neural-tnc"],
         }
     ]
     assert diff["only_in_a"] == diff["only_in_b"] == []
@@ -238,6 +239,9 @@ def test_diff_shows_the_changed_gain_and_the_changed_metrics(
         name = row["metric"]
         assert (row["a"], row["b"]) == (before[name], after[name])
         assert row["change"] == after[name] - before[name]
+        if before[name] != 0:
+            want = 100 * (after[name] - before[name]) / abs(before[name])
+            assert row["change_percent"] == pytest.approx(want, rel=1e-12)
     assert diff["unchanged_metrics"] == 12 * len(METRIC_NAMES) - len(changed)
 
     everything = read_csv(panc("query", "diff", short_run, ks_run, "--all", "--format", "csv"))
@@ -250,7 +254,7 @@ def test_diff_shows_the_changed_gain_and_the_changed_metrics(
             "a": "[20.0, 12.0]",
             "b": "[25.0, 12.0]",
             "change": "",
-            "relative_change": "",
+            "change_percent": "",
         }
     ]
     only_rms = json.loads(
@@ -349,3 +353,44 @@ def test_csv_on_a_pipe_has_no_colour(short_run: Path) -> None:
     assert done.stdout.splitlines()[0] == "case_id,scenario,knc,torque,status,rms_e_pos"
     table = panc_process("query", "cases", str(short_run), timeout=120)
     assert table.returncode == 0 and "\x1b" not in table.stdout
+
+
+def test_diff_of_a_run_with_itself_says_there_is_no_difference(short_run: Path) -> None:
+    shown = panc("query", "diff", short_run, short_run)
+    assert "no differences: the 12 cases of both runs have the same parameters and metrics" in (
+        " ".join(shown.split())
+    )
+    assert "parameters that differ" not in shown and "metrics (b - a)" not in shown
+    assert (
+        json.loads(panc("query", "diff", short_run, short_run, "--format", "json"))["parameters"]
+        == []
+    )
+
+
+def test_diff_lists_a_parameter_once_exactly_and_sorts_the_changes(
+    short_run: Path, tmp_path: Path
+) -> None:
+    """A mass changed in every case by a little: one row, `all 12`, every digit of both
+    values; the metrics sorted by their change in percent, largest first."""
+    text = short_text().replace("mass: 22.9644 ", "mass: 22.964401234 ")
+    assert "22.964401234" in text
+    heavier = write_run(parse_experiment(text, "heavier.yaml"), tmp_path)
+    shown = panc("query", "diff", short_run, heavier, "--sort", "change_percent", columns=100)
+    lines = [line for line in shown.splitlines() if "robot.mass" in line]
+    assert len(lines) == 1
+    assert lines[0].split() == ["robot.mass", "22.9644", "22.964401234", "all", "12"]
+    record = json.loads(
+        panc("query", "diff", short_run, heavier, "--sort", "change_percent", "--format", "json")
+    )
+    [mass] = [p for p in record["parameters"] if p["parameter"] == "robot.mass"]
+    assert len(mass["cases"]) == 12
+    sizes = [
+        abs(r["change_percent"]) for r in record["metrics"] if r["change_percent"] is not None
+    ]
+    assert sizes == sorted(sizes, reverse=True) and sizes[0] > 0
+    done = panc_here("query", "diff", str(short_run), str(heavier), "--sort", "change_pct")
+    message = " ".join(done.stderr.split())
+    assert done.returncode == 2 and done.stdout == "" and "Traceback" not in message
+    assert "--sort change_pct: not a column of the metrics; the columns are change_percent" in (
+        message
+    )

@@ -237,29 +237,55 @@ def query_diff(
         bool, typer.Option("--all", help="Also list the metrics that did not change.")
     ] = False,
     metric: Metrics = None,
+    sort: Annotated[
+        str,
+        typer.Option(
+            "--sort",
+            metavar="COLUMN",
+            help="Order the metrics by a column: change or change_percent (largest "
+            "first, by size), a, b, metric or case_id (the runs' order).",
+        ),
+    ] = "case_id",
     results_dir: ResultsDir = Path("results"),
     fmt: Format = "table",
 ) -> Output:
     """Two runs side by side: the parameters that differ, and each metric's change b - a.
 
-    Example: panc query diff 20260101T000000Z-paper latest --where torque=tnc -m 'rms_*'
+    Example: panc query diff 20260101T000000Z-paper latest -m 'rms_*' --sort change_percent
     """
-    from panc_cli.query.diff import diff_record, diff_runs, diff_table
+    from panc_cli.query.diff import (
+        METRIC_COLUMNS,
+        diff_record,
+        diff_runs,
+        diff_table,
+        parameters_shown,
+    )
     from panc_cli.query.layout import to_rich
 
+    if sort not in METRIC_COLUMNS:
+        valid = ", ".join(closest_first(sort, METRIC_COLUMNS))
+        raise Refused(f"--sort {sort}: not a column of the metrics; the columns are {valid}")
     diff = diff_runs(
         _read_run(run_a, results_dir),
         _read_run(run_b, results_dir),
         where or [],
         everything,
         metric or [],
+        sort,
     )
     for side, only in (("a", diff.only_a), ("b", diff.only_b)):
         if only:
             stderr.print(f"only in run {side}: {', '.join(only)}", markup=False)
     stderr.print(f"{diff.unchanged_metrics} metric values are the same in both runs")
     runs = f"a = {diff.run_a}\nb = {diff.run_b}"
-    shown = (runs, to_rich(diff.parameters), to_rich(diff.metrics))
+    if diff.same and not everything:
+        said = f"no differences: the {plural(diff.cases, 'case')} of both runs have the same"
+        shown: tuple[Any, ...] = (runs, f"{said} parameters and metrics")
+    else:
+        parameters = (
+            to_rich(parameters_shown(diff)) if diff.parameters.rows else "no parameter differs"
+        )
+        shown = (runs, parameters, to_rich(diff.metrics))
     return Output(diff_table(diff), diff_record(diff), shown)
 
 
