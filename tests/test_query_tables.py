@@ -231,8 +231,8 @@ def test_diff_keeps_ids_and_numbers_whole(short_run: Path, ks_run: Path, width: 
     lines = panc("query", "diff", short_run, ks_run, columns=width)
     assert_fits(lines, width)
     (params, [param]), *metric_tables = tables(lines, rows=1)
-    assert params == ["case_id", "parameter", "a", "b"]
-    assert param == ["disturbed-neural-tnc", "controllers.tnc.Ks", "[20.0, 12.0]", "[25.0, 12.0]"]
+    assert params == ["parameter", "a", "b", "cases"]
+    assert param == ["controllers.tnc.Ks", "[20.0, 12.0]", "[25.0, 12.0]", "disturbed-neural-tnc"]
     metric_tables = tables(lines, rows=len(diff["metrics"]))[1:]
     seen = 0
     for names, rows in metric_tables:
