@@ -61,6 +61,9 @@ SHOT_HEIGHT = 3000  # px, of the window while its panels are photographed: fewer
 # a blank one has 1 and 0 %).
 MIN_COLOURS, MIN_INKED = 16, 0.01
 WAIT_MS = 1_500  # how long an interaction's effect is waited for
+# On a page broken on purpose, where the effect the checks wait for never comes: shorter.
+BROKEN_WAIT_MS = 400
+WAIT = {"ms": WAIT_MS}  # the wait of the page being checked (`browser_problems`)
 PDF_MARGIN = {side: "1cm" for side in ("top", "bottom")}
 READY_MS = 180_000  # how long every figure may take to be drawn
 
@@ -201,10 +204,10 @@ def open_page(browser: Browser, html: Path) -> tuple[Page, list[str], str]:
     return page, errors, page.evaluate(READY, READY_MS)
 
 
-def waited(page: Page, script: str, arg: Any = None, timeout: float = WAIT_MS) -> bool:
-    """Whether `script(arg)` became true within `timeout` ms."""
+def waited(page: Page, script: str, arg: Any = None) -> bool:
+    """Whether `script(arg)` became true within the page's wait (WAIT)."""
     try:
-        page.wait_for_function(script, arg=arg, timeout=timeout)
+        page.wait_for_function(script, arg=arg, timeout=WAIT["ms"])
     except PlaywrightTimeout:
         return False
     return True
@@ -423,8 +426,19 @@ def break_problems(page: Page) -> list[str]:
     ]
 
 
-def browser_problems(browser: Browser, html: Path, shots: Path) -> tuple[list[str], list[Path]]:
-    """Every check of the module's docstring on `html`: (problems, files kept)."""
+def browser_problems(
+    browser: Browser, html: Path, shots: Path, wait_ms: float = WAIT_MS
+) -> tuple[list[str], list[Path]]:
+    """Every check of the module's docstring on `html`, each effect waited for `wait_ms`
+    at most: (problems, files kept)."""
+    WAIT["ms"] = wait_ms
+    try:
+        return _problems(browser, html, shots)
+    finally:
+        WAIT["ms"] = WAIT_MS
+
+
+def _problems(browser: Browser, html: Path, shots: Path) -> tuple[list[str], list[Path]]:
     page, errors, not_ready = open_page(browser, html)
     if not_ready:  # nothing more to check
         page.close()
@@ -566,7 +580,7 @@ def test_the_checks_find_a_figure_wider_than_the_page(
     )
     broken = tmp_path / "broken.html"
     broken.write_text(one_case_report.read_text().replace("</body>", mistakes + "</body>"))
-    problems, kept = browser_problems(browser, broken, tmp_path)
+    problems, kept = browser_problems(browser, broken, tmp_path, BROKEN_WAIT_MS)
     text = "\n".join(problems)
     expected = [
         "the page asked for https://cdn.example.org/bokeh.js (refused)",
@@ -599,5 +613,5 @@ def test_the_checks_find_a_figure_wider_than_the_page(
     unknown = one_case_report.read_text().replace('"name":"Plot"', '"name":"NoPlot"', 1)
     assert unknown != one_case_report.read_text()
     broken.write_text(unknown)
-    problems, _ = browser_problems(browser, broken, tmp_path)
+    problems, _ = browser_problems(browser, broken, tmp_path, BROKEN_WAIT_MS)
     assert problems[0].startswith("drawing its figures failed (pancReady): "), problems
