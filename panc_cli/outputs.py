@@ -52,7 +52,7 @@ def atomic_output(path: Path) -> Iterator[Path]:
     try:
         os.close(os.open(temporary, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
     except OSError as error:
-        raise _failed(path, error) from None
+        raise failed(path, error) from None
     try:
         yield temporary
         _sync(temporary)
@@ -63,15 +63,18 @@ def atomic_output(path: Path) -> Iterator[Path]:
     except BaseException as error:
         temporary.unlink(missing_ok=True)
         if isinstance(error, OSError):
-            raise _failed(path, error) from None
+            raise failed(path, error) from None
         raise
     # The rename itself made durable; the file is complete whatever this says.
     with suppress(OSError):
         _sync(path.parent)
 
 
-def _failed(path: Path, error: OSError) -> OutputError:
-    """The error of `path` not written because of `error`, saying what stands there now."""
+def failed(path: Path, error: OSError) -> OutputError:
+    """The error of `path` not written because of `error`, saying what stands there now.
+
+    For a write to `path` made within another output's block (`atomic_output` names the
+    file of the innermost block that an OSError leaves)."""
     cause = error.strerror or str(error) or type(error).__name__
     there = (
         f"the {path.name} that was there is unchanged"

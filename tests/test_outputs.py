@@ -115,6 +115,20 @@ def test_a_file_size_limit_leaves_the_older_file_as_it_was(
     assert _digests(_contents(tmp_path)) == _digests({name: written[name]})
 
 
+def test_a_limit_the_page_alone_exceeds_names_the_page_and_leaves_neither_file(
+    short_run: Path, written: dict[str, bytes], tmp_path: Path
+) -> None:
+    """Both files, the limit between their sizes: the page (written by a second process
+    within the PDF's block) fails, and the message names it, not the PDF."""
+    html, pdf = len(written["report.html"]), len(written["report.pdf"])
+    assert pdf < html
+    command = ("report", str(short_run), "--case", CASE, "--out", str(tmp_path))
+    done = _panc(*command, limit=(pdf + html) // 2)
+    _assert_failed_cleanly(done, tmp_path / "report.html", "File too large")
+    assert "no report.html was written" in done.stderr and "report.pdf:" not in done.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
 @pytest.mark.parametrize("name", ["report.pdf", "e_c.png", "case.nc"])
 def test_a_limit_with_no_older_file_leaves_no_file(
     name: str, short_run: Path, written: dict[str, bytes], tmp_path: Path

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from panc_cli.api import Run
 from panc_cli.machine import available_cores
-from panc_cli.outputs import atomic_output
+from panc_cli.outputs import atomic_output, failed
 from panc_cli.report.figures import Plan, plan_figures
 from panc_cli.report.html import PageFigure, page_figure, write_html
 from panc_cli.report.tables import Report, load_report
@@ -96,10 +96,13 @@ def render_report(
             if pdf is not None:
                 pdf.add_figure(render(spec), planned)
                 drawn += 1
-        if page_done is not None:
-            page_done.result()
-        elif html_out is not None:
-            write_html(report, plan, page, html_out)
+        try:  # the page's own failure, not the PDF's block it is written within
+            if page_done is not None:
+                page_done.result()
+            elif html_out is not None:
+                write_html(report, plan, page, html_out)
+        except OSError as error:
+            raise failed(html_path, error) from None
     if progress is not None:
         progress(total, total)
     written = [html_path] if "html" in formats else []
