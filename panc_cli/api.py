@@ -813,5 +813,6 @@ def _optional(module: str, needed_by: str) -> Any:
         return __import__(module)
     except ImportError:
         raise ImportError(
-            f"{needed_by} needs {module}, which is not installed; {ANALYSIS_INSTALL}"
+            f"{needed_by} needs {module}, which is not installed; {ANALYSIS_INSTALL} "
+            f"({', '.join(ANALYSIS)})"
         ) from None

@@ -32,7 +32,6 @@ import numpy as np
 
 from panc_cli.report.spec import (
     TIME_LABEL,
-    Dash,
     FigureSpec,
     Kind,
     Marker,
@@ -48,8 +47,6 @@ PATH_POINTS = 4000  # a path in the plane from at most this many points
 # Panel heights in CSS pixels by the rows of panels of a figure; more rows: the last.
 PANEL_HEIGHT = (360, 230, 190, 170)
 MIN_WIDTH = 240  # CSS pixels: the narrowest a panel is drawn
-DASH = {Dash.SOLID: "solid", Dash.DASHED: "dashed", Dash.DOTTED: "dotted", Dash.DASHDOT: "dashdot"}
-MARKER = {Marker.CIRCLE: "circle", Marker.SQUARE: "square", Marker.DASH: "dash"}
 POINT = 96 / 72  # CSS pixels per point: the spec's widths and sizes are in points
 SCATTER_SIZE = 3.0  # CSS pixels: a scatter's markers
 GZIP_LEVEL = 1  # BokehJS reads arrays gzipped; float data gains little from more
@@ -169,7 +166,7 @@ def _glyph(
     line = {
         "line_color": series.colour,
         "line_width": series.width * POINT,
-        "line_dash": DASH[series.dash],
+        "line_dash": series.dash.value,  # the spec's names are Bokeh's
     }
     if series.kind == Kind.HLINE:
         columns = {"x": np.array(extent), "y": np.full(2, float(series.y))}
@@ -181,7 +178,7 @@ def _glyph(
         attributes = {
             "x": _field("x"),
             "y": _field("y"),
-            "marker": _value(MARKER[series.marker] if marker else "circle"),
+            "marker": _value(series.marker.value if marker else Marker.CIRCLE.value),
             "size": _value(series.size * POINT if marker else SCATTER_SIZE),
             "line_color": _value(series.colour),
             "line_width": _value(series.width if marker else 0.0),
@@ -319,18 +316,22 @@ def _entry_of(spec: FigureSpec) -> dict[str, int]:
 
 
 def _ranges(
-    models: _Models, panel: Panel, time: bool, shared_x: dict[str, Any] | None
+    models: _Models,
+    panel: Panel,
+    extent: tuple[float, float] | None,
+    shared_x: dict[str, Any] | None,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
-    """A panel's x and y ranges: of a time axis, the figure's one x range (`shared_x`,
-    None for the first panel) and the y range first shown; of a heat map, its cells';
-    else the spec's x range or the data's."""
+    """A panel's x and y ranges: on a time axis (`extent`, its first and last time;
+    None: not one), the figure's one x range (`shared_x`, None for the first panel) and
+    the y range first shown; of a heat map, its cells'; else the spec's x range or the
+    data's."""
     image = next((s for s in panel.series if s.kind == Kind.IMAGE), None)
     if image is not None:
         rows, cols = image.y.shape
         x = models("Range1d", start=-0.5, end=cols - 0.5)
         return x, models("Range1d", start=-0.5, end=rows - 0.5)
-    if time:
-        start, end = _time_extent(panel)
+    if extent is not None:
+        start, end = extent
         x = _ref(shared_x) if shared_x is not None else models("Range1d", start=start, end=end)
         low, high = _y_extent(panel)
         return x, models("Range1d", start=low, end=high)
@@ -369,10 +370,10 @@ def render(spec: FigureSpec, fig_id: str) -> DrawnFigure:
     shared_x: dict[str, Any] | None = None
     roots = []
     for panel in spec.panels:
-        x_range, y_range = _ranges(models, panel, time, shared_x)
+        extent = _time_extent(panel)
+        x_range, y_range = _ranges(models, panel, extent if time else None, shared_x)
         if time:
             shared_x = shared_x or x_range
-        extent = _time_extent(panel)
         renderers = []
         # References last: drawn over the cases' lines.
         for series in sorted(panel.series, key=lambda s: s.on_top):

@@ -38,7 +38,7 @@ from panc_cli.report.textcache import shared_text
 
 DRAW_BUCKETS = 600  # a time series is drawn from at most this many (min, max) pairs
 XY_POINTS = 4000  # a trajectory is drawn from at most this many points
-FIG_SIZE = (8.0, 5.0)  # in, as drawn for the HTML page
+FIG_SIZE = (8.0, 5.0)  # in, as `panc plot` draws it (the PDF sets its page's size)
 # Layout, in inches: margins around the axes, gaps between them, the title and legend.
 MARGIN_LEFT, MARGIN_RIGHT, MARGIN_BOTTOM = 0.8, 0.15, 0.5
 GAP_WIDTH, GAP_HEIGHT = 0.85, 0.18
