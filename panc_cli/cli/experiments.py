@@ -24,12 +24,12 @@ if TYPE_CHECKING:
     from panc_cli.config import Experiment
 
 
-def load_experiment(path: Path, sets: Sequence[str]) -> Experiment:
+def load_experiment(path: Path, sets: Sequence[str], sweeps: Sequence[str]) -> Experiment:
     """The experiment file read, validated and expanded (`config.load_experiment`), the
     config and pydantic imported on the first call; run and validate both read it here."""
     from panc_cli import config
 
-    return config.load_experiment(path, sets)
+    return config.load_experiment(path, sets, sweeps)
 
 
 Sets = Annotated[
@@ -39,6 +39,16 @@ Sets = Annotated[
         metavar="PATH=VALUE",
         help="Set a key of the file, a YAML value at a dotted path, e.g. "
         "controllers.tnc.Ks=[25,12] (repeatable); recorded with the run.",
+    ),
+]
+Sweeps = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--sweep",
+        metavar="PATH=V1,V2,...",
+        help="Sweep a parameter, as study.sweep in the file: YAML values split at the "
+        "commas outside brackets, e.g. controllers.tnc.Ks=[20,12],[30,12] (repeatable: a "
+        "full factorial); recorded with the run as the --set that sweeps it.",
     ),
 ]
 
@@ -70,6 +80,7 @@ def run(
         ),
     ] = None,
     sets: Sets = None,
+    sweeps: Sweeps = None,
     name: Annotated[
         str | None,
         typer.Option(
@@ -109,6 +120,9 @@ def run(
 
     Example: panc run experiments.yaml --only 'disturbed-*'
 
+    A study over two gains:
+    panc run experiments.yaml --sweep 'controllers.tnc.Ks=[20,12],[30,12]'
+
     On a Dask cluster:
     panc run experiments.yaml --executor dask --scheduler tcp://host:8786
     """
@@ -126,7 +140,7 @@ def run(
         if executor == "local"
         else DaskExecutor(scheduler, scheduler_file, workers=jobs)
     )
-    experiment = load_experiment(experiments, sets or ())
+    experiment = load_experiment(experiments, sets or (), sweeps or ())
     cases = list(experiment.cases)
     if only:
         cases = [c for c in cases if any(fnmatch.fnmatchcase(c.case_id, g) for g in only)]
@@ -155,7 +169,8 @@ def run(
         options += [f"--scheduler {shlex.quote(scheduler)}"] if scheduler is not None else []
         if scheduler_file is not None:
             options += [f"--scheduler-file {shlex.quote(str(scheduler_file))}"]
-        command = resume_command(str(experiments), only or (), sets or (), stop.path, options)
+        # the sweeps among the sets, as the run records them
+        command = resume_command(str(experiments), only or (), experiment.sets, stop.path, options)
         if isinstance(stop, RunInterrupted) and stop.cause is None:
             stderr.print(f"[yellow]interrupted[/]; finished cases are kept in {stop.path}")
             stderr.print(f"resume with: {command}", markup=False)
@@ -196,6 +211,7 @@ def validate(
         typer.Option("--changes", help="Print, per case, every value not at the paper's."),
     ] = False,
     sets: Sets = None,
+    sweeps: Sweeps = None,
 ) -> None:
     """Validate the experiment file and print its expanded cases; run nothing.
 
@@ -205,7 +221,7 @@ def validate(
 
     from panc_cli.config import change_text, changes_from_defaults
 
-    experiment = load_experiment(experiments, sets or ())
+    experiment = load_experiment(experiments, sets or (), sweeps or ())
     by_id = {case.case_id: case for case in experiment.cases}
     if show is not None:
         if show not in by_id:

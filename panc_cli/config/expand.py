@@ -1,8 +1,10 @@
-"""The experiment file expanded: grid, extra cases and overrides into cases; `--set`.
+"""The experiment file expanded: grid, extra cases and overrides into cases; `--set` and
+`--sweep`.
 
 `load_experiment` and `parse_experiment` read a file, apply its `--set PATH=VALUE`
-changes, validate it, resolve each case (the shared sections, then its own, then its
-override) and, for a study, run every case in every world (panc_cli.study.expand).
+changes and its `--sweep PATH=V1,V2,...` sweeps, validate it, resolve each case (the
+shared sections, then its own, then its override) and, for a study, run every case in
+every world (panc_cli.study.expand).
 """
 
 from __future__ import annotations
@@ -53,9 +55,12 @@ def _sections(raw: Any) -> dict[str, Any]:
     return {k: v for k, v in raw.items() if k in PARAMETER_SECTIONS and v is not None}
 
 
-def load_experiment(path: str | Path, sets: Sequence[str] = ()) -> Experiment:
+def load_experiment(
+    path: str | Path, sets: Sequence[str] = (), sweeps: Sequence[str] = ()
+) -> Experiment:
     """Read, validate and expand an experiment file, with the `--set PATH=VALUE` changes
-    `sets` applied over it. Raises ConfigError, never more."""
+    `sets` and the `--sweep PATH=V1,V2,...` sweeps `sweeps` applied over it. Raises
+    ConfigError, never more."""
     source = str(path)
     file = Path(path)
     if not file.exists():
@@ -66,7 +71,7 @@ def load_experiment(path: str | Path, sets: Sequence[str] = ()) -> Experiment:
         text = file.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as error:
         raise ConfigError(source, [f"{source}: cannot be read ({error})"]) from None
-    return parse_experiment(text, source, sets)
+    return parse_experiment(text, source, sets, sweeps)
 
 
 class _Kind(NamedTuple):
@@ -80,11 +85,17 @@ class _Kind(NamedTuple):
     own_path: Path_  # where those stand in the file, () for a grid case
 
 
-def parse_experiment(text: str, source: str = "<string>", sets: Sequence[str] = ()) -> Experiment:
+def parse_experiment(
+    text: str, source: str = "<string>", sets: Sequence[str] = (), sweeps: Sequence[str] = ()
+) -> Experiment:
     """Validate and expand the text of an experiment file into resolved cases, with the
-    changes `sets` (`PATH=VALUE`, a YAML value at a dotted key path) applied over it."""
+    changes `sets` (`PATH=VALUE`, a YAML value at a dotted key path) applied over it, then
+    the sweeps `sweeps` (`PATH=V1,V2,...`: `study.sweep.PATH: [V1, V2, ...]`). The
+    experiment's `sets` are `sets` and, after them, each sweep as the `--set` that gives
+    the same document: a run records them, and repeats them as they are."""
     data, positions = parse_yaml(text, source)
     data = _apply_sets(data, sets, source, positions)
+    data, swept = _apply_sweeps(data, sweeps, source, positions)
     reporter = Reporter(source, positions)
     top = _validated_top(data, reporter)
     _check_swept_sets(top.study, data, positions, reporter)
@@ -107,7 +118,7 @@ def parse_experiment(text: str, source: str = "<string>", sets: Sequence[str] = 
         text=text,
         cases=tuple(cases),
         compression=top.results.compression,
-        sets=tuple(sets),
+        sets=(*sets, *swept),
         resolved_json=json.dumps(data, sort_keys=True),
         study=top.study,
         points=tuple(points),
@@ -136,34 +147,149 @@ def _apply_sets(data: Any, sets: Sequence[str], source: str, positions: Position
                 f"{shown}: no value after =; give one (null removes the key, '' is an empty text)"
             )
             continue
-        try:
-            events = list(yaml.parse(value_text, Loader=Loader))
-            value = yaml.load(value_text, Loader=Loader)  # Loader is the safe loader
-        except yaml.YAMLError as error:
-            problem = str(getattr(error, "problem", None) or error).splitlines()[0]
-            problems.append(f"{shown}: the value is not YAML ({problem}); quote it")
-            continue
-        if any(isinstance(e, yaml.AliasEvent) or getattr(e, "anchor", None) for e in events):
-            problems.append(
-                f"{shown}: the value has a YAML anchor or alias (&name, *name); write it out"
-            )
+        value, problem = _yaml_value(value_text)
+        if problem:
+            problems.append(f"{shown}: the value {problem}")
             continue
         if data is None:
             data = {}
-        here = data
-        for depth, key in enumerate(path[:-1]):
-            if not isinstance(here, dict) or not isinstance(here.setdefault(key, {}), dict):
-                parent = ".".join(path[: depth + 1])
-                problems.append(f"{shown}: {parent} is not a mapping of keys")
-                break
-            here = here[key]
-        else:
-            if isinstance(here, dict):
-                here[path[-1]] = value
-                positions.given[path] = shown
+        problem = _write_at(data, path, value, shown, positions)
+        if problem:
+            problems.append(f"{shown}: {problem}")
     if problems:
         raise ConfigError(source, problems)
     return data
+
+
+def _yaml_value(text: str) -> tuple[Any, str]:
+    """The YAML value of a command-line text, as `--set` reads it, and "" (or None and
+    what is wrong with it, worded to follow "the value")."""
+    try:
+        events = list(yaml.parse(text, Loader=Loader))
+        value = yaml.load(text, Loader=Loader)  # Loader is the safe loader
+    except yaml.YAMLError as error:
+        problem = str(getattr(error, "problem", None) or error).splitlines()[0]
+        return None, f"is not YAML ({problem}); quote it"
+    if any(isinstance(e, yaml.AliasEvent) or getattr(e, "anchor", None) for e in events):
+        return None, "has a YAML anchor or alias (&name, *name); write it out"
+    return value, ""
+
+
+def _write_at(data: Any, path: Path_, value: Any, shown: str, positions: Positions) -> str:
+    """Write `value` into the document `data` at the key path (the mappings missing on the
+    way made), remembering in `positions` that `shown` gave it; "", or the problem where a
+    key above is not a mapping (nothing written)."""
+    here = data
+    for depth, key in enumerate(path[:-1]):
+        if not isinstance(here, dict) or not isinstance(here.setdefault(key, {}), dict):
+            return f"{'.'.join(map(str, path[: depth + 1]))} is not a mapping of keys"
+        here = here[key]
+    if isinstance(here, dict):  # else the document is no mapping, refused as a whole later
+        here[path[-1]] = value
+        positions.given[path] = shown
+    return ""
+
+
+def _apply_sweeps(
+    data: Any, sweeps: Sequence[str], source: str, positions: Positions
+) -> tuple[Any, list[str]]:
+    """The document with each `PATH=V1,V2,...` of `sweeps` written in as `study.sweep.PATH:
+    [V1, V2, ...]` (each value a YAML value, as a `--set` reads it), and for each the
+    `--set` that writes the same (`study.sweep.PATH=[V1, V2, ...]`, the values as JSON).
+    Refused where the document sweeps PATH already: in the file, by a `--set` or by an
+    earlier `--sweep`."""
+    problems = []
+    recorded = []
+    example = "e.g. --sweep controllers.tnc.Ks=[20,12],[30,12]"
+    for given in sweeps:
+        shown = f"--sweep {_escaped(given)}"
+        path_text, equals, values_text = given.partition("=")
+        key = ".".join(part.strip() for part in path_text.split("."))
+        if not equals or not all(key.split(".")):
+            problems.append(f"{shown}: write PATH=V1,V2,..., {example}")
+            continue
+        if not values_text.strip():
+            problems.append(
+                f"{shown}: no values after =; give them separated by commas, {example}"
+            )
+            continue
+        path = ("study", "sweep", key)
+        if has_at(data, path):
+            where = positions.where(source, path)
+            fix = f"study.sweep.{key}=[{values_text}]"
+            fix = (
+                "give all its values in one --sweep"
+                if where.startswith("--sweep ")
+                else f"to replace its values, --set {shlex.quote(fix)}"
+            )
+            problems.append(f"{shown}: the study sweeps {key} already ({where}); {fix}")
+            continue
+        values, texts = [], []
+        for number, piece in enumerate(_top_level_items(values_text), 1):
+            if not piece.strip():
+                problems.append(f"{shown}: value {number} is empty; drop the extra comma")
+                break
+            value, problem = _yaml_value(piece)
+            text = "" if problem else _json_text(value)
+            if not problem and not text:
+                problem = "cannot be recorded as JSON (a date? an infinity?); quote a text"
+            if problem:
+                problems.append(f"{shown}: value {number} ({piece.strip()}) {problem}")
+                break
+            values.append(value)
+            texts.append(text)
+        else:
+            if data is None:
+                data = {}
+            problem = _write_at(data, path, values, shown, positions)
+            if problem:
+                problems.append(f"{shown}: {problem}")
+            else:
+                recorded.append(f"study.sweep.{key}=[{', '.join(texts)}]")
+    if problems:
+        raise ConfigError(source, problems)
+    return data, recorded
+
+
+def _top_level_items(text: str) -> list[str]:
+    """`text` split at its commas outside brackets, braces and quotes: the values of a
+    `--sweep` (`[20,12],[30,12]` is two). A quote opens a value only where YAML's does,
+    at its start or after `[`, `{`, `,` or `:`."""
+    items, start, depth, quote, opens = [], 0, 0, "", True
+    index = 0
+    while index < len(text):
+        char = text[index]
+        if quote:
+            if char == "\\" and quote == '"':
+                index += 1  # an escaped character, a quote among them
+            elif char == quote == "'" and text[index + 1 : index + 2] == "'":
+                index += 1  # '' is a quote within single quotes
+            elif char == quote:
+                quote = ""
+        elif char in "'\"" and opens:
+            quote = char
+        elif char in "[{":
+            depth += 1
+        elif char in "]}":
+            depth -= 1
+        elif char == "," and depth <= 0:
+            items.append(text[start:index])
+            start = index + 1
+        if not char.isspace():
+            opens = not quote and char in "[{,:"
+        index += 1
+    return [*items, text[start:]]
+
+
+def _json_text(value: Any) -> str:
+    """`value` as JSON, which YAML reads back as the same value; "" where it cannot be
+    (a date, NaN, an infinity, a mapping key that is not a text)."""
+    try:
+        text = json.dumps(value, ensure_ascii=False, allow_nan=False)
+        same = yaml.load(text, Loader=Loader) == value
+    except (TypeError, ValueError, yaml.YAMLError):
+        return ""
+    return text if same else ""
 
 
 def _escaped(text: str) -> str:
@@ -200,17 +326,20 @@ def _check_swept_sets(
                 # mapping, that the world's replaces or merges into)
                 if not any(_nested(parameter, each) for each in leaves):
                     continue
+                option = "--set"
                 if section == "sweep":
                     direct = leaf == path == tuple(key.split("."))
                     value = shown.partition("=")[2] if direct else "..."
                     fix, how, what = f"study.sweep.{key}=[{value}]", "sweeps", "sweep"
+                    if positions.given.get(("study", "sweep", key), "").startswith("--sweep "):
+                        option, fix = "--sweep", f"{key}={value}"
                 else:
                     fix, how = f"study.vary.{key}={{uniform: {{low: ..., high: ...}}}}", "draws"
                     what = "draw"
                 reporter.add(
                     path,
                     f"the study {how} {key} in every world, which replaces this value; "
-                    f"change the {what} instead: --set {shlex.quote(fix)}",
+                    f"change the {what} instead: {option} {shlex.quote(fix)}",
                 )
 
 
