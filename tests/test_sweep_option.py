@@ -4,13 +4,16 @@ as `study.sweep` written in the file, recorded as the `--set` that writes it."""
 from __future__ import annotations
 
 import json
+import re
+import resource
 import shlex
+import subprocess
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
-from conftest import panc_here, short_text
+from conftest import PANC, panc_here, short_text
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -96,6 +99,33 @@ def test_two_sweeps_make_the_full_factorial_of_the_file_first_slowest(tmp_path: 
     assert shown.returncode == 0, shown.stderr
     assert "a study of 4 worlds (4 sweep points x 1 sample)" in shown.stdout
     assert "  swept: controllers.tnc.Ks: 2 values\n  swept: robot.mass: 2 values\n" in shown.stdout
+
+
+def test_a_sweep_run_cut_short_by_a_write_resumes_with_its_sweep(tmp_path: Path) -> None:
+    """A run that a file-size limit stops (a real RLIMIT_FSIZE on a real process) prints
+    the resume command with the sweep's --set, and that command finishes it into the run
+    it would have been."""
+    (tmp_path / "e.yaml").write_text(short_text(1.0))
+    args = ("e.yaml", "--only", "disturbed-neural-*", "--sweep", KS)
+    reference = run(tmp_path, *args)
+    limit = reference.stat().st_size // 2
+    done = subprocess.run(
+        [*PANC, "run", *args, "--results-dir", "cut"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+        preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit)),
+    )
+    assert done.returncode == 1, done.stderr
+    (command,) = re.findall(
+        r"resume with: (panc run .*? --resume \S+)", " ".join(done.stderr.split())
+    )
+    assert f"--set {shlex.quote(KS_SET)}" in command and "--sweep" not in command
+    resumed = panc_here(*shlex.split(command)[1:], cwd=tmp_path)
+    assert resumed.returncode == 0, resumed.stderr
+    assert_same_study(tmp_path / resumed.stdout.strip().splitlines()[-1], reference)
 
 
 # A file whose study sweeps robot.mass and draws the start pose.
