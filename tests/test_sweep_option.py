@@ -72,7 +72,9 @@ def test_a_sweep_option_stores_the_study_of_the_sweep_written_in_the_file(
     table, first = Run(again).study_table(), Run(by_option).study_table()
     rows = [list(first["case_id"]).index(case_id) for case_id in table["case_id"]]
     assert len(rows) == 12 and all(case.endswith(".p1.s0") for case in table["case_id"])
-    for metric in Run(again).metric_names():
+    metrics = Run(again).metric_names()
+    assert "rms_e_pos_tail" in metrics
+    for metric in metrics:
         np.testing.assert_array_equal(table[metric], first[metric][rows], err_msg=metric)
 
 
@@ -294,7 +296,7 @@ def test_values_split_at_the_commas_outside_brackets_and_quotes() -> None:
     }
 
 
-masses = st.lists(st.floats(min_value=1e-3, max_value=1e3), min_size=1, max_size=5)
+masses = st.lists(st.floats(min_value=1e-300, max_value=1e300), min_size=1, max_size=5)
 pairs = st.lists(st.tuples(st.floats(0.1, 100.0), st.floats(0.1, 100.0)), min_size=1, max_size=4)
 spaces = st.sampled_from(["", " ", "  "])
 

@@ -163,7 +163,7 @@ def _apply_sets(data: Any, sets: Sequence[str], source: str, positions: Position
 
 def _yaml_value(text: str) -> tuple[Any, str]:
     """The YAML value of a command-line text, as `--set` reads it, and "" (or None and
-    what is wrong with it, worded to follow "the value")."""
+    what is wrong with it, worded to follow the value's name: "is not YAML ...")."""
     try:
         events = list(yaml.parse(text, Loader=Loader))
         value = yaml.load(text, Loader=Loader)  # Loader is the safe loader
