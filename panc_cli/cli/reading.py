@@ -473,6 +473,30 @@ def plot_command(
     signal: Annotated[
         str, typer.Option("--signal", metavar="NAME", help="The signal name (docs/results.md).")
     ] = ...,
+    component: Annotated[
+        str | None,
+        typer.Option(
+            "--component",
+            metavar="NAME|INDEX",
+            help="Only this component, by name (omega) or number from 1 (2); `xy` for q: "
+            "the path in the plane.",
+        ),
+    ] = None,
+    start: Annotated[
+        float | None, typer.Option("--from", metavar="SECONDS", help="From this time on, s.")
+    ] = None,
+    stop: Annotated[
+        float | None, typer.Option("--to", metavar="SECONDS", help="Up to this time, s.")
+    ] = None,
+    others: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--run",
+            metavar="RUN",
+            help="Another run whose cases --case names are overlaid (repeatable); the "
+            "legend names each run.",
+        ),
+    ] = None,
     out: Annotated[
         Path | None,
         typer.Option(
@@ -489,19 +513,29 @@ def plot_command(
     """One signal of one or more cases against time, as a PNG or an SVG file.
 
     Each case is drawn in its control's colour, as in the report; cases of
-    the same control in different line styles.
+    the same control in different shades and line styles. A reference (q_r,
+    v_ref) and a true value (of H_hat, P_hat_s) are drawn dashed with the
+    signal. --run overlays the same cases of other runs.
 
-    Example: panc plot --case 'disturbed-neural-*' --signal e_c --out e_c.svg
+    Example: panc plot --case disturbed-neural-tnc --signal tau --component 1
+    --from 0.5 --run latest:heavy30
     """
-    from panc_cli.report.plot import SUFFIXES, default_path, render_signal
+    from panc_cli.report.plot import SUFFIXES, default_path, plot_spec, render_signal
     from panc_cli.store import make_folder
 
-    chosen = _read_run(run, results_dir)
-    path = default_path(chosen.id, cases, signal, world) if out is None else out
+    runs = [_read_run(run, results_dir)]
+    for other in others or []:
+        read = _read_run(other, results_dir)
+        if any(read.path == known.path for known in runs):
+            raise Refused(f"--run {other}: run {read.id} is drawn already")
+        runs.append(read)
+    ids = [chosen.id for chosen in runs]
+    path = out or default_path(ids[0], cases, signal, world, ids[1:], component)
     if path.suffix not in SUFFIXES:
         raise Refused(f"--out {path}: name a .png or a .svg file")
     _refuse_a_folder(path)
-    data = render_signal(chosen, cases, signal, path.suffix, world)  # before anything is written
+    spec = plot_spec(runs, cases, signal, world, component, start, stop)
+    data = render_signal(spec, path.suffix)  # before anything is written
     make_folder(path.parent)
     with atomic_output(path) as temporary:
         temporary.write_bytes(data)

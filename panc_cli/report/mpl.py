@@ -132,8 +132,10 @@ def figure_title(figure: Figure, title: str) -> MplText:
     return figure.suptitle(plain(title), x=0.5, y=1.0, va="top", transform=below_top)
 
 
-def figure_legend(figure: Figure, handles: dict[str, Artist]) -> None:
-    """One legend for the figure (label -> handle), in rows under its title."""
+def figure_legend(
+    figure: Figure, handles: dict[str, Artist], columns: int = LEGEND_COLUMNS
+) -> None:
+    """One legend for the figure (label -> handle), in rows of `columns` under its title."""
     figure.legend(
         list(handles.values()),
         list(handles),
@@ -142,7 +144,7 @@ def figure_legend(figure: Figure, handles: dict[str, Artist]) -> None:
         bbox_transform=offset_copy(
             figure.transFigure, fig=figure, y=-TITLE_Y - 0.25, units="inches"
         ),
-        ncols=min(len(handles), LEGEND_COLUMNS),
+        ncols=min(len(handles), columns),
         frameon=False,
         borderaxespad=0.0,
     )
@@ -185,10 +187,11 @@ def _row_gap(grid: list[Axes]) -> float:
     return gap
 
 
-def place(figure: Figure, caption: float = 0.0) -> None:
+def place(figure: Figure, caption: float = 0.0, legend_columns: int = LEGEND_COLUMNS) -> None:
     """Lay the axes out with margins fixed in inches, for the figure's current size.
 
-    caption: inches kept free under the axes. The gap between rows is `_row_gap`'s; a
+    caption: inches kept free under the axes; legend_columns: the legend's entries in a
+    row, as `figure_legend` set them. The gap between rows is `_row_gap`'s; a
     colour bar (an axes outside the grid) is set in a strip on the right. Fixed margins
     are much faster than matplotlib's constrained layout, which would take most of the
     report's time.
@@ -198,7 +201,7 @@ def place(figure: Figure, caption: float = 0.0) -> None:
     bars = [ax for ax in figure.axes if ax.get_subplotspec() is None]
     rows, cols = grid[0].get_subplotspec().get_gridspec().get_geometry()
     entries = len(figure.legends[0].legend_handles) if figure.legends else 0
-    top = TITLE_Y + 0.3 + LEGEND_ROW * -(-entries // LEGEND_COLUMNS)
+    top = TITLE_Y + 0.3 + LEGEND_ROW * -(-entries // legend_columns)
     if grid[0].get_title():
         top += PANEL_TITLE_HEIGHT
     bottom = MARGIN_BOTTOM + caption
@@ -339,7 +342,7 @@ def _legend(figure: Figure, spec: FigureSpec, axes: np.ndarray) -> None:
             for handle, label in zip(*ax.get_legend_handles_labels()):
                 handles.setdefault(label, handle)
     if handles:
-        figure_legend(figure, handles)
+        figure_legend(figure, handles, spec.legend_columns or LEGEND_COLUMNS)
 
 
 def render(spec: FigureSpec) -> Figure:
@@ -378,5 +381,5 @@ def render(spec: FigureSpec) -> Figure:
         _fix_labels(figure, ax)
     if image is not None and scale is not None:
         figure.colorbar(image, cax=figure.add_axes((0, 0, 1, 1)), label=scale.label.math)
-    place(figure)
+    place(figure, legend_columns=spec.legend_columns or LEGEND_COLUMNS)
     return figure

@@ -1,8 +1,9 @@
-"""`panc plot`: one signal of one or more cases of a run against time, as PNG or SVG.
+"""`panc plot`: one signal of the cases of one or more runs, against time or in the plane.
 
-Reads the signal of each case through `panc_cli.api` (one dataset a case, nothing
-else) and draws it as the report draws its figures (`signal_spec`, `mpl.render`): the
-same colours per control, the same thinning for drawing. Nothing here imports the
+Reads the signals of each case through `panc_cli.api` (one dataset a signal drawn,
+nothing else) and draws them as the report draws its figures (`mpl.render` of a
+`FigureSpec`): the same colours per control, the references and true values in the
+report's style (`figures`), the same thinning for drawing. Nothing here imports the
 engine.
 """
 
@@ -11,17 +12,30 @@ from __future__ import annotations
 import io
 from collections import Counter
 from collections.abc import Sequence
+from dataclasses import replace
 from fnmatch import fnmatchcase
 from pathlib import Path
 
 import numpy as np
 
-from panc_cli.api import Run, unknown
+from panc_cli.api import QueryError, Run, unknown
 from panc_cli.laws import LAW
+from panc_cli.metrics import true_inertia
 from panc_cli.record import CaseData
+from panc_cli.report.figures import REFERENCE_LABEL, START, _distinct, _reference_style
 from panc_cli.report.groups import safe_id
-from panc_cli.report.mpl import drawing, render
-from panc_cli.report.spec import Dash, FigureSpec, Kind, Panel, Series, Text, axis_label, fit_range
+from panc_cli.report.mpl import LEGEND_COLUMNS, drawing, render
+from panc_cli.report.spec import (
+    Dash,
+    FigureSpec,
+    Kind,
+    Marker,
+    Panel,
+    Series,
+    Text,
+    axis_label,
+    fit_range,
+)
 from panc_cli.signals import BY_NAME
 from panc_cli.status import Status
 from panc_cli.store import ResultsError
@@ -29,17 +43,50 @@ from panc_cli.study.world import world_case_id
 
 SUFFIXES = (".png", ".svg")
 PNG_DPI = 150  # a FIG_SIZE figure is then 1200 x 750 pixels
-# The dash patterns of the cases of one control, in turn.
-OVERLAY_DASHES = (Dash.SOLID, Dash.DASHED, Dash.DASHDOT, Dash.DOTTED)
+# `--component xy` of q: the path in the plane (x, y), as the report's trajectory figure.
+XY = "xy"
+# The reference a signal follows, drawn with it: q_r and v_ref (21), as the report's
+# trajectory and velocity figures draw them.
+REFERENCE = {"q": "q_r", "v": "v_ref", "v_c": "v_ref"}
+# An estimate's true value, as the report's figures draw it: Ĥ (62) against the robot's
+# m and I (82) (`true_inertia`), P̂_s (65) against the friction τ_p (81) of its case.
+TRUE_INERTIA = "H_hat"
+TRUTH = {"P_hat_s": "tau_p"}
+TRUE_LABEL = Text.plain("true value")
+TRUTH_LABEL = {"tau_p": Text(r"$\tau_p$ (81)", "τ_p (81)")}
+# About how many characters of the legend's font a row of a FIG_SIZE figure holds, and
+# how many more each entry takes (its line, the gaps): the legend's columns are as many
+# as its longest label leaves room for, LEGEND_COLUMNS at most.
+LEGEND_CHARACTERS, LEGEND_ENTRY = 112, 9
+# The looks of the cases of one control, in turn: its colour in a shade (mixed with
+# black below 0, with white above) and a dash pattern.
+OVERLAY_LOOKS = (
+    (0.0, Dash.SOLID),
+    (-0.45, Dash.DASHED),
+    (0.45, Dash.DASHDOT),
+    (-0.7, Dash.DOTTED),
+)
 
 
-def default_path(run_id: str, cases: Sequence[str], signal: str, world: str | None = None) -> Path:
-    """`reports/<run_id>-<case>-<signal>.png`, `<run_id>-<world>-...` for a study's world;
-    <case>: the --case globs joined by `+`, `*` written `all` and any other character but
-    letters, digits, `_`, `.`, `-` as `_`."""
+def default_path(
+    run_id: str,
+    cases: Sequence[str],
+    signal: str,
+    world: str | None = None,
+    others: Sequence[str] = (),
+    component: str | None = None,
+) -> Path:
+    """`reports/<run_id>-<case>-<signal>.png`, `<run_id>-<world>-...` for a study's world.
+
+    <case>: the --case globs joined by `+`, `*` written `all` and any other character
+    but letters, digits, `_`, `.`, `-` as `_`; others: the ids of the runs overlaid,
+    each after a `+` (`<run_id>+<other>-...`); component: `-<component>` after the signal.
+    """
     names = "+".join(safe_id(glob.replace("*", "all")) for glob in cases)
-    of = f"{run_id}-{safe_id(world)}" if world else run_id
-    return Path("reports") / f"{of}-{names}-{signal}.png"
+    runs = "+".join([run_id, *others])
+    of = f"{runs}-{safe_id(world)}" if world else runs
+    shown = f"{signal}-{safe_id(component)}" if component else signal
+    return Path("reports") / f"{of}-{names}-{shown}.png"
 
 
 def _matching(ids: Sequence[str], globs: Sequence[str], where: str) -> list[str]:
@@ -63,17 +110,46 @@ def matching_cases(run: Run, globs: Sequence[str]) -> list[str]:
     return _matching(run.case_ids(), globs, run.id)
 
 
-def _cases(run: Run, globs: Sequence[str], signal: str, world: str | None) -> list[CaseData]:
-    """`signal` of each case that `globs` match: of the run, or by the experiment's ids of
-    a study's world (`Run.world_records`, as the report chooses it)."""
+def component_index(signal: str, component: str | None) -> int | str | None:
+    """The component `--component` names: its index from 0 in the signal's components
+    (`BY_NAME`), given by name (`omega`) or by number from 1 (`2`), `XY` for the path of
+    q in the plane, None for every component. `QueryError` for any other, listing them.
+    """
+    if component is None:
+        return None
+    names = BY_NAME[signal].components
+    if component in names:
+        return names.index(component)
+    if component.isdigit() and 1 <= int(component) <= len(names):
+        return int(component) - 1
+    if signal == "q" and component == XY:
+        return XY
+    numbers = f"1 to {len(names)}" if len(names) > 2 else "1 or 2"
+    valid = ", ".join([*names, *([XY] if signal == "q" else [])])
+    raise QueryError(
+        f"--component {component}: signal {signal} has no such component; its components "
+        f"are {valid}, or by number {numbers}"
+    )
+
+
+def _cases(
+    run: Run, globs: Sequence[str], names: Sequence[str], world: str | None
+) -> list[CaseData]:
+    """Of each case that `globs` match, of the run or by the experiment's ids of a study's
+    world (`Run.world_records`, as the report chooses it): the signal `names[0]`, and
+    those of `names[1:]` that it records (a reference, a true value)."""
+    signal, extra = names[0], names[1:]
     if world is None:
         found = []
         for case_id in matching_cases(run, globs):
             case = run.case(case_id)
             data = case.signal(signal)
+            recorded = case.signal_names()
+            values = {signal: data.values}
+            values |= {n: case.signal(n).values for n in extra if n in recorded}
             status = str(case.attrs.get("status", ""))
             found.append(
-                CaseData(case_id, status, data.time, {signal: data.values}, {}, dict(case.attrs))
+                CaseData(case_id, status, data.time, values, case.config, dict(case.attrs))
             )
         return found
     picked, records = run.world_records(world)
@@ -82,60 +158,229 @@ def _cases(run: Run, globs: Sequence[str], signal: str, world: str | None) -> li
         record = records[case_id]
         if signal not in record.signals:  # the case's own words: not kept, or not TNC
             run.case(world_case_id(case_id, picked)).signal(signal)
-        values = {signal: record.signals[signal]}
-        found.append(CaseData(case_id, record.status, record.time, values, {}, record.attrs))
+        values = {n: record.signals[n] for n in names if n in record.signals}
+        found.append(replace(record, signals=values))
     return found
 
 
-def signal_spec(title: str, cases: Sequence[CaseData], name: str) -> FigureSpec:
-    """Signal `name` (N, components) of each case against time, a panel per component.
+def within(case: CaseData, start: float | None, stop: float | None) -> CaseData:
+    """The case's samples with start <= time <= stop, s (either bound may be open)."""
+    keep = np.ones(len(case.time), dtype=bool)
+    if start is not None:
+        keep &= case.time >= start
+    if stop is not None:
+        keep &= case.time <= stop
+    signals = {name: values[keep] for name, values in case.signals.items()}
+    return replace(case, time=case.time[keep], signals=signals)
 
-    Each case in its control's colour (its law's); cases of the same control are told apart
-    by the dash pattern (OVERLAY_DASHES) and the legend, which names each case. When some
-    cases ended ok and some did not, the y ranges are those of the ones that did.
-    """
-    components = cases[0].signals[name].shape[1]
-    series: list[list[Series]] = [[] for _ in range(components)]
+
+def _window(cases: Sequence[CaseData], start: float | None, stop: float | None) -> None:
+    """Refuse (`QueryError`) a window --from START --to STOP that is empty or holds no
+    recorded sample of any of the cases; one that holds some is cut to them."""
+    said = " ".join(
+        f"--{bound} {value:g}"
+        for bound, value in (("from", start), ("to", stop))
+        if value is not None
+    )
+    if start is not None and stop is not None and stop <= start:
+        raise QueryError(f"{said}: the window is empty; --to must come after --from")
+    if not any(len(within(case, start, stop).time) for case in cases):
+        times = [case.time for case in cases if len(case.time)]
+        first = min(float(t[0]) for t in times) if times else 0.0
+        last = max(float(t[-1]) for t in times) if times else 0.0
+        raise QueryError(
+            f"{said}: outside the recorded time; the cases drawn record t = {first:g} to "
+            f"{last:g} s"
+        )
+
+
+def shade(colour: str, amount: float) -> str:
+    """`colour` (#RRGGBB) mixed with black (amount < 0) or white (amount > 0), |amount|
+    the share of black or white, from 0 to 1."""
+    rgb = np.array([int(colour[i : i + 2], 16) for i in (1, 3, 5)], dtype=float)
+    mixed = rgb + abs(amount) * ((255.0 if amount > 0 else 0.0) - rgb)
+    return "#" + "".join(f"{round(c):02X}" for c in mixed)
+
+
+def _looks(cases: Sequence[CaseData]) -> list[dict[str, object]]:
+    """Each case's colour and dash: its control's colour, the cases of one control each in
+    its own shade and dash pattern, in turn (OVERLAY_LOOKS)."""
     of_control: Counter[str] = Counter()
+    looks = []
     for case in cases:
         torque = case.attrs["torque"]
-        dash = OVERLAY_DASHES[of_control[torque] % len(OVERLAY_DASHES)]
+        amount, dash = OVERLAY_LOOKS[of_control[torque] % len(OVERLAY_LOOKS)]
         of_control[torque] += 1
-        label = Text.plain(
-            case.case_id if case.status == Status.OK else f"{case.case_id}, {case.status}"
-        )
-        for k in range(components):
-            values = case.signals[name][:, k]
-            colour = LAW[torque].colour
-            series[k].append(Series(Kind.LINE, case.time, values, colour, label, dash))
+        looks.append({"colour": shade(LAW[torque].colour, amount), "dash": dash})
+    return looks
+
+
+def _labels(cases: Sequence[CaseData], labels: Sequence[str] | None) -> list[Text]:
+    """Each case's legend entry: its label (default its id), with its status if not ok."""
+    given = labels or [case.case_id for case in cases]
+    return [
+        Text.plain(label if case.status == Status.OK else f"{label}, {case.status}")
+        for label, case in zip(given, cases)
+    ]
+
+
+def _shared(
+    cases: Sequence[CaseData], labels: Sequence[Text], name: str, label: Text
+) -> list[tuple[np.ndarray, np.ndarray, Text, dict[str, object]]]:
+    """Signal `name` (N, components) of the cases that record it, each distinct version
+    once (`_distinct`, as the report finds its references), with its time (N,) s, its
+    legend entry and its look: the first `label` in the report's reference style
+    (black, dashed), any other labelled with its case's entry, in its control's colour.
+    """
+    own = {id(case): text for case, text in zip(cases, labels)}
+    having = [case for case in cases if name in case.signals]
+    found = []
+    for n, shared in enumerate(_distinct(having, name, label) if having else []):
+        text = Text.plain(f"{label.text}, {own[id(shared.case)].text}") if n else label
+        # `_reference_style` draws the report's own reference label in black.
+        style = _reference_style(shared.case, text if n else REFERENCE_LABEL)
+        found.append((shared.case.time, shared.values, text, style))
+    return found
+
+
+def _against(cases: Sequence[CaseData], labels: Sequence[Text], name: str, k: int) -> list[Series]:
+    """What component k of signal `name` is drawn against, dashed over the cases' lines:
+    its reference (REFERENCE), its true value (TRUE_INERTIA, TRUTH)."""
+    series = []
+    truth = REFERENCE.get(name) or TRUTH.get(name)
+    if truth is not None:
+        label = REFERENCE_LABEL if name in REFERENCE else TRUTH_LABEL[truth]
+        for time, values, text, style in _shared(cases, labels, truth, label):
+            series.append(Series(Kind.LINE, time, values[:, k], label=text, **style))
+    if name == TRUE_INERTIA:
+        by_value: dict[tuple[float, float], tuple[CaseData, Text]] = {}
+        for case, text in zip(cases, labels):
+            by_value.setdefault(true_inertia(case), (case, text))
+        for n, (pair, (case, text)) in enumerate(by_value.items()):
+            said = TRUE_LABEL if len(by_value) == 1 else Text.plain(f"true value, {text.text}")
+            style = _reference_style(case, said if n else REFERENCE_LABEL)
+            series.append(Series(Kind.HLINE, None, np.array(pair[k]), label=said, **style))
+    return series
+
+
+def signal_spec(
+    title: str,
+    cases: Sequence[CaseData],
+    name: str,
+    component: int | None = None,
+    labels: Sequence[str] | None = None,
+) -> FigureSpec:
+    """Signal `name` (N, components) of each case against time, a panel per component
+    (only `component`'s, an index from 0, if given).
+
+    Each case in its control's colour (its law's), those of one control told apart by a
+    shade and a dash pattern (`_looks`); the legend names each case (`labels`, default
+    its id). A reference or true value is drawn dashed with it (`_against`). When some
+    cases ended ok and some did not, the y ranges are those of the ones that did.
+    """
+    texts = _labels(cases, labels)
+    looks = _looks(cases)
+    shown = range(cases[0].signals[name].shape[1]) if component is None else [component]
     ok = [c.signals[name] for c in cases if c.status == Status.OK]
     panels = []
-    for k in range(components):
+    for k in shown:
+        own = [
+            Series(Kind.LINE, case.time, case.signals[name][:, k], label=text, **look)
+            for case, text, look in zip(cases, texts, looks)
+        ]
         y_range = None
         if ok and len(ok) < len(cases):
             y_range = fit_range(np.concatenate([values[:, k] for values in ok]))
-        panels.append(Panel(tuple(series[k]), axis_label(name, k), y_range=y_range))
+        series = (*_against(cases, texts, name, k), *own)
+        panels.append(Panel(series, axis_label(name, k), y_range=y_range))
     return FigureSpec(title, tuple(panels))
 
 
-def render_signal(
-    run: Run, globs: Sequence[str], signal: str, suffix: str, world: str | None = None
-) -> bytes:
-    """The figure of `signal` of the cases matching `globs`, as the bytes of a file.
+def path_spec(
+    title: str, cases: Sequence[CaseData], labels: Sequence[str] | None = None
+) -> FigureSpec:
+    """The robots' paths (x, y of q) in m, with the references q_r (21) dashed and every
+    start marked, as the report's trajectory figure; the cases' looks as `signal_spec`'s."""
+    texts = _labels(cases, labels)
+    series = []
+    for _, q_r, text, style in _shared(cases, texts, "q_r", REFERENCE_LABEL):
+        series.append(Series(Kind.PATH, q_r[:, 0], q_r[:, 1], label=text, **style))
+        start = {"colour": style["colour"], "marker": Marker.SQUARE, **START}
+        series.append(Series(Kind.MARKER, q_r[:1, 0], q_r[:1, 1], **start))
+    for case, text, look in zip(cases, texts, _looks(cases)):
+        q = case.signals["q"]
+        series.append(Series(Kind.PATH, q[:, 0], q[:, 1], label=text, **look))
+        start = {"colour": look["colour"], "marker": Marker.CIRCLE, **START}
+        series.append(Series(Kind.MARKER, q[:1, 0], q[:1, 1], **start))
+    panel = Panel(tuple(series), axis_label("q", 1), x_label=axis_label("q", 0), equal_aspect=True)
+    return FigureSpec(title, (panel,), shared_time=False)
 
-    suffix: `.png` or `.svg`. world: of a study, the world whose cases `globs` name by
-    the experiment's ids. Raises `QueryError` for an unknown signal, or one that a
-    matching case does not record (s and P_hat_s outside TNC, a signal a study did not
-    keep), for a glob that matches no case, and for an unknown world.
+
+def run_labels(runs: Sequence[Run]) -> list[str]:
+    """How the legend names each run: by its name (`paper`, `heavy30`) when the runs'
+    names differ, else by its id."""
+    names = [run.name for run in runs]
+    return names if len(set(names)) == len(names) else [run.id for run in runs]
+
+
+def plot_spec(
+    runs: Sequence[Run],
+    globs: Sequence[str],
+    signal: str,
+    world: str | None = None,
+    component: str | None = None,
+    start: float | None = None,
+    stop: float | None = None,
+) -> FigureSpec:
+    """The figure of `signal` of the cases matching `globs` in each of `runs`, overlaid.
+
+    world: of a study, the world whose cases `globs` name by the experiment's ids, in
+    every run. component: one component (`component_index`), or `xy` for the path of q.
+    start, stop: the window, s (`_window`). The legend names the cases by their ids
+    for one run, the runs (`run_labels`) for one case of several, else `<run>: <case>`.
+    The title names the run by its id, several runs as the legend does. Raises
+    `QueryError` for an unknown signal or component, a signal that a matching case does
+    not record (s and P_hat_s outside TNC, a signal a study did not keep), a glob that
+    matches no case of a run, an unknown world, and an empty window or one outside the
+    recorded time.
     """
     if signal not in BY_NAME:
         raise unknown("signal", signal, BY_NAME)
-    cases = _cases(run, globs, signal, world)
-    where = run.id if world is None else f"{run.id}, world {world}"
-    title = f"{BY_NAME[signal].long_name} ({signal}): {where}"
+    index = component_index(signal, component)
+    names = ["q", "q_r"] if index == XY else [signal]
+    names += [n for n in (REFERENCE.get(signal), TRUTH.get(signal)) if n and index != XY]
+    cases, labels = [], []
+    named_runs = run_labels(runs) if len(runs) > 1 else [runs[0].id]
+    for run, run_label in zip(runs, named_runs):
+        found = _cases(run, globs, names, world)
+        cases += found
+        labels += [(run_label, case.case_id) for case in found]
+    _window(cases, start, stop)
+    cases = [within(case, start, stop) for case in cases]
+    where = " and ".join(named_runs)
+    where += f", world {world}" if world is not None else ""
+    ids = {case_id for _, case_id in labels}
+    if len(runs) > 1 and len(ids) == 1:  # one case of each run: the legend names the runs
+        where = f"{ids.pop()} of {where}"
+        named = [run_label for run_label, _ in labels]
+    else:
+        named = [case_id if len(runs) == 1 else f"{of}: {case_id}" for of, case_id in labels]
+    if index == XY:
+        spec = path_spec(f"Trajectory (q, x-y): {where}", cases, named)
+    else:
+        part = "" if index is None else f" {BY_NAME[signal].components[index]}"
+        title = f"{BY_NAME[signal].long_name} ({signal}{part}): {where}"
+        spec = signal_spec(title, cases, signal, index, named)
+    longest = max(len(entry.label.text) for entry in spec.legend_entries())
+    fits = LEGEND_CHARACTERS // (longest + LEGEND_ENTRY)
+    return replace(spec, legend_columns=max(1, min(LEGEND_COLUMNS, fits)))
+
+
+def render_signal(spec: FigureSpec, suffix: str) -> bytes:
+    """The figure of `spec` (`plot_spec`), as the bytes of a file; suffix: `.png` or `.svg`."""
     buffer = io.BytesIO()
     with drawing():
-        figure = render(signal_spec(title, cases, signal))
+        figure = render(spec)
         if suffix == ".svg":
             figure.savefig(buffer, format="svg", metadata={"Date": None})
         else:

@@ -186,7 +186,8 @@ class FigureSpec:
 
     shared_time: the panels share one time axis (zooming one zooms all). legend: the
     figure's legend when it is not its series' labels (in their order, each once).
-    colour_scale: that of its IMAGE series.
+    legend_columns: the legend's entries in a row, None: the renderer's own (labels
+    too long for it would run off the figure). colour_scale: that of its IMAGE series.
     """
 
     title: str
@@ -195,6 +196,7 @@ class FigureSpec:
     shared_time: bool = True
     legend: tuple[LegendEntry, ...] = ()
     colour_scale: ColourScale | None = None
+    legend_columns: int | None = None
 
     @property
     def rows(self) -> int:
