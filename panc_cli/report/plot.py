@@ -57,7 +57,7 @@ TRUTH_LABEL = {"tau_p": Text(r"$\tau_p$ (81)", "τ_p (81)")}
 # About how many characters of the legend's font a row of a FIG_SIZE figure holds, and
 # how many more each entry takes (its line, the gaps): the legend's columns are as many
 # as its longest label leaves room for, LEGEND_COLUMNS at most.
-LEGEND_CHARACTERS, LEGEND_ENTRY = 112, 9
+LEGEND_CHARACTERS, LEGEND_ENTRY = 120, 10
 # The looks of the cases of one control, in turn: its colour in a shade (mixed with
 # black below 0, with white above) and a dash pattern.
 OVERLAY_LOOKS = (
