@@ -125,10 +125,10 @@ def component_index(signal: str, component: str | None) -> int | str | None:
     if signal == "q" and component == XY:
         return XY
     numbers = f"1 to {len(names)}" if len(names) > 2 else "1 or 2"
-    valid = ", ".join([*names, *([XY] if signal == "q" else [])])
+    path = f", or {XY} for the path in the plane" if signal == "q" else ""
     raise QueryError(
         f"--component {component}: signal {signal} has no such component; its components "
-        f"are {valid}, or by number {numbers}"
+        f"are {', '.join(names)}, or by number {numbers}{path}"
     )
 
 
