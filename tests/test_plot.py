@@ -5,13 +5,16 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
-from conftest import panc_here, run_main, write_run
+from conftest import panc_here, run_main, short_text, write_run
 
 from panc_cli.api import Run
 from panc_cli.config import parse_experiment
 from panc_cli.laws import LAW
+from panc_cli.report import plot
 from panc_cli.report.plot import default_path, matching_cases
+from panc_cli.report.spec import FigureSpec, Kind, axis_label
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -69,6 +72,21 @@ def test_globs_match_cases_in_file_order(short_run: Path) -> None:
          "signal 's' is recorded in TNC cases only, and case disturbed-neural-ctc uses ctc"),
         (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--out", "e_c.pdf"],
          "--out e_c.pdf: name a .png or a .svg file"),
+        (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--component", "w"],
+         "--component w: signal e_c has no such component; its components are v, omega, "
+         "or by number 1 or 2$"),
+        (["--case", "disturbed-neural-tnc", "--signal", "q", "--component", "4"],
+         "--component 4: .* are x, y, theta, or by number 1 to 3, or xy for the path"),
+        (["--case", "disturbed-neural-tnc", "--signal", "e", "--component", "xy"],
+         "--component xy: signal e has no such component"),
+        (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--from", "2", "--to", "1"],
+         "--from 2 --to 1: the window is empty; --to must come after --from"),
+        (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--from", "1", "--to", "1"],
+         "--from 1 --to 1: the window is empty"),
+        (["--case", "disturbed-*", "--signal", "e_c", "--from", "3.5"],
+         "--from 3.5: outside the recorded time; the cases drawn record t = 0 to 3 s"),
+        (["--case", "disturbed-*", "--signal", "e_c", "--to", "-1"],
+         "--to -1: outside the recorded time"),
     ],
 )  # fmt: skip
 def test_mistakes_are_refused_and_nothing_is_written(
@@ -148,3 +166,168 @@ def test_world_is_refused_for_a_run_of_no_study(short_run: Path) -> None:
         "plot", str(short_run), "--world", "p0.s0", "--case", "nominal-plain-tnc", "--signal", "e"
     )
     assert done.returncode == 2 and "is not a study" in done.stderr
+
+
+@pytest.fixture(scope="module")
+def heavy_run(short_run: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """disturbed-neural-tnc of the short suite with a heavier robot, m = 30 kg, in the
+    short run's folder, as a user runs it: `--only`, `--set robot.mass=30`, `--name`."""
+    experiment = tmp_path_factory.mktemp("heavy") / "short.yaml"
+    experiment.write_text(short_text())
+    results = tmp_path_factory.mktemp("runs")
+    done = panc_here(
+        "run", str(experiment), "--only", "disturbed-neural-tnc", "--set", "robot.mass=30",
+        "--name", "heavy30", "--results-dir", str(results),
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    return Path(done.stdout.splitlines()[-1])
+
+
+def drawn_spec(
+    args: list[str], monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> tuple[FigureSpec, str]:
+    """The figure spec `panc plot ARGS` draws (the command runs whole, writing its file)
+    and the path it printed."""
+    specs: list[FigureSpec] = []
+    drawn = plot.render
+
+    def recording(spec: FigureSpec):
+        specs.append(spec)
+        return drawn(spec)
+
+    monkeypatch.setattr(plot, "render", recording)
+    code = run_main(["plot", *args], monkeypatch)
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    (spec,) = specs
+    return spec, captured.out.strip()
+
+
+def test_the_window_keeps_the_samples_within_it(
+    short_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    out = tmp_path / "tau.svg"
+    args = [str(short_run), "--case", "disturbed-neural-*", "--signal", "tau",
+            "--from", "0.5", "--to", "2.25", "--out", str(out)]  # fmt: skip
+    spec, printed = drawn_spec(args, monkeypatch, capsys)
+    assert printed == str(out) and out.read_text().startswith("<?xml")
+    run = Run(short_run)
+    for panel_k, panel in enumerate(spec.panels):
+        assert len(panel.series) == 3
+        for series in panel.series:
+            case_id = series.label.text
+            recorded = run.case(case_id).signal("tau")
+            kept = recorded.between(0.5, 2.25)
+            np.testing.assert_array_equal(series.x, kept.time)
+            np.testing.assert_array_equal(series.y, kept.values[:, panel_k])
+            assert series.x[0] >= 0.5 and series.x[-1] <= 2.25
+            # the window is cut from the run, not the run itself: 0 s and 3 s are left out
+            assert recorded.time[0] < 0.5 and recorded.time[-1] > 2.25
+            assert len(kept.time) < len(recorded.time) and len(kept.time) > 100
+
+
+def test_a_window_partly_outside_the_run_is_cut_to_it(
+    short_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    args = [str(short_run), "--case", "nominal-plain-ctc", "--signal", "e", "--from", "-5",
+            "--to", "0.1", "--out", str(tmp_path / "e.png")]  # fmt: skip
+    spec, _ = drawn_spec(args, monkeypatch, capsys)
+    (series, *_) = spec.panels[0].series
+    assert series.x[0] == 0.0 and series.x[-1] <= 0.1 < series.x[-1] + 0.01
+
+
+@pytest.mark.parametrize("component", ["omega", "2"])
+def test_one_component_by_name_or_number(
+    short_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys, component: str
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    args = [str(short_run), "--case", "disturbed-neural-tnc", "--signal", "e_c",
+            "--component", component]  # fmt: skip
+    spec, printed = drawn_spec(args, monkeypatch, capsys)
+    assert printed == f"reports/{short_run.stem}-disturbed-neural-tnc-e_c-{component}.png"
+    assert Path(printed).read_bytes().startswith(PNG_MAGIC)
+    (panel,) = spec.panels
+    assert panel.y_label == axis_label("e_c", 1) and panel.y_label.text == "e_c2 (rad/s)"
+    (series,) = panel.series
+    values = Run(short_run).case("disturbed-neural-tnc").signal("e_c").values
+    np.testing.assert_array_equal(series.y, values[:, 1])
+    assert "(e_c omega)" in spec.title
+
+
+def test_two_runs_overlaid_are_named_in_the_legend_with_each_true_inertia(
+    short_run: Path, heavy_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    """The paper's robot against a heavier one: Ĥ of disturbed-neural-tnc of each, with
+    the true m of each run and the one I both share (82)."""
+    out = tmp_path / "H_hat.svg"
+    args = [str(short_run), "--run", str(heavy_run), "--case", "disturbed-neural-tnc",
+            "--signal", "H_hat", "--out", str(out)]  # fmt: skip
+    spec, _ = drawn_spec(args, monkeypatch, capsys)
+    entries = [entry.label.text for entry in spec.legend_entries()]
+    assert entries == ["true value, short", "true value, heavy30", "short", "heavy30"]
+    mass, inertia = spec.panels[0].series[:2], spec.panels[1].series[:2]
+    assert all(series.kind == Kind.HLINE for series in (*mass, *inertia))
+    assert [float(s.y) for s in mass] == [22.9644, 30.0]
+    assert [float(s.y) for s in inertia] == [0.4732, 0.4732]
+    paper, heavy = spec.panels[0].series[2:]
+    np.testing.assert_array_equal(
+        heavy.y, Run(heavy_run).case("disturbed-neural-tnc").signal("H_hat").values[:, 0]
+    )
+    assert not np.array_equal(paper.y[: len(heavy.y)], heavy.y)  # a heavier robot
+    # one case of two runs: told apart by more than the dash, the shade of its colour
+    assert paper.colour == LAW["tnc"].colour and heavy.colour != paper.colour
+    assert paper.dash != heavy.dash
+    svg = out.read_text()
+    assert ">short<" in svg and ">heavy30<" in svg and ">true value, heavy30<" in svg
+    assert f"disturbed-neural-tnc of {short_run.stem.split('-')[-1]} and heavy30" in svg
+    again = panc_here(
+        "plot", str(short_run), "--run", str(short_run), "--case", "disturbed-neural-tnc",
+        "--signal", "e", "--out", str(tmp_path / "again.png"),
+    )  # fmt: skip
+    assert again.returncode == 2 and "is drawn already" in again.stderr
+    assert not (tmp_path / "again.png").exists()
+
+
+def test_the_true_value_of_one_run_and_the_cases_of_one_control_in_shades(
+    short_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    out = tmp_path / "H_hat.svg"
+    args = [str(short_run), "--case", "*-neural-tnc", "--signal", "H_hat", "--out", str(out)]
+    spec, _ = drawn_spec(args, monkeypatch, capsys)
+    truth, disturbed, nominal = spec.panels[0].series
+    assert truth.kind == Kind.HLINE and float(truth.y) == 22.9644
+    assert truth.label.text == "true value"
+    svg = out.read_text()
+    assert ">true value<" in svg
+    strokes = set(re.findall(r"stroke: (#[0-9a-f]{6})", svg))
+    assert {disturbed.colour.lower(), nominal.colour.lower()} <= strokes
+    assert len({disturbed.colour, nominal.colour}) == 2
+
+
+def test_references_are_drawn_with_the_signals_that_follow_them(
+    short_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    run = Run(short_run).case("disturbed-neural-tnc")
+    args = [str(short_run), "--case", "disturbed-neural-tnc", "--signal", "q", "--out",
+            str(tmp_path / "q.png")]  # fmt: skip
+    spec, _ = drawn_spec(args, monkeypatch, capsys)
+    for k, panel in enumerate(spec.panels):
+        reference, own = panel.series
+        assert reference.label.text == "reference" and reference.on_top
+        np.testing.assert_array_equal(reference.y, run.signal("q_r").values[:, k])
+        np.testing.assert_array_equal(own.y, run.signal("q").values[:, k])
+    args = [str(short_run), "--case", "disturbed-neural-tnc", "--signal", "q", "--component",
+            "xy", "--to", "1", "--out", str(tmp_path / "xy.svg")]  # fmt: skip
+    spec, _ = drawn_spec(args, monkeypatch, capsys)
+    (panel,) = spec.panels
+    paths = [s for s in panel.series if s.kind == Kind.PATH]
+    assert [s.label.text for s in paths] == ["reference", "disturbed-neural-tnc"]
+    q_r = run.signal("q_r").between(None, 1).values
+    np.testing.assert_array_equal(np.column_stack([paths[0].x, paths[0].y]), q_r[:, :2])
+    assert panel.equal_aspect and panel.x_label == axis_label("q", 0)
+    args = [str(short_run), "--case", "disturbed-neural-tnc", "--signal", "P_hat_s", "--out",
+            str(tmp_path / "p.png")]  # fmt: skip
+    spec, _ = drawn_spec(args, monkeypatch, capsys)
+    friction, own = spec.panels[0].series
+    assert friction.label.text == "τ_p (81)"
+    np.testing.assert_array_equal(friction.y, run.signal("tau_p").values[:, 0])
