@@ -493,8 +493,8 @@ def plot_command(
         typer.Option(
             "--run",
             metavar="RUN",
-            help="Another run whose cases --case names are overlaid (repeatable); the "
-            "legend names each run.",
+            help="Another run to overlay (repeatable): the cases --case names are drawn "
+            "from RUN and from each --run, the legend naming the runs.",
         ),
     ] = None,
     out: Annotated[
@@ -515,7 +515,8 @@ def plot_command(
     Each case is drawn in its control's colour, as in the report; cases of
     the same control in different shades and line styles. A reference (q_r,
     v_ref) and a true value (of H_hat, P_hat_s) are drawn dashed with the
-    signal. --run overlays the same cases of other runs.
+    signal. --run overlays the same cases of other runs: one list of --case
+    for every run, rather than a --case RUN:CASE each.
 
     Example: panc plot --case disturbed-neural-tnc --signal tau --component 1
     --from 0.5 --run latest:heavy30
