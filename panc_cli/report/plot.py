@@ -137,7 +137,8 @@ def _cases(
 ) -> list[CaseData]:
     """Of each case that `globs` match, of the run or by the experiment's ids of a study's
     world (`Run.world_records`, as the report chooses it): the signal `names[0]`, and
-    those of `names[1:]` that it records (a reference, a true value)."""
+    those of `names[1:]` that it records (a reference, a true value); its configuration
+    only for the true inertia of `H_hat`, the one signal drawn against it."""
     signal, extra = names[0], names[1:]
     if world is None:
         found = []
@@ -148,9 +149,8 @@ def _cases(
             values = {signal: data.values}
             values |= {n: case.signal(n).values for n in extra if n in recorded}
             status = str(case.attrs.get("status", ""))
-            found.append(
-                CaseData(case_id, status, data.time, values, case.config, dict(case.attrs))
-            )
+            config = case.config if signal == TRUE_INERTIA else {}
+            found.append(CaseData(case_id, status, data.time, values, config, dict(case.attrs)))
         return found
     picked, records = run.world_records(world)
     found = []
