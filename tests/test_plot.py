@@ -279,7 +279,7 @@ def test_two_runs_overlaid_are_named_in_the_legend_with_each_true_inertia(
     assert paper.dash != heavy.dash
     svg = out.read_text()
     assert ">short<" in svg and ">heavy30<" in svg and ">true value, heavy30<" in svg
-    assert f"disturbed-neural-tnc of {short_run.stem.split('-')[-1]} and heavy30" in svg
+    assert "disturbed-neural-tnc of short and heavy30" in svg
     again = panc_here(
         "plot", str(short_run), "--run", str(short_run), "--case", "disturbed-neural-tnc",
         "--signal", "e", "--out", str(tmp_path / "again.png"),
