@@ -21,7 +21,7 @@ from panc_cli.vocabulary import did_you_mean, plural
 # The config (pydantic), the store (h5py) and the engine (numba) are imported in the
 # commands that use them: `panc --help` and `--version` load none of them.
 if TYPE_CHECKING:
-    from panc_cli.config import Experiment
+    from panc_cli.config import Case, Experiment
 
 
 def load_experiment(path: Path, sets: Sequence[str]) -> Experiment:
@@ -228,12 +228,27 @@ def validate(
         _describe_study(experiment)
         return
     typer.echo(f"{experiment.source}: {plural(len(experiment.cases), 'case')}")
-    for case in experiment.cases:
+    _print_cases(
+        [case.case_id for case in experiment.cases],
+        experiment.cases,
+        {"sha256": [case.config_sha256()[:12] for case in experiment.cases]},
+    )
+
+
+def _print_cases(ids: Sequence[str], cases: Sequence[Case], more: dict[str, list[str]]) -> None:
+    """A table of `cases` on stdout, fitted to the terminal: each one's id (of `ids`),
+    label, time step `dt` and duration `T` (s), then the columns of `more`."""
+    from rich.console import Console
+
+    from panc_cli.query.formats import Table
+    from panc_cli.query.layout import to_rich
+
+    table = Table(["case_id", "label", "dt", "T", *more], units={"dt": "s", "T": "s"})
+    for k, (case_id, case) in enumerate(zip(ids, cases)):
         simulation = case.parameters.simulation
-        typer.echo(
-            f"{case.case_id}\t{case.label}\tdt={simulation.dt:g} s\t"
-            f"T={simulation.duration:g} s\tsha256={case.config_sha256()[:12]}"
-        )
+        row = [case_id, case.label, simulation.dt, simulation.duration]
+        table.rows.append(row + [values[k] for values in more.values()])
+    Console().print(to_rich(table), markup=False)
 
 
 # For `panc validate`'s estimate of a study: robot-steps a second on one core for the
@@ -286,11 +301,7 @@ def _describe_study(experiment: Experiment) -> None:
         f"  memory: up to {rows:,} recorded rows a case ({rows * ROW_BYTES / 1e6:.3g} MB "
         "while its batch runs)"
     )
-    for case in first:
-        simulation = case.parameters.simulation
-        typer.echo(
-            f"{case.world.case}\t{case.label}\tdt={simulation.dt:g} s\tT={simulation.duration:g} s"
-        )
+    _print_cases([case.world.case for case in first], first, {})
 
 
 def _echo_wrapped(text: str) -> None:

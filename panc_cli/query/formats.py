@@ -35,6 +35,8 @@ class Table:
     title: str = ""
     key_columns: int = 1  # the first columns name a row: repeated when a table is split
     note: str = ""  # said under the rich table (csv and json leave it out)
+    units: dict[str, str] = field(default_factory=dict)  # column -> unit, under its header
+    # in the rich table (csv and json leave them out: docs/results.md gives them)
 
     def records(self) -> list[dict[str, Any]]:
         return [dict(zip(self.columns, row)) for row in self.rows]

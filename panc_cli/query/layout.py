@@ -7,7 +7,6 @@ silently: columns that do not fit go on in a further table below (`FittedTable`)
 from __future__ import annotations
 
 import json
-import re
 import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -54,7 +53,7 @@ _GAP = 1
 
 @dataclass
 class _Column:
-    """A column as drawn: its header, its cells as text, and what they are.
+    """A column as drawn: its header and unit, its cells as text, and what they are.
 
     `kind`: `number` (right-aligned, never wrapped), `word` (ids, names, paths: never
     wrapped) or `prose` (cells with spaces, wrapped between words).
@@ -63,6 +62,7 @@ class _Column:
     header: str
     cells: list[str]
     kind: str
+    unit: str = ""
     _lines: dict[int, int] = field(default_factory=dict, repr=False)
 
     @cached_property
@@ -71,19 +71,21 @@ class _Column:
 
     @cached_property
     def natural(self) -> int:
-        """The width that shows the header and every cell on one line."""
-        return max(cell_len(self.header), self.widest)
+        """The width that shows the header, its unit and every cell on one line."""
+        return max(cell_len(self.header), cell_len(self.unit), self.widest)
 
     @cached_property
     def least(self) -> int:
-        """The narrowest width that shortens no number or word, headers in two lines
-        (only a word of prose over 24 characters may end in an ellipsis)."""
+        """The narrowest width that shortens no number, word or header's word (a header
+        breaks only between words: an identifier stays whole); only a word of prose over
+        24 characters may end in an ellipsis."""
         if self.kind == "prose":
             longest_word = max((cell_len(w) for c in self.cells for w in c.split()), default=0)
             cells = min(self.widest, max(10, min(longest_word, 24)))
         else:
             cells = self.widest
-        return max(1, _header_least(self.header), cells)
+        header = max(map(cell_len, [*self.header.split(), self.unit]), default=0)
+        return max(1, header, cells)
 
     def lines(self, width: int) -> int:
         """The most lines a cell takes at `width` (prose wraps between words)."""
@@ -94,29 +96,11 @@ class _Column:
             self._lines[width] = max((len(lines) for lines in wrapped), default=1)
         return self._lines[width]
 
-
-def _header_lines(header: str, width: int) -> list[str]:
-    """`header` in lines of at most `width`, broken before an underscore or after a
-    space (`mean_e_c_tail_1` at 8: `mean_e_c`, `_tail_1`); a piece wider stays whole."""
-    if cell_len(header) <= width:
-        return [header]
-    pieces = [p for p in re.split(r"(?=_)|(?<= )", header) if p]
-    lines = [""]
-    for piece in pieces:
-        if lines[-1] and cell_len(lines[-1] + piece.rstrip()) > width:
-            lines[-1] = lines[-1].rstrip()
-            lines.append("")
-        lines[-1] += piece
-    return [line.rstrip() for line in lines]
-
-
-def _header_least(header: str) -> int:
-    """The narrowest width that shows `header` whole in at most two lines."""
-    for width in range(1, cell_len(header)):
-        lines = _header_lines(header, width)
-        if len(lines) <= 2 and max(map(cell_len, lines)) <= width:
-            return width
-    return cell_len(header)
+    def header_lines(self, width: int) -> list[str]:
+        """The header in lines of at most `width`, broken only between words (a word
+        wider stays whole)."""
+        lines = textwrap.wrap(self.header, width, break_long_words=False, break_on_hyphens=False)
+        return lines or [""]
 
 
 def _shorten(text: str, width: int) -> str:
@@ -147,7 +131,7 @@ def _columns(table: Table) -> list[_Column]:
             kind = "prose"
         else:
             kind = "word"
-        columns.append(_Column(header, cells, kind))
+        columns.append(_Column(header, cells, kind, table.units.get(header, "")))
     return columns
 
 
@@ -226,12 +210,14 @@ def _draw(columns: Sequence[_Column], widths: Sequence[int], title: str) -> Rich
         pad_edge=False,
         header_style="bold",
     )
-    headers = [_header_lines(c.header, w) for c, w in zip(columns, widths)]
+    headers = [c.header_lines(w) for c, w in zip(columns, widths)]
     height = max(len(lines) for lines in headers)
+    units = any(c.unit for c in columns)  # a line of units under the headers' last line
     for column, width, lines in zip(columns, widths, headers):
         lines = [_shorten(line, width) for line in lines]
+        unit = [_shorten(column.unit, width)] if units else []
         rich.add_column(
-            Text("\n" * (height - len(lines)) + "\n".join(lines)),
+            Text("\n" * (height - len(lines)) + "\n".join([*lines, *unit])),
             justify="right" if column.kind == "number" else "left",
             width=width,
             no_wrap=column.kind != "prose",

@@ -15,6 +15,7 @@ import numpy as np
 
 from panc_cli.api import Case, QueryError, Run, SignalData
 from panc_cli.claims import ClaimResult, ClaimSummary
+from panc_cli.metrics import METRIC_UNITS
 from panc_cli.query.formats import Table, json_value
 from panc_cli.query.select import DEFAULT_METRICS, AllMetrics
 from panc_cli.status import RunStatus, Status
@@ -97,7 +98,8 @@ def metrics_table(
                 f"{len(hidden)} more metrics (-m GLOB picks metrics, e.g. -m 'rms_*'; "
                 f"--format csv or json gives them all): {', '.join(hidden)}"
             )
-    table = Table([*identity, *metrics], title=f"metrics of {run.id}", note=note)
+    units = {m: METRIC_UNITS[m] for m in metrics if m in METRIC_UNITS}
+    table = Table([*identity, *metrics], title=f"metrics of {run.id}", note=note, units=units)
     for case in cases:
         known, found = case.attrs.known, case.metrics
         described = [case.knc if c == "knc" else known.get(c) for c in identity]
