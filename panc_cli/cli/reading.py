@@ -173,14 +173,16 @@ def query_study(
 
     Example: panc query study latest -m rms_e_pos_tail --where 'robot.mass>25'
     """
+    from panc_cli.query.layout import to_rich
     from panc_cli.query.select import select_cases, select_metrics
-    from panc_cli.query.tables import study_summary_table
+    from panc_cli.query.tables import study_summary_sections, study_summary_table
 
     chosen = _read_run(run, results_dir)
     metrics = select_metrics(chosen, metric or ["rms_e_pos_tail"])
     cases = select_cases(chosen, where or [])
     _none_match(where, cases)
-    return Output(study_summary_table(chosen, cases, metrics))
+    summary = study_summary_table(chosen, cases, metrics)
+    return Output(summary, shown=(to_rich(*study_summary_sections(chosen, summary)),))
 
 
 @query_app.command("signal")

@@ -27,9 +27,11 @@ from panc_cli.query.formats import Table, human, is_number
 _OUTCOME_STYLE = {REPRODUCED: "green", NOT_REPRODUCED: "red"}
 
 
-def to_rich(table: Table) -> FittedTable:
-    """`table` for a terminal, laid out for its width when printed (`FittedTable`)."""
-    return FittedTable(table)
+def to_rich(table: Table, sections: Sequence[tuple[str, int]] = ()) -> FittedTable:
+    """`table` for a terminal, laid out for its width when printed (`FittedTable`);
+    `sections`: (heading, rows) in the order of the rows, each heading a line above its
+    rows, when the rows come in groups that some values name together."""
+    return FittedTable(table, sections)
 
 
 def claims_rich(results: Sequence[ClaimResult]) -> ClaimsView:
@@ -199,13 +201,21 @@ def _widths(columns: Sequence[_Column], width: int) -> list[int]:
     return widths
 
 
-def _draw(columns: Sequence[_Column], widths: Sequence[int], title: str) -> RichTable:
-    """The columns at these widths as a rich table: cells that do not fit end in `…`."""
+def _draw(
+    columns: Sequence[_Column],
+    widths: Sequence[int],
+    title: str,
+    rows: range,
+    header: bool = True,
+) -> RichTable:
+    """The columns at these widths as a rich table of `rows` (by index), under their
+    `header` (and `title`) if it is drawn: cells that do not fit end in `…`."""
     rich = RichTable(
         title=title or None,
         title_justify="left",
         box=_HEADER_RULE,
         show_edge=False,
+        show_header=header,
         padding=0,
         pad_edge=False,
         header_style="bold",
@@ -223,7 +233,7 @@ def _draw(columns: Sequence[_Column], widths: Sequence[int], title: str) -> Rich
             no_wrap=column.kind != "prose",
             overflow="ellipsis",
         )
-    for r in range(len(columns[0].cells)):
+    for r in rows:
         rich.add_row(
             *(
                 Text(c.cells[r] if c.kind == "prose" else _shorten(c.cells[r], w))
@@ -250,18 +260,21 @@ def _lines(
 
 class FittedTable:
     """A `Table` drawn for the width it is printed at: columns one space apart, a rule
-    under the header, numbers to 4 significant digits, prose wrapped between words.
+    under the header (and the units), numbers to 4 significant digits, prose wrapped
+    between words.
 
-    No number or word (an id, a name, a path) is broken across lines. Where the columns
-    do not fit, long headers take two lines (broken before an underscore), then the
-    columns that still do not fit go on in further tables below, each starting with the
-    row's key columns (the case id). Only where even one column does not fit beside the
-    keys are cells shortened, an ellipsis (…) showing it. The table's note follows.
+    No number or word (an id, a name, a path) is broken across lines, nor a header inside
+    a word. Where the columns do not fit, the columns that do not fit go on in further
+    tables below, each starting with the row's key columns (the case id). Only where even
+    one column does not fit beside the keys are cells shortened, an ellipsis (…) showing
+    it. With `sections` ((heading, rows) in the rows' order), each group of rows has its
+    heading on a line above it, under the one header. The table's note follows.
     """
 
-    def __init__(self, table: Table) -> None:
+    def __init__(self, table: Table, sections: Sequence[tuple[str, int]] = ()) -> None:
         self.table = table
         self.columns = _columns(table)
+        self.sections = list(sections)
 
     def __rich_console__(self, console: Console, options: ConsoleOptions) -> RenderResult:
         width = options.max_width
@@ -273,7 +286,16 @@ class FittedTable:
             if n:
                 parts.append(Text(""))
             columns = [self.columns[i] for i in chunk]
-            parts.append(_draw(columns, widths, self.table.title if not n else ""))
+            title = self.table.title if not n else ""
+            if not self.sections:
+                parts.append(_draw(columns, widths, title, range(len(self.table.rows))))
+                continue
+            parts.append(_draw(columns, widths, title, range(0)))
+            start = 0
+            for heading, count in self.sections:
+                parts.append(Text(heading, style="bold", overflow="fold"))
+                parts.append(_draw(columns, widths, "", range(start, start + count), False))
+                start += count
         if self.table.note:
             parts.append(Text(self.table.note, overflow="ellipsis"))
         yield from _lines(console, options, Group(*parts), indent)

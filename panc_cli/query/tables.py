@@ -137,14 +137,38 @@ def study_summary_table(run: Run, cases: Sequence[Case], metrics: Sequence[str])
             table.rows.append(
                 [metric, *(here[c] for c in STUDY_COLUMNS[1:]), here["worst"], here["worst_world"]]
             )
-    if run.attrs.get("status") == RunStatus.COMPLETE:
-        points = run.study_definition()["points"]
-        table.note = "; ".join(
-            f"point {index}: " + ", ".join(f"{path} = {json.dumps(v)}" for path, v in p.items())
-            for index, p in enumerate(points)
-            if p
-        )
     return table
+
+
+def study_summary_sections(run: Run, summary: Table) -> tuple[Table, list[tuple[str, int]]]:
+    """`summary` (`study_summary_table`) for a terminal: one table, a section per metric
+    and sweep point, headed by the metric, its unit and the point's swept values
+    (`rms_e_pos_tail (m), point 1: robot.mass = 25.0`), a row per case with the
+    statistics. The sections and their rows are in `summary`'s order. The column
+    `missing` only where a world lacks a value (a note says so otherwise), so that the
+    table fits 80 columns."""
+    complete = run.attrs.get("status") == RunStatus.COMPLETE
+    points = run.study_definition()["points"] if complete else []
+    columns = [*STUDY_COLUMNS[2:], "worst", "worst_world"]
+    missing = columns.index("missing")
+    kept = [i for i in range(len(columns)) if i != missing]
+    note = "missing: none (every world has a value of each metric)"
+    if any(row[2 + missing] for row in summary.rows):
+        kept, note = list(range(len(columns))), ""
+    shown = Table([columns[i] for i in kept], title=summary.title, note=note)
+    sections: list[tuple[str, int]] = []
+    named = None
+    for row in summary.rows:
+        metric, point = row[0], row[1]
+        if (metric, point) != named:
+            named = (metric, point)
+            unit = f" ({METRIC_UNITS[metric]})" if metric in METRIC_UNITS else ""
+            values = points[point] if point < len(points) else {}
+            said = ", ".join(f"{path} = {json.dumps(v)}" for path, v in values.items())
+            sections.append((f"{metric}{unit}, point {point}" + (f": {said}" if said else ""), 0))
+        sections[-1] = (sections[-1][0], sections[-1][1] + 1)
+        shown.rows.append([row[2 + i] for i in kept])
+    return shown, sections
 
 
 def signal_table(signal: SignalData, every: int = 1) -> Table:
