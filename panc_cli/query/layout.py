@@ -21,7 +21,7 @@ from rich.segment import Segment
 from rich.table import Table as RichTable
 from rich.text import Text
 
-from panc_cli.claims import NOT_REPRODUCED, REPRODUCED, ClaimResult, ClaimSummary
+from panc_cli.claims import CLAIMS, NOT_REPRODUCED, REPRODUCED, ClaimResult, ClaimSummary
 from panc_cli.query.formats import Table, human, is_number
 
 _OUTCOME_STYLE = {REPRODUCED: "green", NOT_REPRODUCED: "red"}
@@ -315,7 +315,8 @@ class FittedTable:
 
 
 class ClaimsView:
-    """The claims for a terminal: per claim a line `id  kind  outcome`, then each check
+    """The claims for a terminal: per claim a line `id  kind  outcome`, its statement
+    (`paper`: the section and what the paper says, as docs/claims.md), then each check
     as `✓|✗ what  measured op threshold` (the numbers in aligned columns, the text
     wrapped between words), then its note; a count of the outcomes last."""
 
@@ -339,6 +340,7 @@ class ClaimsView:
         for claim in self.results:
             style = _OUTCOME_STYLE.get(claim.outcome, "yellow")
             yield Text.assemble((claim.id, "bold"), "  ", claim.kind, "  ", (claim.outcome, style))
+            yield from _lines(console, options, Text(claim.paper, "italic"), 2)
             if claim.context:
                 yield from _lines(
                     console, options, Text(f"read with: {claim.context}", "yellow"), 2
@@ -385,7 +387,8 @@ class ClaimsView:
 class StudyClaimsView:
     """The claims over a study's worlds: per sweep point a heading, then per claim a line
     `id  kind  k / N  [low, high]  n/a` (k of the N evaluable worlds reproduce it, the
-    95 % Wilson interval, the worlds not applicable), then `worst WORLD ✓|✗ check:
+    95 % Wilson interval, the worlds not applicable), its statement (as `ClaimsView`),
+    then `worst WORLD ✓|✗ check:
     measured op threshold`, then its note; a legend last."""
 
     def __init__(self, summaries: list[ClaimSummary], points: list[dict[str, Any]]) -> None:
@@ -404,6 +407,7 @@ class StudyClaimsView:
             for s in self.summaries
         ]
         head = ("id", "kind", "k / N", "95 % interval", "n/a")
+        statements = {claim.id: claim.paper for claim in CLAIMS}
         widths = [max(cell_len(row[i]) for row in [head, *cells]) for i in range(len(head))]
 
         def line(row: Sequence[str], style: str = "") -> Text:
@@ -427,6 +431,7 @@ class StudyClaimsView:
             style = "green" if summary.reproduced == summary.worlds else "red"
             style = style if summary.worlds else "yellow"
             yield from _lines(console, options, line(row, style), 1)
+            yield from _lines(console, options, Text(statements[summary.id], "italic"), 3)
             if summary.context:
                 said = Text(f"read with: {summary.context}", "yellow")
                 yield from _lines(console, options, said, 3)
