@@ -20,7 +20,7 @@ from typer.testing import CliRunner
 
 from panc_cli.api import open_store
 from panc_cli.cli.app import app
-from panc_cli.metrics import METRIC_NAMES
+from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS
 from panc_cli.query.formats import Table
 from panc_cli.query.layout import to_rich
 from panc_cli.query.select import select_cases, select_metrics, sort_cases
@@ -37,7 +37,7 @@ DEFAULT = [
     "tv_tau_1",
     "tv_tau_2",
 ]
-TITLE = re.compile(r"(metrics|cases) of |runs$|parameters that differ$|metrics \(b - a\)$")
+TITLE = re.compile(r"(metrics|cases|study) of |runs$|parameters that differ$|metrics \(b - a\)$")
 NUMBER = re.compile(r"-?(\d+(\.\d+)?(e-?\d+)?|inf)|nan")
 CHECK_END = re.compile(r" (\S+) (<=|>=|<|>) +(\S+)$")
 
@@ -73,22 +73,33 @@ def drawn(renderable: object, width: int) -> list[str]:
     return console.export_text().splitlines()
 
 
+def header(lines: list[str], i: int) -> tuple[list[str], list[str]]:
+    """The column names and units of the table whose rule is `lines[i]`: the names whole
+    on the line above it, or above the line of units when the table has one."""
+    spans = [m.span() for m in re.finditer("─+", lines[i])]
+    above = [
+        lines[j]
+        for j in range(max(0, i - 2), i)
+        if lines[j].strip() and not TITLE.match(lines[j].strip())
+    ]
+    names = [above[0][a:b].strip() for a, b in spans]
+    units = [above[1][a:b].strip() for a, b in spans] if len(above) == 2 else [""] * len(spans)
+    return names, units
+
+
+def rules(lines: list[str]) -> list[int]:
+    """The lines that are the rule under a table's header."""
+    return [i for i, line in enumerate(lines) if line.strip() and not set(line) - {"─", " "}]
+
+
 def tables(lines: list[str], rows: int) -> list[tuple[list[str], list[list[str]]]]:
     """Each table drawn in `lines`, found by the rule under its header: its column names
-    (a header in two lines joined again) and the cells of its first `rows` rows."""
+    (each whole on one line) and the cells of its first `rows` rows."""
     found = []
-    for i, line in enumerate(lines):
-        if not line.strip() or set(line.strip()) - {"─", " "}:
-            continue
-        spans = [m.span() for m in re.finditer("─+", line)]
-        above = [
-            lines[j]
-            for j in range(max(0, i - 2), i)
-            if lines[j].strip() and not TITLE.match(lines[j].strip())
-        ]
-        names = ["".join(h[a:b].strip() for h in above) for a, b in spans]
+    for i in rules(lines):
+        spans = [m.span() for m in re.finditer("─+", lines[i])]
         cells = [[row[a:b].strip() for a, b in spans] for row in lines[i + 1 : i + 1 + rows]]
-        found.append((names, cells))
+        found.append((header(lines, i)[0], cells))
     return found
 
 
@@ -128,16 +139,21 @@ def test_metrics_shows_the_default_metrics_whole_with_a_note(
     lines = panc("query", "metrics", short_run, columns=width)
     assert_fits(lines, width)
     found = tables(lines, rows=len(case_ids))
-    assert len(found) == 1, "the default metrics fit in one table"
-    names, rows = found[0]
-    assert names == ["case_id", "status", *DEFAULT]
+    # every name whole over its unit: at 120 columns one table, at 80 the last metrics go
+    # on in a second table, after the case ids again
+    assert len(found) == (1 if width == 120 else 2)
+    assert found[0][0][:2] == ["case_id", "status"]
+    assert [n for names, _ in found for n in names if n not in ("case_id", "status")] == DEFAULT
     values = metric_values(short_run)
-    assert [row[0] for row in rows] == case_ids  # every id whole, in one cell
-    for row in rows:
-        assert row[1] == "ok"
-        for name, cell in zip(DEFAULT, row[2:]):
-            assert_whole_number(cell, values[row[0]][name])
-            assert not cell.endswith("…"), (row[0], name, cell)
+    for names, rows in found:
+        assert names[0] == "case_id"
+        assert [row[0] for row in rows] == case_ids  # every id whole, in one cell
+        for row in rows:
+            assert "status" not in names or row[1] == "ok"
+            for name, cell in zip(names, row):
+                if name in DEFAULT:
+                    assert_whole_number(cell, values[row[0]][name])
+                    assert not cell.endswith("…"), (row[0], name, cell)
     note = " ".join(lines[lines.index(next(ln for ln in lines if "more metrics" in ln)) :])
     hidden = [m for m in METRIC_NAMES if m not in DEFAULT]
     assert f"{len(hidden)} more metrics" in note
@@ -149,9 +165,18 @@ def test_metrics_in_a_real_80_column_terminal(short_run: Path) -> None:
     lines = panc_at(80, "query", "metrics", short_run)
     assert_fits(lines, 80)
     assert any("more metrics" in line for line in lines)
-    names, rows = tables(lines, rows=12)[0]
-    assert names == ["case_id", "status", *DEFAULT]
-    assert all(NUMBER.fullmatch(cell) for row in rows for cell in row[2:])
+    found = tables(lines, rows=12)
+    names = [n for names, _ in found for n in names if n not in ("case_id", "status")]
+    assert names == DEFAULT
+    cells = [c for names, rows in found for row in rows for n, c in zip(names, row)]
+    numbers = [
+        c for names, rows in found for row in rows for n, c in zip(names, row) if n in DEFAULT
+    ]
+    assert len(numbers) == 12 * len(DEFAULT) < len(cells)
+    assert all(NUMBER.fullmatch(c) for c in numbers)
+    # each metric's unit under its name, as the report gives it (metrics.METRIC_UNITS)
+    units = {n: u for i in rules(lines) for n, u in zip(*header(lines, i))}
+    assert units == {n: METRIC_UNITS[n] for n in DEFAULT} | {"case_id": "", "status": ""}
 
 
 @pytest.mark.parametrize("width", WIDTHS)
