@@ -388,8 +388,7 @@ class StudyClaimsView:
     """The claims over a study's worlds: per sweep point a heading, then per claim a line
     `id  kind  k / N  [low, high]  n/a` (k of the N evaluable worlds reproduce it, the
     95 % Wilson interval, the worlds not applicable), its statement (as `ClaimsView`),
-    then `worst WORLD ✓|✗ check:
-    measured op threshold`, then its note; a legend last."""
+    then `worst WORLD ✓|✗ check: measured op threshold`, then its note; a legend last."""
 
     def __init__(self, summaries: list[ClaimSummary], points: list[dict[str, Any]]) -> None:
         self.summaries = summaries

@@ -149,17 +149,17 @@ def study_summary_sections(run: Run, summary: Table) -> tuple[Table, list[tuple[
     table fits 80 columns."""
     complete = run.attrs.get("status") == RunStatus.COMPLETE
     points = run.study_definition()["points"] if complete else []
-    columns = [*STUDY_COLUMNS[2:], "worst", "worst_world"]
-    missing = columns.index("missing")
-    kept = [i for i in range(len(columns)) if i != missing]
-    note = "missing: none (every world has a value of each metric)"
-    if any(row[2 + missing] for row in summary.rows):
-        kept, note = list(range(len(columns))), ""
-    shown = Table([columns[i] for i in kept], title=summary.title, note=note)
+    records = summary.records()
+    lacking = any(record["missing"] for record in records)
+    columns = [
+        c for c in summary.columns if c not in ("metric", "point") and (lacking or c != "missing")
+    ]
+    note = "" if lacking else "missing: none (every world has a value of each metric)"
+    shown = Table(columns, title=summary.title, note=note)
     sections: list[tuple[str, int]] = []
     named = None
-    for row in summary.rows:
-        metric, point = row[0], row[1]
+    for record in records:
+        metric, point = record["metric"], record["point"]
         if (metric, point) != named:
             named = (metric, point)
             unit = f" ({METRIC_UNITS[metric]})" if metric in METRIC_UNITS else ""
@@ -167,7 +167,7 @@ def study_summary_sections(run: Run, summary: Table) -> tuple[Table, list[tuple[
             said = ", ".join(f"{path} = {json.dumps(v)}" for path, v in values.items())
             sections.append((f"{metric}{unit}, point {point}" + (f": {said}" if said else ""), 0))
         sections[-1] = (sections[-1][0], sections[-1][1] + 1)
-        shown.rows.append([row[2 + i] for i in kept])
+        shown.rows.append([record[c] for c in columns])
     return shown, sections
 
 
