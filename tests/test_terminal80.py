@@ -278,6 +278,18 @@ def test_query_study_is_one_table_of_point_case_metric_and_statistics(
                 for cell, name in zip(cells[2:6], ("median", "q05", "q95", "worst")):
                     assert float(cell) == pytest.approx(row[name], rel=5e-4)
         assert lines[-1].strip() == "missing: none (every world has a value of each metric)"
+    # 1 s runs never settle: every world lacks settling_time_e_pos, and `missing` says so
+    lines = shown(
+        "query", "study", study_run, "-m", "settling_time_e_pos", "-m", "effort",
+        monkeypatch=monkeypatch,
+    )  # fmt: skip
+    assert_fits(lines)
+    [(names, _)] = headers(lines)
+    assert names == ["case", "worlds", "missing", "median", "q05", "q95", "worst", "worst_world"]
+    assert " settling_time_e_pos (s), point 1: controllers.tnc.Ks = [30.0, 12.0]" in lines
+    rows = [line.split() for line in lines if line.startswith(" disturbed-")]
+    assert [row[1:3] for row in rows] == [["3", "3"]] * 4 + [["3", "0"]] * 4
+    assert not any("missing: none" in line for line in lines)
 
 
 def test_claims_say_each_claims_statement_and_fit(

@@ -197,7 +197,7 @@ def validate(
     ] = False,
     sets: Sets = None,
 ) -> None:
-    """Validate the experiment file and print its expanded cases; run nothing.
+    """Validate the experiment file and print a table of its expanded cases; run nothing.
 
     Example: panc validate experiments.yaml --changes
     """
