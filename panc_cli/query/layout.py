@@ -7,7 +7,6 @@ silently: columns that do not fit go on in a further table below (`FittedTable`)
 from __future__ import annotations
 
 import json
-import re
 import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -22,15 +21,17 @@ from rich.segment import Segment
 from rich.table import Table as RichTable
 from rich.text import Text
 
-from panc_cli.claims import NOT_REPRODUCED, REPRODUCED, ClaimResult, ClaimSummary
+from panc_cli.claims import CLAIMS, NOT_REPRODUCED, REPRODUCED, ClaimResult, ClaimSummary
 from panc_cli.query.formats import Table, human, is_number
 
 _OUTCOME_STYLE = {REPRODUCED: "green", NOT_REPRODUCED: "red"}
 
 
-def to_rich(table: Table) -> FittedTable:
-    """`table` for a terminal, laid out for its width when printed (`FittedTable`)."""
-    return FittedTable(table)
+def to_rich(table: Table, sections: Sequence[tuple[str, int]] = ()) -> FittedTable:
+    """`table` for a terminal, laid out for its width when printed (`FittedTable`);
+    `sections`: (heading, rows) in the order of the rows, each heading a line above its
+    rows, when the rows come in groups that some values name together."""
+    return FittedTable(table, sections)
 
 
 def claims_rich(results: Sequence[ClaimResult]) -> ClaimsView:
@@ -54,7 +55,7 @@ _GAP = 1
 
 @dataclass
 class _Column:
-    """A column as drawn: its header, its cells as text, and what they are.
+    """A column as drawn: its header and unit, its cells as text, and what they are.
 
     `kind`: `number` (right-aligned, never wrapped), `word` (ids, names, paths: never
     wrapped) or `prose` (cells with spaces, wrapped between words).
@@ -63,6 +64,7 @@ class _Column:
     header: str
     cells: list[str]
     kind: str
+    unit: str = ""
     _lines: dict[int, int] = field(default_factory=dict, repr=False)
 
     @cached_property
@@ -71,19 +73,21 @@ class _Column:
 
     @cached_property
     def natural(self) -> int:
-        """The width that shows the header and every cell on one line."""
-        return max(cell_len(self.header), self.widest)
+        """The width that shows the header, its unit and every cell on one line."""
+        return max(cell_len(self.header), cell_len(self.unit), self.widest)
 
     @cached_property
     def least(self) -> int:
-        """The narrowest width that shortens no number or word, headers in two lines
-        (only a word of prose over 24 characters may end in an ellipsis)."""
+        """The narrowest width that shortens no number, word or header's word (a header
+        breaks only between words: an identifier stays whole); only a word of prose over
+        24 characters may end in an ellipsis."""
         if self.kind == "prose":
             longest_word = max((cell_len(w) for c in self.cells for w in c.split()), default=0)
             cells = min(self.widest, max(10, min(longest_word, 24)))
         else:
             cells = self.widest
-        return max(1, _header_least(self.header), cells)
+        header = max(map(cell_len, [*self.header.split(), self.unit]), default=0)
+        return max(1, header, cells)
 
     def lines(self, width: int) -> int:
         """The most lines a cell takes at `width` (prose wraps between words)."""
@@ -94,29 +98,11 @@ class _Column:
             self._lines[width] = max((len(lines) for lines in wrapped), default=1)
         return self._lines[width]
 
-
-def _header_lines(header: str, width: int) -> list[str]:
-    """`header` in lines of at most `width`, broken before an underscore or after a
-    space (`mean_e_c_tail_1` at 8: `mean_e_c`, `_tail_1`); a piece wider stays whole."""
-    if cell_len(header) <= width:
-        return [header]
-    pieces = [p for p in re.split(r"(?=_)|(?<= )", header) if p]
-    lines = [""]
-    for piece in pieces:
-        if lines[-1] and cell_len(lines[-1] + piece.rstrip()) > width:
-            lines[-1] = lines[-1].rstrip()
-            lines.append("")
-        lines[-1] += piece
-    return [line.rstrip() for line in lines]
-
-
-def _header_least(header: str) -> int:
-    """The narrowest width that shows `header` whole in at most two lines."""
-    for width in range(1, cell_len(header)):
-        lines = _header_lines(header, width)
-        if len(lines) <= 2 and max(map(cell_len, lines)) <= width:
-            return width
-    return cell_len(header)
+    def header_lines(self, width: int) -> list[str]:
+        """The header in lines of at most `width`, broken only between words (a word
+        wider stays whole)."""
+        lines = textwrap.wrap(self.header, width, break_long_words=False, break_on_hyphens=False)
+        return lines or [""]
 
 
 def _shorten(text: str, width: int) -> str:
@@ -147,7 +133,7 @@ def _columns(table: Table) -> list[_Column]:
             kind = "prose"
         else:
             kind = "word"
-        columns.append(_Column(header, cells, kind))
+        columns.append(_Column(header, cells, kind, table.units.get(header, "")))
     return columns
 
 
@@ -215,29 +201,39 @@ def _widths(columns: Sequence[_Column], width: int) -> list[int]:
     return widths
 
 
-def _draw(columns: Sequence[_Column], widths: Sequence[int], title: str) -> RichTable:
-    """The columns at these widths as a rich table: cells that do not fit end in `…`."""
+def _draw(
+    columns: Sequence[_Column],
+    widths: Sequence[int],
+    title: str,
+    rows: range,
+    header: bool = True,
+) -> RichTable:
+    """The columns at these widths as a rich table of `rows` (by index), under their
+    `header` (and `title`) if it is drawn: cells that do not fit end in `…`."""
     rich = RichTable(
         title=title or None,
         title_justify="left",
         box=_HEADER_RULE,
         show_edge=False,
+        show_header=header,
         padding=0,
         pad_edge=False,
         header_style="bold",
     )
-    headers = [_header_lines(c.header, w) for c, w in zip(columns, widths)]
+    headers = [c.header_lines(w) for c, w in zip(columns, widths)]
     height = max(len(lines) for lines in headers)
+    units = any(c.unit for c in columns)  # a line of units under the headers' last line
     for column, width, lines in zip(columns, widths, headers):
         lines = [_shorten(line, width) for line in lines]
+        unit = [_shorten(column.unit, width)] if units else []
         rich.add_column(
-            Text("\n" * (height - len(lines)) + "\n".join(lines)),
+            Text("\n" * (height - len(lines)) + "\n".join([*lines, *unit])),
             justify="right" if column.kind == "number" else "left",
             width=width,
             no_wrap=column.kind != "prose",
             overflow="ellipsis",
         )
-    for r in range(len(columns[0].cells)):
+    for r in rows:
         rich.add_row(
             *(
                 Text(c.cells[r] if c.kind == "prose" else _shorten(c.cells[r], w))
@@ -264,18 +260,21 @@ def _lines(
 
 class FittedTable:
     """A `Table` drawn for the width it is printed at: columns one space apart, a rule
-    under the header, numbers to 4 significant digits, prose wrapped between words.
+    under the header (and the units), numbers to 4 significant digits, prose wrapped
+    between words.
 
-    No number or word (an id, a name, a path) is broken across lines. Where the columns
-    do not fit, long headers take two lines (broken before an underscore), then the
-    columns that still do not fit go on in further tables below, each starting with the
-    row's key columns (the case id). Only where even one column does not fit beside the
-    keys are cells shortened, an ellipsis (…) showing it. The table's note follows.
+    No number or word (an id, a name, a path) is broken across lines, nor a header inside
+    a word. Where the columns do not fit, the columns that do not fit go on in further
+    tables below, each starting with the row's key columns (the case id). Only where even
+    one column does not fit beside the keys are cells shortened, an ellipsis (…) showing
+    it. With `sections` ((heading, rows) in the rows' order), each group of rows has its
+    heading on a line above it, under the one header. The table's note follows.
     """
 
-    def __init__(self, table: Table) -> None:
+    def __init__(self, table: Table, sections: Sequence[tuple[str, int]] = ()) -> None:
         self.table = table
         self.columns = _columns(table)
+        self.sections = list(sections)
 
     def __rich_console__(self, console: Console, options: ConsoleOptions) -> RenderResult:
         width = options.max_width
@@ -287,7 +286,16 @@ class FittedTable:
             if n:
                 parts.append(Text(""))
             columns = [self.columns[i] for i in chunk]
-            parts.append(_draw(columns, widths, self.table.title if not n else ""))
+            title = self.table.title if not n else ""
+            if not self.sections:
+                parts.append(_draw(columns, widths, title, range(len(self.table.rows))))
+                continue
+            parts.append(_draw(columns, widths, title, range(0)))
+            start = 0
+            for heading, count in self.sections:
+                parts.append(Text(heading, style="bold", overflow="fold"))
+                parts.append(_draw(columns, widths, "", range(start, start + count), False))
+                start += count
         if self.table.note:
             parts.append(Text(self.table.note, overflow="ellipsis"))
         yield from _lines(console, options, Group(*parts), indent)
@@ -307,7 +315,8 @@ class FittedTable:
 
 
 class ClaimsView:
-    """The claims for a terminal: per claim a line `id  kind  outcome`, then each check
+    """The claims for a terminal: per claim a line `id  kind  outcome`, its statement
+    (`paper`: the section and what the paper says, as docs/claims.md), then each check
     as `✓|✗ what  measured op threshold` (the numbers in aligned columns, the text
     wrapped between words), then its note; a count of the outcomes last."""
 
@@ -331,6 +340,7 @@ class ClaimsView:
         for claim in self.results:
             style = _OUTCOME_STYLE.get(claim.outcome, "yellow")
             yield Text.assemble((claim.id, "bold"), "  ", claim.kind, "  ", (claim.outcome, style))
+            yield from _lines(console, options, Text(claim.paper, "italic"), 2)
             if claim.context:
                 yield from _lines(
                     console, options, Text(f"read with: {claim.context}", "yellow"), 2
@@ -377,8 +387,8 @@ class ClaimsView:
 class StudyClaimsView:
     """The claims over a study's worlds: per sweep point a heading, then per claim a line
     `id  kind  k / N  [low, high]  n/a` (k of the N evaluable worlds reproduce it, the
-    95 % Wilson interval, the worlds not applicable), then `worst WORLD ✓|✗ check:
-    measured op threshold`, then its note; a legend last."""
+    95 % Wilson interval, the worlds not applicable), its statement (as `ClaimsView`),
+    then `worst WORLD ✓|✗ check: measured op threshold`, then its note; a legend last."""
 
     def __init__(self, summaries: list[ClaimSummary], points: list[dict[str, Any]]) -> None:
         self.summaries = summaries
@@ -396,6 +406,7 @@ class StudyClaimsView:
             for s in self.summaries
         ]
         head = ("id", "kind", "k / N", "95 % interval", "n/a")
+        statements = {claim.id: claim.paper for claim in CLAIMS}
         widths = [max(cell_len(row[i]) for row in [head, *cells]) for i in range(len(head))]
 
         def line(row: Sequence[str], style: str = "") -> Text:
@@ -419,6 +430,7 @@ class StudyClaimsView:
             style = "green" if summary.reproduced == summary.worlds else "red"
             style = style if summary.worlds else "yellow"
             yield from _lines(console, options, line(row, style), 1)
+            yield from _lines(console, options, Text(statements[summary.id], "italic"), 3)
             if summary.context:
                 said = Text(f"read with: {summary.context}", "yellow")
                 yield from _lines(console, options, said, 3)

@@ -15,6 +15,7 @@ import numpy as np
 
 from panc_cli.api import Case, QueryError, Run, SignalData
 from panc_cli.claims import ClaimResult, ClaimSummary
+from panc_cli.metrics import METRIC_UNITS
 from panc_cli.query.formats import Table, json_value
 from panc_cli.query.select import DEFAULT_METRICS, AllMetrics
 from panc_cli.status import RunStatus, Status
@@ -97,7 +98,8 @@ def metrics_table(
                 f"{len(hidden)} more metrics (-m GLOB picks metrics, e.g. -m 'rms_*'; "
                 f"--format csv or json gives them all): {', '.join(hidden)}"
             )
-    table = Table([*identity, *metrics], title=f"metrics of {run.id}", note=note)
+    units = {m: METRIC_UNITS[m] for m in metrics if m in METRIC_UNITS}
+    table = Table([*identity, *metrics], title=f"metrics of {run.id}", note=note, units=units)
     for case in cases:
         known, found = case.attrs.known, case.metrics
         described = [case.knc if c == "knc" else known.get(c) for c in identity]
@@ -135,14 +137,38 @@ def study_summary_table(run: Run, cases: Sequence[Case], metrics: Sequence[str])
             table.rows.append(
                 [metric, *(here[c] for c in STUDY_COLUMNS[1:]), here["worst"], here["worst_world"]]
             )
-    if run.attrs.get("status") == RunStatus.COMPLETE:
-        points = run.study_definition()["points"]
-        table.note = "; ".join(
-            f"point {index}: " + ", ".join(f"{path} = {json.dumps(v)}" for path, v in p.items())
-            for index, p in enumerate(points)
-            if p
-        )
     return table
+
+
+def study_summary_sections(run: Run, summary: Table) -> tuple[Table, list[tuple[str, int]]]:
+    """`summary` (`study_summary_table`) for a terminal: one table, a section per metric
+    and sweep point, headed by the metric, its unit and the point's swept values
+    (`rms_e_pos_tail (m), point 1: robot.mass = 25.0`), a row per case with the
+    statistics. The sections and their rows are in `summary`'s order. The column
+    `missing` only where a world lacks a value (a note says so otherwise), so that the
+    table fits 80 columns."""
+    complete = run.attrs.get("status") == RunStatus.COMPLETE
+    points = run.study_definition()["points"] if complete else []
+    records = summary.records()
+    lacking = any(record["missing"] for record in records)
+    columns = [
+        c for c in summary.columns if c not in ("metric", "point") and (lacking or c != "missing")
+    ]
+    note = "" if lacking else "missing: none (every world has a value of each metric)"
+    shown = Table(columns, title=summary.title, note=note)
+    sections: list[tuple[str, int]] = []
+    named = None
+    for record in records:
+        metric, point = record["metric"], record["point"]
+        if (metric, point) != named:
+            named = (metric, point)
+            unit = f" ({METRIC_UNITS[metric]})" if metric in METRIC_UNITS else ""
+            values = points[point] if point < len(points) else {}
+            said = ", ".join(f"{path} = {json.dumps(v)}" for path, v in values.items())
+            sections.append((f"{metric}{unit}, point {point}" + (f": {said}" if said else ""), 0))
+        sections[-1] = (sections[-1][0], sections[-1][1] + 1)
+        shown.rows.append([record[c] for c in columns])
+    return shown, sections
 
 
 def signal_table(signal: SignalData, every: int = 1) -> Table:
