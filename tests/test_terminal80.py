@@ -26,7 +26,7 @@ from panc_cli.metrics import METRIC_UNITS
 from panc_cli.runner import run_experiment
 
 WIDTH = 80
-WIDE = 250  # wide enough that no paragraph of a help needs to wrap
+WIDE = 250  # wide enough that most paragraphs of a help fit on one line
 UNIT_WORDS = {word for unit in METRIC_UNITS.values() for word in unit.split()} | {"s"}
 PANEL = "│╭╰"
 
@@ -129,17 +129,25 @@ def test_every_help_fits_80_columns_whole(
 def test_every_help_paragraph_is_one_line_where_there_is_room(
     path: tuple[str, ...], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """At 250 columns nothing needs to wrap: each paragraph of the command's help, and
-    each command's first paragraph in its group's list, is on one line (a docstring's own
-    line ends kept would show here as breaks)."""
+    """At 250 columns each paragraph of the command's help, and each command's first
+    paragraph in its group's list, is on one line where it fits in one (a docstring's own
+    line ends kept would show here as breaks), and a longer one is on lines that follow
+    each other, wrapped by rich."""
     lines = [" ".join(inside(line).split()) for line in help_lines(path, WIDE, monkeypatch)]
     command = command_of(path)
     said = segments(command.help or "")  # type: ignore[attr-defined]
     for sub in getattr(command, "commands", {}).values():
         said.append(segments(sub.help or "")[0])
     assert said
+    room = WIDE - 4  # a panel's border and a space each side
     for segment in said:
-        assert any(segment in line for line in lines), segment
+        if len(segment) <= room:
+            assert any(segment in line for line in lines), segment
+        else:
+            assert any(
+                segment in " ".join(lines[i : i + 1 + len(segment) // room])
+                for i in range(len(lines))
+            ), segment
 
 
 def csv_header(*args: str | Path) -> list[str]:
