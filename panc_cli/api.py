@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
+from panc_cli import __version__
 from panc_cli.claims import (
     QUANTITIES,
     ClaimResult,
@@ -32,9 +33,18 @@ from panc_cli.claims import (
     evaluate_worlds,
     summarize,
 )
-from panc_cli.metrics import METRIC_NAMES
+from panc_cli.metrics import METRIC_NAMES, METRICS
 from panc_cli.record import CaseData
-from panc_cli.signals import BY_NAME, column_name, equation, owner, records
+from panc_cli.signals import (
+    BY_NAME,
+    TIME_COLUMN,
+    TIME_UNITS,
+    column_name,
+    component_name,
+    equation,
+    owner,
+    records,
+)
 from panc_cli.store import (
     COMPONENT_AXES,
     FORMAT_1,
@@ -55,6 +65,11 @@ if TYPE_CHECKING:
 # `analysis` extra (pyproject.toml), which every message that needs one names.
 ANALYSIS = ("pandas", "xarray", "h5netcdf")
 ANALYSIS_INSTALL = "pip install 'panc[analysis]'"
+# The conventions of `Case.to_xarray` and `panc export --out FILE.nc` (tests/test_export.py
+# checks a file with a CF checker).
+CF_CONVENTIONS = "CF-1.10"
+# The time axis of every dataset the API makes: seconds from the start of the run.
+TIME_ATTRS = {"long_name": "time", "units": TIME_UNITS}
 
 
 class QueryError(ResultsError):
@@ -97,8 +112,8 @@ class SignalData(NamedTuple):
         return self._replace(time=self.time[keep], values=self.values[keep])
 
     def column_names(self) -> list[str]:
-        """The csv columns of this signal, units in the names: `time_s`, `e_c_v_m/s`, ..."""
-        return ["time_s"] + [
+        """The csv columns of this signal, units in the names: `time_s`, `e_c_v_m_per_s`, ..."""
+        return [TIME_COLUMN] + [
             column_name(self.name, c, u) for c, u in zip(self.components, self.units)
         ]
 
@@ -268,8 +283,9 @@ class Case:
 
     def columns(self) -> tuple[list[str], np.ndarray]:
         """Every signal side by side: the column names (`time_s`, then each signal's
-        components with their units, e.g. `q_x_m`) and the (N, columns) values."""
-        names = ["time_s"]
+        components with their units, e.g. `q_x_m`, `e_c_v_m_per_s`: `signals.column_name`)
+        and the (N, columns) values."""
+        names = [TIME_COLUMN]
         with ResultsFile(self.run.path) as results:
             data = results.case_data(self.id)
         for name in data.signals:
@@ -278,36 +294,61 @@ class Case:
         return names, np.column_stack([data.time, *data.signals.values()])
 
     def to_xarray(self) -> xarray.Dataset:
-        """Every signal as an `xarray.Dataset` over `time` and named component axes.
+        """The case as one CF dataset (CF_CONVENTIONS), as `panc export --out FILE.nc`
+        writes it (docs/results.md, "One case as a dataset").
 
-        Needs xarray (the `analysis` extra); its group's attributes
-        (`CaseAttrs.group`) are the dataset's.
+        A variable (N,) over `time`, s, per component of every signal, named
+        `<signal>_<component>` (`e_c_v`, `H_hat_22`), with one UDUNITS `units` string
+        (`m/s`), `long_name`, `signal`, `component` and `equation`; a scalar variable
+        per metric of docs/results.md the case has, named as the metric, with its
+        `units` and `long_name`. The global attributes are `Conventions`, `title`,
+        `source`, `history`, `run_id`, and the case group's attributes
+        (`CaseAttrs.group`, booleans as text: netCDF has none).
+
+        Needs xarray (the `analysis` extra).
         """
         xr = _optional("xarray", "Case.to_xarray")
         with ResultsFile(self.run.path) as results:
             data = results.case_data(self.id)
-        variables = {
-            name: (
-                ("time", COMPONENT_AXES[BY_NAME[name].components]),
-                values,
-                {
-                    "long_name": BY_NAME[name].long_name,
-                    "units": list(BY_NAME[name].units),
-                    "equation": equation(name, self.attrs["torque"]),
-                },
-            )
-            for name, values in data.signals.items()
-        }
-        coords: dict[str, Any] = {
-            axis: (axis, list(components)) for components, axis in COMPONENT_AXES.items()
-        }
-        coords["time"] = ("time", data.time, {"long_name": "time", "units": "s"})
-        # netCDF has no boolean attributes: text keeps the dataset writable by to_netcdf.
+        variables: dict[str, Any] = {}
+        for name, values in data.signals.items():
+            signal = BY_NAME[name]
+            for k, (component, units) in enumerate(zip(signal.components, signal.units)):
+                variables[component_name(name, component)] = (
+                    "time",
+                    values[:, k],
+                    {
+                        "long_name": f"{signal.long_name}, {component}",
+                        "units": units,
+                        "signal": name,
+                        "component": component,
+                        "equation": equation(name, self.attrs["torque"]),
+                    },
+                )
+        for metric in METRICS:
+            if metric.name in self.metrics:
+                variables[metric.name] = (
+                    (),
+                    self.metrics[metric.name],
+                    {"long_name": metric.long_name, "units": metric.units},
+                )
+        made = self.run.attrs.get("panc_version", "")
         attrs = {
-            key: attribute_text(v) if isinstance(v, bool) else v
-            for key, v in self.attrs.group().items()
+            "Conventions": CF_CONVENTIONS,
+            "title": f"panc case {self.id} of run {self.run.id}",
+            "source": f"panc {made}",
+            "history": f"{self.run.attrs.get('created_utc', '')} simulated by panc {made}; "
+            f"exported by panc {__version__}",
+            "run_id": self.run.id,
+            **{
+                key: attribute_text(v) if isinstance(v, bool) else v
+                for key, v in self.attrs.group().items()
+            },
         }
-        return xr.Dataset(variables, coords=coords, attrs={"run_id": self.run.id, **attrs})
+        time = ("time", data.time, TIME_ATTRS)
+        dataset = xr.Dataset(variables, coords={"time": time}, attrs=attrs)
+        dataset["time"].encoding["_FillValue"] = None  # CF 2.5.1: none on a coordinate
+        return dataset
 
 
 def _world_columns(attrs: Mapping[str, Any], path: Path) -> dict[str, Any]:
@@ -566,7 +607,7 @@ class Run:
                 "point": points,
                 "sample": samples,
                 "case": names,
-                "time": ("time", time, {"long_name": "time", "units": "s"}),
+                "time": ("time", time, TIME_ATTRS),
                 axis: list(components),
                 "world": (("point", "sample"), world),
             },

@@ -7,6 +7,7 @@ last one); integrals use the trapezoidal rule on the recorded time axis.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -119,28 +120,43 @@ def _metrics(
     }
 
 
-METRIC_UNITS = {
-    "rms_e_pos": "m",
-    "rms_e_pos_tail": "m",
-    "max_e_pos": "m",
-    "final_e_pos": "m",
-    "rms_e_theta": "rad",
-    "rms_e_theta_tail": "rad",
-    "iae_e_pos": "m s",
-    "ise_e_pos": "m^2 s",
-    "itae_e_pos": "m s^2",
-    "mean_e_c_tail_1": "m/s",
-    "mean_e_c_tail_2": "rad/s",
-    "max_abs_tau_1": "N",
-    "max_abs_tau_2": "N m",
-    "effort": "N^2 s",
-    "tv_tau_1": "N/s",
-    "tv_tau_2": "N m/s",
-    "settling_time_e_pos": "s",
-    "H_hat_final_1": "kg",
-    "H_hat_final_2": "kg m^2",
-    "tail_duration": "s",
-}
+@dataclass(frozen=True)
+class Metric:
+    """One metric of docs/results.md: its name, its unit (UDUNITS spelling) and what it
+    is, in a few words (the long_name of an exported case's variable)."""
 
-# The metrics of docs/results.md, in the order compute_metrics returns them.
-METRIC_NAMES = tuple(METRIC_UNITS)
+    name: str
+    units: str
+    long_name: str
+
+
+# In the order compute_metrics returns them.
+METRICS = (
+    Metric("rms_e_pos", "m", "RMS of the position error"),
+    Metric("rms_e_pos_tail", "m", "RMS of the position error over the tail"),
+    Metric("max_e_pos", "m", "maximum of the position error"),
+    Metric("final_e_pos", "m", "position error at the last sample"),
+    Metric("rms_e_theta", "rad", "RMS of the heading error"),
+    Metric("rms_e_theta_tail", "rad", "RMS of the heading error over the tail"),
+    Metric("iae_e_pos", "m s", "integral of the position error"),
+    Metric("ise_e_pos", "m^2 s", "integral of the squared position error"),
+    Metric("itae_e_pos", "m s^2", "integral of time times the position error"),
+    Metric("mean_e_c_tail_1", "m/s", "mean of e_c1 over the tail"),
+    Metric("mean_e_c_tail_2", "rad/s", "mean of e_c2 over the tail"),
+    Metric("max_abs_tau_1", "N", "maximum of abs(tau_1)"),
+    Metric("max_abs_tau_2", "N m", "maximum of abs(tau_2)"),
+    Metric("effort", "N^2 s", "control effort, integral of tau^T tau"),
+    Metric("tv_tau_1", "N/s", "total variation of tau_1 per second (chattering index)"),
+    Metric("tv_tau_2", "N m/s", "total variation of tau_2 per second (chattering index)"),
+    Metric(
+        "settling_time_e_pos",
+        "s",
+        f"time after which the position error stays within {SETTLING_BAND:g} m",
+    ),
+    Metric("H_hat_final_1", "kg", "H_hat 11 at the last sample"),
+    Metric("H_hat_final_2", "kg m^2", "H_hat 22 at the last sample"),
+    Metric("tail_duration", "s", "length of the tail the tail metrics used"),
+)
+BY_METRIC = {metric.name: metric for metric in METRICS}
+METRIC_UNITS = {metric.name: metric.units for metric in METRICS}
+METRIC_NAMES = tuple(BY_METRIC)

@@ -76,7 +76,25 @@ def equation(name: str, torque: str) -> str:
     return {"tau": law.tau_equation, "H_hat": law.H_hat_equation}.get(name, BY_NAME[name].equation)
 
 
+TIME_UNITS = "s"  # every recorded time, from the start of the run
+
+
+def component_name(name: str, component: str) -> str:
+    """A signal component's own name: its variable in an exported NetCDF file (`e_c_v`,
+    `H_hat_22`) and the start of its csv column."""
+    return f"{name}_{component}"
+
+
+def unit_in_name(unit: str) -> str:
+    """A unit written as part of a name pandas can type (`df.e_c_v_m_per_s`): `/` as
+    `_per_`, a space as `_`, no `^` (`kg m^2` -> `kg_m2`, `m^2/s` -> `m2_per_s`)."""
+    return unit.replace("/", "_per_").replace(" ", "_").replace("^", "")
+
+
 def column_name(name: str, component: str, unit: str) -> str:
-    """A signal component's column in a csv file, its unit in its name: `H_hat_22_kg_m^2`,
-    `e_c_v_m/s`; the time is `time_s`."""
-    return f"{name}_{component}_{unit.replace(' ', '_')}"
+    """A signal component's column in a csv file, its unit in its name: `e_c_v_m_per_s`,
+    `H_hat_22_kg_m2`; the time is `time_s`."""
+    return f"{component_name(name, component)}_{unit_in_name(unit)}"
+
+
+TIME_COLUMN = f"time_{unit_in_name(TIME_UNITS)}"  # the csv column of the time: `time_s`

@@ -205,7 +205,7 @@ def query_signal(
 ) -> Output:
     """One signal of one case: columns of time and its components.
 
-    The csv header gives the units in the names (time_s, e_c_v_m/s, e_c_omega_rad/s).
+    The csv header gives the units in the names (time_s, e_c_v_m_per_s, e_c_omega_rad_per_s).
 
     Example: panc query signal --case disturbed-neural-tnc --signal e_c --from 100 --to 101
     """
@@ -307,11 +307,12 @@ def export_command(
 ) -> None:
     """Every signal of one case into one file, csv or NetCDF.
 
-    FILE.csv: a column per component, units in the names (time_s, q_x_m, ...).
-    FILE.nc: NetCDF-4 with named dimensions (needs the analysis extra: xarray and
-    h5netcdf).
+    FILE.csv: a column per component, units in the names (time_s, q_x_m,
+    e_c_v_m_per_s, ...). FILE.nc: CF-1.10 NetCDF-4, a variable per component
+    (e_c_v, units m/s) and one per metric (rms_e_pos_tail); needs the analysis
+    extra (xarray and h5netcdf).
 
-    Example: panc export latest --case disturbed-neural-tnc --out dnt.csv
+    Example: panc export latest --case disturbed-neural-tnc --out dnt.nc
     """
     from panc_cli.api import ANALYSIS_INSTALL
     from panc_cli.store import make_folder
