@@ -109,20 +109,32 @@ def test_to_xarray_equals_the_file_opened_by_xarray(short_run: Path, run: panc.R
         group = grid_of(file, "disturbed-plain-tnc")[0]
     with xr.open_dataset(short_run, group=group, engine="h5netcdf") as opened:
         on_disk = opened.sel(case="disturbed-plain-tnc").load()
-    assert (
-        set(dataset.data_vars)
-        == names
-        == {name for name in on_disk.data_vars if on_disk[name].dims[0] == "time"}
-    )
+    assert names == {name for name in on_disk.data_vars if on_disk[name].dims[0] == "time"}
     assert len(names) == 19
-    for name in dataset.data_vars:
-        assert dataset[name].dims == on_disk[name].dims
-        np.testing.assert_array_equal(dataset[name].values, on_disk[name].values)
+    # each component of each signal is a variable of its own over time (CF: one units
+    # string a variable), named <signal>_<component>; each metric a scalar variable
+    components = {}
+    for name in names:
+        axis = on_disk[name].dims[1]
+        for component in on_disk[axis].values.tolist():
+            components[f"{name}_{component}"] = (component, on_disk[name].sel({axis: component}))
+    assert set(dataset.data_vars) == {*components, *METRIC_NAMES}
+    assert len(components) == 42
+    for name, (component, expected) in components.items():
+        assert dataset[name].dims == ("time",), name
+        np.testing.assert_array_equal(dataset[name].values, expected.values)
+        assert dataset[name].attrs["component"] == component, name
+    for name in METRIC_NAMES:
+        assert dataset[name].dims == ()
+        np.testing.assert_array_equal(dataset[name].values, case.metrics[name])
     np.testing.assert_array_equal(dataset["time"].values, on_disk["time"].values)
-    assert list(dataset["pose"].values) == ["x", "y", "theta"]
-    assert dataset["tau"].attrs["units"] == ["N", "N m"]
+    assert dataset["time"].attrs == {"long_name": "time", "units": "s"}
+    assert [dataset[f"q_{c}"].attrs["units"] for c in ("x", "y", "theta")] == ["m", "m", "rad"]
+    assert (dataset["tau_1"].attrs["units"], dataset["tau_2"].attrs["units"]) == ("N", "N m")
+    assert dataset["rms_e_pos_tail"].attrs["units"] == "m"
     assert dataset.attrs["case_id"] == "disturbed-plain-tnc"
-    assert float(dataset["e_c"].sel(velocity="omega")[-1]) == case.signal("e_c").values[-1, 1]
+    assert dataset.attrs["Conventions"] == "CF-1.10"
+    assert float(dataset["e_c_omega"][-1]) == case.signal("e_c").values[-1, 1]
 
 
 def test_to_xarray_gives_each_signal_the_equation_the_file_gives_it(
@@ -133,8 +145,15 @@ def test_to_xarray_gives_each_signal_the_equation_the_file_gives_it(
         dataset = run.case(case_id).to_xarray()
         with h5py.File(short_run, "r") as results:
             group = results[grid_of(results, case_id)[0]]
-            for name in dataset.data_vars:
-                assert dataset[name].attrs["equation"] == group[name].attrs["equation"], name
+            components = [name for name in dataset.data_vars if dataset[name].dims]
+            assert len(components) == 38  # no s, no P_hat_s
+            for name in components:
+                signal = dataset[name].attrs["signal"]
+                assert dataset[name].attrs["equation"] == group[signal].attrs["equation"], name
+        assert dataset["tau_1"].attrs["equation"] == dataset["tau_2"].attrs["equation"]
+        assert dataset["tau_1"].attrs["equation"] == {"nominal-plain-ctc": "(85)"}.get(
+            case_id, "(88)"
+        )
 
 
 def test_metrics_frame_equals_the_metrics(run: panc.Run) -> None:

@@ -135,8 +135,9 @@ def test_a_study_runs_case_attributes_are_its_groups_and_its_row(study_run: Path
     with h5py.File(study_run, "r") as file:
         group = _case_attributes(file)[case.id]
         assert case.attrs["config_json"] == group["config_json"]
-        # an exported case carries its group's attributes alone
-        assert set(case.to_xarray().attrs) == {"run_id", *group}
+        # an exported case carries its group's attributes alone, beside CF's own
+        cf = {"Conventions", "title", "source", "history"}
+        assert set(case.to_xarray().attrs) == {*cf, "run_id", *group}
 
 
 @pytest.fixture(scope="module")

@@ -42,7 +42,7 @@ def test_a_signal_between_two_times_with_units_in_the_header(short_run: Path) ->
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     rows = list(csv.reader(io.StringIO(done.stdout)))
-    assert rows[0] == ["time_s", "H_hat_11_kg", "H_hat_22_kg_m^2"]
+    assert rows[0] == ["time_s", "H_hat_11_kg", "H_hat_22_kg_m2"]
     times = [float(row[0]) for row in rows[1:]]
     assert times == pytest.approx([1.0, 1.01, 1.02, 1.03, 1.04, 1.05])
 
@@ -54,13 +54,13 @@ def test_export_a_whole_case_to_csv_and_netcdf(short_run: Path, tmp_path: Path) 
     assert done.stdout.strip() == str(out)
     header, *rows = list(csv.reader(out.open()))
     assert header[:4] == ["time_s", "q_x_m", "q_y_m", "q_theta_rad"]
-    assert "P_hat_s_2_N_m" in header and "e_c_omega_rad/s" in header
+    assert "P_hat_s_2_N_m" in header and "e_c_omega_rad_per_s" in header
     with h5py.File(short_run, "r", locking=False) as file:
         at = row_of(file, "disturbed-neural-tnc")
         table = file["cases"]
         grid = file["grids"][str(table["grid"][at])]
         assert len(rows) == table["rows"][at] == len(grid["time"])
-        column = header.index("e_c_omega_rad/s")
+        column = header.index("e_c_omega_rad_per_s")
         recorded = grid["e_c"][table["grid_row"][at], :, 1]
     np.testing.assert_array_equal([float(row[column]) for row in rows], recorded)
 
@@ -70,7 +70,7 @@ def test_export_a_whole_case_to_csv_and_netcdf(short_run: Path, tmp_path: Path) 
     done = panc_here("export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(nc))
     assert done.returncode == 0, done.stderr
     with xr.open_dataset(nc, engine="h5netcdf") as dataset:
-        assert dataset["q"].dims == ("time", "pose")
+        assert [dataset[f"q_{c}"].dims for c in ("x", "y", "theta")] == [("time",)] * 3
         assert dataset.attrs["case_id"] == "nominal-plain-ctc"
 
     refused = panc_here("export", str(short_run), "--case", "x", "--out", str(nc))
