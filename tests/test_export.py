@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -177,3 +179,32 @@ def test_the_cf_rules_the_file_relies_on(exported: dict[str, Path]) -> None:
             for key, value in owner.attrs.items():
                 # §2.6: an attribute is a string or one number, never a list
                 assert isinstance(value, (str, np.number, int, float)), key
+
+
+def test_the_export_sections_example_runs(short_run: Path, tmp_path: Path) -> None:
+    """docs/cli.md's `panc export` example, run as a reader would, in a folder whose
+    results/ holds the short run."""
+    text = (ROOT / "docs" / "cli.md").read_text()
+    section = text[text.index("\n## panc export\n") :]
+    section = section[: section.index("\n## ", 1)]
+    (code,) = re.findall(r"^```sh\n(.*?)^```", section, re.M | re.S)
+    (tmp_path / "results").mkdir()
+    shutil.copy(short_run, tmp_path / "results" / short_run.name)
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    done = subprocess.run(
+        ["bash", "-c", "set -euo pipefail\n" + code],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0] == "dnt.csv" and float(lines[1]) > 0
+    assert lines[2] == "dnt.nc" and lines[3].split()[0] == "m/s"
+    assert (
+        float(lines[3].split()[1])
+        == xr.open_dataset(tmp_path / "dnt.nc", engine="h5netcdf")["rms_e_pos_tail"].item()
+    )
