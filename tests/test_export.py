@@ -204,7 +204,5 @@ def test_the_export_sections_example_runs(short_run: Path, tmp_path: Path) -> No
     lines = done.stdout.splitlines()
     assert lines[0] == "dnt.csv" and float(lines[1]) > 0
     assert lines[2] == "dnt.nc" and lines[3].split()[0] == "m/s"
-    assert (
-        float(lines[3].split()[1])
-        == xr.open_dataset(tmp_path / "dnt.nc", engine="h5netcdf")["rms_e_pos_tail"].item()
-    )
+    with xr.open_dataset(tmp_path / "dnt.nc", engine="h5netcdf") as dataset:
+        assert float(lines[3].split()[1]) == dataset["rms_e_pos_tail"].item()
