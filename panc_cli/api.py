@@ -333,16 +333,20 @@ class Case:
                     {"long_name": metric.long_name, "units": metric.units},
                 )
         made = self.run.attrs.get("panc_version", "")
-        attrs = {
+        cf = {
             "Conventions": CF_CONVENTIONS,
             "title": f"panc case {self.id} of run {self.run.id}",
             "source": f"panc {made}",
             "history": f"{self.run.attrs.get('created_utc', '')} simulated by panc {made}; "
             f"exported by panc {__version__}",
+        }
+        attrs = {
+            **cf,
             "run_id": self.run.id,
-            **{
+            **{  # a case's attribute of a CF name (a crafted file's) never replaces it
                 key: attribute_text(v) if isinstance(v, bool) else v
                 for key, v in self.attrs.group().items()
+                if key not in cf
             },
         }
         time = ("time", data.time, TIME_ATTRS)

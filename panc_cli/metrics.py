@@ -157,6 +157,5 @@ METRICS = (
     Metric("H_hat_final_2", "kg m^2", "H_hat 22 at the last sample"),
     Metric("tail_duration", "s", "length of the tail the tail metrics used"),
 )
-BY_METRIC = {metric.name: metric for metric in METRICS}
 METRIC_UNITS = {metric.name: metric.units for metric in METRICS}
-METRIC_NAMES = tuple(BY_METRIC)
+METRIC_NAMES = tuple(METRIC_UNITS)
