@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import h5netcdf
+import h5py
 import numpy as np
 import pandas as pd
 import pytest
@@ -206,3 +207,29 @@ def test_the_export_sections_example_runs(short_run: Path, tmp_path: Path) -> No
     assert lines[2] == "dnt.nc" and lines[3].split()[0] == "m/s"
     with xr.open_dataset(tmp_path / "dnt.nc", engine="h5netcdf") as dataset:
         assert float(lines[3].split()[1]) == dataset["rms_e_pos_tail"].item()
+
+
+def test_a_format_1_case_that_diverged_exports_as_cf_and_keeps_cfs_attributes(
+    tmp_path: Path,
+) -> None:
+    """A diverged case of a file of format 1 (tests/data/format1), into which this test
+    writes case attributes of CF's names: the export is the same CF dataset, and its
+    `Conventions` and `title` are CF's, never the file's."""
+    path = tmp_path / "results" / "20261217T192530Z-format1-plain.h5"
+    path.parent.mkdir()
+    shutil.copyfile(ROOT / "tests" / "data" / "format1" / path.name, path)
+    with h5py.File(path, "r+") as file:
+        file["cases/diverges-ctc"].attrs["Conventions"] = "CF-0.1"
+        file["cases/diverges-ctc"].attrs["title"] = "crafted"
+    out = tmp_path / "diverged.nc"
+    done = panc_here("export", path, "--case", "diverges-ctc", "--out", out)
+    assert done.returncode == 0, done.stderr
+    with xr.open_dataset(out, engine="h5netcdf") as dataset:
+        assert dataset.attrs["Conventions"] == "CF-1.10"
+        assert (
+            dataset.attrs["title"]
+            == "panc case diverges-ctc of run 20261217T192530Z-format1-plain"
+        )
+        assert dataset.attrs["status"] == "diverged"
+        assert dataset["effort"].item() > 1e12 and dataset["effort"].attrs["units"] == "N^2 s"
+        assert dataset["q_x"].dims == ("time",) and len(dataset["time"]) > 1
