@@ -233,3 +233,13 @@ def test_a_format_1_case_that_diverged_exports_as_cf_and_keeps_cfs_attributes(
         assert dataset.attrs["status"] == "diverged"
         assert dataset["effort"].item() > 1e12 and dataset["effort"].attrs["units"] == "N^2 s"
         assert dataset["q_x"].dims == ("time",) and len(dataset["time"]) > 1
+
+
+def test_the_same_case_exports_to_the_same_bytes(
+    short_run: Path, exported: dict[str, Path], tmp_path: Path
+) -> None:
+    for suffix, first in exported.items():
+        again = tmp_path / f"again.{suffix}"
+        done = panc_here("export", short_run, "--case", CASE, "--out", again)
+        assert done.returncode == 0, done.stderr
+        assert again.read_bytes() == first.read_bytes(), suffix
