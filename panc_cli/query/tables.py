@@ -147,7 +147,7 @@ def study_summary_table(run: Run, cases: Sequence[Case], metrics: Sequence[str])
 
 def signal_table(signal: SignalData, every: int = 1) -> Table:
     """Columns of the time and the signal's components, units in their names (`time_s`,
-    `e_c_v_m/s`, ...); every `every`-th recorded sample."""
+    `e_c_v_m_per_s`, ...); every `every`-th recorded sample."""
     if every < 1:
         raise QueryError(f"--every {every}: give a whole number of samples, 1 or more")
     rows = [
