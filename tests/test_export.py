@@ -169,9 +169,8 @@ def test_the_cf_rules_the_file_relies_on(exported: dict[str, Path]) -> None:
         assert np.all(np.diff(time[...]) > 0)  # §1.2: strictly monotonic
         for name, variable in file.variables.items():
             assert NAME.fullmatch(name), name  # §2.3
-            assert variable.dimensions in ((), ("time",)), (
-                name
-            )  # every dimension has its coordinate
+            # its one dimension, if any, is `time`, whose coordinate variable is there
+            assert variable.dimensions in ((), ("time",)), name
             assert isinstance(variable.attrs["long_name"], str), name
             units = variable.attrs["units"]
             assert isinstance(units, str), name  # one string, never a list
