@@ -9,11 +9,15 @@ from panc_cli.laws import LAW, LAWS
 
 @dataclass(frozen=True)
 class Signal:
+    """A recorded signal; `against`: the signal it is drawn against, the reference it
+    follows or the true value it estimates ("" for none)."""
+
     name: str
     long_name: str
     components: tuple[str, ...]
     units: tuple[str, ...]
     equation: str
+    against: str = ""
 
 
 _POSE = ("x", "y", "theta")
@@ -24,7 +28,7 @@ _CHANNEL = ("1", "2")
 _TORQUE_UNITS = ("N", "N m")
 
 SIGNALS: tuple[Signal, ...] = (
-    Signal("q", "posture", _POSE, _POSE_UNITS, "(1)"),
+    Signal("q", "posture", _POSE, _POSE_UNITS, "(1)", against="q_r"),
     Signal("q_r", "reference posture", _POSE, _POSE_UNITS, "(21)"),
     Signal("e", "posture error, inertial frame", _POSE, _POSE_UNITS, ""),
     Signal("z_tilde", "posture error, robot frame", _POSE, _POSE_UNITS, "(23)"),
@@ -35,8 +39,8 @@ SIGNALS: tuple[Signal, ...] = (
     Signal(
         "sigma_star_dot", "new sliding surfaces, derivative", _CHANNEL, ("m/s", "m^2/s"), "(46)"
     ),
-    Signal("v_c", "KNC velocity command", _VEL, _VEL_UNITS, "(52)"),
-    Signal("v", "measured velocity", _VEL, _VEL_UNITS, "(60)"),
+    Signal("v_c", "KNC velocity command", _VEL, _VEL_UNITS, "(52)", against="v_ref"),
+    Signal("v", "measured velocity", _VEL, _VEL_UNITS, "(60)", against="v_ref"),
     Signal("e_c", "auxiliary velocity tracking error", _VEL, _VEL_UNITS, "(60)"),
     Signal("tau", "control torques", _CHANNEL, _TORQUE_UNITS, "(62)"),
     Signal("H_hat", "inertia estimate", ("11", "22"), ("kg", "kg m^2"), "(62)"),
@@ -44,7 +48,7 @@ SIGNALS: tuple[Signal, ...] = (
     Signal("d_v", "kinematic disturbance", _VEL, _VEL_UNITS, "(80)"),
     Signal("tau_p", "friction disturbance", _CHANNEL, _TORQUE_UNITS, "(81)"),
     Signal("s", "filtered tracking error", _CHANNEL, _VEL_UNITS, "(61)"),
-    Signal("P_hat_s", "TNC robust-term output", _CHANNEL, _TORQUE_UNITS, "(65)"),
+    Signal("P_hat_s", "TNC robust-term output", _CHANNEL, _TORQUE_UNITS, "(65)", against="tau_p"),
 )
 BY_NAME = {signal.name: signal for signal in SIGNALS}
 # A law's own signals are recorded by its cases only; every case records the others.

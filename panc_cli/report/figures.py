@@ -31,7 +31,7 @@ from panc_cli.report.spec import (
     axis_label,
     fit_range,
 )
-from panc_cli.signals import records
+from panc_cli.signals import BY_NAME, records
 from panc_cli.status import Status
 
 ZOOM_AFTER = 0.02  # the torques' second row leaves out this fraction of the run
@@ -166,9 +166,9 @@ def _control_style(case: CaseData) -> dict[str, object]:
     return {"colour": LAW[case.attrs["torque"]].colour, "dash": dash}
 
 
-def _reference_style(case: CaseData, label: Text) -> dict[str, object]:
+def reference_style(case: CaseData, label: Text) -> dict[str, object]:
     """A reference dashed over the lines: black, or the control's colour when it is that
-    case's own (a per-case override, `_distinct`)."""
+    case's own (a per-case override, `distinct`)."""
     colour = REFERENCE_COLOUR if label == REFERENCE_LABEL else LAW[case.attrs["torque"]].colour
     return {"colour": colour, "dash": Dash.DASHED, "width": REFERENCE_WIDTH, "on_top": True}
 
@@ -194,7 +194,7 @@ class SharedSignal:
     values: np.ndarray  # (N, components): the signal of `case`, at case.time
 
 
-def _distinct(cases: Sequence[CaseData], name: str, label: Text) -> list[SharedSignal]:
+def distinct(cases: Sequence[CaseData], name: str, label: Text) -> list[SharedSignal]:
     """A signal that the cases should share (a reference, a disturbance): each distinct one.
 
     The longest is labelled `label`; a case that stopped early shares it when its samples
@@ -240,8 +240,8 @@ def _case_series(
 def _xy_spec(group: Group) -> FigureSpec:
     """The robots' paths (x, y) in m, with the references dashed and every start marked."""
     series = []
-    for reference in _distinct(group.cases, "q_r", REFERENCE_LABEL):
-        style = _reference_style(reference.case, reference.label)
+    for reference in distinct(group.cases, "q_r", REFERENCE_LABEL):
+        style = reference_style(reference.case, reference.label)
         q_r = reference.values
         series.append(Series(Kind.PATH, q_r[:, 0], q_r[:, 1], label=reference.label, **style))
         start = {"colour": style["colour"], "marker": Marker.SQUARE, **START}
@@ -276,7 +276,7 @@ def _rows_spec(
     panels = []
     for name in rows:
         reference = (references or {}).get(name)
-        shared = _distinct(cases, reference, REFERENCE_LABEL) if reference else []
+        shared = distinct(cases, reference, REFERENCE_LABEL) if reference else []
         for k in range(2):
             series = [
                 Series(
@@ -284,7 +284,7 @@ def _rows_spec(
                     ref.case.time,
                     ref.values[:, k],
                     label=ref.label,
-                    **_reference_style(ref.case, ref.label),
+                    **reference_style(ref.case, ref.label),
                 )
                 for ref in shared
             ]
@@ -331,7 +331,7 @@ def _errors_spec(group: Group) -> FigureSpec:
 
 def _disturbances_spec(group: Group, tnc: CaseData | None) -> FigureSpec:
     """d_v (80) and tau_p (81) of every case; P_hat_s (65) of TNC against its tau_p."""
-    d_v = _distinct(group.cases, "d_v", D_V_LABEL)
+    d_v = distinct(group.cases, "d_v", D_V_LABEL)
     rows: list[list[Panel]] = [[], [], []]
     for k in range(2):
         series = tuple(
@@ -357,7 +357,7 @@ def _disturbances_spec(group: Group, tnc: CaseData | None) -> FigureSpec:
                 tnc.time,
                 tnc.signals["tau_p"][:, k],
                 label=label,
-                **_reference_style(tnc, REFERENCE_LABEL),
+                **reference_style(tnc, REFERENCE_LABEL),
             )
             own, y_range = _case_series([tnc], "P_hat_s", k)
             rows[2].append(Panel((friction, *own), axis_label("P_hat_s", k), y_range=y_range))
@@ -380,7 +380,7 @@ def _inertia_spec(group: Group, estimators: Sequence[CaseData]) -> FigureSpec:
                 None,
                 np.array(pair[k]),
                 label=Text.plain("true value" + (f" {n + 1}" if n else "")),
-                **_reference_style(estimators[0], REFERENCE_LABEL),
+                **reference_style(estimators[0], REFERENCE_LABEL),
             )
             for n, pair in enumerate(true_values)
         ]
@@ -493,7 +493,7 @@ def _plan_velocities(roles: _GroupRoles) -> PlannedFigure:
         f"Velocities{roles.where}",
         roles.group.cases,
         ["v", "v_c"],
-        {"v": "v_ref", "v_c": "v_ref"},
+        {name: BY_NAME[name].against for name in ("v", "v_c")},
     )
     return _planned_figure(roles.group, "velocities", "Velocities v, v_c, v_ref", what, spec)
 

@@ -22,7 +22,7 @@ from panc_cli.api import QueryError, Run, unknown
 from panc_cli.laws import LAW
 from panc_cli.metrics import true_inertia
 from panc_cli.record import CaseData
-from panc_cli.report.figures import REFERENCE_LABEL, START, _distinct, _reference_style
+from panc_cli.report.figures import REFERENCE_LABEL, START, distinct, reference_style
 from panc_cli.report.groups import safe_id
 from panc_cli.report.mpl import LEGEND_COLUMNS, drawing, render
 from panc_cli.report.spec import (
@@ -45,15 +45,12 @@ SUFFIXES = (".png", ".svg")
 PNG_DPI = 150  # a FIG_SIZE figure is then 1200 x 750 pixels
 # `--component xy` of q: the path in the plane (x, y), as the report's trajectory figure.
 XY = "xy"
-# The reference a signal follows, drawn with it: q_r and v_ref (21), as the report's
-# trajectory and velocity figures draw them.
-REFERENCE = {"q": "q_r", "v": "v_ref", "v_c": "v_ref"}
-# An estimate's true value, as the report's figures draw it: Ĥ (62) against the robot's
-# m and I (82) (`true_inertia`), P̂_s (65) against the friction τ_p (81) of its case.
+# A signal is drawn with the one it is drawn against (`Signal.against`): the reference it
+# follows, q_r and v_ref (21), or the true value it estimates, τ_p (81) for P̂_s (65), as
+# the report's figures draw them; Ĥ (62) against the robot's m and I (82) (`true_inertia`).
 TRUE_INERTIA = "H_hat"
-TRUTH = {"P_hat_s": "tau_p"}
 TRUE_LABEL = Text.plain("true value")
-TRUTH_LABEL = {"tau_p": Text(r"$\tau_p$ (81)", "τ_p (81)")}
+TRUTH_LABEL = {"tau_p": Text(r"$\tau_p$ (81)", "τ_p (81)")}  # the others: REFERENCE_LABEL
 # About how many characters of the legend's font a row of a FIG_SIZE figure holds, and
 # how many more each entry takes (its line, the gaps): the legend's columns are as many
 # as its longest label leaves room for, LEGEND_COLUMNS at most.
@@ -228,28 +225,28 @@ def _shared(
     cases: Sequence[CaseData], labels: Sequence[Text], name: str, label: Text
 ) -> list[tuple[np.ndarray, np.ndarray, Text, dict[str, object]]]:
     """Signal `name` (N, components) of the cases that record it, each distinct version
-    once (`_distinct`, as the report finds its references), with its time (N,) s, its
+    once (`distinct`, as the report finds its references), with its time (N,) s, its
     legend entry and its look: the first `label` in the report's reference style
     (black, dashed), any other labelled with its case's entry, in its control's colour.
     """
     own = {id(case): text for case, text in zip(cases, labels)}
     having = [case for case in cases if name in case.signals]
     found = []
-    for n, shared in enumerate(_distinct(having, name, label) if having else []):
+    for n, shared in enumerate(distinct(having, name, label) if having else []):
         text = Text.plain(f"{label.text}, {own[id(shared.case)].text}") if n else label
-        # `_reference_style` draws the report's own reference label in black.
-        style = _reference_style(shared.case, text if n else REFERENCE_LABEL)
+        # `reference_style` draws the report's own reference label in black.
+        style = reference_style(shared.case, text if n else REFERENCE_LABEL)
         found.append((shared.case.time, shared.values, text, style))
     return found
 
 
 def _against(cases: Sequence[CaseData], labels: Sequence[Text], name: str, k: int) -> list[Series]:
     """What component k of signal `name` is drawn against, dashed over the cases' lines:
-    its reference (REFERENCE), its true value (TRUE_INERTIA, TRUTH)."""
+    its reference or true value (`Signal.against`, TRUE_INERTIA)."""
     series = []
-    truth = REFERENCE.get(name) or TRUTH.get(name)
-    if truth is not None:
-        label = REFERENCE_LABEL if name in REFERENCE else TRUTH_LABEL[truth]
+    truth = BY_NAME[name].against
+    if truth:
+        label = TRUTH_LABEL.get(truth, REFERENCE_LABEL)
         for time, values, text, style in _shared(cases, labels, truth, label):
             series.append(Series(Kind.LINE, time, values[:, k], label=text, **style))
     if name == TRUE_INERTIA:
@@ -258,7 +255,7 @@ def _against(cases: Sequence[CaseData], labels: Sequence[Text], name: str, k: in
             by_value.setdefault(true_inertia(case), (case, text))
         for n, (pair, (case, text)) in enumerate(by_value.items()):
             said = TRUE_LABEL if len(by_value) == 1 else Text.plain(f"true value, {text.text}")
-            style = _reference_style(case, said if n else REFERENCE_LABEL)
+            style = reference_style(case, said if n else REFERENCE_LABEL)
             series.append(Series(Kind.HLINE, None, np.array(pair[k]), label=said, **style))
     return series
 
@@ -348,7 +345,7 @@ def plot_spec(
         raise unknown("signal", signal, BY_NAME)
     index = component_index(signal, component)
     names = ["q", "q_r"] if index == XY else [signal]
-    names += [n for n in (REFERENCE.get(signal), TRUTH.get(signal)) if n and index != XY]
+    names += [BY_NAME[signal].against] if BY_NAME[signal].against and index != XY else []
     cases, labels = [], []
     named_runs = run_labels(runs) if len(runs) > 1 else [runs[0].id]
     for run, run_label in zip(runs, named_runs):
