@@ -70,6 +70,11 @@ ANALYSIS_INSTALL = "pip install 'panc[analysis]'"
 CF_CONVENTIONS = "CF-1.10"
 # The time axis of every dataset the API makes: seconds from the start of the run.
 TIME_ATTRS = {"long_name": "time", "units": TIME_UNITS}
+# The time dimension of a CF dataset (`Case.to_xarray`), the paper's t: a dimension named
+# `time` is read as calendar time by CF tools (`s since <date>`, which xarray would turn
+# into dates), and a simulation's time has no date.
+CF_TIME = "t"
+CF_TIME_ATTRS = {"long_name": "time from the start of the simulation", "units": TIME_UNITS}
 
 
 class QueryError(ResultsError):
@@ -297,7 +302,7 @@ class Case:
         """The case as one CF dataset (CF_CONVENTIONS), as `panc export --out FILE.nc`
         writes it (docs/results.md, "One case as a dataset").
 
-        A variable (N,) over `time`, s, per component of every signal, named
+        A variable (N,) over `t` (CF_TIME), s, per component of every signal, named
         `<signal>_<component>` (`e_c_v`, `H_hat_22`), with one UDUNITS `units` string
         (`m/s`), `long_name`, `signal`, `component` and `equation`; a scalar variable
         per metric of docs/results.md the case has, named as the metric, with its
@@ -315,7 +320,7 @@ class Case:
             signal = BY_NAME[name]
             for k, (component, units) in enumerate(zip(signal.components, signal.units)):
                 variables[component_name(name, component)] = (
-                    "time",
+                    CF_TIME,
                     values[:, k],
                     {
                         "long_name": f"{signal.long_name}, {component}",
@@ -349,9 +354,9 @@ class Case:
                 if key not in cf
             },
         }
-        time = ("time", data.time, TIME_ATTRS)
-        dataset = xr.Dataset(variables, coords={"time": time}, attrs=attrs)
-        dataset["time"].encoding["_FillValue"] = None  # CF 2.5.1: none on a coordinate
+        time = (CF_TIME, data.time, CF_TIME_ATTRS)
+        dataset = xr.Dataset(variables, coords={CF_TIME: time}, attrs=attrs)
+        dataset[CF_TIME].encoding["_FillValue"] = None  # CF 2.5.1: none on a coordinate
         return dataset
 
 

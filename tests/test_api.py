@@ -121,14 +121,17 @@ def test_to_xarray_equals_the_file_opened_by_xarray(short_run: Path, run: panc.R
     assert set(dataset.data_vars) == {*components, *METRIC_NAMES}
     assert len(components) == 42
     for name, (component, expected) in components.items():
-        assert dataset[name].dims == ("time",), name
+        assert dataset[name].dims == ("t",), name
         np.testing.assert_array_equal(dataset[name].values, expected.values)
         assert dataset[name].attrs["component"] == component, name
     for name in METRIC_NAMES:
         assert dataset[name].dims == ()
         np.testing.assert_array_equal(dataset[name].values, case.metrics[name])
-    np.testing.assert_array_equal(dataset["time"].values, on_disk["time"].values)
-    assert dataset["time"].attrs == {"long_name": "time", "units": "s"}
+    np.testing.assert_array_equal(dataset["t"].values, on_disk["time"].values)
+    assert dataset["t"].attrs == {
+        "long_name": "time from the start of the simulation",
+        "units": "s",
+    }
     assert [dataset[f"q_{c}"].attrs["units"] for c in ("x", "y", "theta")] == ["m", "m", "rad"]
     assert (dataset["tau_1"].attrs["units"], dataset["tau_2"].attrs["units"]) == ("N", "N m")
     assert dataset["rms_e_pos_tail"].attrs["units"] == "m"

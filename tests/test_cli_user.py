@@ -70,7 +70,7 @@ def test_export_a_whole_case_to_csv_and_netcdf(short_run: Path, tmp_path: Path) 
     done = panc_here("export", str(short_run), "--case", "nominal-plain-ctc", "--out", str(nc))
     assert done.returncode == 0, done.stderr
     with xr.open_dataset(nc, engine="h5netcdf") as dataset:
-        assert [dataset[f"q_{c}"].dims for c in ("x", "y", "theta")] == [("time",)] * 3
+        assert [dataset[f"q_{c}"].dims for c in ("x", "y", "theta")] == [("t",)] * 3
         assert dataset.attrs["case_id"] == "nominal-plain-ctc"
 
     refused = panc_here("export", str(short_run), "--case", "x", "--out", str(nc))
