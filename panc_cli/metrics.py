@@ -15,12 +15,21 @@ from panc_cli.record import CaseData
 
 TAIL_WINDOW = 25.0  # s, the default `tail` of docs/results.md and docs/claims.md
 SETTLING_BAND = 0.02  # m, the position error band of settling_time_e_pos
+# The metrics of the share of time at a torque limit, per channel (`time_at_limit`).
+AT_LIMIT = ("time_at_limit_1", "time_at_limit_2")
 
 
 def true_inertia(case: CaseData) -> tuple[float, float]:
     """(m, I), kg and kg m^2: the true H = diag(m, I) (82) of the case's robot."""
     robot = case.config["parameters"]["robot"]
     return float(robot["mass"]), float(robot["inertia"])
+
+
+def torque_limit(case: CaseData) -> tuple[float, float] | None:
+    """(tau_1,max, tau_2,max), N and N m, the case's `robot.torque_limit` (82)-(84); None
+    for none (the paper's unlimited torque, and every case of a file from before it)."""
+    limit = case.config["parameters"]["robot"].get("torque_limit")
+    return None if limit is None else (float(limit[0]), float(limit[1]))
 
 
 def e_pos(signals: Mapping[str, np.ndarray]) -> np.ndarray:
@@ -65,6 +74,17 @@ def total_variation(time: np.ndarray, tau: np.ndarray) -> np.ndarray:
     return np.sum(np.abs(np.diff(tau, axis=0)), axis=0) / duration
 
 
+def time_at_limit(tau: np.ndarray, tau_applied: np.ndarray) -> np.ndarray:
+    """Each channel's share of the recorded samples at which the plant received its torque
+    limit instead of the command, tau_applied != tau (82)-(84), (2,), a fraction from 0 to 1.
+
+    tau, tau_applied: (N, 2). 0 without a limit (tau_applied is tau), NaN for no sample.
+    """
+    if len(tau) == 0:
+        return np.full(tau.shape[1], np.nan)
+    return np.mean(tau_applied != tau, axis=0)
+
+
 def settling_time(time: np.ndarray, error: np.ndarray, band: float = SETTLING_BAND) -> float:
     """First time after which `error` stays at or below `band`; NaN if it never does."""
     outside = np.flatnonzero(error > band)
@@ -95,6 +115,8 @@ def _metrics(
     tail = tail_mask(time, tail_window)
     e_c, tau = signals["e_c"], signals["tau"]
     per_second = total_variation(time, tau)
+    # A file written before the limit existed has no tau_applied: its plant received tau.
+    at_limit = time_at_limit(tau, signals.get("tau_applied", tau))
     H_hat = signals["H_hat"][-1]
     return {
         "rms_e_pos": _rms(pos),
@@ -113,6 +135,8 @@ def _metrics(
         "effort": _trapezoid(np.sum(tau * tau, axis=1), time),
         "tv_tau_1": float(per_second[0]),
         "tv_tau_2": float(per_second[1]),
+        AT_LIMIT[0]: float(at_limit[0]),
+        AT_LIMIT[1]: float(at_limit[1]),
         "settling_time_e_pos": settling_time(time, pos),
         "H_hat_final_1": float(H_hat[0]),
         "H_hat_final_2": float(H_hat[1]),
@@ -148,6 +172,8 @@ METRICS = (
     Metric("effort", "N^2 s", "control effort, integral of tau^T tau"),
     Metric("tv_tau_1", "N/s", "total variation of tau_1 per second (chattering index)"),
     Metric("tv_tau_2", "N m/s", "total variation of tau_2 per second (chattering index)"),
+    Metric(AT_LIMIT[0], "1", "share of the samples with tau_1 at its torque limit"),
+    Metric(AT_LIMIT[1], "1", "share of the samples with tau_2 at its torque limit"),
     Metric(
         "settling_time_e_pos",
         "s",

@@ -39,6 +39,7 @@ SIGNALS: tuple[Signal, ...] = (
     Signal("v", "measured velocity", _VEL, _VEL_UNITS, "(60)"),
     Signal("e_c", "auxiliary velocity tracking error", _VEL, _VEL_UNITS, "(60)"),
     Signal("tau", "control torques", _CHANNEL, _TORQUE_UNITS, "(62)"),
+    Signal("tau_applied", "torques the plant receives", _CHANNEL, _TORQUE_UNITS, "(82)"),
     Signal("H_hat", "inertia estimate", ("11", "22"), ("kg", "kg m^2"), "(62)"),
     Signal("P_hat_v", "KNC neural output", _CHANNEL, _VEL_UNITS, "(52)"),
     Signal("d_v", "kinematic disturbance", _VEL, _VEL_UNITS, "(80)"),

@@ -36,6 +36,7 @@ COMPONENTS = {
     "v": 2,
     "e_c": 2,
     "tau": 2,
+    "tau_applied": 2,
     "H_hat": 2,
     "P_hat_v": 2,
     "d_v": 2,
@@ -154,6 +155,7 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
 
     # Plant (82), (83)
     H_bar = [p.robot.mass, p.robot.inertia]  # diag(m, I) (83)
+    tau_max = p.robot.torque_limit  # None: unlimited, the paper's
     disturbed = case.scenario == "disturbed"
     d = p.disturbance
     f_s = list(d.f_s) if disturbed else [0.0, 0.0]  # no friction in the nominal scenario
@@ -298,6 +300,11 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
                 H_hat[j] * v_r_dot[j] + (tnc.Ks[j] + 1) * s[j] + P_hat_s[j] for j in range(2)
             ]  # (62), (65)
 
+        # The torque the plant receives: tau clipped to [-tau_max, tau_max] (82)-(84)
+        tau_applied = list(tau)
+        if tau_max is not None:
+            tau_applied = [min(max(tau[j], -tau_max[j]), tau_max[j]) for j in range(2)]
+
         # Record the signals of step k
         signals = {
             "q": list(q),
@@ -313,6 +320,7 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
             "v": list(v_m),
             "e_c": e_c,
             "tau": tau,
+            "tau_applied": tau_applied,
             "H_hat": list(H_hat),
             "P_hat_v": P_hat_v,
             "d_v": d_v,
@@ -331,7 +339,9 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
 
         # One explicit Euler step, from step-k values only
         q_dot = [math.cos(q[2]) * u[0], math.sin(q[2]) * u[0], u[1]]  # (1)
-        v_dot = [(tau[j] - tau_p[j]) / H_bar[j] - d_v_dot[j] for j in range(2)]  # (82), (84)
+        v_dot = [
+            (tau_applied[j] - tau_p[j]) / H_bar[j] - d_v_dot[j] for j in range(2)
+        ]  # (82), (84)
         states: dict[str, list[float]] = {}
         if neural:
             for j in range(2):

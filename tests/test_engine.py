@@ -224,6 +224,16 @@ cases:
     trajectory: {kind: circle, theta_r: integrated, theta_r0: 0.1}
     robot: {q0: {relative: [0.1, -0.1, 0.2]}, v0: reference}
     controllers: {nnc: {H_hat0: [20.0, 0.5]}}
+  limited-tnc:
+    scenario: disturbed
+    knc: neural
+    torque: tnc
+    robot: {torque_limit: [100.0, 3.0]}
+  limited-ctc:
+    scenario: nominal
+    knc: plain
+    torque: ctc
+    robot: {torque_limit: [60.0, 0.2]}
 """
 
 
@@ -246,7 +256,11 @@ def test_mixed_batch_with_options_equals_the_oracle() -> None:
     From q0 = [0.6, 0, 0], k2 x~ + k3 starts at -0.35 and crosses zero near t = 0.32 s:
     `stop` ends that case, `floor` carries on through it. A divergence bound of 0.5 ends the last
     case within its first steps. The odd recording interval (7) makes the last step an
-    extra sample.
+    extra sample. The two `limited` cases hold both torques at their limits for part of
+    the run (TNC: 15 % and 7 % of the samples; CTC: 13 % and 17 %). A limit far below
+    TNC's demand (40 N) winds its integral E up until tau is 20 times the limit: tau's
+    rounding, 2e-13 of its scale, is then 4e-12 of tau_applied's, which is why the limits
+    here are nearer the demand.
     """
     cases = parse_experiment(MIXED, "mixed.yaml").cases
     assert [len(batch) for batch in plan_batches(cases)] == [len(cases)]
@@ -262,10 +276,17 @@ def test_mixed_batch_with_options_equals_the_oracle() -> None:
         "diverged-nnc": "diverged",
         "readings-tnc": "ok",
         "readings-nnc": "ok",
+        "limited-tnc": "ok",
+        "limited-ctc": "ok",
     }
     floor = next(r for r in results if r.case.case_id == "singular-floor-ctc")
     term = floor.signals["z_tilde"][:, 0] + 0.25  # k2 x~ + k3, k2 = 1, k3 = 0.25
     assert term[0] < 0 < term[-1], "the floor case must pass through the singularity"
+    for limited in (r for r in results if r.case.case_id.startswith("limited-")):
+        tau_max = np.array(limited.case.parameters.robot.torque_limit)
+        at_limit = np.abs(limited.signals["tau_applied"]) == tau_max
+        assert at_limit.any(axis=0).all() and not at_limit.all(axis=0).any(), limited.case.case_id
+        assert (np.abs(limited.signals["tau_applied"]) <= tau_max).all()
     ok = next(r for r in results if r.status == "ok")
     assert ok.time[-1] == pytest.approx(1.0, abs=1e-12) and ok.time[-2] == pytest.approx(0.994)
     worst = assert_equals_oracle(results)
@@ -359,7 +380,8 @@ def test_the_paper_suite_equals_the_numpy_engine() -> None:
 
     tests/data/numpy_engine_paper_suite.npz holds that engine's signals of the twelve
     cases (at commit 24ffd95, T = 40 pi s) every 5 s and at the last step. Each signal is
-    equal to 1e-12 of its largest value (at least 1); measured: 4.4e-13.
+    equal to 1e-12 of its largest value (at least 1); measured: 4.4e-13. That engine had
+    no torque limit: its plant received tau, which tau_applied is compared with.
     """
     expected = np.load(NUMPY_ENGINE)
     worst = 0.0
@@ -369,7 +391,7 @@ def test_the_paper_suite_equals_the_numpy_engine() -> None:
         kept = np.unique(np.r_[np.arange(0, len(result.time), 500), len(result.time) - 1])
         np.testing.assert_array_equal(result.time[kept], expected[f"{case_id}/time"])
         for name, values in result.signals.items():
-            reference = expected[f"{case_id}/{name}"]
+            reference = expected[f"{case_id}/{'tau' if name == 'tau_applied' else name}"]
             scale = max(1.0, float(np.max(np.abs(reference))))
             difference = float(np.max(np.abs(values[kept] - reference))) / scale
             assert difference <= 1e-12, f"{case_id}: {name}: {difference:.2e}"

@@ -220,6 +220,11 @@ class Robot(Strict_):
         description="initial velocity v_l, omega_a (m/s, rad/s); or reference: "
         "[v_lr(0), omega_ar(0)]",
     )
+    torque_limit: PositivePair | None = Field(
+        None,
+        description="tau_1,max, tau_2,max (N, N m): the plant receives tau clipped to "
+        "[-tau_max, tau_max] (82)-(84); none (null): unlimited, the paper's",
+    )
 
 
 class KinematicDisturbance(Strict_):

@@ -55,7 +55,8 @@ def _columns(names_widths: tuple[tuple[str, int], ...]) -> dict[str, int]:
 
 # A robot's parameters: one float64 row, laid out by name. The trajectory is the ten
 # coefficients (p0, c, a, w, phi) of x_r then y_r (see `reference`); c_v, c_H, c_P are
-# each network's centre coordinates on an axis, a + i h: (a, h), h = 0 for one point.
+# each network's centre coordinates on an axis, a + i h: (a, h), h = 0 for one point;
+# tau_max is the torque limit per channel, inf for none (the paper's unlimited torque).
 PARAMETERS = (
     ("k1", 1),
     ("k2", 1),
@@ -76,6 +77,7 @@ PARAMETERS = (
     ("Gamma_P", 2),
     ("k_P", 1),
     ("H", 2),
+    ("tau_max", 2),
     ("bound", 1),
     ("trajectory", 10),
     ("d_v_offset", 2),
@@ -92,6 +94,7 @@ P_GAMMA_V, P_B_V, P_KR, P_GAMMA_N, P_KV = P["Gamma_v"], P["b_v"], P["Kr"], P["Ga
 P_H_BAR = P["H_bar"]
 P_LAMBDA, P_KS, P_B_H, P_GAMMA_H, P_K_H = P["Lambda"], P["Ks"], P["b_H"], P["Gamma_H"], P["k_H"]
 P_B_P, P_GAMMA_P, P_K_P, P_H, P_BOUND = P["b_P"], P["Gamma_P"], P["k_P"], P["H"], P["bound"]
+P_TAU_MAX = P["tau_max"]
 P_TRAJECTORY, P_OFFSET = P["trajectory"], P["d_v_offset"]
 P_AMPLITUDE, P_FREQUENCY, P_F_S = P["d_v_amplitude"], P["d_v_frequency"], P["f_s"]
 P_C_V, P_C_H, P_C_P = P["c_v"], P["c_H"], P["c_P"]
@@ -141,6 +144,7 @@ RECORDED = (
     ("v", 2),
     ("e_c", 2),
     ("tau", 2),
+    ("tau_applied", 2),
     ("H_hat", 2),
     ("P_hat_v", 2),
     ("d_v", 2),
@@ -154,7 +158,8 @@ R = _columns(RECORDED)
 R_T, R_Q, R_Q_R, R_E, R_Z = R["time"], R["q"], R["q_r"], R["e"], R["z_tilde"]
 R_V_REF, R_SIGMA, R_SIGMA_DOT = R["v_ref"], R["sigma"], R["sigma_dot"]
 R_STAR, R_STAR_DOT, R_V_C, R_V = R["sigma_star"], R["sigma_star_dot"], R["v_c"], R["v"]
-R_E_C, R_TAU, R_H_HAT, R_P_V = R["e_c"], R["tau"], R["H_hat"], R["P_hat_v"]
+R_E_C, R_TAU, R_TAU_A, R_H_HAT = R["e_c"], R["tau"], R["tau_applied"], R["H_hat"]
+R_P_V = R["P_hat_v"]
 R_D_V, R_TAU_P, R_S, R_P_S = R["d_v"], R["tau_p"], R["s"], R["P_hat_s"]
 
 FLOAT_MAX = float(np.finfo(np.float64).max)  # |x| <= this: x is neither NaN nor infinite
@@ -237,6 +242,17 @@ def friction(v_m: float, f_s: float) -> float:
     if v_m < 0.0:
         return -f_s
     return 0.0
+
+
+@law
+def applied_torque(tau: float, tau_max: float) -> float:
+    """One channel of the torque the plant receives, tau_a = clip(tau, -tau_max, tau_max)
+    in (82)-(84); N or N m. tau_max = inf (no limit) gives tau itself, NaN included."""
+    if tau > tau_max:
+        return tau_max
+    if tau < -tau_max:
+        return -tau_max
+    return tau
 
 
 @law
@@ -636,6 +652,8 @@ def _robot(
             P_hat_s1, P_hat_s2 = outputs(W_P, xi_P)  # (65)
             tau1 = tnc(H_hat1, v_r_dot1, s1, p[P_KS], P_hat_s1)
             tau2 = tnc(H_hat2, v_r_dot2, s2, p[P_KS + 1], P_hat_s2)
+        tau_a1 = applied_torque(tau1, p[P_TAU_MAX])
+        tau_a2 = applied_torque(tau2, p[P_TAU_MAX + 1])
         tau_p1 = tau_p2 = 0.0
         if disturbed:
             tau_p1, tau_p2 = friction(v_m1, p[P_F_S]), friction(v_m2, p[P_F_S + 1])
@@ -647,8 +665,8 @@ def _robot(
             X[o_q] = x + dt * (u1 * cos_theta)  # (1)
             X[o_q + 1] = y + dt * (u1 * sin_theta)  # (1)
             X[o_q + 2] = theta + dt * u2  # (1)
-            X[o_v] = v1 + dt * acceleration(tau1, tau_p1, H1, d_v_dot1)  # (82), (84)
-            X[o_v + 1] = v2 + dt * acceleration(tau2, tau_p2, H2, d_v_dot2)  # (82), (84)
+            X[o_v] = v1 + dt * acceleration(tau_a1, tau_p1, H1, d_v_dot1)  # (82), (84)
+            X[o_v + 1] = v2 + dt * acceleration(tau_a2, tau_p2, H2, d_v_dot2)  # (82), (84)
             if integrated_theta_r:
                 X[o_theta_r] = theta_r + dt * omega_ar
             if neural:  # (56), for W-hat: dW_k/dt = +-Gamma xi(sigma*) sigma*_k
@@ -694,6 +712,7 @@ def _robot(
             row[R_V], row[R_V + 1] = v_m1, v_m2
             row[R_E_C], row[R_E_C + 1] = e_c1, e_c2
             row[R_TAU], row[R_TAU + 1] = tau1, tau2
+            row[R_TAU_A], row[R_TAU_A + 1] = tau_a1, tau_a2
             row[R_H_HAT], row[R_H_HAT + 1] = H_hat1, H_hat2
             row[R_P_V], row[R_P_V + 1] = P_hat_v1, P_hat_v2
             row[R_D_V], row[R_D_V + 1] = d_v1, d_v2

@@ -149,6 +149,7 @@ def _parameters(case: Case) -> list[float]:
         "Gamma_P": tnc.Gamma_P,
         "k_P": [tnc.k_P],
         "H": (p.robot.mass, p.robot.inertia),
+        "tau_max": p.robot.torque_limit or (math.inf, math.inf),
         "bound": [p.simulation.divergence_bound],
         "trajectory": coefficients(p),
         "d_v_offset": d_v.offset,

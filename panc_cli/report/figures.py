@@ -14,7 +14,7 @@ from functools import partial
 import numpy as np
 
 from panc_cli.laws import CTC, LAW, LAWS, TorqueLaw
-from panc_cli.metrics import true_inertia
+from panc_cli.metrics import torque_limit, true_inertia
 from panc_cli.number import number
 from panc_cli.record import CaseData
 from panc_cli.report.groups import Group, control_name, safe_id
@@ -293,9 +293,43 @@ def _rows_spec(
     return FigureSpec(title, tuple(panels), cols=2)
 
 
+def _limits(cases: Sequence[CaseData]) -> list[tuple[float, float]]:
+    """The distinct torque limits (tau_1,max, tau_2,max) of the cases that have one."""
+    found: list[tuple[float, float]] = []
+    for case in cases:
+        limit = torque_limit(case)
+        if limit is not None and limit not in found:
+            found.append(limit)
+    return found
+
+
+def _limit_lines(cases: Sequence[CaseData], k: int) -> tuple[Series, ...]:
+    """+-tau_k,max of each distinct torque limit of `cases` (82)-(84), dashed as true
+    values are; the legend names each limit once."""
+    limits = _limits(cases)
+    return tuple(
+        Series(
+            Kind.HLINE,
+            None,
+            np.array(sign * limit[k]),
+            label=Text.plain("torque limit" + (f" {n + 1}" if n else "")) if sign > 0 else None,
+            **_reference_style(cases[0], REFERENCE_LABEL),
+        )
+        for n, limit in enumerate(limits)
+        for sign in (1.0, -1.0)
+    )
+
+
 def _torques_spec(group: Group) -> FigureSpec:
-    """Torques over the whole run, and again without the start, whose peak hides the rest."""
+    """Torques over the whole run, and again without the start, whose peak hides the rest;
+    the torque limits dashed where the cases have them."""
     spec = _rows_spec(f"Control torques: {group.title}", group.cases, ["tau", "tau"])
+    if _limits(group.cases):
+        panels = tuple(
+            replace(panel, series=(*_limit_lines(group.cases, k % 2), *panel.series))
+            for k, panel in enumerate(spec.panels)
+        )
+        spec = replace(spec, panels=panels)
     shown = [c for c in group.cases if c.status == Status.OK] or list(group.cases)
     start = min(float(c.time[0]) for c in shown)
     after = start + ZOOM_AFTER * (max(float(c.time[-1]) for c in shown) - start)
@@ -407,9 +441,11 @@ def _plan_errors(roles: _GroupRoles) -> PlannedFigure:
 
 def _plan_torques(roles: _GroupRoles) -> PlannedFigure:
     """The torques τ̄, whole and without the start."""
+    limited = _limits(roles.group.cases)
+    limits = " The torque limits ±τ_max (82)-(84) are dashed." if limited else ""
     what = (
         f"Control torques τ̄ of {roles.controls}; bottom: the same without the first "
-        f"{ZOOM_AFTER:.0%} of the run, whose peak hides the rest."
+        f"{ZOOM_AFTER:.0%} of the run, whose peak hides the rest.{limits}"
     )
     spec = partial(_torques_spec, roles.group)
     return _planned_figure(roles.group, "torques", "Control torques", what, spec)

@@ -19,7 +19,7 @@ from panc_cli.api import Run, open_store, run_name, run_selection, run_sets
 from panc_cli.claims import ClaimResult
 from panc_cli.config import change_text, parameter_changes
 from panc_cli.laws import LAW
-from panc_cli.metrics import METRIC_NAMES, METRIC_UNITS, true_inertia
+from panc_cli.metrics import AT_LIMIT, METRIC_NAMES, METRIC_UNITS, torque_limit, true_inertia
 from panc_cli.number import number
 from panc_cli.record import CaseData
 from panc_cli.report.groups import Group, control_name, group_cases
@@ -70,6 +70,7 @@ METRIC_FAMILIES = (
             "effort",
             "tv_tau_1",
             "tv_tau_2",
+            *AT_LIMIT,
             "H_hat_final_1",
             "H_hat_final_2",
         ),
@@ -345,10 +346,13 @@ def case_rows(report: Report) -> list[tuple[str, str, str, str, str]]:
 
 
 def _metric_names(report: Report) -> list[str]:
-    names = list(METRIC_NAMES)
-    for values in report.metrics.values():
-        names += sorted(set(values) - set(names))
-    return names
+    """The metrics of the report's cases, panc's first in their order: not those a file of
+    an earlier version lacks, nor the time at a torque limit when no case has a limit."""
+    found = {name for values in report.metrics.values() for name in values}
+    names = [name for name in METRIC_NAMES if name in found or not found]
+    if not any(torque_limit(case) for case in report.cases):
+        names = [name for name in names if name not in AT_LIMIT]
+    return names + sorted(found - set(METRIC_NAMES))
 
 
 def metric_tables(report: Report) -> list[MetricTable]:

@@ -156,17 +156,22 @@ class Table:
             for case_id, row in self.index.items()
         }
 
+    def _metric_names(self) -> list[str]:
+        """The metrics the table has columns for: a file of an earlier version lacks the
+        metrics added since."""
+        return [name for name in METRIC_NAMES if name in self.columns]
+
     def metrics(self, case_id: str) -> dict[str, float]:
         """The case's metrics; none for a case that recorded no sample (docs/results.md)."""
         row = self.index[case_id]
         if self.columns["rows"][row] == 0:
             return {}
-        return {name: float(self.columns[name][row]) for name in METRIC_NAMES}
+        return {name: float(self.columns[name][row]) for name in self._metric_names()}
 
     def all_metrics(self) -> dict[str, dict[str, float]]:
         if not self.rows:
             return {}
-        lists = {name: self.columns[name].tolist() for name in METRIC_NAMES}
+        lists = {name: self.columns[name].tolist() for name in self._metric_names()}
         rows = self.columns["rows"].tolist()
         return {
             case_id: {name: values[row] for name, values in lists.items()} if rows[row] else {}
