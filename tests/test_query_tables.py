@@ -347,7 +347,7 @@ def test_a_metric_sorted_by_joins_the_default_metrics(short_run: Path) -> None:
     ]
     table = metrics_table(run, cases, every, brief=True, sort="-settling_time_e_pos")
     assert table.columns == ["case_id", "status", *DEFAULT, "settling_time_e_pos"]
-    assert table.note.startswith("13 more metrics") and "settling_time_e_pos" not in table.note
+    assert table.note.startswith("15 more metrics") and "settling_time_e_pos" not in table.note
     # a glob that matches every metric is a choice: the table shows them all
     chosen = select_metrics(run, ["*"])
     assert metrics_table(run, cases, chosen, brief=True).columns[2:] == list(METRIC_NAMES)

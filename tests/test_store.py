@@ -40,6 +40,7 @@ COMPONENTS = {
     "v": ("v", "omega"),
     "e_c": ("v", "omega"),
     "tau": ("1", "2"),
+    "tau_applied": ("1", "2"),
     "H_hat": ("11", "22"),
     "P_hat_v": ("1", "2"),
     "d_v": ("v", "omega"),

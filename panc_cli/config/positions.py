@@ -216,6 +216,8 @@ def describe(value: Any) -> str:
 FORMS: dict[Path_, str] = {
     ("robot", "q0"): "write [x, y, theta] (absolute) or {relative: [dx, dy, dtheta]}",
     ("robot", "v0"): "write [v_l, omega_a] or reference",
+    ("robot", "torque_limit"): "write [tau_1max, tau_2max] (N, N m), each above 0, or null "
+    "for no limit",
 }
 
 
