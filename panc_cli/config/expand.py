@@ -9,6 +9,7 @@ every world (panc_cli.study.expand).
 
 from __future__ import annotations
 
+import functools
 import itertools
 import json
 import shlex
@@ -462,10 +463,16 @@ def changes_from_defaults(case: Case) -> dict[str, tuple[Any, Any]]:
     return parameter_changes(case.parameters.model_dump(mode="json"))
 
 
+@functools.cache
+def _paper_parameters() -> dict[str, Any]:
+    """Every parameter's paper value by key path, as JSON (None where it is null)."""
+    return flat(Parameters().model_dump(mode="json"))
+
+
 def parameter_changes(parameters: Mapping[str, Any]) -> dict[str, tuple[Any, Any]]:
     """`changes_from_defaults` of a case's resolved parameters as JSON (a results file's
     `config_json` keeps them under `parameters`), read as they are, not validated."""
-    paper = flat(Parameters().model_dump(mode="json"))
+    paper = _paper_parameters()
     own = flat(dict(parameters))
     return {
         path: (paper.get(path), value) for path, value in own.items() if paper.get(path) != value
@@ -475,5 +482,6 @@ def parameter_changes(parameters: Mapping[str, Any]) -> dict[str, tuple[Any, Any
 def change_text(path: str, paper: Any, value: Any) -> str:
     """One change as `panc validate --changes` prints it: `robot.mass: 29.85 (paper:
     22.9644)`."""
-    was = "no such key" if paper is None else json.dumps(paper)
+    # None is also the value of a key the paper has as null (robot.torque_limit: no limit)
+    was = json.dumps(paper) if path in _paper_parameters() else "no such key"
     return f"{path}: {json.dumps(value)} (paper: {was})"
