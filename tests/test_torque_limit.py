@@ -8,6 +8,7 @@ The oracle's agreement with a saturated case is in tests/test_engine.py (the mix
 from __future__ import annotations
 
 import json
+import math
 import shutil
 from pathlib import Path
 
@@ -17,6 +18,7 @@ import pytest
 from conftest import panc_here, short_text
 
 from panc_cli import Run
+from panc_cli.engine.kernel import applied_torque
 from panc_cli.metrics import AT_LIMIT
 from panc_cli.report.figures import plan_figures
 from panc_cli.report.spec import Dash, Kind
@@ -24,6 +26,22 @@ from panc_cli.report.tables import load_report, metric_tables
 
 LIMIT = (60.0, 0.3)  # N, N m: below every paper case's first peak (85 N, 0.39 N m and up)
 LIMIT_SET = f"robot.torque_limit=[{LIMIT[0]}, {LIMIT[1]}]"
+
+
+def test_the_clip_by_hand() -> None:
+    """kernel.applied_torque, the law (82)-(84) reads tau through: within the limit tau,
+    beyond it the limit of tau's sign; an infinite limit (none) gives tau, NaN too."""
+    assert [applied_torque(tau, 3.0) for tau in (2.5, 3.0, 7.0, -3.0, -7.0, -0.0)] == [
+        2.5,
+        3.0,
+        3.0,
+        -3.0,
+        -3.0,
+        -0.0,
+    ]
+    assert applied_torque(-1e300, math.inf) == -1e300
+    assert math.isnan(applied_torque(math.nan, 3.0))
+    assert math.isnan(applied_torque(math.nan, math.inf))
 
 
 def run(folder: Path, *args: str) -> Path:
