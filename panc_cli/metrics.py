@@ -76,13 +76,14 @@ def total_variation(time: np.ndarray, tau: np.ndarray) -> np.ndarray:
 
 def time_at_limit(tau: np.ndarray, tau_applied: np.ndarray) -> np.ndarray:
     """Each channel's share of the recorded samples at which the plant received its torque
-    limit instead of the command, tau_applied != tau (82)-(84), (2,), a fraction from 0 to 1.
+    limit instead of the command, |tau_applied| < |tau| (82)-(84), (2,), from 0 to 1.
 
-    tau, tau_applied: (N, 2). 0 without a limit (tau_applied is tau), NaN for no sample.
+    tau, tau_applied: (N, 2). 0 without a limit (tau_applied is tau, a NaN of a diverged
+    case included), NaN for no sample.
     """
     if len(tau) == 0:
         return np.full(tau.shape[1], np.nan)
-    return np.mean(tau_applied != tau, axis=0)
+    return np.mean(np.abs(tau_applied) < np.abs(tau), axis=0)
 
 
 def settling_time(time: np.ndarray, error: np.ndarray, band: float = SETTLING_BAND) -> float:

@@ -19,7 +19,7 @@ from conftest import panc_here, short_text
 
 from panc_cli import Run
 from panc_cli.engine.kernel import applied_torque
-from panc_cli.metrics import AT_LIMIT
+from panc_cli.metrics import AT_LIMIT, time_at_limit
 from panc_cli.report.figures import plan_figures
 from panc_cli.report.spec import Dash, Kind
 from panc_cli.report.tables import load_report, metric_tables
@@ -42,6 +42,16 @@ def test_the_clip_by_hand() -> None:
     assert applied_torque(-1e300, math.inf) == -1e300
     assert math.isnan(applied_torque(math.nan, 3.0))
     assert math.isnan(applied_torque(math.nan, math.inf))
+
+
+def test_the_time_at_the_limit_by_hand() -> None:
+    """A sample counts when the plant received less than the command: never without a
+    limit, not even at a diverged case's NaN or infinite last torque."""
+    tau = np.array([[1.0, -4.0], [3.0, 0.5], [np.nan, np.inf]])
+    assert list(time_at_limit(tau, tau)) == [0.0, 0.0]
+    applied = np.array([[1.0, -2.0], [2.0, 0.5], [np.nan, 2.0]])
+    np.testing.assert_array_equal(time_at_limit(tau, applied), [1 / 3, 2 / 3])
+    assert np.isnan(time_at_limit(np.zeros((0, 2)), np.zeros((0, 2)))).all()
 
 
 def run(folder: Path, *args: str) -> Path:
