@@ -156,10 +156,13 @@ def test_damaged_signal_data_is_refused_not_an_internal_error(
     monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    """Flipped bytes inside compressed chunks: a file that opens but cannot be read."""
+    """Flipped bytes inside compressed chunks: a file that opens but cannot be read. Every
+    97th byte of the middle third, densely enough to hit what `query metrics` reads there
+    (the case table's attributes) wherever HDF5 lays the file out: every 997th missed it
+    once a signal more moved it."""
     path = tmp_path / "flipped.h5"
     data = bytearray(short_run.read_bytes())
-    for at in range(len(data) // 3, 2 * len(data) // 3, 997):
+    for at in range(len(data) // 3, 2 * len(data) // 3, 97):
         data[at] ^= 0xFF
     path.write_bytes(bytes(data))
     for command in (
