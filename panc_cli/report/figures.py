@@ -313,7 +313,7 @@ def _limit_lines(cases: Sequence[CaseData], k: int) -> tuple[Series, ...]:
             None,
             np.array(sign * limit[k]),
             label=Text.plain("torque limit" + (f" {n + 1}" if n else "")) if sign > 0 else None,
-            **_reference_style(cases[0], REFERENCE_LABEL),
+            **reference_style(cases[0], REFERENCE_LABEL),
         )
         for n, limit in enumerate(limits)
         for sign in (1.0, -1.0)
