@@ -24,7 +24,7 @@ from panc_cli.report.worlds import rerun_command
 KS = "controllers.tnc.Ks=[20,12],[30,12]"
 # The same sweep written in the file, and the --set that the run records for it.
 KS_STUDY = "\nstudy:\n  sweep:\n    controllers.tnc.Ks: [[20, 12], [30, 12]]\n"
-KS_SET = "study.sweep.controllers.tnc.Ks=[[20, 12], [30, 12]]"
+KS_SET = "study.sweep.controllers.tnc.Ks=[[20,12],[30,12]]"
 
 
 def run(folder: Path, *args: str) -> Path:

@@ -251,7 +251,8 @@ def query_diff(
     results_dir: ResultsDir = Path("results"),
     fmt: Format = "table",
 ) -> Output:
-    """Two runs side by side: the parameters that differ, and each metric's change b - a.
+    """Two runs side by side: the parameters that differ, and each metric's change from a
+    to b.
 
     Example: panc query diff 20260101T000000Z-paper latest -m 'rms_*' --sort change_percent
     """

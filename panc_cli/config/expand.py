@@ -185,7 +185,8 @@ def _write_at(data: Any, path: Path_, value: Any, shown: str, positions: Positio
         if not isinstance(here, dict) or not isinstance(here.setdefault(key, {}), dict):
             return f"{'.'.join(map(str, path[: depth + 1]))} is not a mapping of keys"
         here = here[key]
-    if isinstance(here, dict):  # else the document is no mapping, refused as a whole later
+    if isinstance(here, dict):  # else a one-key path in a document that is no mapping,
+        # which is refused as a whole later
         here[path[-1]] = value
         positions.given[path] = shown
     return ""
@@ -246,7 +247,7 @@ def _apply_sweeps(
             if problem:
                 problems.append(f"{shown}: {problem}")
             else:
-                recorded.append(f"study.sweep.{key}=[{', '.join(texts)}]")
+                recorded.append(f"study.sweep.{key}=[{','.join(texts)}]")
     if problems:
         raise ConfigError(source, problems)
     return data, recorded
@@ -286,7 +287,7 @@ def _json_text(value: Any) -> str:
     """`value` as JSON, which YAML reads back as the same value; "" where it cannot be
     (a date, NaN, an infinity, a mapping key that is not a text)."""
     try:
-        text = json.dumps(value, ensure_ascii=False, allow_nan=False)
+        text = json.dumps(value, ensure_ascii=False, allow_nan=False, separators=(",", ":"))
         same = yaml.load(text, Loader=Loader) == value
     except (TypeError, ValueError, yaml.YAMLError):
         return ""
