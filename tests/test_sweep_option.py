@@ -93,7 +93,7 @@ def test_two_sweeps_make_the_full_factorial_of_the_file_first_slowest(tmp_path: 
     ]
     assert json.loads(root_attrs(by_option)["set"]) == [
         KS_SET,
-        "study.sweep.robot.mass=[20.0, 25.5]",
+        "study.sweep.robot.mass=[20.0,25.5]",
     ]
     shown = panc_here(
         "validate", "e.yaml", "--sweep", KS, "--sweep", "robot.mass=20,25.5", cwd=tmp_path
