@@ -14,7 +14,7 @@ from panc_cli.config import parse_experiment
 from panc_cli.laws import LAW
 from panc_cli.report import plot
 from panc_cli.report.plot import default_path, matching_cases
-from panc_cli.report.spec import FigureSpec, Kind, axis_label
+from panc_cli.report.spec import REFERENCE_COLOUR, Dash, FigureSpec, Kind, axis_label
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -264,11 +264,19 @@ def test_two_runs_overlaid_are_named_in_the_legend_with_each_true_inertia(
             "--signal", "H_hat", "--out", str(out)]  # fmt: skip
     spec, _ = drawn_spec(args, monkeypatch, capsys)
     entries = [entry.label.text for entry in spec.legend_entries()]
-    assert entries == ["true value, short", "true value, heavy30", "short", "heavy30"]
-    mass, inertia = spec.panels[0].series[:2], spec.panels[1].series[:2]
+    assert entries == [
+        "true value, short",
+        "true value, heavy30",
+        "short",
+        "heavy30",
+        "true value",
+    ]
+    mass, inertia = spec.panels[0].series[:2], spec.panels[1].series[:1]
     assert all(series.kind == Kind.HLINE for series in (*mass, *inertia))
     assert [float(s.y) for s in mass] == [22.9644, 30.0]
-    assert [float(s.y) for s in inertia] == [0.4732, 0.4732]
+    # I, the same in both runs: drawn once, in the report's style
+    assert [float(s.y) for s in inertia] == [0.4732]
+    assert inertia[0].colour == REFERENCE_COLOUR and inertia[0].label.text == "true value"
     paper, heavy = spec.panels[0].series[2:]
     np.testing.assert_array_equal(
         heavy.y, Run(heavy_run).case("disturbed-neural-tnc").signal("H_hat").values[:, 0]
@@ -277,6 +285,9 @@ def test_two_runs_overlaid_are_named_in_the_legend_with_each_true_inertia(
     # one case of two runs: told apart by more than the dash, the shade of its colour
     assert paper.colour == LAW["tnc"].colour and heavy.colour != paper.colour
     assert paper.dash != heavy.dash
+    # each run's m in the shade of that run's line, dashed
+    assert [s.colour for s in mass] == [paper.colour, heavy.colour]
+    assert all(s.dash == Dash.DASHED for s in mass)
     svg = out.read_text()
     assert ">short<" in svg and ">heavy30<" in svg and ">true value, heavy30<" in svg
     assert "disturbed-neural-tnc of short and heavy30" in svg
@@ -331,3 +342,23 @@ def test_references_are_drawn_with_the_signals_that_follow_them(
     friction, own = spec.panels[0].series
     assert friction.label.text == "τ_p (81)"
     np.testing.assert_array_equal(friction.y, run.signal("tau_p").values[:, 0])
+
+
+def test_a_true_value_every_case_of_a_run_shares_is_labelled_by_the_run(
+    short_run: Path, heavy_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    """Three cases of the paper's robot and one heavier: m twice, once per run, each in
+    the shade of the run's first case; I once, black."""
+    args = [str(short_run), "--run", str(heavy_run), "--case", "disturbed-neural-*",
+            "--signal", "H_hat", "--out", str(tmp_path / "H_hat.png")]  # fmt: skip
+    spec, _ = drawn_spec(args, monkeypatch, capsys)
+    mass = [s for s in spec.panels[0].series if s.kind == Kind.HLINE]
+    lines = {s.label.text: s for s in spec.panels[0].series if s.kind == Kind.LINE}
+    assert [(s.label.text, float(s.y)) for s in mass] == [
+        ("true value, short", 22.9644),
+        ("true value, heavy30", 30.0),
+    ]
+    assert mass[0].colour == lines["short: disturbed-neural-ctc"].colour == LAW["ctc"].colour
+    assert mass[1].colour == lines["heavy30: disturbed-neural-tnc"].colour
+    (inertia,) = [s for s in spec.panels[1].series if s.kind == Kind.HLINE]
+    assert inertia.label.text == "true value" and inertia.colour == REFERENCE_COLOUR

@@ -173,7 +173,7 @@ def reference_style(case: CaseData, label: Text) -> dict[str, object]:
     return {"colour": colour, "dash": Dash.DASHED, "width": REFERENCE_WIDTH, "on_top": True}
 
 
-def _same_samples(a: CaseData, b: CaseData, name: str) -> bool:
+def same_samples(a: CaseData, b: CaseData, name: str) -> bool:
     """Whether signal `name` of b agrees with that of a, b recorded no longer than a.
 
     Compared at the times both recorded, which must be all of b's but perhaps its last
@@ -203,7 +203,7 @@ def distinct(cases: Sequence[CaseData], name: str, label: Text) -> list[SharedSi
     """
     found: list[SharedSignal] = []
     for case in sorted(cases, key=lambda c: -len(c.time)):
-        if not any(_same_samples(shared.case, case, name) for shared in found):
+        if not any(same_samples(shared.case, case, name) for shared in found):
             own = Text.plain(control_name(case))
             label_here = (
                 label

@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import io
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from fnmatch import fnmatchcase
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +23,7 @@ from panc_cli.api import QueryError, Run, unknown
 from panc_cli.laws import LAW
 from panc_cli.metrics import true_inertia
 from panc_cli.record import CaseData
-from panc_cli.report.figures import REFERENCE_LABEL, START, distinct, reference_style
+from panc_cli.report.figures import REFERENCE_LABEL, START, reference_style, same_samples
 from panc_cli.report.groups import safe_id
 from panc_cli.report.mpl import LEGEND_COLUMNS, drawing, render
 from panc_cli.report.spec import (
@@ -35,6 +36,7 @@ from panc_cli.report.spec import (
     Text,
     axis_label,
     fit_range,
+    plain,
 )
 from panc_cli.signals import BY_NAME
 from panc_cli.status import Status
@@ -212,51 +214,109 @@ def _looks(cases: Sequence[CaseData]) -> list[dict[str, object]]:
     return looks
 
 
-def _labels(cases: Sequence[CaseData], labels: Sequence[str] | None) -> list[Text]:
-    """Each case's legend entry: its label (default its id), with its status if not ok."""
-    given = labels or [case.case_id for case in cases]
+def _labels(cases: Sequence[CaseData], names: Sequence[str]) -> list[Text]:
+    """Each case's legend entry: its name, with its status if not ok."""
     return [
-        Text.plain(label if case.status == Status.OK else f"{label}, {case.status}")
-        for label, case in zip(given, cases)
+        Text.plain(name if case.status == Status.OK else f"{name}, {case.status}")
+        for name, case in zip(names, cases)
     ]
 
 
-def _shared(
-    cases: Sequence[CaseData], labels: Sequence[Text], name: str, label: Text
-) -> list[tuple[np.ndarray, np.ndarray, Text, dict[str, object]]]:
-    """Signal `name` (N, components) of the cases that record it, each distinct version
-    once (`distinct`, as the report finds its references), with its time (N,) s, its
-    legend entry and its look: the first `label` in the report's reference style
-    (black, dashed), any other labelled with its case's entry, in its control's colour.
-    """
-    own = {id(case): text for case, text in zip(cases, labels)}
-    having = [case for case in cases if name in case.signals]
+def _columns(case: CaseData, name: str, columns: slice) -> CaseData:
+    """The case with only these columns of signal `name`, to compare them alone
+    (`same_samples`); the case itself if it does not record `name`."""
+    if name not in case.signals:
+        return case
+    return replace(case, signals={name: case.signals[name][:, columns]})
+
+
+def _groups(
+    cases: Sequence[CaseData], having: Sequence[int], agree: Callable[[CaseData, CaseData], bool]
+) -> list[list[int]]:
+    """The indices `having` of `cases` in groups that agree (`agree(longer, shorter)`):
+    each group longest case first, the groups in the order of their first case."""
+    groups: list[list[int]] = []
+    for i in sorted(having, key=lambda i: -len(cases[i].time)):
+        group = next((g for g in groups if agree(cases[g[0]], cases[i])), None)
+        if group is None:
+            groups.append([i])
+        else:
+            group.append(i)
+    return sorted(groups, key=min)
+
+
+def _whose(
+    group: Sequence[int], having: Sequence[int], names: Sequence[str], runs: Sequence[str]
+) -> str:
+    """What tells a group of the cases (`_groups`) from the others: for each run among
+    them, the run when the runs differ and every case of that run is in the group, else
+    the cases' names."""
+    parts = []
+    for run in dict.fromkeys(runs[i] for i in sorted(group)):
+        own = [i for i in sorted(group) if runs[i] == run]
+        every = len(own) == sum(runs[i] == run for i in having)
+        parts += [run] if every and len(set(runs)) > 1 else [names[i] for i in own]
+    return ", ".join(parts)
+
+
+def _drawn_against(
+    cases: Sequence[CaseData],
+    having: Sequence[int],
+    agree: Callable[[CaseData, CaseData], bool],
+    label: Text,
+    names: Sequence[str],
+    runs: Sequence[str],
+    looks: Sequence[dict[str, object]],
+) -> list[tuple[CaseData, Text, dict[str, object]]]:
+    """A reference or true value, once for each group of the cases that agree on it
+    (`_groups`): the longest case of the group, its legend entry and its look. One alone
+    in the report's style (black, dashed, `label`); several each in the look's colour of
+    its group's first case, labelled by whose it is (`_whose`)."""
+    groups = _groups(cases, having, agree)
     found = []
-    for n, shared in enumerate(distinct(having, name, label) if having else []):
-        text = Text.plain(f"{label.text}, {own[id(shared.case)].text}") if n else label
-        # `reference_style` draws the report's own reference label in black.
-        style = reference_style(shared.case, text if n else REFERENCE_LABEL)
-        found.append((shared.case.time, shared.values, text, style))
+    for group in groups:
+        style = reference_style(cases[group[0]], REFERENCE_LABEL)
+        text = label
+        if len(groups) > 1:
+            whose = _whose(group, having, names, runs)
+            text = Text(f"{label.math}, {plain(whose)}", f"{label.text}, {whose}")
+            style["colour"] = looks[min(group)]["colour"]
+        found.append((cases[group[0]], text, style))
     return found
 
 
-def _against(cases: Sequence[CaseData], labels: Sequence[Text], name: str, k: int) -> list[Series]:
+def _against(
+    cases: Sequence[CaseData],
+    name: str,
+    k: int,
+    names: Sequence[str],
+    runs: Sequence[str],
+    looks: Sequence[dict[str, object]],
+) -> list[Series]:
     """What component k of signal `name` is drawn against, dashed over the cases' lines:
-    its reference or true value (`Signal.against`, TRUE_INERTIA)."""
+    its reference or true value (`Signal.against`, TRUE_INERTIA), once per distinct one
+    (`_drawn_against`)."""
     series = []
     truth = BY_NAME[name].against
     if truth:
         label = TRUTH_LABEL.get(truth, REFERENCE_LABEL)
-        for time, values, text, style in _shared(cases, labels, truth, label):
-            series.append(Series(Kind.LINE, time, values[:, k], label=text, **style))
+        having = [i for i, case in enumerate(cases) if truth in case.signals]
+        column = [_columns(case, truth, slice(k, k + 1)) for case in cases]
+        agree = partial(same_samples, name=truth)
+        for case, text, style in _drawn_against(column, having, agree, label, names, runs, looks):
+            values = case.signals[truth][:, 0]
+            series.append(Series(Kind.LINE, case.time, values, label=text, **style))
     if name == TRUE_INERTIA:
-        by_value: dict[tuple[float, float], tuple[CaseData, Text]] = {}
-        for case, text in zip(cases, labels):
-            by_value.setdefault(true_inertia(case), (case, text))
-        for n, (pair, (case, text)) in enumerate(by_value.items()):
-            said = TRUE_LABEL if len(by_value) == 1 else Text.plain(f"true value, {text.text}")
-            style = reference_style(case, said if n else REFERENCE_LABEL)
-            series.append(Series(Kind.HLINE, None, np.array(pair[k]), label=said, **style))
+        having = list(range(len(cases)))
+
+        def same(a: CaseData, b: CaseData) -> bool:
+            return true_inertia(a)[k] == true_inertia(b)[k]
+
+        for case, text, style in _drawn_against(
+            cases, having, same, TRUE_LABEL, names, runs, looks
+        ):
+            value = np.array(true_inertia(case)[k])
+            series.append(Series(Kind.HLINE, None, value, label=text, **style))
     return series
 
 
@@ -266,17 +326,21 @@ def signal_spec(
     name: str,
     component: int | None = None,
     labels: Sequence[str] | None = None,
+    runs: Sequence[str] | None = None,
 ) -> FigureSpec:
     """Signal `name` (N, components) of each case against time, a panel per component
     (only `component`'s, an index from 0, if given).
 
     Each case in its control's colour (its law's), those of one control told apart by a
     shade and a dash pattern (`_looks`); the legend names each case (`labels`, default
-    its id). A reference or true value is drawn dashed with it (`_against`). When some
-    cases ended ok and some did not, the y ranges are those of the ones that did.
+    its id). A reference or true value is drawn dashed with it (`_against`); runs: the
+    run each case is of (`run_labels`), None for one run. When some cases ended ok and
+    some did not, the y ranges are those of the ones that did.
     """
-    texts = _labels(cases, labels)
+    names = list(labels or [case.case_id for case in cases])
+    texts = _labels(cases, names)
     looks = _looks(cases)
+    of_run = list(runs or [""] * len(cases))
     shown = range(cases[0].signals[name].shape[1]) if component is None else [component]
     ok = [c.signals[name] for c in cases if c.status == Status.OK]
     panels = []
@@ -288,23 +352,36 @@ def signal_spec(
         y_range = None
         if ok and len(ok) < len(cases):
             y_range = fit_range(np.concatenate([values[:, k] for values in ok]))
-        series = (*_against(cases, texts, name, k), *own)
+        series = (*_against(cases, name, k, names, of_run, looks), *own)
         panels.append(Panel(series, axis_label(name, k), y_range=y_range))
     return FigureSpec(title, tuple(panels))
 
 
 def path_spec(
-    title: str, cases: Sequence[CaseData], labels: Sequence[str] | None = None
+    title: str,
+    cases: Sequence[CaseData],
+    labels: Sequence[str] | None = None,
+    runs: Sequence[str] | None = None,
 ) -> FigureSpec:
     """The robots' paths (x, y of q) in m, with the references q_r (21) dashed and every
-    start marked, as the report's trajectory figure; the cases' looks as `signal_spec`'s."""
-    texts = _labels(cases, labels)
+    start marked, as the report's trajectory figure; the cases' looks, and the
+    references', as `signal_spec`'s."""
+    names = list(labels or [case.case_id for case in cases])
+    texts = _labels(cases, names)
+    looks = _looks(cases)
+    of_run = list(runs or [""] * len(cases))
+    having = [i for i, case in enumerate(cases) if "q_r" in case.signals]
+    plane = [_columns(case, "q_r", slice(0, 2)) for case in cases]
+    agree = partial(same_samples, name="q_r")
     series = []
-    for _, q_r, text, style in _shared(cases, texts, "q_r", REFERENCE_LABEL):
+    for case, text, style in _drawn_against(
+        plane, having, agree, REFERENCE_LABEL, names, of_run, looks
+    ):
+        q_r = case.signals["q_r"]
         series.append(Series(Kind.PATH, q_r[:, 0], q_r[:, 1], label=text, **style))
         start = {"colour": style["colour"], "marker": Marker.SQUARE, **START}
         series.append(Series(Kind.MARKER, q_r[:1, 0], q_r[:1, 1], **start))
-    for case, text, look in zip(cases, texts, _looks(cases)):
+    for case, text, look in zip(cases, texts, looks):
         q = case.signals["q"]
         series.append(Series(Kind.PATH, q[:, 0], q[:, 1], label=text, **look))
         start = {"colour": look["colour"], "marker": Marker.CIRCLE, **START}
@@ -362,12 +439,13 @@ def plot_spec(
         named = [run_label for run_label, _ in labels]
     else:
         named = [case_id if len(runs) == 1 else f"{of}: {case_id}" for of, case_id in labels]
+    of_run = [run_label for run_label, _ in labels]
     if index == XY:
-        spec = path_spec(f"Trajectory (q, x-y): {where}", cases, named)
+        spec = path_spec(f"Trajectory (q, x-y): {where}", cases, named, of_run)
     else:
         part = "" if index is None else f" {BY_NAME[signal].components[index]}"
         title = f"{BY_NAME[signal].long_name} ({signal}{part}): {where}"
-        spec = signal_spec(title, cases, signal, index, named)
+        spec = signal_spec(title, cases, signal, index, named, of_run)
     longest = max(len(entry.label.text) for entry in spec.legend_entries())
     fits = LEGEND_CHARACTERS // (longest + LEGEND_ENTRY)
     return replace(spec, legend_columns=max(1, min(LEGEND_COLUMNS, fits)))
