@@ -362,3 +362,42 @@ def test_a_true_value_every_case_of_a_run_shares_is_labelled_by_the_run(
     assert mass[1].colour == lines["heavy30: disturbed-neural-tnc"].colour
     (inertia,) = [s for s in spec.panels[1].series if s.kind == Kind.HLINE]
     assert inertia.label.text == "true value" and inertia.colour == REFERENCE_COLOUR
+
+
+ENDINGS = """\
+name: endings
+simulation: {duration: 1.0}
+cases:
+  stops-singular:
+    scenario: nominal
+    knc: plain
+    torque: ctc
+    robot: {q0: [0.6, 0.0, 0.0]}
+  diverges:
+    scenario: nominal
+    knc: plain
+    torque: nnc
+    simulation: {divergence_bound: 0.5}
+  goes-on: {scenario: nominal, knc: plain, torque: tnc}
+"""
+
+
+@pytest.fixture(scope="module")
+def endings_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A case that stops singular near t = 0.32 s, one that diverges at once, one ok."""
+    return write_run(parse_experiment(ENDINGS, "endings.yaml"), tmp_path_factory.mktemp("end"))
+
+
+def test_cases_without_a_sample_in_the_window_are_left_out_and_named(
+    endings_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    stopped = Run(endings_run).case("stops-singular").signal("e")
+    assert stopped.time[-1] < 0.5 and Run(endings_run).case("diverges").signal("e").time[-1] < 0.5
+    args = ["plot", str(endings_run), "--case", "*", "--signal", "e", "--from", "0.5",
+            "--out", str(tmp_path / "e.svg")]  # fmt: skip
+    assert run_main(args, monkeypatch) == 0
+    err = capsys.readouterr().err
+    said = "--from 0.5: no sample of stops-singular, diverges in the window; left out"
+    assert said in " ".join(err.split()) and err.count("left out") == 1
+    svg = (tmp_path / "e.svg").read_text()
+    assert ">goes-on<" in svg and "stops-singular" not in svg and "diverges" not in svg

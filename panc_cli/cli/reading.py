@@ -538,7 +538,9 @@ def plot_command(
     if path.suffix not in SUFFIXES:
         raise Refused(f"--out {path}: name a .png or a .svg file")
     _refuse_a_folder(path)
-    spec = plot_spec(runs, cases, signal, world, component, start, stop)
+    spec, left_out = plot_spec(runs, cases, signal, world, component, start, stop)
+    if left_out:
+        stderr.print(left_out, markup=False)
     data = render_signal(spec, path.suffix)  # before anything is written
     make_folder(path.parent)
     with atomic_output(path) as temporary:

@@ -173,9 +173,10 @@ def within(case: CaseData, start: float | None, stop: float | None) -> CaseData:
     return replace(case, time=case.time[keep], signals=signals)
 
 
-def _window(cases: Sequence[CaseData], start: float | None, stop: float | None) -> None:
+def _window(cases: Sequence[CaseData], start: float | None, stop: float | None) -> str:
     """Refuse (`QueryError`) a window --from START --to STOP that is empty or holds no
-    recorded sample of any of the cases; one that holds some is cut to them."""
+    recorded sample of any of the cases; one that holds some is cut to them. Returns
+    how the command line gave it (`--from 0.5 --to 2`)."""
     said = " ".join(
         f"--{bound} {value:g}"
         for bound, value in (("from", start), ("to", stop))
@@ -191,6 +192,7 @@ def _window(cases: Sequence[CaseData], start: float | None, stop: float | None) 
             f"{said}: outside the recorded time; the cases drawn record t = {first:g} to "
             f"{last:g} s"
         )
+    return said
 
 
 def shade(colour: str, amount: float) -> str:
@@ -405,8 +407,10 @@ def plot_spec(
     component: str | None = None,
     start: float | None = None,
     stop: float | None = None,
-) -> FigureSpec:
-    """The figure of `signal` of the cases matching `globs` in each of `runs`, overlaid.
+) -> tuple[FigureSpec, str]:
+    """The figure of `signal` of the cases matching `globs` in each of `runs`, overlaid,
+    and what it leaves out: "" or a sentence naming the cases without a sample in the
+    window (drawn, they would be a legend entry of nothing).
 
     world: of a study, the world whose cases `globs` name by the experiment's ids, in
     every run. component: one component (`component_index`), or `xy` for the path of q.
@@ -429,7 +433,7 @@ def plot_spec(
         found = _cases(run, globs, names, world)
         cases += found
         labels += [(run_label, case.case_id) for case in found]
-    _window(cases, start, stop)
+    said = _window(cases, start, stop)
     cases = [within(case, start, stop) for case in cases]
     where = " and ".join(named_runs)
     where += f", world {world}" if world is not None else ""
@@ -440,6 +444,10 @@ def plot_spec(
     else:
         named = [case_id if len(runs) == 1 else f"{of}: {case_id}" for of, case_id in labels]
     of_run = [run_label for run_label, _ in labels]
+    empty = [name for name, case in zip(named, cases) if not len(case.time)]
+    note = f"{said}: no sample of {', '.join(empty)} in the window; left out" if empty else ""
+    kept = [i for i, case in enumerate(cases) if len(case.time)]
+    cases, named, of_run = ([items[i] for i in kept] for items in (cases, named, of_run))
     if index == XY:
         spec = path_spec(f"Trajectory (q, x-y): {where}", cases, named, of_run)
     else:
@@ -448,7 +456,7 @@ def plot_spec(
         spec = signal_spec(title, cases, signal, index, named, of_run)
     longest = max(len(entry.label.text) for entry in spec.legend_entries())
     fits = LEGEND_CHARACTERS // (longest + LEGEND_ENTRY)
-    return replace(spec, legend_columns=max(1, min(LEGEND_COLUMNS, fits)))
+    return replace(spec, legend_columns=max(1, min(LEGEND_COLUMNS, fits))), note
 
 
 def render_signal(spec: FigureSpec, suffix: str) -> bytes:
