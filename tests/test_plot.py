@@ -14,7 +14,7 @@ from panc_cli.config import parse_experiment
 from panc_cli.laws import LAW
 from panc_cli.report import plot
 from panc_cli.report.plot import default_path, matching_cases
-from panc_cli.report.spec import REFERENCE_COLOUR, Dash, FigureSpec, Kind, axis_label
+from panc_cli.report.spec import REFERENCE_COLOUR, Dash, FigureSpec, Kind, axis_label, fit_range
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -401,3 +401,18 @@ def test_cases_without_a_sample_in_the_window_are_left_out_and_named(
     assert said in " ".join(err.split()) and err.count("left out") == 1
     svg = (tmp_path / "e.svg").read_text()
     assert ">goes-on<" in svg and "stops-singular" not in svg and "diverges" not in svg
+
+
+def test_the_path_is_sized_to_the_cases_that_ended_ok(
+    endings_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    args = [str(endings_run), "--case", "*", "--signal", "q", "--component", "xy",
+            "--out", str(tmp_path / "xy.png")]  # fmt: skip
+    spec, _ = drawn_spec(args, monkeypatch, capsys)
+    (panel,) = spec.panels
+    q = Run(endings_run).case("goes-on").signal("q").values
+    assert panel.x_range == fit_range(q[:, 0]) and panel.y_range == fit_range(q[:, 1])
+    # the case that stopped singular went outside them (from x = 0.6 m)
+    run = Run(endings_run)
+    every = np.concatenate([run.case(i).signal("q").values for i in run.case_ids()])
+    assert fit_range(every[:, 0]) != panel.x_range and panel.equal_aspect

@@ -37,6 +37,7 @@ from panc_cli.status import Status
 ZOOM_AFTER = 0.02  # the torques' second row leaves out this fraction of the run
 D_V_LABEL = Text(r"$d_v$ (80)", "d_v (80)")
 REFERENCE_LABEL = Text.plain("reference")
+TRUE_VALUE_LABEL = Text.plain("true value")
 START = {"size": 6.0, "width": 1.0}  # points: a start's marker and its edge
 # The paper's figure of each kind, by group (scenario, KNC neural); None: no figure.
 PAPER_FIGURE: dict[str, dict[tuple[str, bool], str]] = {
@@ -237,29 +238,42 @@ def _case_series(
     return series, y_range
 
 
-def _xy_spec(group: Group) -> FigureSpec:
-    """The robots' paths (x, y) in m, with the references dashed and every start marked."""
+def xy_panel(
+    references: Sequence[tuple[np.ndarray, Text, dict[str, object]]],
+    robots: Sequence[tuple[np.ndarray, Text, dict[str, object]]],
+    x_range: tuple[float, float] | None = None,
+    y_range: tuple[float, float] | None = None,
+) -> Panel:
+    """Paths in the plane, x and y in m, equal in scale: each reference q_r (21) (N, 3)
+    with its legend label and look, its start a square; then each robot's q (1) (N, 3),
+    its start a dot. x_range, y_range: what is shown at first, None: the data's."""
     series = []
-    for reference in distinct(group.cases, "q_r", REFERENCE_LABEL):
-        style = reference_style(reference.case, reference.label)
-        q_r = reference.values
-        series.append(Series(Kind.PATH, q_r[:, 0], q_r[:, 1], label=reference.label, **style))
-        start = {"colour": style["colour"], "marker": Marker.SQUARE, **START}
-        series.append(Series(Kind.MARKER, q_r[:1, 0], q_r[:1, 1], **start))
-    for case in group.cases:
-        q = case.signals["q"]
-        style = _control_style(case)
-        series.append(
-            Series(Kind.PATH, q[:, 0], q[:, 1], label=Text.plain(control_name(case)), **style)
-        )
-        start = {"colour": style["colour"], "marker": Marker.CIRCLE, **START}
-        series.append(Series(Kind.MARKER, q[:1, 0], q[:1, 1], **start))
-    panel = Panel(
+    for paths, marker in ((references, Marker.SQUARE), (robots, Marker.CIRCLE)):
+        for path, label, style in paths:
+            series.append(Series(Kind.PATH, path[:, 0], path[:, 1], label=label, **style))
+            start = {"colour": style["colour"], "marker": marker, **START}
+            series.append(Series(Kind.MARKER, path[:1, 0], path[:1, 1], **start))
+    return Panel(
         tuple(series),
         axis_label("q", 1),
         x_label=axis_label("q", 0),
+        x_range=x_range,
+        y_range=y_range,
         equal_aspect=True,
     )
+
+
+def _xy_spec(group: Group) -> FigureSpec:
+    """The robots' paths (x, y) in m, with the references dashed and every start marked."""
+    references = [
+        (reference.values, reference.label, reference_style(reference.case, reference.label))
+        for reference in distinct(group.cases, "q_r", REFERENCE_LABEL)
+    ]
+    robots = [
+        (case.signals["q"], Text.plain(control_name(case)), _control_style(case))
+        for case in group.cases
+    ]
+    panel = xy_panel(references, robots)
     return FigureSpec(f"Trajectory tracking: {group.title}", (panel,), shared_time=False)
 
 
@@ -313,6 +327,13 @@ def _torques_spec(group: Group) -> FigureSpec:
     return replace(spec, panels=spec.panels[:2] + zoomed)
 
 
+def friction_label(of: str = "") -> Text:
+    """The legend label of the Coulomb friction τ_p (81), of a control if `of` is given:
+    `τ_p (81)`, `τ_p of TNC (81)`."""
+    said = f" of {of}" if of else ""
+    return Text(rf"$\tau_p${said} (81)", f"τ_p{said} (81)")
+
+
 def _zero_line() -> Series:
     """The zero an error tends to, dashed black under the lines."""
     return Series(
@@ -351,7 +372,7 @@ def _disturbances_spec(group: Group, tnc: CaseData | None) -> FigureSpec:
         rows[1].append(Panel(tuple(own), axis_label("tau_p", k), y_range=y_range))
         if tnc is not None:
             law = LAW[tnc.attrs["torque"]]
-            label = Text(rf"$\tau_p$ of {law.label} (81)", f"τ_p of {law.label} (81)")
+            label = friction_label(law.label)
             friction = Series(
                 Kind.LINE,
                 tnc.time,
@@ -365,24 +386,25 @@ def _disturbances_spec(group: Group, tnc: CaseData | None) -> FigureSpec:
     return FigureSpec(f"Disturbances (80), (81): {group.title}", panels, cols=2)
 
 
+def true_inertia_line(case: CaseData, k: int, label: Text, style: dict[str, object]) -> Series:
+    """The true m (k = 0) or I (k = 1) of the case's robot (82), a line across the panel
+    of Ĥ (62) in `style`, labelled `label`."""
+    return Series(Kind.HLINE, None, np.array(true_inertia(case)[k]), label=label, **style)
+
+
 def _inertia_spec(group: Group, estimators: Sequence[CaseData]) -> FigureSpec:
     """H_hat11, H_hat22 of NNC and TNC against the true m and I of (82), dashed."""
-    true_values: list[tuple[float, float]] = []
+    true_values: dict[tuple[float, float], CaseData] = {}
     for case in estimators:
-        pair = true_inertia(case)
-        if pair not in true_values:
-            true_values.append(pair)
+        true_values.setdefault(true_inertia(case), case)
+    style = reference_style(estimators[0], REFERENCE_LABEL)
     panels = []
     for k in range(2):
         lines = [
-            Series(
-                Kind.HLINE,
-                None,
-                np.array(pair[k]),
-                label=Text.plain("true value" + (f" {n + 1}" if n else "")),
-                **reference_style(estimators[0], REFERENCE_LABEL),
+            true_inertia_line(
+                case, k, Text.plain(TRUE_VALUE_LABEL.text + (f" {n + 1}" if n else "")), style
             )
-            for n, pair in enumerate(true_values)
+            for n, case in enumerate(true_values.values())
         ]
         own, y_range = _case_series(estimators, "H_hat", k)
         panels.append(Panel((*lines, *own), axis_label("H_hat", k), y_range=y_range))

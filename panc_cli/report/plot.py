@@ -23,14 +23,21 @@ from panc_cli.api import QueryError, Run, unknown
 from panc_cli.laws import LAW
 from panc_cli.metrics import true_inertia
 from panc_cli.record import CaseData
-from panc_cli.report.figures import REFERENCE_LABEL, START, reference_style, same_samples
+from panc_cli.report.figures import (
+    REFERENCE_LABEL,
+    TRUE_VALUE_LABEL,
+    friction_label,
+    reference_style,
+    same_samples,
+    true_inertia_line,
+    xy_panel,
+)
 from panc_cli.report.groups import safe_id
 from panc_cli.report.mpl import LEGEND_COLUMNS, drawing, render
 from panc_cli.report.spec import (
     Dash,
     FigureSpec,
     Kind,
-    Marker,
     Panel,
     Series,
     Text,
@@ -51,8 +58,7 @@ XY = "xy"
 # follows, q_r and v_ref (21), or the true value it estimates, τ_p (81) for P̂_s (65), as
 # the report's figures draw them; Ĥ (62) against the robot's m and I (82) (`true_inertia`).
 TRUE_INERTIA = "H_hat"
-TRUE_LABEL = Text.plain("true value")
-TRUTH_LABEL = {"tau_p": Text(r"$\tau_p$ (81)", "τ_p (81)")}  # the others: REFERENCE_LABEL
+TRUTH_LABEL = {"tau_p": friction_label()}  # the others: REFERENCE_LABEL
 # About how many characters of the legend's font a row of a FIG_SIZE figure holds, and
 # how many more each entry takes (its line, the gaps): the legend's columns are as many
 # as its longest label leaves room for, LEGEND_COLUMNS at most.
@@ -315,10 +321,9 @@ def _against(
             return true_inertia(a)[k] == true_inertia(b)[k]
 
         for case, text, style in _drawn_against(
-            cases, having, same, TRUE_LABEL, names, runs, looks
+            cases, having, same, TRUE_VALUE_LABEL, names, runs, looks
         ):
-            value = np.array(true_inertia(case)[k])
-            series.append(Series(Kind.HLINE, None, value, label=text, **style))
+            series.append(true_inertia_line(case, k, text, style))
     return series
 
 
@@ -375,20 +380,18 @@ def path_spec(
     having = [i for i, case in enumerate(cases) if "q_r" in case.signals]
     plane = [_columns(case, "q_r", slice(0, 2)) for case in cases]
     agree = partial(same_samples, name="q_r")
-    series = []
-    for case, text, style in _drawn_against(
-        plane, having, agree, REFERENCE_LABEL, names, of_run, looks
-    ):
-        q_r = case.signals["q_r"]
-        series.append(Series(Kind.PATH, q_r[:, 0], q_r[:, 1], label=text, **style))
-        start = {"colour": style["colour"], "marker": Marker.SQUARE, **START}
-        series.append(Series(Kind.MARKER, q_r[:1, 0], q_r[:1, 1], **start))
-    for case, text, look in zip(cases, texts, looks):
-        q = case.signals["q"]
-        series.append(Series(Kind.PATH, q[:, 0], q[:, 1], label=text, **look))
-        start = {"colour": look["colour"], "marker": Marker.CIRCLE, **START}
-        series.append(Series(Kind.MARKER, q[:1, 0], q[:1, 1], **start))
-    panel = Panel(tuple(series), axis_label("q", 1), x_label=axis_label("q", 0), equal_aspect=True)
+    references = [
+        (case.signals["q_r"], text, style)
+        for case, text, style in _drawn_against(
+            plane, having, agree, REFERENCE_LABEL, names, of_run, looks
+        )
+    ]
+    robots = [(case.signals["q"], text, look) for case, text, look in zip(cases, texts, looks)]
+    ok = [case.signals["q"] for case in cases if case.status == Status.OK]
+    x_range = y_range = None
+    if ok and len(ok) < len(cases):  # a case that diverged must not shrink the others
+        x_range, y_range = (fit_range(np.concatenate([q[:, k] for q in ok])) for k in (0, 1))
+    panel = xy_panel(references, robots, x_range, y_range)
     return FigureSpec(title, (panel,), shared_time=False)
 
 
