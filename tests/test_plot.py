@@ -416,3 +416,21 @@ def test_the_path_is_sized_to_the_cases_that_ended_ok(
     run = Run(endings_run)
     every = np.concatenate([run.case(i).signal("q").values for i in run.case_ids()])
     assert fit_range(every[:, 0]) != panel.x_range and panel.equal_aspect
+
+
+def test_more_than_four_cases_of_one_control_never_look_alike(
+    short_run: Path, heavy_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    """The four TNC cases of the paper and a heavier robot's: five looks, none repeated,
+    none as dark as the black reference."""
+    args = [str(short_run), "--run", str(heavy_run), "--case", "*-tnc", "--signal", "e_c",
+            "--component", "1", "--out", str(tmp_path / "e_c.png")]  # fmt: skip
+    spec, _ = drawn_spec(args, monkeypatch, capsys)
+    own = [s for s in spec.panels[0].series if s.kind == Kind.LINE and not s.on_top]
+    assert len(own) == 5
+    assert len({(s.colour, s.dash) for s in own}) == 5
+    assert len({s.colour for s in own}) == 5
+    base = max(int(LAW["tnc"].colour[i : i + 2], 16) for i in (1, 3, 5))
+    for series in own:  # at most 45 % black mixed in: the brightest channel shows it
+        brightest = max(int(series.colour[i : i + 2], 16) for i in (1, 3, 5))
+        assert brightest >= 0.55 * base - 1

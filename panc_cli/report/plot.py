@@ -63,14 +63,11 @@ TRUTH_LABEL = {"tau_p": friction_label()}  # the others: REFERENCE_LABEL
 # how many more each entry takes (its line, the gaps): the legend's columns are as many
 # as its longest label leaves room for, LEGEND_COLUMNS at most.
 LEGEND_CHARACTERS, LEGEND_ENTRY = 120, 10
-# The looks of the cases of one control, in turn: its colour in a shade (mixed with
-# black below 0, with white above) and a dash pattern.
-OVERLAY_LOOKS = (
-    (0.0, Dash.SOLID),
-    (-0.45, Dash.DASHED),
-    (0.45, Dash.DASHDOT),
-    (-0.7, Dash.DOTTED),
-)
+# The looks of the cases of one control, in turn: a dash pattern, and the control's
+# colour in a shade of its own (`_shade_of`), mixed with at most DARKEST of black (kept
+# well apart from the black of a reference) or LIGHTEST of white.
+OVERLAY_DASHES = (Dash.SOLID, Dash.DASHED, Dash.DASHDOT, Dash.DOTTED)
+DARKEST, LIGHTEST = 0.45, 0.6
 
 
 def default_path(
@@ -209,15 +206,29 @@ def shade(colour: str, amount: float) -> str:
     return "#" + "".join(f"{round(c):02X}" for c in mixed)
 
 
+def _shade_of(i: int, n: int) -> float:
+    """The shade of the i-th (from 0) of n cases of one control (`shade`'s amount): the
+    first in the control's own colour, the others darker and lighter in turn, spread
+    evenly up to DARKEST and LIGHTEST, so that no two of the n are alike."""
+    if i == 0:
+        return 0.0
+    if i % 2:
+        return -DARKEST * ((i + 1) // 2) / (n // 2)
+    return LIGHTEST * (i // 2) / ((n - 1) // 2)
+
+
 def _looks(cases: Sequence[CaseData]) -> list[dict[str, object]]:
     """Each case's colour and dash: its control's colour, the cases of one control each in
-    its own shade and dash pattern, in turn (OVERLAY_LOOKS)."""
+    a shade of its own (`_shade_of`) and the dash patterns in turn (OVERLAY_DASHES)."""
+    count = Counter(case.attrs["torque"] for case in cases)
     of_control: Counter[str] = Counter()
     looks = []
     for case in cases:
         torque = case.attrs["torque"]
-        amount, dash = OVERLAY_LOOKS[of_control[torque] % len(OVERLAY_LOOKS)]
+        i = of_control[torque]
         of_control[torque] += 1
+        amount = _shade_of(i, count[torque])
+        dash = OVERLAY_DASHES[i % len(OVERLAY_DASHES)]
         looks.append({"colour": shade(LAW[torque].colour, amount), "dash": dash})
     return looks
 
