@@ -79,6 +79,17 @@ def test_globs_match_cases_in_file_order(short_run: Path) -> None:
          "--component 4: .* are x, y, theta, or by number 1 to 3, or xy for the path"),
         (["--case", "disturbed-neural-tnc", "--signal", "e", "--component", "xy"],
          "--component xy: signal e has no such component"),
+        (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--component", "01"],
+         "--component 01: signal e_c has no such component; its components are v, omega"),
+        (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--component", "\u0661"],
+         "--component \u0661: signal e_c has no such component"),
+        (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--from", "nan"],
+         "--from nan: not a time; give a finite number of seconds \\(--from 0.5\\), or "
+         "leave --from out for the run's start"),
+        (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--to", "inf"],
+         "--to inf: not a time; .* leave --to out for the run's end"),
+        (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--from", "-inf"],
+         "--from -inf: not a time"),
         (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--from", "2", "--to", "1"],
          "--from 2 --to 1: the window is empty; --to must come after --from"),
         (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--from", "1", "--to", "1"],
@@ -244,7 +255,8 @@ def test_one_component_by_name_or_number(
     args = [str(short_run), "--case", "disturbed-neural-tnc", "--signal", "e_c",
             "--component", component]  # fmt: skip
     spec, printed = drawn_spec(args, monkeypatch, capsys)
-    assert printed == f"reports/{short_run.stem}-disturbed-neural-tnc-e_c-{component}.png"
+    # named by the component's name, however --component gave it
+    assert printed == f"reports/{short_run.stem}-disturbed-neural-tnc-e_c-omega.png"
     assert Path(printed).read_bytes().startswith(PNG_MAGIC)
     (panel,) = spec.panels
     assert panel.y_label == axis_label("e_c", 1) and panel.y_label.text == "e_c2 (rad/s)"

@@ -524,7 +524,13 @@ def plot_command(
     Example: panc plot --case disturbed-neural-tnc --signal tau --component 1
     --from 0.5 --run latest:heavy30
     """
-    from panc_cli.report.plot import SUFFIXES, default_path, plot_spec, render_signal
+    from panc_cli.report.plot import (
+        SUFFIXES,
+        component_name,
+        default_path,
+        plot_spec,
+        render_signal,
+    )
     from panc_cli.store import make_folder
 
     runs = [_read_run(run, results_dir)]
@@ -534,7 +540,8 @@ def plot_command(
             raise Refused(f"--run {other}: run {read.id} is drawn already")
         runs.append(read)
     ids = [chosen.id for chosen in runs]
-    path = out or default_path(ids[0], cases, signal, world, ids[1:], component)
+    shown = component_name(signal, component)
+    path = out or default_path(ids[0], cases, signal, world, ids[1:], shown)
     if path.suffix not in SUFFIXES:
         raise Refused(f"--out {path}: name a .png or a .svg file")
     _refuse_a_folder(path)

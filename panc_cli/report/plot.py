@@ -10,6 +10,8 @@ engine.
 from __future__ import annotations
 
 import io
+import math
+import re
 from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import replace
@@ -54,6 +56,7 @@ SUFFIXES = (".png", ".svg")
 PNG_DPI = 150  # a FIG_SIZE figure is then 1200 x 750 pixels
 # `--component xy` of q: the path in the plane (x, y), as the report's trajectory figure.
 XY = "xy"
+NUMBER = re.compile("[1-9][0-9]*")  # a component by number from 1, in ASCII digits
 # A signal is drawn with the one it is drawn against (`Signal.against`): the reference it
 # follows, q_r and v_ref (21), or the true value it estimates, τ_p (81) for P̂_s (65), as
 # the report's figures draw them; Ĥ (62) against the robot's m and I (82) (`true_inertia`).
@@ -114,15 +117,18 @@ def matching_cases(run: Run, globs: Sequence[str]) -> list[str]:
 
 def component_index(signal: str, component: str | None) -> int | str | None:
     """The component `--component` names: its index from 0 in the signal's components
-    (`BY_NAME`), given by name (`omega`) or by number from 1 (`2`), `XY` for the path of
-    q in the plane, None for every component. `QueryError` for any other, listing them.
+    (`BY_NAME`), given by name (`omega`) or by number from 1 (`2`, in ASCII digits, no
+    leading 0), `XY` for the path of q in the plane, None for every component.
+    `QueryError` for an unknown signal, and for any other component, listing them.
     """
+    if signal not in BY_NAME:
+        raise unknown("signal", signal, BY_NAME)
     if component is None:
         return None
     names = BY_NAME[signal].components
     if component in names:
         return names.index(component)
-    if component.isdigit() and 1 <= int(component) <= len(names):
+    if NUMBER.fullmatch(component) and int(component) <= len(names):
         return int(component) - 1
     if signal == "q" and component == XY:
         return XY
@@ -132,6 +138,13 @@ def component_index(signal: str, component: str | None) -> int | str | None:
         f"--component {component}: signal {signal} has no such component; its components "
         f"are {', '.join(names)}, or by number {numbers}{path}"
     )
+
+
+def component_name(signal: str, component: str | None) -> str | None:
+    """The name of the component `--component` names (`component_index`), as the
+    signal's components give it: `omega` for `2` of e_c; `xy`; None for every one."""
+    index = component_index(signal, component)
+    return index if index is None or index == XY else BY_NAME[signal].components[index]
 
 
 def _cases(
@@ -185,6 +198,13 @@ def _window(cases: Sequence[CaseData], start: float | None, stop: float | None) 
         for bound, value in (("from", start), ("to", stop))
         if value is not None
     )
+    for bound, value in (("from", start), ("to", stop)):
+        if value is not None and not math.isfinite(value):
+            raise QueryError(
+                f"--{bound} {value}: not a time; give a finite number of seconds "
+                f"(--{bound} 0.5), or leave --{bound} out for the run's "
+                f"{'start' if bound == 'from' else 'end'}"
+            )
     if start is not None and stop is not None and stop <= start:
         raise QueryError(f"{said}: the window is empty; --to must come after --from")
     if not any(len(within(case, start, stop).time) for case in cases):
@@ -436,8 +456,6 @@ def plot_spec(
     matches no case of a run, an unknown world, and an empty window or one outside the
     recorded time.
     """
-    if signal not in BY_NAME:
-        raise unknown("signal", signal, BY_NAME)
     index = component_index(signal, component)
     names = ["q", "q_r"] if index == XY else [signal]
     names += [BY_NAME[signal].against] if BY_NAME[signal].against and index != XY else []
