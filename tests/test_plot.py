@@ -446,3 +446,18 @@ def test_more_than_four_cases_of_one_control_never_look_alike(
     for series in own:  # at most 45 % black mixed in: the brightest channel shows it
         brightest = max(int(series.colour[i : i + 2], 16) for i in (1, 3, 5))
         assert brightest >= 0.55 * base - 1
+
+
+def test_each_window_has_its_own_default_file(
+    short_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    written = []
+    for window in (["--from", "0.5"], ["--from", "0.5", "--to", "2"], ["--to", "1e-1"]):
+        args = ["plot", str(short_run), "--case", "disturbed-neural-tnc", "--signal", "tau",
+                "--component", "1", *window]  # fmt: skip
+        assert run_main(args, monkeypatch) == 0
+        written.append(capsys.readouterr().out.strip())
+    stem = f"reports/{short_run.stem}-disturbed-neural-tnc-tau-1"
+    assert written == [f"{stem}-from0.5.png", f"{stem}-from0.5-to2.png", f"{stem}-to0.1.png"]
+    assert all(Path(path).read_bytes().startswith(PNG_MAGIC) for path in written)

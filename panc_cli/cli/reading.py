@@ -505,7 +505,9 @@ def plot_command(
         typer.Option(
             "--out",
             metavar="FILE",
-            help="FILE.png or FILE.svg (default: reports/<run_id>-<case>-<signal>.png).",
+            help="FILE.png or FILE.svg (default: reports/<run_id>-<case>-<signal>.png; "
+            "with --component, --from, --to: <signal>-<component>-from<T>-to<T>, "
+            "e.g. tau-1-from0.5).",
         ),
     ] = None,
     world: world_option(
@@ -513,7 +515,7 @@ def plot_command(
     ) = None,
     results_dir: ResultsDir = Path("results"),
 ) -> None:
-    """One signal of one or more cases against time, as a PNG or an SVG file.
+    """One signal of one or more cases, as a PNG or an SVG file: against time, or in the plane.
 
     Each case is drawn in its control's colour, as in the report; cases of
     the same control in different shades and line styles. A reference (q_r,
@@ -541,7 +543,7 @@ def plot_command(
         runs.append(read)
     ids = [chosen.id for chosen in runs]
     shown = component_name(signal, component)
-    path = out or default_path(ids[0], cases, signal, world, ids[1:], shown)
+    path = out or default_path(ids[0], cases, signal, world, ids[1:], shown, start, stop)
     if path.suffix not in SUFFIXES:
         raise Refused(f"--out {path}: name a .png or a .svg file")
     _refuse_a_folder(path)

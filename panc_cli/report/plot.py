@@ -80,17 +80,23 @@ def default_path(
     world: str | None = None,
     others: Sequence[str] = (),
     component: str | None = None,
+    start: float | None = None,
+    stop: float | None = None,
 ) -> Path:
     """`reports/<run_id>-<case>-<signal>.png`, `<run_id>-<world>-...` for a study's world.
 
     <case>: the --case globs joined by `+`, `*` written `all` and any other character
     but letters, digits, `_`, `.`, `-` as `_`; others: the ids of the runs overlaid,
-    each after a `+` (`<run_id>+<other>-...`); component: `-<component>` after the signal.
+    each after a `+` (`<run_id>+<other>-...`); component: `-<component>` after the signal
+    (its name, `component_name`); start, stop: the window, s, `-from<start>-to<stop>`
+    after that (either left out when open), so that two windows are two files.
     """
     names = "+".join(safe_id(glob.replace("*", "all")) for glob in cases)
     runs = "+".join([run_id, *others])
     of = f"{runs}-{safe_id(world)}" if world else runs
     shown = f"{signal}-{safe_id(component)}" if component else signal
+    for bound, value in (("from", start), ("to", stop)):
+        shown += f"-{bound}{safe_id(f'{value:g}')}" if value is not None else ""
     return Path("reports") / f"{of}-{names}-{shown}.png"
 
 
