@@ -14,7 +14,7 @@ from panc_cli.config import parse_experiment
 from panc_cli.laws import LAW
 from panc_cli.report import plot
 from panc_cli.report.plot import default_path, matching_cases
-from panc_cli.report.spec import FigureSpec, Kind, axis_label
+from panc_cli.report.spec import REFERENCE_COLOUR, Dash, FigureSpec, Kind, axis_label, fit_range
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -79,6 +79,17 @@ def test_globs_match_cases_in_file_order(short_run: Path) -> None:
          "--component 4: .* are x, y, theta, or by number 1 to 3, or xy for the path"),
         (["--case", "disturbed-neural-tnc", "--signal", "e", "--component", "xy"],
          "--component xy: signal e has no such component"),
+        (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--component", "01"],
+         "--component 01: signal e_c has no such component; its components are v, omega"),
+        (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--component", "\u0661"],
+         "--component \u0661: signal e_c has no such component"),
+        (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--from", "nan"],
+         "--from nan: not a time; give a finite number of seconds \\(--from 0.5\\), or "
+         "leave --from out for the run's start"),
+        (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--to", "inf"],
+         "--to inf: not a time; .* leave --to out for the run's end"),
+        (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--from", "-inf"],
+         "--from -inf: not a time"),
         (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--from", "2", "--to", "1"],
          "--from 2 --to 1: the window is empty; --to must come after --from"),
         (["--case", "disturbed-neural-tnc", "--signal", "e_c", "--from", "1", "--to", "1"],
@@ -244,7 +255,8 @@ def test_one_component_by_name_or_number(
     args = [str(short_run), "--case", "disturbed-neural-tnc", "--signal", "e_c",
             "--component", component]  # fmt: skip
     spec, printed = drawn_spec(args, monkeypatch, capsys)
-    assert printed == f"reports/{short_run.stem}-disturbed-neural-tnc-e_c-{component}.png"
+    # named by the component's name, however --component gave it
+    assert printed == f"reports/{short_run.stem}-disturbed-neural-tnc-e_c-omega.png"
     assert Path(printed).read_bytes().startswith(PNG_MAGIC)
     (panel,) = spec.panels
     assert panel.y_label == axis_label("e_c", 1) and panel.y_label.text == "e_c2 (rad/s)"
@@ -264,11 +276,19 @@ def test_two_runs_overlaid_are_named_in_the_legend_with_each_true_inertia(
             "--signal", "H_hat", "--out", str(out)]  # fmt: skip
     spec, _ = drawn_spec(args, monkeypatch, capsys)
     entries = [entry.label.text for entry in spec.legend_entries()]
-    assert entries == ["true value, short", "true value, heavy30", "short", "heavy30"]
-    mass, inertia = spec.panels[0].series[:2], spec.panels[1].series[:2]
+    assert entries == [
+        "true value, short",
+        "true value, heavy30",
+        "short",
+        "heavy30",
+        "true value",
+    ]
+    mass, inertia = spec.panels[0].series[:2], spec.panels[1].series[:1]
     assert all(series.kind == Kind.HLINE for series in (*mass, *inertia))
     assert [float(s.y) for s in mass] == [22.9644, 30.0]
-    assert [float(s.y) for s in inertia] == [0.4732, 0.4732]
+    # I, the same in both runs: drawn once, in the report's style
+    assert [float(s.y) for s in inertia] == [0.4732]
+    assert inertia[0].colour == REFERENCE_COLOUR and inertia[0].label.text == "true value"
     paper, heavy = spec.panels[0].series[2:]
     np.testing.assert_array_equal(
         heavy.y, Run(heavy_run).case("disturbed-neural-tnc").signal("H_hat").values[:, 0]
@@ -277,6 +297,9 @@ def test_two_runs_overlaid_are_named_in_the_legend_with_each_true_inertia(
     # one case of two runs: told apart by more than the dash, the shade of its colour
     assert paper.colour == LAW["tnc"].colour and heavy.colour != paper.colour
     assert paper.dash != heavy.dash
+    # each run's m in the shade of that run's line, dashed
+    assert [s.colour for s in mass] == [paper.colour, heavy.colour]
+    assert all(s.dash == Dash.DASHED for s in mass)
     svg = out.read_text()
     assert ">short<" in svg and ">heavy30<" in svg and ">true value, heavy30<" in svg
     assert "disturbed-neural-tnc of short and heavy30" in svg
@@ -331,3 +354,110 @@ def test_references_are_drawn_with_the_signals_that_follow_them(
     friction, own = spec.panels[0].series
     assert friction.label.text == "τ_p (81)"
     np.testing.assert_array_equal(friction.y, run.signal("tau_p").values[:, 0])
+
+
+def test_a_true_value_every_case_of_a_run_shares_is_labelled_by_the_run(
+    short_run: Path, heavy_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    """Three cases of the paper's robot and one heavier: m twice, once per run, each in
+    the shade of the run's first case; I once, black."""
+    args = [str(short_run), "--run", str(heavy_run), "--case", "disturbed-neural-*",
+            "--signal", "H_hat", "--out", str(tmp_path / "H_hat.png")]  # fmt: skip
+    spec, _ = drawn_spec(args, monkeypatch, capsys)
+    mass = [s for s in spec.panels[0].series if s.kind == Kind.HLINE]
+    lines = {s.label.text: s for s in spec.panels[0].series if s.kind == Kind.LINE}
+    assert [(s.label.text, float(s.y)) for s in mass] == [
+        ("true value, short", 22.9644),
+        ("true value, heavy30", 30.0),
+    ]
+    assert mass[0].colour == lines["short: disturbed-neural-ctc"].colour == LAW["ctc"].colour
+    assert mass[1].colour == lines["heavy30: disturbed-neural-tnc"].colour
+    (inertia,) = [s for s in spec.panels[1].series if s.kind == Kind.HLINE]
+    assert inertia.label.text == "true value" and inertia.colour == REFERENCE_COLOUR
+
+
+ENDINGS = """\
+name: endings
+simulation: {duration: 1.0}
+cases:
+  stops-singular:
+    scenario: nominal
+    knc: plain
+    torque: ctc
+    robot: {q0: [0.6, 0.0, 0.0]}
+  diverges:
+    scenario: nominal
+    knc: plain
+    torque: nnc
+    simulation: {divergence_bound: 0.5}
+  goes-on: {scenario: nominal, knc: plain, torque: tnc}
+"""
+
+
+@pytest.fixture(scope="module")
+def endings_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A case that stops singular near t = 0.32 s, one that diverges at once, one ok."""
+    return write_run(parse_experiment(ENDINGS, "endings.yaml"), tmp_path_factory.mktemp("end"))
+
+
+def test_cases_without_a_sample_in_the_window_are_left_out_and_named(
+    endings_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    stopped = Run(endings_run).case("stops-singular").signal("e")
+    assert stopped.time[-1] < 0.5 and Run(endings_run).case("diverges").signal("e").time[-1] < 0.5
+    args = ["plot", str(endings_run), "--case", "*", "--signal", "e", "--from", "0.5",
+            "--out", str(tmp_path / "e.svg")]  # fmt: skip
+    assert run_main(args, monkeypatch) == 0
+    err = capsys.readouterr().err
+    said = "--from 0.5: no sample of stops-singular, diverges in the window; left out"
+    assert said in " ".join(err.split()) and err.count("left out") == 1
+    svg = (tmp_path / "e.svg").read_text()
+    assert ">goes-on<" in svg and "stops-singular" not in svg and "diverges" not in svg
+
+
+def test_the_path_is_sized_to_the_cases_that_ended_ok(
+    endings_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    args = [str(endings_run), "--case", "*", "--signal", "q", "--component", "xy",
+            "--out", str(tmp_path / "xy.png")]  # fmt: skip
+    spec, _ = drawn_spec(args, monkeypatch, capsys)
+    (panel,) = spec.panels
+    q = Run(endings_run).case("goes-on").signal("q").values
+    assert panel.x_range == fit_range(q[:, 0]) and panel.y_range == fit_range(q[:, 1])
+    # the case that stopped singular went outside them (from x = 0.6 m)
+    run = Run(endings_run)
+    every = np.concatenate([run.case(i).signal("q").values for i in run.case_ids()])
+    assert fit_range(every[:, 0]) != panel.x_range and panel.equal_aspect
+
+
+def test_more_than_four_cases_of_one_control_never_look_alike(
+    short_run: Path, heavy_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    """The four TNC cases of the paper and a heavier robot's: five looks, none repeated,
+    none as dark as the black reference."""
+    args = [str(short_run), "--run", str(heavy_run), "--case", "*-tnc", "--signal", "e_c",
+            "--component", "1", "--out", str(tmp_path / "e_c.png")]  # fmt: skip
+    spec, _ = drawn_spec(args, monkeypatch, capsys)
+    own = [s for s in spec.panels[0].series if s.kind == Kind.LINE and not s.on_top]
+    assert len(own) == 5
+    assert len({(s.colour, s.dash) for s in own}) == 5
+    assert len({s.colour for s in own}) == 5
+    base = max(int(LAW["tnc"].colour[i : i + 2], 16) for i in (1, 3, 5))
+    for series in own:  # at most 45 % black mixed in: the brightest channel shows it
+        brightest = max(int(series.colour[i : i + 2], 16) for i in (1, 3, 5))
+        assert brightest >= 0.55 * base - 1
+
+
+def test_each_window_has_its_own_default_file(
+    short_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    written = []
+    for window in (["--from", "0.5"], ["--from", "0.5", "--to", "2"], ["--to", "1e-1"]):
+        args = ["plot", str(short_run), "--case", "disturbed-neural-tnc", "--signal", "tau",
+                "--component", "1", *window]  # fmt: skip
+        assert run_main(args, monkeypatch) == 0
+        written.append(capsys.readouterr().out.strip())
+    stem = f"reports/{short_run.stem}-disturbed-neural-tnc-tau-1"
+    assert written == [f"{stem}-from0.5.png", f"{stem}-from0.5-to2.png", f"{stem}-to0.1.png"]
+    assert all(Path(path).read_bytes().startswith(PNG_MAGIC) for path in written)

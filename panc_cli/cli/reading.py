@@ -506,7 +506,9 @@ def plot_command(
         typer.Option(
             "--out",
             metavar="FILE",
-            help="FILE.png or FILE.svg (default: reports/<run_id>-<case>-<signal>.png).",
+            help="FILE.png or FILE.svg (default: reports/<run_id>-<case>-<signal>.png; "
+            "with --component, --from, --to: <signal>-<component>-from<T>-to<T>, "
+            "e.g. tau-1-from0.5).",
         ),
     ] = None,
     world: world_option(
@@ -514,7 +516,7 @@ def plot_command(
     ) = None,
     results_dir: ResultsDir = Path("results"),
 ) -> None:
-    """One signal of one or more cases against time, as a PNG or an SVG file.
+    """One signal of one or more cases, as a PNG or an SVG file: against time, or in the plane.
 
     Each case is drawn in its control's colour, as in the report; cases of
     the same control in different shades and line styles. A reference (q_r,
@@ -525,7 +527,13 @@ def plot_command(
     Example: panc plot --case disturbed-neural-tnc --signal tau --component 1
     --from 0.5 --run latest:heavy30
     """
-    from panc_cli.report.plot import SUFFIXES, default_path, plot_spec, render_signal
+    from panc_cli.report.plot import (
+        SUFFIXES,
+        component_name,
+        default_path,
+        plot_spec,
+        render_signal,
+    )
     from panc_cli.store import make_folder
 
     runs = [_read_run(run, results_dir)]
@@ -535,11 +543,14 @@ def plot_command(
             raise Refused(f"--run {other}: run {read.id} is drawn already")
         runs.append(read)
     ids = [chosen.id for chosen in runs]
-    path = out or default_path(ids[0], cases, signal, world, ids[1:], component)
+    shown = component_name(signal, component)
+    path = out or default_path(ids[0], cases, signal, world, ids[1:], shown, start, stop)
     if path.suffix not in SUFFIXES:
         raise Refused(f"--out {path}: name a .png or a .svg file")
     _refuse_a_folder(path)
-    spec = plot_spec(runs, cases, signal, world, component, start, stop)
+    spec, left_out = plot_spec(runs, cases, signal, world, component, start, stop)
+    if left_out:
+        stderr.print(left_out, markup=False)
     data = render_signal(spec, path.suffix)  # before anything is written
     make_folder(path.parent)
     with atomic_output(path) as temporary:
