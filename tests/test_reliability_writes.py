@@ -369,13 +369,16 @@ ONE_CASE_BATCHES = textwrap.dedent(
     main()
     """
 )
+# Worlds of the study that the readers read while it runs, of 8 cases each, a batch a
+# case: enough batches for READS reads while the run writes, and the hold after them.
+MANY_SAMPLES = 15
 MANY_CASES = CRASH_YAML.replace("name: crash", "name: many") + textwrap.dedent(
-    """\
+    f"""\
     study:
-      samples: 20
+      samples: {MANY_SAMPLES}
       seed: 1
       vary:
-        robot.mass: {uniform: {low: 20.0, high: 26.0}}
+        robot.mass: {{uniform: {{low: 20.0, high: 26.0}}}}
     """
 )
 READS, API_READS = 12, 30  # `panc query cases` while the run writes, and between them
@@ -425,7 +428,8 @@ def test_readers_of_a_partial_being_written_see_finished_cases_never_damage(
             seen.append(len(listed.stdout.strip().splitlines()) - 1)
         # Holding the file open holds its writer: nothing of it changes meanwhile. Its
         # rename to `.h5` at the end does not wait for the reader, and keeps the bytes.
-        if writer.poll() is None:
+        held = writer.poll() is None
+        if held:
             with ResultsFile(partial) as run:
                 before = (digest_of_partial(partial), run.case_ids())
                 time.sleep(1.0)
@@ -433,12 +437,12 @@ def test_readers_of_a_partial_being_written_see_finished_cases_never_damage(
     finally:
         _, err = writer.communicate(timeout=600)
     assert writer.returncode == 0, err
-    print(f"cases seen by each read: {seen}")
+    print(f"cases seen by each read: {seen}; the writer held by a reader: {held}")
     assert seen == sorted(seen)  # finished cases stay
-    assert len([n for n in seen if 0 < n < 8 * 20]) >= 2  # read while the run wrote
+    assert len([n for n in seen if 0 < n < 8 * MANY_SAMPLES]) >= 2  # read while the run wrote
 
 
-FEW_CASES = MANY_CASES.replace("samples: 20", "samples: 2")
+FEW_CASES = MANY_CASES.replace(f"samples: {MANY_SAMPLES}", "samples: 2")
 
 
 @pytest.fixture(scope="module")
