@@ -21,9 +21,11 @@ from pydantic import (
     Field,
     Strict,
     Tag,
+    ValidationError,
     field_validator,
     model_validator,
 )
+from pydantic_core import InitErrorDetails
 
 from panc_cli.laws import LAWS
 from panc_cli.metrics import TAIL_WINDOW
@@ -58,6 +60,8 @@ MAX_CASES = 1_000_000  # runs of a study (points x samples x cases): ~3.5 GB exp
 MAX_STEPS = 1_000_000_000  # steps of a case, duration / dt: 8,000 x the paper's
 MAX_NEURONS = 10_000  # a network's neurons: 400 x the paper's; ~0.5 MB of state a robot
 MAX_ROWS = 10_000_000  # recorded rows of a case, held in memory while it runs
+# controllers.sample_time is a multiple of simulation.dt to this share of itself.
+SAMPLE_TOLERANCE = 1e-9
 # A recorded row: the time, then every component of every signal, 8 bytes each.
 ROW_BYTES = 8 * (1 + sum(len(signal.components) for signal in SIGNALS))
 
@@ -351,13 +355,19 @@ class Controllers(Strict_):
     ctc: CTC = CTC()
     nnc: NNC = NNC()
     tnc: TNC = TNC()
+    sample_time: Positive | None = Field(
+        None,
+        description="the controller's sample time Ts, s, a multiple of simulation.dt: it "
+        "runs at t = j Ts and holds tau between; none (null): dt, every step, the paper's",
+    )
 
 
 # Each torque law's parameters are the model of its field: controllers.<name>.
-if tuple(Controllers.model_fields) != ("knc", *(law.name for law in LAWS)):
+if tuple(Controllers.model_fields) != ("knc", *(law.name for law in LAWS), "sample_time"):
     raise RuntimeError(
         "config.Controllers needs knc, then one field per torque law of panc_cli.laws "
-        "named as the law, in its order, whose model holds the law's parameters"
+        "named as the law, in its order, whose model holds the law's parameters, then "
+        "sample_time"
     )
 
 
@@ -376,6 +386,41 @@ class Parameters(Strict_):
     disturbance: Disturbance = Disturbance()
     controllers: Controllers = Controllers()
     metrics: Metrics = Metrics()
+
+    @property
+    def sample_every(self) -> int:
+        """m = Ts / dt: the controller runs at every m-th step (1, every step, by default)."""
+        Ts = self.controllers.sample_time
+        return 1 if Ts is None else round(Ts / self.simulation.dt)
+
+    @model_validator(mode="after")
+    def _sample_time_fits(self) -> Parameters:
+        Ts, dt = self.controllers.sample_time, self.simulation.dt
+        if Ts is None:
+            return self
+        m = round(Ts / dt)
+        if m < 1 or abs(Ts - m * dt) > SAMPLE_TOLERANCE * Ts:
+            below, above = max(1, math.floor(Ts / dt)), max(1, math.floor(Ts / dt)) + 1
+            fix = f"use {below * dt:.12g} or {above * dt:.12g}"
+            if Ts < dt:
+                fix = f"use {dt:.12g} (every step) or a multiple of it"
+            raise ValidationError.from_exception_data(
+                "Parameters",
+                [
+                    InitErrorDetails(
+                        type="value_error",
+                        loc=("controllers", "sample_time"),
+                        input=Ts,
+                        ctx={
+                            "error": ValueError(
+                                f"sample_time {Ts:.12g} is not a multiple of dt = {dt:.12g}; "
+                                + fix
+                            )
+                        },
+                    )
+                ],
+            )
+        return self
 
 
 PARAMETER_SECTIONS = tuple(Parameters.model_fields)

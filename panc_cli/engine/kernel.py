@@ -101,8 +101,10 @@ P_C_V, P_C_H, P_C_P = P["c_v"], P["c_H"], P["c_P"]
 
 # A robot's discrete options: one int64 row.
 # `integrated`: theta_r is a state from theta_r(0), not (21)'s formula; `as_printed`: the
-# sign of (56) as printed (docs/model.md, readings); p_v, p_H, p_P: each network's centres
-# per axis (L on the diagonal, L = p^n on a grid); grid_v, grid_H, grid_P: 1 for a grid.
+# sign of (56) as printed (docs/model.md, readings); `sample_every`: the controller runs
+# at every this many steps, Ts = sample_every dt (1: every step, the paper's); p_v, p_H,
+# p_P: each network's centres per axis (L on the diagonal, L = p^n on a grid); grid_v,
+# grid_H, grid_P: 1 for a grid.
 OPTIONS = (
     "torque",
     "neural",
@@ -111,6 +113,7 @@ OPTIONS = (
     "sensed",
     "integrated",
     "as_printed",
+    "sample_every",
     "p_v",
     "p_H",
     "p_P",
@@ -119,12 +122,40 @@ OPTIONS = (
     "grid_P",
 )
 O_TORQUE, O_NEURAL, O_FLOOR, O_DISTURBED, O_SENSED, O_INTEGRATED, O_AS_PRINTED = range(7)
-O_P_V, O_P_H, O_P_P, O_GRID_V, O_GRID_H, O_GRID_P = range(7, len(OPTIONS))
+O_SAMPLE_EVERY = 7
+O_P_V, O_P_H, O_P_P, O_GRID_V, O_GRID_H, O_GRID_P = range(8, len(OPTIONS))
 
-# What the Euler step integrates, in this order (the divergence message names them so),
-# then what the backward differences and the singularity test remember of the step before.
+# What the Euler step integrates, in this order (the divergence message names them so).
 STATES = ("q", "v", "W_v", "W_n", "E", "W_H", "W_P", "theta_r")
-MEMORY_WIDTH = 7  # v_c (2), sigma (2), sigma* (2), k2 x~ + k3 (1)
+# Then what the controller computed at its last sample: held until the next (the torque
+# by zero-order hold, the rest as recorded), and read there by the backward differences
+# (v_c, sigma, sigma*) and the singularity test (D = k2 x~ + k3). In the state row, so
+# that a chunk of steps may start between two samples.
+HELD = (
+    ("v_c", 2),
+    ("sigma", 2),
+    ("sigma_star", 2),
+    ("D", 1),
+    ("q_r", 3),
+    ("e", 3),
+    ("z_tilde", 3),
+    ("v_ref", 2),
+    ("sigma_dot", 2),
+    ("sigma_star_dot", 2),
+    ("e_c", 2),
+    ("tau", 2),
+    ("tau_applied", 2),
+    ("H_hat", 2),
+    ("P_hat_v", 2),
+    ("s", 2),
+    ("P_hat_s", 2),
+)
+M = _columns(HELD)
+M_V_C, M_SIGMA, M_STAR, M_D, M_Q_R = M["v_c"], M["sigma"], M["sigma_star"], M["D"], M["q_r"]
+M_E, M_Z, M_V_REF, M_SIGMA_DOT = M["e"], M["z_tilde"], M["v_ref"], M["sigma_dot"]
+M_STAR_DOT, M_E_C, M_TAU, M_TAU_A = M["sigma_star_dot"], M["e_c"], M["tau"], M["tau_applied"]
+M_H_HAT, M_P_V, M_S, M_P_S = M["H_hat"], M["P_hat_v"], M["s"], M["P_hat_s"]
+HELD_WIDTH = M["_width"]
 
 # A recorded row: the time, then every signal of panc_cli.signals in its order. Written
 # out here, not built from SIGNALS, because numba caches the kernel against this file
@@ -184,7 +215,7 @@ def state_layout(
     o_W_P = o_W_H + 2 * L_H
     o_theta_r = o_W_P + 2 * L_P
     integrated = o_theta_r + 1
-    width = integrated + MEMORY_WIDTH
+    width = integrated + HELD_WIDTH
     return o_q, o_v, o_W_v, o_W_n, o_E, o_W_H, o_W_P, o_theta_r, integrated, width
 
 
@@ -554,7 +585,8 @@ def _robot(
 
     Long on purpose: it is one step in the paper's order, a law a line, every value a
     local that the compiler keeps in registers; split, its parts would trade a dozen
-    values each way.
+    values each way. The controller runs at the steps k = j sample_every (t = j Ts, every
+    step by default); between them its values, the torque among them, are the held ones.
 
     p, o: its parameter and option rows; X: its state row, advanced in place; out (rows,
     len(RECORDED)): its recording, a row written for each recorded step and for the last
@@ -566,7 +598,7 @@ def _robot(
     L_H = p_H * p_H * p_H if grid_H else p_H
     L_P = p_P * p_P if grid_P else p_P
     o_q, o_v, o_W_v, o_W_n, o_E, o_W_H, o_W_P, o_theta_r, integrated, _ = state_layout(L, L_H, L_P)
-    m = integrated  # the memory of the step before
+    held = X[integrated : integrated + HELD_WIDTH]  # the last sample's values
     W_v = X[o_W_v : o_W_v + 2 * L].reshape((2, L))
     W_H = X[o_W_H : o_W_H + 2 * L_H].reshape((2, L_H))
     W_P = X[o_W_P : o_W_P + 2 * L_P].reshape((2, L_P))
@@ -586,11 +618,13 @@ def _robot(
     k1_, k2, k3 = p[P_K1], p[P_K2], p[P_K3]
     H1, H2 = p[P_H], p[P_H + 1]
 
+    sample_every = o[O_SAMPLE_EVERY]
+    Ts = sample_every * dt  # the controller's sample time, s
+    # Read only at a sample, where they are set first.
+    v_r_dot1 = v_r_dot2 = W_n_dot1 = W_n_dot2 = 0.0
+
     for k in range(k0, k1):
         t = k * dt
-        x_r, y_r, theta_r, v_lr, omega_ar = reference(t, p[P_TRAJECTORY : P_TRAJECTORY + 10])
-        if integrated_theta_r:
-            theta_r = X[o_theta_r]
         d_v1 = d_v2 = d_v_dot1 = d_v_dot2 = 0.0
         if disturbed:
             d_v1, d_v_dot1 = kinematic_disturbance(
@@ -599,61 +633,85 @@ def _robot(
             d_v2, d_v_dot2 = kinematic_disturbance(
                 t, p[P_OFFSET + 1], p[P_AMPLITUDE + 1], p[P_FREQUENCY + 1], True
             )
-
         x, y, theta, v1, v2 = X[o_q], X[o_q + 1], X[o_q + 2], X[o_v], X[o_v + 1]
         cos_theta, sin_theta = math.cos(theta), math.sin(theta)
-        e_x, e_y, e_theta, cos_e, sin_e = posture_errors(x, y, theta, x_r, y_r, theta_r)
-        x_t, y_t, theta_t = robot_frame(e_x, e_y, e_theta, cos_theta, sin_theta)
-        sigma1, sigma2, D, star1, star2 = sliding_surfaces(x_t, y_t, theta_t, k1_, k2, k3)
-        D_previous = X[m + 6] if k > 0 else D
-        divisor = D
-        if singular(D, D_previous):
-            if not floor:
-                info[0], info[1], info[2] = k, D, D_previous
-                return SINGULAR, count
-            divisor = floored(D)
-
-        P_hat_v1 = P_hat_v2 = 0.0
-        if neural:
-            x_v[0], x_v[1] = star1, star2
-            gaussian_layer(x_v, a_v, h_v, p_v, grid_v, b_v, g_v, f, xi_v)
-            P_hat_v1, P_hat_v2 = outputs(W_v, xi_v)  # (52)
-        ff1, ff2 = feedforward(y_t, cos_e, sin_e, v_lr, omega_ar, k1_, k2, k3, divisor)
-        v_c1 = velocity_command(ff1, P_hat_v1, star1, p[P_KP])
-        v_c2 = velocity_command(ff2, P_hat_v2, star2, p[P_KP + 1])
-        # Backward differences over one step, zero at step 0.
-        v_c_dot1 = v_c_dot2 = sigma_dot1 = sigma_dot2 = star_dot1 = star_dot2 = 0.0
-        if k > 0:
-            v_c_dot1, v_c_dot2 = (v_c1 - X[m]) / dt, (v_c2 - X[m + 1]) / dt
-            sigma_dot1, sigma_dot2 = (sigma1 - X[m + 2]) / dt, (sigma2 - X[m + 3]) / dt
-            star_dot1, star_dot2 = (star1 - X[m + 4]) / dt, (star2 - X[m + 5]) / dt
         u1, u2 = v1 + d_v1, v2 + d_v2  # the velocity the robot moves with
         v_m1, v_m2 = v1, v2
         if sensed:
             v_m1, v_m2 = u1, u2
-        e_c1, e_c2 = v_c1 - v_m1, v_c2 - v_m2  # (60)
 
-        s1 = s2 = P_hat_s1 = P_hat_s2 = v_r_dot1 = v_r_dot2 = W_n_dot1 = W_n_dot2 = 0.0
-        if torque == CTC:
-            H_hat1, H_hat2 = p[P_H_BAR], p[P_H_BAR + 1]
-            tau1 = ctc(v_c_dot1, e_c1, H_hat1, p[P_KR])
-            tau2 = ctc(v_c_dot2, e_c2, H_hat2, p[P_KR + 1])
-        elif torque == NNC:
-            H_hat1, H_hat2 = X[o_W_n], X[o_W_n + 1]
-            tau1, W_n_dot1 = nnc(v_c_dot1, e_c1, H_hat1, p[P_KV], p[P_GAMMA_N])
-            tau2, W_n_dot2 = nnc(v_c_dot2, e_c2, H_hat2, p[P_KV + 1], p[P_GAMMA_N + 1])
-        else:
-            s1, v_r_dot1 = filtered_error(v_c_dot1, e_c1, X[o_E], p[P_LAMBDA])
-            s2, v_r_dot2 = filtered_error(v_c_dot2, e_c2, X[o_E + 1], p[P_LAMBDA + 1])
-            gaussian_layer(X[o_q : o_q + 3], a_H, h_H, p_H, grid_H, b_H, g_H, f, xi_H)
-            H_hat1, H_hat2 = outputs(W_H, xi_H)  # (62)
-            x_P[0], x_P[1] = s1, s2
-            gaussian_layer(x_P, a_P, h_P, p_P, grid_P, b_P, g_P, f, xi_P)
-            P_hat_s1, P_hat_s2 = outputs(W_P, xi_P)  # (65)
-            tau1 = tnc(H_hat1, v_r_dot1, s1, p[P_KS], P_hat_s1)
-            tau2 = tnc(H_hat2, v_r_dot2, s2, p[P_KS + 1], P_hat_s2)
-        tau_a1 = applied_torque(tau1, p[P_TAU_MAX])
-        tau_a2 = applied_torque(tau2, p[P_TAU_MAX + 1])
+        sampled = k % sample_every == 0  # the controller runs at t = j Ts
+        if sampled:
+            x_r, y_r, theta_r, v_lr, omega_ar = reference(t, p[P_TRAJECTORY : P_TRAJECTORY + 10])
+            if integrated_theta_r:
+                theta_r = X[o_theta_r]
+            e_x, e_y, e_theta, cos_e, sin_e = posture_errors(x, y, theta, x_r, y_r, theta_r)
+            x_t, y_t, theta_t = robot_frame(e_x, e_y, e_theta, cos_theta, sin_theta)
+            sigma1, sigma2, D, star1, star2 = sliding_surfaces(x_t, y_t, theta_t, k1_, k2, k3)
+            D_previous = held[M_D] if k > 0 else D  # the sample before's
+            divisor = D
+            if singular(D, D_previous):
+                if not floor:
+                    info[0], info[1], info[2] = k, D, D_previous
+                    return SINGULAR, count
+                divisor = floored(D)
+
+            P_hat_v1 = P_hat_v2 = 0.0
+            if neural:
+                x_v[0], x_v[1] = star1, star2
+                gaussian_layer(x_v, a_v, h_v, p_v, grid_v, b_v, g_v, f, xi_v)
+                P_hat_v1, P_hat_v2 = outputs(W_v, xi_v)  # (52)
+            ff1, ff2 = feedforward(y_t, cos_e, sin_e, v_lr, omega_ar, k1_, k2, k3, divisor)
+            v_c1 = velocity_command(ff1, P_hat_v1, star1, p[P_KP])
+            v_c2 = velocity_command(ff2, P_hat_v2, star2, p[P_KP + 1])
+            # Backward differences over one sample, zero at the first.
+            v_c_dot1 = v_c_dot2 = sigma_dot1 = sigma_dot2 = star_dot1 = star_dot2 = 0.0
+            if k > 0:
+                v_c_dot1 = (v_c1 - held[M_V_C]) / Ts
+                v_c_dot2 = (v_c2 - held[M_V_C + 1]) / Ts
+                sigma_dot1 = (sigma1 - held[M_SIGMA]) / Ts
+                sigma_dot2 = (sigma2 - held[M_SIGMA + 1]) / Ts
+                star_dot1, star_dot2 = (star1 - held[M_STAR]) / Ts, (star2 - held[M_STAR + 1]) / Ts
+            e_c1, e_c2 = v_c1 - v_m1, v_c2 - v_m2  # (60)
+
+            s1 = s2 = P_hat_s1 = P_hat_s2 = 0.0
+            if torque == CTC:
+                H_hat1, H_hat2 = p[P_H_BAR], p[P_H_BAR + 1]
+                tau1 = ctc(v_c_dot1, e_c1, H_hat1, p[P_KR])
+                tau2 = ctc(v_c_dot2, e_c2, H_hat2, p[P_KR + 1])
+            elif torque == NNC:
+                H_hat1, H_hat2 = X[o_W_n], X[o_W_n + 1]
+                tau1, W_n_dot1 = nnc(v_c_dot1, e_c1, H_hat1, p[P_KV], p[P_GAMMA_N])
+                tau2, W_n_dot2 = nnc(v_c_dot2, e_c2, H_hat2, p[P_KV + 1], p[P_GAMMA_N + 1])
+            else:
+                s1, v_r_dot1 = filtered_error(v_c_dot1, e_c1, X[o_E], p[P_LAMBDA])
+                s2, v_r_dot2 = filtered_error(v_c_dot2, e_c2, X[o_E + 1], p[P_LAMBDA + 1])
+                gaussian_layer(X[o_q : o_q + 3], a_H, h_H, p_H, grid_H, b_H, g_H, f, xi_H)
+                H_hat1, H_hat2 = outputs(W_H, xi_H)  # (62)
+                x_P[0], x_P[1] = s1, s2
+                gaussian_layer(x_P, a_P, h_P, p_P, grid_P, b_P, g_P, f, xi_P)
+                P_hat_s1, P_hat_s2 = outputs(W_P, xi_P)  # (65)
+                tau1 = tnc(H_hat1, v_r_dot1, s1, p[P_KS], P_hat_s1)
+                tau2 = tnc(H_hat2, v_r_dot2, s2, p[P_KS + 1], P_hat_s2)
+            tau_a1 = applied_torque(tau1, p[P_TAU_MAX])
+            tau_a2 = applied_torque(tau2, p[P_TAU_MAX + 1])
+        else:  # between samples: the last sample's values, its torque held (zero-order hold)
+            x_r, y_r, theta_r = held[M_Q_R], held[M_Q_R + 1], held[M_Q_R + 2]
+            e_x, e_y, e_theta = held[M_E], held[M_E + 1], held[M_E + 2]
+            x_t, y_t, theta_t = held[M_Z], held[M_Z + 1], held[M_Z + 2]
+            v_lr, omega_ar = held[M_V_REF], held[M_V_REF + 1]
+            sigma1, sigma2 = held[M_SIGMA], held[M_SIGMA + 1]
+            sigma_dot1, sigma_dot2 = held[M_SIGMA_DOT], held[M_SIGMA_DOT + 1]
+            star1, star2 = held[M_STAR], held[M_STAR + 1]
+            star_dot1, star_dot2 = held[M_STAR_DOT], held[M_STAR_DOT + 1]
+            v_c1, v_c2 = held[M_V_C], held[M_V_C + 1]
+            e_c1, e_c2 = held[M_E_C], held[M_E_C + 1]
+            tau1, tau2 = held[M_TAU], held[M_TAU + 1]
+            tau_a1, tau_a2 = held[M_TAU_A], held[M_TAU_A + 1]
+            H_hat1, H_hat2 = held[M_H_HAT], held[M_H_HAT + 1]
+            P_hat_v1, P_hat_v2 = held[M_P_V], held[M_P_V + 1]
+            s1, s2 = held[M_S], held[M_S + 1]
+            P_hat_s1, P_hat_s2 = held[M_P_S], held[M_P_S + 1]
         tau_p1 = tau_p2 = 0.0
         if disturbed:
             tau_p1, tau_p2 = friction(v_m1, p[P_F_S]), friction(v_m2, p[P_F_S + 1])
@@ -661,36 +719,52 @@ def _robot(
         recorded = k % record_every == 0 or k == n
         stopped, speed = False, 0.0  # stopped: diverged in the Euler step, step k kept
         if k < n:
-            # One explicit Euler step of every state, from step-k values only.
+            # One explicit Euler step of the plant over dt, and at a sample one of the
+            # controller's states over Ts, from step-k values only.
             X[o_q] = x + dt * (u1 * cos_theta)  # (1)
             X[o_q + 1] = y + dt * (u1 * sin_theta)  # (1)
             X[o_q + 2] = theta + dt * u2  # (1)
             X[o_v] = v1 + dt * acceleration(tau_a1, tau_p1, H1, d_v_dot1)  # (82), (84)
             X[o_v + 1] = v2 + dt * acceleration(tau_a2, tau_p2, H2, d_v_dot2)  # (82), (84)
-            if integrated_theta_r:
-                X[o_theta_r] = theta_r + dt * omega_ar
-            if neural:  # (56), for W-hat: dW_k/dt = +-Gamma xi(sigma*) sigma*_k
-                learn(W_v, 0, xi_v, sign_v * p[P_GAMMA_V] * star1, 0.0, dt)
-                learn(W_v, 1, xi_v, sign_v * p[P_GAMMA_V] * star2, 0.0, dt)
-            if torque == NNC:
-                X[o_W_n] = H_hat1 + dt * W_n_dot1  # (90)
-                X[o_W_n + 1] = H_hat2 + dt * W_n_dot2  # (90)
-            elif torque == TNC:
-                norm_s = math.hypot(s1, s2)
-                k_H, k_P = p[P_K_H], p[P_K_P]
-                gain, leak = tnc_learning(p[P_GAMMA_H], k_H, v_r_dot1, s1, norm_s)
-                learn(W_H, 0, xi_H, gain, leak, dt)  # (70)
-                gain, leak = tnc_learning(p[P_GAMMA_H + 1], k_H, v_r_dot2, s2, norm_s)
-                learn(W_H, 1, xi_H, gain, leak, dt)  # (70)
-                gain, leak = tnc_learning(p[P_GAMMA_P], k_P, 1.0, s1, norm_s)
-                learn(W_P, 0, xi_P, gain, leak, dt)  # (70)
-                gain, leak = tnc_learning(p[P_GAMMA_P + 1], k_P, 1.0, s2, norm_s)
-                learn(W_P, 1, xi_P, gain, leak, dt)  # (70)
-                X[o_E] += dt * e_c1  # (61)
-                X[o_E + 1] += dt * e_c2  # (61)
-            X[m], X[m + 1], X[m + 2], X[m + 3] = v_c1, v_c2, sigma1, sigma2
-            X[m + 4], X[m + 5], X[m + 6] = star1, star2, D
-
+            if sampled:
+                if integrated_theta_r:
+                    X[o_theta_r] = theta_r + Ts * omega_ar
+                if neural:  # (56), for W-hat: dW_k/dt = +-Gamma xi(sigma*) sigma*_k
+                    learn(W_v, 0, xi_v, sign_v * p[P_GAMMA_V] * star1, 0.0, Ts)
+                    learn(W_v, 1, xi_v, sign_v * p[P_GAMMA_V] * star2, 0.0, Ts)
+                if torque == NNC:
+                    X[o_W_n] = H_hat1 + Ts * W_n_dot1  # (90)
+                    X[o_W_n + 1] = H_hat2 + Ts * W_n_dot2  # (90)
+                elif torque == TNC:
+                    norm_s = math.hypot(s1, s2)
+                    k_H, k_P = p[P_K_H], p[P_K_P]
+                    gain, leak = tnc_learning(p[P_GAMMA_H], k_H, v_r_dot1, s1, norm_s)
+                    learn(W_H, 0, xi_H, gain, leak, Ts)  # (70)
+                    gain, leak = tnc_learning(p[P_GAMMA_H + 1], k_H, v_r_dot2, s2, norm_s)
+                    learn(W_H, 1, xi_H, gain, leak, Ts)  # (70)
+                    gain, leak = tnc_learning(p[P_GAMMA_P], k_P, 1.0, s1, norm_s)
+                    learn(W_P, 0, xi_P, gain, leak, Ts)  # (70)
+                    gain, leak = tnc_learning(p[P_GAMMA_P + 1], k_P, 1.0, s2, norm_s)
+                    learn(W_P, 1, xi_P, gain, leak, Ts)  # (70)
+                    X[o_E] += Ts * e_c1  # (61)
+                    X[o_E + 1] += Ts * e_c2  # (61)
+                held[M_V_C], held[M_V_C + 1], held[M_D] = v_c1, v_c2, D
+                held[M_SIGMA], held[M_SIGMA + 1] = sigma1, sigma2
+                held[M_STAR], held[M_STAR + 1] = star1, star2
+                if sample_every > 1:  # what the steps before the next sample record
+                    held[M_Q_R], held[M_Q_R + 1], held[M_Q_R + 2] = x_r, y_r, theta_r
+                    held[M_E], held[M_E + 1], held[M_E + 2] = e_x, e_y, e_theta
+                    held[M_Z], held[M_Z + 1], held[M_Z + 2] = x_t, y_t, theta_t
+                    held[M_V_REF], held[M_V_REF + 1] = v_lr, omega_ar
+                    held[M_SIGMA_DOT], held[M_SIGMA_DOT + 1] = sigma_dot1, sigma_dot2
+                    held[M_STAR_DOT], held[M_STAR_DOT + 1] = star_dot1, star_dot2
+                    held[M_E_C], held[M_E_C + 1] = e_c1, e_c2
+                    held[M_TAU], held[M_TAU + 1] = tau1, tau2
+                    held[M_TAU_A], held[M_TAU_A + 1] = tau_a1, tau_a2
+                    held[M_H_HAT], held[M_H_HAT + 1] = H_hat1, H_hat2
+                    held[M_P_V], held[M_P_V + 1] = P_hat_v1, P_hat_v2
+                    held[M_S], held[M_S + 1] = s1, s2
+                    held[M_P_S], held[M_P_S + 1] = P_hat_s1, P_hat_s2
             finite = True  # an and of comparisons, which the compiler may vectorise
             for i in range(integrated):
                 finite &= abs(X[i]) <= FLOAT_MAX

@@ -180,6 +180,7 @@ def _options(case: Case) -> list[int]:
         "sensed": p.disturbance.sensors_see_disturbance,
         "integrated": p.trajectory.theta_r == "integrated",
         "as_printed": p.controllers.knc.law == "as_printed",
+        "sample_every": p.sample_every,
         "p_v": c_v.p,
         "p_H": c_H.p,
         "p_P": c_P.p,
