@@ -146,12 +146,19 @@ def start(p) -> list[float]:
 
 
 def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
-    """Simulate one case by explicit Euler; `steps` Euler steps (default round(T / dt))."""
+    """Simulate one case by explicit Euler; `steps` Euler steps (default round(T / dt)).
+
+    The plant steps over dt; the controller runs at every m-th step and its states step
+    over Ts = m dt (controllers.sample_time); between its samples, its values (tau among
+    them) are those of the sample before."""
     p = case.parameters
     dt = p.simulation.dt
     n = round(p.simulation.duration / dt) if steps is None else steps
     record_every = p.simulation.record_every
     bound = p.simulation.divergence_bound
+    # Sampled control: the controller runs at every m-th step, t = j Ts, Ts = m dt
+    m = 1 if p.controllers.sample_time is None else round(p.controllers.sample_time / dt)
+    Ts = m * dt
 
     # Plant (82), (83)
     H_bar = [p.robot.mass, p.robot.inertia]  # diag(m, I) (83)
@@ -194,20 +201,13 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
     times: list[float] = []
     rows: dict[str, list[list[float]]] = {name: [] for name in names}
     status, message = "ok", ""
-    previous: dict[str, list[float]] | None = None  # step k-1's sigma, sigma_star, v_c
-    D_previous: float | None = None  # step k-1's k2 x_tilde + k3
+    previous: dict[str, list[float]] | None = None  # the sample before's sigma, sigma_star, v_c
+    D_previous: float | None = None  # the sample before's k2 x_tilde + k3
 
     for k in range(n + 1):
         t = k * dt
 
-        # Reference (21)
-        x_r, y_r, theta_r, v_lr, omega_ar = reference(p.trajectory, t)
-        if integrated:
-            theta_r = theta_r_state
-        q_r = [x_r, y_r, theta_r]
-        v_ref = [v_lr, omega_ar]
-
-        # Disturbances (80), (81); the friction needs v_m, below
+        # Disturbances (80), (81), and the velocity measured (sensor option), every step
         if disturbed:
             w_1, w_2 = d.d_v.frequency
             a_1, a_2 = d.d_v.amplitude
@@ -218,92 +218,105 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
             d_v_dot = [a_1 * w_1 * math.cos(w_1 * t), -a_2 * w_2 * math.sin(w_2 * t)]  # (80)
         else:
             d_v, d_v_dot = [0.0, 0.0], [0.0, 0.0]
-
-        # Errors
-        x, y, theta = q
-        e_theta = math.atan2(math.sin(theta_r - theta), math.cos(theta_r - theta))
-        e = [x_r - x, y_r - y, e_theta]
-        x_tilde = math.cos(theta) * e[0] + math.sin(theta) * e[1]  # (23)
-        y_tilde = -math.sin(theta) * e[0] + math.cos(theta) * e[1]  # (23)
-        theta_tilde = e[2]  # (23)
-        z_tilde = [x_tilde, y_tilde, theta_tilde]
-
-        # Sliding surfaces
-        sigma = [k1 * x_tilde, k2 * y_tilde + k3 * theta_tilde]  # (26)
-        A0sigma = [
-            k1 * v_lr * math.cos(theta_tilde),
-            k2 * v_lr * math.sin(theta_tilde) + k3 * omega_ar,
-        ]  # (36)
-        D = k2 * x_tilde + k3  # B0sigma = [[-k1, k1 y_tilde], [0, -D]] (37)
-
-        # Singularity of B0sigma (docs/model.md)
-        crossed = D_previous is not None and D_previous * D < 0
-        singular = abs(D) < SINGULAR_TOLERANCE or crossed
-        if singular and knc.on_singular == "stop":
-            why = "changed sign since the previous step" if crossed else f"= {D:.3g}"
-            status = "singular"
-            message = f"B0sigma is singular at t = {t:.6g} s (step {k}): k2*x_tilde + k3 {why}"
-            break
-        sign_D = 1.0 if D >= 0 else -1.0  # sign(0) = +1
-        # on_singular: floor divides by sign * max(|D|, 1e-3) in B0sigma^-1 only
-        D_divide = sign_D * max(abs(D), SINGULAR_FLOOR) if singular else D
-        D_previous = D
-        B0sigma_inv = [[-1 / k1, -y_tilde / D_divide], [0.0, -1 / D_divide]]  # (38)
-
-        # New sliding surfaces sigma* = B0sigma^T sigma
-        sigma_star = [-k1 * sigma[0], k1 * y_tilde * sigma[0] - D * sigma[1]]  # (46), (47)
-
-        # KNC
-        if neural:
-            xi_sigma_star = rbf(sigma_star, centres_sigma_star, b_sigma_star)  # (11)
-            P_hat_v = [dot(W_sigma_star[j], xi_sigma_star) for j in range(2)]  # (52)
-        else:
-            P_hat_v = [0.0, 0.0]
-        feedforward = [
-            -(B0sigma_inv[0][0] * A0sigma[0] + B0sigma_inv[0][1] * A0sigma[1]),  # (52)
-            -(B0sigma_inv[1][0] * A0sigma[0] + B0sigma_inv[1][1] * A0sigma[1]),  # (52)
-        ]
-        v_c = [feedforward[j] - P_hat_v[j] - Kp[j] * sigma_star[j] for j in range(2)]  # (52)
-
-        # Backward differences, zero at step 0
-        if previous is None:
-            v_c_dot, sigma_dot, sigma_star_dot = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
-        else:
-            v_c_dot = [(v_c[j] - previous["v_c"][j]) / dt for j in range(2)]
-            sigma_dot = [(sigma[j] - previous["sigma"][j]) / dt for j in range(2)]
-            sigma_star_dot = [(sigma_star[j] - previous["sigma_star"][j]) / dt for j in range(2)]
-        previous = {"v_c": v_c, "sigma": sigma, "sigma_star": sigma_star}
-
-        # Measured velocity (sensor option), friction on it, velocity error
         u = [v[j] + d_v[j] for j in range(2)]  # the velocity the robot moves with
         v_m = u if sensors_see_disturbance else v
         tau_p = [f_s[j] * sgn(v_m[j]) for j in range(2)]  # (81)
-        e_c = [v_c[j] - v_m[j] for j in range(2)]  # (60)
 
-        # Torque
-        if torque == "ctc":
-            H_model = list(ctc.H_bar)  # CTC's nominal model, not the plant's H_bar
-            tau = [H_model[j] * (v_c_dot[j] + ctc.Kr[j] * e_c[j]) for j in range(2)]  # (85), (86)
-            H_hat = H_model
-        elif torque == "nnc":
-            tau = [v_c_dot[j] * W_hat[j] + nnc.Kv[j] * e_c[j] for j in range(2)]  # (88), (89)
-            H_hat = list(W_hat)
-        else:
-            Lambda = tnc.Lambda
-            s = [e_c[j] + Lambda[j] * E[j] for j in range(2)]  # (61)
-            v_r_dot = [v_c_dot[j] + Lambda[j] * e_c[j] for j in range(2)]  # (61)
-            xi_H = rbf(q, centres_H, tnc.inertia_network.width)  # (11), input q (3-D)
-            H_hat = [dot(W_H[j], xi_H) for j in range(2)]  # (62): H_hat_jj
-            xi_P = rbf(s, centres_P, tnc.robust_network.width)  # (11), input s
-            P_hat_s = [dot(W_P[j], xi_P) for j in range(2)]  # (65)
-            tau = [
-                H_hat[j] * v_r_dot[j] + (tnc.Ks[j] + 1) * s[j] + P_hat_s[j] for j in range(2)
-            ]  # (62), (65)
+        # The controller, at its samples t = j Ts; between them its values are held
+        if k % m == 0:
+            # Reference (21)
+            x_r, y_r, theta_r, v_lr, omega_ar = reference(p.trajectory, t)
+            if integrated:
+                theta_r = theta_r_state
+            q_r = [x_r, y_r, theta_r]
+            v_ref = [v_lr, omega_ar]
 
-        # The torque the plant receives: tau clipped to [-tau_max, tau_max] (82)-(84)
-        tau_applied = list(tau)
-        if tau_max is not None:
-            tau_applied = [min(max(tau[j], -tau_max[j]), tau_max[j]) for j in range(2)]
+            # Errors
+            x, y, theta = q
+            e_theta = math.atan2(math.sin(theta_r - theta), math.cos(theta_r - theta))
+            e = [x_r - x, y_r - y, e_theta]
+            x_tilde = math.cos(theta) * e[0] + math.sin(theta) * e[1]  # (23)
+            y_tilde = -math.sin(theta) * e[0] + math.cos(theta) * e[1]  # (23)
+            theta_tilde = e[2]  # (23)
+            z_tilde = [x_tilde, y_tilde, theta_tilde]
+
+            # Sliding surfaces
+            sigma = [k1 * x_tilde, k2 * y_tilde + k3 * theta_tilde]  # (26)
+            A0sigma = [
+                k1 * v_lr * math.cos(theta_tilde),
+                k2 * v_lr * math.sin(theta_tilde) + k3 * omega_ar,
+            ]  # (36)
+            D = k2 * x_tilde + k3  # B0sigma = [[-k1, k1 y_tilde], [0, -D]] (37)
+
+            # Singularity of B0sigma (docs/model.md)
+            crossed = D_previous is not None and D_previous * D < 0
+            singular = abs(D) < SINGULAR_TOLERANCE or crossed
+            if singular and knc.on_singular == "stop":
+                why = "changed sign since the previous step" if crossed else f"= {D:.3g}"
+                status = "singular"
+                message = f"B0sigma is singular at t = {t:.6g} s (step {k}): k2*x_tilde + k3 {why}"
+                break
+            sign_D = 1.0 if D >= 0 else -1.0  # sign(0) = +1
+            # on_singular: floor divides by sign * max(|D|, 1e-3) in B0sigma^-1 only
+            D_divide = sign_D * max(abs(D), SINGULAR_FLOOR) if singular else D
+            D_previous = D
+            B0sigma_inv = [[-1 / k1, -y_tilde / D_divide], [0.0, -1 / D_divide]]  # (38)
+
+            # New sliding surfaces sigma* = B0sigma^T sigma
+            sigma_star = [-k1 * sigma[0], k1 * y_tilde * sigma[0] - D * sigma[1]]  # (46), (47)
+
+            # KNC
+            if neural:
+                xi_sigma_star = rbf(sigma_star, centres_sigma_star, b_sigma_star)  # (11)
+                P_hat_v = [dot(W_sigma_star[j], xi_sigma_star) for j in range(2)]  # (52)
+            else:
+                P_hat_v = [0.0, 0.0]
+            feedforward = [
+                -(B0sigma_inv[0][0] * A0sigma[0] + B0sigma_inv[0][1] * A0sigma[1]),  # (52)
+                -(B0sigma_inv[1][0] * A0sigma[0] + B0sigma_inv[1][1] * A0sigma[1]),  # (52)
+            ]
+            v_c = [feedforward[j] - P_hat_v[j] - Kp[j] * sigma_star[j] for j in range(2)]  # (52)
+
+            # Backward differences over Ts, zero at step 0
+            if previous is None:
+                v_c_dot, sigma_dot, sigma_star_dot = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
+            else:
+                v_c_dot = [(v_c[j] - previous["v_c"][j]) / Ts for j in range(2)]
+                sigma_dot = [(sigma[j] - previous["sigma"][j]) / Ts for j in range(2)]
+                sigma_star_dot = [
+                    (sigma_star[j] - previous["sigma_star"][j]) / Ts for j in range(2)
+                ]
+            previous = {"v_c": v_c, "sigma": sigma, "sigma_star": sigma_star}
+
+            # Velocity error
+            e_c = [v_c[j] - v_m[j] for j in range(2)]  # (60)
+
+            # Torque
+            if torque == "ctc":
+                H_model = list(ctc.H_bar)  # CTC's nominal model, not the plant's H_bar
+                tau = [
+                    H_model[j] * (v_c_dot[j] + ctc.Kr[j] * e_c[j]) for j in range(2)
+                ]  # (85), (86)
+                H_hat = H_model
+            elif torque == "nnc":
+                tau = [v_c_dot[j] * W_hat[j] + nnc.Kv[j] * e_c[j] for j in range(2)]  # (88), (89)
+                H_hat = list(W_hat)
+            else:
+                Lambda = tnc.Lambda
+                s = [e_c[j] + Lambda[j] * E[j] for j in range(2)]  # (61)
+                v_r_dot = [v_c_dot[j] + Lambda[j] * e_c[j] for j in range(2)]  # (61)
+                xi_H = rbf(q, centres_H, tnc.inertia_network.width)  # (11), input q (3-D)
+                H_hat = [dot(W_H[j], xi_H) for j in range(2)]  # (62): H_hat_jj
+                xi_P = rbf(s, centres_P, tnc.robust_network.width)  # (11), input s
+                P_hat_s = [dot(W_P[j], xi_P) for j in range(2)]  # (65)
+                tau = [
+                    H_hat[j] * v_r_dot[j] + (tnc.Ks[j] + 1) * s[j] + P_hat_s[j] for j in range(2)
+                ]  # (62), (65)
+
+            # The torque the plant receives: tau clipped to [-tau_max, tau_max] (82)-(84)
+            tau_applied = list(tau)
+            if tau_max is not None:
+                tau_applied = [min(max(tau[j], -tau_max[j]), tau_max[j]) for j in range(2)]
 
         # Record the signals of step k
         signals = {
@@ -343,39 +356,42 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
             (tau_applied[j] - tau_p[j]) / H_bar[j] - d_v_dot[j] for j in range(2)
         ]  # (82), (84)
         states: dict[str, list[float]] = {}
-        if neural:
-            for j in range(2):
-                dW = [
-                    sign_56 * knc.Gamma * xi * sigma_star[j] for xi in xi_sigma_star
-                ]  # (56), for W_sigma_star (docs/model.md)
-                W_sigma_star[j] = [w + dt * dw for w, dw in zip(W_sigma_star[j], dW, strict=True)]
-            states["W_sigma_star"] = W_sigma_star[0] + W_sigma_star[1]
-        if torque == "nnc":
-            W_hat_dot = [nnc.Gamma[j] * v_c_dot[j] * e_c[j] for j in range(2)]  # (90)
-            W_hat = [W_hat[j] + dt * W_hat_dot[j] for j in range(2)]
-            states["W_hat"] = W_hat
-        if torque == "tnc":
-            norm_s = math.hypot(s[0], s[1])
-            for j in range(2):
-                dW_H = [
-                    tnc.Gamma_H[j] * (xi * v_r_dot[j] * s[j] - tnc.k_H * norm_s * w)
-                    for xi, w in zip(xi_H, W_H[j], strict=True)
-                ]  # (70)
-                dW_P = [
-                    tnc.Gamma_P[j] * (xi * s[j] - tnc.k_P * norm_s * w)
-                    for xi, w in zip(xi_P, W_P[j], strict=True)
-                ]  # (70)
-                W_H[j] = [w + dt * dw for w, dw in zip(W_H[j], dW_H, strict=True)]
-                W_P[j] = [w + dt * dw for w, dw in zip(W_P[j], dW_P, strict=True)]
-            E = [E[j] + dt * e_c[j] for j in range(2)]  # (61)
-            states["W_H"] = W_H[0] + W_H[1]
-            states["W_P"] = W_P[0] + W_P[1]
-            states["E"] = E
+        if k % m == 0:  # the controller's states, over Ts
+            if neural:
+                for j in range(2):
+                    dW = [
+                        sign_56 * knc.Gamma * xi * sigma_star[j] for xi in xi_sigma_star
+                    ]  # (56), for W_sigma_star (docs/model.md)
+                    W_sigma_star[j] = [
+                        w + Ts * dw for w, dw in zip(W_sigma_star[j], dW, strict=True)
+                    ]
+                states["W_sigma_star"] = W_sigma_star[0] + W_sigma_star[1]
+            if torque == "nnc":
+                W_hat_dot = [nnc.Gamma[j] * v_c_dot[j] * e_c[j] for j in range(2)]  # (90)
+                W_hat = [W_hat[j] + Ts * W_hat_dot[j] for j in range(2)]
+                states["W_hat"] = W_hat
+            if torque == "tnc":
+                norm_s = math.hypot(s[0], s[1])
+                for j in range(2):
+                    dW_H = [
+                        tnc.Gamma_H[j] * (xi * v_r_dot[j] * s[j] - tnc.k_H * norm_s * w)
+                        for xi, w in zip(xi_H, W_H[j], strict=True)
+                    ]  # (70)
+                    dW_P = [
+                        tnc.Gamma_P[j] * (xi * s[j] - tnc.k_P * norm_s * w)
+                        for xi, w in zip(xi_P, W_P[j], strict=True)
+                    ]  # (70)
+                    W_H[j] = [w + Ts * dw for w, dw in zip(W_H[j], dW_H, strict=True)]
+                    W_P[j] = [w + Ts * dw for w, dw in zip(W_P[j], dW_P, strict=True)]
+                E = [E[j] + Ts * e_c[j] for j in range(2)]  # (61)
+                states["W_H"] = W_H[0] + W_H[1]
+                states["W_P"] = W_P[0] + W_P[1]
+                states["E"] = E
+            if integrated:
+                theta_r_state = theta_r + Ts * omega_ar  # d theta_r / dt = omega_ar
+                states["theta_r"] = [theta_r_state]
         q = [q[i] + dt * q_dot[i] for i in range(3)]  # (1)
         v = [v[j] + dt * v_dot[j] for j in range(2)]  # (82), (84)
-        if integrated:
-            theta_r_state = theta_r + dt * omega_ar  # d theta_r / dt = omega_ar
-            states["theta_r"] = [theta_r_state]
 
         # Divergence (docs/model.md): any state not finite, or |v_j| above the bound
         problem = diverged(q, v, states, bound)

@@ -234,6 +234,17 @@ cases:
     knc: plain
     torque: ctc
     robot: {torque_limit: [60.0, 0.2]}
+  sampled-tnc:
+    scenario: disturbed
+    knc: neural
+    torque: tnc
+    controllers: {sample_time: 0.005}
+  sampled-limited-nnc:
+    scenario: disturbed
+    knc: neural
+    torque: nnc
+    robot: {torque_limit: [150.0, 3.0]}
+    controllers: {sample_time: 0.005}
 """
 
 
@@ -260,7 +271,9 @@ def test_mixed_batch_with_options_equals_the_oracle() -> None:
     the run (TNC: 15 % and 7 % of the samples; CTC: 13 % and 17 %). A limit far below
     TNC's demand (40 N) winds its integral E up until tau is 20 times the limit: tau's
     rounding, 2e-13 of its scale, is then 4e-12 of tau_applied's, which is why the limits
-    here are nearer the demand.
+    here are nearer the demand. The two `sampled` cases run their controller every 5 ms
+    (every 5th step), the recording every 7th: most rows fall between two samples; the
+    limited one is at its limits on 6 % and 8 % of the samples.
     """
     cases = parse_experiment(MIXED, "mixed.yaml").cases
     assert [len(batch) for batch in plan_batches(cases)] == [len(cases)]
@@ -278,11 +291,13 @@ def test_mixed_batch_with_options_equals_the_oracle() -> None:
         "readings-nnc": "ok",
         "limited-tnc": "ok",
         "limited-ctc": "ok",
+        "sampled-tnc": "ok",
+        "sampled-limited-nnc": "ok",
     }
     floor = next(r for r in results if r.case.case_id == "singular-floor-ctc")
     term = floor.signals["z_tilde"][:, 0] + 0.25  # k2 x~ + k3, k2 = 1, k3 = 0.25
     assert term[0] < 0 < term[-1], "the floor case must pass through the singularity"
-    for limited in (r for r in results if r.case.case_id.startswith("limited-")):
+    for limited in (r for r in results if r.case.parameters.robot.torque_limit):
         tau_max = np.array(limited.case.parameters.robot.torque_limit)
         at_limit = np.abs(limited.signals["tau_applied"]) == tau_max
         assert at_limit.any(axis=0).all() and not at_limit.all(axis=0).any(), limited.case.case_id
