@@ -399,28 +399,33 @@ class Parameters(Strict_):
         if Ts is None:
             return self
         m = round(Ts / dt)
-        if m < 1 or abs(Ts - m * dt) > SAMPLE_TOLERANCE * Ts:
-            below, above = max(1, math.floor(Ts / dt)), max(1, math.floor(Ts / dt)) + 1
-            fix = f"use {below * dt:.12g} or {above * dt:.12g}"
-            if Ts < dt:
-                fix = f"use {dt:.12g} (every step) or a multiple of it"
-            raise ValidationError.from_exception_data(
-                "Parameters",
-                [
-                    InitErrorDetails(
-                        type="value_error",
-                        loc=("controllers", "sample_time"),
-                        input=Ts,
-                        ctx={
-                            "error": ValueError(
-                                f"sample_time {Ts:.12g} is not a multiple of dt = {dt:.12g}; "
-                                + fix
-                            )
-                        },
-                    )
-                ],
+        if Ts > self.simulation.duration:
+            problem = (
+                f"{Ts:.12g} s is longer than simulation.duration = "
+                f"{self.simulation.duration:.12g} s; make it at most the duration"
             )
-        return self
+        elif m >= 1 and abs(Ts - m * dt) <= SAMPLE_TOLERANCE * Ts:
+            return self
+        elif Ts < dt:
+            problem = (
+                f"{Ts:.12g} s is shorter than simulation.dt = {dt:.12g} s; use "
+                f"{dt:.12g} (every step) or a multiple of it"
+            )
+        else:
+            below = math.floor(Ts / dt)
+            problem = (
+                f"{Ts:.12g} s is not a multiple of simulation.dt = {dt:.12g} s; use "
+                f"{below * dt:.12g} or {(below + 1) * dt:.12g}"
+            )
+        # An error of its own location: a ValueError here would be reported at the
+        # parameters' top, not at the key.
+        error = InitErrorDetails(
+            type="value_error",
+            loc=("controllers", "sample_time"),
+            input=Ts,
+            ctx={"error": ValueError(problem)},
+        )
+        raise ValidationError.from_exception_data("Parameters", [error])
 
 
 PARAMETER_SECTIONS = tuple(Parameters.model_fields)

@@ -215,7 +215,8 @@ def _message(case: Case, status: Status, info: np.ndarray) -> str:
     k = int(info[0])
     if status == Status.SINGULAR:
         D, D_previous = info[1], info[2]
-        before = f" (was {D_previous:.3g} a step before)" if k else ""
+        sample = "sample" if case.parameters.sample_every > 1 else "step"  # D's before
+        before = f" (was {D_previous:.3g} a {sample} before)" if k else ""
         return status.message(t=k * dt, D=D, before=before)
     if status == Status.DIVERGED:
         speed, mask = info[1], int(info[3])
