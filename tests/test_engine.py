@@ -245,6 +245,12 @@ cases:
     torque: nnc
     robot: {torque_limit: [150.0, 3.0]}
     controllers: {sample_time: 0.005}
+  sampled-singular-stop-ctc:
+    scenario: nominal
+    knc: plain
+    torque: ctc
+    robot: {q0: [0.6, 0.0, 0.0]}
+    controllers: {sample_time: 0.01}
 """
 
 
@@ -273,7 +279,9 @@ def test_mixed_batch_with_options_equals_the_oracle() -> None:
     rounding, 2e-13 of its scale, is then 4e-12 of tau_applied's, which is why the limits
     here are nearer the demand. The two `sampled` cases run their controller every 5 ms
     (every 5th step), the recording every 7th: most rows fall between two samples; the
-    limited one is at its limits on 6 % and 8 % of the samples.
+    limited one is at its limits on 6 % and 8 % of the samples. Sampled every 10 ms, the
+    singular `stop` case meets the crossing at the sample of t = 0.32 s, against the one
+    of the sample before.
     """
     cases = parse_experiment(MIXED, "mixed.yaml").cases
     assert [len(batch) for batch in plan_batches(cases)] == [len(cases)]
@@ -293,10 +301,13 @@ def test_mixed_batch_with_options_equals_the_oracle() -> None:
         "limited-ctc": "ok",
         "sampled-tnc": "ok",
         "sampled-limited-nnc": "ok",
+        "sampled-singular-stop-ctc": "singular",
     }
     floor = next(r for r in results if r.case.case_id == "singular-floor-ctc")
     term = floor.signals["z_tilde"][:, 0] + 0.25  # k2 x~ + k3, k2 = 1, k3 = 0.25
     assert term[0] < 0 < term[-1], "the floor case must pass through the singularity"
+    sampled = next(r for r in results if r.case.case_id == "sampled-singular-stop-ctc")
+    assert sampled.steps_completed == 320 and "a sample before" in sampled.message
     for limited in (r for r in results if r.case.parameters.robot.torque_limit):
         tau_max = np.array(limited.case.parameters.robot.torque_limit)
         at_limit = np.abs(limited.signals["tau_applied"]) == tau_max
