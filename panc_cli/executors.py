@@ -353,10 +353,15 @@ class DaskExecutor:
     def _records(self, future: Any, batch: Sequence[Case]) -> list[Recorded]:
         """The records of a finished task; SchedulerLost if the client lost the scheduler
         (Dask then cancels every task), WorkerError if the task failed."""
+        from distributed.comm import CommClosedError
+
         try:
             return pickle.loads(future.result())
         except Exception as error:
-            if getattr(error, "reason", None) == "scheduler-connection-lost":
+            # A result is gathered through the scheduler: its connection closing then is a
+            # CommClosedError, the other futures' the cancellation's reason.
+            reason = getattr(error, "reason", None)
+            if reason == "scheduler-connection-lost" or isinstance(error, CommClosedError):
                 self.lost = True
                 raise SchedulerLost(
                     f"the Dask scheduler at {self.where} was lost (its connection closed) "

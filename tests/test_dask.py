@@ -573,3 +573,34 @@ def test_the_cluster_note_is_said_only_when_starting_took_longer_than_running() 
         said.append(out.getvalue())
     assert said[0] == "" and said[2] == ""
     assert said[1].startswith("note: starting the Dask cluster on this machine took 6.0 s")
+
+
+def test_a_connection_closed_while_a_result_is_gathered_is_the_scheduler_lost() -> None:
+    """The scheduler lost while a finished batch's result is gathered through it: the
+    future raises a CommClosedError (seen once under load, then told as a batch that
+    failed, exit 3), not the cancellation the others get. Both are the scheduler lost;
+    another error of a batch is the batch's."""
+    from distributed.comm import CommClosedError
+
+    from panc_cli.errors import WorkerError
+    from panc_cli.executors import SchedulerLost
+
+    class Failed:
+        def __init__(self, error: Exception) -> None:
+            self.error = error
+
+        def result(self) -> bytes:
+            raise self.error
+
+    cancelled = Exception("cancelled")
+    cancelled.reason = "scheduler-connection-lost"  # type: ignore[attr-defined]
+    batch = parse_experiment(short_text(0.1), "s.yaml").cases[:2]
+    for error in (CommClosedError("in <TCP (closed) ConnectionPool.gather>: closed"), cancelled):
+        executor = DaskExecutor()
+        with pytest.raises(SchedulerLost, match="was lost"):
+            executor._records(Failed(error), batch)
+        assert executor.lost
+    executor = DaskExecutor()
+    with pytest.raises(WorkerError, match="the batch of 2 cases from nominal-plain-ctc failed"):
+        executor._records(Failed(ValueError("bad")), batch)
+    assert not executor.lost

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from panc_cli.api import open_store
@@ -51,12 +51,15 @@ def test_the_rule(value: float, shown: str) -> None:
 
 # Below 1e300: a value near the largest float may round up past it.
 @given(st.floats(-1e300, 1e300, allow_nan=False).filter(lambda x: x != 0))
+@example(10000.0)  # places held by zeros before the point (found by a run)
+@example(12345.6)
 def test_a_shown_number_reads_back_to_4_significant_digits(value: float) -> None:
     shown = number(value)
     assert SHOWN.fullmatch(shown), shown
     assert math.isclose(float(shown), value, rel_tol=5e-4), (value, shown)
     digits = shown.lstrip("-").split("e")[0].replace(".", "").lstrip("0")
-    assert len(digits.rstrip("0") if "e" in shown or "." in shown else digits) <= 4, shown
+    # trailing zeros are dropped after a point, and only hold places before one (12340)
+    assert len(digits.rstrip("0")) <= 4, shown
     fixed = 1e-3 <= abs(float(f"{value:.3e}")) < 1e5
     assert ("e" not in shown) == fixed, shown
 
