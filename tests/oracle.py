@@ -146,11 +146,12 @@ def start(p) -> list[float]:
 
 
 def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
-    """Simulate one case by explicit Euler; `steps` Euler steps (default round(T / dt)).
+    """Simulate one case; `steps` steps (default round(T / dt)).
 
-    The plant steps over dt; the controller runs at every m-th step and its states step
-    over Ts = m dt (controllers.sample_time); between its samples, its values (tau among
-    them) are those of the sample before."""
+    The plant steps over dt, by explicit Euler or (simulation.integrator: rk4) the
+    classical Runge-Kutta with tau_applied held; the controller runs at every m-th step
+    and its states take an Euler step over Ts = m dt (controllers.sample_time); between
+    its samples, its values (tau among them) are those of the sample before."""
     p = case.parameters
     dt = p.simulation.dt
     n = round(p.simulation.duration / dt) if steps is None else steps
@@ -167,6 +168,35 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
     d = p.disturbance
     f_s = list(d.f_s) if disturbed else [0.0, 0.0]  # no friction in the nominal scenario
     sensors_see_disturbance = d.sensors_see_disturbance
+    rk4 = p.simulation.integrator == "rk4"
+
+    def plant_inputs(t: float, v: list[float]) -> tuple[list[float], ...]:
+        """d_v, d_v_dot (80), u = v + d_v, the measured v_m and tau_p (81) at t and v."""
+        if disturbed:
+            w_1, w_2 = d.d_v.frequency
+            a_1, a_2 = d.d_v.amplitude
+            d_v = [
+                d.d_v.offset[0] + a_1 * math.sin(w_1 * t),
+                d.d_v.offset[1] + a_2 * math.cos(w_2 * t),
+            ]  # (80)
+            d_v_dot = [a_1 * w_1 * math.cos(w_1 * t), -a_2 * w_2 * math.sin(w_2 * t)]  # (80)
+        else:
+            d_v, d_v_dot = [0.0, 0.0], [0.0, 0.0]
+        u = [v[j] + d_v[j] for j in range(2)]  # the velocity the robot moves with
+        v_m = u if sensors_see_disturbance else v
+        tau_p = [f_s[j] * sgn(v_m[j]) for j in range(2)]  # (81)
+        return d_v, d_v_dot, u, v_m, tau_p
+
+    def plant_rates(
+        t: float, q: list[float], v: list[float], tau_applied: list[float]
+    ) -> tuple[list[float], list[float]]:
+        """dq/dt (1) and dv/dt (82), (84) at t, q, v, the applied torque given."""
+        _, d_v_dot, u, _, tau_p = plant_inputs(t, v)
+        q_dot = [math.cos(q[2]) * u[0], math.sin(q[2]) * u[0], u[1]]  # (1)
+        v_dot = [
+            (tau_applied[j] - tau_p[j]) / H_bar[j] - d_v_dot[j] for j in range(2)
+        ]  # (82), (84)
+        return q_dot, v_dot
 
     # KNC (26), (52), (56)
     knc = p.controllers.knc
@@ -208,19 +238,7 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
         t = k * dt
 
         # Disturbances (80), (81), and the velocity measured (sensor option), every step
-        if disturbed:
-            w_1, w_2 = d.d_v.frequency
-            a_1, a_2 = d.d_v.amplitude
-            d_v = [
-                d.d_v.offset[0] + a_1 * math.sin(w_1 * t),
-                d.d_v.offset[1] + a_2 * math.cos(w_2 * t),
-            ]  # (80)
-            d_v_dot = [a_1 * w_1 * math.cos(w_1 * t), -a_2 * w_2 * math.sin(w_2 * t)]  # (80)
-        else:
-            d_v, d_v_dot = [0.0, 0.0], [0.0, 0.0]
-        u = [v[j] + d_v[j] for j in range(2)]  # the velocity the robot moves with
-        v_m = u if sensors_see_disturbance else v
-        tau_p = [f_s[j] * sgn(v_m[j]) for j in range(2)]  # (81)
+        d_v, _, _, v_m, tau_p = plant_inputs(t, v)
 
         # The controller, at its samples t = j Ts; between them its values are held
         if k % m == 0:
@@ -350,11 +368,30 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
         if k == n:
             break
 
-        # One explicit Euler step, from step-k values only
-        q_dot = [math.cos(q[2]) * u[0], math.sin(q[2]) * u[0], u[1]]  # (1)
-        v_dot = [
-            (tau_applied[j] - tau_p[j]) / H_bar[j] - d_v_dot[j] for j in range(2)
-        ]  # (82), (84)
+        # One step of the plant: the rates at step k, and RK4's three further stages
+        q_dot, v_dot = plant_rates(t, q, v, tau_applied)
+        if rk4:
+            q_2, v_2 = plant_rates(
+                t + dt / 2,
+                [q[i] + dt / 2 * q_dot[i] for i in range(3)],
+                [v[j] + dt / 2 * v_dot[j] for j in range(2)],
+                tau_applied,
+            )
+            q_3, v_3 = plant_rates(
+                t + dt / 2,
+                [q[i] + dt / 2 * q_2[i] for i in range(3)],
+                [v[j] + dt / 2 * v_2[j] for j in range(2)],
+                tau_applied,
+            )
+            q_4, v_4 = plant_rates(
+                t + dt,
+                [q[i] + dt * q_3[i] for i in range(3)],
+                [v[j] + dt * v_3[j] for j in range(2)],
+                tau_applied,
+            )
+            # q_n+1 = q_n + dt (k1 + 2 k2 + 2 k3 + k4) / 6: the slope to take over dt
+            q_dot = [(q_dot[i] + 2 * q_2[i] + 2 * q_3[i] + q_4[i]) / 6 for i in range(3)]
+            v_dot = [(v_dot[j] + 2 * v_2[j] + 2 * v_3[j] + v_4[j]) / 6 for j in range(2)]
         states: dict[str, list[float]] = {}
         if k % m == 0:  # the controller's states, over Ts
             if neural:
@@ -390,8 +427,8 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
             if integrated:
                 theta_r_state = theta_r + Ts * omega_ar  # d theta_r / dt = omega_ar
                 states["theta_r"] = [theta_r_state]
-        q = [q[i] + dt * q_dot[i] for i in range(3)]  # (1)
-        v = [v[j] + dt * v_dot[j] for j in range(2)]  # (82), (84)
+        q = [q[i] + dt * q_dot[i] for i in range(3)]  # (1), by Euler or RK4
+        v = [v[j] + dt * v_dot[j] for j in range(2)]  # (82), (84), by Euler or RK4
 
         # Divergence (docs/model.md): any state not finite, or |v_j| above the bound
         problem = diverged(q, v, states, bound)

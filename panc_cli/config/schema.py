@@ -86,7 +86,10 @@ class Simulation(Strict_):
     dt: Positive = Field(0.001, description="Euler step, s")
     duration: Positive = Field(40 * math.pi, description="simulated time T, s")
     record_every: Count = Field(10, description="record the signals every N steps")
-    integrator: Literal["euler"] = Field("euler", description="explicit Euler (paper)")
+    integrator: Literal["euler", "rk4"] = Field(
+        "euler",
+        description="the plant's integrator over dt: explicit Euler (paper) or classical RK4",
+    )
     divergence_bound: Positive = Field(1e3, description="a case diverges when |v_k| exceeds this")
 
     @property

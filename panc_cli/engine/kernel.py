@@ -102,9 +102,10 @@ P_C_V, P_C_H, P_C_P = P["c_v"], P["c_H"], P["c_P"]
 # A robot's discrete options: one int64 row.
 # `integrated`: theta_r is a state from theta_r(0), not (21)'s formula; `as_printed`: the
 # sign of (56) as printed (docs/model.md, readings); `sample_every`: the controller runs
-# at every this many steps, Ts = sample_every dt (1: every step, the paper's); p_v, p_H,
-# p_P: each network's centres per axis (L on the diagonal, L = p^n on a grid); grid_v,
-# grid_H, grid_P: 1 for a grid.
+# at every this many steps, Ts = sample_every dt (1: every step, the paper's); `rk4`: the
+# plant by the classical Runge-Kutta (0: explicit Euler, the paper's); p_v, p_H, p_P: each
+# network's centres per axis (L on the diagonal, L = p^n on a grid); grid_v, grid_H,
+# grid_P: 1 for a grid.
 OPTIONS = (
     "torque",
     "neural",
@@ -114,6 +115,7 @@ OPTIONS = (
     "integrated",
     "as_printed",
     "sample_every",
+    "rk4",
     "p_v",
     "p_H",
     "p_P",
@@ -122,8 +124,8 @@ OPTIONS = (
     "grid_P",
 )
 O_TORQUE, O_NEURAL, O_FLOOR, O_DISTURBED, O_SENSED, O_INTEGRATED, O_AS_PRINTED = range(7)
-O_SAMPLE_EVERY = 7
-O_P_V, O_P_H, O_P_P, O_GRID_V, O_GRID_H, O_GRID_P = range(8, len(OPTIONS))
+O_SAMPLE_EVERY, O_RK4 = 7, 8
+O_P_V, O_P_H, O_P_P, O_GRID_V, O_GRID_H, O_GRID_P = range(9, len(OPTIONS))
 
 # What the Euler step integrates, in this order (the divergence message names them so).
 STATES = ("q", "v", "W_v", "W_n", "E", "W_H", "W_P", "theta_r")
@@ -290,6 +292,144 @@ def applied_torque(tau: float, tau_max: float) -> float:
 def acceleration(tau: float, tau_p: float, H: float, d_v_dot: float) -> float:
     """dv/dt of one channel from H v_dot = tau - H d_v_dot - tau_p (82), (84); C = 0 (83)."""
     return (tau - tau_p) / H - d_v_dot
+
+
+@law
+def plant_inputs(
+    t: float, v1: float, v2: float, p: np.ndarray, disturbed: bool, sensed: bool
+) -> tuple[float, float, float, float, float, float, float, float, float, float]:
+    """What the plant's right-hand side reads at time t and velocity v = [v_l, omega_a]:
+    (d_v1, d_v2, d_v_dot1, d_v_dot2, u1, u2, v_m1, v_m2, tau_p1, tau_p2).
+
+    d_v and its derivative (80) when `disturbed` (else zero), u = v + d_v the velocity the
+    robot moves with, v_m the measured velocity (u when the sensors see d_v, else v) and
+    the friction (81) on v_m when `disturbed`. p: the robot's parameter row.
+    """
+    d_v1 = d_v2 = d_v_dot1 = d_v_dot2 = tau_p1 = tau_p2 = 0.0
+    if disturbed:
+        d_v1, d_v_dot1 = kinematic_disturbance(
+            t, p[P_OFFSET], p[P_AMPLITUDE], p[P_FREQUENCY], False
+        )
+        d_v2, d_v_dot2 = kinematic_disturbance(
+            t, p[P_OFFSET + 1], p[P_AMPLITUDE + 1], p[P_FREQUENCY + 1], True
+        )
+    u1, u2 = v1 + d_v1, v2 + d_v2
+    v_m1, v_m2 = v1, v2
+    if sensed:
+        v_m1, v_m2 = u1, u2
+    if disturbed:
+        tau_p1, tau_p2 = friction(v_m1, p[P_F_S]), friction(v_m2, p[P_F_S + 1])
+    return d_v1, d_v2, d_v_dot1, d_v_dot2, u1, u2, v_m1, v_m2, tau_p1, tau_p2
+
+
+@law
+def plant_rates(
+    cos_theta: float,
+    sin_theta: float,
+    u1: float,
+    u2: float,
+    tau_a1: float,
+    tau_a2: float,
+    tau_p1: float,
+    tau_p2: float,
+    H1: float,
+    H2: float,
+    d_v_dot1: float,
+    d_v_dot2: float,
+) -> tuple[float, float, float, float, float]:
+    """The plant's right-hand side, (dx/dt, dy/dt, dtheta/dt) by (1) with u = v + d_v and
+    (dv_l/dt, domega_a/dt) by (82)-(84) with the applied torque tau_a; m/s, rad/s, m/s^2,
+    rad/s^2. cos_theta, sin_theta: of the robot's theta."""
+    return (
+        u1 * cos_theta,  # (1)
+        u1 * sin_theta,  # (1)
+        u2,  # (1)
+        acceleration(tau_a1, tau_p1, H1, d_v_dot1),  # (82), (84)
+        acceleration(tau_a2, tau_p2, H2, d_v_dot2),  # (82), (84)
+    )
+
+
+@law
+def stage_rates(
+    t: float,
+    theta: float,
+    v1: float,
+    v2: float,
+    tau_a1: float,
+    tau_a2: float,
+    p: np.ndarray,
+    disturbed: bool,
+    sensed: bool,
+) -> tuple[float, float, float, float, float]:
+    """`plant_rates` at time t and state (theta, v): d_v, its derivative and the friction
+    evaluated there (`plant_inputs`), tau_a held."""
+    _, _, d_v_dot1, d_v_dot2, u1, u2, _, _, tau_p1, tau_p2 = plant_inputs(
+        t, v1, v2, p, disturbed, sensed
+    )
+    return plant_rates(
+        math.cos(theta),
+        math.sin(theta),
+        u1,
+        u2,
+        tau_a1,
+        tau_a2,
+        tau_p1,
+        tau_p2,
+        p[P_H],
+        p[P_H + 1],
+        d_v_dot1,
+        d_v_dot2,
+    )
+
+
+@law
+def shifted(
+    x0: tuple[float, float, float, float, float],
+    h: float,
+    rates: tuple[float, float, float, float, float],
+) -> tuple[float, float, float, float, float]:
+    """The plant's state (x, y, theta, v_l, omega_a) x0 moved by h along `rates`."""
+    return (
+        x0[0] + h * rates[0],
+        x0[1] + h * rates[1],
+        x0[2] + h * rates[2],
+        x0[3] + h * rates[3],
+        x0[4] + h * rates[4],
+    )
+
+
+@law
+def rk4_plant(
+    t: float,
+    dt: float,
+    X: np.ndarray,
+    o_q: int,
+    o_v: int,
+    rates: tuple[float, float, float, float, float],
+    tau_a1: float,
+    tau_a2: float,
+    p: np.ndarray,
+    disturbed: bool,
+    sensed: bool,
+) -> None:
+    """One classical four-stage Runge-Kutta step of the plant, q by (1) and v by (82)-(84),
+    over dt from time t, tau_a held; X's q (3) at o_q and v (2) at o_v are advanced in
+    place. rates: `plant_rates` at (t, X), the first stage's, which the Euler step uses."""
+    x0 = (X[o_q], X[o_q + 1], X[o_q + 2], X[o_v], X[o_v + 1])
+    half = 0.5 * dt
+    k_1 = rates
+    _, _, theta, v1, v2 = shifted(x0, half, k_1)
+    k_2 = stage_rates(t + half, theta, v1, v2, tau_a1, tau_a2, p, disturbed, sensed)
+    _, _, theta, v1, v2 = shifted(x0, half, k_2)
+    k_3 = stage_rates(t + half, theta, v1, v2, tau_a1, tau_a2, p, disturbed, sensed)
+    _, _, theta, v1, v2 = shifted(x0, dt, k_3)
+    k_4 = stage_rates(t + dt, theta, v1, v2, tau_a1, tau_a2, p, disturbed, sensed)
+    sixth = dt / 6.0
+    X[o_q] = x0[0] + sixth * (k_1[0] + 2.0 * k_2[0] + 2.0 * k_3[0] + k_4[0])
+    X[o_q + 1] = x0[1] + sixth * (k_1[1] + 2.0 * k_2[1] + 2.0 * k_3[1] + k_4[1])
+    X[o_q + 2] = x0[2] + sixth * (k_1[2] + 2.0 * k_2[2] + 2.0 * k_3[2] + k_4[2])
+    X[o_v] = x0[3] + sixth * (k_1[3] + 2.0 * k_2[3] + 2.0 * k_3[3] + k_4[3])
+    X[o_v + 1] = x0[4] + sixth * (k_1[4] + 2.0 * k_2[4] + 2.0 * k_3[4] + k_4[4])
 
 
 # ---------------------------------------------------------------- KNC (23)-(56)
@@ -612,7 +752,7 @@ def _robot(
     g_P = walk_ratio(1 if grid_P else 2, h_P, b_P)
     x_v, x_P = np.empty(2), np.empty(2)
     torque, neural, floor = o[O_TORQUE], o[O_NEURAL] != 0, o[O_FLOOR] != 0
-    disturbed, sensed = o[O_DISTURBED] != 0, o[O_SENSED] != 0
+    disturbed, sensed, rk4 = o[O_DISTURBED] != 0, o[O_SENSED] != 0, o[O_RK4] != 0
     integrated_theta_r = o[O_INTEGRATED] != 0
     sign_v = -1.0 if o[O_AS_PRINTED] != 0 else 1.0  # of (56)
     k1_, k2, k3 = p[P_K1], p[P_K2], p[P_K3]
@@ -625,20 +765,11 @@ def _robot(
 
     for k in range(k0, k1):
         t = k * dt
-        d_v1 = d_v2 = d_v_dot1 = d_v_dot2 = 0.0
-        if disturbed:
-            d_v1, d_v_dot1 = kinematic_disturbance(
-                t, p[P_OFFSET], p[P_AMPLITUDE], p[P_FREQUENCY], False
-            )
-            d_v2, d_v_dot2 = kinematic_disturbance(
-                t, p[P_OFFSET + 1], p[P_AMPLITUDE + 1], p[P_FREQUENCY + 1], True
-            )
         x, y, theta, v1, v2 = X[o_q], X[o_q + 1], X[o_q + 2], X[o_v], X[o_v + 1]
         cos_theta, sin_theta = math.cos(theta), math.sin(theta)
-        u1, u2 = v1 + d_v1, v2 + d_v2  # the velocity the robot moves with
-        v_m1, v_m2 = v1, v2
-        if sensed:
-            v_m1, v_m2 = u1, u2
+        # d_v (80), the velocity u the robot moves with, the measured v_m, friction (81)
+        inputs = plant_inputs(t, v1, v2, p, disturbed, sensed)
+        d_v1, d_v2, d_v_dot1, d_v_dot2, u1, u2, v_m1, v_m2, tau_p1, tau_p2 = inputs
 
         sampled = k % sample_every == 0  # the controller runs at t = j Ts
         if sampled:
@@ -712,20 +843,34 @@ def _robot(
             P_hat_v1, P_hat_v2 = held[M_P_V], held[M_P_V + 1]
             s1, s2 = held[M_S], held[M_S + 1]
             P_hat_s1, P_hat_s2 = held[M_P_S], held[M_P_S + 1]
-        tau_p1 = tau_p2 = 0.0
-        if disturbed:
-            tau_p1, tau_p2 = friction(v_m1, p[P_F_S]), friction(v_m2, p[P_F_S + 1])
 
         recorded = k % record_every == 0 or k == n
         stopped, speed = False, 0.0  # stopped: diverged in the Euler step, step k kept
         if k < n:
-            # One explicit Euler step of the plant over dt, and at a sample one of the
-            # controller's states over Ts, from step-k values only.
-            X[o_q] = x + dt * (u1 * cos_theta)  # (1)
-            X[o_q + 1] = y + dt * (u1 * sin_theta)  # (1)
-            X[o_q + 2] = theta + dt * u2  # (1)
-            X[o_v] = v1 + dt * acceleration(tau_a1, tau_p1, H1, d_v_dot1)  # (82), (84)
-            X[o_v + 1] = v2 + dt * acceleration(tau_a2, tau_p2, H2, d_v_dot2)  # (82), (84)
+            # One step of the plant over dt (explicit Euler, or RK4 with tau_a held), and
+            # at a sample one explicit Euler step of the controller's states over Ts.
+            rates = plant_rates(
+                cos_theta,
+                sin_theta,
+                u1,
+                u2,
+                tau_a1,
+                tau_a2,
+                tau_p1,
+                tau_p2,
+                H1,
+                H2,
+                d_v_dot1,
+                d_v_dot2,
+            )
+            if rk4:
+                rk4_plant(t, dt, X, o_q, o_v, rates, tau_a1, tau_a2, p, disturbed, sensed)
+            else:
+                X[o_q] = x + dt * rates[0]  # (1)
+                X[o_q + 1] = y + dt * rates[1]  # (1)
+                X[o_q + 2] = theta + dt * rates[2]  # (1)
+                X[o_v] = v1 + dt * rates[3]  # (82), (84)
+                X[o_v + 1] = v2 + dt * rates[4]  # (82), (84)
             if sampled:
                 if integrated_theta_r:
                     X[o_theta_r] = theta_r + Ts * omega_ar

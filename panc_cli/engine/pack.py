@@ -181,6 +181,7 @@ def _options(case: Case) -> list[int]:
         "integrated": p.trajectory.theta_r == "integrated",
         "as_printed": p.controllers.knc.law == "as_printed",
         "sample_every": p.sample_every,
+        "rk4": p.simulation.integrator == "rk4",
         "p_v": c_v.p,
         "p_H": c_H.p,
         "p_P": c_P.p,
