@@ -251,6 +251,19 @@ cases:
     torque: ctc
     robot: {q0: [0.6, 0.0, 0.0]}
     controllers: {sample_time: 0.01}
+  rk4-tnc:
+    scenario: disturbed
+    knc: neural
+    torque: tnc
+    simulation: {integrator: rk4}
+    disturbance: {sensors_see_disturbance: false}
+  rk4-sampled-limited-nnc:
+    scenario: disturbed
+    knc: neural
+    torque: nnc
+    simulation: {integrator: rk4}
+    robot: {torque_limit: [150.0, 3.0]}
+    controllers: {sample_time: 0.005}
 """
 
 
@@ -281,7 +294,9 @@ def test_mixed_batch_with_options_equals_the_oracle() -> None:
     (every 5th step), the recording every 7th: most rows fall between two samples; the
     limited one is at its limits on 6 % and 8 % of the samples. Sampled every 10 ms, the
     singular `stop` case meets the crossing at the sample of t = 0.32 s, against the one
-    of the sample before.
+    of the sample before. The two `rk4` cases step their plant by RK4, d_v and friction at
+    each stage (on the true velocity in the first, on the one the sensors see in the
+    second); the second is sampled and torque-limited as `sampled-limited-nnc` is.
     """
     cases = parse_experiment(MIXED, "mixed.yaml").cases
     assert [len(batch) for batch in plan_batches(cases)] == [len(cases)]
@@ -302,6 +317,8 @@ def test_mixed_batch_with_options_equals_the_oracle() -> None:
         "sampled-tnc": "ok",
         "sampled-limited-nnc": "ok",
         "sampled-singular-stop-ctc": "singular",
+        "rk4-tnc": "ok",
+        "rk4-sampled-limited-nnc": "ok",
     }
     floor = next(r for r in results if r.case.case_id == "singular-floor-ctc")
     term = floor.signals["z_tilde"][:, 0] + 0.25  # k2 x~ + k3, k2 = 1, k3 = 0.25

@@ -129,8 +129,8 @@ REFUSED_SETS = {
     "overrides.nominal-plain-tnc.robot={mass: 30}": "--set "
     "overrides.nominal-plain-tnc.robot={mass: 30}: overrides.nominal-plain-tnc.robot: the "
     "study draws robot.mass in every world",
-    "simulation.integrator=rk4": "--set simulation.integrator=rk4: simulation.integrator: "
-    "must be 'euler' (got \"rk4\")",
+    "simulation.integrator=rk5": "--set simulation.integrator=rk5: simulation.integrator: "
+    "must be 'euler' or 'rk4' (got \"rk5\")",
     "simulation.duration=0.0001": "--set simulation.duration=0.0001: simulation: dt (0.001 s) "
     "is longer than duration (0.0001 s)",
 }
