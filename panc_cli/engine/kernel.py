@@ -127,7 +127,7 @@ O_TORQUE, O_NEURAL, O_FLOOR, O_DISTURBED, O_SENSED, O_INTEGRATED, O_AS_PRINTED =
 O_SAMPLE_EVERY, O_RK4 = 7, 8
 O_P_V, O_P_H, O_P_P, O_GRID_V, O_GRID_H, O_GRID_P = range(9, len(OPTIONS))
 
-# What the Euler step integrates, in this order (the divergence message names them so).
+# What a step integrates, in this order (the divergence message names them so).
 STATES = ("q", "v", "W_v", "W_n", "E", "W_H", "W_P", "theta_r")
 # Then what the controller computed at its last sample: held until the next (the torque
 # by zero-order hold, the rest as recorded), and read there by the backward differences
@@ -845,7 +845,7 @@ def _robot(
             P_hat_s1, P_hat_s2 = held[M_P_S], held[M_P_S + 1]
 
         recorded = k % record_every == 0 or k == n
-        stopped, speed = False, 0.0  # stopped: diverged in the Euler step, step k kept
+        stopped, speed = False, 0.0  # stopped: diverged in the step, step k kept
         if k < n:
             # One step of the plant over dt (explicit Euler, or RK4 with tau_a held), and
             # at a sample one explicit Euler step of the controller's states over Ts.
