@@ -262,7 +262,7 @@ PLACES = (
     (Controllers.__module__, "= PD()", "after", "    tnc: TNC = TNC()\n", ""),
     ("panc_cli.engine.kernel", "@law", "before", "@law\ndef _robot(", ""),
     ("panc_cli.engine.kernel", "BRANCHES = ", "replaces", "BRANCHES = ", ""),
-    ("panc_cli.engine.kernel", "elif torque ==", "before", "        else:", "== NNC:"),
+    ("panc_cli.engine.kernel", "elif torque ==", "before", "            else:", "== NNC:"),
     ("panc_cli.engine.kernel", "P_KD", "after", "P = _columns(PARAMETERS)\n", ""),
     ("panc_cli.engine.pack", "p.controllers.", "after", "    values = {\n", "_parameters("),
 )
