@@ -1,4 +1,4 @@
-"""Engine benchmark: the paper suite as users run it, the kernel by batch size, the oracle.
+"""Engine benchmark: the paper suite as users run it, the kernel by batch size and option.
 
 Run from the repository root:  python benchmarks/engine.py [--steps N] [--quick] [--against DIR]
 
@@ -14,6 +14,12 @@ Their peak memory is that process's maximum resident set (os.wait4). Rows:
 - in this process, `run_batch` on batches of 1 ... 10,000 copies of the costliest case
   (disturbed, KNC with its neural term, TNC), shortened to N steps, on every thread, and
   the batch of 1000 on one thread;
+- the batch of 1000 on every thread under each option beyond the paper's ideal loop
+  that this checkout's config accepts (an option it refuses is a row saying so):
+  robot.torque_limit at a level the case reaches part of the time (the row gives the
+  share of the recorded time at the limit), controllers.sample_time = 10 dt and = dt
+  (which must cost what the default does), simulation.integrator = rk4; each with its
+  robot-steps/s as a ratio to the default's (the batch of 1000 above);
 - the scalar test oracle (tests/oracle.py) on one such case;
 - `panc --version` and `panc --help`, whole process;
 - with `--against DIR` (another checkout, e.g. a worktree of main), the two checkouts
@@ -56,10 +62,11 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from oracle import simulate_case  # noqa: E402
 
-from panc_cli.config import Case, load_experiment, parse_experiment  # noqa: E402
+from panc_cli.config import Case, ConfigError, load_experiment, parse_experiment  # noqa: E402
 from panc_cli.engine import kernel  # noqa: E402
 from panc_cli.engine.simulate import compile_engine, run_batch, steps_of  # noqa: E402
 from panc_cli.machine import available_cores  # noqa: E402
+from panc_cli.metrics import time_at_limit  # noqa: E402
 
 PAPER = ROOT / "experiments.yaml"
 TIMED_RUN = ROOT / "benchmarks" / "timed_run.py"
@@ -76,6 +83,9 @@ KERNEL_1000_RATE = 2.5e6
 VERSION_S, HELP_S = 0.3, 0.5
 # Against another checkout: this checkout's kernel rate at least, its suite's wall at most.
 KERNEL_RATIO, SUITE_RATIO = 1.8, 0.6
+# The option rows' batch size, and the torque limit (N, N m) of theirs: below the
+# costliest case's peak torques, so that it saturates part of the time.
+OPTION_BATCH, TORQUE_LIMIT = 1000, (60, 3)
 # Steps of the kernel rows against another checkout (--quick: a tenth): long enough that
 # packing the case is a small part of the time.
 AGAINST_STEPS = 20_000
@@ -142,6 +152,45 @@ class Process:
         """The share of the wall time spent writing the results file."""
         assert self.writing_s is not None, "not a timed panc run"
         return self.writing_s / self.wall
+
+
+@dataclass(frozen=True)
+class Option:
+    """An option beyond the paper's ideal loop: `label` in the table, `change` the
+    `--set PATH=VALUE` that gives it over the paper file."""
+
+    label: str
+    change: str
+
+
+def options(dt: float) -> tuple[Option, ...]:
+    """The options measured beside the default, for a case of Euler step `dt`, s."""
+    limit = ", ".join(str(tau_max) for tau_max in TORQUE_LIMIT)
+    return (
+        Option(f"torque_limit [{limit}]", f"robot.torque_limit=[{limit}]"),
+        Option("sample_time 10 dt", f"controllers.sample_time={10 * dt!r}"),
+        Option("sample_time dt", f"controllers.sample_time={dt!r}"),
+        Option("integrator rk4", "simulation.integrator=rk4"),
+    )
+
+
+def option_case(option: Option, steps: int) -> Case:
+    """COSTLIEST of the paper file with `option.change` applied, cut to `steps` steps.
+
+    Raises ConfigError if this checkout's config refuses the change.
+    """
+    cases = load_experiment(PAPER, sets=[option.change]).cases
+    return shortened(next(c for c in cases if c.case_id == COSTLIEST), steps)
+
+
+def limit_note(case: Case) -> str:
+    """The share of the recorded time at the torque limit, per channel, of `case` run
+    alone; "" for a case without a limit."""
+    if case.parameters.robot.torque_limit is None:
+        return ""
+    signals = run_batch([case])[0].signals
+    shares = time_at_limit(signals["tau"], signals["tau_applied"])
+    return "at the limit " + " / ".join(f"{share:.0%}" for share in shares) + " of the time"
 
 
 def case_steps(case: Case) -> int:
@@ -414,6 +463,24 @@ def main() -> None:
         kernel.set_threads(threads)
     one_thread = Row("kernel, batch of 1,000, 1 thread", wall, case_steps(case), 1000)
     print_row(one_thread)
+    default = kernel_rows[OPTION_BATCH]
+    option_rows: dict[Option, Row | str] = {}  # a row, or why the config refused it
+    for option in options(case.parameters.simulation.dt):
+        what = f"kernel, batch of {OPTION_BATCH:,}, {option.label}"
+        try:
+            changed = option_case(option, steps)
+        except ConfigError as refused:
+            problem = refused.problems[0].removeprefix(f"--set {option.change}: ")
+            option_rows[option] = f"refused by this checkout's config: {problem}"
+            print(f"{what:<44}  not in this checkout's config", flush=True)
+            continue
+        batch = copies(changed, OPTION_BATCH)
+        wall = best_of(min(repeats, 2), lambda b=batch: run_batch(b))
+        row = Row(what, wall, case_steps(changed), OPTION_BATCH)
+        ratio = f"{row.robot_rate / default.robot_rate:.2f} x the default"
+        row.note = ", ".join(filter(None, (ratio, limit_note(changed))))
+        option_rows[option] = row
+        print_row(row)
     wall = best_of(repeats, lambda: simulate_case(case))
     oracle = Row("scalar oracle, one case", wall, case_steps(case), 1)
     print_row(oracle)
@@ -430,6 +497,15 @@ def main() -> None:
         f"  1000 robots, {threads} threads / 1 thread, robot-steps/s: "
         f"{thousand.robot_rate / one_thread.robot_rate:.2f}x"
     )
+    print(
+        f"options, robot-steps/s / the default's ({default.robot_rate:,.0f}, the kernel's "
+        f"batch of {OPTION_BATCH:,}):"
+    )
+    for option, row in option_rows.items():
+        said = row
+        if isinstance(row, Row):
+            said = f"{row.robot_rate / default.robot_rate:.2f}x ({row.robot_rate:,.0f})"
+        print(f"  --set {option.change:<34}{said}")
     print("targets:")
     judged(
         f"paper suite warm <= {SUITE_WARM_S} s", f"{warm.wall:.2f} s", warm.wall <= SUITE_WARM_S
