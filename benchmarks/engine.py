@@ -386,7 +386,12 @@ def against(
 
 def main() -> None:
     """Measure every row, print the table, the ratios and the targets."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0],
+        epilog="The option rows: the kernel's batch of 1000 under robot.torque_limit, "
+        "controllers.sample_time (10 dt and dt) and simulation.integrator=rk4, each where "
+        "this checkout's config accepts it, with its ratio to the default's rate.",
+    )
     parser.add_argument("--steps", type=int, default=None, help="steps a kernel run (2000)")
     parser.add_argument(
         "--quick", action="store_true", help="a smoke run: 200 steps, one repeat of each row"
