@@ -18,8 +18,9 @@ Their peak memory is that process's maximum resident set (os.wait4). Rows:
   that this checkout's config accepts (an option it refuses is a row saying so):
   robot.torque_limit at a level the case reaches part of the time (the row gives the
   share of the recorded time at the limit), controllers.sample_time = 10 dt and = dt
-  (which must cost what the default does), simulation.integrator = rk4; each with its
-  robot-steps/s as a ratio to the default's (the batch of 1000 above);
+  (which must cost what the default does), simulation.integrator = rk4; the default's
+  batch taking turns with them, and each one's robot-steps/s as a ratio to the default's
+  of those turns (a load that changes between rows would otherwise show as a cost);
 - the scalar test oracle (tests/oracle.py) on one such case;
 - `panc --version` and `panc --help`, whole process;
 - with `--against DIR` (another checkout, e.g. a worktree of main), the two checkouts
@@ -191,6 +192,43 @@ def limit_note(case: Case) -> str:
     signals = run_batch([case])[0].signals
     shares = time_at_limit(signals["tau"], signals["tau_applied"])
     return "at the limit " + " / ".join(f"{share:.0%}" for share in shares) + " of the time"
+
+
+def kernel_what(label: str) -> str:
+    """The table's name of a row of the batch of OPTION_BATCH under `label`."""
+    return f"kernel, batch of {OPTION_BATCH:,}, {label}"
+
+
+def option_turns(case: Case, repeats: int) -> tuple[Row, dict[Option, Row | str]]:
+    """The batch of OPTION_BATCH copies of `case` (the default) and of it under each
+    option, on every thread, taking turns `repeats` times so that a change of the
+    machine's load falls on all of them alike; each one's best. Returns the default's row
+    and each option's (its ratio to the default and its `limit_note`), or why this
+    checkout's config refused the option."""
+    steps = steps_of(case)
+    changed: dict[Option, Case] = {}
+    refusals: dict[Option, str] = {}
+    for option in options(case.parameters.simulation.dt):
+        try:
+            changed[option] = option_case(option, steps)
+        except ConfigError as refused:
+            problem = refused.problems[0].removeprefix(f"--set {option.change}: ")
+            refusals[option] = f"refused by this checkout's config: {problem}"
+    batches = {None: copies(case, OPTION_BATCH)}
+    batches.update({option: copies(c, OPTION_BATCH) for option, c in changed.items()})
+    walls = dict.fromkeys(batches, math.inf)
+    for _ in range(repeats):
+        for option, batch in batches.items():
+            walls[option] = min(walls[option], best_of(1, lambda b=batch: run_batch(b)))
+    default = Row(kernel_what("default, in turns"), walls[None], case_steps(case), OPTION_BATCH)
+    rows: dict[Option, Row | str] = dict(refusals)
+    for option, one in changed.items():
+        row = Row(kernel_what(option.label), walls[option], case_steps(one), OPTION_BATCH)
+        ratio = f"{row.robot_rate / default.robot_rate:.2f} x the default"
+        row.note = ", ".join(filter(None, (ratio, limit_note(one))))
+        rows[option] = row
+    order = options(case.parameters.simulation.dt)
+    return default, {option: rows[option] for option in order}
 
 
 def case_steps(case: Case) -> int:
@@ -468,24 +506,13 @@ def main() -> None:
         kernel.set_threads(threads)
     one_thread = Row("kernel, batch of 1,000, 1 thread", wall, case_steps(case), 1000)
     print_row(one_thread)
-    default = kernel_rows[OPTION_BATCH]
-    option_rows: dict[Option, Row | str] = {}  # a row, or why the config refused it
-    for option in options(case.parameters.simulation.dt):
-        what = f"kernel, batch of {OPTION_BATCH:,}, {option.label}"
-        try:
-            changed = option_case(option, steps)
-        except ConfigError as refused:
-            problem = refused.problems[0].removeprefix(f"--set {option.change}: ")
-            option_rows[option] = f"refused by this checkout's config: {problem}"
-            print(f"{what:<44}  not in this checkout's config", flush=True)
-            continue
-        batch = copies(changed, OPTION_BATCH)
-        wall = best_of(min(repeats, 2), lambda b=batch: run_batch(b))
-        row = Row(what, wall, case_steps(changed), OPTION_BATCH)
-        ratio = f"{row.robot_rate / default.robot_rate:.2f} x the default"
-        row.note = ", ".join(filter(None, (ratio, limit_note(changed))))
-        option_rows[option] = row
-        print_row(row)
+    default, option_rows = option_turns(case, min(repeats, 2))
+    print_row(default)
+    for option, row in option_rows.items():
+        if isinstance(row, Row):
+            print_row(row)
+        else:
+            print(f"{kernel_what(option.label):<44}  not in this checkout's config", flush=True)
     wall = best_of(repeats, lambda: simulate_case(case))
     oracle = Row("scalar oracle, one case", wall, case_steps(case), 1)
     print_row(oracle)
@@ -503,8 +530,8 @@ def main() -> None:
         f"{thousand.robot_rate / one_thread.robot_rate:.2f}x"
     )
     print(
-        f"options, robot-steps/s / the default's ({default.robot_rate:,.0f}, the kernel's "
-        f"batch of {OPTION_BATCH:,}):"
+        f"options, robot-steps/s / the default's ({default.robot_rate:,.0f}, the batch of "
+        f"{OPTION_BATCH:,} in turns with them):"
     )
     for option, row in option_rows.items():
         said = row
