@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 import typer.core
 import typer.main
+import yaml
 from conftest import PAPER, panc_here, panc_process
 from rich.cells import cell_len
 from rich.console import Console
@@ -221,6 +222,11 @@ def test_validate_prints_a_table_that_fits(
     for case in experiment.cases:  # its row: id, dt, T and the hash's 12 digits
         row = next(line.split() for line in lines if line.split()[:1] == [case.case_id])
         assert row[-3:] == ["0.001", "125.7", case.config_sha256()[:12]]
+    for case in experiment.cases:  # its resolved parameters, as YAML that reads back
+        lines = shown("validate", PAPER, "--show", case.case_id, monkeypatch=monkeypatch)
+        assert max(len(line) for line in lines) <= WIDTH, case.case_id
+        resolved = yaml.safe_load("\n".join(lines[1:]))
+        assert resolved == case.parameters.model_dump(mode="json"), case.case_id
     (tmp_path / "study.yaml").write_text(STUDY)
     lines = shown("validate", tmp_path / "study.yaml", monkeypatch=monkeypatch)
     assert_table_whole(lines, ["case_id", "label", "dt", "T"], ["case_id", "label", "dt", "T"])

@@ -231,7 +231,10 @@ def validate(
         case = by_id[show]
         typer.echo(f"# {case.case_id}: {case.label}")
         resolved = case.parameters.model_dump(mode="json")
-        typer.echo(yaml.safe_dump(resolved, sort_keys=False, default_flow_style=None), nl=False)
+        # PyYAML's width is a preference it passes by the indent and a word: 68 keeps
+        # the paper's parameters within 80 columns.
+        shown = yaml.safe_dump(resolved, sort_keys=False, default_flow_style=None, width=68)
+        typer.echo(shown, nl=False)
         return
     if changes:
         for case in experiment.cases:
