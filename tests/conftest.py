@@ -79,6 +79,18 @@ def panc_here(*args: str | Path, cwd: Path | None = None) -> subprocess.Complete
     )
 
 
+def run_refused(
+    folder: Path, *options: str, results: str = "results"
+) -> subprocess.CompletedProcess[str]:
+    """`panc run e.yaml OPTIONS --results-dir RESULTS` in `folder` (`panc_here`), refused:
+    exit 2 and nothing in the results folder; its output, for the message's checks."""
+    done = panc_here("run", "e.yaml", *options, "--results-dir", results, cwd=folder)
+    assert done.returncode == 2, done.stderr
+    written = folder / results
+    assert not written.exists() or not any(written.iterdir())
+    return done
+
+
 def panc_process(
     *args: str, cwd: Path | None = None, timeout: float | None = None
 ) -> subprocess.CompletedProcess[str]:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import panc_here, short_text
+from conftest import panc_here, run_refused, short_text
 from test_engine import cases_of, paper_with
 
 from panc_cli import Run
@@ -107,14 +107,10 @@ def test_a_bad_integrator_is_refused_with_where_and_a_fix_and_nothing_is_written
     line = next(i for i, text in enumerate(lines) if text.startswith("  integrator:")) + 1
     lines[line - 1] = f"  integrator: {value}"
     (tmp_path / "e.yaml").write_text("\n".join(lines) + "\n")
-    done = panc_here("run", "e.yaml", "--results-dir", "results", cwd=tmp_path)
-    assert done.returncode == 2, done.stderr
+    done = run_refused(tmp_path)
     where = f"e.yaml:{line}:3: simulation.integrator: {words}"
     assert where in done.stderr and "Traceback" not in done.stderr, done.stderr
-    assert not (tmp_path / "results").exists() or not any((tmp_path / "results").iterdir())
     (tmp_path / "e.yaml").write_text(short_text(1.0))
     setting = f"simulation.integrator={value}"
-    done = panc_here("run", "e.yaml", "--set", setting, "--results-dir", "r", cwd=tmp_path)
-    assert done.returncode == 2, done.stderr
+    done = run_refused(tmp_path, "--set", setting, results="r")
     assert f"--set {setting}: simulation.integrator: {words}" in done.stderr, done.stderr
-    assert not (tmp_path / "r").exists() or not any((tmp_path / "r").iterdir())

@@ -13,7 +13,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import panc_here, short_text
+from conftest import panc_here, run_refused, short_text
 
 from panc_cli import Run
 from panc_cli.config import parse_experiment
@@ -150,14 +150,10 @@ def test_a_bad_sample_time_is_refused_with_where_and_a_fix_and_nothing_is_writte
     line = lines.index("controllers:") + 2
     lines.insert(line - 1, f"  sample_time: {value}")
     (tmp_path / "e.yaml").write_text("\n".join(lines) + "\n")
-    done = panc_here("run", "e.yaml", "--results-dir", "results", cwd=tmp_path)
-    assert done.returncode == 2, done.stderr
+    done = run_refused(tmp_path)
     assert f"e.yaml:{line}:" in done.stderr and words in done.stderr, done.stderr
     assert "Traceback" not in done.stderr
-    assert not (tmp_path / "results").exists() or not any((tmp_path / "results").iterdir())
     (tmp_path / "e.yaml").write_text(short_text(1.0))
     setting = f"controllers.sample_time={value}"
-    done = panc_here("run", "e.yaml", "--set", setting, "--results-dir", "r", cwd=tmp_path)
-    assert done.returncode == 2, done.stderr
+    done = run_refused(tmp_path, "--set", setting, results="r")
     assert f"--set {setting}: {words}" in done.stderr, done.stderr
-    assert not (tmp_path / "r").exists() or not any((tmp_path / "r").iterdir())

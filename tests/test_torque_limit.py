@@ -15,7 +15,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import panc_here, short_text
+from conftest import panc_here, run_refused, short_text
 
 from panc_cli import Run
 from panc_cli.engine.kernel import applied_torque
@@ -195,18 +195,12 @@ def test_a_bad_limit_is_refused_with_where_and_a_fix_and_nothing_is_written(
     lines.insert(line - 1, f"  torque_limit: {value}")  # after robot.v0
     text = "\n".join(lines) + "\n"
     (tmp_path / "e.yaml").write_text(text)
-    done = panc_here("run", "e.yaml", "--results-dir", "results", cwd=tmp_path)
-    assert done.returncode == 2, done.stderr
+    done = run_refused(tmp_path)
     assert f"e.yaml:{line}:" in done.stderr and words in done.stderr, done.stderr
     assert FIX in done.stderr and "Traceback" not in done.stderr
-    assert not (tmp_path / "results").exists() or not any((tmp_path / "results").iterdir())
     (tmp_path / "e.yaml").write_text(short_text(1.0))
-    done = panc_here(
-        "run", "e.yaml", "--set", f"robot.torque_limit={value}", "--results-dir", "r", cwd=tmp_path
-    )
-    assert done.returncode == 2, done.stderr
+    done = run_refused(tmp_path, "--set", f"robot.torque_limit={value}", results="r")
     assert f"--set robot.torque_limit={value}: {words}" in done.stderr, done.stderr
-    assert not (tmp_path / "r").exists() or not any((tmp_path / "r").iterdir())
 
 
 def test_null_is_no_limit(unlimited: Path, tmp_path: Path) -> None:
