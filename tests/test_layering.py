@@ -63,3 +63,40 @@ def test_a_plot_loads_neither_the_engine_nor_numba(paper_run: Path, tmp_path: Pa
     modules, engine = loaded(*args, "--out", str(out))
     assert out.exists()
     assert "numba" not in modules and not engine
+
+
+# A run, then numba compiling np.dot and np.correlate in the same process.
+LINEAR_ALGEBRA_AFTER_A_RUN = """
+import sys
+import numba
+import numpy as np
+from panc_cli.cli import main
+sys.argv = ["panc", *sys.argv[1:]]
+try:
+    main()
+except SystemExit:
+    pass
+print("AFTER_RUN", "scipy.linalg" in sys.modules)
+dot = numba.njit(lambda a, b: np.dot(a, b))
+correlate = numba.njit(lambda a, b: np.correlate(a, b))
+a, b = np.arange(3.0), np.array([2.0, -1.0])
+print("DOT", dot(a, a), np.dot(a, a))
+print("CORRELATE", correlate(a, b).tolist(), np.correlate(a, b).tolist())
+"""
+
+
+def test_a_run_loads_no_linear_algebra_and_numba_still_has_it(tmp_path: Path) -> None:
+    """numba's array functions load without SciPy's BLAS (panc_cli.engine.loading): a run
+    imports no scipy.linalg, and numba code compiled after it still has np.dot (SciPy
+    imported then) and np.correlate (numba's own loop), each equal to NumPy's."""
+    short = tmp_path / "short.yaml"
+    short.write_text(PAPER.read_text().replace("duration: 125.66370614359172", "duration: 0.01"))
+    args = ("run", str(short), "--results-dir", str(tmp_path))
+    done = subprocess.run(
+        [sys.executable, "-c", LINEAR_ALGEBRA_AFTER_A_RUN, *args], capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    lines = dict(line.split(" ", 1) for line in done.stdout.splitlines() if " " in line)
+    assert lines["AFTER_RUN"] == "False"
+    assert lines["DOT"] == "5.0 5.0"
+    assert lines["CORRELATE"] == "[-1.0, 0.0] [-1.0, 0.0]"

@@ -5,3 +5,7 @@ The engine knows nothing of files, plots or the command line: cases go in
 `kernel` holds the paper's laws and the kernel, `pack` turns cases into its arrays,
 `simulate` drives it a chunk of steps at a time.
 """
+
+from panc_cli.engine.loading import load_arraymath
+
+load_arraymath()
