@@ -29,6 +29,7 @@ _TORQUE_UNITS = ("N", "N m")
 
 SIGNALS: tuple[Signal, ...] = (
     Signal("q", "posture", _POSE, _POSE_UNITS, "(1)", against="q_r"),
+    Signal("q_measured", "measured posture", _POSE, _POSE_UNITS, "(23)", against="q"),
     Signal("q_r", "reference posture", _POSE, _POSE_UNITS, "(21)"),
     Signal("e", "posture error, inertial frame", _POSE, _POSE_UNITS, ""),
     Signal("z_tilde", "posture error, robot frame", _POSE, _POSE_UNITS, "(23)"),

@@ -218,6 +218,10 @@ FORMS: dict[Path_, str] = {
     ("robot", "v0"): "write [v_l, omega_a] or reference",
     ("robot", "torque_limit"): "write [tau_1max, tau_2max] (N, N m), each above 0, or null "
     "for no limit",
+    ("sensors", "noise", "velocity"): "write [sigma_v, sigma_omega] (m/s, rad/s), each 0 or above",
+    ("sensors", "noise", "posture"): "write [sigma_x, sigma_y, sigma_theta] (m, m, rad), "
+    "each 0 or above",
+    ("sensors", "seed"): "write a whole number from 0 to 2^64 - 1",
 }
 
 

@@ -252,6 +252,43 @@ class Disturbance(Strict_):
     )
 
 
+# A noise seed: a whole number of 64 bits, as the generator's key takes it (docs/model.md).
+NoiseSeed = Annotated[int, Strict(), Field(ge=0, lt=2**64)]
+
+
+class SensorNoise(Strict_):
+    """Zero-mean Gaussian white noise on what the controller measures, drawn at each
+    control sample and held until the next: the standard deviations (docs/model.md)."""
+
+    velocity: NonNegativePair = Field(
+        (0.0, 0.0), description="sigma_v, sigma_omega of the measured velocity, m/s, rad/s"
+    )
+    posture: tuple[NonNegative, NonNegative, NonNegative] = Field(
+        (0.0, 0.0, 0.0), description="sigma_x, sigma_y, sigma_theta of the posture, m, m, rad"
+    )
+
+    @property
+    def deviations(self) -> tuple[float, float, float, float, float]:
+        """(sigma_v, sigma_omega, sigma_x, sigma_y, sigma_theta): the noise's channels."""
+        return (*self.velocity, *self.posture)
+
+
+class Sensors(Strict_):
+    """What the controller's sensors add to the true velocity and posture."""
+
+    noise: SensorNoise = SensorNoise()
+    seed: NoiseSeed = Field(
+        0,
+        description="the noise's seed, 0 <= seed < 2^64: the same seed, the same noise; "
+        "in a study each world's is drawn from study.seed",
+    )
+
+    @property
+    def noisy(self) -> bool:
+        """Whether any standard deviation is above 0 (none by default: exact sensors)."""
+        return any(std > 0 for std in self.noise.deviations)
+
+
 class Network(Strict_):
     """A Gaussian RBF network (11): L neurons of width b, centres spanning [low, high]."""
 
@@ -387,6 +424,7 @@ class Parameters(Strict_):
     trajectory: Trajectory = FigureEight()
     robot: Robot = Robot()
     disturbance: Disturbance = Disturbance()
+    sensors: Sensors = Sensors()
     controllers: Controllers = Controllers()
     metrics: Metrics = Metrics()
 
@@ -466,6 +504,7 @@ class ExtraCase(Strict_):
     trajectory: dict[str, Any] | None = None
     robot: dict[str, Any] | None = None
     disturbance: dict[str, Any] | None = None
+    sensors: dict[str, Any] | None = None
     controllers: dict[str, Any] | None = None
     metrics: dict[str, Any] | None = None
 
@@ -479,6 +518,7 @@ class ExperimentFile(Strict_):
     trajectory: dict[str, Any] | None = None
     robot: dict[str, Any] | None = None
     disturbance: dict[str, Any] | None = None
+    sensors: dict[str, Any] | None = None
     controllers: dict[str, Any] | None = None
     metrics: dict[str, Any] | None = None
     grid: Grid | None = None

@@ -56,7 +56,9 @@ def _columns(names_widths: tuple[tuple[str, int], ...]) -> dict[str, int]:
 # A robot's parameters: one float64 row, laid out by name. The trajectory is the ten
 # coefficients (p0, c, a, w, phi) of x_r then y_r (see `reference`); c_v, c_H, c_P are
 # each network's centre coordinates on an axis, a + i h: (a, h), h = 0 for one point;
-# tau_max is the torque limit per channel, inf for none (the paper's unlimited torque).
+# tau_max is the torque limit per channel, inf for none (the paper's unlimited torque);
+# noise_std the sensor noise's standard deviations (sigma_v, sigma_omega, sigma_x, sigma_y,
+# sigma_theta), the channels of `sensor_noise` in order.
 PARAMETERS = (
     ("k1", 1),
     ("k2", 1),
@@ -78,6 +80,7 @@ PARAMETERS = (
     ("k_P", 1),
     ("H", 2),
     ("tau_max", 2),
+    ("noise_std", 5),
     ("bound", 1),
     ("trajectory", 10),
     ("d_v_offset", 2),
@@ -94,7 +97,7 @@ P_GAMMA_V, P_B_V, P_KR, P_GAMMA_N, P_KV = P["Gamma_v"], P["b_v"], P["Kr"], P["Ga
 P_H_BAR = P["H_bar"]
 P_LAMBDA, P_KS, P_B_H, P_GAMMA_H, P_K_H = P["Lambda"], P["Ks"], P["b_H"], P["Gamma_H"], P["k_H"]
 P_B_P, P_GAMMA_P, P_K_P, P_H, P_BOUND = P["b_P"], P["Gamma_P"], P["k_P"], P["H"], P["bound"]
-P_TAU_MAX = P["tau_max"]
+P_TAU_MAX, P_NOISE_STD = P["tau_max"], P["noise_std"]
 P_TRAJECTORY, P_OFFSET = P["trajectory"], P["d_v_offset"]
 P_AMPLITUDE, P_FREQUENCY, P_F_S = P["d_v_amplitude"], P["d_v_frequency"], P["f_s"]
 P_C_V, P_C_H, P_C_P = P["c_v"], P["c_H"], P["c_P"]
@@ -103,7 +106,9 @@ P_C_V, P_C_H, P_C_P = P["c_v"], P["c_H"], P["c_P"]
 # `integrated`: theta_r is a state from theta_r(0), not (21)'s formula; `as_printed`: the
 # sign of (56) as printed (docs/model.md, readings); `sample_every`: the controller runs
 # at every this many steps, Ts = sample_every dt (1: every step, the paper's); `rk4`: the
-# plant by the classical Runge-Kutta (0: explicit Euler, the paper's); p_v, p_H, p_P: each
+# plant by the classical Runge-Kutta (0: explicit Euler, the paper's); `noisy`: the sensors
+# add noise (a deviation of noise_std above 0), and `seed`, the noise's seed, is the 64
+# bits of an unsigned integer read as int64 (a float64 column would round it); p_v, p_H, p_P: each
 # network's centres per axis (L on the diagonal, L = p^n on a grid); grid_v, grid_H,
 # grid_P: 1 for a grid.
 OPTIONS = (
@@ -116,6 +121,8 @@ OPTIONS = (
     "as_printed",
     "sample_every",
     "rk4",
+    "noisy",
+    "seed",
     "p_v",
     "p_H",
     "p_P",
@@ -124,8 +131,8 @@ OPTIONS = (
     "grid_P",
 )
 O_TORQUE, O_NEURAL, O_FLOOR, O_DISTURBED, O_SENSED, O_INTEGRATED, O_AS_PRINTED = range(7)
-O_SAMPLE_EVERY, O_RK4 = 7, 8
-O_P_V, O_P_H, O_P_P, O_GRID_V, O_GRID_H, O_GRID_P = range(9, len(OPTIONS))
+O_SAMPLE_EVERY, O_RK4, O_NOISY, O_SEED = 7, 8, 9, 10
+O_P_V, O_P_H, O_P_P, O_GRID_V, O_GRID_H, O_GRID_P = range(11, len(OPTIONS))
 
 # What a step integrates, in this order (the divergence message names them so).
 STATES = ("q", "v", "W_v", "W_n", "E", "W_H", "W_P", "theta_r")
@@ -151,12 +158,13 @@ HELD = (
     ("P_hat_v", 2),
     ("s", 2),
     ("P_hat_s", 2),
+    ("noise", 5),
 )
 M = _columns(HELD)
 M_V_C, M_SIGMA, M_STAR, M_D, M_Q_R = M["v_c"], M["sigma"], M["sigma_star"], M["D"], M["q_r"]
 M_E, M_Z, M_V_REF, M_SIGMA_DOT = M["e"], M["z_tilde"], M["v_ref"], M["sigma_dot"]
 M_STAR_DOT, M_E_C, M_TAU, M_TAU_A = M["sigma_star_dot"], M["e_c"], M["tau"], M["tau_applied"]
-M_H_HAT, M_P_V, M_S, M_P_S = M["H_hat"], M["P_hat_v"], M["s"], M["P_hat_s"]
+M_H_HAT, M_P_V, M_S, M_P_S, M_NOISE = M["H_hat"], M["P_hat_v"], M["s"], M["P_hat_s"], M["noise"]
 HELD_WIDTH = M["_width"]
 
 # A recorded row: the time, then every signal of panc_cli.signals in its order. Written
@@ -165,6 +173,7 @@ HELD_WIDTH = M["_width"]
 RECORDED = (
     ("time", 1),
     ("q", 3),
+    ("q_measured", 3),
     ("q_r", 3),
     ("e", 3),
     ("z_tilde", 3),
@@ -188,7 +197,8 @@ RECORDED = (
 if RECORDED[1:] != tuple((s.name, len(s.components)) for s in SIGNALS):
     raise RuntimeError("kernel.RECORDED must list panc_cli.signals.SIGNALS in order")
 R = _columns(RECORDED)
-R_T, R_Q, R_Q_R, R_E, R_Z = R["time"], R["q"], R["q_r"], R["e"], R["z_tilde"]
+R_T, R_Q, R_Q_M, R_Q_R = R["time"], R["q"], R["q_measured"], R["q_r"]
+R_E, R_Z = R["e"], R["z_tilde"]
 R_V_REF, R_SIGMA, R_SIGMA_DOT = R["v_ref"], R["sigma"], R["sigma_dot"]
 R_STAR, R_STAR_DOT, R_V_C, R_V = R["sigma_star"], R["sigma_star_dot"], R["v_c"], R["v"]
 R_E_C, R_TAU, R_TAU_A, R_H_HAT = R["e_c"], R["tau"], R["tau_applied"], R["H_hat"]
@@ -703,6 +713,84 @@ def tnc(H_hat: float, v_r_dot: float, s: float, Ks: float, P_hat_s: float) -> fl
     return H_hat * v_r_dot + (Ks + 1.0) * s + P_hat_s  # (62)
 
 
+# ---------------------------------------------------------------- sensor noise
+
+# Philox4x64-10 (Salmon, Moraes, Dror and Shaw, "Parallel random numbers: as easy as 1, 2,
+# 3", SC 2011): a counter-based generator, each block of four 64-bit words a function of
+# its key and counter alone. Its multipliers and key increments are the paper's. Every
+# operand is uint64: mixed with an int64, numba would compute in float64.
+PHILOX_M0, PHILOX_M1 = np.uint64(0xD2E7470EE14C6C93), np.uint64(0xCA5A826395121157)
+PHILOX_W0, PHILOX_W1 = np.uint64(0x9E3779B97F4A7C15), np.uint64(0xBB67AE8584CAA73B)
+PHILOX_ROUNDS = 10
+LOW_32, SHIFT_32, SHIFT_11 = np.uint64(0xFFFFFFFF), np.uint64(32), np.uint64(11)
+WORD_ZERO = np.uint64(0)
+UNIT_53 = 2.0**-53  # a uniform's spacing: 53 bits of a word
+
+
+@law
+def mulhilo(a: np.uint64, b: np.uint64) -> tuple[np.uint64, np.uint64]:
+    """The high and the low 64-bit words of the 128-bit product a b, from 32-bit halves
+    (no sum of partial products passes 2^64)."""
+    a_low, a_high = a & LOW_32, a >> SHIFT_32
+    b_low, b_high = b & LOW_32, b >> SHIFT_32
+    low = a_low * b_low
+    middle = a_high * b_low + (low >> SHIFT_32)
+    cross = a_low * b_high + (middle & LOW_32)
+    return a_high * b_high + (middle >> SHIFT_32) + (cross >> SHIFT_32), a * b
+
+
+@law
+def philox(
+    c0: np.uint64, c1: np.uint64, c2: np.uint64, c3: np.uint64, k0: np.uint64, k1: np.uint64
+) -> tuple[np.uint64, np.uint64, np.uint64, np.uint64]:
+    """The Philox4x64-10 block of counter (c0, c1, c2, c3) under key (k0, k1): ten rounds,
+    the key bumped by the Weyl increments after each."""
+    for _ in range(PHILOX_ROUNDS):
+        high0, low0 = mulhilo(PHILOX_M0, c0)
+        high1, low1 = mulhilo(PHILOX_M1, c2)
+        c0, c1, c2, c3 = high1 ^ c1 ^ k0, low1, high0 ^ c3 ^ k1, low0
+        k0 += PHILOX_W0
+        k1 += PHILOX_W1
+    return c0, c1, c2, c3
+
+
+@law
+def uniform(word: np.uint64) -> float:
+    """A uniform in (0, 1) from a word's top 53 bits, ((word >> 11) + 1/2) 2^-53: never 0
+    nor 1, so that its logarithm is finite."""
+    return (float(word >> SHIFT_11) + 0.5) * UNIT_53
+
+
+@law
+def box_muller(u1: float, u2: float) -> tuple[float, float]:
+    """Two independent standard normals from two uniforms in (0, 1) (Box and Muller 1958)."""
+    radius = math.sqrt(-2.0 * math.log(u1))
+    angle = 2.0 * math.pi * u2
+    return radius * math.cos(angle), radius * math.sin(angle)
+
+
+@law
+def normals(seed: np.uint64, j: int, block: int) -> tuple[float, float, float, float]:
+    """Four standard normals of control sample j: the Philox block of counter
+    (j, block, 0, 0) under key (seed, 0), its words as two Box-Muller pairs."""
+    w0, w1, w2, w3 = philox(np.uint64(j), np.uint64(block), WORD_ZERO, WORD_ZERO, seed, WORD_ZERO)
+    z0, z1 = box_muller(uniform(w0), uniform(w1))
+    z2, z3 = box_muller(uniform(w2), uniform(w3))
+    return z0, z1, z2, z3
+
+
+@law
+def sensor_noise(
+    seed: np.uint64, j: int, std: np.ndarray
+) -> tuple[float, float, float, float, float]:
+    """The sensor noise n at control sample j, (n_v, n_omega, n_x, n_y, n_theta): m/s,
+    rad/s, m, m, rad. Channel c is normal c % 4 of block c // 4 (`normals`) times its
+    standard deviation std[c] (std: (5,), noise_std)."""
+    z0, z1, z2, z3 = normals(seed, j, 0)
+    z4 = normals(seed, j, 1)[0]
+    return std[0] * z0, std[1] * z1, std[2] * z2, std[3] * z3, std[4] * z4
+
+
 # ---------------------------------------------------------------- the kernel
 
 
@@ -750,10 +838,12 @@ def _robot(
     g_v = walk_ratio(1 if grid_v else 2, h_v, b_v)
     g_H = walk_ratio(1 if grid_H else 3, h_H, b_H)
     g_P = walk_ratio(1 if grid_P else 2, h_P, b_P)
-    x_v, x_P = np.empty(2), np.empty(2)
+    x_v, x_P, q_n = np.empty(2), np.empty(2), np.empty(3)
     torque, neural, floor = o[O_TORQUE], o[O_NEURAL] != 0, o[O_FLOOR] != 0
     disturbed, sensed, rk4 = o[O_DISTURBED] != 0, o[O_SENSED] != 0, o[O_RK4] != 0
     integrated_theta_r = o[O_INTEGRATED] != 0
+    noisy, seed = o[O_NOISY] != 0, np.uint64(o[O_SEED])  # the seed's bits, unsigned
+    noise_std = p[P_NOISE_STD : P_NOISE_STD + 5]
     sign_v = -1.0 if o[O_AS_PRINTED] != 0 else 1.0  # of (56)
     k1_, k2, k3 = p[P_K1], p[P_K2], p[P_K3]
     H1, H2 = p[P_H], p[P_H + 1]
@@ -772,12 +862,29 @@ def _robot(
         d_v1, d_v2, d_v_dot1, d_v_dot2, u1, u2, v_m1, v_m2, tau_p1, tau_p2 = inputs
 
         sampled = k % sample_every == 0  # the controller runs at t = j Ts
+        # What the controller measures: v_n = v_m + n_v and q_n = q + n_q, the noise drawn
+        # at a sample and held until the next; v_m and q themselves without noise.
+        v_n1, v_n2, x_n, y_n, theta_n = v_m1, v_m2, x, y, theta
+        if noisy:
+            if sampled:
+                n_v1, n_v2, n_x, n_y, n_theta = sensor_noise(seed, k // sample_every, noise_std)
+                held[M_NOISE], held[M_NOISE + 1], held[M_NOISE + 2] = n_v1, n_v2, n_x
+                held[M_NOISE + 3], held[M_NOISE + 4] = n_y, n_theta
+            v_n1, v_n2 = v_m1 + held[M_NOISE], v_m2 + held[M_NOISE + 1]
+            x_n, y_n, theta_n = (
+                x + held[M_NOISE + 2],
+                y + held[M_NOISE + 3],
+                theta + held[M_NOISE + 4],
+            )
         if sampled:
             x_r, y_r, theta_r, v_lr, omega_ar = reference(t, p[P_TRAJECTORY : P_TRAJECTORY + 10])
             if integrated_theta_r:
                 theta_r = X[o_theta_r]
-            e_x, e_y, e_theta, cos_e, sin_e = posture_errors(x, y, theta, x_r, y_r, theta_r)
-            x_t, y_t, theta_t = robot_frame(e_x, e_y, e_theta, cos_theta, sin_theta)
+            e_x, e_y, e_theta, cos_e, sin_e = posture_errors(x_n, y_n, theta_n, x_r, y_r, theta_r)
+            cos_n, sin_n = cos_theta, sin_theta  # the rotation of (23), of the measured theta
+            if noisy:
+                cos_n, sin_n = math.cos(theta_n), math.sin(theta_n)
+            x_t, y_t, theta_t = robot_frame(e_x, e_y, e_theta, cos_n, sin_n)
             sigma1, sigma2, D, star1, star2 = sliding_surfaces(x_t, y_t, theta_t, k1_, k2, k3)
             D_previous = held[M_D] if k > 0 else D  # the sample before's
             divisor = D
@@ -803,7 +910,7 @@ def _robot(
                 sigma_dot1 = (sigma1 - held[M_SIGMA]) / Ts
                 sigma_dot2 = (sigma2 - held[M_SIGMA + 1]) / Ts
                 star_dot1, star_dot2 = (star1 - held[M_STAR]) / Ts, (star2 - held[M_STAR + 1]) / Ts
-            e_c1, e_c2 = v_c1 - v_m1, v_c2 - v_m2  # (60)
+            e_c1, e_c2 = v_c1 - v_n1, v_c2 - v_n2  # (60)
 
             s1 = s2 = P_hat_s1 = P_hat_s2 = 0.0
             if torque == CTC:
@@ -817,7 +924,8 @@ def _robot(
             else:
                 s1, v_r_dot1 = filtered_error(v_c_dot1, e_c1, X[o_E], p[P_LAMBDA])
                 s2, v_r_dot2 = filtered_error(v_c_dot2, e_c2, X[o_E + 1], p[P_LAMBDA + 1])
-                gaussian_layer(X[o_q : o_q + 3], a_H, h_H, p_H, grid_H, b_H, g_H, f, xi_H)
+                q_n[0], q_n[1], q_n[2] = x_n, y_n, theta_n  # the network's input: q measured
+                gaussian_layer(q_n, a_H, h_H, p_H, grid_H, b_H, g_H, f, xi_H)
                 H_hat1, H_hat2 = outputs(W_H, xi_H)  # (62)
                 x_P[0], x_P[1] = s1, s2
                 gaussian_layer(x_P, a_P, h_P, p_P, grid_P, b_P, g_P, f, xi_P)
@@ -919,6 +1027,7 @@ def _robot(
             row = out[count]
             row[R_T] = t
             row[R_Q], row[R_Q + 1], row[R_Q + 2] = x, y, theta
+            row[R_Q_M], row[R_Q_M + 1], row[R_Q_M + 2] = x_n, y_n, theta_n
             row[R_Q_R], row[R_Q_R + 1], row[R_Q_R + 2] = x_r, y_r, theta_r
             row[R_E], row[R_E + 1], row[R_E + 2] = e_x, e_y, e_theta
             row[R_Z], row[R_Z + 1], row[R_Z + 2] = x_t, y_t, theta_t
@@ -928,7 +1037,7 @@ def _robot(
             row[R_STAR], row[R_STAR + 1] = star1, star2
             row[R_STAR_DOT], row[R_STAR_DOT + 1] = star_dot1, star_dot2
             row[R_V_C], row[R_V_C + 1] = v_c1, v_c2
-            row[R_V], row[R_V + 1] = v_m1, v_m2
+            row[R_V], row[R_V + 1] = v_n1, v_n2
             row[R_E_C], row[R_E_C + 1] = e_c1, e_c2
             row[R_TAU], row[R_TAU + 1] = tau1, tau2
             row[R_TAU_A], row[R_TAU_A + 1] = tau_a1, tau_a2

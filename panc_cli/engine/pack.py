@@ -150,6 +150,7 @@ def _parameters(case: Case) -> list[float]:
         "k_P": [tnc.k_P],
         "H": (p.robot.mass, p.robot.inertia),
         "tau_max": p.robot.torque_limit or (math.inf, math.inf),
+        "noise_std": p.sensors.noise.deviations,
         "bound": [p.simulation.divergence_bound],
         "trajectory": coefficients(p),
         "d_v_offset": d_v.offset,
@@ -182,6 +183,8 @@ def _options(case: Case) -> list[int]:
         "as_printed": p.controllers.knc.law == "as_printed",
         "sample_every": p.sample_every,
         "rk4": p.simulation.integrator == "rk4",
+        "noisy": p.sensors.noisy,
+        "seed": np.uint64(p.sensors.seed).view(np.int64),  # its 64 bits, as the kernel reads
         "p_v": c_v.p,
         "p_H": c_H.p,
         "p_P": c_P.p,
