@@ -24,6 +24,7 @@ from panc_cli.config import Case, Network
 # Signal name -> number of components (docs/results.md). `s`, `P_hat_s`: TNC only.
 COMPONENTS = {
     "q": 3,
+    "q_measured": 3,
     "q_r": 3,
     "e": 3,
     "z_tilde": 3,
@@ -145,13 +146,34 @@ def start(p) -> list[float]:
     return list(q0)
 
 
+def sensor_noise(seed: int, j: int, std: tuple[float, ...]) -> list[float]:
+    """The sensor noise of control sample j, [n_v, n_omega, n_x, n_y, n_theta] (docs/model.md):
+    the Philox4x64-10 block of counter (j, c // 4, 0, 0) under key (seed, 0), drawn through
+    NumPy's Philox (whose counter is advanced once before its first block), each word a
+    uniform ((w >> 11) + 0.5) 2^-53, each pair of uniforms two normals (Box-Muller);
+    channel c takes normal c % 4 of its block, times std[c]."""
+    z = []
+    for block in (0, 1):
+        counter = (j + (block << 64) - 1) % 2**256  # the block before (j, block, 0, 0)
+        words = np.random.Philox(
+            key=np.array([seed, 0], dtype=np.uint64),
+            counter=np.array([(counter >> (64 * i)) % 2**64 for i in range(4)], dtype=np.uint64),
+        ).random_raw(4)
+        u = [((int(w) >> 11) + 0.5) * 2.0**-53 for w in words]
+        for u1, u2 in ((u[0], u[1]), (u[2], u[3])):
+            r = math.sqrt(-2 * math.log(u1))
+            z += [r * math.cos(2 * math.pi * u2), r * math.sin(2 * math.pi * u2)]
+    return [std[c] * z[c % 4 + 4 * (c // 4)] for c in range(5)]
+
+
 def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
     """Simulate one case; `steps` steps (default round(T / dt)).
 
     The plant steps over dt, by explicit Euler or (simulation.integrator: rk4) the
     classical Runge-Kutta with tau_applied held; the controller runs at every m-th step
     and its states take an Euler step over Ts = m dt (controllers.sample_time); between
-    its samples, its values (tau among them) are those of the sample before."""
+    its samples, its values (tau among them) are those of the sample before. With sensor
+    noise, the controller measures v_m + n_v and q + n_q, n drawn at its samples."""
     p = case.parameters
     dt = p.simulation.dt
     n = round(p.simulation.duration / dt) if steps is None else steps
@@ -169,6 +191,10 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
     f_s = list(d.f_s) if disturbed else [0.0, 0.0]  # no friction in the nominal scenario
     sensors_see_disturbance = d.sensors_see_disturbance
     rk4 = p.simulation.integrator == "rk4"
+    # Sensor noise: what the controller measures, drawn at its samples, held between
+    noise_std = (*p.sensors.noise.velocity, *p.sensors.noise.posture)
+    noisy = any(std > 0 for std in noise_std)
+    noise = [0.0] * 5
 
     def plant_inputs(t: float, v: list[float]) -> tuple[list[float], ...]:
         """d_v, d_v_dot (80), u = v + d_v, the measured v_m and tau_p (81) at t and v."""
@@ -240,6 +266,12 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
         # Disturbances (80), (81), and the velocity measured (sensor option), every step
         d_v, _, _, v_m, tau_p = plant_inputs(t, v)
 
+        # What the controller measures: v_m + n_v and q + n_q (the true values if no noise)
+        if noisy and k % m == 0:
+            noise = sensor_noise(p.sensors.seed, k // m, noise_std)
+        v_measured = [v_m[j] + noise[j] for j in range(2)] if noisy else list(v_m)
+        q_measured = [q[i] + noise[2 + i] for i in range(3)] if noisy else list(q)
+
         # The controller, at its samples t = j Ts; between them its values are held
         if k % m == 0:
             # Reference (21)
@@ -249,8 +281,8 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
             q_r = [x_r, y_r, theta_r]
             v_ref = [v_lr, omega_ar]
 
-            # Errors
-            x, y, theta = q
+            # Errors, of the measured posture
+            x, y, theta = q_measured
             e_theta = math.atan2(math.sin(theta_r - theta), math.cos(theta_r - theta))
             e = [x_r - x, y_r - y, e_theta]
             x_tilde = math.cos(theta) * e[0] + math.sin(theta) * e[1]  # (23)
@@ -307,7 +339,7 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
             previous = {"v_c": v_c, "sigma": sigma, "sigma_star": sigma_star}
 
             # Velocity error
-            e_c = [v_c[j] - v_m[j] for j in range(2)]  # (60)
+            e_c = [v_c[j] - v_measured[j] for j in range(2)]  # (60)
 
             # Torque
             if torque == "ctc":
@@ -323,7 +355,7 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
                 Lambda = tnc.Lambda
                 s = [e_c[j] + Lambda[j] * E[j] for j in range(2)]  # (61)
                 v_r_dot = [v_c_dot[j] + Lambda[j] * e_c[j] for j in range(2)]  # (61)
-                xi_H = rbf(q, centres_H, tnc.inertia_network.width)  # (11), input q (3-D)
+                xi_H = rbf(q_measured, centres_H, tnc.inertia_network.width)  # (11), q (3-D)
                 H_hat = [dot(W_H[j], xi_H) for j in range(2)]  # (62): H_hat_jj
                 xi_P = rbf(s, centres_P, tnc.robust_network.width)  # (11), input s
                 P_hat_s = [dot(W_P[j], xi_P) for j in range(2)]  # (65)
@@ -339,6 +371,7 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
         # Record the signals of step k
         signals = {
             "q": list(q),
+            "q_measured": q_measured,
             "q_r": q_r,
             "e": e,
             "z_tilde": z_tilde,
@@ -348,7 +381,7 @@ def simulate_case(case: Case, steps: int | None = None) -> OracleResult:
             "sigma_star": sigma_star,
             "sigma_star_dot": sigma_star_dot,
             "v_c": v_c,
-            "v": list(v_m),
+            "v": v_measured,
             "e_c": e_c,
             "tau": tau,
             "tau_applied": tau_applied,

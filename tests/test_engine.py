@@ -135,7 +135,7 @@ def test_a_robot_alone_equals_itself_among_a_thousand() -> None:
         for threads in (1, 2):
             kernel.set_threads(threads)
             crowd = run_batch(many)
-            for index in (0, 4, 5, 6, 7, 999):
+            for index in (0, 4, 5, 6, 7, 16, 17, 999):
                 (alone,) = run_batch([many[index]])
                 assert_bitwise_equal(alone, crowd[index])
             if threads == 1:
@@ -264,6 +264,21 @@ cases:
     simulation: {integrator: rk4}
     robot: {torque_limit: [150.0, 3.0]}
     controllers: {sample_time: 0.005}
+  noisy-tnc:
+    scenario: disturbed
+    knc: neural
+    torque: tnc
+    sensors:
+      noise: {velocity: [0.01, 0.02], posture: [0.0002, 0.0002, 0.0005]}
+      seed: 12345678901234567890
+  noisy-rk4-sampled-limited-nnc:
+    scenario: disturbed
+    knc: neural
+    torque: nnc
+    simulation: {integrator: rk4}
+    robot: {torque_limit: [150.0, 3.0]}
+    controllers: {sample_time: 0.005}
+    sensors: {noise: {velocity: [0.02, 0.0], posture: [0.0, 0.005, 0.01]}, seed: 7}
 """
 
 
@@ -296,7 +311,11 @@ def test_mixed_batch_with_options_equals_the_oracle() -> None:
     singular `stop` case meets the crossing at the sample of t = 0.32 s, against the one
     of the sample before. The two `rk4` cases step their plant by RK4, d_v and friction at
     each stage (on the true velocity in the first, on the one the sensors see in the
-    second); the second is sampled and torque-limited as `sampled-limited-nnc` is.
+    second); the second is sampled and torque-limited as `sampled-limited-nnc` is. The two
+    `noisy` cases measure v and q with noise, the oracle drawing it through NumPy's Philox:
+    at every step (a seed above 2^63, whose int64 bits are negative; 1 ms backward
+    differences amplify posture noise of 1 mm into a divergence in 0.17 s, hence 0.2 mm),
+    and every 5 ms under rk4 and a torque limit, a deviation of 0 on some channels.
     """
     cases = parse_experiment(MIXED, "mixed.yaml").cases
     assert [len(batch) for batch in plan_batches(cases)] == [len(cases)]
@@ -319,6 +338,8 @@ def test_mixed_batch_with_options_equals_the_oracle() -> None:
         "sampled-singular-stop-ctc": "singular",
         "rk4-tnc": "ok",
         "rk4-sampled-limited-nnc": "ok",
+        "noisy-tnc": "ok",
+        "noisy-rk4-sampled-limited-nnc": "ok",
     }
     floor = next(r for r in results if r.case.case_id == "singular-floor-ctc")
     term = floor.signals["z_tilde"][:, 0] + 0.25  # k2 x~ + k3, k2 = 1, k3 = 0.25
@@ -330,6 +351,10 @@ def test_mixed_batch_with_options_equals_the_oracle() -> None:
         at_limit = np.abs(limited.signals["tau_applied"]) == tau_max
         assert at_limit.any(axis=0).all() and not at_limit.all(axis=0).any(), limited.case.case_id
         assert (np.abs(limited.signals["tau_applied"]) <= tau_max).all()
+    for noisy in (r for r in results if r.case.parameters.sensors.noisy):
+        n_q = noisy.signals["q_measured"] - noisy.signals["q"]
+        std = np.array(noisy.case.parameters.sensors.noise.posture)
+        assert ((n_q != 0) == (std > 0)).all(axis=0).all(), noisy.case.case_id
     ok = next(r for r in results if r.status == "ok")
     assert ok.time[-1] == pytest.approx(1.0, abs=1e-12) and ok.time[-2] == pytest.approx(0.994)
     worst = assert_equals_oracle(results)
@@ -434,7 +459,9 @@ def test_the_paper_suite_equals_the_numpy_engine() -> None:
         kept = np.unique(np.r_[np.arange(0, len(result.time), 500), len(result.time) - 1])
         np.testing.assert_array_equal(result.time[kept], expected[f"{case_id}/time"])
         for name, values in result.signals.items():
-            reference = expected[f"{case_id}/{'tau' if name == 'tau_applied' else name}"]
+            # That engine had neither torque limit nor sensor noise.
+            stored = {"tau_applied": "tau", "q_measured": "q"}.get(name, name)
+            reference = expected[f"{case_id}/{stored}"]
             scale = max(1.0, float(np.max(np.abs(reference))))
             difference = float(np.max(np.abs(values[kept] - reference))) / scale
             assert difference <= 1e-12, f"{case_id}: {name}: {difference:.2e}"
