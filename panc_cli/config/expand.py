@@ -109,6 +109,7 @@ def parse_experiment(
     cases: list[Case] = [case for case in resolved if case is not None]
     points: list[dict[str, Any]] = []
     if top.study is not None:
+        worlds.check_seeds(top, reporter)
         worlds.check_size(top.study, len(cases), reporter)
         points = worlds.sweep_points(top.study)
         cases = worlds.study_cases(top.study, points, cases, reporter)

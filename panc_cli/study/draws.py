@@ -32,6 +32,18 @@ def world_rng(seed: int, indices: tuple[int, ...], sample: int, path: str) -> np
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=key))
 
 
+# The key path of the noise seed: a study draws each world's, never takes the file's.
+SEED_PATH = "sensors.seed"
+
+
+def world_seed(seed: int, indices: tuple[int, ...], sample: int) -> int:
+    """The noise seed (sensors.seed, 0 <= seed < 2^64) of the world of sample `sample` at
+    the sweep point of `indices`: keyed as a draw of its path is, so that more samples
+    keep every other world's noise."""
+    rng = world_rng(seed, indices, sample, SEED_PATH)
+    return int(rng.integers(2**64, dtype=np.uint64))
+
+
 def world_draws(
     study: Study, indices: tuple[int, ...], sample: int, sizes: dict[str, Any]
 ) -> dict[str, Any]:

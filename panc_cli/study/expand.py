@@ -20,9 +20,16 @@ from panc_cli.config.positions import (
     in_panc_words,
     unknown_key,
 )
-from panc_cli.config.schema import MAX_CASES, PARAMETER_SECTIONS, Case, Parameters, merge
+from panc_cli.config.schema import (
+    MAX_CASES,
+    PARAMETER_SECTIONS,
+    Case,
+    ExperimentFile,
+    Parameters,
+    merge,
+)
 from panc_cli.strict import Strict_
-from panc_cli.study.draws import point_indices, world_draws
+from panc_cli.study.draws import SEED_PATH, point_indices, world_draws, world_seed
 from panc_cli.study.spec import STUDY_STORE, Study
 from panc_cli.study.world import world_case_id, world_id
 from panc_cli.vocabulary import plural
@@ -56,6 +63,31 @@ def check_size(study: Study, cases: int, reporter: Reporter) -> None:
             f"{MAX_CASES:,}; take fewer samples, sweep values or cases",
         )
         reporter.raise_if_any()
+
+
+SEED_REFUSED = (
+    "a study draws each world's noise seed from study.seed; set study.seed instead of this"
+)
+
+
+def check_seeds(top: ExperimentFile, reporter: Reporter) -> None:
+    """Refuse a noise seed given to a study's cases: written in a shared section, an
+    override or an extra case, or swept or drawn. Each world's is drawn (`world_seed`)."""
+    if top.study is None:
+        return
+    seed = SEED_PATH.split(".")
+    places = [((), top.sensors)]
+    places += [(("overrides", name), own.get("sensors")) for name, own in top.overrides.items()]
+    places += [(("cases", name), extra.sensors) for name, extra in top.cases.items()]
+    for where, sensors in places:
+        if isinstance(sensors, dict) and seed[1] in sensors:
+            reporter.add((*where, *seed), SEED_REFUSED)
+    given = [("sweep", key, values) for key, values in top.study.sweep.items()]
+    given += [("vary", key, draw.choice or []) for key, draw in top.study.vary.items()]
+    for section, key, values in given:
+        whole = key == seed[0] and any(isinstance(v, dict) and seed[1] in v for v in values)
+        if key == SEED_PATH or whole:
+            reporter.add(("study", section, key), SEED_REFUSED)
 
 
 def sweep_points(study: Study) -> list[dict[str, Any]]:
@@ -198,6 +230,7 @@ def study_cases(
                 distinct.append((dump, [case]))
         for sample in range(study.samples):
             drawn = world_draws(study, indices, sample, sizes)
+            seed = world_seed(study.seed, indices, sample)
             world = world_id(point, sample, study.points, study.samples)
             for dump, group in distinct:
                 for path, value in drawn.items():
@@ -205,6 +238,9 @@ def study_cases(
                 parameters = _refused(dump, {}, drawn, split, refused, f"world {world}")
                 if parameters is None:
                     continue
+                if parameters.sensors.noisy:  # one seed for the world's cases: their noise
+                    sensors = parameters.sensors.model_copy(update={"seed": seed})
+                    parameters = parameters.model_copy(update={"sensors": sensors})
                 for case in group:  # every part was validated: constructed as they are
                     here = World.model_construct(
                         case=case.case_id,
