@@ -110,7 +110,7 @@ def test_to_xarray_equals_the_file_opened_by_xarray(short_run: Path, run: panc.R
     with xr.open_dataset(short_run, group=group, engine="h5netcdf") as opened:
         on_disk = opened.sel(case="disturbed-plain-tnc").load()
     assert names == {name for name in on_disk.data_vars if on_disk[name].dims[0] == "time"}
-    assert len(names) == 20
+    assert len(names) == 21
     # each component of each signal is a variable of its own over time (CF: one units
     # string a variable), named <signal>_<component>; each metric a scalar variable
     components = {}
@@ -119,7 +119,7 @@ def test_to_xarray_equals_the_file_opened_by_xarray(short_run: Path, run: panc.R
         for component in on_disk[axis].values.tolist():
             components[f"{name}_{component}"] = (component, on_disk[name].sel({axis: component}))
     assert set(dataset.data_vars) == {*components, *METRIC_NAMES}
-    assert len(components) == 44
+    assert len(components) == 47
     for name, (component, expected) in components.items():
         assert dataset[name].dims == ("t",), name
         np.testing.assert_array_equal(dataset[name].values, expected.values)
@@ -149,7 +149,7 @@ def test_to_xarray_gives_each_signal_the_equation_the_file_gives_it(
         with h5py.File(short_run, "r") as results:
             group = results[grid_of(results, case_id)[0]]
             components = [name for name in dataset.data_vars if dataset[name].dims]
-            assert len(components) == 40  # no s, no P_hat_s
+            assert len(components) == 43  # no s, no P_hat_s
             for name in components:
                 signal = dataset[name].attrs["signal"]
                 assert dataset[name].attrs["equation"] == group[signal].attrs["equation"], name

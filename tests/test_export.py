@@ -73,7 +73,7 @@ def test_netcdf_has_a_variable_per_component_with_one_units_string(
                 assert variable.attrs["long_name"] == f"{signal.long_name}, {component}"
                 np.testing.assert_array_equal(variable.values, read.values[:, k])
         assert signals == expected
-        assert len(expected) == 4 * 3 + 16 * 2  # a TNC case: 20 signals, 4 of them postures
+        assert len(expected) == 5 * 3 + 16 * 2  # a TNC case: 21 signals, 5 of them postures
         assert dataset["e_c_v"].attrs["units"] == "m/s"
         assert dataset["H_hat_22"].attrs["units"] == "kg m^2"
         assert dataset["tau_2"].attrs["equation"] == "(62)"

@@ -94,7 +94,7 @@ def test_ts_equal_to_dt_is_the_default_bit_for_bit(tmp_path: Path) -> None:
             for name in a:
                 assert a[name][()].tobytes() == b[name][()].tobytes(), (grid, name)
                 compared += name in SIGNAL_NAMES
-        assert compared == 18 + 18 + 20  # a grid a torque law; TNC adds s and P_hat_s
+        assert compared == 19 + 19 + 21  # a grid a torque law; TNC adds s and P_hat_s
 
 
 def test_a_sampled_run_in_many_chunks_is_the_run_of_one(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -28,6 +28,7 @@ from panc_cli.store import ResultsError, ResultsFile, RunWriter, utc_now
 # docs/results.md, written out here rather than taken from panc_cli.signals: the contract.
 COMPONENTS = {
     "q": ("x", "y", "theta"),
+    "q_measured": ("x", "y", "theta"),
     "q_r": ("x", "y", "theta"),
     "e": ("x", "y", "theta"),
     "z_tilde": ("x", "y", "theta"),
