@@ -540,7 +540,7 @@ def test_validate_tells_a_studys_size_before_it_runs(tmp_path: Path) -> None:
     assert "results about" in said and "GB" in said
     assert "signals kept: e, e_c, tau, H_hat" in said
     rows = 125664 // 10 + 2  # every 10th step of 40 pi / 1 ms, and the last
-    assert f"memory: up to {rows:,} recorded rows a case ({rows * 45 * 8 / 1e6:.3g} MB" in said
+    assert f"memory: up to {rows:,} recorded rows a case ({rows * 48 * 8 / 1e6:.3g} MB" in said
     assert done.stdout.count("\n") < 30  # the file's cases, not every run
 
 
