@@ -555,7 +555,7 @@ BEYOND_LIMITS = {
     ),
     "simulation.dt=1e-5": (
         "simulation",
-        "a case records 12,566,372 rows (4.52 GB held in memory while it runs), more than "
+        "a case records 12,566,372 rows (4.83 GB held in memory while it runs), more than "
         "panc's limit of 10,000,000; make record_every at least 2",
     ),
 }

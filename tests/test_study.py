@@ -402,9 +402,10 @@ def test_the_report_of_a_study_that_kept_few_signals_shows_every_world_and_no_fi
     html = (tmp_path / "report.html").read_text()
     said = " ".join(html.split())
     assert "The figures of world p0.s0 are not drawn" in said
-    assert "did not keep z_tilde, v_ref, sigma," in said
+    assert "did not keep q_measured, z_tilde, v_ref, sigma," in said
     assert (
-        "panc run small.yaml --only &#x27;*.p0.s0&#x27; --set &#x27;study.store=[q, q_r," in said
+        "panc run small.yaml --only &#x27;*.p0.s0&#x27; --set "
+        "&#x27;study.store=[q, q_measured, q_r," in said
     )
     assert 'id="study"' in html and "fig-study-rms-e-pos-tail" in html
     assert "fig-xy-" not in html  # no figure of the world
