@@ -18,7 +18,8 @@ Their peak memory is that process's maximum resident set (os.wait4). Rows:
   that this checkout's config accepts (an option it refuses is a row saying so):
   robot.torque_limit at a level the case reaches part of the time (the row gives the
   share of the recorded time at the limit), controllers.sample_time = 10 dt and = dt
-  (which must cost what the default does), simulation.integrator = rk4; the default's
+  (which must cost what the default does), simulation.integrator = rk4, sensors.noise on
+  the velocity and the posture (drawn at every step, the case staying finite); the default's
   batch taking turns with them, and each one's robot-steps/s as a ratio to the default's
   of those turns (a load that changes between rows would otherwise show as a cost);
 - the scalar test oracle (tests/oracle.py) on one such case;
@@ -87,6 +88,9 @@ KERNEL_RATIO, SUITE_RATIO = 1.8, 0.6
 # The option rows' batch size, and the torque limit (N, N m) of theirs: below the
 # costliest case's peak torques, so that it saturates part of the time.
 OPTION_BATCH, TORQUE_LIMIT = 1000, (60, 3)
+# Sensor noise's deviations (m/s, rad/s; m, m, rad): drawn at every 1 ms step, a posture
+# noise of 1 mm makes the costliest case diverge (docs/model.md), this one does not.
+NOISE = {"velocity": [0.01, 0.02], "posture": [0.0002, 0.0002, 0.0005]}
 # Steps of the kernel rows against another checkout (--quick: a tenth): long enough that
 # packing the case is a small part of the time.
 AGAINST_STEPS = 20_000
@@ -172,6 +176,7 @@ def options(dt: float) -> tuple[Option, ...]:
         Option("sample_time 10 dt", f"controllers.sample_time={10 * dt!r}"),
         Option("sample_time dt", f"controllers.sample_time={dt!r}"),
         Option("integrator rk4", "simulation.integrator=rk4"),
+        Option("sensors.noise", f"sensors.noise={json.dumps(NOISE)}"),
     )
 
 
@@ -427,7 +432,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__.splitlines()[0],
         epilog="The option rows: the kernel's batch of 1000 under robot.torque_limit, "
-        "controllers.sample_time (10 dt and dt) and simulation.integrator=rk4, each where "
+        "controllers.sample_time (10 dt and dt), simulation.integrator=rk4 and "
+        "sensors.noise, each where "
         "this checkout's config accepts it, with its ratio to the default's rate.",
     )
     parser.add_argument("--steps", type=int, default=None, help="steps a kernel run (2000)")
