@@ -106,9 +106,9 @@ P_C_V, P_C_H, P_C_P = P["c_v"], P["c_H"], P["c_P"]
 # `integrated`: theta_r is a state from theta_r(0), not (21)'s formula; `as_printed`: the
 # sign of (56) as printed (docs/model.md, readings); `sample_every`: the controller runs
 # at every this many steps, Ts = sample_every dt (1: every step, the paper's); `rk4`: the
-# plant by the classical Runge-Kutta (0: explicit Euler, the paper's); `noisy`: the sensors
-# add noise (a deviation of noise_std above 0), and `seed`, the noise's seed, is the 64
-# bits of an unsigned integer read as int64 (a float64 column would round it); p_v, p_H, p_P: each
+# plant by the classical Runge-Kutta (0: explicit Euler, the paper's); `noisy`: the
+# sensors add noise (a deviation of noise_std above 0), whose `seed` is the 64 bits of an
+# unsigned integer read as int64 (a float64 column would round it); p_v, p_H, p_P: each
 # network's centres per axis (L on the diagonal, L = p^n on a grid); grid_v, grid_H,
 # grid_P: 1 for a grid.
 OPTIONS = (
