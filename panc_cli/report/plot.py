@@ -59,9 +59,10 @@ XY = "xy"
 NUMBER = re.compile("[1-9][0-9]*")  # a component by number from 1, in ASCII digits
 # A signal is drawn with the one it is drawn against (`Signal.against`): the reference it
 # follows, q_r and v_ref (21), or the true value it estimates, τ_p (81) for P̂_s (65), as
-# the report's figures draw them; Ĥ (62) against the robot's m and I (82) (`true_inertia`).
+# the report's figures draw them, and q for q_measured; Ĥ (62) against the robot's m and
+# I (82) (`true_inertia`).
 TRUE_INERTIA = "H_hat"
-TRUTH_LABEL = {"tau_p": friction_label()}  # the others: REFERENCE_LABEL
+TRUTH_LABEL = {"tau_p": friction_label(), "q": TRUE_VALUE_LABEL}  # the others: REFERENCE_LABEL
 # About how many characters of the legend's font a row of a FIG_SIZE figure holds, and
 # how many more each entry takes (its line, the gaps): the legend's columns are as many
 # as its longest label leaves room for, LEGEND_COLUMNS at most.
