@@ -83,7 +83,7 @@ def test_the_noise_has_its_deviations_over_a_million_draws() -> None:
     """2 x 10^5 control samples, 5 channels: 10^6 normals. Each channel's mean is within
     TOLERANCE standard errors (std / sqrt(N)) of 0 and its standard deviation within
     TOLERANCE of its own (std / sqrt(2 N)); channels and successive samples are
-    uncorrelated to TOLERANCE / sqrt(N). Measured: every statistic within 2.6 errors."""
+    uncorrelated to TOLERANCE / sqrt(N). Measured: every statistic within 1.50 errors."""
     std = np.array([0.5, 1.0, 2.0, 3.0, 4.0])
     N = 200_000
     n = np.array([kernel.sensor_noise(np.uint64(2**63 + 5), j, std) for j in range(N)])
@@ -130,11 +130,11 @@ def true_velocity(q: np.ndarray, dt: float) -> np.ndarray:
 
 
 def test_the_stored_noise_is_held_between_samples_with_its_deviations(noisy: Path) -> None:
-    """In every case whose sensors see what moves it: q_measured - q and v minus the true
-    velocity (from q's own steps) change only at the samples k = 10 j, to rounding, and
-    over the run's 300 samples have the deviations given: mean within TOLERANCE standard
-    errors of 0, the standard deviation within TOLERANCE of its own. The friction and the
-    plant keep the true velocity: every case saw the same noise (one seed) and moved on."""
+    """In each of the twelve cases (whose sensors see the velocity u that moves the robot):
+    q_measured - q and v minus the true velocity (from q's own Euler steps) change only
+    at the samples k = 10 j, to rounding, and over the run's 300 samples have the
+    deviations given: mean within TOLERANCE standard errors of 0, the standard deviation
+    within TOLERANCE of its own."""
     checked = 0
     for case in Run(noisy).cases():
         sensors = case.config["parameters"]["sensors"]
