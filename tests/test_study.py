@@ -402,9 +402,10 @@ def test_the_report_of_a_study_that_kept_few_signals_shows_every_world_and_no_fi
     html = (tmp_path / "report.html").read_text()
     said = " ".join(html.split())
     assert "The figures of world p0.s0 are not drawn" in said
-    assert "did not keep z_tilde, v_ref, sigma," in said
+    assert "did not keep q_measured, z_tilde, v_ref, sigma," in said
     assert (
-        "panc run small.yaml --only &#x27;*.p0.s0&#x27; --set &#x27;study.store=[q, q_r," in said
+        "panc run small.yaml --only &#x27;*.p0.s0&#x27; --set "
+        "&#x27;study.store=[q, q_measured, q_r," in said
     )
     assert 'id="study"' in html and "fig-study-rms-e-pos-tail" in html
     assert "fig-xy-" not in html  # no figure of the world
@@ -540,7 +541,7 @@ def test_validate_tells_a_studys_size_before_it_runs(tmp_path: Path) -> None:
     assert "results about" in said and "GB" in said
     assert "signals kept: e, e_c, tau, H_hat" in said
     rows = 125664 // 10 + 2  # every 10th step of 40 pi / 1 ms, and the last
-    assert f"memory: up to {rows:,} recorded rows a case ({rows * 45 * 8 / 1e6:.3g} MB" in said
+    assert f"memory: up to {rows:,} recorded rows a case ({rows * 48 * 8 / 1e6:.3g} MB" in said
     assert done.stdout.count("\n") < 30  # the file's cases, not every run
 
 
