@@ -37,7 +37,9 @@ def test_the_readings_matrix_of_the_readme_names_its_points() -> None:
     defaults = {path: default_at(path) for path in points[0]}
     assert points[0] == defaults  # point 0: panc's reading, the paper run
     readme = (ROOT / "README.md").read_text()
-    rows = re.findall(r"^\| ([^|]+) \((\d+)\) \|", readme, re.MULTILINE)
+    start = readme.index("### Which claims hang on which reading of the paper")
+    section = readme[start : readme.index("\n### ", start + 1)]
+    rows = re.findall(r"^\| ([^|]+) \((\d+)\) \|", section, re.MULTILINE)
     assert len(rows) == 7
     for label, number in rows:
         changed = {k for k, v in points[int(number)].items() if v != defaults[k]}
@@ -63,3 +65,42 @@ def test_the_inertia_study_runs_the_cases_r1_to_r4_read() -> None:
         case for claim in CLAIMS if claim.id in ("R1", "R2", "R3", "R4") for case in claim.needs
     }
     assert {case.world.case for case in experiment.cases} == needed
+
+
+# What each row label of the README's realism table sets, away from the paper's loop.
+REALISM_LABELS = {
+    "velocity noise [0.005, 0.01]": {"sensors.noise.velocity": [0.005, 0.01]},
+    "velocity noise [0.05, 0.1]": {"sensors.noise.velocity": [0.05, 0.1]},
+    "torque limit [50, 5]": {"robot.torque_limit": [50.0, 5.0]},
+    "torque limit [30, 3]": {"robot.torque_limit": [30.0, 3.0]},
+    "control at 100 Hz": {"controllers.sample_time": 0.01},
+    "control at 20 Hz": {"controllers.sample_time": 0.05},
+    "RK4": {"simulation.integrator": "rk4"},
+}
+
+
+def test_the_realism_table_of_the_readme_names_its_points() -> None:
+    """Each row of the table is the point its number says: the paper's loop, one
+    departure alone, three together, and those three under RK4."""
+    points = load_experiment(ROOT / "examples" / "realism.yaml").points
+    assert len(points) == 54
+    readme = (ROOT / "README.md").read_text()
+    start = readme.index("### How the results hold on a less ideal robot")
+    section = readme[start : readme.index("\n## ", start)]
+    rows = re.findall(r"^\| ([^|]+) \((\d+)\) \|", section, re.MULTILINE)
+    together = {
+        **REALISM_LABELS["control at 100 Hz"],
+        **REALISM_LABELS["torque limit [50, 5]"],
+        **REALISM_LABELS["velocity noise [0.005, 0.01]"],
+    }
+    expected = {
+        "the paper's": {},
+        **REALISM_LABELS,
+        "100 Hz, [50, 5] and noise [0.005, 0.01]": together,
+        "the same under RK4": {**together, **REALISM_LABELS["RK4"]},
+    }
+    assert [label for label, _ in rows] == list(expected)
+    for label, number in rows:
+        point = points[int(number)]
+        changed = {path: value for path, value in point.items() if value != points[0][path]}
+        assert changed == expected[label], label

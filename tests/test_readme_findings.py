@@ -30,15 +30,16 @@ def findings() -> str:
 
 
 def run_worlds(
-    example: str, wanted: Callable[[WorldCase], bool], out: Path, *sets: str
+    example: str, wanted: Callable[[WorldCase], bool], out: Path, *sets: str, exit_code: int = 0
 ) -> panc.Run:
-    """The run of the cases of study `example` that `wanted` picks, each by its id."""
+    """The run of the cases of study `example` that `wanted` picks, each by its id; it
+    must end with `exit_code` (1: some of its cases do not end ok)."""
     experiment = load_experiment(EXAMPLES / example, sets)
     ids = [case.case_id for case in experiment.cases if wanted(case)]  # type: ignore[arg-type]
     only = [arg for case_id in ids for arg in ("--only", case_id)]
     sets_given = [arg for given in sets for arg in ("--set", given)]
     done = panc_process("run", str(EXAMPLES / example), *only, *sets_given, "--results-dir", out)
-    assert done.returncode == 0, done.stderr
+    assert done.returncode == exit_code, done.stderr
     run = panc.open_store(out).run(done.stdout.splitlines()[-1])
     assert sorted(run.case_ids()) == sorted(ids)
     return run
@@ -187,3 +188,62 @@ def test_theta_r_integrated_leads_the_paths_heading_as_the_readme_says(tmp_path:
     low, high = 0.059, 0.061  # the README's range over the nominal cases
     assert f"mean |e_θ| = {low} to {high} rad in the nominal cases" in said
     assert low <= abs(lag) <= high
+
+
+# The realism study's points the README's bullets on stopped runs read: a torque limit of
+# [50, 5] (3) and [30, 3] (6), control at 100 Hz (9) and at 20 Hz (18), each alone.
+STOPPED_POINTS = {3: "[50, 5]", 6: "[30, 3]", 9: "100 Hz", 18: "20 Hz"}
+STOPPED_WITHIN = 3.0  # s: every run of those points that stops does so before this
+
+
+def test_the_runs_a_less_ideal_loop_stops_as_the_readme_says(tmp_path: Path) -> None:
+    """NNC's and TNC's runs of those points (CTC's end ok there), over the first
+    STOPPED_WITHIN s: the same worlds as the study's (its draws and noise seeds do not
+    depend on the duration), so the same runs stop at the same step."""
+
+    def wanted(case: WorldCase) -> bool:
+        return case.world.point in STOPPED_POINTS and case.torque != "ctc"
+
+    duration = f"simulation.duration={STOPPED_WITHIN}"
+    run = run_worlds("realism.yaml", wanted, tmp_path, duration, exit_code=1)
+    frame = run.study_frame()
+    stopped = frame[frame["status"] != "ok"]
+    ends = (stopped["steps_completed"] * stopped["dt"]).round(9)  # s
+    said = findings()
+    for point, (singular, latest, worlds) in {3: (44, 1.4, 6), 6: (91, 2.8, 12)}.items():
+        here = stopped[stopped["point"] == point]
+        assert set(here["status"]) == {"singular"}, point
+        assert (len(here), here["world"].nunique()) == (singular, worlds), point
+        assert ends[here.index].max() < latest, point
+    assert (
+        "at [50, 5], 44 of the point's 160 NNC and TNC runs end `singular` (k₂x̃ + k₃ "
+        "crosses zero), all before t = 1.4 s, in 6 of the 20 worlds; at [30, 3], 91 "
+        "before t = 2.8 s, in 12 worlds"
+    ) in said
+    at_100 = stopped[stopped["point"] == 9]
+    assert set(at_100["status"]) == {"diverged"} and ends[at_100.index].max() < 0.5
+    assert (len(at_100), int((at_100["torque"] == "tnc").sum())) == (10, 9)
+    assert "At 100 Hz, 10 runs of 240 diverge, all before t = 0.5 s and 9 of them TNC's" in said
+    nnc_20 = frame[(frame["point"] == 18) & (frame["torque"] == "nnc")]
+    counts = nnc_20["status"].value_counts().to_dict()
+    assert counts == {"diverged": 60, "singular": 20} and ends[nnc_20.index].max() <= 0.7
+    assert (
+        "every NNC run of the 20 worlds stops within 0.7 s (60 `diverged`, 20 `singular`)" in said
+    )
+
+
+def test_rk4_leaves_control_1s_nominal_error_as_the_readme_says(tmp_path: Path) -> None:
+    """The paper's C(nominal-plain-ctc) under Euler and under RK4: its tail RMS position
+    error, as `panc query metrics` shows it (4 significant digits, rounded to 3 here)."""
+    errors = {}
+    for integrator in ("euler", "rk4"):
+        out = tmp_path / integrator
+        args = ("run", str(ROOT / "experiments.yaml"), "--only", "nominal-plain-ctc")
+        done = panc_process(*args, "--set", f"simulation.integrator={integrator}",
+                            "--results-dir", out)  # fmt: skip
+        assert done.returncode == 0, done.stderr
+        (case,) = panc.open_store(out).run("latest").cases()
+        errors[integrator] = case.metrics["rms_e_pos_tail"]
+    euler, rk4 = (f"{errors[k]:.2e}" for k in ("euler", "rk4"))
+    assert (euler, rk4) == ("1.57e-05", "1.98e-07")
+    assert "tail RMS position error falls from 1.57e-5 m to 1.98e-7 m" in findings()
