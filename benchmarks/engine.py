@@ -543,7 +543,7 @@ def main() -> None:
         said = row
         if isinstance(row, Row):
             said = f"{row.robot_rate / default.robot_rate:.2f}x ({row.robot_rate:,.0f})"
-        print(f"  --set {option.change:<34}{said}")
+        print(f"  --set {option.change:<34} {said}")
     print("targets:")
     judged(
         f"paper suite warm <= {SUITE_WARM_S} s", f"{warm.wall:.2f} s", warm.wall <= SUITE_WARM_S
