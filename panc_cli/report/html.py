@@ -106,10 +106,43 @@ _OUTCOME_CLASS = {
     NOT_APPLICABLE: "not-applicable",
 }
 # The page's own script. BokehJS draws each figure's document into its panels' places,
-# one figure at a time (some 0.2 s each): those near the view first, then the others in
-# turn; `pancReady` is a promise that every figure is drawn. The legends' buttons hide
-# and show the series tagged with their entry.
+# one figure at a time: those near the view first, then the others in turn; `pancReady`
+# is a promise that every figure is drawn. The legends' buttons hide and show the series
+# tagged with their entry.
+# Each BokehJS view keeps its styles in `<style>` elements of its own shadow root, more
+# than half of them empty; Chromium's every style update after one of them changes
+# costs in proportion to all the `<style>` elements of the page, which grew with every
+# panel drawn (the paper run's 168 panels: 26 000 of them, some 9 ms an update, several
+# updates a panel drawn or redrawn). An empty sheet is therefore kept out of its shadow
+# root, a comment holding its place (the order of the sheets is the cascade's), and put
+# back when it is given a rule.
 PAGE_SCRIPT = """
+(function () {
+  const sheet = Bokeh.require("core/dom").InlineStyleSheet.prototype;
+  const places = new WeakMap();
+  const {install, _update: update, uninstall, remove} = sheet;
+  function out(style) {
+    if (!places.has(style)) places.set(style, document.createComment("empty style"));
+    style.el.replaceWith(places.get(style));
+  }
+  function gone(style) {
+    const place = places.get(style);
+    if (place !== undefined) place.remove();
+  }
+  sheet.install = function (target) {
+    install.call(this, target);
+    if (this.el.textContent === "") out(this);
+  };
+  sheet._update = function (css) {
+    update.call(this, css);
+    const place = places.get(this);
+    if (place === undefined) return;
+    if (css === "" && this.el.parentNode !== null) out(this);
+    else if (css !== "" && place.parentNode !== null) place.replaceWith(this.el);
+  };
+  sheet.uninstall = function () { uninstall.call(this); gone(this); };
+  sheet.remove = function () { remove.call(this); gone(this); };
+})();
 (function () {
   const figures = JSON.parse(document.getElementById("panc-figures").textContent);
   const plots = {};
