@@ -110,12 +110,12 @@ _OUTCOME_CLASS = {
 # is a promise that every figure is drawn. The legends' buttons hide and show the series
 # tagged with their entry.
 # Each BokehJS view keeps its styles in `<style>` elements of its own shadow root, more
-# than half of them empty; Chromium's every style update after one of them changes
-# costs in proportion to all the `<style>` elements of the page, which grew with every
-# panel drawn (the paper run's 168 panels: 26 000 of them, some 9 ms an update, several
-# updates a panel drawn or redrawn). An empty sheet is therefore kept out of its shadow
-# root, a comment holding its place (the order of the sheets is the cascade's), and put
-# back when it is given a rule.
+# than half of them empty. After one of them changes, Chromium's next style update costs
+# in proportion to every `<style>` element of the page, and BokehJS forces several such
+# updates for each panel it draws or redraws: each panel drawn made drawing the next,
+# and redrawing all for a new width, dearer. So an empty sheet is kept out of its
+# shadow root, a comment holding its place (the order of the sheets is the cascade's),
+# and put back when it is given a rule.
 PAGE_SCRIPT = """
 (function () {
   const sheet = Bokeh.require("core/dom").InlineStyleSheet.prototype;
