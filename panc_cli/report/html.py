@@ -116,12 +116,21 @@ _OUTCOME_CLASS = {
 # and redrawing all for a new width, dearer. So an empty sheet is kept out of its
 # shadow root, a comment holding its place (the order of the sheets is the cascade's),
 # and put back when it is given a rule.
+# That wraps BokehJS's own `InlineStyleSheet` (of the version the page carries); a
+# BokehJS without those names draws the page as it would alone.
 PAGE_SCRIPT = """
 (function () {
-  const sheet = Bokeh.require("core/dom").InlineStyleSheet.prototype;
+  let dom;
+  try { dom = Bokeh.require("core/dom"); } catch (missing) { return; }
+  const sheet = dom.InlineStyleSheet === undefined ? undefined : dom.InlineStyleSheet.prototype;
+  const names = ["install", "_update", "uninstall", "remove"];
+  if (sheet === undefined || names.some(function (n) { return typeof sheet[n] !== "function"; })) {
+    return;  // another BokehJS: drawn as it draws alone
+  }
   const places = new WeakMap();
   const {install, _update: update, uninstall, remove} = sheet;
   function out(style) {
+    if (!(style.el instanceof Element)) return;
     if (!places.has(style)) places.set(style, document.createComment("empty style"));
     style.el.replaceWith(places.get(style));
   }
