@@ -97,6 +97,21 @@ PANEL_AT = """([id, x, y]) => {
   return found !== null && found.closest('.panel') !== null && found.closest('.panel').id === id;
 }"""
 PLOTS = "window.pancPlots[fig].filter(m => m.type === 'Plot')"
+# The `<style>` elements of the page and of every shadow root in it that hold no rule:
+# the page keeps BokehJS's empty sheets out (panc_cli/report/html.py), since each one
+# makes every style update dearer.
+EMPTY_SHEETS = """() => {
+  let empty = 0;
+  const roots = [document];
+  while (roots.length) {
+    const root = roots.pop();
+    for (const style of root.querySelectorAll('style')) if (style.textContent === '') empty++;
+    for (const element of root.querySelectorAll('*')) {
+      if (element.shadowRoot) roots.push(element.shadowRoot);
+    }
+  }
+  return empty;
+}"""
 # [start, end] of the x range of each Plot of figure `fig`.
 X_RANGES = f"fig => {PLOTS}.map(p => [p.x_range.start, p.x_range.end])"
 # Whether each renderer tagged `tag` in the Plots of figure `fig` is visible.
@@ -230,6 +245,12 @@ def model_problems(page: Page, figures: list[Figure]) -> list[str]:
             if tag not in drawn
         ]
     return problems
+
+
+def sheet_problems(page: Page) -> list[str]:
+    """No empty `<style>` in the drawn page, its shadow roots included."""
+    empty = page.evaluate(EMPTY_SHEETS)
+    return [f"the drawn page holds {empty} empty <style> elements"] if empty else []
 
 
 def inked(pixels: np.ndarray) -> tuple[int, float]:
@@ -444,7 +465,8 @@ def _problems(browser: Browser, html: Path, shots: Path) -> tuple[list[str], lis
         page.close()
         return [not_ready, *errors], []
     figures = [Figure(*row) for row in page.evaluate(FIGURES, TIME_LABEL)]
-    problems = model_problems(page, figures) + blank_problems(page, figures, shots)
+    problems = model_problems(page, figures) + sheet_problems(page)
+    problems += blank_problems(page, figures, shots)
     problems += link_problems(page) + layout_problems(page, LAPTOP)
     drawn = [f for f in figures if "Plot" in f.models]
     in_time = [f for f in drawn if f.time and len(f.panels) > 1]
@@ -571,6 +593,7 @@ def test_the_checks_find_a_figure_wider_than_the_page(
         window.pancPlots["{xy}"][0].toolbar.active_scroll = null;  // the wheel zooms nothing
         const plots = window.pancPlots["{disturbances}"];
         plots.push(plots[0].x_range);  // a model not a Plot among the figure's
+        document.querySelector(".bk-Plot").shadowRoot.append(document.createElement("style"));
         document.querySelector("#{disturbances} .legend").insertAdjacentHTML("beforeend",
           '<button data-figure="{disturbances}" data-series="{disturbances}/9">none</button>');
       }});"""
@@ -589,6 +612,7 @@ def test_the_checks_find_a_figure_wider_than_the_page(
         "link #nowhere leads to no element",
         f"pancPlots[{disturbances}] holds [Plot, Plot, Plot, Plot, Plot, Plot, Range1d] for its 6",
         f"legend entry {disturbances}/9 of {disturbances} names no series of its plots",
+        "the drawn page holds 1 empty <style> elements",
         f"a wheel over {errors}-p0 did not scroll the page",
         f"a wheel without Ctrl over {errors}-p0 zoomed it",
         f"Ctrl + wheel over {errors}-p0 moved its x range to [",

@@ -116,21 +116,16 @@ _OUTCOME_CLASS = {
 # and redrawing all for a new width, dearer. So an empty sheet is kept out of its
 # shadow root, a comment holding its place (the order of the sheets is the cascade's),
 # and put back when it is given a rule.
-# That wraps BokehJS's own `InlineStyleSheet` (of the version the page carries); a
-# BokehJS without those names draws the page as it would alone.
+# That wraps BokehJS's own `InlineStyleSheet`, read in BokehJS 3.9 (the sheet's text is
+# written by `_update` alone); another BokehJS draws the page as it would alone, and
+# tests/test_browser.py, which finds empty sheets in the drawn page, says so.
 PAGE_SCRIPT = """
 (function () {
-  let dom;
-  try { dom = Bokeh.require("core/dom"); } catch (missing) { return; }
-  const sheet = dom.InlineStyleSheet === undefined ? undefined : dom.InlineStyleSheet.prototype;
-  const names = ["install", "_update", "uninstall", "remove"];
-  if (sheet === undefined || names.some(function (n) { return typeof sheet[n] !== "function"; })) {
-    return;  // another BokehJS: drawn as it draws alone
-  }
+  if (!/^3[.]9[.]/.test(Bokeh.version)) return;
+  const sheet = Bokeh.require("core/dom").InlineStyleSheet.prototype;
   const places = new WeakMap();
   const {install, _update: update, uninstall, remove} = sheet;
   function out(style) {
-    if (!(style.el instanceof Element)) return;
     if (!places.has(style)) places.set(style, document.createComment("empty style"));
     style.el.replaceWith(places.get(style));
   }
@@ -145,9 +140,10 @@ PAGE_SCRIPT = """
   sheet._update = function (css) {
     update.call(this, css);
     const place = places.get(this);
-    if (place === undefined) return;
     if (css === "" && this.el.parentNode !== null) out(this);
-    else if (css !== "" && place.parentNode !== null) place.replaceWith(this.el);
+    else if (css !== "" && place !== undefined && place.parentNode !== null) {
+      place.replaceWith(this.el);
+    }
   };
   sheet.uninstall = function () { uninstall.call(this); gone(this); };
   sheet.remove = function () { remove.call(this); gone(this); };
