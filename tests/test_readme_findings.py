@@ -196,7 +196,7 @@ STOPPED_POINTS = {3: "[50, 5]", 6: "[30, 3]", 9: "100 Hz", 18: "20 Hz"}
 STOPPED_WITHIN = 3.0  # s: every run of those points that stops does so before this
 
 
-def test_the_runs_a_less_ideal_loop_stops_as_the_readme_says(tmp_path: Path) -> None:
+def test_the_runs_a_less_ideal_loop_stops_early_as_the_readme_says(tmp_path: Path) -> None:
     """NNC's and TNC's runs of those points (CTC's end ok there), over the first
     STOPPED_WITHIN s: the same worlds as the study's (its draws and noise seeds do not
     depend on the duration), so the same runs stop at the same step."""
@@ -239,8 +239,8 @@ def test_rk4_leaves_control_1s_nominal_error_as_the_readme_says(tmp_path: Path) 
     for integrator in ("euler", "rk4"):
         out = tmp_path / integrator
         args = ("run", str(ROOT / "experiments.yaml"), "--only", "nominal-plain-ctc")
-        done = panc_process(*args, "--set", f"simulation.integrator={integrator}",
-                            "--results-dir", out)  # fmt: skip
+        integrator_set = f"simulation.integrator={integrator}"
+        done = panc_process(*args, "--set", integrator_set, "--results-dir", out)
         assert done.returncode == 0, done.stderr
         (case,) = panc.open_store(out).run("latest").cases()
         errors[integrator] = case.metrics["rms_e_pos_tail"]

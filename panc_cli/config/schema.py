@@ -269,7 +269,8 @@ class SensorNoise(Strict_):
 
     @property
     def deviations(self) -> tuple[float, float, float, float, float]:
-        """(sigma_v, sigma_omega, sigma_x, sigma_y, sigma_theta): the noise's channels."""
+        """(sigma_v, sigma_omega, sigma_x, sigma_y, sigma_theta) in m/s, rad/s, m, m, rad:
+        the noise's channels, in the kernel's order."""
         return (*self.velocity, *self.posture)
 
 

@@ -59,6 +59,7 @@ def _columns(names_widths: tuple[tuple[str, int], ...]) -> dict[str, int]:
 # tau_max is the torque limit per channel, inf for none (the paper's unlimited torque);
 # noise_std the sensor noise's standard deviations (sigma_v, sigma_omega, sigma_x, sigma_y,
 # sigma_theta), the channels of `sensor_noise` in order.
+NOISE_CHANNELS = 5
 PARAMETERS = (
     ("k1", 1),
     ("k2", 1),
@@ -80,7 +81,7 @@ PARAMETERS = (
     ("k_P", 1),
     ("H", 2),
     ("tau_max", 2),
-    ("noise_std", 5),
+    ("noise_std", NOISE_CHANNELS),
     ("bound", 1),
     ("trajectory", 10),
     ("d_v_offset", 2),
@@ -158,7 +159,7 @@ HELD = (
     ("P_hat_v", 2),
     ("s", 2),
     ("P_hat_s", 2),
-    ("noise", 5),
+    ("noise", NOISE_CHANNELS),
 )
 M = _columns(HELD)
 M_V_C, M_SIGMA, M_STAR, M_D, M_Q_R = M["v_c"], M["sigma"], M["sigma_star"], M["D"], M["q_r"]
@@ -785,7 +786,7 @@ def sensor_noise(
 ) -> tuple[float, float, float, float, float]:
     """The sensor noise n at control sample j, (n_v, n_omega, n_x, n_y, n_theta): m/s,
     rad/s, m, m, rad. Channel c is normal c % 4 of block c // 4 (`normals`) times its
-    standard deviation std[c] (std: (5,), noise_std)."""
+    standard deviation std[c] (std: (NOISE_CHANNELS,), noise_std)."""
     z0, z1, z2, z3 = normals(seed, j, 0)
     z4 = normals(seed, j, 1)[0]
     return std[0] * z0, std[1] * z1, std[2] * z2, std[3] * z3, std[4] * z4
@@ -843,7 +844,7 @@ def _robot(
     disturbed, sensed, rk4 = o[O_DISTURBED] != 0, o[O_SENSED] != 0, o[O_RK4] != 0
     integrated_theta_r = o[O_INTEGRATED] != 0
     noisy, seed = o[O_NOISY] != 0, np.uint64(o[O_SEED])  # the seed's bits, unsigned
-    noise_std = p[P_NOISE_STD : P_NOISE_STD + 5]
+    noise_std = p[P_NOISE_STD : P_NOISE_STD + NOISE_CHANNELS]
     sign_v = -1.0 if o[O_AS_PRINTED] != 0 else 1.0  # of (56)
     k1_, k2, k3 = p[P_K1], p[P_K2], p[P_K3]
     H1, H2 = p[P_H], p[P_H + 1]

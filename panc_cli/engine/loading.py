@@ -6,7 +6,8 @@ and `np.convolve` may call BLAS. The kernel calls neither, and that import (SciP
 array-API layer, its docstring tools and pydoc) was about 0.4 s of every run's start.
 Loaded here with that module hidden, arraymath gives those two functions its own loop;
 numba's other linear algebra (`np.dot`, `np.linalg`) imports SciPy itself when a
-function using it is compiled, as it always does.
+function using it is compiled, as it always does. It runs once, when panc_cli.engine is
+first imported: a thread importing SciPy's linear algebra at that moment would be refused.
 """
 
 from __future__ import annotations
