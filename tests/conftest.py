@@ -20,7 +20,8 @@ from pathlib import Path
 import pytest
 from rich.console import Console
 
-from panc_cli.config import Experiment, load_experiment, parse_experiment
+from panc_cli.config import Case, Experiment, load_experiment, parse_experiment
+from panc_cli.engine import simulate
 from panc_cli.runner import run_experiment
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -77,6 +78,23 @@ def panc_here(*args: str | Path, cwd: Path | None = None) -> subprocess.Complete
     return subprocess.CompletedProcess(
         ["panc", *map(str, args)], code, out.getvalue(), err.getvalue()
     )
+
+
+def assert_chunks_make_one_run(
+    cases: list[Case], monkeypatch: pytest.MonkeyPatch, every: int
+) -> None:
+    """`cases` run in chunks of a few steps, some starting between two of their control
+    samples (every `every` steps), equal the run of one chunk bit for bit: what a robot
+    holds between samples is in its state."""
+    whole = simulate.run_batch(cases)
+    monkeypatch.setattr(simulate, "CHUNK_SECONDS", 1e-9)
+    calls: list[int] = []
+    chunked = simulate.run_batch(cases, lambda k, n: calls.append(k))
+    assert len(calls) > 50 and any(k % every for k in calls)
+    for one, other in zip(chunked, whole, strict=True):
+        assert one.status == other.status == "ok"
+        for name, values in one.signals.items():
+            assert values.tobytes() == other.signals[name].tobytes(), name
 
 
 def run_refused(

@@ -18,12 +18,12 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import panc_here, run_refused, short_text
+from conftest import assert_chunks_make_one_run, panc_here, run_refused, short_text
 from rich.console import Console
 
 from panc_cli import Run, interrupts, runner
 from panc_cli.config import parse_experiment
-from panc_cli.engine import kernel, simulate
+from panc_cli.engine import kernel
 from panc_cli.engine.simulate import run_batch
 from panc_cli.runner import RunInterrupted, run_experiment
 
@@ -189,15 +189,7 @@ def test_a_noisy_run_in_many_chunks_is_the_run_of_one(monkeypatch: pytest.Monkey
     """Chunks of a few steps start between samples (Ts = 7 dt): the held noise is in the
     robot's state, so the run is that of one chunk, bit for bit."""
     cases = parse_experiment(noisy_text(0.3, 2**64 - 1, 0.007), "chunks.yaml").cases
-    whole = run_batch(cases)
-    monkeypatch.setattr(simulate, "CHUNK_SECONDS", 1e-9)
-    calls: list[int] = []
-    chunked = run_batch(cases, lambda k, n: calls.append(k))
-    assert len(calls) > 50 and any(k % 7 for k in calls)
-    for one, other in zip(chunked, whole, strict=True):
-        assert one.status == other.status == "ok"
-        for name, values in one.signals.items():
-            assert values.tobytes() == other.signals[name].tobytes(), name
+    assert_chunks_make_one_run(cases, monkeypatch, every=7)
 
 
 def test_two_seeds_give_different_noise() -> None:

@@ -13,12 +13,10 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import panc_here, run_refused, short_text
+from conftest import assert_chunks_make_one_run, panc_here, run_refused, short_text
 
 from panc_cli import Run
 from panc_cli.config import parse_experiment
-from panc_cli.engine import simulate
-from panc_cli.engine.simulate import run_batch
 from panc_cli.signals import SIGNALS
 
 TS, DT = 0.01, 0.001  # s: the controller every 10th step
@@ -106,15 +104,7 @@ def test_a_sampled_run_in_many_chunks_is_the_run_of_one(monkeypatch: pytest.Monk
         "grid: {scenario: [disturbed], knc: [neural], torque: [ctc, nnc, tnc]}\n"
     )
     cases = parse_experiment(text, "chunks.yaml").cases
-    whole = run_batch(cases)
-    monkeypatch.setattr(simulate, "CHUNK_SECONDS", 1e-9)
-    calls: list[int] = []
-    chunked = run_batch(cases, lambda k, n: calls.append(k))
-    assert len(calls) > 50 and any(k % 7 for k in calls)
-    for one, other in zip(chunked, whole, strict=True):
-        assert one.status == other.status == "ok"
-        for name, values in one.signals.items():
-            assert values.tobytes() == other.signals[name].tobytes(), name
+    assert_chunks_make_one_run(cases, monkeypatch, every=7)
 
 
 BAD = {
