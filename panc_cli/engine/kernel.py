@@ -137,37 +137,6 @@ O_P_V, O_P_H, O_P_P, O_GRID_V, O_GRID_H, O_GRID_P = range(11, len(OPTIONS))
 
 # What a step integrates, in this order (the divergence message names them so).
 STATES = ("q", "v", "W_v", "W_n", "E", "W_H", "W_P", "theta_r")
-# Then what the controller computed at its last sample: held until the next (the torque
-# by zero-order hold, the rest as recorded), and read there by the backward differences
-# (v_c, sigma, sigma*) and the singularity test (D = k2 x~ + k3). In the state row, so
-# that a chunk of steps may start between two samples.
-HELD = (
-    ("v_c", 2),
-    ("sigma", 2),
-    ("sigma_star", 2),
-    ("D", 1),
-    ("q_r", 3),
-    ("e", 3),
-    ("z_tilde", 3),
-    ("v_ref", 2),
-    ("sigma_dot", 2),
-    ("sigma_star_dot", 2),
-    ("e_c", 2),
-    ("tau", 2),
-    ("tau_applied", 2),
-    ("H_hat", 2),
-    ("P_hat_v", 2),
-    ("s", 2),
-    ("P_hat_s", 2),
-    ("noise", NOISE_CHANNELS),
-)
-M = _columns(HELD)
-M_V_C, M_SIGMA, M_STAR, M_D, M_Q_R = M["v_c"], M["sigma"], M["sigma_star"], M["D"], M["q_r"]
-M_E, M_Z, M_V_REF, M_SIGMA_DOT = M["e"], M["z_tilde"], M["v_ref"], M["sigma_dot"]
-M_STAR_DOT, M_E_C, M_TAU, M_TAU_A = M["sigma_star_dot"], M["e_c"], M["tau"], M["tau_applied"]
-M_H_HAT, M_P_V, M_S, M_P_S, M_NOISE = M["H_hat"], M["P_hat_v"], M["s"], M["P_hat_s"], M["noise"]
-HELD_WIDTH = M["_width"]
-
 # A recorded row: the time, then every signal of panc_cli.signals in its order. Written
 # out here, not built from SIGNALS, because numba caches the kernel against this file
 # alone: a change of the signals must change this file too (checked below).
@@ -198,13 +167,34 @@ RECORDED = (
 if RECORDED[1:] != tuple((s.name, len(s.components)) for s in SIGNALS):
     raise RuntimeError("kernel.RECORDED must list panc_cli.signals.SIGNALS in order")
 R = _columns(RECORDED)
-R_T, R_Q, R_Q_M, R_Q_R = R["time"], R["q"], R["q_measured"], R["q_r"]
-R_E, R_Z = R["e"], R["z_tilde"]
-R_V_REF, R_SIGMA, R_SIGMA_DOT = R["v_ref"], R["sigma"], R["sigma_dot"]
-R_STAR, R_STAR_DOT, R_V_C, R_V = R["sigma_star"], R["sigma_star_dot"], R["v_c"], R["v"]
-R_E_C, R_TAU, R_TAU_A, R_H_HAT = R["e_c"], R["tau"], R["tau_applied"], R["H_hat"]
-R_P_V = R["P_hat_v"]
-R_D_V, R_TAU_P, R_S, R_P_S = R["d_v"], R["tau_p"], R["s"], R["P_hat_s"]
+# The columns a step writes itself; the controller's come from the held block (HOLDS).
+R_T, R_Q, R_Q_M, R_V = R["time"], R["q"], R["q_measured"], R["v"]
+R_D_V, R_TAU_P = R["d_v"], R["tau_p"]
+
+# After the STATES, a robot's state row holds what the controller computed at its last
+# sample, held until the next (the torque by zero-order hold, the rest as recorded) and
+# read there by the backward differences (v_c, sigma, sigma*) and the singularity test
+# (D = k2 x~ + k3): in the state row, so that a chunk of steps may start between two
+# samples. Its recorded signals are laid out as the spans of RECORDED from the first to
+# the last named, and a recorded row copies each span (HOLDS: row column, held column,
+# width) from the held block.
+HELD_SPANS = (("q_r", "v_c"), ("e_c", "P_hat_v"), ("s", "P_hat_s"))
+_RECORDED_NAMES = [name for name, _ in RECORDED]
+_SPANS = tuple(
+    RECORDED[_RECORDED_NAMES.index(first) : _RECORDED_NAMES.index(last) + 1]
+    for first, last in HELD_SPANS
+)
+HELD = (*(entry for span in _SPANS for entry in span), ("D", 1), ("noise", NOISE_CHANNELS))
+M = _columns(HELD)
+HOLDS = tuple((R[span[0][0]], M[span[0][0]], sum(w for _, w in span)) for span in _SPANS)
+M_V_C, M_SIGMA, M_STAR, M_D, M_Q_R = M["v_c"], M["sigma"], M["sigma_star"], M["D"], M["q_r"]
+M_E, M_Z, M_V_REF, M_SIGMA_DOT = M["e"], M["z_tilde"], M["v_ref"], M["sigma_dot"]
+M_STAR_DOT, M_E_C, M_TAU, M_TAU_A = M["sigma_star_dot"], M["e_c"], M["tau"], M["tau_applied"]
+M_H_HAT, M_P_V, M_S, M_P_S, M_NOISE = M["H_hat"], M["P_hat_v"], M["s"], M["P_hat_s"], M["noise"]
+HELD_WIDTH = M["_width"]
+_OWN = ("time", "q", "q_measured", "v", "d_v", "tau_p")  # the columns R_* above
+if sorted([*_OWN, *(name for span in _SPANS for name, _ in span)]) != sorted(_RECORDED_NAMES):
+    raise RuntimeError("kernel: a recorded row's columns are its own or held, each once")
 
 FLOAT_MAX = float(np.finfo(np.float64).max)  # |x| <= this: x is neither NaN nor infinite
 
@@ -935,23 +925,24 @@ def _robot(
                 tau2 = tnc(H_hat2, v_r_dot2, s2, p[P_KS + 1], P_hat_s2)
             tau_a1 = applied_torque(tau1, p[P_TAU_MAX])
             tau_a2 = applied_torque(tau2, p[P_TAU_MAX + 1])
-        else:  # between samples: the last sample's values, its torque held (zero-order hold)
-            x_r, y_r, theta_r = held[M_Q_R], held[M_Q_R + 1], held[M_Q_R + 2]
-            e_x, e_y, e_theta = held[M_E], held[M_E + 1], held[M_E + 2]
-            x_t, y_t, theta_t = held[M_Z], held[M_Z + 1], held[M_Z + 2]
-            v_lr, omega_ar = held[M_V_REF], held[M_V_REF + 1]
-            sigma1, sigma2 = held[M_SIGMA], held[M_SIGMA + 1]
-            sigma_dot1, sigma_dot2 = held[M_SIGMA_DOT], held[M_SIGMA_DOT + 1]
-            star1, star2 = held[M_STAR], held[M_STAR + 1]
-            star_dot1, star_dot2 = held[M_STAR_DOT], held[M_STAR_DOT + 1]
-            v_c1, v_c2 = held[M_V_C], held[M_V_C + 1]
-            e_c1, e_c2 = held[M_E_C], held[M_E_C + 1]
-            tau1, tau2 = held[M_TAU], held[M_TAU + 1]
+            held[M_Q_R], held[M_Q_R + 1], held[M_Q_R + 2] = x_r, y_r, theta_r
+            held[M_E], held[M_E + 1], held[M_E + 2] = e_x, e_y, e_theta
+            held[M_Z], held[M_Z + 1], held[M_Z + 2] = x_t, y_t, theta_t
+            held[M_V_REF], held[M_V_REF + 1] = v_lr, omega_ar
+            held[M_SIGMA], held[M_SIGMA + 1] = sigma1, sigma2
+            held[M_SIGMA_DOT], held[M_SIGMA_DOT + 1] = sigma_dot1, sigma_dot2
+            held[M_STAR], held[M_STAR + 1] = star1, star2
+            held[M_STAR_DOT], held[M_STAR_DOT + 1] = star_dot1, star_dot2
+            held[M_V_C], held[M_V_C + 1], held[M_D] = v_c1, v_c2, D
+            held[M_E_C], held[M_E_C + 1] = e_c1, e_c2
+            held[M_TAU], held[M_TAU + 1] = tau1, tau2
+            held[M_TAU_A], held[M_TAU_A + 1] = tau_a1, tau_a2
+            held[M_H_HAT], held[M_H_HAT + 1] = H_hat1, H_hat2
+            held[M_P_V], held[M_P_V + 1] = P_hat_v1, P_hat_v2
+            held[M_S], held[M_S + 1] = s1, s2
+            held[M_P_S], held[M_P_S + 1] = P_hat_s1, P_hat_s2
+        else:  # between samples: the last sample's torque held (zero-order hold)
             tau_a1, tau_a2 = held[M_TAU_A], held[M_TAU_A + 1]
-            H_hat1, H_hat2 = held[M_H_HAT], held[M_H_HAT + 1]
-            P_hat_v1, P_hat_v2 = held[M_P_V], held[M_P_V + 1]
-            s1, s2 = held[M_S], held[M_S + 1]
-            P_hat_s1, P_hat_s2 = held[M_P_S], held[M_P_S + 1]
 
         recorded = k % record_every == 0 or k == n
         stopped, speed = False, 0.0  # stopped: diverged in the step, step k kept
@@ -1002,23 +993,6 @@ def _robot(
                     learn(W_P, 1, xi_P, gain, leak, Ts)  # (70)
                     X[o_E] += Ts * e_c1  # (61)
                     X[o_E + 1] += Ts * e_c2  # (61)
-                held[M_V_C], held[M_V_C + 1], held[M_D] = v_c1, v_c2, D
-                held[M_SIGMA], held[M_SIGMA + 1] = sigma1, sigma2
-                held[M_STAR], held[M_STAR + 1] = star1, star2
-                if sample_every > 1:  # what the steps before the next sample record
-                    held[M_Q_R], held[M_Q_R + 1], held[M_Q_R + 2] = x_r, y_r, theta_r
-                    held[M_E], held[M_E + 1], held[M_E + 2] = e_x, e_y, e_theta
-                    held[M_Z], held[M_Z + 1], held[M_Z + 2] = x_t, y_t, theta_t
-                    held[M_V_REF], held[M_V_REF + 1] = v_lr, omega_ar
-                    held[M_SIGMA_DOT], held[M_SIGMA_DOT + 1] = sigma_dot1, sigma_dot2
-                    held[M_STAR_DOT], held[M_STAR_DOT + 1] = star_dot1, star_dot2
-                    held[M_E_C], held[M_E_C + 1] = e_c1, e_c2
-                    held[M_TAU], held[M_TAU + 1] = tau1, tau2
-                    held[M_TAU_A], held[M_TAU_A + 1] = tau_a1, tau_a2
-                    held[M_H_HAT], held[M_H_HAT + 1] = H_hat1, H_hat2
-                    held[M_P_V], held[M_P_V + 1] = P_hat_v1, P_hat_v2
-                    held[M_S], held[M_S + 1] = s1, s2
-                    held[M_P_S], held[M_P_S + 1] = P_hat_s1, P_hat_s2
             finite = True  # an and of comparisons, which the compiler may vectorise
             for i in range(integrated):
                 finite &= abs(X[i]) <= FLOAT_MAX
@@ -1029,25 +1003,11 @@ def _robot(
             row[R_T] = t
             row[R_Q], row[R_Q + 1], row[R_Q + 2] = x, y, theta
             row[R_Q_M], row[R_Q_M + 1], row[R_Q_M + 2] = x_n, y_n, theta_n
-            row[R_Q_R], row[R_Q_R + 1], row[R_Q_R + 2] = x_r, y_r, theta_r
-            row[R_E], row[R_E + 1], row[R_E + 2] = e_x, e_y, e_theta
-            row[R_Z], row[R_Z + 1], row[R_Z + 2] = x_t, y_t, theta_t
-            row[R_V_REF], row[R_V_REF + 1] = v_lr, omega_ar
-            row[R_SIGMA], row[R_SIGMA + 1] = sigma1, sigma2
-            row[R_SIGMA_DOT], row[R_SIGMA_DOT + 1] = sigma_dot1, sigma_dot2
-            row[R_STAR], row[R_STAR + 1] = star1, star2
-            row[R_STAR_DOT], row[R_STAR_DOT + 1] = star_dot1, star_dot2
-            row[R_V_C], row[R_V_C + 1] = v_c1, v_c2
             row[R_V], row[R_V + 1] = v_n1, v_n2
-            row[R_E_C], row[R_E_C + 1] = e_c1, e_c2
-            row[R_TAU], row[R_TAU + 1] = tau1, tau2
-            row[R_TAU_A], row[R_TAU_A + 1] = tau_a1, tau_a2
-            row[R_H_HAT], row[R_H_HAT + 1] = H_hat1, H_hat2
-            row[R_P_V], row[R_P_V + 1] = P_hat_v1, P_hat_v2
             row[R_D_V], row[R_D_V + 1] = d_v1, d_v2
             row[R_TAU_P], row[R_TAU_P + 1] = tau_p1, tau_p2
-            row[R_S], row[R_S + 1] = s1, s2
-            row[R_P_S], row[R_P_S + 1] = P_hat_s1, P_hat_s2
+            for r0, m0, width in HOLDS:  # the controller's values, of this step's sample
+                row[r0 : r0 + width] = held[m0 : m0 + width]
             count += 1
         if k == n:
             return OK, count
