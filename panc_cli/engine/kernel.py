@@ -1007,7 +1007,8 @@ def _robot(
             row[R_D_V], row[R_D_V + 1] = d_v1, d_v2
             row[R_TAU_P], row[R_TAU_P + 1] = tau_p1, tau_p2
             for r0, m0, width in HOLDS:  # the controller's values, of this step's sample
-                row[r0 : r0 + width] = held[m0 : m0 + width]
+                for i in range(width):  # not a slice assignment: it compiles 5 s slower
+                    row[r0 + i] = held[m0 + i]
             count += 1
         if k == n:
             return OK, count
